@@ -1,0 +1,22 @@
+//! Geometry of a temporally coherent mesh sequence: positions of every frame, frame
+//! times, and (with the metric `Diag(alpha, 1, 1, 1)`) the measures of the cells of the
+//! 3D+t complex.
+//!
+//! ```
+//! use spacetime_geometry::fixtures;
+//! let bar = fixtures::bar(5);
+//! assert_eq!(bar.n_frames(), 5);
+//! assert_eq!(bar.n_vertices(), 172);
+//! assert_eq!(bar.times(), &[0.0, 1.0, 2.0, 3.0, 4.0]);
+//! ```
+
+mod error;
+pub mod fixtures;
+mod mesh;
+mod sequence;
+
+pub use error::GeometryError;
+pub use mesh::Mesh;
+pub use nalgebra::Vector3;
+pub use sequence::Sequence;
+pub use spacetime_topology as topology;

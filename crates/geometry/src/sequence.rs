@@ -1,0 +1,186 @@
+//! A sequence's positions and frame times, validated.
+
+use crate::error::GeometryError;
+use nalgebra::Vector3;
+use spacetime_topology::{SequenceComplex, SurfaceTopology};
+
+/// `K` frames of one triangle mesh: the complex, `K V` positions (frame-major, vertex
+/// `i` of frame `k` at `k V + i`) and strictly increasing frame times (default `t^k = k`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sequence {
+    complex: SequenceComplex,
+    positions: Vec<Vector3<f64>>,
+    times: Vec<f64>,
+}
+
+impl Sequence {
+    /// Builds a sequence from one position list per frame; times default to `0, 1, ...`.
+    ///
+    /// Every frame must have `V` finite points.
+    pub fn new(surface: SurfaceTopology, frames: Vec<Vec<Vector3<f64>>>) -> Result<Self, GeometryError> {
+        let v = surface.n_vertices();
+        for (k, f) in frames.iter().enumerate() {
+            if f.len() != v {
+                return Err(GeometryError::VertexCount { frame: k, got: f.len(), expected: v });
+            }
+            check_finite(k, f)?;
+        }
+        let times = (0..frames.len()).map(|k| k as f64).collect();
+        let complex = SequenceComplex::new(surface, frames.len())?;
+        Ok(Self { complex, positions: frames.into_iter().flatten().collect(), times })
+    }
+
+    /// Replaces the frame times; they must be finite and strictly increasing.
+    pub fn with_times(mut self, times: Vec<f64>) -> Result<Self, GeometryError> {
+        check_times(&times, self.n_frames())?;
+        self.times = times;
+        Ok(self)
+    }
+
+    /// Frame times `t^k = k / fps`.
+    pub fn with_frame_rate(self, fps: f64) -> Result<Self, GeometryError> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(GeometryError::InvalidFrameRate(fps));
+        }
+        let times = (0..self.n_frames()).map(|k| k as f64 / fps).collect();
+        self.with_times(times)
+    }
+
+    /// The CW complex (topology only).
+    pub fn complex(&self) -> &SequenceComplex {
+        &self.complex
+    }
+
+    /// The shared surface topology.
+    pub fn surface(&self) -> &SurfaceTopology {
+        self.complex.surface()
+    }
+
+    /// Number of frames `K`.
+    pub fn n_frames(&self) -> usize {
+        self.complex.n_frames()
+    }
+
+    /// Vertices per frame `V`.
+    pub fn n_vertices(&self) -> usize {
+        self.complex.n_vertices_per_frame()
+    }
+
+    /// The positions of frame `k`.
+    pub fn frame(&self, k: usize) -> &[Vector3<f64>] {
+        let v = self.n_vertices();
+        &self.positions[k * v..(k + 1) * v]
+    }
+
+    /// All `K V` positions, frame-major.
+    pub fn positions(&self) -> &[Vector3<f64>] {
+        &self.positions
+    }
+
+    /// Replaces every position (same topology, so every pattern stays valid).
+    pub fn set_positions(&mut self, positions: Vec<Vector3<f64>>) -> Result<(), GeometryError> {
+        let v = self.n_vertices();
+        if positions.len() != self.positions.len() {
+            return Err(GeometryError::VertexCount {
+                frame: positions.len() / v.max(1),
+                got: positions.len(),
+                expected: self.positions.len(),
+            });
+        }
+        for (k, f) in positions.chunks(v).enumerate() {
+            check_finite(k, f)?;
+        }
+        self.positions = positions;
+        Ok(())
+    }
+
+    /// Frame times `t^0 < ... < t^{K-1}`.
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    /// `dt_k = t^{k+1} - t^k`, the length of slab `k`.
+    pub fn dt(&self, k: usize) -> f64 {
+        self.times[k + 1] - self.times[k]
+    }
+
+    /// Axis-aligned bounding box of all frames, `(min, max)`.
+    pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
+        bounding_box(&self.positions)
+    }
+
+    /// Frames `k0..=k1` as a sequence of their own, with their times.
+    pub fn window(&self, k0: usize, k1: usize) -> Result<Self, GeometryError> {
+        let frames = (k0..=k1.min(self.n_frames() - 1)).map(|k| self.frame(k).to_vec()).collect();
+        let times = self.times[k0..=k1.min(self.n_frames() - 1)].to_vec();
+        Self::new(self.surface().clone(), frames)?.with_times(times)
+    }
+}
+
+/// Axis-aligned bounding box `(min, max)` of a point set.
+pub(crate) fn bounding_box(points: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f64>) {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for p in points {
+        lo = lo.inf(p);
+        hi = hi.sup(p);
+    }
+    (lo, hi)
+}
+
+pub(crate) fn check_finite(frame: usize, points: &[Vector3<f64>]) -> Result<(), GeometryError> {
+    for (vertex, p) in points.iter().enumerate() {
+        for (a, axis) in ['x', 'y', 'z'].into_iter().enumerate() {
+            if !p[a].is_finite() {
+                return Err(GeometryError::NonFiniteCoordinate { frame, vertex, axis, value: p[a] });
+            }
+        }
+    }
+    Ok(())
+}
+
+fn check_times(times: &[f64], frames: usize) -> Result<(), GeometryError> {
+    if times.len() != frames {
+        return Err(GeometryError::TimeCount { got: times.len(), frames });
+    }
+    for (i, &t) in times.iter().enumerate() {
+        let prev = if i == 0 { f64::NAN } else { times[i - 1] };
+        if !t.is_finite() || (i > 0 && t <= prev) {
+            return Err(GeometryError::TimesNotIncreasing { index: i, value: t, prev });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fixtures;
+
+    #[test]
+    fn times_are_validated() {
+        let s = fixtures::bar(3);
+        assert!(s.clone().with_times(vec![0.0, 0.5, 2.0]).is_ok());
+        assert!(matches!(
+            s.clone().with_times(vec![0.0, 0.5, 0.5]),
+            Err(GeometryError::TimesNotIncreasing { index: 2, .. })
+        ));
+        assert!(matches!(s.clone().with_times(vec![0.0, f64::NAN, 1.0]), Err(GeometryError::TimesNotIncreasing { index: 1, .. })));
+        assert!(matches!(s.clone().with_times(vec![0.0, 1.0]), Err(GeometryError::TimeCount { got: 2, frames: 3 })));
+        let s = s.with_frame_rate(25.0).unwrap();
+        assert_eq!(s.dt(1), 1.0 / 25.0 * 2.0 - 1.0 / 25.0);
+        assert!(fixtures::bar(2).with_frame_rate(0.0).is_err());
+    }
+
+    #[test]
+    fn non_finite_and_miscounted_frames_are_named() {
+        let s = fixtures::bar(2);
+        let mut f1 = s.frame(1).to_vec();
+        f1[17].y = f64::NAN;
+        let err = Sequence::new(s.surface().clone(), vec![s.frame(0).to_vec(), f1]).unwrap_err();
+        assert!(matches!(err, GeometryError::NonFiniteCoordinate { frame: 1, vertex: 17, axis: 'y', .. }), "{err}");
+        let short = s.frame(0)[1..].to_vec();
+        let err = Sequence::new(s.surface().clone(), vec![s.frame(0).to_vec(), short]).unwrap_err();
+        assert_eq!(err, GeometryError::VertexCount { frame: 1, got: 171, expected: 172 });
+    }
+}

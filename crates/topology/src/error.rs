@@ -1,0 +1,65 @@
+//! Typed validation errors: each names the element a user must look at.
+
+use thiserror::Error;
+
+/// Why a triangle list or a sequence is not a valid complex.
+///
+/// Face and vertex ids are 0-based positions in the input.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum TopologyError {
+    /// A face refers to a vertex id `>= V`.
+    #[error("face {face} refers to vertex {index}, but there are only {n_vertices} vertices")]
+    FaceIndexOutOfRange {
+        /// The face.
+        face: usize,
+        /// The offending vertex id.
+        index: usize,
+        /// The number of vertices.
+        n_vertices: usize,
+    },
+    /// A face uses one vertex twice.
+    #[error("face {face} repeats a vertex: {vertices:?}")]
+    RepeatedVertex {
+        /// The face.
+        face: usize,
+        /// Its vertex ids.
+        vertices: [usize; 3],
+    },
+    /// Two faces have the same three vertices.
+    #[error("faces {first} and {second} are duplicates (vertices {vertices:?})")]
+    DuplicateFace {
+        /// The first occurrence.
+        first: usize,
+        /// The repeated one.
+        second: usize,
+        /// Their vertex ids (sorted).
+        vertices: [usize; 3],
+    },
+    /// An edge is shared by more than two faces.
+    #[error("non-manifold edge ({}, {}): shared by {} faces {faces:?}", edge[0], edge[1], faces.len())]
+    NonManifoldEdge {
+        /// The edge's vertex ids.
+        edge: [usize; 2],
+        /// Every face that contains it.
+        faces: Vec<usize>,
+    },
+    /// The faces around a vertex form more than one fan (two cones touching at a point).
+    #[error("non-manifold vertex {vertex}: its faces form {fans} separate fans, not one")]
+    NonManifoldVertex {
+        /// The vertex.
+        vertex: usize,
+        /// How many fans its incident faces form.
+        fans: usize,
+    },
+    /// The mesh has no faces.
+    #[error("the mesh has no faces")]
+    NoFaces,
+    /// A sequence needs at least one frame.
+    #[error("a sequence needs at least {required} frame(s), got {got}")]
+    TooFewFrames {
+        /// Frames required.
+        required: usize,
+        /// Frames given.
+        got: usize,
+    },
+}
