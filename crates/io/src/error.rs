@@ -1,0 +1,119 @@
+//! Read and write errors: each names the file, and the line or element, at fault.
+
+use spacetime_geometry::GeometryError;
+use spacetime_topology::TopologyError;
+use std::path::PathBuf;
+use thiserror::Error;
+
+/// Where in a file a problem is: a text line, or an element of a binary file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Location {
+    /// A 1-based line of a text file.
+    Line(usize),
+    /// The `index`-th (0-based) element of kind `element` (`vertex`, `face`, ...).
+    Element {
+        /// The element kind.
+        element: String,
+        /// Its 0-based index.
+        index: usize,
+    },
+    /// The file as a whole.
+    File,
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Location::Line(l) => write!(f, "line {l}"),
+            Location::Element { element, index } => write!(f, "{element} {index}"),
+            Location::File => write!(f, "file"),
+        }
+    }
+}
+
+/// Why a mesh or a sequence could not be read or written.
+#[derive(Debug, Error)]
+pub enum IoError {
+    /// The path does not exist or cannot be read.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The path.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The file's contents are malformed.
+    #[error("{path}: {location}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// Where.
+        location: Location,
+        /// What is wrong.
+        message: String,
+    },
+    /// A face has more than three vertices (and fan triangulation was not asked for).
+    #[error("{path}: {location}: face {face} has {count} vertices; only triangles are supported (ask for fan triangulation, e.g. --triangulate)")]
+    NotTriangle {
+        /// The file.
+        path: PathBuf,
+        /// Where.
+        location: Location,
+        /// The 0-based face index.
+        face: usize,
+        /// Its vertex count.
+        count: usize,
+    },
+    /// The triangle list is not a valid 2-manifold.
+    #[error("{path}: {source}")]
+    Topology {
+        /// The file.
+        path: PathBuf,
+        /// The topological problem.
+        source: TopologyError,
+    },
+    /// Frames of a sequence disagree (vertex count or face list).
+    #[error("{path} (frame {frame}): {message}")]
+    Incoherent {
+        /// The frame's file.
+        path: PathBuf,
+        /// The 0-based frame index.
+        frame: usize,
+        /// What differs from frame 0.
+        message: String,
+    },
+    /// A directory holds no frame file.
+    #[error("{path}: no frame files (.obj or .ply) in this directory")]
+    NoFrames {
+        /// The directory.
+        path: PathBuf,
+    },
+    /// A file's extension names no supported format.
+    #[error("{path}: unknown mesh format (expected .obj, .ply or .off)")]
+    UnknownFormat {
+        /// The file.
+        path: PathBuf,
+    },
+    /// Positions or times are not valid.
+    #[error("{context}: {source}")]
+    Geometry {
+        /// Which input.
+        context: String,
+        /// The problem.
+        source: GeometryError,
+    },
+    /// A file could not be written (nothing was left behind).
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The path.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+}
+
+impl IoError {
+    pub(crate) fn parse(path: &std::path::Path, location: Location, message: impl Into<String>) -> Self {
+        IoError::Parse { path: path.to_path_buf(), location, message: message.into() }
+    }
+}

@@ -1,0 +1,59 @@
+//! Files in and out: mesh sequences as directories (or lists) of frame files, and
+//! single static meshes.
+//!
+//! Formats: OBJ (`v`/`f`), PLY (ascii, binary little- and big-endian) and, for static
+//! meshes, OFF. Every error names the file and the line (text) or element (binary) at
+//! fault; a frame that disagrees with frame 0 names the frame and the first face or
+//! count that differs. Writes are atomic: a temporary file in the target directory,
+//! renamed into place once complete, so nothing half-written is ever left behind.
+//!
+//! ```no_run
+//! use spacetime_io::{read_sequence, SequenceSource, ReadOptions};
+//! let seq = read_sequence(&SequenceSource::Directory("frames/".into()), &ReadOptions::default())?;
+//! println!("{} frames of {} vertices", seq.sequence.n_frames(), seq.sequence.n_vertices());
+//! # Ok::<(), spacetime_io::IoError>(())
+//! ```
+
+mod error;
+mod natural;
+mod obj;
+mod off;
+mod ply;
+mod raw;
+mod read;
+mod write;
+
+pub use error::{IoError, Location};
+pub use natural::natural_cmp;
+pub use obj::{obj_string, parse_obj};
+pub use off::parse_off;
+pub use ply::{parse_ply, ply_bytes, PlyEncoding};
+pub use raw::RawMesh;
+pub use read::{frame_files, read_mesh, read_raw, read_sequence, FrameTimes, LoadedMesh, LoadedSequence, ReadOptions, SequenceSource};
+pub use write::{write_atomic, write_frames, write_mesh, FrameFormat};
+
+use std::path::Path;
+
+/// A mesh file format, chosen by extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// Wavefront OBJ.
+    Obj,
+    /// Stanford PLY (any encoding).
+    Ply,
+    /// Object File Format.
+    Off,
+}
+
+impl Format {
+    /// The format named by `path`'s extension (case-insensitive).
+    pub fn from_path(path: &Path) -> Option<Self> {
+        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
+        match ext.as_str() {
+            "obj" => Some(Format::Obj),
+            "ply" => Some(Format::Ply),
+            "off" => Some(Format::Off),
+            _ => None,
+        }
+    }
+}

@@ -1,0 +1,366 @@
+//! Stanford PLY, ascii and binary (either byte order): the `vertex` element's `x y z`
+//! and the `face` element's `vertex_indices` (or `vertex_index`) list; other elements
+//! and properties are read past.
+//!
+//! Hand-written rather than `ply-rs` (unmaintained since 2020): every read is bounds
+//! checked so that a truncated or corrupted file is an error naming the element, never
+//! a panic or an allocation sized by a corrupt header.
+
+use crate::error::{IoError, Location};
+use crate::obj::Shortest;
+use crate::raw::{RawMesh, Tokens};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A PLY file's encoding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlyEncoding {
+    /// Text.
+    Ascii,
+    /// Little-endian binary.
+    BinaryLittleEndian,
+    /// Big-endian binary.
+    BinaryBigEndian,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Scalar {
+    fn parse(s: &str) -> Option<Self> {
+        Some(match s {
+            "char" | "int8" => Scalar::I8,
+            "uchar" | "uint8" => Scalar::U8,
+            "short" | "int16" => Scalar::I16,
+            "ushort" | "uint16" => Scalar::U16,
+            "int" | "int32" => Scalar::I32,
+            "uint" | "uint32" => Scalar::U32,
+            "float" | "float32" => Scalar::F32,
+            "double" | "float64" => Scalar::F64,
+            _ => return None,
+        })
+    }
+
+    fn size(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::F64 => 8,
+        }
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Property {
+    Scalar(String, Scalar),
+    List(String, Scalar, Scalar),
+}
+
+#[derive(Debug, Clone)]
+struct Element {
+    name: String,
+    count: usize,
+    properties: Vec<Property>,
+}
+
+/// Parses a PLY file's bytes; `path` only names the file in errors.
+pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
+    let header_err = |line: usize, msg: String| IoError::parse(path, Location::Line(line), msg);
+    let end = find_end_header(bytes).ok_or_else(|| header_err(1, "no 'end_header' line: not a PLY file, or a truncated header".into()))?;
+    let header = String::from_utf8_lossy(&bytes[..end.0]);
+    let mut lines = header.lines().enumerate();
+    match lines.next() {
+        Some((_, l)) if l.trim_end() == "ply" => {}
+        _ => return Err(header_err(1, "the first line must be 'ply'".into())),
+    }
+    let mut encoding = None;
+    let mut elements: Vec<Element> = Vec::new();
+    for (i, line) in lines {
+        let n = i + 1;
+        let t: Vec<&str> = line.split_whitespace().collect();
+        match t.as_slice() {
+            ["format", f, _version] => {
+                encoding = Some(match *f {
+                    "ascii" => PlyEncoding::Ascii,
+                    "binary_little_endian" => PlyEncoding::BinaryLittleEndian,
+                    "binary_big_endian" => PlyEncoding::BinaryBigEndian,
+                    other => return Err(header_err(n, format!("unknown format '{other}'"))),
+                })
+            }
+            ["comment", ..] | ["obj_info", ..] | [] => {}
+            ["element", name, count] => {
+                let count = count.parse().map_err(|_| header_err(n, format!("element {name}: '{count}' is not a count")))?;
+                elements.push(Element { name: name.to_string(), count, properties: Vec::new() });
+            }
+            ["property", "list", c, item, name] => {
+                let (Some(c), Some(item)) = (Scalar::parse(c), Scalar::parse(item)) else {
+                    return Err(header_err(n, format!("property {name}: unknown list types")));
+                };
+                let e = elements.last_mut().ok_or_else(|| header_err(n, "property before any element".into()))?;
+                e.properties.push(Property::List(name.to_string(), c, item));
+            }
+            ["property", ty, name] => {
+                let ty = Scalar::parse(ty).ok_or_else(|| header_err(n, format!("property {name}: unknown type '{ty}'")))?;
+                let e = elements.last_mut().ok_or_else(|| header_err(n, "property before any element".into()))?;
+                e.properties.push(Property::Scalar(name.to_string(), ty));
+            }
+            _ => return Err(header_err(n, format!("unrecognised header line '{line}'"))),
+        }
+    }
+    let encoding = encoding.ok_or_else(|| header_err(2, "no 'format' line".into()))?;
+    let body = &bytes[end.1..];
+    let first_body_line = header.lines().count() + 2;
+    let mut reader: Box<dyn ValueReader> = match encoding {
+        PlyEncoding::Ascii => {
+            let text = std::str::from_utf8(body)
+                .map_err(|_| IoError::parse(path, Location::Line(first_body_line), "ascii PLY body is not valid text"))?;
+            Box::new(AsciiReader { tokens: Tokens::new(text, first_body_line, None) })
+        }
+        PlyEncoding::BinaryLittleEndian => Box::new(BinaryReader { data: body, pos: 0, big_endian: false }),
+        PlyEncoding::BinaryBigEndian => Box::new(BinaryReader { data: body, pos: 0, big_endian: true }),
+    };
+
+    let mut m = RawMesh::default();
+    let mut saw_vertex = false;
+    for e in &elements {
+        let xyz = if e.name == "vertex" {
+            saw_vertex = true;
+            let find = |axis: &str| {
+                e.properties.iter().position(|p| matches!(p, Property::Scalar(n, _) if n == axis)).ok_or_else(|| {
+                    IoError::parse(path, Location::File, format!("the vertex element has no '{axis}' property"))
+                })
+            };
+            Some([find("x")?, find("y")?, find("z")?])
+        } else {
+            None
+        };
+        let face_list = (e.name == "face").then(|| {
+            e.properties.iter().position(|p| matches!(p, Property::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"))
+        });
+        if let Some(None) = face_list {
+            return Err(IoError::parse(path, Location::File, "the face element has no 'vertex_indices' list"));
+        }
+        if e.properties.is_empty() {
+            continue; // nothing to read, however large the count
+        }
+        for index in 0..e.count {
+            let loc = |r: &dyn ValueReader| match r.line() {
+                Some(l) => Location::Line(l),
+                None => Location::Element { element: e.name.clone(), index },
+            };
+            let mut point = [0.0; 3];
+            for (pi, p) in e.properties.iter().enumerate() {
+                match p {
+                    Property::Scalar(name, ty) => {
+                        let v = reader.value(*ty).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
+                        if let Some(xyz) = xyz {
+                            if let Some(a) = xyz.iter().position(|&q| q == pi) {
+                                point[a] = v;
+                            }
+                        }
+                    }
+                    Property::List(name, cty, ity) => {
+                        let c = reader.value(*cty).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
+                        let c = as_index(c).ok_or_else(|| {
+                            IoError::parse(path, loc(&*reader), format!("{} {index}: list '{name}' has invalid length {c}", e.name))
+                        })?;
+                        let is_faces = face_list == Some(Some(pi));
+                        let mut poly = Vec::with_capacity(c.min(16));
+                        for _ in 0..c {
+                            let v = reader.value(*ity).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
+                            if is_faces {
+                                poly.push(as_index(v).ok_or_else(|| {
+                                    IoError::parse(path, loc(&*reader), format!("face {index}: {v} is not a vertex index"))
+                                })?);
+                            }
+                        }
+                        if is_faces {
+                            m.polygons.push(poly);
+                            m.polygon_locations.push(loc(&*reader));
+                        }
+                    }
+                }
+            }
+            if xyz.is_some() {
+                m.positions.push(point);
+                m.position_locations.push(loc(&*reader));
+            }
+        }
+    }
+    if !saw_vertex {
+        return Err(IoError::parse(path, Location::File, "no vertex element"));
+    }
+    Ok(m)
+}
+
+fn truncated(path: &Path, loc: Location, element: &str, index: usize, property: &str) -> IoError {
+    let message = match loc {
+        Location::Element { .. } => format!("truncated: the file ends in property '{property}'"),
+        _ => format!("truncated: the file ends in {element} {index}, property '{property}'"),
+    };
+    IoError::parse(path, loc, message)
+}
+
+fn as_index(v: f64) -> Option<usize> {
+    (v >= 0.0 && v.fract() == 0.0 && v < u32::MAX as f64 + 1.0).then_some(v as usize)
+}
+
+/// `(end of header text, start of body)`: the body starts after `end_header` and its
+/// line break (`\n` or `\r\n`).
+fn find_end_header(bytes: &[u8]) -> Option<(usize, usize)> {
+    let key = b"end_header";
+    let mut from = 0;
+    while let Some(p) = bytes[from..].windows(key.len()).position(|w| w == key) {
+        let at = from + p;
+        let after = at + key.len();
+        let line_start = at == 0 || bytes[at - 1] == b'\n';
+        if line_start {
+            match bytes.get(after..after + 2) {
+                Some([b'\r', b'\n']) => return Some((at, after + 2)),
+                _ if bytes.get(after) == Some(&b'\n') => return Some((at, after + 1)),
+                _ => {}
+            }
+        }
+        from = after;
+    }
+    None
+}
+
+trait ValueReader {
+    fn value(&mut self, ty: Scalar) -> Option<f64>;
+    fn line(&self) -> Option<usize>;
+}
+
+struct AsciiReader<'a> {
+    tokens: Tokens<'a>,
+}
+
+impl ValueReader for AsciiReader<'_> {
+    fn value(&mut self, _ty: Scalar) -> Option<f64> {
+        self.tokens.next_token()?.parse().ok()
+    }
+    fn line(&self) -> Option<usize> {
+        Some(self.tokens.line())
+    }
+}
+
+struct BinaryReader<'a> {
+    data: &'a [u8],
+    pos: usize,
+    big_endian: bool,
+}
+
+impl ValueReader for BinaryReader<'_> {
+    fn value(&mut self, ty: Scalar) -> Option<f64> {
+        let n = ty.size();
+        let b = self.data.get(self.pos..self.pos + n)?;
+        self.pos += n;
+        let mut a = [0u8; 8];
+        a[..n].copy_from_slice(b);
+        if self.big_endian {
+            a[..n].reverse();
+        }
+        Some(match ty {
+            Scalar::I8 => a[0] as i8 as f64,
+            Scalar::U8 => a[0] as f64,
+            Scalar::I16 => i16::from_le_bytes([a[0], a[1]]) as f64,
+            Scalar::U16 => u16::from_le_bytes([a[0], a[1]]) as f64,
+            Scalar::I32 => i32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
+            Scalar::U32 => u32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
+            Scalar::F32 => f32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
+            Scalar::F64 => f64::from_le_bytes(a),
+        })
+    }
+    fn line(&self) -> Option<usize> {
+        None
+    }
+}
+
+/// A PLY file of `positions` (as `double`) and triangles (`list uchar int`).
+pub fn ply_bytes(positions: &[[f64; 3]], faces: &[[usize; 3]], encoding: PlyEncoding) -> Vec<u8> {
+    let format = match encoding {
+        PlyEncoding::Ascii => "ascii",
+        PlyEncoding::BinaryLittleEndian => "binary_little_endian",
+        PlyEncoding::BinaryBigEndian => "binary_big_endian",
+    };
+    let mut out = format!(
+        "ply\nformat {format} 1.0\ncomment written by spacetime\nelement vertex {}\nproperty double x\nproperty double y\nproperty double z\nelement face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        positions.len(),
+        faces.len()
+    )
+    .into_bytes();
+    match encoding {
+        PlyEncoding::Ascii => {
+            let mut s = String::new();
+            for p in positions {
+                let _ = writeln!(s, "{} {} {}", Shortest(p[0]), Shortest(p[1]), Shortest(p[2]));
+            }
+            for f in faces {
+                let _ = writeln!(s, "3 {} {} {}", f[0], f[1], f[2]);
+            }
+            out.extend_from_slice(s.as_bytes());
+        }
+        PlyEncoding::BinaryLittleEndian | PlyEncoding::BinaryBigEndian => {
+            let be = encoding == PlyEncoding::BinaryBigEndian;
+            out.reserve(24 * positions.len() + 13 * faces.len());
+            for p in positions {
+                for x in p {
+                    out.extend_from_slice(&if be { x.to_be_bytes() } else { x.to_le_bytes() });
+                }
+            }
+            for f in faces {
+                out.push(3);
+                for &i in f {
+                    let i = i as i32;
+                    out.extend_from_slice(&if be { i.to_be_bytes() } else { i.to_le_bytes() });
+                }
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TRI: ([[f64; 3]; 3], [[usize; 3]; 1]) = ([[0.0, 0.0, 0.0], [1.0, 0.1, 0.0], [0.0, 1.0, 1e-300]], [[0, 1, 2]]);
+
+    #[test]
+    fn every_encoding_round_trips_bit_exactly() {
+        for enc in [PlyEncoding::Ascii, PlyEncoding::BinaryLittleEndian, PlyEncoding::BinaryBigEndian] {
+            let b = ply_bytes(&TRI.0, &TRI.1, enc);
+            let m = parse_ply(&b, Path::new("t.ply")).unwrap();
+            assert_eq!(m.positions, TRI.0.to_vec(), "{enc:?}");
+            assert_eq!(m.polygons, vec![vec![0, 1, 2]]);
+        }
+    }
+
+    #[test]
+    fn truncated_binary_names_the_element() {
+        let b = ply_bytes(&TRI.0, &TRI.1, PlyEncoding::BinaryLittleEndian);
+        let e = parse_ply(&b[..b.len() - 3], Path::new("t.ply")).unwrap_err().to_string();
+        assert_eq!(e, "t.ply: face 0: truncated: the file ends in property 'vertex_indices'");
+        let e = parse_ply(&b[..b.len() - 30], Path::new("t.ply")).unwrap_err().to_string();
+        assert!(e.contains("vertex 2") && e.contains("truncated"), "{e}");
+    }
+
+    #[test]
+    fn reads_extra_properties_and_float_types() {
+        let text = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nelement face 1\nproperty uchar flags\nproperty list uchar uint vertex_index\nend_header\n0 0 0 255\n1 0 0 0\n0 1 0 7\n9 4 0 1 2 0\n";
+        let m = parse_ply(text.as_bytes(), Path::new("c.ply")).unwrap();
+        assert_eq!(m.positions[1], [1.0, 0.0, 0.0]);
+        assert_eq!(m.polygons, vec![vec![0, 1, 2, 0]]);
+        assert_eq!(m.polygon_locations, vec![Location::Line(15)]);
+    }
+}

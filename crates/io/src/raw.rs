@@ -1,0 +1,94 @@
+//! What a mesh file holds before validation: points and polygons, with their locations.
+
+use crate::error::{IoError, Location};
+use spacetime_topology::Triangle;
+use std::path::Path;
+
+/// Points and polygons as read, each polygon with the location it came from.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RawMesh {
+    /// One point per vertex, in file order.
+    pub positions: Vec<[f64; 3]>,
+    /// Where each point came from.
+    pub position_locations: Vec<Location>,
+    /// Polygons (0-based vertex ids), in file order.
+    pub polygons: Vec<Vec<usize>>,
+    /// Where each polygon came from.
+    pub polygon_locations: Vec<Location>,
+}
+
+impl RawMesh {
+    /// Checks coordinates and indices and returns triangles; polygons with more than three
+    /// vertices are an error unless `fan` asks for fan triangulation `(0, i, i+1)`.
+    pub fn triangles(&self, path: &Path, fan: bool) -> Result<Vec<Triangle>, IoError> {
+        for (i, p) in self.positions.iter().enumerate() {
+            if let Some(a) = (0..3).find(|&a| !p[a].is_finite()) {
+                return Err(IoError::parse(
+                    path,
+                    self.position_locations[i].clone(),
+                    format!("vertex {i}: coordinate {} is {}, not a finite number", ['x', 'y', 'z'][a], p[a]),
+                ));
+            }
+        }
+        let n = self.positions.len();
+        let mut out = Vec::with_capacity(self.polygons.len());
+        for (f, poly) in self.polygons.iter().enumerate() {
+            let loc = &self.polygon_locations[f];
+            if poly.len() < 3 {
+                return Err(IoError::parse(path, loc.clone(), format!("face {f} has {} vertices; a face needs 3", poly.len())));
+            }
+            if let Some(&bad) = poly.iter().find(|&&v| v >= n) {
+                return Err(IoError::parse(
+                    path,
+                    loc.clone(),
+                    format!("face {f} refers to vertex {bad} (0-based), but the file has {n} vertices"),
+                ));
+            }
+            if poly.len() > 3 && !fan {
+                return Err(IoError::NotTriangle { path: path.to_path_buf(), location: loc.clone(), face: f, count: poly.len() });
+            }
+            for i in 1..poly.len() - 1 {
+                out.push([poly[0], poly[i], poly[i + 1]]);
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// A whitespace tokenizer over text lines that remembers the 1-based line of each token.
+pub(crate) struct Tokens<'a> {
+    lines: std::iter::Enumerate<std::str::Lines<'a>>,
+    current: std::str::SplitWhitespace<'a>,
+    line: usize,
+    comment: Option<char>,
+}
+
+impl<'a> Tokens<'a> {
+    /// Tokens of `text`, whose first line is line `first_line` (1-based) of its file,
+    /// skipping from `comment` to the end of each line.
+    pub(crate) fn new(text: &'a str, first_line: usize, comment: Option<char>) -> Self {
+        let line = first_line.saturating_sub(1);
+        Self { lines: text.lines().enumerate(), current: "".split_whitespace(), line, comment }
+    }
+
+    /// The line of the last token returned (or the last line read).
+    pub(crate) fn line(&self) -> usize {
+        self.line
+    }
+
+    /// The next token and its line.
+    pub(crate) fn next_token(&mut self) -> Option<&'a str> {
+        loop {
+            if let Some(t) = self.current.next() {
+                return Some(t);
+            }
+            let (_, l) = self.lines.next()?;
+            self.line += 1;
+            let l = match self.comment.and_then(|c| l.find(c)) {
+                Some(p) => &l[..p],
+                None => l,
+            };
+            self.current = l.split_whitespace();
+        }
+    }
+}

@@ -1,0 +1,184 @@
+//! Reading static meshes and sequences of frame files.
+
+use crate::error::{IoError, Location};
+use crate::natural::natural_cmp;
+use crate::raw::RawMesh;
+use crate::{obj, off, ply, Format};
+use rayon::prelude::*;
+use spacetime_geometry::{Mesh, Sequence, Vector3};
+use spacetime_topology::SurfaceTopology;
+use std::path::{Path, PathBuf};
+
+/// Where a sequence's frames come from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum SequenceSource {
+    /// Every `.obj` / `.ply` file of a directory, in natural order of names.
+    Directory(PathBuf),
+    /// These files, in this order.
+    Files(Vec<PathBuf>),
+}
+
+impl SequenceSource {
+    /// A directory, or a single file taken as a one-frame sequence.
+    pub fn from_path(path: &Path) -> Self {
+        if path.is_dir() {
+            SequenceSource::Directory(path.to_path_buf())
+        } else {
+            SequenceSource::Files(vec![path.to_path_buf()])
+        }
+    }
+}
+
+/// Frame times of a sequence.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum FrameTimes {
+    /// `t^k = k`.
+    #[default]
+    Indices,
+    /// One time per frame, strictly increasing.
+    List(Vec<f64>),
+    /// `t^k = k / fps`.
+    FrameRate(f64),
+}
+
+/// How to read.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ReadOptions {
+    /// Fan-triangulate polygons with more than three vertices instead of refusing them.
+    pub triangulate: bool,
+    /// Frame times.
+    pub times: FrameTimes,
+}
+
+/// A sequence and where it came from.
+#[derive(Debug, Clone)]
+pub struct LoadedSequence {
+    /// The validated sequence.
+    pub sequence: Sequence,
+    /// The frame files, in frame order.
+    pub files: Vec<PathBuf>,
+    /// The format of frame 0.
+    pub format: Format,
+}
+
+impl LoadedSequence {
+    /// The frame files' names (for writing edited frames under the same names).
+    pub fn file_names(&self) -> Vec<String> {
+        self.files.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect()
+    }
+}
+
+/// A static mesh and its format.
+#[derive(Debug, Clone)]
+pub struct LoadedMesh {
+    /// The validated mesh.
+    pub mesh: Mesh,
+    /// The file's format.
+    pub format: Format,
+}
+
+/// Reads a file's points and polygons, by extension, without validation.
+pub fn read_raw(path: &Path) -> Result<(RawMesh, Format), IoError> {
+    let format = Format::from_path(path).ok_or_else(|| IoError::UnknownFormat { path: path.to_path_buf() })?;
+    let bytes = std::fs::read(path).map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
+    if bytes.is_empty() {
+        return Err(IoError::parse(path, Location::File, "the file is empty"));
+    }
+    let text = || {
+        std::str::from_utf8(&bytes).map_err(|e| {
+            let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
+            IoError::parse(path, Location::Line(line), "not valid UTF-8 text")
+        })
+    };
+    let raw = match format {
+        Format::Obj => obj::parse_obj(text()?, path)?,
+        Format::Off => off::parse_off(text()?, path)?,
+        Format::Ply => ply::parse_ply(&bytes, path)?,
+    };
+    if raw.positions.is_empty() {
+        return Err(IoError::parse(path, Location::File, "no vertices"));
+    }
+    if raw.polygons.is_empty() {
+        return Err(IoError::parse(path, Location::File, "no faces"));
+    }
+    Ok((raw, format))
+}
+
+fn to_points(raw: &RawMesh) -> Vec<Vector3<f64>> {
+    raw.positions.iter().map(|p| Vector3::new(p[0], p[1], p[2])).collect()
+}
+
+/// Reads and validates one static mesh (OBJ, PLY or OFF).
+pub fn read_mesh(path: &Path, triangulate: bool) -> Result<LoadedMesh, IoError> {
+    let (raw, format) = read_raw(path)?;
+    let tris = raw.triangles(path, triangulate)?;
+    let surface = SurfaceTopology::new(raw.positions.len(), tris)
+        .map_err(|source| IoError::Topology { path: path.to_path_buf(), source })?;
+    let mesh = Mesh::new(surface, to_points(&raw))
+        .map_err(|source| IoError::Geometry { context: path.display().to_string(), source })?;
+    Ok(LoadedMesh { mesh, format })
+}
+
+/// The frame files of a source, in frame order.
+pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
+    match source {
+        SequenceSource::Files(f) if f.is_empty() => Err(IoError::NoFrames { path: PathBuf::from("(empty file list)") }),
+        SequenceSource::Files(f) => Ok(f.clone()),
+        SequenceSource::Directory(dir) => {
+            let rd = std::fs::read_dir(dir).map_err(|source| IoError::Read { path: dir.clone(), source })?;
+            let mut files: Vec<PathBuf> = rd
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_file() && matches!(Format::from_path(p), Some(Format::Obj | Format::Ply)))
+                .collect();
+            if files.is_empty() {
+                return Err(IoError::NoFrames { path: dir.clone() });
+            }
+            files.sort_by(|a, b| natural_cmp(&a.file_name().unwrap_or_default().to_string_lossy(), &b.file_name().unwrap_or_default().to_string_lossy()));
+            Ok(files)
+        }
+    }
+}
+
+/// Reads a temporally coherent sequence: every frame must have frame 0's vertex count
+/// and exactly its face list. Frames are parsed in parallel.
+pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<LoadedSequence, IoError> {
+    let files = frame_files(source)?;
+    let frames: Vec<(RawMesh, Format)> = files.par_iter().map(|p| read_raw(p)).collect::<Result<_, _>>()?;
+    let faces0 = frames[0].0.triangles(&files[0], options.triangulate)?;
+    let v0 = frames[0].0.positions.len();
+    for (k, (raw, _)) in frames.iter().enumerate().skip(1) {
+        let path = &files[k];
+        let incoherent = |message: String| IoError::Incoherent { path: path.clone(), frame: k, message };
+        if raw.positions.len() != v0 {
+            return Err(incoherent(format!("{} vertices, but frame 0 ({}) has {v0}", raw.positions.len(), files[0].display())));
+        }
+        let faces = raw.triangles(path, options.triangulate)?;
+        if faces.len() != faces0.len() {
+            return Err(incoherent(format!("{} faces, but frame 0 has {}", faces.len(), faces0.len())));
+        }
+        if let Some(f) = (0..faces.len()).find(|&f| faces[f] != faces0[f]) {
+            return Err(incoherent(format!(
+                "face {f} is {:?}, but in frame 0 it is {:?} (0-based vertex ids): frames must share one face list",
+                faces[f], faces0[f]
+            )));
+        }
+    }
+    let surface = SurfaceTopology::new(v0, faces0).map_err(|source| IoError::Topology { path: files[0].clone(), source })?;
+    let format = frames[0].1;
+    let points: Vec<Vec<Vector3<f64>>> = frames.iter().map(|(r, _)| to_points(r)).collect();
+    let geometry_err = |source| IoError::Geometry { context: describe(&files, &source), source };
+    let mut sequence = Sequence::new(surface, points).map_err(geometry_err)?;
+    sequence = match &options.times {
+        FrameTimes::Indices => sequence,
+        FrameTimes::List(t) => sequence.with_times(t.clone()).map_err(geometry_err)?,
+        FrameTimes::FrameRate(fps) => sequence.with_frame_rate(*fps).map_err(geometry_err)?,
+    };
+    Ok(LoadedSequence { sequence, files, format })
+}
+
+fn describe(files: &[PathBuf], e: &spacetime_geometry::GeometryError) -> String {
+    match e {
+        spacetime_geometry::GeometryError::NonFiniteCoordinate { frame, .. } => files[*frame].display().to_string(),
+        _ => files.first().map(|p| p.parent().unwrap_or(p).display().to_string()).unwrap_or_default(),
+    }
+}

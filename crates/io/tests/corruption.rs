@@ -1,0 +1,56 @@
+//! Property test: valid OBJ and PLY files corrupted at random byte positions (flipped,
+//! deleted, truncated) are read or refused, never a panic.
+
+use proptest::prelude::*;
+use spacetime_geometry::fixtures;
+use spacetime_io::*;
+
+fn samples() -> Vec<(&'static str, Vec<u8>)> {
+    let m = fixtures::icosphere(1);
+    let p: Vec<[f64; 3]> = m.positions().iter().map(|v| [v.x, v.y, v.z]).collect();
+    let f = m.surface().faces();
+    vec![
+        ("a.obj", obj_string(&p, f).into_bytes()),
+        ("a.ply", ply_bytes(&p, f, PlyEncoding::BinaryLittleEndian)),
+        ("b.ply", ply_bytes(&p, f, PlyEncoding::BinaryBigEndian)),
+        ("c.ply", ply_bytes(&p, f, PlyEncoding::Ascii)),
+    ]
+}
+
+#[derive(Debug, Clone)]
+enum Damage {
+    Set(usize, u8),
+    Delete(usize, usize),
+    Truncate(usize),
+}
+
+fn damage() -> impl Strategy<Value = Damage> {
+    prop_oneof![
+        (any::<usize>(), any::<u8>()).prop_map(|(i, b)| Damage::Set(i, b)),
+        (any::<usize>(), 1usize..64).prop_map(|(i, n)| Damage::Delete(i, n)),
+        any::<usize>().prop_map(Damage::Truncate),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
+    #[test]
+    fn corrupted_files_never_panic(which in 0usize..4, hits in prop::collection::vec(damage(), 1..6)) {
+        let (name, mut bytes) = samples().swap_remove(which);
+        for d in hits {
+            let n = bytes.len().max(1);
+            match d {
+                Damage::Set(i, b) => { let i = i % n; if i < bytes.len() { bytes[i] = b; } }
+                Damage::Delete(i, k) => { let i = i % n; let end = (i + k).min(bytes.len()); bytes.drain(i.min(end)..end); }
+                Damage::Truncate(i) => bytes.truncate(i % n),
+            }
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join(name);
+        std::fs::write(&path, &bytes).unwrap();
+        // Either outcome is fine; a panic fails the test. Errors must name the file.
+        if let Err(e) = read_mesh(&path, false) {
+            prop_assert!(e.to_string().contains(name), "{}", e);
+        }
+    }
+}

@@ -1,0 +1,166 @@
+//! Write-then-read round trips and every kind of bad input, on real files in a
+//! temporary directory.
+
+use spacetime_geometry::fixtures;
+use spacetime_io::*;
+use std::path::{Path, PathBuf};
+
+fn write_seq(dir: &Path, seq: &spacetime_geometry::Sequence, format: FrameFormat, ext: &str) -> Vec<PathBuf> {
+    let names: Vec<String> = (1..=seq.n_frames()).map(|k| format!("{k}.{ext}")).collect();
+    write_frames(dir, &names, seq, format).unwrap()
+}
+
+fn read_dir(dir: &Path) -> Result<LoadedSequence, IoError> {
+    read_sequence(&SequenceSource::Directory(dir.to_path_buf()), &ReadOptions::default())
+}
+
+#[test]
+fn frames_round_trip_bit_exactly_in_natural_order() {
+    let seq = fixtures::wobbling_sphere(12);
+    for (format, ext) in [
+        (FrameFormat::Obj, "obj"),
+        (FrameFormat::Ply(PlyEncoding::BinaryLittleEndian), "ply"),
+        (FrameFormat::Ply(PlyEncoding::BinaryBigEndian), "ply"),
+        (FrameFormat::Ply(PlyEncoding::Ascii), "ply"),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        write_seq(dir.path(), &seq, format, ext);
+        let back = read_dir(dir.path()).unwrap();
+        // 1..12 in numeric order, not 1, 10, 11, 12, 2, ...
+        assert_eq!(back.file_names()[..4], ["1", "2", "3", "4"].map(|s| format!("{s}.{ext}")));
+        assert_eq!(back.sequence.surface().faces(), seq.surface().faces(), "{format:?}");
+        for (a, b) in back.sequence.positions().iter().zip(seq.positions()) {
+            for c in 0..3 {
+                assert_eq!(a[c].to_bits(), b[c].to_bits(), "{format:?}");
+            }
+        }
+        // No temporary file left behind.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 12);
+    }
+}
+
+#[test]
+fn times_from_a_list_or_a_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    write_seq(dir.path(), &fixtures::bar(3), FrameFormat::Obj, "obj");
+    let src = SequenceSource::Directory(dir.path().to_path_buf());
+    let s = read_sequence(&src, &ReadOptions { times: FrameTimes::FrameRate(24.0), ..Default::default() }).unwrap();
+    assert_eq!(s.sequence.times()[2], 2.0 / 24.0);
+    let s = read_sequence(&src, &ReadOptions { times: FrameTimes::List(vec![0.0, 0.1, 0.5]), ..Default::default() }).unwrap();
+    assert_eq!(s.sequence.times(), &[0.0, 0.1, 0.5]);
+    let e = read_sequence(&src, &ReadOptions { times: FrameTimes::List(vec![0.0, 0.1, 0.1]), ..Default::default() }).unwrap_err();
+    assert!(e.to_string().contains("strictly increasing"), "{e}");
+}
+
+/// Writes the bar's 3 frames as OBJ and lets `corrupt` edit the text of frame `k`.
+fn corrupted(k: usize, corrupt: impl Fn(String) -> String) -> (tempfile::TempDir, String) {
+    let dir = tempfile::tempdir().unwrap();
+    let files = write_seq(dir.path(), &fixtures::bending_bar(3), FrameFormat::Obj, "obj");
+    let text = std::fs::read_to_string(&files[k]).unwrap();
+    std::fs::write(&files[k], corrupt(text)).unwrap();
+    let err = read_dir(dir.path()).unwrap_err().to_string();
+    (dir, err)
+}
+
+fn replace_line(text: &str, line: usize, with: &str) -> String {
+    text.lines().enumerate().map(|(i, l)| if i + 1 == line { with.to_string() } else { l.to_string() }).collect::<Vec<_>>().join("\n")
+}
+
+#[test]
+fn different_face_lists_name_frame_and_face() {
+    // Line 172 + 6 is face 5; reorder its vertices in frame 2.
+    let (_d, e) = corrupted(2, |t| replace_line(&t, 178, "f 2 1 7"));
+    assert!(e.contains("3.obj (frame 2)") && e.contains("face 5"), "{e}");
+}
+
+#[test]
+fn a_missing_vertex_names_the_frame() {
+    let (_d, e) = corrupted(1, |t| replace_line(&t, 172, ""));
+    assert!(e.contains("2.obj (frame 1)") && e.contains("171 vertices"), "{e}");
+}
+
+#[test]
+fn a_nan_names_file_and_line() {
+    let (_d, e) = corrupted(1, |t| replace_line(&t, 10, "v 0 nan 1"));
+    assert!(e.contains("2.obj: line 10") && e.contains("vertex 9") && e.contains("NaN"), "{e}");
+    let (_d, e) = corrupted(0, |t| replace_line(&t, 3, "v inf 0 1"));
+    assert!(e.contains("1.obj: line 3") && e.contains("inf"), "{e}");
+}
+
+#[test]
+fn a_non_manifold_edge_is_named() {
+    // A third face on edge (1, 2) (0-based 0, 1), in every frame.
+    let dir = tempfile::tempdir().unwrap();
+    let files = write_seq(dir.path(), &fixtures::bar(2), FrameFormat::Obj, "obj");
+    for f in &files {
+        let t = std::fs::read_to_string(f).unwrap() + "f 1 2 9\n";
+        std::fs::write(f, t).unwrap();
+    }
+    let e = read_dir(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("non-manifold edge (0, 1)") && e.contains("1.obj"), "{e}");
+}
+
+#[test]
+fn an_index_out_of_range_names_the_line() {
+    let (_d, e) = corrupted(0, |t| replace_line(&t, 173, "f 1 2 999"));
+    assert!(e.contains("1.obj: line 173") && e.contains("vertex 998"), "{e}");
+}
+
+#[test]
+fn a_quad_face_is_refused_unless_triangulated() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("quad.obj");
+    std::fs::write(&p, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
+    let e = read_mesh(&p, false).unwrap_err().to_string();
+    assert!(e.contains("quad.obj: line 5") && e.contains("4 vertices") && e.contains("triangulat"), "{e}");
+    let m = read_mesh(&p, true).unwrap();
+    assert_eq!(m.mesh.surface().faces(), &[[0, 1, 2], [0, 2, 3]]);
+}
+
+#[test]
+fn empty_and_missing_inputs() {
+    let dir = tempfile::tempdir().unwrap();
+    let e = read_dir(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("no frame files"), "{e}");
+    let e = read_dir(&dir.path().join("nope")).unwrap_err().to_string();
+    assert!(e.starts_with("cannot read") && e.contains("nope"), "{e}");
+    let p = dir.path().join("empty.obj");
+    std::fs::write(&p, "").unwrap();
+    let e = read_mesh(&p, false).unwrap_err().to_string();
+    assert!(e.contains("empty.obj") && e.contains("empty"), "{e}");
+}
+
+#[test]
+fn a_truncated_binary_ply_names_the_element() {
+    let dir = tempfile::tempdir().unwrap();
+    let files = write_seq(dir.path(), &fixtures::bar(2), FrameFormat::Ply(PlyEncoding::BinaryLittleEndian), "ply");
+    let b = std::fs::read(&files[1]).unwrap();
+    std::fs::write(&files[1], &b[..b.len() / 2]).unwrap();
+    let e = read_dir(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("2.ply") && e.contains("truncated") && e.contains("vertex"), "{e}");
+}
+
+#[test]
+fn a_failed_write_leaves_the_old_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("a.obj");
+    std::fs::write(&p, "old").unwrap();
+    // A directory where the file should go: the rename fails, the old file stays.
+    std::fs::create_dir(dir.path().join("b.obj")).unwrap();
+    let e = write_atomic(&dir.path().join("b.obj"), b"new");
+    assert!(e.is_err());
+    assert_eq!(std::fs::read_to_string(&p).unwrap(), "old");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "no temporary file left");
+}
+
+#[test]
+fn static_formats_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("t.off");
+    std::fs::write(&p, "OFF\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n").unwrap();
+    let m = read_mesh(&p, false).unwrap();
+    assert_eq!(m.format, Format::Off);
+    assert_eq!(m.mesh.surface().n_edges(), 6);
+    let e = read_mesh(&dir.path().join("t.stl"), false).unwrap_err().to_string();
+    assert!(e.contains("unknown mesh format"), "{e}");
+}
