@@ -14,9 +14,11 @@ mod error;
 pub mod fixtures;
 mod mesh;
 mod sequence;
+mod stats;
 
 pub use error::GeometryError;
 pub use mesh::Mesh;
 pub use nalgebra::Vector3;
 pub use sequence::Sequence;
 pub use spacetime_topology as topology;
+pub use stats::Summary;

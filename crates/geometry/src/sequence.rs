@@ -165,7 +165,10 @@ mod tests {
             s.clone().with_times(vec![0.0, 0.5, 0.5]),
             Err(GeometryError::TimesNotIncreasing { index: 2, .. })
         ));
-        assert!(matches!(s.clone().with_times(vec![0.0, f64::NAN, 1.0]), Err(GeometryError::TimesNotIncreasing { index: 1, .. })));
+        assert!(matches!(
+            s.clone().with_times(vec![0.0, f64::NAN, 1.0]),
+            Err(GeometryError::TimesNotIncreasing { index: 1, .. })
+        ));
         assert!(matches!(s.clone().with_times(vec![0.0, 1.0]), Err(GeometryError::TimeCount { got: 2, frames: 3 })));
         let s = s.with_frame_rate(25.0).unwrap();
         assert_eq!(s.dt(1), 1.0 / 25.0 * 2.0 - 1.0 / 25.0);

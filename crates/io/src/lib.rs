@@ -29,7 +29,10 @@ pub use obj::{obj_string, parse_obj};
 pub use off::parse_off;
 pub use ply::{parse_ply, ply_bytes, PlyEncoding};
 pub use raw::RawMesh;
-pub use read::{frame_files, read_mesh, read_raw, read_sequence, FrameTimes, LoadedMesh, LoadedSequence, ReadOptions, SequenceSource};
+pub use read::{
+    frame_files, read_mesh, read_raw, read_sequence, FrameTimes, LoadedMesh, LoadedSequence, ReadOptions,
+    SequenceSource,
+};
 pub use write::{write_atomic, write_frames, write_mesh, FrameFormat};
 
 use std::path::Path;

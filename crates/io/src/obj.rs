@@ -22,10 +22,18 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
                 let mut p = [0.0; 3];
                 for (a, slot) in p.iter_mut().enumerate() {
                     let t = tok.next().ok_or_else(|| {
-                        IoError::parse(path, Location::Line(line_no), format!("vertex {} has {a} coordinates, expected 3", m.positions.len()))
+                        IoError::parse(
+                            path,
+                            Location::Line(line_no),
+                            format!("vertex {} has {a} coordinates, expected 3", m.positions.len()),
+                        )
                     })?;
                     *slot = t.parse().map_err(|_| {
-                        IoError::parse(path, Location::Line(line_no), format!("vertex {}: '{t}' is not a number", m.positions.len()))
+                        IoError::parse(
+                            path,
+                            Location::Line(line_no),
+                            format!("vertex {}: '{t}' is not a number", m.positions.len()),
+                        )
                     })?;
                 }
                 m.positions.push(p);
@@ -36,12 +44,22 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
                 for t in tok {
                     let idx = t.split('/').next().unwrap_or("");
                     let bad = || {
-                        IoError::parse(path, Location::Line(line_no), format!("face {}: '{t}' is not a vertex index", m.polygons.len()))
+                        IoError::parse(
+                            path,
+                            Location::Line(line_no),
+                            format!("face {}: '{t}' is not a vertex index", m.polygons.len()),
+                        )
                     };
                     let i: i64 = idx.parse().map_err(|_| bad())?;
                     let n = m.positions.len() as i64;
                     // 1-based, or negative: relative to the vertices read so far.
-                    let zero_based = if i > 0 { i - 1 } else if i < 0 { n + i } else { return Err(bad()) };
+                    let zero_based = if i > 0 {
+                        i - 1
+                    } else if i < 0 {
+                        n + i
+                    } else {
+                        return Err(bad());
+                    };
                     if zero_based < 0 {
                         return Err(IoError::parse(
                             path,

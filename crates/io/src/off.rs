@@ -29,7 +29,8 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
         m.position_locations.push(Location::Line(t.line()));
     }
     for f in 0..nf {
-        let n = count(&mut t, "face-vertex").map_err(|_| err(&t, format!("face {f}: missing or invalid vertex count")))?;
+        let n =
+            count(&mut t, "face-vertex").map_err(|_| err(&t, format!("face {f}: missing or invalid vertex count")))?;
         let mut poly = Vec::with_capacity(n.min(16));
         for _ in 0..n {
             let s = t.next_token().ok_or_else(|| err(&t, format!("file ends inside face {f}: truncated")))?;

@@ -76,7 +76,8 @@ struct Element {
 /// Parses a PLY file's bytes; `path` only names the file in errors.
 pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
     let header_err = |line: usize, msg: String| IoError::parse(path, Location::Line(line), msg);
-    let end = find_end_header(bytes).ok_or_else(|| header_err(1, "no 'end_header' line: not a PLY file, or a truncated header".into()))?;
+    let end = find_end_header(bytes)
+        .ok_or_else(|| header_err(1, "no 'end_header' line: not a PLY file, or a truncated header".into()))?;
     let header = String::from_utf8_lossy(&bytes[..end.0]);
     let mut lines = header.lines().enumerate();
     match lines.next() {
@@ -99,7 +100,8 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
             }
             ["comment", ..] | ["obj_info", ..] | [] => {}
             ["element", name, count] => {
-                let count = count.parse().map_err(|_| header_err(n, format!("element {name}: '{count}' is not a count")))?;
+                let count =
+                    count.parse().map_err(|_| header_err(n, format!("element {name}: '{count}' is not a count")))?;
                 elements.push(Element { name: name.to_string(), count, properties: Vec::new() });
             }
             ["property", "list", c, item, name] => {
@@ -110,7 +112,8 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
                 e.properties.push(Property::List(name.to_string(), c, item));
             }
             ["property", ty, name] => {
-                let ty = Scalar::parse(ty).ok_or_else(|| header_err(n, format!("property {name}: unknown type '{ty}'")))?;
+                let ty =
+                    Scalar::parse(ty).ok_or_else(|| header_err(n, format!("property {name}: unknown type '{ty}'")))?;
                 let e = elements.last_mut().ok_or_else(|| header_err(n, "property before any element".into()))?;
                 e.properties.push(Property::Scalar(name.to_string(), ty));
             }
@@ -122,8 +125,9 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
     let first_body_line = header.lines().count() + 2;
     let mut reader: Box<dyn ValueReader> = match encoding {
         PlyEncoding::Ascii => {
-            let text = std::str::from_utf8(body)
-                .map_err(|_| IoError::parse(path, Location::Line(first_body_line), "ascii PLY body is not valid text"))?;
+            let text = std::str::from_utf8(body).map_err(|_| {
+                IoError::parse(path, Location::Line(first_body_line), "ascii PLY body is not valid text")
+            })?;
             Box::new(AsciiReader { tokens: Tokens::new(text, first_body_line, None) })
         }
         PlyEncoding::BinaryLittleEndian => Box::new(BinaryReader { data: body, pos: 0, big_endian: false }),
@@ -145,7 +149,9 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
             None
         };
         let face_list = (e.name == "face").then(|| {
-            e.properties.iter().position(|p| matches!(p, Property::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"))
+            e.properties
+                .iter()
+                .position(|p| matches!(p, Property::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"))
         });
         if let Some(None) = face_list {
             return Err(IoError::parse(path, Location::File, "the face element has no 'vertex_indices' list"));
@@ -162,7 +168,8 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
             for (pi, p) in e.properties.iter().enumerate() {
                 match p {
                     Property::Scalar(name, ty) => {
-                        let v = reader.value(*ty).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
+                        let v =
+                            reader.value(*ty).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
                         if let Some(xyz) = xyz {
                             if let Some(a) = xyz.iter().position(|&q| q == pi) {
                                 point[a] = v;
@@ -170,17 +177,28 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
                         }
                     }
                     Property::List(name, cty, ity) => {
-                        let c = reader.value(*cty).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
+                        let c =
+                            reader.value(*cty).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
                         let c = as_index(c).ok_or_else(|| {
-                            IoError::parse(path, loc(&*reader), format!("{} {index}: list '{name}' has invalid length {c}", e.name))
+                            IoError::parse(
+                                path,
+                                loc(&*reader),
+                                format!("{} {index}: list '{name}' has invalid length {c}", e.name),
+                            )
                         })?;
                         let is_faces = face_list == Some(Some(pi));
                         let mut poly = Vec::with_capacity(c.min(16));
                         for _ in 0..c {
-                            let v = reader.value(*ity).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
+                            let v = reader
+                                .value(*ity)
+                                .ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
                             if is_faces {
                                 poly.push(as_index(v).ok_or_else(|| {
-                                    IoError::parse(path, loc(&*reader), format!("face {index}: {v} is not a vertex index"))
+                                    IoError::parse(
+                                        path,
+                                        loc(&*reader),
+                                        format!("face {index}: {v} is not a vertex index"),
+                                    )
                                 })?);
                             }
                         }

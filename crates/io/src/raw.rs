@@ -35,7 +35,11 @@ impl RawMesh {
         for (f, poly) in self.polygons.iter().enumerate() {
             let loc = &self.polygon_locations[f];
             if poly.len() < 3 {
-                return Err(IoError::parse(path, loc.clone(), format!("face {f} has {} vertices; a face needs 3", poly.len())));
+                return Err(IoError::parse(
+                    path,
+                    loc.clone(),
+                    format!("face {f} has {} vertices; a face needs 3", poly.len()),
+                ));
             }
             if let Some(&bad) = poly.iter().find(|&&v| v >= n) {
                 return Err(IoError::parse(
@@ -45,7 +49,12 @@ impl RawMesh {
                 ));
             }
             if poly.len() > 3 && !fan {
-                return Err(IoError::NotTriangle { path: path.to_path_buf(), location: loc.clone(), face: f, count: poly.len() });
+                return Err(IoError::NotTriangle {
+                    path: path.to_path_buf(),
+                    location: loc.clone(),
+                    face: f,
+                    count: poly.len(),
+                });
             }
             for i in 1..poly.len() - 1 {
                 out.push([poly[0], poly[i], poly[i + 1]]);

@@ -133,7 +133,12 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
             if files.is_empty() {
                 return Err(IoError::NoFrames { path: dir.clone() });
             }
-            files.sort_by(|a, b| natural_cmp(&a.file_name().unwrap_or_default().to_string_lossy(), &b.file_name().unwrap_or_default().to_string_lossy()));
+            files.sort_by(|a, b| {
+                natural_cmp(
+                    &a.file_name().unwrap_or_default().to_string_lossy(),
+                    &b.file_name().unwrap_or_default().to_string_lossy(),
+                )
+            });
             Ok(files)
         }
     }
@@ -150,7 +155,11 @@ pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<L
         let path = &files[k];
         let incoherent = |message: String| IoError::Incoherent { path: path.clone(), frame: k, message };
         if raw.positions.len() != v0 {
-            return Err(incoherent(format!("{} vertices, but frame 0 ({}) has {v0}", raw.positions.len(), files[0].display())));
+            return Err(incoherent(format!(
+                "{} vertices, but frame 0 ({}) has {v0}",
+                raw.positions.len(),
+                files[0].display()
+            )));
         }
         let faces = raw.triangles(path, options.triangulate)?;
         if faces.len() != faces0.len() {
@@ -163,7 +172,8 @@ pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<L
             )));
         }
     }
-    let surface = SurfaceTopology::new(v0, faces0).map_err(|source| IoError::Topology { path: files[0].clone(), source })?;
+    let surface =
+        SurfaceTopology::new(v0, faces0).map_err(|source| IoError::Topology { path: files[0].clone(), source })?;
     let format = frames[0].1;
     let points: Vec<Vec<Vector3<f64>>> = frames.iter().map(|(r, _)| to_points(r)).collect();
     let geometry_err = |source| IoError::Geometry { context: describe(&files, &source), source };

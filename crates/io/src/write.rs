@@ -53,11 +53,19 @@ pub fn write_mesh(path: &Path, positions: &[[f64; 3]], faces: &[Triangle], forma
 /// Writes every frame of `seq` into `dir` under `names` (one per frame), all or
 /// nothing: every frame is staged to a temporary file first and the renames happen only
 /// once all are complete. Creates `dir` if needed.
-pub fn write_frames(dir: &Path, names: &[String], seq: &Sequence, format: FrameFormat) -> Result<Vec<PathBuf>, IoError> {
+pub fn write_frames(
+    dir: &Path,
+    names: &[String],
+    seq: &Sequence,
+    format: FrameFormat,
+) -> Result<Vec<PathBuf>, IoError> {
     std::fs::create_dir_all(dir).map_err(|source| IoError::Write { path: dir.to_path_buf(), source })?;
     if names.len() != seq.n_frames() {
         let msg = format!("{} file names for {} frames", names.len(), seq.n_frames());
-        return Err(IoError::Write { path: dir.to_path_buf(), source: std::io::Error::new(std::io::ErrorKind::InvalidInput, msg) });
+        return Err(IoError::Write {
+            path: dir.to_path_buf(),
+            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, msg),
+        });
     }
     let faces = seq.surface().faces();
     let staged = (0..seq.n_frames())

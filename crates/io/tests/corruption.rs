@@ -33,7 +33,7 @@ fn damage() -> impl Strategy<Value = Damage> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { failure_persistence: None, ..ProptestConfig::default() })]
     #[test]
     fn corrupted_files_never_panic(which in 0usize..4, hits in prop::collection::vec(damage(), 1..6)) {
         let (name, mut bytes) = samples().swap_remove(which);

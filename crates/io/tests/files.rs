@@ -46,9 +46,11 @@ fn times_from_a_list_or_a_rate() {
     let src = SequenceSource::Directory(dir.path().to_path_buf());
     let s = read_sequence(&src, &ReadOptions { times: FrameTimes::FrameRate(24.0), ..Default::default() }).unwrap();
     assert_eq!(s.sequence.times()[2], 2.0 / 24.0);
-    let s = read_sequence(&src, &ReadOptions { times: FrameTimes::List(vec![0.0, 0.1, 0.5]), ..Default::default() }).unwrap();
+    let s = read_sequence(&src, &ReadOptions { times: FrameTimes::List(vec![0.0, 0.1, 0.5]), ..Default::default() })
+        .unwrap();
     assert_eq!(s.sequence.times(), &[0.0, 0.1, 0.5]);
-    let e = read_sequence(&src, &ReadOptions { times: FrameTimes::List(vec![0.0, 0.1, 0.1]), ..Default::default() }).unwrap_err();
+    let e = read_sequence(&src, &ReadOptions { times: FrameTimes::List(vec![0.0, 0.1, 0.1]), ..Default::default() })
+        .unwrap_err();
     assert!(e.to_string().contains("strictly increasing"), "{e}");
 }
 
@@ -63,7 +65,11 @@ fn corrupted(k: usize, corrupt: impl Fn(String) -> String) -> (tempfile::TempDir
 }
 
 fn replace_line(text: &str, line: usize, with: &str) -> String {
-    text.lines().enumerate().map(|(i, l)| if i + 1 == line { with.to_string() } else { l.to_string() }).collect::<Vec<_>>().join("\n")
+    text.lines()
+        .enumerate()
+        .map(|(i, l)| if i + 1 == line { with.to_string() } else { l.to_string() })
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 #[test]

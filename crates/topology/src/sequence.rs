@@ -81,12 +81,7 @@ impl SequenceComplex {
 
     /// Cell counts by kind.
     pub fn counts(&self) -> CellCounts {
-        let (k, v, e, f) = (
-            self.frames,
-            self.surface.n_vertices(),
-            self.surface.n_edges(),
-            self.surface.n_faces(),
-        );
+        let (k, v, e, f) = (self.frames, self.surface.n_vertices(), self.surface.n_edges(), self.surface.n_faces());
         CellCounts {
             vertices: k * v,
             spatial_edges: k * e,

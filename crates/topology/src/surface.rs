@@ -88,17 +88,7 @@ impl SurfaceTopology {
 
         let (ring_start, ring) = one_rings(n_vertices, &edges);
         let (vf_start, vf) = vertex_faces(n_vertices, &faces);
-        let topo = Self {
-            n_vertices,
-            faces,
-            edges,
-            face_edges,
-            edge_faces,
-            ring_start,
-            ring,
-            vf_start,
-            vf,
-        };
+        let topo = Self { n_vertices, faces, edges, face_edges, edge_faces, ring_start, ring, vf_start, vf };
         topo.check_vertex_fans()?;
         Ok(topo)
     }
@@ -368,10 +358,7 @@ mod tests {
             Err(NonManifoldEdge { edge: [0, 1], faces: vec![0, 1, 2] })
         );
         // Two triangles touching at vertex 0 only: a bow tie.
-        assert_eq!(
-            SurfaceTopology::new(5, vec![[0, 1, 2], [0, 3, 4]]),
-            Err(NonManifoldVertex { vertex: 0, fans: 2 })
-        );
+        assert_eq!(SurfaceTopology::new(5, vec![[0, 1, 2], [0, 3, 4]]), Err(NonManifoldVertex { vertex: 0, fans: 2 }));
         assert_eq!(SurfaceTopology::new(3, vec![]), Err(NoFaces));
     }
 }

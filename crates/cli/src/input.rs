@@ -1,0 +1,46 @@
+//! Reading a sequence argument: a directory of frames, one file, or frame times.
+
+use anyhow::Result;
+use clap::Args;
+use spacetime_io::{read_sequence, FrameTimes, LoadedSequence, ReadOptions, SequenceSource};
+use std::path::PathBuf;
+
+/// How to read a sequence (shared by every command that takes one).
+#[derive(Args, Debug, Clone)]
+pub struct SequenceArgs {
+    /// A directory of frame files (.obj or .ply, in natural order: 1, 2, ..., 10), or a
+    /// single frame file.
+    pub seq: PathBuf,
+    /// More frame files after SEQ, in this order (SEQ is then the first file).
+    #[arg(long = "then", value_name = "FILE", num_args = 1..)]
+    pub more: Vec<PathBuf>,
+    /// Frame times, comma separated and strictly increasing (default: 0, 1, 2, ...).
+    #[arg(long, value_delimiter = ',', conflicts_with = "fps", allow_negative_numbers = true)]
+    pub times: Option<Vec<f64>>,
+    /// Frame rate: t^k = k / FPS.
+    #[arg(long, allow_negative_numbers = true)]
+    pub fps: Option<f64>,
+    /// Fan-triangulate faces with more than three vertices instead of refusing them.
+    #[arg(long)]
+    pub triangulate: bool,
+}
+
+impl SequenceArgs {
+    /// Reads and validates the sequence.
+    pub fn load(&self) -> Result<LoadedSequence> {
+        let source = if self.more.is_empty() {
+            if !self.seq.exists() {
+                anyhow::bail!("{}: no such file or directory", self.seq.display());
+            }
+            SequenceSource::from_path(&self.seq)
+        } else {
+            SequenceSource::Files(std::iter::once(self.seq.clone()).chain(self.more.iter().cloned()).collect())
+        };
+        let times = match (&self.times, self.fps) {
+            (Some(t), _) => FrameTimes::List(t.clone()),
+            (None, Some(f)) => FrameTimes::FrameRate(f),
+            (None, None) => FrameTimes::Indices,
+        };
+        Ok(read_sequence(&source, &ReadOptions { triangulate: self.triangulate, times })?)
+    }
+}

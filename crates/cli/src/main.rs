@@ -1,0 +1,50 @@
+//! `spacetime`: inspect, build operators on, and edit temporally coherent mesh sequences.
+
+mod commands;
+mod input;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Process temporally coherent mesh sequences (K frames of one triangle mesh).
+#[derive(Parser)]
+#[command(name = "spacetime", version, about, long_about = None,
+    after_help = "Examples:\n  spacetime fixture bar --frames 5 --out bar/\n  spacetime info bar/ --json")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Describe a sequence: counts, topology, bounding box, edge lengths, motion.
+    Info(commands::info::Args),
+    /// Write a generated example sequence (no input files needed).
+    Fixture(commands::fixture::Args),
+}
+
+fn main() -> ExitCode {
+    // A bug must still end in one line, not a backtrace.
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown".into());
+        eprintln!("error: internal error ({msg}); please report it");
+    }));
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Info(a) => commands::info::run(a),
+        Command::Fixture(a) => commands::fixture::run(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            let chain: Vec<String> = e.chain().map(|c| c.to_string()).collect();
+            eprintln!("error: {}", chain.join(": "));
+            ExitCode::FAILURE
+        }
+    }
+}

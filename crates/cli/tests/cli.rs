@@ -1,0 +1,77 @@
+//! End-to-end runs of the `spacetime` binary: output, exit codes, one-line errors.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn spacetime(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_spacetime")).args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A failing run: exit code 1, a single `error:` line, no panic.
+fn fails_with(args: &[&str], needle: &str) {
+    let o = spacetime(args);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+    assert_eq!(e.lines().count(), 1, "one line: {e}");
+    assert!(e.starts_with("error: ") && e.contains(needle), "{args:?}: {e}");
+    assert!(!e.contains("panicked") && !e.contains("internal error"), "{e}");
+}
+
+fn fixture(dir: &Path, name: &str, frames: usize) -> String {
+    let out = dir.join(name);
+    let o = spacetime(&["fixture", name, "--frames", &frames.to_string(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    out.to_str().unwrap().to_string()
+}
+
+#[test]
+fn info_json_describes_a_fixture() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "twisting-cylinder", 12);
+    let o = spacetime(&["info", &seq, "--json", "--fps", "24"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["frames"], 12);
+    assert_eq!(j["vertices"], 272);
+    assert_eq!(j["faces"], 512);
+    assert_eq!(j["boundary_edges"], 32);
+    assert_eq!(j["boundary_loops"], 2);
+    assert_eq!(j["closed"], false);
+    assert_eq!(j["euler_characteristic"], 0);
+    assert_eq!(j["genus"], 0);
+    assert_eq!(j["frame_files"][10], "0010.obj");
+    assert_eq!(j["times"][3], 3.0 / 24.0);
+    assert_eq!(j["motion"].as_array().unwrap().len(), 11);
+    assert_eq!(j["complex"]["temporal_edges"], 11 * 272);
+}
+
+#[test]
+fn bad_inputs_are_one_line_errors() {
+    let d = tempfile::tempdir().unwrap();
+    fails_with(&["info", d.path().join("missing").to_str().unwrap()], "no such file or directory");
+    let empty = d.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    fails_with(&["info", empty.to_str().unwrap()], "no frame files");
+    let seq = fixture(d.path(), "bar", 3);
+    fails_with(&["info", &seq, "--times", "0,1"], "3 frames");
+    fails_with(&["info", &seq, "--fps", "-2"], "frame rate");
+    let quad = d.path().join("quad.obj");
+    std::fs::write(&quad, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
+    fails_with(&["info", quad.to_str().unwrap()], "line 5");
+    let o = spacetime(&["info", quad.to_str().unwrap(), "--triangulate"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    fails_with(&["fixture", "teapot", "--out", d.path().join("t").to_str().unwrap()], "unknown fixture");
+}
+
+#[test]
+fn every_command_has_help() {
+    for cmd in [&["--help"][..], &["info", "--help"], &["fixture", "--help"]] {
+        let o = spacetime(cmd);
+        assert!(o.status.success());
+        assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"));
+    }
+}
