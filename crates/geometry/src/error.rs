@@ -52,6 +52,26 @@ pub enum GeometryError {
     /// `alpha` must be positive and finite.
     #[error("alpha must be positive and finite, got {0}")]
     InvalidAlpha(f64),
+    /// A spatial edge has zero length in some frame: its weight would be infinite.
+    #[error("frame {frame}: edge {edge} (vertices {}, {}) has zero length", vertices[0], vertices[1])]
+    DegenerateEdge {
+        /// The frame.
+        frame: usize,
+        /// The edge id.
+        edge: usize,
+        /// Its vertex ids.
+        vertices: [usize; 2],
+    },
+    /// A triangle has zero area (to working precision) in some frame.
+    #[error("frame {frame}: face {face} (vertices {vertices:?}) has zero area")]
+    DegenerateFace {
+        /// The frame.
+        frame: usize,
+        /// The face id.
+        face: usize,
+        /// Its vertex ids.
+        vertices: [usize; 3],
+    },
     /// A frame rate must be positive and finite.
     #[error("the frame rate must be positive and finite, got {0}")]
     InvalidFrameRate(f64),

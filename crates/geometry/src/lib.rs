@@ -12,12 +12,18 @@
 
 mod error;
 pub mod fixtures;
+mod measures;
 mod mesh;
+mod metric;
+pub mod quadrature;
 mod sequence;
 mod stats;
+pub mod swept;
 
 pub use error::GeometryError;
+pub use measures::Measures;
 pub use mesh::Mesh;
+pub use metric::Metric;
 pub use nalgebra::Vector3;
 pub use sequence::Sequence;
 pub use spacetime_topology as topology;

@@ -1,0 +1,195 @@
+//! Primal and barycentric dual measures of the 3D+t complex (operator-spec.md).
+//!
+//! Slab `k` joins frames `k` and `k+1`; inside it every point moves linearly,
+//! `p(b) = x^k + b (x^{k+1} - x^k)`, with constant 4D speed `l_p = sqrt(alpha dt_k^2 + |d_p|^2)`.
+//! A frame-`k` dual cell takes the near half of each adjacent slab: `b in [0, 1/2]` of slab
+//! `k` and `b in [1/2, 1]` of slab `k-1`, both integrated exactly.
+//!
+//! | measure | formula |
+//! |---|---|
+//! | spatial edge `ij`, frame `k` | `|x_j^k - x_i^k|` |
+//! | temporal edge `(i,k)-(i,k+1)` | `l_i` |
+//! | vertex dual `*v_(i,k)` | `sum_slabs sum_{f ni i} l_i int_near Area_f(b)/3 db` |
+//! | spatial edge dual `*e_(ij,k)` | `sum_slabs sum_{f ni ij} l_{m_ij} int_near |c_f(b) - m_ij(b)| db` |
+//! | temporal edge dual | `sum_{f ni i} Area_f(1/2) / 3` |
+
+use crate::swept::{swept_segment_length, swept_triangle_area};
+use crate::{GeometryError, Metric, Sequence};
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+/// Every measure the 3D+t operator needs, by name, in global index order (frame-major).
+///
+/// Built once with [`Measures::new`]; [`Measures::update`] refills the same buffers for
+/// new positions or a new `alpha` without reallocating.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measures {
+    alpha: f64,
+    n_vertices: usize,
+    n_edges: usize,
+    /// `|e|` of spatial edge `e` at frame `k`, at `k E + e`.
+    pub spatial_edge_length: Vec<f64>,
+    /// `l_i` of the temporal edge `(i,k)-(i,k+1)`, at `k V + i`.
+    pub temporal_edge_length: Vec<f64>,
+    /// `|*v|` of vertex `(i, k)`, at `k V + i`.
+    pub vertex_dual_volume: Vec<f64>,
+    /// `|*e|` of spatial edge `e` at frame `k`, at `k E + e`.
+    pub spatial_edge_dual_area: Vec<f64>,
+    /// `|*e|` of the temporal edge `(i,k)-(i,k+1)`, at `k V + i`.
+    pub temporal_edge_dual_area: Vec<f64>,
+}
+
+impl Measures {
+    /// Computes every measure of `seq` under `metric` (frames in parallel).
+    ///
+    /// Refuses a sequence of fewer than two frames, a spatial edge of zero length and a
+    /// triangle of zero area in any frame (their weights would be infinite or undefined).
+    pub fn new(seq: &Sequence, metric: Metric) -> Result<Self, GeometryError> {
+        let (k, v, e) = (seq.n_frames(), seq.n_vertices(), seq.surface().n_edges());
+        let mut m = Self {
+            alpha: metric.alpha(),
+            n_vertices: v,
+            n_edges: e,
+            spatial_edge_length: vec![0.0; k * e],
+            temporal_edge_length: vec![0.0; k.saturating_sub(1) * v],
+            vertex_dual_volume: vec![0.0; k * v],
+            spatial_edge_dual_area: vec![0.0; k * e],
+            temporal_edge_dual_area: vec![0.0; k.saturating_sub(1) * v],
+        };
+        m.update(seq, metric)?;
+        Ok(m)
+    }
+
+    /// Recomputes every measure in place for `seq` (same topology and frame count as at
+    /// construction) under `metric`.
+    pub fn update(&mut self, seq: &Sequence, metric: Metric) -> Result<(), GeometryError> {
+        let (k, v, e) = (seq.n_frames(), seq.n_vertices(), seq.surface().n_edges());
+        if k < 2 {
+            return Err(GeometryError::TimeCount { got: k, frames: 2 });
+        }
+        if v != self.n_vertices || e != self.n_edges || self.vertex_dual_volume.len() != k * v {
+            return Err(GeometryError::VertexCount { frame: 0, got: k * v, expected: self.vertex_dual_volume.len() });
+        }
+        check_degenerate(seq)?;
+        self.alpha = metric.alpha();
+        let frames = self
+            .vertex_dual_volume
+            .par_chunks_mut(v)
+            .zip(self.spatial_edge_dual_area.par_chunks_mut(e))
+            .zip(self.spatial_edge_length.par_chunks_mut(e))
+            .enumerate();
+        frames.for_each(|(f, ((vd, ed), el))| frame_measures(seq, metric, f, vd, ed, el));
+        let slabs = self.temporal_edge_length.par_chunks_mut(v).zip(self.temporal_edge_dual_area.par_chunks_mut(v));
+        slabs.enumerate().for_each(|(s, (tl, ta))| slab_temporal_measures(seq, metric, s, tl, ta));
+        Ok(())
+    }
+
+    /// The `alpha` these measures were computed with.
+    pub fn alpha(&self) -> f64 {
+        self.alpha
+    }
+
+    /// `K`, the number of frames.
+    pub fn n_frames(&self) -> usize {
+        self.vertex_dual_volume.len() / self.n_vertices.max(1)
+    }
+
+    /// `V`, vertices per frame.
+    pub fn n_vertices(&self) -> usize {
+        self.n_vertices
+    }
+
+    /// `E`, spatial edges per frame.
+    pub fn n_edges(&self) -> usize {
+        self.n_edges
+    }
+}
+
+/// The first zero-length edge or zero-area face, in frame order.
+fn check_degenerate(seq: &Sequence) -> Result<(), GeometryError> {
+    let s = seq.surface();
+    let per_frame: Vec<Result<(), GeometryError>> = (0..seq.n_frames())
+        .into_par_iter()
+        .map(|k| {
+            let x = seq.frame(k);
+            for (edge, &[i, j]) in s.edges().iter().enumerate() {
+                if x[i] == x[j] {
+                    return Err(GeometryError::DegenerateEdge { frame: k, edge, vertices: [i, j] });
+                }
+            }
+            for (face, t) in s.faces().iter().enumerate() {
+                let (u, w) = (x[t[1]] - x[t[0]], x[t[2]] - x[t[0]]);
+                // Zero to working precision: |u x w| <= eps |u| |w| (sine of the angle).
+                if u.cross(&w).norm() <= f64::EPSILON * u.norm() * w.norm() {
+                    return Err(GeometryError::DegenerateFace { frame: k, face, vertices: *t });
+                }
+            }
+            Ok(())
+        })
+        .collect();
+    per_frame.into_iter().collect()
+}
+
+/// Spatial edge lengths of frame `f`, and the near-half contributions of slabs `f` and
+/// `f-1` to its vertex and edge duals. Sums run over faces in order: the same bits for
+/// any number of threads.
+fn frame_measures(seq: &Sequence, metric: Metric, f: usize, vd: &mut [f64], ed: &mut [f64], el: &mut [f64]) {
+    let s = seq.surface();
+    let x = seq.frame(f);
+    for (e, &[i, j]) in s.edges().iter().enumerate() {
+        el[e] = (x[j] - x[i]).norm();
+    }
+    vd.fill(0.0);
+    ed.fill(0.0);
+    if f + 1 < seq.n_frames() {
+        half_slab(seq, metric, f, (0.0, 0.5), vd, ed);
+    }
+    if f > 0 {
+        half_slab(seq, metric, f - 1, (0.5, 1.0), vd, ed);
+    }
+}
+
+/// Adds slab `k`'s integrals over `b in [b0, b1]` to the vertex and edge duals.
+fn half_slab(seq: &Sequence, metric: Metric, k: usize, (b0, b1): (f64, f64), vd: &mut [f64], ed: &mut [f64]) {
+    let s = seq.surface();
+    let (x, y) = (seq.frame(k), seq.frame(k + 1));
+    let dt = seq.dt(k);
+    let speed = |d: &Vector3<f64>| metric.length(dt, d.norm_squared());
+    for (fi, t) in s.faces().iter().enumerate() {
+        let d = [y[t[0]] - x[t[0]], y[t[1]] - x[t[1]], y[t[2]] - x[t[2]]];
+        let p = [&x[t[0]], &x[t[1]], &x[t[2]]];
+        let area = swept_triangle_area(p, [&d[0], &d[1], &d[2]], b0, b1);
+        for c in 0..3 {
+            vd[t[c]] += speed(&d[c]) * area / 3.0;
+        }
+        let centroid = (p[0] + p[1] + p[2]) / 3.0;
+        let d_centroid = (d[0] + d[1] + d[2]) / 3.0;
+        let edges = s.face_edges(fi);
+        for c in 0..3 {
+            let (a, b) = ((c + 1) % 3, (c + 2) % 3);
+            let mid = (p[a] + p[b]) / 2.0;
+            let d_mid = (d[a] + d[b]) / 2.0;
+            let e0 = centroid - mid;
+            let de = d_centroid - d_mid;
+            ed[edges[c]] += speed(&d_mid) * swept_segment_length(&e0, &de, b0, b1);
+        }
+    }
+}
+
+/// Temporal edge lengths and dual areas (barycentric cells of the mid-slab mesh) of slab `k`.
+fn slab_temporal_measures(seq: &Sequence, metric: Metric, k: usize, tl: &mut [f64], ta: &mut [f64]) {
+    let (x, y) = (seq.frame(k), seq.frame(k + 1));
+    let dt = seq.dt(k);
+    for i in 0..tl.len() {
+        tl[i] = metric.length(dt, (y[i] - x[i]).norm_squared());
+    }
+    ta.fill(0.0);
+    for t in seq.surface().faces() {
+        let mid = |i: usize| (x[i] + y[i]) / 2.0;
+        let (p0, p1, p2) = (mid(t[0]), mid(t[1]), mid(t[2]));
+        let third = (p1 - p0).cross(&(p2 - p0)).norm() / 6.0;
+        for &i in t {
+            ta[i] += third;
+        }
+    }
+}

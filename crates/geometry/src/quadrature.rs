@@ -1,0 +1,182 @@
+//! Gauss-Legendre quadrature with an a-priori error rule, for integrals over `b` of the
+//! norm of a vector polynomial of degree at most two, `|P(b)| = |C + b B + b^2 A|`.
+//!
+//! **The rule.** On an interval with midpoint `m` and half-width `h`, write
+//! `P(m + h s) = P_m + s u + s^2 v` (`u = h P'(m)`, `v = h^2 A`) and
+//! `r_u = |u| / |P_m|`, `r_v = |v| / |P_m|`. For complex `s` with `|s| <= sigma`,
+//! `q(s) = P . P` (bilinear) satisfies `|q(s) / |P_m|^2 - 1| <= (1 + sigma r_u + sigma^2 r_v)^2 - 1`,
+//! so `sqrt(q)` is analytic and `|sqrt(q)| <= 1.3 |P_m|` wherever `sigma r_u + sigma^2 r_v <= 0.3`.
+//! That disc holds the Bernstein ellipse `E_rho` with `(rho + 1/rho) / 2 = sigma`, and the
+//! `n`-point Gauss-Legendre error is then at most `(64/15) 1.3 rho^(-2n) / (rho^2 - 1)`
+//! times `h |P_m|`, while the integral is at least `0.7 * 2 h |P_m|` (as
+//! `|P| >= (1 - r_u - r_v) |P_m| >= 0.7 |P_m|` on the real interval). The smallest `n` of [`NODES`] whose bound is below
+//! `REL_TOL = 1e-15` is used; where none is (`rho` too small: `P` nearly vanishes near the
+//! interval, a triangle nearly collapsing), the interval is halved, which shrinks `r_u`
+//! by 2 and `r_v` by 4, down to a depth of [`MAX_DEPTH`] (an interval of width `2^-48`,
+//! whose contribution is below round-off of the whole).
+
+use nalgebra::Vector3;
+use std::sync::OnceLock;
+
+/// Point counts of the Gauss-Legendre rules used.
+pub const NODES: [usize; 8] = [2, 3, 4, 6, 8, 12, 16, 24];
+
+/// [`choose_rule`]'s answer for a constant `|P|`: no rule needed.
+const CONSTANT: usize = usize::MAX;
+
+/// Relative error target of one interval's rule.
+const REL_TOL: f64 = 1e-15;
+
+/// Deepest interval halving.
+pub const MAX_DEPTH: u32 = 48;
+
+/// Nodes and weights of the `n`-point Gauss-Legendre rule on `[-1, 1]` (Newton's method
+/// on the Legendre polynomial from Tricomi's initial guesses; exact to round-off).
+pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut x = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    for i in 0..n.div_ceil(2) {
+        let mut z = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        let mut dp = 0.0;
+        for _ in 0..100 {
+            let (mut p0, mut p1) = (1.0, z);
+            for j in 2..=n {
+                let p2 = ((2 * j - 1) as f64 * z * p1 - (j - 1) as f64 * p0) / j as f64;
+                p0 = p1;
+                p1 = p2;
+            }
+            let pn = if n == 1 { z } else { p1 };
+            let pm = if n == 1 { 1.0 } else { p0 };
+            dp = n as f64 * (z * pn - pm) / (z * z - 1.0);
+            let dz = pn / dp;
+            z -= dz;
+            if dz.abs() < 1e-16 {
+                break;
+            }
+        }
+        x[i] = -z;
+        x[n - 1 - i] = z;
+        w[i] = 2.0 / ((1.0 - z * z) * dp * dp);
+        w[n - 1 - i] = w[i];
+    }
+    (x, w)
+}
+
+struct Rule {
+    x: Vec<f64>,
+    w: Vec<f64>,
+}
+
+fn rules() -> &'static [Rule] {
+    static RULES: OnceLock<Vec<Rule>> = OnceLock::new();
+    RULES.get_or_init(|| {
+        NODES
+            .iter()
+            .map(|&n| {
+                let (x, w) = gauss_legendre(n);
+                Rule { x, w }
+            })
+            .collect()
+    })
+}
+
+/// A vector polynomial `P(b) = c + b bb + b^2 a` in R^3.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VectorQuadratic {
+    /// Constant term.
+    pub c: Vector3<f64>,
+    /// Linear term.
+    pub b: Vector3<f64>,
+    /// Quadratic term.
+    pub a: Vector3<f64>,
+}
+
+impl VectorQuadratic {
+    /// `P(s)`.
+    pub fn at(&self, s: f64) -> Vector3<f64> {
+        self.c + (self.b + self.a * s) * s
+    }
+
+    /// `P'(s)`.
+    pub fn derivative(&self, s: f64) -> Vector3<f64> {
+        self.b + self.a * (2.0 * s)
+    }
+}
+
+/// Index into [`NODES`] of the cheapest rule meeting the bound on this interval, if any.
+pub(crate) fn choose_rule(p: &VectorQuadratic, m: f64, h: f64) -> Option<usize> {
+    let pm = p.at(m).norm();
+    if pm == 0.0 {
+        return None;
+    }
+    let ru = h * p.derivative(m).norm() / pm;
+    let rv = h * h * p.a.norm() / pm;
+    // Largest sigma with sigma ru + sigma^2 rv <= 0.3.
+    let sigma = if rv == 0.0 {
+        if ru == 0.0 {
+            return Some(CONSTANT);
+        }
+        0.3 / ru
+    } else {
+        (-ru + (ru * ru + 1.2 * rv).sqrt()) / (2.0 * rv)
+    };
+    if sigma <= 1.0 {
+        return None;
+    }
+    let rho = sigma + (sigma * sigma - 1.0).sqrt();
+    let lead = (64.0 / 15.0) * 1.3 / ((rho * rho - 1.0) * 1.4);
+    let log_rho = rho.ln();
+    NODES.iter().position(|&n| lead * (-2.0 * n as f64 * log_rho).exp() <= REL_TOL)
+}
+
+fn apply(p: &VectorQuadratic, m: f64, h: f64, rule: &Rule) -> f64 {
+    let mut s = 0.0;
+    for (x, w) in rule.x.iter().zip(&rule.w) {
+        s += w * p.at(m + h * x).norm();
+    }
+    s * h
+}
+
+/// `integral_{b0}^{b1} |P(b)| db`, by the rule of this module (relative error ~1e-15).
+pub fn integrate_norm(p: &VectorQuadratic, b0: f64, b1: f64) -> f64 {
+    integrate_rec(p, b0, b1, 0)
+}
+
+fn integrate_rec(p: &VectorQuadratic, b0: f64, b1: f64, depth: u32) -> f64 {
+    let (m, h) = ((b0 + b1) / 2.0, (b1 - b0) / 2.0);
+    match choose_rule(p, m, h) {
+        Some(CONSTANT) => p.c.norm() * (b1 - b0),
+        Some(i) => apply(p, m, h, &rules()[i]),
+        None if depth >= MAX_DEPTH => apply(p, m, h, &rules()[NODES.len() - 1]),
+        None => integrate_rec(p, b0, m, depth + 1) + integrate_rec(p, m, b1, depth + 1),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rules_integrate_polynomials_exactly() {
+        for &n in &NODES {
+            let (x, w) = gauss_legendre(n);
+            assert!((w.iter().sum::<f64>() - 2.0).abs() < 1e-14, "n = {n}");
+            // Exact for degree 2n - 1: integral of x^(2n-2) over [-1, 1] is 2 / (2n - 1).
+            let d = 2 * n - 2;
+            let q: f64 = x.iter().zip(&w).map(|(x, w)| w * x.powi(d as i32)).sum();
+            assert!((q - 2.0 / (d + 1) as f64).abs() < 1e-14, "n = {n}: {q}");
+        }
+    }
+
+    #[test]
+    fn norm_of_a_constant_and_of_a_kink() {
+        let v = Vector3::new(3.0, 4.0, 0.0);
+        let z = Vector3::zeros();
+        let p = VectorQuadratic { c: v, b: z, a: z };
+        assert_eq!(integrate_norm(&p, 0.0, 0.5), 2.5);
+        // |b - 1/3| on [0, 1]: a kink inside, integral 1/18 + 4/18 = 5/18.
+        let p = VectorQuadratic { c: Vector3::new(-1.0 / 3.0, 0.0, 0.0), b: Vector3::x(), a: z };
+        let got = integrate_norm(&p, 0.0, 1.0);
+        assert!((got - 5.0 / 18.0).abs() < 1e-15, "{got}");
+    }
+}
