@@ -1,6 +1,8 @@
 //! Every swept measure against an independent adaptive Gauss-Kronrod (7, 15) quadrature
 //! of the integrand evaluated directly from moving points: relative error below 1e-12,
 //! for random and near-degenerate inputs. And the paper's printed constant fails.
+//! (Kronrod nodes and weights are quoted to the published 33 digits.)
+#![allow(clippy::excessive_precision)]
 
 use nalgebra::Vector3;
 use proptest::prelude::*;
@@ -25,12 +27,6 @@ const WK: [f64; 8] = [
     0.190350578064785409913256402421014,
     0.204432940075298892414161999234649,
     0.209482141084727828012999174891714,
-];
-const WG: [f64; 4] = [
-    0.129484966168869693270611432679082,
-    0.279705391489276667901467771423780,
-    0.381830050505118944950369775488975,
-    0.417959183673469387755102040816327,
 ];
 
 fn gk(f: &dyn Fn(f64) -> f64, a: f64, b: f64) -> f64 {
