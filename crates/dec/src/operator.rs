@@ -1,0 +1,196 @@
+//! The numeric half: stiffness values for a pattern, from measures or comparison weights.
+
+use crate::pattern::Pattern;
+use crate::DecError;
+use rayon::prelude::*;
+use spacetime_geometry::{Measures, Metric, Sequence};
+use sprs::CsMat;
+use std::sync::Arc;
+
+/// Edge weights of the space-time stiffness (editing-spec.md, paper 5.5).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Weighting {
+    /// The 3D+t DEC weights `w = |*e| / |e|` (paper Eq. 20).
+    Dec,
+    /// Yang et al.: every spatial edge 1, every temporal edge `1 / alpha`.
+    Uniform,
+    /// Le Naour et al.: spatial edges 1; `(i,k)-(i,k+-d)`, `d = 1..ceil(3 beta)`, weight
+    /// `exp(-d^2 / (2 beta^2)) / alpha` (block banded, not tridiagonal).
+    GaussianTemporal {
+        /// The Gaussian's width in frames.
+        beta: f64,
+    },
+}
+
+impl Weighting {
+    /// How many frames apart the temporal couplings reach.
+    pub fn bandwidth(&self) -> usize {
+        match self {
+            Weighting::Dec | Weighting::Uniform => 1,
+            Weighting::GaussianTemporal { beta } => (3.0 * beta).ceil().max(1.0) as usize,
+        }
+    }
+}
+
+/// The space-time operators of one sequence: the symbolic pattern (shared, from the
+/// topology), the measures and the stiffness values.
+///
+/// [`SpacetimeOperator::update`] takes new positions or a new `alpha` and refills the
+/// same pattern and buffers: nothing is reallocated, so an alpha sweep is cheap and a
+/// factorisation can be refreshed numerically.
+///
+/// ```
+/// use spacetime_dec::SpacetimeOperator;
+/// use spacetime_geometry::{fixtures, Metric};
+/// let bar = fixtures::bending_bar(4);
+/// let mut op = SpacetimeOperator::new(&bar, Metric::new(1.0)?)?;
+/// let (v, e, k) = (172, 510, 4);
+/// assert_eq!(op.stiffness().nnz(), k * (v + 2 * e) + 2 * v * (k - 1));
+/// op.update(&bar, Metric::new(10.0)?)?; // same pattern, new values
+/// # Ok::<(), spacetime_dec::DecError>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct SpacetimeOperator {
+    pattern: Arc<Pattern>,
+    weighting: Weighting,
+    measures: Measures,
+    stiffness: CsMat<f64>,
+}
+
+impl SpacetimeOperator {
+    /// The DEC operator of `seq` under `metric`.
+    pub fn new(seq: &Sequence, metric: Metric) -> Result<Self, DecError> {
+        Self::with_weighting(seq, metric, Weighting::Dec)
+    }
+
+    /// The operator with the given stiffness weights (the mass is always the DEC `*0`).
+    pub fn with_weighting(seq: &Sequence, metric: Metric, weighting: Weighting) -> Result<Self, DecError> {
+        if seq.n_frames() < 2 {
+            return Err(DecError::TooFewFrames(seq.n_frames()));
+        }
+        if let Weighting::GaussianTemporal { beta } = weighting {
+            if !(beta.is_finite() && beta > 0.0) {
+                return Err(DecError::InvalidBeta(beta));
+            }
+        }
+        let pattern = Arc::new(Pattern::new(seq.complex(), weighting.bandwidth()));
+        let measures = Measures::new(seq, metric)?;
+        let n = seq.n_frames() * seq.n_vertices();
+        let data = vec![0.0; pattern.nnz()];
+        let stiffness = CsMat::new((n, n), pattern.indptr.clone(), pattern.indices.clone(), data);
+        let mut op = Self { pattern, weighting, measures, stiffness };
+        op.fill(seq);
+        Ok(op)
+    }
+
+    /// Recomputes measures and stiffness values for new positions and/or a new metric,
+    /// in place (same topology and frame count).
+    pub fn update(&mut self, seq: &Sequence, metric: Metric) -> Result<(), DecError> {
+        self.measures.update(seq, metric)?;
+        self.fill(seq);
+        Ok(())
+    }
+
+    fn fill(&mut self, seq: &Sequence) {
+        let m = &self.measures;
+        let (v, e) = (m.n_vertices(), m.n_edges());
+        let alpha = m.alpha();
+        let weighting = self.weighting;
+        let spatial = |k: usize, edge: usize| match weighting {
+            Weighting::Dec => m.spatial_edge_dual_area[k * e + edge] / m.spatial_edge_length[k * e + edge],
+            _ => 1.0,
+        };
+        let temporal = |k: usize, i: usize, d: usize| match weighting {
+            Weighting::Dec => m.temporal_edge_dual_area[k * v + i] / m.temporal_edge_length[k * v + i],
+            Weighting::Uniform => 1.0 / alpha,
+            Weighting::GaussianTemporal { beta } => (-((d * d) as f64) / (2.0 * beta * beta)).exp() / alpha,
+        };
+        fill_values(&self.pattern, seq, &spatial, &temporal, self.stiffness.data_mut());
+    }
+
+    /// The stiffness (weak Laplacian) `W = d0^T *1 d0`: symmetric positive semidefinite,
+    /// rows summing to zero; the ARAP system matrix. Frame-major CSR.
+    pub fn stiffness(&self) -> &CsMat<f64> {
+        &self.stiffness
+    }
+
+    /// The measures the values were computed from.
+    pub fn measures(&self) -> &Measures {
+        &self.measures
+    }
+
+    /// The weighting of the stiffness.
+    pub fn weighting(&self) -> Weighting {
+        self.weighting
+    }
+
+    /// The symbolic pattern (shared by every refill).
+    pub fn pattern(&self) -> &Pattern {
+        &self.pattern
+    }
+
+    /// `alpha` of the current values.
+    pub fn alpha(&self) -> f64 {
+        self.measures.alpha()
+    }
+
+    /// `K`.
+    pub fn n_frames(&self) -> usize {
+        self.pattern.n_frames
+    }
+
+    /// `V`.
+    pub fn n_vertices(&self) -> usize {
+        self.pattern.n_vertices
+    }
+}
+
+/// Writes the stiffness values of every frame's rows (frames in parallel; each value is
+/// computed in a fixed order, so the bits do not depend on the thread count).
+fn fill_values(
+    p: &Pattern,
+    seq: &Sequence,
+    spatial: &(dyn Fn(usize, usize) -> f64 + Sync),
+    temporal: &(dyn Fn(usize, usize, usize) -> f64 + Sync),
+    data: &mut [f64],
+) {
+    let (kk, v) = (p.n_frames, p.n_vertices);
+    let edges = seq.surface().edges();
+    // Split the value array at frame boundaries: frame k owns rows kV..(k+1)V.
+    let mut chunks = Vec::with_capacity(kk);
+    let mut rest = data;
+    for k in 0..kk {
+        let len = p.indptr[(k + 1) * v] - p.indptr[k * v];
+        let (head, tail) = rest.split_at_mut(len);
+        chunks.push((k, head));
+        rest = tail;
+    }
+    chunks.into_par_iter().for_each(|(k, chunk)| {
+        let base = p.indptr[k * v];
+        let back = p.back(k);
+        let ahead = p.ahead(k);
+        let row = |i: usize| p.indptr[k * v + i] - base;
+        for (e, &[i, j]) in edges.iter().enumerate() {
+            let w = -spatial(k, e);
+            chunk[row(i) + back + p.local_edge[e][0]] = w;
+            chunk[row(j) + back + p.local_edge[e][1]] = w;
+        }
+        for i in 0..v {
+            let (start, end) = (row(i), p.indptr[k * v + i + 1] - base);
+            for d in 1..=back {
+                chunk[start + back - d] = -temporal(k - d, i, d);
+            }
+            for d in 1..=ahead {
+                chunk[end - ahead + d - 1] = -temporal(k, i, d);
+            }
+            let diag = start + back + p.local_diag[i];
+            let mut sum = 0.0;
+            for (q, x) in chunk[start..end].iter().enumerate() {
+                if start + q != diag {
+                    sum -= x;
+                }
+            }
+            chunk[diag] = sum;
+        }
+    });
+}
