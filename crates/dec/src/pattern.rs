@@ -44,12 +44,11 @@ impl Pattern {
         let mut indices = Vec::with_capacity(kk * (v + 2 * s.n_edges()) + 2 * v * bandwidth * kk);
         indptr.push(0);
         for k in 0..kk {
-            for i in 0..v {
+            for (i, &below) in local_diag.iter().enumerate() {
                 for d in (1..=bandwidth.min(k)).rev() {
                     indices.push((k - d) * v + i);
                 }
                 let ring = s.neighbours_with_edges(i);
-                let below = local_diag[i];
                 indices.extend(ring[..below].iter().map(|&(j, _)| k * v + j));
                 indices.push(k * v + i);
                 indices.extend(ring[below..].iter().map(|&(j, _)| k * v + j));

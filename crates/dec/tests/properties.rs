@@ -2,6 +2,7 @@
 //! (explicit `d0^T *1 d0`, closed-form static operators, dense spectra, cotangent
 //! weights), over random meshes (closed and with boundary), random smooth motions,
 //! random non-uniform times and alpha from 1e-6 to 1e6.
+#![allow(clippy::needless_range_loop)] // index loops mirror the matrix formulas
 
 use nalgebra::{DMatrix, Matrix3, Rotation3, Vector3};
 use proptest::prelude::*;
