@@ -23,8 +23,9 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("verify") => verify(args.iter().any(|a| a == "--deep")),
+        Some("peers") => peers(),
         _ => {
-            eprintln!("usage: cargo xtask verify [--deep]\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases");
+            eprintln!("usage: cargo xtask verify [--deep] | cargo xtask peers\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases\n  peers    3D+t assembly beside K calls of libigl's cotmatrix (pip, in a venv), in one run");
             ExitCode::from(2)
         }
     }
@@ -83,4 +84,77 @@ fn verify(deep: bool) -> ExitCode {
         println!("failed: {}", failed.join("; "));
         ExitCode::FAILURE
     }
+}
+
+/// `cargo xtask peers`: in one run, the 3D+t assembly (release, 1 and 2 threads) and
+/// K calls of libigl's `igl.cotmatrix` (Python package `libigl`, installed by pip into
+/// `target/peers-venv`) on the same frames: horse-gallop (where `../shared/data` is
+/// present) and a generated 19-frame ellipsoid of 10,242 vertices. Writes
+/// `target/peers/assembly.json` and prints a table with the ratios.
+fn peers() -> ExitCode {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let venv = root.join("target/peers-venv");
+    let py = venv.join("bin/python");
+    let sh = |cmd: &mut Command| cmd.status().map(|s| s.success()).unwrap_or(false);
+    if !py.exists() && !sh(Command::new("python3").args(["-m", "venv"]).arg(&venv)) {
+        eprintln!("peers: could not create a Python venv at {}", venv.display());
+        return ExitCode::FAILURE;
+    }
+    if !sh(Command::new(&py).args(["-m", "pip", "install", "-q", "numpy", "scipy", "libigl"])) {
+        eprintln!("peers: pip could not install numpy, scipy, libigl");
+        return ExitCode::FAILURE;
+    }
+    let out = root.join("target/peers");
+    let ell = out.join("ellipsoid-10242x19");
+    let _ = std::fs::create_dir_all(&out);
+    let horse = root.join("../shared/data/sequences/horse-gallop");
+    let mut ours = cargo();
+    ours.args(["run", "--quiet", "--release", "-p", "spacetime-dec", "--example", "assembly_timing", "--"]);
+    let mut dirs = Vec::new();
+    if horse.is_dir() {
+        ours.arg(&horse);
+        dirs.push(horse.clone());
+    } else {
+        eprintln!("peers: {} absent, timing the ellipsoid only", horse.display());
+    }
+    ours.arg("--write-ellipsoid").arg(&ell);
+    dirs.push(ell.clone());
+    let ours = ours.output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned()).unwrap_or_default();
+    let theirs = Command::new(&py)
+        .arg(root.join("xtask/peers/cotmatrix.py"))
+        .args(&dirs)
+        .env("OMP_NUM_THREADS", "1")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default();
+    let field = |line: &str, key: &str| -> Option<String> {
+        let at = line.find(&format!("\"{key}\": "))? + key.len() + 4;
+        let rest = &line[at..];
+        let end = rest.find([',', '}']).unwrap_or(rest.len());
+        Some(rest[..end].trim().trim_matches('"').to_string())
+    };
+    let mut json = String::from("[\n");
+    println!("| case | K x V | igl.cotmatrix x K | ours, 1 thread | ratio | ours, 2 threads | ratio |");
+    println!("|---|---|---|---|---|---|---|");
+    for t in theirs.lines() {
+        let case = field(t, "case").unwrap_or_default();
+        let igl: f64 = field(t, "igl_cotmatrix_K_calls_s").and_then(|s| s.parse().ok()).unwrap_or(f64::NAN);
+        let ours_for = |threads: &str| {
+            ours.lines()
+                .filter(|l| {
+                    field(l, "case").is_some_and(|c| c.starts_with(&case))
+                        && field(l, "threads").as_deref() == Some(threads)
+                })
+                .find_map(|l| field(l, "build_s").and_then(|s| s.parse::<f64>().ok()))
+                .unwrap_or(f64::NAN)
+        };
+        let (o1, o2) = (ours_for("1"), ours_for("2"));
+        let kv = format!("{} x {}", field(t, "frames").unwrap_or_default(), field(t, "vertices").unwrap_or_default());
+        println!("| {case} | {kv} | {igl:.3} s | {o1:.3} s | {:.2}x | {o2:.3} s | {:.2}x |", o1 / igl, o2 / igl);
+        json += &format!("  {{\"case\": \"{case}\", \"igl_cotmatrix_K_calls_s\": {igl}, \"ours_1_thread_s\": {o1}, \"ours_2_threads_s\": {o2}}},\n");
+    }
+    json = json.trim_end_matches(",\n").to_string() + "\n]\n";
+    let _ = std::fs::write(out.join("assembly.json"), json);
+    println!("(medians of 7; written to {})", out.join("assembly.json").display());
+    ExitCode::SUCCESS
 }

@@ -21,6 +21,8 @@ enum Command {
     Info(commands::info::Args),
     /// Write a generated example sequence (no input files needed).
     Fixture(commands::fixture::Args),
+    /// Build a 3D+t operator (stiffness, mass or a Laplacian) and write it as Matrix Market.
+    Operator(commands::operator::Args),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +40,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Info(a) => commands::info::run(a),
         Command::Fixture(a) => commands::fixture::run(a),
+        Command::Operator(a) => commands::operator::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

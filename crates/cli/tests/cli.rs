@@ -75,3 +75,42 @@ fn every_command_has_help() {
         assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"));
     }
 }
+
+#[test]
+fn operator_writes_matrix_market_with_the_formula_nnz() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "twisting-cylinder", 4);
+    let out = d.path().join("W.mtx");
+    let o = spacetime(&[
+        "operator",
+        &seq,
+        "--alpha-relative",
+        "1",
+        "--matrix",
+        "stiffness",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("alpha = "));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('%'));
+    let header: Vec<usize> = lines.next().unwrap().split_whitespace().map(|x| x.parse().unwrap()).collect();
+    let (k, v, e) = (4, 272, 784);
+    assert_eq!(header, vec![k * v, k * v, k * (v + 2 * e) + 2 * v * (k - 1)]);
+    // Entries are 1-based, symmetric, and rows sum to zero.
+    let mut rows = vec![0.0f64; k * v];
+    let mut scale = 0.0f64;
+    for l in lines {
+        let t: Vec<&str> = l.split_whitespace().collect();
+        let (r, x): (usize, f64) = (t[0].parse().unwrap(), t[2].parse().unwrap());
+        rows[r - 1] += x;
+        scale = scale.max(x.abs());
+    }
+    assert!(rows.iter().all(|s| s.abs() < 1e-12 * scale));
+    fails_with(&["operator", &seq, "--alpha", "-1", "--out", out.to_str().unwrap()], "alpha must be positive");
+    fails_with(
+        &["operator", &seq, "--alpha", "1", "--weights", "uniform", "--matrix", "mass", "--out", out.to_str().unwrap()],
+        "stiffness only",
+    );
+}

@@ -33,7 +33,7 @@ pub use read::{
     frame_files, read_mesh, read_raw, read_sequence, FrameTimes, LoadedMesh, LoadedSequence, ReadOptions,
     SequenceSource,
 };
-pub use write::{write_atomic, write_frames, write_mesh, FrameFormat};
+pub use write::{write_atomic, write_frames, write_matrix_market, write_mesh, FrameFormat};
 
 use std::path::Path;
 

@@ -82,3 +82,12 @@ pub fn write_frames(
     }
     Ok(written)
 }
+
+/// Writes `m` as a Matrix Market file (`coordinate real general`, 1-based, every stored
+/// entry, shortest round-trip digits), atomically. `scipy.io.mmread` reads it.
+pub fn write_matrix_market(path: &Path, m: &sprs::CsMat<f64>) -> Result<(), IoError> {
+    let mut bytes = Vec::with_capacity(32 * m.nnz() + 128);
+    sprs::io::write_matrix_market_to_bufwrite(&mut bytes, m)
+        .map_err(|source| IoError::Write { path: path.to_path_buf(), source })?;
+    write_atomic(path, &bytes)
+}

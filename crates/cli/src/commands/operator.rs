@@ -1,0 +1,103 @@
+//! `spacetime operator`: build a 3D+t operator and write it as Matrix Market.
+
+use crate::input::SequenceArgs;
+use anyhow::{bail, Context, Result};
+use spacetime_dec::{SpacetimeOperator, Weighting};
+use spacetime_geometry::Metric;
+use spacetime_io::write_matrix_market;
+use sprs::CsMat;
+use std::path::PathBuf;
+
+/// Arguments of `spacetime operator`.
+#[derive(clap::Args)]
+#[command(
+    after_help = "Example:\n  spacetime operator ../shared/data/sequences/horse-gallop --alpha 1 --matrix stiffness --out W.mtx\n\nRows and columns are frame-major: vertex i of frame k is row k*V + i (0-based)."
+)]
+pub struct Args {
+    #[command(flatten)]
+    input: SequenceArgs,
+    /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
+    #[arg(
+        long,
+        required_unless_present = "alpha_relative",
+        conflicts_with = "alpha_relative",
+        allow_negative_numbers = true
+    )]
+    alpha: Option<f64>,
+    /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
+    #[arg(long, allow_negative_numbers = true)]
+    alpha_relative: Option<f64>,
+    /// Which matrix to write.
+    #[arg(long, value_enum, default_value = "stiffness")]
+    matrix: MatrixKind,
+    /// Stiffness weights (editing-spec.md): the DEC operator, or a comparison scheme.
+    #[arg(long, value_enum, default_value = "dec")]
+    weights: WeightsKind,
+    /// Gaussian width in frames, for --weights gaussian-temporal.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    beta: f64,
+    /// Output Matrix Market file (written atomically).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, PartialEq)]
+enum MatrixKind {
+    /// W = d0^T *1 d0 (positive semidefinite, zero row sums).
+    Stiffness,
+    /// M = *0 (diagonal).
+    Mass,
+    /// Delta = M^-1/2 W M^-1/2 (paper Eq. 6).
+    Laplacian,
+    /// Paper Eq. (7), (11): Delta's off-diagonals, diagonal making rows sum to zero.
+    LaplacianZeroRowSum,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy)]
+enum WeightsKind {
+    Dec,
+    Uniform,
+    GaussianTemporal,
+}
+
+/// Runs `spacetime operator`.
+pub fn run(args: Args) -> Result<()> {
+    let loaded = args.input.load()?;
+    let seq = &loaded.sequence;
+    let metric = match (args.alpha, args.alpha_relative) {
+        (Some(a), _) => Metric::new(a)?,
+        (None, Some(a)) => Metric::relative(a, seq)?,
+        (None, None) => bail!("give --alpha or --alpha-relative"),
+    };
+    let weighting = match args.weights {
+        WeightsKind::Dec => Weighting::Dec,
+        WeightsKind::Uniform => Weighting::Uniform,
+        WeightsKind::GaussianTemporal => Weighting::GaussianTemporal { beta: args.beta },
+    };
+    if !matches!(weighting, Weighting::Dec) && args.matrix != MatrixKind::Stiffness {
+        bail!("--weights other than dec define a stiffness only; use --matrix stiffness");
+    }
+    let op = SpacetimeOperator::with_weighting(seq, metric, weighting)
+        .with_context(|| args.input.seq.display().to_string())?;
+    let m = match args.matrix {
+        MatrixKind::Stiffness => op.stiffness().clone(),
+        MatrixKind::Mass => {
+            let d = op.mass().to_vec();
+            CsMat::new((d.len(), d.len()), (0..=d.len()).collect(), (0..d.len()).collect(), d)
+        }
+        MatrixKind::Laplacian => op.laplacian()?,
+        MatrixKind::LaplacianZeroRowSum => op.laplacian_zero_row_sum()?,
+    };
+    write_matrix_market(&args.out, &m)?;
+    println!(
+        "alpha = {} (absolute); wrote {}x{} matrix, nnz {} (K = {}, V = {}) to {}",
+        metric.alpha(),
+        m.rows(),
+        m.cols(),
+        m.nnz(),
+        seq.n_frames(),
+        seq.n_vertices(),
+        args.out.display()
+    );
+    Ok(())
+}

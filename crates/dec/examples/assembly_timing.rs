@@ -1,0 +1,86 @@
+//! Times the 3D+t assembly (measures and stiffness) on 1 and 2 threads, release build:
+//! `cargo run --release -p spacetime-dec --example assembly_timing -- [SEQ_DIR...] [--write-ellipsoid DIR]`.
+//!
+//! Cases: each SEQ_DIR given, and a generated 19-frame ellipsoid of 10,242 vertices
+//! (icosphere, 5 subdivisions, mild motion), about the size of the paper's largest
+//! sequence. Prints one JSON object per case and thread count: the median of 7 runs of a
+//! full build (`SpacetimeOperator::new`: pattern, measures, values) and of a numeric
+//! refill (`update`, new alpha).
+
+use spacetime_dec::SpacetimeOperator;
+use spacetime_geometry::{fixtures, Metric, Sequence, Vector3};
+use spacetime_io::{read_sequence, write_frames, FrameFormat, ReadOptions, SequenceSource};
+use std::time::Instant;
+
+fn ellipsoid() -> Sequence {
+    let (s, p) = fixtures::icosphere(5).into_parts();
+    let frames = (0..19)
+        .map(|k| {
+            let t = k as f64 / 18.0;
+            p.iter()
+                .map(|x| {
+                    let w = 1.0 + 0.05 * (std::f64::consts::TAU * t).sin() * x.z;
+                    Vector3::new(1.6 * x.x * w, 1.0 * x.y, 0.7 * x.z / w)
+                })
+                .collect()
+        })
+        .collect();
+    Sequence::new(s, frames).expect("valid ellipsoid")
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut cases: Vec<(String, Sequence)> = Vec::new();
+    let mut i = 0;
+    let mut write_dir = None;
+    while i < args.len() {
+        if args[i] == "--write-ellipsoid" {
+            write_dir = args.get(i + 1).cloned();
+            i += 2;
+            continue;
+        }
+        let s = read_sequence(&SequenceSource::Directory(args[i].clone().into()), &ReadOptions::default())
+            .unwrap_or_else(|e| panic!("{e}"));
+        let name = std::path::Path::new(&args[i]).file_name().unwrap().to_string_lossy().into_owned();
+        cases.push((name, s.sequence));
+        i += 1;
+    }
+    let e = ellipsoid();
+    if let Some(d) = write_dir {
+        let names: Vec<String> = (0..e.n_frames()).map(|k| format!("{k:04}.obj")).collect();
+        write_frames(std::path::Path::new(&d), &names, &e, FrameFormat::Obj).expect("write ellipsoid");
+    }
+    cases.push(("ellipsoid-10242x19".into(), e));
+    for (name, seq) in &cases {
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let (build, refill) = pool.install(|| {
+                let m = Metric::new(1.0).unwrap();
+                let mut build = Vec::new();
+                let mut op = SpacetimeOperator::new(seq, m).unwrap();
+                for _ in 0..7 {
+                    let t = Instant::now();
+                    op = SpacetimeOperator::new(seq, m).unwrap();
+                    build.push(t.elapsed().as_secs_f64());
+                }
+                let mut refill = Vec::new();
+                for r in 0..7 {
+                    let t = Instant::now();
+                    op.update(seq, Metric::new(1.0 + r as f64).unwrap()).unwrap();
+                    refill.push(t.elapsed().as_secs_f64());
+                }
+                (median(build), median(refill))
+            });
+            println!(
+                "{{\"case\": \"{name}\", \"frames\": {}, \"vertices\": {}, \"threads\": {threads}, \"build_s\": {build:.6}, \"refill_s\": {refill:.6}}}",
+                seq.n_frames(),
+                seq.n_vertices()
+            );
+        }
+    }
+}
