@@ -74,7 +74,7 @@ fn max_abs(m: &DMatrix<f64>) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: if std::env::var_os("SPACETIME_DEEP").is_some() { 384 } else { 48 }, failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn stiffness_is_d0t_star1_d0_symmetric_psd_with_exact_nnz((seq, alpha) in sequence()) {
