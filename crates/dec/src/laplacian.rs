@@ -59,10 +59,10 @@ impl SpacetimeOperator {
     /// `Delta`'s only where neighbouring dual volumes are equal).
     pub fn laplacian_zero_row_sum(&self) -> Result<CsMat<f64>, DecError> {
         let mut l = self.laplacian()?;
-        let indptr = l.indptr().to_owned();
-        let indices = l.indices().to_vec();
+        // Delta has the stiffness's pattern: read the structure from there.
+        let (indptr, indices) = (self.stiffness().indptr(), self.stiffness().indices());
         let data = l.data_mut();
-        for r in 0..indptr.len() - 1 {
+        for r in 0..self.stiffness().rows() {
             let range = indptr.outer_inds_sz(r);
             let mut sum = 0.0;
             let mut diag = None;

@@ -72,15 +72,18 @@ impl Measures {
         }
         check_degenerate(seq)?;
         self.alpha = metric.alpha();
+        // Slabs first: the temporal edge length l_i is also vertex i's 4D speed, which
+        // weights its dual volume.
+        let slabs = self.temporal_edge_length.par_chunks_mut(v).zip(self.temporal_edge_dual_area.par_chunks_mut(v));
+        slabs.enumerate().for_each(|(s, (tl, ta))| slab_temporal_measures(seq, metric, s, tl, ta));
+        let speeds = &self.temporal_edge_length;
         let frames = self
             .vertex_dual_volume
             .par_chunks_mut(v)
             .zip(self.spatial_edge_dual_area.par_chunks_mut(e))
             .zip(self.spatial_edge_length.par_chunks_mut(e))
             .enumerate();
-        frames.for_each(|(f, ((vd, ed), el))| frame_measures(seq, metric, f, vd, ed, el));
-        let slabs = self.temporal_edge_length.par_chunks_mut(v).zip(self.temporal_edge_dual_area.par_chunks_mut(v));
-        slabs.enumerate().for_each(|(s, (tl, ta))| slab_temporal_measures(seq, metric, s, tl, ta));
+        frames.for_each(|(f, ((vd, ed), el))| frame_measures(seq, metric, speeds, f, vd, ed, el));
         Ok(())
     }
 
@@ -131,9 +134,17 @@ fn check_degenerate(seq: &Sequence) -> Result<(), GeometryError> {
 }
 
 /// Spatial edge lengths of frame `f`, and the near-half contributions of slabs `f` and
-/// `f-1` to its vertex and edge duals. Sums run over faces in order: the same bits for
-/// any number of threads.
-fn frame_measures(seq: &Sequence, metric: Metric, f: usize, vd: &mut [f64], ed: &mut [f64], el: &mut [f64]) {
+/// `f-1` to its vertex and edge duals (`speeds`: the temporal edge lengths, `l_i` of slab
+/// `k` at `k V + i`). Sums run over faces in order: the same bits for any number of threads.
+fn frame_measures(
+    seq: &Sequence,
+    metric: Metric,
+    speeds: &[f64],
+    f: usize,
+    vd: &mut [f64],
+    ed: &mut [f64],
+    el: &mut [f64],
+) {
     let s = seq.surface();
     let x = seq.frame(f);
     for (e, &[i, j]) in s.edges().iter().enumerate() {
@@ -142,25 +153,34 @@ fn frame_measures(seq: &Sequence, metric: Metric, f: usize, vd: &mut [f64], ed: 
     vd.fill(0.0);
     ed.fill(0.0);
     if f + 1 < seq.n_frames() {
-        half_slab(seq, metric, f, (0.0, 0.5), vd, ed);
+        half_slab(seq, metric, speeds, f, (0.0, 0.5), vd, ed);
     }
     if f > 0 {
-        half_slab(seq, metric, f - 1, (0.5, 1.0), vd, ed);
+        half_slab(seq, metric, speeds, f - 1, (0.5, 1.0), vd, ed);
     }
 }
 
 /// Adds slab `k`'s integrals over `b in [b0, b1]` to the vertex and edge duals.
-fn half_slab(seq: &Sequence, metric: Metric, k: usize, (b0, b1): (f64, f64), vd: &mut [f64], ed: &mut [f64]) {
+fn half_slab(
+    seq: &Sequence,
+    metric: Metric,
+    speeds: &[f64],
+    k: usize,
+    (b0, b1): (f64, f64),
+    vd: &mut [f64],
+    ed: &mut [f64],
+) {
     let s = seq.surface();
     let (x, y) = (seq.frame(k), seq.frame(k + 1));
+    let l = &speeds[k * seq.n_vertices()..(k + 1) * seq.n_vertices()];
     let dt = seq.dt(k);
     let speed = |d: &Vector3<f64>| metric.length(dt, d.norm_squared());
     for (fi, t) in s.faces().iter().enumerate() {
         let d = [y[t[0]] - x[t[0]], y[t[1]] - x[t[1]], y[t[2]] - x[t[2]]];
         let p = [&x[t[0]], &x[t[1]], &x[t[2]]];
         let area = swept_triangle_area(p, [&d[0], &d[1], &d[2]], b0, b1);
-        for c in 0..3 {
-            vd[t[c]] += speed(&d[c]) * area / 3.0;
+        for &i in t {
+            vd[i] += l[i] * area / 3.0;
         }
         let centroid = (p[0] + p[1] + p[2]) / 3.0;
         let d_centroid = (d[0] + d[1] + d[2]) / 3.0;
