@@ -108,13 +108,6 @@ impl Sequence {
     pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
         bounding_box(&self.positions)
     }
-
-    /// Frames `k0..=k1` as a sequence of their own, with their times.
-    pub fn window(&self, k0: usize, k1: usize) -> Result<Self, GeometryError> {
-        let frames = (k0..=k1.min(self.n_frames() - 1)).map(|k| self.frame(k).to_vec()).collect();
-        let times = self.times[k0..=k1.min(self.n_frames() - 1)].to_vec();
-        Self::new(self.surface().clone(), frames)?.with_times(times)
-    }
 }
 
 /// Axis-aligned bounding box `(min, max)` of a point set.
