@@ -1,0 +1,36 @@
+//! Criterion benches of the hot paths on the model problem (a 32 x 32 grid in space,
+#![allow(missing_docs)] // criterion_group! generates undocumented items.
+//! 19 frames): Meurant's recursions on a small grid, per-frame factorisations, the
+//! direct factorisation, and PCG solves with 4 right-hand sides.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use faer::Mat;
+use spacetime_blocktri::model::grid_in_time;
+use spacetime_blocktri::*;
+
+fn benches(c: &mut Criterion) {
+    let small = grid_in_time(8, 19, 1.0, 1e-3).unwrap();
+    c.bench_function("meurant_setup_64x19", |b| b.iter(|| Meurant::new(&small).unwrap()));
+    let a = grid_in_time(32, 19, 1.0, 1e-3).unwrap();
+    let rhs = Mat::<f64>::from_fn(a.dim(), 4, |i, j| ((i * 13 + j * 7) % 17) as f64 - 8.0);
+    c.bench_function("frame_factors_1024x19", |b| b.iter(|| FrameFactors::new(&a).unwrap()));
+    c.bench_function("direct_factorise_nd_1024x19", |b| {
+        b.iter(|| DirectSolver::from_block_tridiagonal(&a, &Ordering::NestedDissection).unwrap())
+    });
+    let direct = DirectSolver::from_block_tridiagonal(&a, &Ordering::NestedDissection).unwrap();
+    c.bench_function("direct_solve4_1024x19", |b| b.iter(|| direct.solve_new(rhs.as_ref()).unwrap()));
+    let options = PcgOptions { tolerance: 1e-10, max_iterations: 500 };
+    let sgs = Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), options);
+    c.bench_function("pcg_sgs_solve4_1024x19", |b| b.iter(|| sgs.solve_new(rhs.as_ref()).unwrap()));
+    let jacobi = Pcg::new(a.clone(), BlockJacobi::new(&a).unwrap(), options);
+    c.bench_function("pcg_jacobi_solve4_1024x19", |b| b.iter(|| jacobi.solve_new(rhs.as_ref()).unwrap()));
+    let fd = Pcg::new(a.clone(), FastDiagonalisation::approximating(&a).unwrap(), options);
+    c.bench_function("pcg_fastdiag_solve4_1024x19", |b| b.iter(|| fd.solve_new(rhs.as_ref()).unwrap()));
+}
+
+criterion_group! {
+    name = solvers;
+    config = Criterion::default().sample_size(10);
+    targets = benches
+}
+criterion_main!(solvers);

@@ -1,0 +1,127 @@
+//! Times every solver of this crate on a block-tridiagonal Matrix Market file, the
+//! first and last blocks softly constrained (`+ lambda I`, lambda = 100 x the mean
+//! diagonal, as solver-notes.md's CHOLMOD runs) or eliminated (`--hard`):
+//!
+//! ```text
+//! cargo run --release -p spacetime-blocktri --example solver_timing -- W.mtx --blocks K [--hard] [--json out.json]
+//! ```
+//!
+//! Prints, per path: set-up (analyse + factorise, or the preconditioner's
+//! factorisations), one 4-column solve to a relative residual of 1e-10, nnz(L), and the
+//! residual reached. `cargo xtask peers` runs it beside CHOLMOD on the same files.
+
+use anyhow::{Context, Result};
+use faer::Mat;
+use spacetime_blocktri::*;
+use std::time::Instant;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn main() -> Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let path = args.first().context("usage: solver_timing W.mtx --blocks K [--hard] [--json out.json] [--repeat R]")?;
+    let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
+    let k: usize = value("--blocks").context("--blocks K")?.parse()?;
+    let repeat: usize = value("--repeat").map_or(Ok(3), |s| s.parse())?;
+    let hard = args.iter().any(|a| a == "--hard");
+    let tri: sprs::TriMat<f64> = sprs::io::read_matrix_market(path).with_context(|| path.clone())?;
+    let w: sprs::CsMat<f64> = tri.to_csr();
+    let n = w.rows() / k;
+    let full = BlockTridiagonal::from_csr(w.view(), n)?;
+    let a = if hard {
+        full.principal(1..k - 1, &(0..n).collect::<Vec<_>>())?
+    } else {
+        let mean = (0..w.rows()).map(|i| w.get(i, i).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
+        let mut t = sprs::TriMat::new((w.rows(), w.cols()));
+        for i in (0..n).chain((k - 1) * n..k * n) {
+            t.add_triplet(i, i, 100.0 * mean);
+        }
+        BlockTridiagonal::from_csr((&w + &t.to_csr::<usize>()).view(), n)?
+    };
+    let b = Mat::<f64>::from_fn(a.dim(), 4, |i, c| ((i * 31 + c * 17) % 23) as f64 / 23.0 - 0.5);
+    let residual = |x: &Mat<f64>| {
+        let mut ax = Mat::zeros(b.nrows(), 4);
+        a.apply(x.as_ref(), ax.as_mut());
+        (0..4).map(|c| (ax.col(c) - b.col(c)).norm_l2() / b.col(c).norm_l2()).fold(0.0, f64::max)
+    };
+    let threads = rayon::current_num_threads();
+    let mut rows = Vec::new();
+    let sparse = a.to_sparse();
+    for (name, ordering) in [("faer-nd", Ordering::NestedDissection), ("faer-amd", Ordering::Amd)] {
+        let (mut an, mut fa, mut so) = (vec![], vec![], vec![]);
+        let mut info = (0, 0.0);
+        for _ in 0..repeat {
+            let t = Instant::now();
+            let symbolic = CholeskySymbolic::analyse(sparse.symbolic(), &ordering, Factorisation::Supernodal)?;
+            an.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let factor = symbolic.factorise(sparse.as_ref())?;
+            fa.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let mut x = b.clone();
+            factor.solve_in_place(x.as_mut());
+            so.push(t.elapsed().as_secs_f64());
+            info = (symbolic.factor_len(), residual(&x));
+        }
+        println!(
+            "{name:<14} analyse {:7.3} s  factorise {:7.3} s  solve(4) {:6.3} s  nnz(L) {:>11}  residual {:.1e}",
+            median(an.clone()),
+            median(fa.clone()),
+            median(so.clone()),
+            info.0,
+            info.1
+        );
+        rows.push(format!(
+            r#"{{"solver":"{name}","threads":{threads},"analyse_s":{},"factorise_s":{},"solve4_s":{},"nnz_l":{},"residual":{}}}"#,
+            median(an),
+            median(fa),
+            median(so),
+            info.0,
+            info.1
+        ));
+    }
+    let options = PcgOptions { tolerance: 1e-10, max_iterations: 5000 };
+    type Build<'a> = Box<dyn Fn() -> Result<Box<dyn Solver>> + 'a>;
+    let paths: Vec<(&str, Build)> = vec![
+        (
+            "pcg-sgs",
+            Box::new(|| Ok(Box::new(Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?, options)))),
+        ),
+        ("pcg-jacobi", Box::new(|| Ok(Box::new(Pcg::new(a.clone(), BlockJacobi::new(&a)?, options))))),
+        (
+            "pcg-fastdiag",
+            Box::new(|| Ok(Box::new(Pcg::new(a.clone(), FastDiagonalisation::approximating(&a)?, options)))),
+        ),
+    ];
+    for (name, build) in paths {
+        let (mut setup, mut solve) = (vec![], vec![]);
+        let mut info = (0, 0.0);
+        for _ in 0..repeat {
+            let t = Instant::now();
+            let s = build()?;
+            setup.push(t.elapsed().as_secs_f64());
+            let t = Instant::now();
+            let (x, i) = s.solve_new(b.as_ref())?;
+            solve.push(t.elapsed().as_secs_f64());
+            info = (i.iterations, residual(&x));
+        }
+        let (su, sv) = (median(setup), median(solve));
+        println!(
+            "{name:<14} set-up  {su:7.3} s  solve(4)  {sv:7.3} s  total {:7.3} s  {} iterations  residual {:.1e}",
+            su + sv,
+            info.0,
+            info.1
+        );
+        rows.push(format!(
+            r#"{{"solver":"{name}","threads":{threads},"setup_s":{su},"solve4_s":{sv},"iterations":{},"residual":{}}}"#,
+            info.0, info.1
+        ));
+    }
+    if let Some(out) = value("--json") {
+        std::fs::write(&out, format!("[{}]\n", rows.join(",\n")))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,197 @@
+//! faer's sparse Cholesky with a chosen ordering and a symbolic/numeric split.
+
+use crate::{nested_dissection, BlockTriError, Ordering};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
+use faer::{Conj, MatMut, Par, Side};
+use std::sync::Arc;
+
+/// Supernodal or simplicial factorisation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Factorisation {
+    /// faer's flop-ratio heuristic.
+    Auto,
+    /// Dense supernodes: the fast choice beyond about 10k unknowns (solver-notes.md).
+    #[default]
+    Supernodal,
+    /// Column by column.
+    Simplicial,
+}
+
+/// The symbolic analysis of a sparse Cholesky factorisation (ordering, elimination
+/// tree, structure of the factor): computed once per pattern and shared, for instance by
+/// all the frames of a sequence, whose diagonal blocks have one pattern.
+#[derive(Debug, Clone)]
+pub struct CholeskySymbolic {
+    inner: Arc<SymbolicCholesky<usize>>,
+}
+
+impl CholeskySymbolic {
+    /// Analyses a symmetric pattern (both triangles or the lower one).
+    pub fn analyse(
+        pattern: SymbolicSparseColMatRef<'_, usize>,
+        ordering: &Ordering,
+        method: Factorisation,
+    ) -> Result<Self, BlockTriError> {
+        let n = pattern.nrows();
+        let perm: Option<(Vec<usize>, Vec<usize>)> = match ordering {
+            Ordering::NestedDissection => Some(with_inverse(nested_dissection(pattern)?)?),
+            Ordering::Custom(p) => Some(with_inverse(p.clone())?),
+            // faer's unpermuted simplicial path mishandles a lower-triangle input
+            // (0.24.4): the identity goes through the permuted path instead.
+            Ordering::Natural => Some(with_inverse((0..n).collect())?),
+            Ordering::Amd => None,
+        };
+        if let Some((fwd, _)) = &perm {
+            if fwd.len() != n {
+                return Err(BlockTriError::Ordering(format!(
+                    "a permutation of {} entries for {n} unknowns",
+                    fwd.len()
+                )));
+            }
+        }
+        let perm_ref = perm.as_ref().map(|(f, i)| faer::perm::PermRef::new_checked(f, i, n));
+        let ord = match (ordering, perm_ref) {
+            (_, Some(p)) => SymmetricOrdering::Custom(p),
+            (Ordering::Amd, None) => SymmetricOrdering::Amd,
+            _ => SymmetricOrdering::Identity,
+        };
+        let threshold = match method {
+            Factorisation::Auto => SupernodalThreshold::AUTO,
+            Factorisation::Supernodal => SupernodalThreshold::FORCE_SUPERNODAL,
+            Factorisation::Simplicial => SupernodalThreshold::FORCE_SIMPLICIAL,
+        };
+        let params = CholeskySymbolicParams { supernodal_flop_ratio_threshold: threshold, ..Default::default() };
+        let lower = lower_pattern(pattern);
+        let inner = factorize_symbolic_cholesky(lower.as_ref(), Side::Lower, ord, params)
+            .map_err(|e| BlockTriError::Ordering(format!("symbolic analysis failed: {e:?}")))?;
+        Ok(Self { inner: Arc::new(inner) })
+    }
+
+    /// Number of unknowns.
+    pub fn dim(&self) -> usize {
+        self.inner.nrows()
+    }
+
+    /// Stored entries of the factor `L` (for a supernodal factor, the dense supernode
+    /// storage, as CHOLMOD counts it).
+    pub fn factor_len(&self) -> usize {
+        self.inner.len_val()
+    }
+
+    /// Whether the analysis chose (or was told) the supernodal variant.
+    pub fn is_supernodal(&self) -> bool {
+        matches!(self.inner.raw(), SymbolicCholeskyRaw::Supernodal(_))
+    }
+
+    /// Numeric factorisation of a matrix with the analysed pattern.
+    pub fn factorise(&self, a: SparseColMatRef<'_, usize, f64>) -> Result<CholeskyFactor, BlockTriError> {
+        let mut factor = CholeskyFactor { symbolic: self.clone(), values: vec![0.0; self.factor_len()] };
+        factor.refactorise(a)?;
+        Ok(factor)
+    }
+}
+
+/// A numeric sparse Cholesky factor `P A P^T = L L^T`.
+#[derive(Debug, Clone)]
+pub struct CholeskyFactor {
+    symbolic: CholeskySymbolic,
+    values: Vec<f64>,
+}
+
+impl CholeskyFactor {
+    /// Symbolic analysis and numeric factorisation in one call.
+    pub fn new(a: SparseColMatRef<'_, usize, f64>, ordering: &Ordering) -> Result<Self, BlockTriError> {
+        CholeskySymbolic::analyse(a.symbolic(), ordering, Factorisation::default())?.factorise(a)
+    }
+
+    /// Its symbolic part.
+    pub fn symbolic(&self) -> &CholeskySymbolic {
+        &self.symbolic
+    }
+
+    /// Numeric refactorisation in place, for new values on the same pattern.
+    pub fn refactorise(&mut self, a: SparseColMatRef<'_, usize, f64>) -> Result<(), BlockTriError> {
+        let sym = &self.symbolic.inner;
+        let lower = lower_triangle(a);
+        let a = lower.as_ref();
+        let params = Default::default();
+        let mut mem = MemBuffer::new(sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, params));
+        sym.factorize_numeric_llt(
+            &mut self.values,
+            a,
+            Side::Lower,
+            LltRegularization::default(),
+            Par::Seq,
+            MemStack::new(&mut mem),
+            params,
+        )
+        .map_err(|_| BlockTriError::NotPositiveDefinite { block: None })?;
+        if self.values.iter().any(|v| !v.is_finite()) {
+            return Err(BlockTriError::NotPositiveDefinite { block: None });
+        }
+        Ok(())
+    }
+
+    /// Solves `A X = B` in place (sequential: faer's parallel solve was slower here).
+    pub fn solve_in_place(&self, rhs: MatMut<'_, f64>) {
+        let sym = &self.symbolic.inner;
+        let llt = LltRef::new(sym, &self.values);
+        let mut mem = MemBuffer::new(sym.solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq));
+        llt.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut mem));
+    }
+}
+
+/// The lower triangle (diagonal included) of a symmetric pattern: faer's factorisations
+/// read one triangle, and some of its paths take a whole matrix for that triangle.
+fn lower_pattern(a: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseColMat<usize> {
+    let (col_ptr, row_idx, _) = lower_parts(a, None);
+    SymbolicSparseColMat::new_checked(a.nrows(), a.ncols(), col_ptr, None, row_idx)
+}
+
+fn lower_triangle(a: SparseColMatRef<'_, usize, f64>) -> SparseColMat<usize, f64> {
+    let (col_ptr, row_idx, val) = lower_parts(a.symbolic(), Some(a.val()));
+    SparseColMat::new(SymbolicSparseColMat::new_checked(a.nrows(), a.ncols(), col_ptr, None, row_idx), val)
+}
+
+fn lower_parts(a: SymbolicSparseColMatRef<'_, usize>, val: Option<&[f64]>) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    let mut col_ptr = Vec::with_capacity(a.ncols() + 1);
+    let mut row_idx = Vec::new();
+    let mut values = Vec::new();
+    col_ptr.push(0);
+    for j in 0..a.ncols() {
+        let mut entries: Vec<(usize, f64)> = (a.col_ptr()[j]..a.col_ptr()[j + 1])
+            .filter(|&p| a.row_idx()[p] >= j)
+            .map(|p| (a.row_idx()[p], val.map_or(0.0, |v| v[p])))
+            .collect();
+        entries.sort_unstable_by_key(|e| e.0);
+        for (r, v) in entries {
+            if row_idx.len() > col_ptr[j] && *row_idx.last().expect("entry") == r {
+                *values.last_mut().expect("entry") += v;
+            } else {
+                row_idx.push(r);
+                values.push(v);
+            }
+        }
+        col_ptr.push(row_idx.len());
+    }
+    (col_ptr, row_idx, values)
+}
+
+fn with_inverse(fwd: Vec<usize>) -> Result<(Vec<usize>, Vec<usize>), BlockTriError> {
+    let n = fwd.len();
+    let mut inv = vec![usize::MAX; n];
+    for (new, &old) in fwd.iter().enumerate() {
+        if old >= n || inv[old] != usize::MAX {
+            return Err(BlockTriError::Ordering(format!("not a permutation: {old} at position {new}")));
+        }
+        inv[old] = new;
+    }
+    Ok((fwd, inv))
+}

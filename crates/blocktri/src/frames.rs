@@ -1,0 +1,187 @@
+//! Preconditioners from exact per-frame (per-block) factorisations: block-Jacobi and
+//! block symmetric Gauss-Seidel over frames.
+
+use crate::{
+    BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, Ordering, Preconditioner,
+};
+use faer::{Mat, MatMut, MatRef};
+use rayon::prelude::*;
+
+/// Sparse Cholesky factors of every diagonal block `L^(k)`, computed once, in
+/// parallel over blocks. Blocks with one pattern share one symbolic analysis.
+#[derive(Debug, Clone)]
+pub struct FrameFactors {
+    block_size: usize,
+    off_diagonal: Vec<Vec<f64>>,
+    factors: Vec<CholeskyFactor>,
+}
+
+impl FrameFactors {
+    /// Factorises every diagonal block (nested-dissection ordering).
+    pub fn new(a: &BlockTridiagonal) -> Result<Self, BlockTriError> {
+        Self::with_ordering(a, &Ordering::NestedDissection)
+    }
+
+    /// Factorises every diagonal block with the given ordering.
+    pub fn with_ordering(a: &BlockTridiagonal, ordering: &Ordering) -> Result<Self, BlockTriError> {
+        let k_count = a.num_blocks();
+        let first = CholeskySymbolic::analyse(a.diagonal_block(0).symbolic(), ordering, Factorisation::Auto)?;
+        let same_pattern = |k: usize| {
+            let (s0, sk) = (a.diagonal_block(0).symbolic(), a.diagonal_block(k).symbolic());
+            s0.col_ptr() == sk.col_ptr() && s0.row_idx() == sk.row_idx()
+        };
+        let factors = (0..k_count)
+            .into_par_iter()
+            .map(|k| {
+                let symbolic = if same_pattern(k) {
+                    first.clone()
+                } else {
+                    CholeskySymbolic::analyse(a.diagonal_block(k).symbolic(), ordering, Factorisation::Auto)?
+                };
+                symbolic.factorise(a.diagonal_block(k)).map_err(|e| match e {
+                    BlockTriError::NotPositiveDefinite { .. } => BlockTriError::NotPositiveDefinite { block: Some(k) },
+                    other => other,
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let off_diagonal = (0..k_count - 1).map(|k| a.off_diagonal(k).to_vec()).collect();
+        Ok(Self { block_size: a.block_size(), off_diagonal, factors })
+    }
+
+    /// Number of blocks.
+    pub fn num_blocks(&self) -> usize {
+        self.factors.len()
+    }
+
+    /// The factor of block `k`.
+    pub fn factor(&self, k: usize) -> &CholeskyFactor {
+        &self.factors[k]
+    }
+
+    /// For each block `k` in `blocks` (in parallel):
+    /// `z_k = (L^(k))^-1 (r_k - D^(k-1) z_(k-1) - D^(k) z_(k+1))`, the neighbours'
+    /// terms taken from `z` where `couple` says so.
+    fn solve_blocks(
+        &self,
+        blocks: &[usize],
+        r: MatRef<'_, f64>,
+        z: &mut Mat<f64>,
+        couple_prev: bool,
+        couple_next: bool,
+    ) {
+        let n = self.block_size;
+        let k_count = self.num_blocks();
+        let cols = r.ncols();
+        let z_ref = z.as_ref();
+        let results: Vec<(usize, Mat<f64>)> = blocks
+            .par_iter()
+            .map(|&k| {
+                let mut rhs = r.subrows(k * n, n).to_owned();
+                for c in 0..cols {
+                    for i in 0..n {
+                        let mut v = rhs[(i, c)];
+                        if couple_prev && k > 0 {
+                            v -= self.off_diagonal[k - 1][i] * z_ref[((k - 1) * n + i, c)];
+                        }
+                        if couple_next && k + 1 < k_count {
+                            v -= self.off_diagonal[k][i] * z_ref[((k + 1) * n + i, c)];
+                        }
+                        rhs[(i, c)] = v;
+                    }
+                }
+                self.factors[k].solve_in_place(rhs.as_mut());
+                (k, rhs)
+            })
+            .collect();
+        for (k, block) in results {
+            z.as_mut().subrows_mut(k * n, n).copy_from(&block);
+        }
+    }
+}
+
+/// Block-Jacobi over frames: `M = diag(L^(1), ..., L^(K))`, all blocks solved in
+/// parallel. It weakens as the temporal coupling grows (small alpha).
+#[derive(Debug, Clone)]
+pub struct BlockJacobi {
+    frames: FrameFactors,
+}
+
+impl BlockJacobi {
+    /// Factorises the diagonal blocks of `a`.
+    pub fn new(a: &BlockTridiagonal) -> Result<Self, BlockTriError> {
+        Ok(Self { frames: FrameFactors::new(a)? })
+    }
+
+    /// Reuses existing per-frame factors.
+    pub fn from_factors(frames: FrameFactors) -> Self {
+        Self { frames }
+    }
+}
+
+impl Preconditioner for BlockJacobi {
+    fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
+        let all: Vec<usize> = (0..self.frames.num_blocks()).collect();
+        let mut out = Mat::zeros(r.nrows(), r.ncols());
+        self.frames.solve_blocks(&all, r, &mut out, false, false);
+        z.copy_from(&out);
+    }
+}
+
+/// The order of the block Gauss-Seidel sweeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SweepOrder {
+    /// Even blocks, then odd blocks, then even blocks again: each phase parallel.
+    #[default]
+    RedBlack,
+    /// Blocks 0, 1, ..., K-1 then back: sequential over blocks.
+    Natural,
+}
+
+/// Block symmetric Gauss-Seidel over frames, `M = (D + L) D^-1 (D + L^T)` with `D`
+/// the block diagonal and `L` the strictly block-lower part in the chosen order.
+/// The most robust preconditioner on real motion in solver-notes.md.
+#[derive(Debug, Clone)]
+pub struct BlockGaussSeidel {
+    frames: FrameFactors,
+    order: SweepOrder,
+}
+
+impl BlockGaussSeidel {
+    /// Factorises the diagonal blocks of `a`.
+    pub fn new(a: &BlockTridiagonal, order: SweepOrder) -> Result<Self, BlockTriError> {
+        Ok(Self { frames: FrameFactors::new(a)?, order })
+    }
+
+    /// Reuses existing per-frame factors.
+    pub fn from_factors(frames: FrameFactors, order: SweepOrder) -> Self {
+        Self { frames, order }
+    }
+}
+
+impl Preconditioner for BlockGaussSeidel {
+    fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
+        let k_count = self.frames.num_blocks();
+        let mut out = Mat::zeros(r.nrows(), r.ncols());
+        match self.order {
+            SweepOrder::RedBlack => {
+                let red: Vec<usize> = (0..k_count).step_by(2).collect();
+                let black: Vec<usize> = (1..k_count).step_by(2).collect();
+                self.frames.solve_blocks(&red, r, &mut out, false, false);
+                self.frames.solve_blocks(&black, r, &mut out, true, true);
+                self.frames.solve_blocks(&red, r, &mut out, true, true);
+            }
+            SweepOrder::Natural => {
+                // Forward: y_k = L_k^-1 (r_k - D_(k-1) y_(k-1)).
+                for k in 0..k_count {
+                    self.frames.solve_blocks(&[k], r, &mut out, true, false);
+                }
+                // Backward: x_k = L_k^-1 (r_k - D_(k-1) y_(k-1) - D_k x_(k+1)); block k-1
+                // still holds y, block k+1 already holds x.
+                for k in (0..k_count.saturating_sub(1)).rev() {
+                    self.frames.solve_blocks(&[k], r, &mut out, true, true);
+                }
+            }
+        }
+        z.copy_from(&out);
+    }
+}

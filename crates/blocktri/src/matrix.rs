@@ -1,0 +1,329 @@
+//! The symmetric block-tridiagonal matrix type.
+
+use crate::BlockTriError;
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
+use faer::{Mat, MatMut, MatRef};
+use rayon::prelude::*;
+
+/// Relative tolerance of the symmetry check in [`BlockTridiagonal::from_csr`].
+pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
+
+/// A symmetric block-tridiagonal matrix with diagonal off-diagonal blocks:
+///
+/// ```text
+///     | L1  D1              |
+///     | D1  L2  D2          |
+/// A = |     D2  L3  ...     |      Lk: n x n sparse symmetric,
+///     |         ... ... Dk-1|      Dk = diag(d_k): n x n diagonal.
+///     |            Dk-1  LK |
+/// ```
+///
+/// This is the structure of paper Property 4.1 (`L^(k)` and `D^(k)`). Rows and columns
+/// are numbered block-major, `k * n + i`. Diagonal blocks are stored whole (both
+/// triangles) in compressed sparse columns.
+#[derive(Debug, Clone)]
+pub struct BlockTridiagonal {
+    block_size: usize,
+    diagonal: Vec<SparseColMat<usize, f64>>,
+    off_diagonal: Vec<Vec<f64>>,
+}
+
+impl BlockTridiagonal {
+    /// Builds the matrix from its K diagonal blocks and the diagonals of its K-1
+    /// off-diagonal blocks, after checking sizes, symmetry and finiteness.
+    pub fn new(diagonal: Vec<SparseColMat<usize, f64>>, off_diagonal: Vec<Vec<f64>>) -> Result<Self, BlockTriError> {
+        let k = diagonal.len();
+        if k == 0 {
+            return Err(BlockTriError::Dimension("no diagonal blocks".into()));
+        }
+        if off_diagonal.len() + 1 != k {
+            return Err(BlockTriError::Dimension(format!(
+                "{k} diagonal blocks need {} off-diagonal blocks, got {}",
+                k - 1,
+                off_diagonal.len()
+            )));
+        }
+        let n = diagonal[0].nrows();
+        for (b, block) in diagonal.iter().enumerate() {
+            if block.nrows() != n || block.ncols() != n {
+                return Err(BlockTriError::Dimension(format!(
+                    "diagonal block {b} is {} x {}, expected {n} x {n}",
+                    block.nrows(),
+                    block.ncols()
+                )));
+            }
+            check_block(block.as_ref(), b * n)?;
+        }
+        for (b, d) in off_diagonal.iter().enumerate() {
+            if d.len() != n {
+                return Err(BlockTriError::Dimension(format!(
+                    "off-diagonal block {b} has {} entries, expected {n}",
+                    d.len()
+                )));
+            }
+            if let Some((i, &value)) = d.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(BlockTriError::NonFinite { row: (b + 1) * n + i, col: b * n + i, value });
+            }
+        }
+        Ok(Self { block_size: n, diagonal, off_diagonal })
+    }
+
+    /// Reads a symmetric sparse matrix (CSR or CSC) with diagonal blocks of size
+    /// `block_size`, checking that every nonzero lies in a diagonal block or on the
+    /// diagonal of a neighbouring off-diagonal block, and that the matrix is symmetric
+    /// to [`SYMMETRY_TOLERANCE`] relative (the two triangles are then averaged).
+    pub fn from_csr(a: sprs::CsMatView<'_, f64>, block_size: usize) -> Result<Self, BlockTriError> {
+        let dim = a.rows();
+        if a.cols() != dim {
+            return Err(BlockTriError::Dimension(format!("the matrix is {} x {}, not square", a.rows(), a.cols())));
+        }
+        if block_size == 0 || dim % block_size != 0 {
+            return Err(BlockTriError::Dimension(format!(
+                "dimension {dim} is not a multiple of block size {block_size}"
+            )));
+        }
+        let a = if a.is_csr() { a.to_owned() } else { a.to_csr() };
+        let n = block_size;
+        let k = dim / n;
+        let entry = |r: usize, c: usize| -> Option<f64> {
+            let row = a.outer_view(r)?;
+            let idx = row.indices();
+            idx.binary_search(&c).ok().map(|p| row.data()[p])
+        };
+        let mut triplets: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); k];
+        let mut off = vec![vec![0.0; n]; k.saturating_sub(1)];
+        for (r, row) in a.outer_iterator().enumerate() {
+            for (c, &v) in row.iter() {
+                if !v.is_finite() {
+                    return Err(BlockTriError::NonFinite { row: r, col: c, value: v });
+                }
+                let t = entry(c, r).unwrap_or(0.0);
+                let scale = v.abs().max(t.abs());
+                if (v - t).abs() > SYMMETRY_TOLERANCE * scale {
+                    return Err(BlockTriError::NotSymmetric { row: r, col: c, value: v, transposed: t });
+                }
+                let value = 0.5 * (v + t);
+                let (br, bc) = (r / n, c / n);
+                if br == bc {
+                    triplets[br].push((r % n, c % n, value));
+                } else if br.abs_diff(bc) == 1 {
+                    if r % n != c % n {
+                        if v == 0.0 {
+                            continue;
+                        }
+                        return Err(BlockTriError::Structure {
+                            row: r,
+                            col: c,
+                            block_size,
+                            reason: "off-diagonal blocks must be diagonal",
+                        });
+                    }
+                    off[br.min(bc)][r % n] = value;
+                } else if v != 0.0 {
+                    return Err(BlockTriError::Structure {
+                        row: r,
+                        col: c,
+                        block_size,
+                        reason: "the entry lies outside the three central block diagonals",
+                    });
+                }
+            }
+        }
+        let diagonal = triplets
+            .into_iter()
+            .map(|t| {
+                SparseColMat::try_new_from_triplets(n, n, &to_faer_triplets(&t))
+                    .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Self::new(diagonal, off)
+    }
+
+    /// Number of diagonal blocks, K.
+    pub fn num_blocks(&self) -> usize {
+        self.diagonal.len()
+    }
+
+    /// Size of each block, n.
+    pub fn block_size(&self) -> usize {
+        self.block_size
+    }
+
+    /// Dimension of the whole matrix, K n.
+    pub fn dim(&self) -> usize {
+        self.block_size * self.diagonal.len()
+    }
+
+    /// Diagonal block `L^(k)` (0-based), both triangles.
+    pub fn diagonal_block(&self, k: usize) -> SparseColMatRef<'_, usize, f64> {
+        self.diagonal[k].as_ref()
+    }
+
+    /// The diagonal of the off-diagonal block `D^(k)`, coupling blocks `k` and `k + 1`.
+    pub fn off_diagonal(&self, k: usize) -> &[f64] {
+        &self.off_diagonal[k]
+    }
+
+    /// Diagonal block `k` as a dense matrix.
+    pub fn dense_diagonal_block(&self, k: usize) -> Mat<f64> {
+        self.diagonal[k].to_dense()
+    }
+
+    /// `y = A x` for a block of right-hand sides, blocks in parallel.
+    pub fn apply(&self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
+        assert_eq!(x.nrows(), self.dim());
+        assert_eq!(y.nrows(), self.dim());
+        assert_eq!(x.ncols(), y.ncols());
+        let n = self.block_size;
+        let k_count = self.num_blocks();
+        let cols = x.ncols();
+        let mut out = vec![0.0; self.dim() * cols];
+        out.par_chunks_mut(n * cols).enumerate().for_each(|(k, chunk)| {
+            // chunk is column-major n x cols for block row k.
+            let block = self.diagonal[k].as_ref();
+            let col_ptr = block.col_ptr();
+            let row_idx = block.row_idx();
+            let val = block.val();
+            for c in 0..cols {
+                let yc = &mut chunk[c * n..(c + 1) * n];
+                for j in 0..n {
+                    let xj = x[(k * n + j, c)];
+                    for p in col_ptr[j]..col_ptr[j + 1] {
+                        yc[row_idx[p]] += val[p] * xj;
+                    }
+                }
+                if k > 0 {
+                    let d = &self.off_diagonal[k - 1];
+                    for i in 0..n {
+                        yc[i] += d[i] * x[((k - 1) * n + i, c)];
+                    }
+                }
+                if k + 1 < k_count {
+                    let d = &self.off_diagonal[k];
+                    for i in 0..n {
+                        yc[i] += d[i] * x[((k + 1) * n + i, c)];
+                    }
+                }
+            }
+        });
+        for k in 0..k_count {
+            for c in 0..cols {
+                for i in 0..n {
+                    y[(k * n + i, c)] = out[k * n * cols + c * n + i];
+                }
+            }
+        }
+    }
+
+    /// The principal submatrix on blocks `frames` and, within each, the unknowns `keep`
+    /// (sorted, distinct): what is left to solve for when the other unknowns are fixed
+    /// (Dirichlet elimination; their couplings move to the right-hand side).
+    pub fn principal(&self, frames: std::ops::Range<usize>, keep: &[usize]) -> Result<Self, BlockTriError> {
+        let n = self.block_size;
+        if frames.is_empty() || frames.end > self.num_blocks() {
+            return Err(BlockTriError::Dimension(format!("blocks {frames:?} of {}", self.num_blocks())));
+        }
+        let mut new_index = vec![usize::MAX; n];
+        for (new, &old) in keep.iter().enumerate() {
+            if old >= n || new_index[old] != usize::MAX || (new > 0 && old <= keep[new - 1]) {
+                return Err(BlockTriError::Dimension(format!("kept unknowns must be sorted, distinct and below {n}")));
+            }
+            new_index[old] = new;
+        }
+        let m = keep.len();
+        let diagonal = frames
+            .clone()
+            .map(|k| {
+                let block = self.diagonal[k].as_ref();
+                let mut t = Vec::new();
+                for (jn, &j) in keep.iter().enumerate() {
+                    for p in block.col_ptr()[j]..block.col_ptr()[j + 1] {
+                        let i = new_index[block.row_idx()[p]];
+                        if i != usize::MAX {
+                            t.push((i, jn, block.val()[p]));
+                        }
+                    }
+                }
+                SparseColMat::try_new_from_triplets(m, m, &to_faer_triplets(&t))
+                    .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let off = frames.start..frames.end - 1;
+        let off_diagonal = off.map(|k| keep.iter().map(|&i| self.off_diagonal[k][i]).collect()).collect();
+        Self::new(diagonal, off_diagonal)
+    }
+
+    /// The whole matrix as one sparse matrix (both triangles), for direct solvers.
+    pub fn to_sparse(&self) -> SparseColMat<usize, f64> {
+        let n = self.block_size;
+        let k_count = self.num_blocks();
+        let dim = self.dim();
+        let mut col_ptr = Vec::with_capacity(dim + 1);
+        let nnz: usize = self.diagonal.iter().map(|b| b.val().len()).sum::<usize>() + 2 * n * (k_count - 1);
+        let mut row_idx = Vec::with_capacity(nnz);
+        let mut val = Vec::with_capacity(nnz);
+        col_ptr.push(0);
+        for k in 0..k_count {
+            let block = self.diagonal[k].as_ref();
+            for j in 0..n {
+                if k > 0 {
+                    row_idx.push((k - 1) * n + j);
+                    val.push(self.off_diagonal[k - 1][j]);
+                }
+                let range = block.col_ptr()[j]..block.col_ptr()[j + 1];
+                let mut entries: Vec<(usize, f64)> =
+                    range.map(|p| (block.row_idx()[p] + k * n, block.val()[p])).collect();
+                entries.sort_unstable_by_key(|e| e.0);
+                for (r, v) in entries {
+                    row_idx.push(r);
+                    val.push(v);
+                }
+                if k + 1 < k_count {
+                    row_idx.push((k + 1) * n + j);
+                    val.push(self.off_diagonal[k][j]);
+                }
+                col_ptr.push(row_idx.len());
+            }
+        }
+        let symbolic = SymbolicSparseColMat::new_checked(dim, dim, col_ptr, None, row_idx);
+        SparseColMat::new(symbolic, val)
+    }
+
+    /// The whole matrix as a dense matrix (small cases and tests only).
+    pub fn to_dense(&self) -> Mat<f64> {
+        self.to_sparse().to_dense()
+    }
+}
+
+/// Converts `(row, col, value)` triples to faer's triplet type.
+pub(crate) fn to_faer_triplets(t: &[(usize, usize, f64)]) -> Vec<faer::sparse::Triplet<usize, usize, f64>> {
+    t.iter().map(|&(r, c, v)| faer::sparse::Triplet::new(r, c, v)).collect()
+}
+
+/// Checks a diagonal block for finite values and exact symmetry of its pattern and values.
+fn check_block(block: SparseColMatRef<'_, usize, f64>, offset: usize) -> Result<(), BlockTriError> {
+    let dense_lookup = |r: usize, c: usize| -> f64 {
+        let range = block.col_ptr()[c]..block.col_ptr()[c + 1];
+        range.into_iter().filter(|&p| block.row_idx()[p] == r).map(|p| block.val()[p]).sum()
+    };
+    for j in 0..block.ncols() {
+        for p in block.col_ptr()[j]..block.col_ptr()[j + 1] {
+            let (i, v) = (block.row_idx()[p], block.val()[p]);
+            if !v.is_finite() {
+                return Err(BlockTriError::NonFinite { row: offset + i, col: offset + j, value: v });
+            }
+            if i != j {
+                let t = dense_lookup(j, i);
+                if (v - t).abs() > SYMMETRY_TOLERANCE * v.abs().max(t.abs()) {
+                    return Err(BlockTriError::NotSymmetric {
+                        row: offset + i,
+                        col: offset + j,
+                        value: v,
+                        transposed: t,
+                    });
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,192 @@
+//! Preconditioned conjugate gradients on a block-tridiagonal matrix, several
+//! right-hand sides at once.
+
+use crate::solver::check_solve_shapes;
+use crate::{BlockTriError, BlockTridiagonal, SolveInfo, Solver};
+use faer::{Mat, MatMut, MatRef};
+
+/// `z = M^-1 r` for a symmetric positive definite preconditioner `M`.
+pub trait Preconditioner: Send + Sync {
+    /// Applies `M^-1` to every column of `r`.
+    fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>);
+}
+
+/// No preconditioning (plain conjugate gradients).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct IdentityPreconditioner;
+
+impl Preconditioner for IdentityPreconditioner {
+    fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
+        z.copy_from(r);
+    }
+}
+
+/// Stop rule of [`Pcg`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PcgOptions {
+    /// Relative residual `|b - A x| / |b|` to reach in every column.
+    pub tolerance: f64,
+    /// Iteration limit.
+    pub max_iterations: usize,
+}
+
+impl Default for PcgOptions {
+    fn default() -> Self {
+        Self { tolerance: 1e-10, max_iterations: 1000 }
+    }
+}
+
+/// Preconditioned conjugate gradients (Hestenes-Stiefel) for a symmetric positive
+/// definite block-tridiagonal matrix. Each column runs its own recurrence; the matrix
+/// product and the preconditioner act on all unfinished columns together. The
+/// recurrence residual is confirmed by a true residual `b - A x` before stopping.
+pub struct Pcg<P> {
+    matrix: BlockTridiagonal,
+    preconditioner: P,
+    options: PcgOptions,
+}
+
+impl<P: Preconditioner> Pcg<P> {
+    /// A solver for `matrix` with the given preconditioner.
+    pub fn new(matrix: BlockTridiagonal, preconditioner: P, options: PcgOptions) -> Self {
+        Self { matrix, preconditioner, options }
+    }
+
+    /// The matrix.
+    pub fn matrix(&self) -> &BlockTridiagonal {
+        &self.matrix
+    }
+
+    /// The preconditioner.
+    pub fn preconditioner(&self) -> &P {
+        &self.preconditioner
+    }
+
+    /// The stop rule.
+    pub fn options(&self) -> PcgOptions {
+        self.options
+    }
+
+    /// Changes the stop rule.
+    pub fn set_options(&mut self, options: PcgOptions) {
+        self.options = options;
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn col(m: &Mat<f64>, c: usize) -> &[f64] {
+    m.col(c).try_as_col_major().expect("contiguous column").as_slice()
+}
+
+fn col_mut(m: &mut Mat<f64>, c: usize) -> &mut [f64] {
+    m.col_mut(c).try_as_col_major_mut().expect("contiguous column").as_slice_mut()
+}
+
+impl<P: Preconditioner> Solver for Pcg<P> {
+    fn dim(&self) -> usize {
+        self.matrix.dim()
+    }
+
+    fn solve(&self, b: MatRef<'_, f64>, mut x_out: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
+        check_solve_shapes(self.dim(), b, &x_out)?;
+        let n = self.dim();
+        let cols = b.ncols();
+        let b = b.to_owned();
+        let mut x = x_out.to_owned();
+        let b_norm: Vec<f64> = (0..cols).map(|c| dot(col(&b, c), col(&b, c)).sqrt()).collect();
+        let tol = self.options.tolerance;
+        let mut r = Mat::<f64>::zeros(n, cols);
+        let mut ax = Mat::<f64>::zeros(n, cols);
+        let residual = |x: &Mat<f64>, r: &mut Mat<f64>, ax: &mut Mat<f64>| {
+            self.matrix.apply(x.as_ref(), ax.as_mut());
+            for c in 0..cols {
+                let (bc, axc) = (col(&b, c).to_vec(), col(ax, c).to_vec());
+                for ((ri, bi), ai) in col_mut(r, c).iter_mut().zip(bc).zip(axc) {
+                    *ri = bi - ai;
+                }
+            }
+        };
+        residual(&x, &mut r, &mut ax);
+        let rel = |r: &Mat<f64>, c: usize| {
+            let rn = dot(col(r, c), col(r, c)).sqrt();
+            if b_norm[c] == 0.0 {
+                rn
+            } else {
+                rn / b_norm[c]
+            }
+        };
+        let mut active: Vec<bool> = (0..cols).map(|c| !(rel(&r, c) <= tol)).collect();
+        for c in 0..cols {
+            if b_norm[c] == 0.0 {
+                col_mut(&mut x, c).fill(0.0);
+                col_mut(&mut r, c).fill(0.0);
+                active[c] = false;
+            }
+        }
+        let mut z = Mat::<f64>::zeros(n, cols);
+        self.preconditioner.apply(r.as_ref(), z.as_mut());
+        let mut p = z.clone();
+        let mut rz: Vec<f64> = (0..cols).map(|c| dot(col(&r, c), col(&z, c))).collect();
+        let mut ap = Mat::<f64>::zeros(n, cols);
+        let mut iterations = 0;
+        while active.iter().any(|&a| a) && iterations < self.options.max_iterations {
+            iterations += 1;
+            self.matrix.apply(p.as_ref(), ap.as_mut());
+            for c in 0..cols {
+                if !active[c] {
+                    continue;
+                }
+                let pap = dot(col(&p, c), col(&ap, c));
+                if !(pap > 0.0) {
+                    active[c] = false;
+                    continue;
+                }
+                let step = rz[c] / pap;
+                let pc = col(&p, c).to_vec();
+                for (xi, pi) in col_mut(&mut x, c).iter_mut().zip(&pc) {
+                    *xi += step * pi;
+                }
+                let apc = col(&ap, c).to_vec();
+                for (ri, ai) in col_mut(&mut r, c).iter_mut().zip(&apc) {
+                    *ri -= step * ai;
+                }
+            }
+            self.preconditioner.apply(r.as_ref(), z.as_mut());
+            let mut confirm = false;
+            for c in (0..cols).filter(|&c| active[c]) {
+                if rel(&r, c) <= tol {
+                    confirm = true;
+                }
+            }
+            if confirm {
+                // Confirm converged columns with the true residual (guards against drift).
+                let mut true_r = Mat::<f64>::zeros(n, cols);
+                residual(&x, &mut true_r, &mut ax);
+                for c in 0..cols {
+                    if active[c] && rel(&r, c) <= tol && rel(&true_r, c) <= tol {
+                        active[c] = false;
+                    }
+                }
+            }
+            for c in (0..cols).filter(|&c| active[c]) {
+                let rz_new = dot(col(&r, c), col(&z, c));
+                let beta = rz_new / rz[c];
+                rz[c] = rz_new;
+                let zc = col(&z, c).to_vec();
+                for (pi, zi) in col_mut(&mut p, c).iter_mut().zip(&zc) {
+                    *pi = zi + beta * *pi;
+                }
+            }
+        }
+        residual(&x, &mut r, &mut ax);
+        let worst = (0..cols).map(|c| rel(&r, c)).fold(0.0, f64::max);
+        x_out.copy_from(&x);
+        if !(worst <= tol) {
+            return Err(BlockTriError::NotConverged { iterations, residual: worst, tolerance: tol });
+        }
+        Ok(SolveInfo { iterations, relative_residual: Some(worst) })
+    }
+}

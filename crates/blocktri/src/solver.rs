@@ -1,0 +1,107 @@
+//! The `Solver` trait every path of this crate implements, and the direct solvers.
+
+use crate::{BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, Meurant, Ordering};
+use faer::sparse::SparseColMat;
+use faer::{Mat, MatMut, MatRef};
+
+/// What a solve did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolveInfo {
+    /// Iterations performed (0 for a direct solver).
+    pub iterations: usize,
+    /// The largest relative residual `|b - A x| / |b|` over the columns, where the
+    /// solver computed it (iterative solvers do).
+    pub relative_residual: Option<f64>,
+}
+
+/// A linear solver for a fixed symmetric positive definite matrix `A`, set up once and
+/// applied to any number of right-hand sides.
+pub trait Solver: Send + Sync {
+    /// Dimension of `A`.
+    fn dim(&self) -> usize;
+
+    /// Solves `A X = B` column by column. On entry `x` holds an initial guess, which
+    /// iterative solvers start from (warm start) and direct solvers ignore.
+    fn solve(&self, b: MatRef<'_, f64>, x: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError>;
+
+    /// Solves with a zero initial guess and returns the solution.
+    fn solve_new(&self, b: MatRef<'_, f64>) -> Result<(Mat<f64>, SolveInfo), BlockTriError> {
+        let mut x = Mat::zeros(b.nrows(), b.ncols());
+        let info = self.solve(b, x.as_mut())?;
+        Ok((x, info))
+    }
+}
+
+pub(crate) fn check_solve_shapes(dim: usize, b: MatRef<'_, f64>, x: &MatMut<'_, f64>) -> Result<(), BlockTriError> {
+    if b.nrows() != dim || x.nrows() != dim || b.ncols() != x.ncols() {
+        return Err(BlockTriError::Dimension(format!(
+            "right-hand side {} x {} and solution {} x {} for a matrix of dimension {dim}",
+            b.nrows(),
+            b.ncols(),
+            x.nrows(),
+            x.ncols()
+        )));
+    }
+    Ok(())
+}
+
+/// The sparse direct solver: faer's Cholesky of the whole matrix with a fill-reducing
+/// ordering (nested dissection by default), analysed once and refactorised numerically
+/// when only the values change.
+#[derive(Debug, Clone)]
+pub struct DirectSolver {
+    factor: CholeskyFactor,
+}
+
+impl DirectSolver {
+    /// Analyses and factorises `a`.
+    pub fn new(
+        a: &SparseColMat<usize, f64>,
+        ordering: &Ordering,
+        method: Factorisation,
+    ) -> Result<Self, BlockTriError> {
+        let symbolic = CholeskySymbolic::analyse(a.symbolic(), ordering, method)?;
+        Ok(Self { factor: symbolic.factorise(a.as_ref())? })
+    }
+
+    /// Analyses and factorises a block-tridiagonal matrix.
+    pub fn from_block_tridiagonal(a: &BlockTridiagonal, ordering: &Ordering) -> Result<Self, BlockTriError> {
+        Self::new(&a.to_sparse(), ordering, Factorisation::default())
+    }
+
+    /// Numeric refactorisation for new values on the same pattern.
+    pub fn refactorise(&mut self, a: &SparseColMat<usize, f64>) -> Result<(), BlockTriError> {
+        self.factor.refactorise(a.as_ref())
+    }
+
+    /// The factor.
+    pub fn factor(&self) -> &CholeskyFactor {
+        &self.factor
+    }
+}
+
+impl Solver for DirectSolver {
+    fn dim(&self) -> usize {
+        self.factor.symbolic().dim()
+    }
+
+    fn solve(&self, b: MatRef<'_, f64>, mut x: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
+        check_solve_shapes(self.dim(), b, &x)?;
+        x.copy_from(b);
+        self.factor.solve_in_place(x);
+        Ok(SolveInfo { iterations: 0, relative_residual: None })
+    }
+}
+
+impl Solver for Meurant {
+    fn dim(&self) -> usize {
+        self.num_blocks() * self.lambda(0).nrows()
+    }
+
+    fn solve(&self, b: MatRef<'_, f64>, mut x: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
+        check_solve_shapes(self.dim(), b, &x)?;
+        x.copy_from(b);
+        self.solve_in_place(x);
+        Ok(SolveInfo { iterations: 0, relative_residual: None })
+    }
+}

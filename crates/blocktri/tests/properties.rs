@@ -1,0 +1,361 @@
+//! Property tests of the block-tridiagonal solvers against dense references.
+#![allow(clippy::needless_range_loop)]
+
+use faer::linalg::solvers::{DenseSolveCore, Solve};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, MatRef, Side};
+use proptest::prelude::*;
+use spacetime_blocktri::*;
+
+fn cases() -> u32 {
+    if std::env::var_os("SPACETIME_DEEP").is_some() {
+        256
+    } else {
+        32
+    }
+}
+
+/// A random symmetric positive definite block-tridiagonal matrix: sparse diagonal
+/// blocks, diagonally dominant, then congruence-scaled by `diag(s)` with `s` spread over
+/// `10^±spread` (badly conditioned for spread > 0).
+#[derive(Debug, Clone)]
+struct Case {
+    k: usize,
+    n: usize,
+    entries: Vec<(usize, usize, f64)>, // global, lower and upper
+}
+
+impl Case {
+    fn matrix(&self) -> BlockTridiagonal {
+        let n = self.n;
+        let mut diag: Vec<Vec<Triplet<usize, usize, f64>>> = vec![Vec::new(); self.k];
+        let mut off = vec![vec![0.0; n]; self.k - 1];
+        for &(r, c, v) in &self.entries {
+            let (br, bc) = (r / n, c / n);
+            if br == bc {
+                diag[br].push(Triplet::new(r % n, c % n, v));
+            } else if r > c {
+                off[bc][r % n] = v;
+            }
+        }
+        let blocks = diag.into_iter().map(|t| SparseColMat::try_new_from_triplets(n, n, &t).unwrap()).collect();
+        BlockTridiagonal::new(blocks, off).unwrap()
+    }
+}
+
+fn case_strategy() -> impl Strategy<Value = Case> {
+    (2usize..6, 1usize..9, 0.0f64..2.0, any::<u64>()).prop_map(|(k, n, spread, seed)| {
+        let mut rng = Lcg(seed | 1);
+        let dim = k * n;
+        let mut a = vec![vec![0.0f64; dim]; dim];
+        for b in 0..k {
+            for i in 0..n {
+                for j in 0..i {
+                    if rng.next() < 0.4 {
+                        let v = -rng.next();
+                        a[b * n + i][b * n + j] = v;
+                        a[b * n + j][b * n + i] = v;
+                    }
+                }
+            }
+            if b + 1 < k {
+                for i in 0..n {
+                    let v = -(0.05 + rng.next());
+                    a[(b + 1) * n + i][b * n + i] = v;
+                    a[b * n + i][(b + 1) * n + i] = v;
+                }
+            }
+        }
+        for i in 0..dim {
+            let off: f64 = (0..dim).filter(|&j| j != i).map(|j| a[i][j].abs()).sum();
+            a[i][i] = off + 0.01 + rng.next();
+        }
+        let s: Vec<f64> = (0..dim).map(|_| 10f64.powf(spread * (2.0 * rng.next() - 1.0))).collect();
+        let mut entries = Vec::new();
+        for i in 0..dim {
+            for j in 0..dim {
+                if a[i][j] != 0.0 {
+                    let (lo, hi) = (i.min(j), i.max(j));
+                    entries.push((i, j, s[lo] * a[lo][hi] * s[hi]));
+                }
+            }
+        }
+        Case { k, n, entries }
+    })
+}
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn norm(m: MatRef<'_, f64>) -> f64 {
+    m.norm_l2()
+}
+
+fn dense_inverse(a: &Mat<f64>) -> Mat<f64> {
+    a.partial_piv_lu().inverse()
+}
+
+fn condition(a: &Mat<f64>) -> f64 {
+    let ev = a.self_adjoint_eigenvalues(Side::Lower).unwrap();
+    ev[ev.len() - 1] / ev[0]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: cases(), ..ProptestConfig::default() })]
+
+    #[test]
+    fn both_ldlt_forms_reconstruct_the_matrix(case in case_strategy()) {
+        let a = case.matrix();
+        let m = Meurant::new(&a).unwrap();
+        let dense = a.to_dense();
+        let (k, n) = (case.k, case.n);
+        let mut lam = Mat::<f64>::zeros(k * n, k * n);
+        let mut sig = Mat::<f64>::zeros(k * n, k * n);
+        let mut lower = Mat::<f64>::zeros(k * n, k * n);
+        for b in 0..k {
+            lam.as_mut().submatrix_mut(b * n, b * n, n, n).copy_from(m.lambda(b));
+            sig.as_mut().submatrix_mut(b * n, b * n, n, n).copy_from(m.sigma(b));
+            if b + 1 < k {
+                for i in 0..n {
+                    lower[((b + 1) * n + i, b * n + i)] = a.off_diagonal(b)[i];
+                }
+            }
+        }
+        let upper = lower.transpose().to_owned();
+        let forward = (&lam + &lower) * dense_inverse(&lam) * (&lam + &upper);
+        let backward = (&sig + &upper) * dense_inverse(&sig) * (&sig + &lower);
+        let scale = norm(dense.as_ref());
+        prop_assert!(norm((&forward - &dense).as_ref()) <= 1e-12 * scale * condition(&lam).max(1.0).sqrt());
+        prop_assert!(norm((&backward - &dense).as_ref()) <= 1e-12 * scale * condition(&sig).max(1.0).sqrt());
+    }
+
+    #[test]
+    fn inverse_blocks_match_the_dense_inverse(case in case_strategy()) {
+        let a = case.matrix();
+        let m = Meurant::new(&a).unwrap();
+        let dense = a.to_dense();
+        let inv = dense_inverse(&dense);
+        let (k, n) = (case.k, case.n);
+        let cond = condition(&dense);
+        let inv_scale = norm(inv.as_ref());
+        for j in 0..k {
+            // Column j of blocks of A^-1 from U_i V_j, then A times it must be e_j (x) I.
+            let mut column = Mat::<f64>::zeros(k * n, n);
+            for i in 0..k {
+                let block = m.inverse_block(i, j).unwrap();
+                let reference = inv.as_ref().submatrix(i * n, j * n, n, n);
+                prop_assert!(norm((&block - reference).as_ref()) <= 1e-12 * cond * inv_scale,
+                    "block ({i}, {j}) off by {:e}", norm((&block - reference).as_ref()) / inv_scale);
+                column.as_mut().subrows_mut(i * n, n).copy_from(&block);
+            }
+            let product = &dense * &column;
+            for i in 0..k {
+                let expected = if i == j { Mat::<f64>::identity(n, n) } else { Mat::<f64>::zeros(n, n) };
+                let got = product.as_ref().subrows(i * n, n);
+                prop_assert!(norm((got - &expected).as_ref()) <= 1e-12 * cond * (n as f64).sqrt(),
+                    "block ({i}, {j}) of A A^-1 off by {:e}", norm((got - &expected).as_ref()));
+            }
+        }
+    }
+
+    #[test]
+    fn every_solver_agrees_with_a_dense_solve(case in case_strategy(), cols in 1usize..5) {
+        let a = case.matrix();
+        let dim = a.dim();
+        let dense = a.to_dense();
+        let b = Mat::<f64>::from_fn(dim, cols, |i, c| ((i * 7 + c * 3) % 11) as f64 - 5.0);
+        let reference = dense.llt(Side::Lower).unwrap().solve(&b);
+        let cond = condition(&dense);
+        let scale = norm(reference.as_ref());
+        let options = PcgOptions { tolerance: 1e-12, max_iterations: 20 * dim + 100 };
+        let solvers: Vec<(&str, Box<dyn Solver>)> = vec![
+            ("meurant", Box::new(Meurant::new(&a).unwrap())),
+            ("cholesky-nd", Box::new(DirectSolver::from_block_tridiagonal(&a, &Ordering::NestedDissection).unwrap())),
+            ("cholesky-amd", Box::new(DirectSolver::from_block_tridiagonal(&a, &Ordering::Amd).unwrap())),
+            ("cholesky-natural-simplicial", Box::new(DirectSolver::new(&a.to_sparse(), &Ordering::Natural, Factorisation::Simplicial).unwrap())),
+            ("cg", Box::new(Pcg::new(a.clone(), IdentityPreconditioner, options))),
+            ("pcg-jacobi", Box::new(Pcg::new(a.clone(), BlockJacobi::new(&a).unwrap(), options))),
+            ("pcg-sgs-redblack", Box::new(Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), options))),
+            ("pcg-sgs-natural", Box::new(Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::Natural).unwrap(), options))),
+            ("pcg-fastdiag", Box::new(Pcg::new(a.clone(), FastDiagonalisation::approximating(&a).unwrap(), options))),
+        ];
+        for (name, solver) in &solvers {
+            let (x, _) = solver.solve_new(b.as_ref()).unwrap();
+            let err = norm((&x - &reference).as_ref());
+            prop_assert!(err <= 1e-11 * cond * scale, "{name}: error {:e} (cond {cond:e})", err / scale);
+            let mut ax = Mat::<f64>::zeros(dim, cols);
+            a.apply(x.as_ref(), ax.as_mut());
+            let res = norm((&ax - &b).as_ref()) / norm(b.as_ref());
+            prop_assert!(res <= 1e-12 + 1e-14 * cond, "{name}: residual {res:e} (cond {cond:e})");
+        }
+    }
+
+    #[test]
+    fn fast_diagonalisation_is_exact_on_separable_matrices(k in 1usize..7, n in 1usize..10, seed in any::<u64>()) {
+        let mut rng = Lcg(seed | 1);
+        let h: Vec<f64> = (0..k).map(|_| 0.1 + rng.next()).collect();
+        let mut p = Mat::<f64>::zeros(k, k);
+        for i in 0..k.saturating_sub(1) {
+            let w = 0.01 + 10.0 * rng.next();
+            p[(i, i)] += w; p[(i + 1, i + 1)] += w; p[(i, i + 1)] -= w; p[(i + 1, i)] -= w;
+        }
+        let mut t = Vec::new();
+        let mut row_mass = vec![0.0; n];
+        for i in 0..n {
+            for j in 0..i {
+                if rng.next() < 0.5 {
+                    let v = -rng.next();
+                    t.push(Triplet::new(i, j, v)); t.push(Triplet::new(j, i, v));
+                    row_mass[i] -= v;
+                    row_mass[j] -= v;
+                }
+            }
+        }
+        for (i, m) in row_mass.iter().enumerate() {
+            t.push(Triplet::new(i, i, 0.1 + m + rng.next()));
+        }
+        let sa = SparseColMat::try_new_from_triplets(n, n, &t).unwrap();
+        let b: Vec<f64> = (0..n).map(|_| 0.1 + rng.next()).collect();
+        let m = separable_matrix(&h, p.as_ref(), sa.as_ref(), &b).unwrap();
+        let fd = FastDiagonalisation::new(&h, p.as_ref(), sa.as_ref(), &b).unwrap();
+        let rhs = Mat::<f64>::from_fn(k * n, 3, |i, c| (i as f64 + 1.0).sin() + c as f64);
+        let (x, _) = fd.solve_new(rhs.as_ref()).unwrap();
+        let dense = m.to_dense();
+        let reference = dense.llt(Side::Lower).unwrap().solve(&rhs);
+        let err = norm((&x - &reference).as_ref()) / norm(reference.as_ref());
+        prop_assert!(err <= 1e-12 * condition(&dense).max(1.0).sqrt(), "relative error {err:e}");
+        // Its separable approximation of a separable matrix is the matrix itself.
+        let approx = FastDiagonalisation::approximating(&m).unwrap();
+        let (y, _) = approx.solve_new(rhs.as_ref()).unwrap();
+        let err = norm((&y - &reference).as_ref()) / norm(reference.as_ref());
+        prop_assert!(err <= 1e-11 * condition(&dense).max(1.0), "approximation: relative error {err:e}");
+    }
+
+    #[test]
+    fn the_sparse_round_trip_keeps_every_entry(case in case_strategy()) {
+        let a = case.matrix();
+        let s = a.to_sparse();
+        let mut tri = sprs::TriMat::new((a.dim(), a.dim()));
+        for j in 0..a.dim() {
+            for p in s.col_ptr()[j]..s.col_ptr()[j + 1] {
+                tri.add_triplet(s.row_idx()[p], j, s.val()[p]);
+            }
+        }
+        let csr: sprs::CsMat<f64> = tri.to_csr();
+        let back = BlockTridiagonal::from_csr(csr.view(), case.n).unwrap();
+        prop_assert_eq!(back.to_dense(), a.to_dense());
+    }
+}
+
+/// The graph Laplacian of a path in time times a path in space: singular (constants).
+fn singular_laplacian(k: usize, n: usize) -> BlockTridiagonal {
+    let mut blocks = Vec::new();
+    for b in 0..k {
+        let temporal = if b == 0 || b + 1 == k { 1.0 } else { 2.0 };
+        let mut t = Vec::new();
+        for i in 0..n {
+            let spatial = if i == 0 || i + 1 == n { 1.0 } else { 2.0 };
+            t.push(Triplet::new(i, i, spatial + temporal));
+            if i + 1 < n {
+                t.push(Triplet::new(i, i + 1, -1.0));
+                t.push(Triplet::new(i + 1, i, -1.0));
+            }
+        }
+        blocks.push(SparseColMat::try_new_from_triplets(n, n, &t).unwrap());
+    }
+    BlockTridiagonal::new(blocks, vec![vec![-1.0; n]; k - 1]).unwrap()
+}
+
+#[test]
+fn a_singular_laplacian_is_refused_naming_the_block() {
+    let a = singular_laplacian(5, 6);
+    match Meurant::new(&a) {
+        Err(BlockTriError::SingularBlock { block, which, .. }) => {
+            assert_eq!((block, which), (4, "Lambda"), "the last forward pivot is the singular one");
+        }
+        other => panic!("expected a singular pivot error, got {other:?}"),
+    }
+    let msg = Meurant::new(&a).unwrap_err().to_string();
+    assert!(msg.contains("singular") && msg.contains("block 4"), "{msg}");
+}
+
+#[test]
+fn an_indefinite_matrix_is_refused_by_every_factorisation() {
+    let mut a = singular_laplacian(3, 4);
+    // Shift down: indefinite.
+    let shifted: Vec<_> = (0..3)
+        .map(|k| {
+            let b = a.diagonal_block(k);
+            let mut t = Vec::new();
+            for j in 0..4 {
+                for p in b.col_ptr()[j]..b.col_ptr()[j + 1] {
+                    let i = b.row_idx()[p];
+                    t.push(Triplet::new(i, j, b.val()[p] - if i == j { 1.0 } else { 0.0 }));
+                }
+            }
+            SparseColMat::try_new_from_triplets(4, 4, &t).unwrap()
+        })
+        .collect();
+    a = BlockTridiagonal::new(shifted, vec![vec![-1.0; 4]; 2]).unwrap();
+    assert!(matches!(Meurant::new(&a), Err(BlockTriError::SingularBlock { .. })));
+    assert!(matches!(
+        DirectSolver::from_block_tridiagonal(&a, &Ordering::NestedDissection),
+        Err(BlockTriError::NotPositiveDefinite { .. })
+    ));
+}
+
+#[test]
+fn structure_errors_name_the_entry() {
+    let mut tri = sprs::TriMat::new((4, 4));
+    for i in 0..4 {
+        tri.add_triplet(i, i, 4.0);
+    }
+    tri.add_triplet(0, 3, -1.0);
+    tri.add_triplet(3, 0, -1.0);
+    let err = BlockTridiagonal::from_csr(tri.to_csr::<usize>().view(), 2).unwrap_err();
+    assert!(matches!(err, BlockTriError::Structure { row: 0, col: 3, .. }), "{err}");
+    let mut tri = sprs::TriMat::new((4, 4));
+    for i in 0..4 {
+        tri.add_triplet(i, i, 4.0);
+    }
+    tri.add_triplet(0, 1, -1.0);
+    tri.add_triplet(1, 0, -2.0);
+    let err = BlockTridiagonal::from_csr(tri.to_csr::<usize>().view(), 2).unwrap_err();
+    assert!(matches!(err, BlockTriError::NotSymmetric { .. }), "{err}");
+    let err = BlockTridiagonal::from_csr(tri.to_csr::<usize>().view(), 3).unwrap_err();
+    assert!(matches!(err, BlockTriError::Dimension(_)), "{err}");
+}
+
+#[test]
+fn pcg_warm_start_from_the_solution_takes_no_iteration() {
+    let a = singular_laplacian(4, 5);
+    // Regularise: + identity.
+    let reg: Vec<_> = (0..4)
+        .map(|k| {
+            let b = a.diagonal_block(k);
+            let mut t = Vec::new();
+            for j in 0..5 {
+                for p in b.col_ptr()[j]..b.col_ptr()[j + 1] {
+                    let i = b.row_idx()[p];
+                    t.push(Triplet::new(i, j, b.val()[p] + if i == j { 1.0 } else { 0.0 }));
+                }
+            }
+            SparseColMat::try_new_from_triplets(5, 5, &t).unwrap()
+        })
+        .collect();
+    let a = BlockTridiagonal::new(reg, vec![vec![-1.0; 5]; 3]).unwrap();
+    let pcg = Pcg::new(a.clone(), BlockJacobi::new(&a).unwrap(), PcgOptions::default());
+    let b = Mat::<f64>::from_fn(20, 2, |i, c| (i + c) as f64);
+    let (x, cold) = pcg.solve_new(b.as_ref()).unwrap();
+    assert!(cold.iterations > 1);
+    let mut warm = x.clone();
+    let info = pcg.solve(b.as_ref(), warm.as_mut()).unwrap();
+    assert_eq!(info.iterations, 0);
+    let tight = Pcg::new(a.clone(), IdentityPreconditioner, PcgOptions { tolerance: 1e-14, max_iterations: 2 });
+    assert!(matches!(tight.solve_new(b.as_ref()), Err(BlockTriError::NotConverged { iterations: 2, .. })));
+}
