@@ -23,6 +23,8 @@ enum Command {
     Fixture(commands::fixture::Args),
     /// Build a 3D+t operator (stiffness, mass or a Laplacian) and write it as Matrix Market.
     Operator(commands::operator::Args),
+    /// Edit a sequence by spacetime ARAP from a JSON edit file.
+    Edit(commands::edit::Args),
 }
 
 fn main() -> ExitCode {
@@ -41,6 +43,7 @@ fn main() -> ExitCode {
         Command::Info(a) => commands::info::run(a),
         Command::Fixture(a) => commands::fixture::run(a),
         Command::Operator(a) => commands::operator::run(a),
+        Command::Edit(a) => commands::edit::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -69,7 +69,9 @@ fn bad_inputs_are_one_line_errors() {
 
 #[test]
 fn every_command_has_help() {
-    for cmd in [&["--help"][..], &["info", "--help"], &["fixture", "--help"]] {
+    for cmd in
+        [&["--help"][..], &["info", "--help"], &["fixture", "--help"], &["operator", "--help"], &["edit", "--help"]]
+    {
         let o = spacetime(cmd);
         assert!(o.status.success());
         assert!(String::from_utf8_lossy(&o.stdout).contains("Usage"));
@@ -112,5 +114,50 @@ fn operator_writes_matrix_market_with_the_formula_nnz() {
     fails_with(
         &["operator", &seq, "--alpha", "1", "--weights", "uniform", "--matrix", "mass", "--out", out.to_str().unwrap()],
         "stiffness only",
+    );
+}
+
+#[test]
+fn edit_writes_frames_under_the_input_names_and_a_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let bar = fixture(dir.path(), "bar", 5);
+    let edit = dir.path().join("edit.json");
+    std::fs::write(
+        &edit,
+        r#"{"keyframe": 4, "alpha": 1.0, "roi": {"box": {"min": [-10, 0.01, -10], "max": [10, 100, 10]}},
+            "handles": [{"select": {"box": {"min": [-10, 10.4, -10], "max": [10, 11, 10]}}, "translate": [3, 0, 0]}]}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let report = dir.path().join("report.json");
+    let o = spacetime(&[
+        "edit",
+        &bar,
+        "--edit",
+        edit.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("converged"));
+    let names: Vec<String> =
+        std::fs::read_dir(&out).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names.len(), 5);
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    for field in ["iterations", "converged", "energy", "max_displacement", "max_time_drift", "alpha", "timings"] {
+        assert!(r.get(field).is_some(), "report lacks {field}");
+    }
+    for phase in ["load", "operator", "factorize", "iterate", "write"] {
+        assert!(r["timings"].get(phase).is_some(), "timings lack {phase}");
+    }
+    // Frame 0 is anchored: bit for bit the input.
+    assert_eq!(std::fs::read(out.join("0000.obj")).unwrap(), std::fs::read(Path::new(&bar).join("0000.obj")).unwrap());
+    std::fs::write(&edit, r#"{"keyframe": 7, "handles": [{"select": {"vertices": [1]}, "translate": [0, 0, 0]}]}"#)
+        .unwrap();
+    fails_with(
+        &["edit", &bar, "--edit", edit.to_str().unwrap(), "--out", out.to_str().unwrap()],
+        "keyframe: frame 7 does not exist",
     );
 }

@@ -1,0 +1,394 @@
+//! The edit file (editing-spec.md, "The edit file"): schema, defaults and validation.
+
+use crate::ArapError;
+use nalgebra::{Rotation3, Unit, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// A vertex selection, evaluated on the key frame's input positions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", deny_unknown_fields)]
+pub enum Selection {
+    /// Vertex ids (0-based positions in the frame files), in this order.
+    Vertices(Vec<usize>),
+    /// Every vertex within `radius` of `center`, by increasing id.
+    Sphere {
+        /// Centre.
+        center: [f64; 3],
+        /// Radius.
+        radius: f64,
+    },
+    /// Every vertex in the axis-aligned box, by increasing id.
+    Box {
+        /// Lower corner.
+        min: [f64; 3],
+        /// Upper corner.
+        max: [f64; 3],
+    },
+}
+
+/// `"all"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum All {
+    /// Every vertex.
+    All,
+}
+
+/// The region of interest: `"all"` or a selection.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Roi {
+    /// Every vertex.
+    All(All),
+    /// A selection.
+    Select(Selection),
+}
+
+/// A rotation about an axis through a centre.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotateSpec {
+    /// The axis (any non-zero length).
+    pub axis: [f64; 3],
+    /// The angle in degrees (right-hand rule).
+    pub degrees: f64,
+    /// A point of the axis; default: the centroid of the selection.
+    pub center: Option<[f64; 3]>,
+}
+
+/// One handle: a selection and its targets.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HandleSpec {
+    /// Which vertices.
+    pub select: Selection,
+    /// Explicit targets, one per selected vertex in selection order.
+    pub positions: Option<Vec<[f64; 3]>>,
+    /// A translation (applied after the rotation).
+    pub translate: Option<[f64; 3]>,
+    /// A rotation.
+    pub rotate: Option<RotateSpec>,
+}
+
+/// Step-1 editor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum KeyframeMethod {
+    /// Static ARAP.
+    #[default]
+    Arap,
+    /// SR-ARAP.
+    SrArap,
+}
+
+/// Space-time weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum WeightsKind {
+    /// The 3D+t DEC stiffness.
+    #[default]
+    Dec,
+    /// Yang et al.
+    Uniform,
+    /// Le Naour et al.
+    GaussianTemporal,
+    /// Static ARAP of every frame, no propagation.
+    PerFrame,
+}
+
+/// How constraints enter the 4D system.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ConstraintMode {
+    /// Constrained vertices eliminated (exact, smaller).
+    #[default]
+    Hard,
+    /// The paper's penalty.
+    Soft,
+}
+
+/// Acceleration of the local-global iteration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Acceleration {
+    /// Anderson acceleration with an energy safeguard.
+    #[default]
+    Anderson,
+    /// Plain local-global iterations (the paper's).
+    None,
+}
+
+/// The linear solver of the 4D global step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum SolverKind {
+    /// PCG with block Gauss-Seidel where the matrix is block tridiagonal, else direct.
+    #[default]
+    Auto,
+    /// Frame-parallel PCG (block-tridiagonal weights only).
+    Pcg,
+    /// Sparse Cholesky, nested dissection.
+    Direct,
+}
+
+fn yes() -> bool {
+    true
+}
+fn one() -> f64 {
+    1.0
+}
+fn default_tolerance() -> f64 {
+    1e-3
+}
+fn default_max_iterations() -> usize {
+    500
+}
+
+/// The edit file as written (JSON).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EditFile {
+    /// Key frame (0-based).
+    pub keyframe: usize,
+    /// `[k0, k1]`, default the whole sequence.
+    pub window: Option<[usize; 2]>,
+    /// Absolute alpha (default 1 unless `alpha_relative`).
+    pub alpha: Option<f64>,
+    /// Relative alpha (operator-spec.md).
+    pub alpha_relative: Option<f64>,
+    /// Region of interest, default all.
+    pub roi: Option<Roi>,
+    /// Handles on the key frame.
+    pub handles: Vec<HandleSpec>,
+    /// Anchor frames `k0` and `k1` at their input positions.
+    #[serde(default = "yes")]
+    pub anchor_window_ends: bool,
+    /// Step-1 editor.
+    #[serde(default)]
+    pub keyframe_method: KeyframeMethod,
+    /// Space-time weights.
+    #[serde(default)]
+    pub weights: WeightsKind,
+    /// Width of the gaussian-temporal weights, in frames.
+    #[serde(default = "one")]
+    pub beta: f64,
+    /// Constraint mode.
+    #[serde(default)]
+    pub constraints: ConstraintMode,
+    /// Soft-constraint penalty (absolute); default 100 times the mean diagonal of W.
+    pub lambda: Option<f64>,
+    /// Acceleration.
+    #[serde(default)]
+    pub acceleration: Acceleration,
+    /// Stop tolerance, relative to the key frame's bounding-box diagonal.
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    /// Iteration limit.
+    #[serde(default = "default_max_iterations")]
+    pub max_iterations: usize,
+    /// Linear solver of the 4D global step (an extension of the spec's schema).
+    #[serde(default)]
+    pub solver: SolverKind,
+}
+
+impl EditFile {
+    /// Parses JSON text.
+    pub fn from_json(text: &str) -> Result<Self, ArapError> {
+        serde_json::from_str(text).map_err(|e| ArapError::Parse(e.to_string()))
+    }
+}
+
+/// An edit with every reference resolved and checked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResolvedEdit {
+    /// Key frame.
+    pub keyframe: usize,
+    /// First window frame.
+    pub k0: usize,
+    /// Last window frame (inclusive).
+    pub k1: usize,
+    /// `alpha` as given, or `None` with `alpha_relative` set.
+    pub alpha: Option<f64>,
+    /// Relative alpha, if given.
+    pub alpha_relative: Option<f64>,
+    /// Per vertex: inside the region of interest.
+    pub in_roi: Vec<bool>,
+    /// Handle vertices and their key-frame targets, by increasing vertex id.
+    pub handles: Vec<(usize, Vector3<f64>)>,
+    /// The file's options.
+    pub file: EditFile,
+}
+
+fn select(sel: &Selection, x: &[Vector3<f64>], field: &str) -> Result<Vec<usize>, ArapError> {
+    let n = x.len();
+    let ids: Vec<usize> = match sel {
+        Selection::Vertices(v) => {
+            if let Some(&bad) = v.iter().find(|&&i| i >= n) {
+                return Err(ArapError::invalid(
+                    field,
+                    format!("vertex {bad} does not exist (the mesh has {n} vertices, ids 0..{})", n - 1),
+                ));
+            }
+            let mut seen = vec![false; n];
+            for &i in v {
+                if std::mem::replace(&mut seen[i], true) {
+                    return Err(ArapError::invalid(field, format!("vertex {i} is listed twice")));
+                }
+            }
+            v.clone()
+        }
+        Selection::Sphere { center, radius } => {
+            if !(*radius > 0.0 && radius.is_finite()) || center.iter().any(|c| !c.is_finite()) {
+                return Err(ArapError::invalid(
+                    field,
+                    format!("a sphere needs a finite centre and a positive radius, got radius {radius}"),
+                ));
+            }
+            let c = Vector3::from(*center);
+            (0..n).filter(|&i| (x[i] - c).norm() <= *radius).collect()
+        }
+        Selection::Box { min, max } => {
+            if (0..3).any(|d| !(min[d] <= max[d]) || !min[d].is_finite() || !max[d].is_finite()) {
+                return Err(ArapError::invalid(field, format!("a box needs finite min <= max, got {min:?}, {max:?}")));
+            }
+            (0..n).filter(|&i| (0..3).all(|d| min[d] <= x[i][d] && x[i][d] <= max[d])).collect()
+        }
+    };
+    if ids.is_empty() {
+        return Err(ArapError::invalid(field, "selects no vertex"));
+    }
+    Ok(ids)
+}
+
+impl ResolvedEdit {
+    /// Checks every reference of `file` against a sequence of `frames` frames whose key
+    /// frame has positions `key` (the selections are evaluated there).
+    pub fn resolve(
+        file: EditFile,
+        frames: usize,
+        key_positions: impl Fn(usize) -> Vec<Vector3<f64>>,
+    ) -> Result<Self, ArapError> {
+        let kf = file.keyframe;
+        if kf >= frames {
+            return Err(ArapError::invalid(
+                "keyframe",
+                format!("frame {kf} does not exist (the sequence has {frames} frames, 0..{})", frames - 1),
+            ));
+        }
+        let [k0, k1] = file.window.unwrap_or([0, frames - 1]);
+        if k1 >= frames || k0 > k1 {
+            return Err(ArapError::invalid(
+                "window",
+                format!("[{k0}, {k1}] is not a range of frames 0..{}", frames - 1),
+            ));
+        }
+        if !(k0 <= kf && kf <= k1) {
+            return Err(ArapError::invalid("window", format!("[{k0}, {k1}] does not hold the key frame {kf}")));
+        }
+        match (file.alpha, file.alpha_relative) {
+            (Some(_), Some(_)) => return Err(ArapError::invalid("alpha", "give alpha or alpha_relative, not both")),
+            (Some(a), None) | (None, Some(a)) if !(a > 0.0 && a.is_finite()) => {
+                return Err(ArapError::invalid("alpha", format!("must be positive and finite, got {a}")));
+            }
+            _ => {}
+        }
+        if !(file.tolerance > 0.0 && file.tolerance.is_finite()) {
+            return Err(ArapError::invalid("tolerance", format!("must be positive, got {}", file.tolerance)));
+        }
+        if file.max_iterations == 0 {
+            return Err(ArapError::invalid("max_iterations", "must be at least 1"));
+        }
+        if file.weights == WeightsKind::GaussianTemporal && !(file.beta > 0.0 && file.beta.is_finite()) {
+            return Err(ArapError::invalid("beta", format!("must be positive, got {}", file.beta)));
+        }
+        if let Some(l) = file.lambda {
+            if !(l > 0.0 && l.is_finite()) {
+                return Err(ArapError::invalid("lambda", format!("must be positive, got {l}")));
+            }
+            if file.constraints != ConstraintMode::Soft {
+                return Err(ArapError::invalid("lambda", "applies only to \"constraints\": \"soft\""));
+            }
+        }
+        let x = key_positions(kf);
+        let n = x.len();
+        let in_roi = match &file.roi {
+            None | Some(Roi::All(_)) => vec![true; n],
+            Some(Roi::Select(s)) => {
+                let mut m = vec![false; n];
+                for i in select(s, &x, "roi")? {
+                    m[i] = true;
+                }
+                m
+            }
+        };
+        if file.handles.is_empty() {
+            return Err(ArapError::invalid("handles", "an edit needs at least one handle"));
+        }
+        let mut target: Vec<Option<Vector3<f64>>> = vec![None; n];
+        for (h, spec) in file.handles.iter().enumerate() {
+            let field = format!("handles[{h}]");
+            let ids = select(&spec.select, &x, &format!("{field}.select"))?;
+            if let Some(&i) = ids.iter().find(|&&i| !in_roi[i]) {
+                return Err(ArapError::invalid(
+                    format!("{field}.select"),
+                    format!("vertex {i} is outside the region of interest"),
+                ));
+            }
+            let targets: Vec<Vector3<f64>> = match (&spec.positions, &spec.translate, &spec.rotate) {
+                (Some(p), None, None) => {
+                    if p.len() != ids.len() {
+                        return Err(ArapError::invalid(
+                            format!("{field}.positions"),
+                            format!("{} positions for {} selected vertices", p.len(), ids.len()),
+                        ));
+                    }
+                    p.iter().map(|q| Vector3::from(*q)).collect()
+                }
+                (None, None, None) => {
+                    return Err(ArapError::invalid(&field, "give positions, or rotate and/or translate"));
+                }
+                (Some(_), _, _) => return Err(ArapError::invalid(&field, "positions exclude rotate and translate")),
+                (None, t, r) => {
+                    let t = Vector3::from(t.unwrap_or([0.0; 3]));
+                    let rot = match r {
+                        None => None,
+                        Some(r) => {
+                            let axis = Vector3::from(r.axis);
+                            if !(axis.norm() > 0.0) || !r.degrees.is_finite() {
+                                return Err(ArapError::invalid(
+                                    format!("{field}.rotate"),
+                                    "needs a non-zero axis and a finite angle",
+                                ));
+                            }
+                            let centre = r
+                                .center
+                                .map(Vector3::from)
+                                .unwrap_or_else(|| ids.iter().map(|&i| x[i]).sum::<Vector3<f64>>() / ids.len() as f64);
+                            Some((
+                                Rotation3::from_axis_angle(&Unit::new_normalize(axis), r.degrees.to_radians()),
+                                centre,
+                            ))
+                        }
+                    };
+                    ids.iter()
+                        .map(|&i| match &rot {
+                            Some((q, c)) => q * (x[i] - c) + c + t,
+                            None => x[i] + t,
+                        })
+                        .collect()
+                }
+            };
+            if let Some(q) = targets.iter().find(|q| !q.iter().all(|c| c.is_finite())) {
+                return Err(ArapError::invalid(&field, format!("a target is not finite: {q:?}")));
+            }
+            for (&i, q) in ids.iter().zip(targets) {
+                if target[i].is_some() {
+                    return Err(ArapError::invalid(&field, format!("vertex {i} belongs to two handles")));
+                }
+                target[i] = Some(q);
+            }
+        }
+        let handles = target.iter().enumerate().filter_map(|(i, t)| t.map(|t| (i, t))).collect();
+        Ok(Self { keyframe: kf, k0, k1, alpha: file.alpha, alpha_relative: file.alpha_relative, in_roi, handles, file })
+    }
+}

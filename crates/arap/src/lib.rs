@@ -1,0 +1,34 @@
+//! As-rigid-as-possible editing of mesh sequences (paper section 5, editing-spec.md).
+//!
+//! An edit has two steps:
+//!
+//! 1. **Key frame** ([`KeyframeEditor`]): static ARAP ([`Arap`], Sorkine & Alexa 2007,
+//!    spokes energy, cotangent weights) or SR-ARAP ([`SrArap`], Levi & Gotsman 2015).
+//! 2. **Spacetime ARAP in 4D** ([`SpacetimeProblem`]): every window vertex embedded as
+//!    `(sqrt(alpha) t, x, y, z)`, weights `w_ab = -W_ab` of the 3D+t stiffness, SO(4)
+//!    rotations, the global step `W P' = B` set up once (constrained vertices
+//!    eliminated, or penalised) and solved by frame-parallel PCG or sparse Cholesky.
+//!
+//! [`EditFile`] is the JSON edit file; [`ResolvedEdit::resolve`] checks it before any
+//! work starts; [`run_edit`] runs it and returns the frames and the [`EditReport`].
+
+// `!(x <= y)` is meant: NaN counts as failure. Index loops mirror the formulas.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
+mod anderson;
+pub mod edit;
+mod error;
+mod keyframe;
+mod rotation;
+mod runner;
+mod spacetime;
+
+pub use anderson::Anderson;
+pub use edit::{EditFile, ResolvedEdit};
+pub use error::ArapError;
+pub use keyframe::{
+    cotangent_weights, Arap, KeyframeEditor, SrArap, StaticOptions, StaticProblem, StaticResult, Targets,
+};
+pub use rotation::{fit_rotation3, fit_rotation4};
+pub use runner::{run_edit, EditOutcome, EditReport, Timings};
+pub use spacetime::{PhaseTimes, SpacetimeOptions, SpacetimeProblem, SpacetimeResult};

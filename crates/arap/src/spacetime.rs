@@ -1,0 +1,418 @@
+//! Step 2 of an edit: spacetime ARAP in 4D on the 3D+t stiffness (paper section 5.3,
+//! editing-spec.md).
+
+use crate::anderson::Anderson;
+use crate::edit::{Acceleration, ConstraintMode, SolverKind};
+use crate::rotation::fit_rotation4 as fit_rotation;
+use crate::ArapError;
+use nalgebra::{Matrix4, Vector3, Vector4};
+use rayon::prelude::*;
+use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
+use spacetime_blocktri::faer::Mat;
+use spacetime_blocktri::{
+    BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions, Solver, SweepOrder,
+};
+use spacetime_dec::{SpacetimeOperator, Weighting};
+use spacetime_geometry::{Metric, Sequence};
+use sprs::CsMat;
+use std::time::Instant;
+
+/// Options of the 4D iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpacetimeOptions {
+    /// Absolute alpha of the metric `Diag(alpha, 1, 1, 1)`.
+    pub alpha: f64,
+    /// Space-time weights.
+    pub weighting: Weighting,
+    /// Hard (eliminated) or soft (penalised) constraints.
+    pub constraints: ConstraintMode,
+    /// Soft penalty `lambda`; default 100 times the mean diagonal of `W`.
+    pub lambda: Option<f64>,
+    /// Anderson acceleration or plain iterations.
+    pub acceleration: Acceleration,
+    /// Anderson window.
+    pub anderson_window: usize,
+    /// Absolute stop tolerance on the largest 4D vertex displacement per iteration.
+    pub tolerance: f64,
+    /// Iteration limit.
+    pub max_iterations: usize,
+    /// Linear solver.
+    pub solver: SolverKind,
+    /// Anchor the first and last window frames at their input positions.
+    pub anchor_ends: bool,
+}
+
+/// Time spent per phase, in seconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct PhaseTimes {
+    /// Building the stiffness on the window.
+    pub operator: f64,
+    /// Setting up the linear solvers (factorisations).
+    pub factorize: f64,
+    /// The local-global iterations.
+    pub iterate: f64,
+}
+
+/// What the 4D iteration produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpacetimeResult {
+    /// The x, y, z of every window frame (each vertex kept in its frame).
+    pub frames: Vec<Vec<Vector3<f64>>>,
+    /// Energy after the initial guess, then after each iteration.
+    pub energy: Vec<f64>,
+    /// Largest 4D displacement of each iteration.
+    pub max_displacement: Vec<f64>,
+    /// Iterations performed.
+    pub iterations: usize,
+    /// Whether the stop rule was met before the limit.
+    pub converged: bool,
+    /// Largest `|t' - t^k|` at the end.
+    pub max_time_drift: f64,
+    /// Conjugate-gradient iterations of each global step (0 for direct solves).
+    pub linear_iterations: Vec<usize>,
+    /// Which linear solver ran.
+    pub solver: &'static str,
+    /// Soft penalty used (soft mode).
+    pub lambda: Option<f64>,
+    /// Phase times.
+    pub times: PhaseTimes,
+}
+
+/// One linear system of the global step: unknowns (4D vertex ids) and its solver.
+struct System {
+    unknowns: Vec<usize>,
+    solver: Box<dyn Solver>,
+    iterative: bool,
+}
+
+/// The 4D problem on a window, set up once.
+pub struct SpacetimeProblem {
+    w: CsMat<f64>,
+    rest: Vec<Vector4<f64>>,
+    fixed: Vec<Option<Vector4<f64>>>,
+    penalty: Option<f64>,
+    systems: Vec<System>,
+    n_frames: usize,
+    sqrt_alpha: f64,
+    times: Vec<f64>,
+    v: usize,
+}
+
+fn principal_sparse(
+    w: &CsMat<f64>,
+    rows: &[usize],
+    index: &[usize],
+    shift: Option<&dyn Fn(usize) -> f64>,
+) -> SparseColMat<usize, f64> {
+    let m = rows.len();
+    let mut t = Vec::new();
+    for (c, &a) in rows.iter().enumerate() {
+        let row = w.outer_view(a).expect("row");
+        for (b, &v) in row.iter() {
+            if index[b] != usize::MAX {
+                t.push(Triplet::new(index[b], c, v));
+            }
+        }
+        if let Some(s) = shift {
+            t.push(Triplet::new(c, c, s(a)));
+        }
+    }
+    SparseColMat::try_new_from_triplets(m, m, &t).expect("valid principal submatrix")
+}
+
+impl SpacetimeProblem {
+    /// Builds `W` on `window` and the constraint set: the key frame (`keyframe`, an
+    /// index into the window) at `key_positions`, vertices outside the ROI at their
+    /// input positions in every frame, and the end frames where anchored.
+    pub fn new(
+        window: &Sequence,
+        keyframe: usize,
+        key_positions: &[Vector3<f64>],
+        in_roi: &[bool],
+        options: &SpacetimeOptions,
+        times: &mut PhaseTimes,
+    ) -> Result<Self, ArapError> {
+        let t0 = Instant::now();
+        let kw = window.n_frames();
+        let v = window.n_vertices();
+        let op = SpacetimeOperator::with_weighting(window, Metric::new(options.alpha)?, options.weighting)?;
+        let w = op.stiffness().clone();
+        times.operator += t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let sqrt_alpha = options.alpha.sqrt();
+        let frame_times = window.times().to_vec();
+        let rest: Vec<Vector4<f64>> = (0..kw * v)
+            .map(|a| {
+                let (k, i) = (a / v, a % v);
+                let x = window.frame(k)[i];
+                Vector4::new(sqrt_alpha * frame_times[k], x.x, x.y, x.z)
+            })
+            .collect();
+        let mut fixed: Vec<Option<Vector4<f64>>> = vec![None; kw * v];
+        for k in 0..kw {
+            let end = options.anchor_ends && kw > 1 && (k == 0 || k == kw - 1);
+            for i in 0..v {
+                let a = k * v + i;
+                if k == keyframe {
+                    let x = key_positions[i];
+                    fixed[a] = Some(Vector4::new(sqrt_alpha * frame_times[k], x.x, x.y, x.z));
+                } else if end || !in_roi[i] {
+                    fixed[a] = Some(rest[a]);
+                }
+            }
+        }
+        let tridiagonal = options.weighting.bandwidth() == 1;
+        let use_pcg = match options.solver {
+            SolverKind::Auto => tridiagonal,
+            SolverKind::Pcg if !tridiagonal => {
+                return Err(ArapError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"));
+            }
+            SolverKind::Pcg => true,
+            SolverKind::Direct => false,
+        };
+        let pcg_options = PcgOptions { tolerance: 1e-9, max_iterations: 2000 };
+        let mean_diag = (0..w.rows()).map(|a| w.get(a, a).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
+        let mut systems = Vec::new();
+        let penalty = match options.constraints {
+            ConstraintMode::Soft => {
+                let lambda = options.lambda.unwrap_or(100.0 * mean_diag);
+                let shift = |a: usize| if fixed[a].is_some() { lambda } else { 0.0 };
+                let unknowns: Vec<usize> = (0..kw * v).collect();
+                let solver: Box<dyn Solver> = if use_pcg {
+                    let mut c = sprs::TriMat::new((w.rows(), w.cols()));
+                    for a in 0..kw * v {
+                        c.add_triplet(a, a, shift(a));
+                    }
+                    let a = BlockTridiagonal::from_csr((&w + &c.to_csr::<usize>()).view(), v)?;
+                    let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
+                    Box::new(Pcg::new(a, pre, pcg_options))
+                } else {
+                    let m = principal_sparse(&w, &unknowns, &unknowns, Some(&shift));
+                    Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
+                };
+                systems.push(System { unknowns, solver, iterative: use_pcg });
+                Some(lambda)
+            }
+            ConstraintMode::Hard => {
+                // Groups of unknowns that do not couple: with tridiagonal weights, runs
+                // of frames between fully constrained frames; otherwise all at once.
+                let roi: Vec<usize> = (0..v).filter(|&i| in_roi[i]).collect();
+                let frame_free = |k: usize| (0..v).any(|i| fixed[k * v + i].is_none());
+                let mut ranges: Vec<std::ops::Range<usize>> = Vec::new();
+                if tridiagonal {
+                    let mut k = 0;
+                    while k < kw {
+                        if frame_free(k) {
+                            let start = k;
+                            while k < kw && frame_free(k) {
+                                k += 1;
+                            }
+                            ranges.push(start..k);
+                        } else {
+                            k += 1;
+                        }
+                    }
+                } else if (0..kw).any(frame_free) {
+                    ranges.push(0..kw);
+                }
+                let full = if use_pcg { Some(BlockTridiagonal::from_csr(w.view(), v)?) } else { None };
+                for range in ranges {
+                    let unknowns: Vec<usize> = range
+                        .clone()
+                        .flat_map(|k| (0..v).map(move |i| k * v + i))
+                        .filter(|&a| fixed[a].is_none())
+                        .collect();
+                    let solver: Box<dyn Solver> = match &full {
+                        Some(full) => {
+                            let a = full.principal(range.clone(), &roi)?;
+                            let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
+                            Box::new(Pcg::new(a, pre, pcg_options))
+                        }
+                        None => {
+                            let mut index = vec![usize::MAX; kw * v];
+                            for (j, &a) in unknowns.iter().enumerate() {
+                                index[a] = j;
+                            }
+                            let m = principal_sparse(&w, &unknowns, &index, None);
+                            Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
+                        }
+                    };
+                    systems.push(System { unknowns, solver, iterative: use_pcg });
+                }
+                None
+            }
+        };
+        times.factorize += t1.elapsed().as_secs_f64();
+        Ok(Self { w, rest, fixed, penalty, systems, n_frames: kw, sqrt_alpha, times: frame_times, v })
+    }
+
+    /// The local step: `R_a` from the SVD of `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T`.
+    pub fn rotations(&self, p: &[Vector4<f64>]) -> Vec<Matrix4<f64>> {
+        (0..p.len())
+            .into_par_iter()
+            .map(|a| {
+                let row = self.w.outer_view(a).expect("row");
+                let mut s = Matrix4::zeros();
+                for (b, &wab) in row.iter() {
+                    if b != a {
+                        s += (-wab) * (self.rest[a] - self.rest[b]) * (p[a] - p[b]).transpose();
+                    }
+                }
+                fit_rotation(&s)
+            })
+            .collect()
+    }
+
+    /// `sum_a sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2`, plus `2 lambda |p' - t|^2`
+    /// over the constrained vertices in soft mode (the factor 2 makes the spec's
+    /// system `(W + lambda C) P' = B + lambda C T` the exact minimiser).
+    pub fn energy(&self, p: &[Vector4<f64>], r: &[Matrix4<f64>]) -> f64 {
+        (0..p.len())
+            .into_par_iter()
+            .map(|a| {
+                let row = self.w.outer_view(a).expect("row");
+                let mut e = 0.0;
+                for (b, &wab) in row.iter() {
+                    if b != a {
+                        e += (-wab) * ((p[a] - p[b]) - r[a] * (self.rest[a] - self.rest[b])).norm_squared();
+                    }
+                }
+                if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
+                    e += 2.0 * l * (p[a] - t).norm_squared();
+                }
+                e
+            })
+            .sum()
+    }
+
+    /// The global step from rotations `r`, warm-started from `p`.
+    pub fn global(&self, r: &[Matrix4<f64>], p: &[Vector4<f64>]) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
+        let mut out: Vec<Vector4<f64>> = (0..p.len())
+            .map(|a| match (self.penalty, self.fixed[a]) {
+                (None, Some(t)) => t,
+                _ => p[a],
+            })
+            .collect();
+        let mut linear = 0;
+        for system in &self.systems {
+            let m = system.unknowns.len();
+            let mut rhs = Mat::<f64>::zeros(m, 4);
+            let mut x = Mat::<f64>::zeros(m, 4);
+            let in_system = |b: usize| self.penalty.is_some() || self.fixed[b].is_none();
+            for (j, &a) in system.unknowns.iter().enumerate() {
+                let row = self.w.outer_view(a).expect("row");
+                let mut ba = Vector4::zeros();
+                for (b, &wab) in row.iter() {
+                    if b == a {
+                        continue;
+                    }
+                    let w = -wab;
+                    ba += 0.5 * w * (r[a] + r[b]) * (self.rest[a] - self.rest[b]);
+                    if !in_system(b) {
+                        ba += w * out[b];
+                    }
+                }
+                if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
+                    ba += l * t;
+                }
+                for c in 0..4 {
+                    rhs[(j, c)] = ba[c];
+                    x[(j, c)] = p[a][c];
+                }
+            }
+            let info = system.solver.solve(rhs.as_ref(), x.as_mut())?;
+            if system.iterative {
+                linear += info.iterations;
+            }
+            for (j, &a) in system.unknowns.iter().enumerate() {
+                out[a] = Vector4::new(x[(j, 0)], x[(j, 1)], x[(j, 2)], x[(j, 3)]);
+            }
+        }
+        Ok((out, linear))
+    }
+
+    /// Runs the iteration: initial guess by one global step with `R = I`, then
+    /// local-global steps (Anderson-accelerated with an energy safeguard, or plain)
+    /// until the largest displacement and its geometric-tail estimate
+    /// `d_k rho / (1 - rho)`, `rho = d_k / d_(k-1)`, are both below the tolerance.
+    pub fn run(&self, options: &SpacetimeOptions, times: &mut PhaseTimes) -> Result<SpacetimeResult, ArapError> {
+        let t0 = Instant::now();
+        let identity = vec![Matrix4::identity(); self.rest.len()];
+        let (mut x, first_linear) = self.global(&identity, &self.rest)?;
+        let mut linear_iterations = vec![first_linear];
+        let mut r = self.rotations(&x);
+        let mut e = self.energy(&x, &r);
+        let mut energy = vec![e];
+        let mut max_displacement = Vec::new();
+        let (mut g, li) = self.global(&r, &x)?;
+        linear_iterations.push(li);
+        let mut anderson = Anderson::new(options.anderson_window);
+        let mut converged = false;
+        let mut iterations = 0;
+        let flat = |p: &[Vector4<f64>]| -> Vec<f64> { p.iter().flat_map(|q| q.iter().copied()).collect() };
+        let unflat = |f: &[f64]| -> Vec<Vector4<f64>> { f.chunks(4).map(Vector4::from_column_slice).collect() };
+        while iterations < options.max_iterations {
+            iterations += 1;
+            let mut candidate = match options.acceleration {
+                Acceleration::Anderson => unflat(&anderson.step(&flat(&x), &flat(&g))),
+                Acceleration::None => g.clone(),
+            };
+            let mut r_c = self.rotations(&candidate);
+            let mut e_c = self.energy(&candidate, &r_c);
+            if options.acceleration == Acceleration::Anderson && !(e_c <= e) {
+                // Safeguard: the plain step never raises the energy.
+                anderson.reset();
+                candidate = g.clone();
+                r_c = self.rotations(&candidate);
+                e_c = self.energy(&candidate, &r_c);
+            }
+            let d = candidate.iter().zip(&x).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+            x = candidate;
+            r = r_c;
+            e = e_c;
+            energy.push(e);
+            max_displacement.push(d);
+            let tail = match max_displacement.len() {
+                0 | 1 => f64::INFINITY,
+                n => {
+                    let rho = d / max_displacement[n - 2];
+                    if rho < 1.0 {
+                        d * rho / (1.0 - rho)
+                    } else {
+                        f64::INFINITY
+                    }
+                }
+            };
+            if d < options.tolerance && (tail < options.tolerance || d == 0.0) {
+                converged = true;
+                break;
+            }
+            let (next, li) = self.global(&r, &x)?;
+            linear_iterations.push(li);
+            g = next;
+        }
+        let v = self.v;
+        let frames = (0..self.n_frames)
+            .map(|k| (0..v).map(|i| x[k * v + i].fixed_rows::<3>(1).into_owned()).collect())
+            .collect();
+        let max_time_drift =
+            (0..x.len()).map(|a| (x[a][0] / self.sqrt_alpha - self.times[a / v]).abs()).fold(0.0, f64::max);
+        times.iterate += t0.elapsed().as_secs_f64();
+        Ok(SpacetimeResult {
+            frames,
+            energy,
+            max_displacement,
+            iterations,
+            converged,
+            max_time_drift,
+            linear_iterations,
+            solver: if self.systems.iter().any(|s| s.iterative) {
+                "pcg-block-gauss-seidel"
+            } else {
+                "cholesky-nested-dissection"
+            },
+            lambda: self.penalty,
+            times: *times,
+        })
+    }
+}

@@ -1,0 +1,212 @@
+//! The properties of editing-spec.md ("What must hold"), on the still bar and an
+//! icosphere.
+
+use nalgebra::{Rotation3, Vector3};
+use spacetime_arap::edit::*;
+use spacetime_arap::*;
+use spacetime_geometry::fixtures;
+use spacetime_geometry::Sequence;
+
+fn bar_edit(alpha: f64, acceleration: Acceleration, max_iterations: usize, tolerance: f64) -> (Sequence, ResolvedEdit) {
+    let seq = fixtures::bar(5);
+    let x = seq.frame(4);
+    let (ymin, ymax) = x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.y), b.max(p.y)));
+    let bottom: Vec<usize> = (0..x.len()).filter(|&i| x[i].y <= ymin + 1e-9).collect();
+    let top: Vec<usize> = (0..x.len()).filter(|&i| x[i].y >= ymax - 1e-9).collect();
+    let roi: Vec<usize> = (0..x.len()).filter(|i| !bottom.contains(i)).collect();
+    let file = EditFile::from_json(&format!(
+        r#"{{"keyframe": 4, "window": [0, 4], "alpha": {alpha}, "roi": {{"vertices": {roi:?}}},
+            "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [3.0, 0.0, 0.0]}}],
+            "acceleration": "{}", "max_iterations": {max_iterations}, "tolerance": {tolerance:e}}}"#,
+        if acceleration == Acceleration::None { "none" } else { "anderson" }
+    ))
+    .unwrap();
+    let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
+    (seq, edit)
+}
+
+fn mean_displacement(seq: &Sequence, out: &EditOutcome, k: usize) -> f64 {
+    let x = seq.frame(k);
+    out.frames[k].iter().zip(x).map(|(a, b)| (a - b).norm()).sum::<f64>() / x.len() as f64
+}
+
+#[test]
+fn energy_never_increases_plain_or_accelerated() {
+    for acc in [Acceleration::None, Acceleration::Anderson] {
+        let (seq, edit) = bar_edit(1.0, acc, 60, 1e-4);
+        let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+        let e = &out.report.energy;
+        assert!(e.len() > 2);
+        for w in e.windows(2) {
+            assert!(w[1] <= w[0] * (1.0 + 1e-12) + 1e-12, "{acc:?}: energy rose from {} to {}", w[0], w[1]);
+        }
+        let k = &out.report.keyframe_energy;
+        for w in k.windows(2) {
+            assert!(w[1] <= w[0] * (1.0 + 1e-12) + 1e-12, "key frame energy rose from {} to {}", w[0], w[1]);
+        }
+    }
+}
+
+#[test]
+fn large_alpha_confines_the_change_small_alpha_spreads_it() {
+    let mut profile = Vec::new();
+    for alpha in [0.1, 10.0, 1000.0] {
+        let (seq, edit) = bar_edit(alpha, Acceleration::Anderson, 3000, 1e-6);
+        let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+        let d: Vec<f64> = (0..5).map(|k| mean_displacement(&seq, &out, k)).collect();
+        eprintln!(
+            "alpha {alpha}: iterations {}, converged {}, energy {:.6}, mean displacement per frame {d:.3?}",
+            out.report.iterations,
+            out.report.converged,
+            out.report.energy.last().unwrap()
+        );
+        assert!(out.report.converged, "alpha {alpha}");
+        assert_eq!(d[0], 0.0, "the anchored end does not move");
+        profile.push(d[1]);
+        // editing-spec.md's independent implementation, run to convergence: frame 1
+        // 0.37 and 0.29, frame 3 1.14 and 1.19 at alpha 0.1 and 10.
+        let reference = [(0.1, (0.37, 1.14)), (10.0, (0.29, 1.19))].into_iter().find(|r| r.0 == alpha).map(|r| r.1);
+        if let Some((d1, d3)) = reference {
+            assert!((d[1] - d1).abs() < 0.006 && (d[3] - d3).abs() < 0.006, "alpha {alpha}: {d:?}");
+        }
+    }
+    assert!(
+        profile[0] > profile[1] && profile[1] > profile[2],
+        "frame 1 displacement {profile:?} must decrease with alpha"
+    );
+}
+
+#[test]
+fn an_identity_edit_returns_the_input() {
+    let seq = fixtures::wobbling_sphere(4);
+    let file = EditFile::from_json(
+        r#"{"keyframe": 2, "handles": [{"select": {"vertices": [0, 5, 9]}, "translate": [0, 0, 0]}]}"#,
+    )
+    .unwrap();
+    let edit = ResolvedEdit::resolve(file, 4, |k| seq.frame(k).to_vec()).unwrap();
+    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    for k in 0..4 {
+        for (a, b) in out.frames[k].iter().zip(seq.frame(k)) {
+            assert!((a - b).norm() <= out.report.tolerance, "frame {k}");
+        }
+    }
+}
+
+#[test]
+fn a_rigid_motion_of_input_and_targets_moves_the_output_rigidly() {
+    let (seq, edit) = bar_edit(1.0, Acceleration::None, 40, 1e-14);
+    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let q = Rotation3::from_euler_angles(0.3, -0.7, 1.1);
+    let t = Vector3::new(2.0, -1.0, 0.5);
+    let moved: Vec<Vec<Vector3<f64>>> = (0..5).map(|k| seq.frame(k).iter().map(|p| q * p + t).collect()).collect();
+    let seq2 = Sequence::new(seq.surface().clone(), moved).unwrap();
+    let mut edit2 = edit.clone();
+    edit2.handles = edit.handles.iter().map(|&(i, p)| (i, q * p + t)).collect();
+    let out2 = run_edit(&seq2, &edit2, &mut |_, _| {}).unwrap();
+    assert_eq!(out.report.iterations, out2.report.iterations);
+    for k in 0..5 {
+        for (a, b) in out.frames[k].iter().zip(&out2.frames[k]) {
+            assert!((q * a + t - b).norm() < 1e-6, "frame {k}: {}", (q * a + t - b).norm());
+        }
+    }
+}
+
+#[test]
+fn the_4d_system_is_non_singular_with_only_the_key_frame_constrained() {
+    let seq = fixtures::wobbling_sphere(5);
+    let file = EditFile::from_json(
+        r#"{"keyframe": 2, "anchor_window_ends": false, "handles": [{"select": {"vertices": [3]}, "translate": [0.2, 0, 0]}], "max_iterations": 50}"#,
+    )
+    .unwrap();
+    let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
+    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    assert!(out.frames.iter().flatten().all(|p| p.iter().all(|c| c.is_finite())));
+    assert!((out.frames[0][3] - seq.frame(0)[3]).norm() > 1e-4, "the unanchored end follows the edit");
+    // With no constraint at all, a clear error.
+    let none = EditFile::from_json(r#"{"keyframe": 2, "handles": []}"#).unwrap();
+    let err = ResolvedEdit::resolve(none, 5, |k| seq.frame(k).to_vec()).unwrap_err();
+    assert!(err.to_string().contains("at least one handle"), "{err}");
+    let targets = vec![None; seq.n_vertices()];
+    assert_eq!(StaticProblem::new(seq.surface(), seq.frame(0), &targets, 0.0).err(), Some(ArapError::Unconstrained));
+}
+
+#[test]
+fn frames_outside_the_window_are_returned_bit_for_bit() {
+    let seq = fixtures::wobbling_sphere(7);
+    let file = EditFile::from_json(
+        r#"{"keyframe": 3, "window": [2, 5], "handles": [{"select": {"vertices": [1]}, "translate": [0, 0.3, 0]}]}"#,
+    )
+    .unwrap();
+    let edit = ResolvedEdit::resolve(file, 7, |k| seq.frame(k).to_vec()).unwrap();
+    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    for k in [0, 1, 6] {
+        assert_eq!(out.frames[k], seq.frame(k), "frame {k}");
+    }
+    assert!(out.report.converged);
+}
+
+#[test]
+fn every_weighting_and_mode_runs_and_agrees_where_it_must() {
+    let seq = fixtures::wobbling_sphere(5);
+    let base = r#""keyframe": 2, "alpha": 0.5, "handles": [{"select": {"vertices": [3, 4]}, "translate": [0.1, 0.2, 0]}], "max_iterations": 200"#;
+    let run = |extra: &str| {
+        let file = EditFile::from_json(&format!("{{{base}{extra}}}")).unwrap();
+        let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
+        run_edit(&seq, &edit, &mut |_, _| {}).unwrap()
+    };
+    let pcg = run(r#", "solver": "pcg", "acceleration": "none""#);
+    let direct = run(r#", "solver": "direct", "acceleration": "none""#);
+    assert_eq!(pcg.report.solver, "pcg-block-gauss-seidel");
+    assert_eq!(direct.report.solver, "cholesky-nested-dissection");
+    for k in 0..5 {
+        for (a, b) in pcg.frames[k].iter().zip(&direct.frames[k]) {
+            assert!((a - b).norm() < 1e-5, "pcg and direct differ in frame {k}");
+        }
+    }
+    for extra in [
+        r#", "weights": "uniform""#,
+        r#", "weights": "gaussian-temporal", "beta": 1.0"#,
+        r#", "weights": "per-frame""#,
+        r#", "constraints": "soft""#,
+    ] {
+        let out = run(extra);
+        assert!(out.frames.iter().flatten().all(|p| p.iter().all(|c| c.is_finite())), "{extra}");
+        assert!(out.report.converged, "{extra}");
+    }
+}
+
+#[test]
+fn bad_edits_are_refused_before_any_work() {
+    let seq = fixtures::wobbling_sphere(4);
+    let cases = [
+        (r#"{"keyframe": 9, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#, "keyframe"),
+        (
+            r#"{"keyframe": 1, "window": [2, 3], "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            "does not hold the key frame",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [100000]}, "translate": [0,0,0]}]}"#,
+            "vertex 100000 does not exist",
+        ),
+        (
+            r#"{"keyframe": 1, "roi": {"vertices": [2]}, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            "outside the region of interest",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1, 2]}, "positions": [[0,0,0]]}]}"#,
+            "1 positions for 2 selected",
+        ),
+        (r#"{"keyframe": 1, "alpha": -1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#, "alpha"),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"sphere": {"center": [9,9,9], "radius": 0.01}}, "translate": [0,0,0]}]}"#,
+            "selects no vertex",
+        ),
+        (r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}}]}"#, "give positions"),
+    ];
+    for (json, expected) in cases {
+        let err =
+            EditFile::from_json(json).and_then(|f| ResolvedEdit::resolve(f, 4, |k| seq.frame(k).to_vec())).unwrap_err();
+        assert!(err.to_string().contains(expected), "{json}: {err}");
+    }
+    assert!(matches!(EditFile::from_json(r#"{"keyframe": 1, "handles": [], "typo": 1}"#), Err(ArapError::Parse(_))));
+}
