@@ -156,5 +156,75 @@ fn peers() -> ExitCode {
     json = json.trim_end_matches(",\n").to_string() + "\n]\n";
     let _ = std::fs::write(out.join("assembly.json"), json);
     println!("(medians of 7; written to {})", out.join("assembly.json").display());
+    arap_peer(&root, &py, &out, &ell);
     ExitCode::SUCCESS
+}
+
+/// Static ARAP beside libigl's `arap` (spokes energy, 10 iterations, three handle
+/// regions chosen by xtask/peers/arap.py) on spot.obj and the ellipsoid's first frame:
+/// agreement of the results and the time per iteration, in one run.
+fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path, ell: &std::path::Path) {
+    let built = cargo()
+        .args(["build", "--quiet", "--release", "-p", "spacetime-arap", "--example", "static_arap"])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !built {
+        eprintln!("peers: could not build the static_arap example");
+        return;
+    }
+    let ours = root.join("target/release/examples/static_arap");
+    let first_frame = std::fs::read_dir(ell).ok().and_then(|d| {
+        d.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "obj")).min()
+    });
+    let meshes: Vec<std::path::PathBuf> = [Some(root.join("../shared/data/static/spot.obj")), first_frame]
+        .into_iter()
+        .flatten()
+        .filter(|p| p.exists())
+        .collect();
+    println!();
+    println!("| mesh | V | handles | igl arap_solve / iteration | ours / iteration | ratio | max distance / diagonal | energy rel. difference |");
+    println!("|---|---|---|---|---|---|---|---|");
+    let mut json = String::from("[\n");
+    for mesh in meshes {
+        let dir = out.join(format!("arap-{}", mesh.file_stem().unwrap_or_default().to_string_lossy()));
+        let _ = std::fs::create_dir_all(&dir);
+        let theirs = Command::new(py)
+            .arg(root.join("xtask/peers/arap.py"))
+            .arg(&mesh)
+            .arg(&dir)
+            .env("OMP_NUM_THREADS", "1")
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+            .unwrap_or_default();
+        let ours = Command::new(&ours)
+            .arg(&mesh)
+            .arg(dir.join("handles.txt"))
+            .arg("--compare")
+            .arg(dir.join("igl_result.txt"))
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+            .unwrap_or_default();
+        let num = |text: &str, key: &str| -> f64 {
+            text.find(&format!("\"{key}\": "))
+                .map(|at| &text[at + key.len() + 4..])
+                .and_then(|rest| rest[..rest.find([',', '}']).unwrap_or(rest.len())].trim().parse().ok())
+                .unwrap_or(f64::NAN)
+        };
+        let (igl, us) = (num(&theirs, "igl_arap_solve_per_iteration_s"), num(&ours, "ours_per_iteration_s"));
+        println!(
+            "| {} | {} | {} | {:.2} ms | {:.2} ms | {:.2}x | {:.2e} | {:.2e} |",
+            mesh.file_name().unwrap_or_default().to_string_lossy(),
+            num(&ours, "vertices"),
+            num(&theirs, "handles"),
+            igl * 1e3,
+            us * 1e3,
+            us / igl,
+            num(&ours, "max_distance_over_diagonal"),
+            num(&ours, "energy_relative_difference")
+        );
+        json += &format!("  {{\"igl\": {}, \"ours\": {}}},\n", theirs.trim(), ours.trim());
+    }
+    json = json.trim_end_matches(",\n").to_string() + "\n]\n";
+    let _ = std::fs::write(out.join("arap.json"), json);
+    println!("(ours: median of 5 runs; written to {})", out.join("arap.json").display());
 }

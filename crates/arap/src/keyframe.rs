@@ -224,6 +224,14 @@ impl<'a> StaticProblem<'a> {
         }
     }
 
+    /// The energy at `x` with the best rotations for `x` (for SR-ARAP, one Gauss-Seidel
+    /// sweep from the identity).
+    pub fn energy_at(&self, x: &[Vector3<f64>]) -> f64 {
+        let mut r = vec![Matrix3::identity(); x.len()];
+        self.rotations(x, &mut r);
+        self.energy(x, &r)
+    }
+
     /// The energy at `x` with rotations `r`.
     pub fn energy(&self, x: &[Vector3<f64>], r: &[Matrix3<f64>]) -> f64 {
         (0..x.len())

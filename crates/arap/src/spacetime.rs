@@ -170,7 +170,7 @@ impl SpacetimeProblem {
             SolverKind::Pcg => true,
             SolverKind::Direct => false,
         };
-        let pcg_options = PcgOptions { tolerance: 1e-9, max_iterations: 2000 };
+        let pcg_options = PcgOptions { tolerance: 1e-7, max_iterations: 2000 };
         let mean_diag = (0..w.rows()).map(|a| w.get(a, a).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
         let mut systems = Vec::new();
         let penalty = match options.constraints {

@@ -25,7 +25,7 @@ impl FrameFactors {
     /// Factorises every diagonal block with the given ordering.
     pub fn with_ordering(a: &BlockTridiagonal, ordering: &Ordering) -> Result<Self, BlockTriError> {
         let k_count = a.num_blocks();
-        let first = CholeskySymbolic::analyse(a.diagonal_block(0).symbolic(), ordering, Factorisation::Auto)?;
+        let first = CholeskySymbolic::analyse(a.diagonal_block(0).symbolic(), ordering, Factorisation::Simplicial)?;
         let same_pattern = |k: usize| {
             let (s0, sk) = (a.diagonal_block(0).symbolic(), a.diagonal_block(k).symbolic());
             s0.col_ptr() == sk.col_ptr() && s0.row_idx() == sk.row_idx()

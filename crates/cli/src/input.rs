@@ -26,6 +26,11 @@ pub struct SequenceArgs {
 }
 
 impl SequenceArgs {
+    /// A plain path, with default times.
+    pub fn from_path(seq: PathBuf) -> Self {
+        Self { seq, more: Vec::new(), times: None, fps: None, triangulate: false }
+    }
+
     /// Reads and validates the sequence.
     pub fn load(&self) -> Result<LoadedSequence> {
         let source = if self.more.is_empty() {

@@ -25,6 +25,12 @@ enum Command {
     Operator(commands::operator::Args),
     /// Edit a sequence by spacetime ARAP from a JSON edit file.
     Edit(commands::edit::Args),
+    /// The main job on a built-in example: the paper's bar experiments, frames, filmstrips, report.
+    Demo(commands::demo::Args),
+    /// Render a sequence (and optionally a second one beside it) as a filmstrip PNG.
+    Render(commands::render::Args),
+    /// Export a sequence as glTF 2.0 binary: one morph target per frame and an animation.
+    ExportGltf(commands::render::GltfArgs),
 }
 
 fn main() -> ExitCode {
@@ -44,6 +50,9 @@ fn main() -> ExitCode {
         Command::Fixture(a) => commands::fixture::run(a),
         Command::Operator(a) => commands::operator::run(a),
         Command::Edit(a) => commands::edit::run(a),
+        Command::Demo(a) => commands::demo::run(a),
+        Command::Render(a) => commands::render::run(a),
+        Command::ExportGltf(a) => commands::render::run_gltf(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

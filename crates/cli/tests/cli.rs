@@ -161,3 +161,43 @@ fn edit_writes_frames_under_the_input_names_and_a_report() {
         "keyframe: frame 7 does not exist",
     );
 }
+
+#[test]
+fn demo_render_and_gltf_write_their_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let demo = dir.path().join("demo");
+    let o = spacetime(&["demo", "--out", demo.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "fig3-alpha-sweep.png",
+        "fig4-weightings.png",
+        "report.json",
+        "still-bar/alpha-0.1/0004.obj",
+        "bending-bar/dec/0008.obj",
+    ] {
+        assert!(demo.join(f).is_file(), "demo wrote no {f}");
+    }
+    let png = std::fs::read(demo.join("fig3-alpha-sweep.png")).unwrap();
+    assert_eq!(&png[1..4], b"PNG");
+    let film = dir.path().join("film.png");
+    let input = demo.join("still-bar/input");
+    let edited = demo.join("still-bar/alpha-10");
+    let o = spacetime(&[
+        "render",
+        input.to_str().unwrap(),
+        "--compare",
+        edited.to_str().unwrap(),
+        "--out",
+        film.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(film.is_file());
+    let glb = dir.path().join("bar.glb");
+    let o = spacetime(&["export-gltf", input.to_str().unwrap(), "--out", glb.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(&std::fs::read(&glb).unwrap()[0..4], b"glTF");
+    fails_with(
+        &["render", input.to_str().unwrap(), "--compare", "/nonexistent", "--out", film.to_str().unwrap()],
+        "no such file",
+    );
+}

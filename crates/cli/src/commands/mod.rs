@@ -1,6 +1,8 @@
 //! One module per subcommand.
 
+pub mod demo;
 pub mod edit;
 pub mod fixture;
 pub mod info;
 pub mod operator;
+pub mod render;

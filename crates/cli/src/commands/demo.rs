@@ -1,0 +1,107 @@
+//! `spacetime demo`: the main job on built-in examples, no input files. The still bar's
+//! alpha sweep (paper Fig. 3) and the bending bar edited with the 3D+t weights beside
+//! the comparison weightings (paper Fig. 4): frames, filmstrips and a report.
+
+use crate::commands::render::{strip, write_png};
+use anyhow::Result;
+use serde_json::json;
+use spacetime_arap::{run_edit, EditFile, EditReport, ResolvedEdit};
+use spacetime_geometry::{fixtures, Sequence};
+use spacetime_io::{write_atomic, write_frames, FrameFormat};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Arguments of `spacetime demo`.
+#[derive(clap::Args)]
+#[command(after_help = "Example:\n  spacetime demo --out spacetime-demo/")]
+pub struct Args {
+    /// Output directory.
+    #[arg(long, default_value = "spacetime-demo")]
+    out: PathBuf,
+}
+
+/// The bar's bottom and top rings (vertex ids of the rest bar).
+fn rings() -> (Vec<usize>, Vec<usize>) {
+    let bar = fixtures::bar(1);
+    let x = bar.frame(0);
+    let (lo, hi) = x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.y), b.max(p.y)));
+    let bottom = (0..x.len()).filter(|&i| x[i].y <= lo + 1e-9).collect();
+    let top = (0..x.len()).filter(|&i| x[i].y >= hi - 1e-9).collect();
+    (bottom, top)
+}
+
+fn edit(seq: &Sequence, json: String) -> Result<(Sequence, EditReport)> {
+    let file = EditFile::from_json(&json)?;
+    let e = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())?;
+    let out = run_edit(seq, &e, &mut |_, _| {})?;
+    Ok((Sequence::new(seq.surface().clone(), out.frames)?.with_times(seq.times().to_vec())?, out.report))
+}
+
+fn save(dir: &Path, name: &str, seq: &Sequence) -> Result<()> {
+    let names: Vec<String> = (0..seq.n_frames()).map(|k| format!("{k:04}.obj")).collect();
+    write_frames(&dir.join(name), &names, seq, FrameFormat::Obj)?;
+    Ok(())
+}
+
+/// Runs `spacetime demo`.
+pub fn run(args: Args) -> Result<()> {
+    let started = Instant::now();
+    let out = &args.out;
+    std::fs::create_dir_all(out)?;
+    let (bottom, top) = rings();
+    let roi: Vec<usize> = (0..fixtures::bar(1).n_vertices()).filter(|i| !bottom.contains(i)).collect();
+    let mut summary = Vec::new();
+    // Fig. 3: 5 identical frames, the top ring of the last frame moved 3 units.
+    let still = fixtures::bar(5);
+    save(out, "still-bar/input", &still)?;
+    let mut rows = vec![("input".to_string(), still.clone())];
+    for alpha in [0.1, 10.0, 1000.0] {
+        let (s, r) = edit(
+            &still,
+            format!(
+                r#"{{"keyframe": 4, "alpha": {alpha}, "roi": {{"vertices": {roi:?}}}, "tolerance": 1e-4, "max_iterations": 3000,
+                    "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [3.0, 0.0, 0.0]}}]}}"#
+            ),
+        )?;
+        save(out, &format!("still-bar/alpha-{alpha}"), &s)?;
+        let mean: Vec<f64> = (0..5)
+            .map(|k| {
+                s.frame(k).iter().zip(still.frame(k)).map(|(a, b)| (a - b).norm()).sum::<f64>() / s.n_vertices() as f64
+            })
+            .collect();
+        summary.push(json!({"experiment": "still bar (Fig. 3)", "alpha": alpha, "iterations": r.iterations,
+            "converged": r.converged, "energy": r.energy.last(), "mean_displacement_per_frame": mean}));
+        rows.push((format!("alpha {alpha}"), s));
+    }
+    let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
+    write_png(&out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
+    // Fig. 4: the bending bar, key frame in the middle, its top ring pushed sideways.
+    let bending = fixtures::bending_bar(9);
+    save(out, "bending-bar/input", &bending)?;
+    let mut rows = vec![("input".to_string(), bending.clone())];
+    for (label, weights) in
+        [("dec a=1", "dec"), ("uniform", "uniform"), ("gaussian", "gaussian-temporal"), ("per-frame", "per-frame")]
+    {
+        let (s, r) = edit(
+            &bending,
+            format!(
+                r#"{{"keyframe": 4, "alpha": 1.0, "weights": "{weights}", "beta": 1.0, "roi": {{"vertices": {roi:?}}},
+                    "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [0.0, 0.0, 2.5]}}]}}"#
+            ),
+        )?;
+        save(out, &format!("bending-bar/{weights}"), &s)?;
+        summary.push(json!({"experiment": "bending bar (Fig. 4)", "weights": weights, "iterations": r.iterations,
+            "converged": r.converged, "energy": r.energy.last()}));
+        rows.push((label.to_string(), s));
+    }
+    let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
+    write_png(&out.join("fig4-weightings.png"), &strip(&refs, &[0, 2, 4, 6, 8], 150))?;
+    let report = json!({"runs": summary, "seconds": started.elapsed().as_secs_f64()});
+    write_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    println!(
+        "wrote {0}/fig3-alpha-sweep.png, {0}/fig4-weightings.png, the frames and {0}/report.json in {1:.1} s",
+        out.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}

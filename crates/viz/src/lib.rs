@@ -1,0 +1,44 @@
+//! Pictures of mesh sequences with no GPU and no display, and glTF export.
+//!
+//! - [`render`]: z-buffered, shaded triangles to an RGB image, optional per-vertex colour;
+//! - [`Camera::default_view`]: one orthographic camera framing a whole sequence;
+//! - [`viridis`], [`legend`]: a perceptual colour map and its labelled bar;
+//! - [`filmstrip`]: labelled rows by columns, as the paper's Figs. 3 to 5;
+//! - [`glb_bytes`]: a glTF 2.0 binary with one morph target per frame and an animation.
+
+mod camera;
+mod colormap;
+mod filmstrip;
+mod gltf;
+mod render;
+mod text;
+
+pub use camera::Camera;
+pub use colormap::viridis;
+pub use filmstrip::{beside, filmstrip, legend};
+pub use gltf::glb_bytes;
+pub use render::{render, RenderOptions};
+pub use text::{draw_text, text_width};
+
+use spacetime_geometry::{Sequence, Vector3};
+
+/// The bounding box of every frame of every sequence given.
+pub fn bounds(seqs: &[&Sequence]) -> (Vector3<f64>, Vector3<f64>) {
+    let mut lo = Vector3::repeat(f64::INFINITY);
+    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+    for s in seqs {
+        for p in s.positions() {
+            lo = lo.inf(p);
+            hi = hi.sup(p);
+        }
+    }
+    (lo, hi)
+}
+
+/// Colours per vertex of `values` on viridis, over `[min, max]`.
+pub fn colours(values: &[f64], min: f64, max: f64) -> Vec<[u8; 3]> {
+    let span = if max > min { max - min } else { 1.0 };
+    values.iter().map(|&x| viridis((x - min) / span)).collect()
+}
+
+pub use image;

@@ -1,0 +1,114 @@
+//! The renderer on scenes whose pictures are known, and the glTF export read back.
+
+use spacetime_geometry::{fixtures, Sequence, Vector3};
+use spacetime_topology::SurfaceTopology;
+use spacetime_viz::*;
+
+fn options(w: u32) -> RenderOptions {
+    RenderOptions { width: w, height: w, background: [255, 255, 255], colour: [200, 100, 50] }
+}
+
+#[test]
+fn a_flat_triangle_covers_its_area_in_its_colour() {
+    // Right triangle over half of the framed square, facing the camera.
+    let s = SurfaceTopology::new(4, vec![[0, 1, 2]]).unwrap();
+    let p = vec![
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(1.0, 0.0, 0.0),
+        Vector3::new(0.0, 1.0, 0.0),
+        Vector3::new(1.0, 1.0, 0.0),
+    ];
+    let cam =
+        Camera::framing(Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 1.0, 0.0), Vector3::new(0.0, 0.0, -1.0), 0.0);
+    let img = render(&s, &p, None, &cam, &options(100));
+    let covered = img.pixels().filter(|px| px.0 != [255, 255, 255]).count();
+    assert!((covered as i64 - 5000).abs() <= 110, "coverage {covered} of the expected 5,000 pixels");
+    // Facing the headlight: shading 1, the colour itself. Lower-left is inside, upper-right outside.
+    assert_eq!(img.get_pixel(10, 90).0, [200, 100, 50]);
+    assert_eq!(img.get_pixel(90, 10).0, [255, 255, 255]);
+}
+
+#[test]
+fn the_nearer_surface_wins_whatever_the_order() {
+    let s = SurfaceTopology::new(6, vec![[0, 1, 2], [3, 4, 5]]).unwrap();
+    let tri = |z: f64| vec![Vector3::new(0.0, 0.0, z), Vector3::new(1.0, 0.0, z), Vector3::new(0.0, 1.0, z)];
+    let cam =
+        Camera::framing(Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 1.0, 1.0), Vector3::new(0.0, 0.0, -1.0), 0.05);
+    for (near_first, far_first) in [(0.0, 1.0), (1.0, 0.0)] {
+        // Looking along -z, larger z is nearer.
+        let mut p = tri(near_first);
+        p.extend(tri(far_first));
+        let mut c = vec![[255, 0, 0]; 3];
+        c.extend(vec![[0, 0, 255]; 3]);
+        let img = render(&s, &p, Some(&c), &cam, &options(80));
+        let nearer_is_red = near_first > far_first;
+        let px = img.get_pixel(15, 60).0;
+        assert_eq!(px, if nearer_is_red { [255, 0, 0] } else { [0, 0, 255] });
+    }
+}
+
+#[test]
+fn a_cube_shows_three_shades_and_a_silhouette() {
+    let mut p = Vec::new();
+    for c in 0..8 {
+        p.push(Vector3::new((c & 1) as f64, ((c >> 1) & 1) as f64, ((c >> 2) & 1) as f64));
+    }
+    let faces = vec![
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
+    ];
+    let s = SurfaceTopology::new(8, faces).unwrap();
+    let cam = Camera::default_view(Vector3::zeros(), Vector3::repeat(1.0));
+    let img = render(&s, &p, None, &cam, &options(120));
+    let mut shades: Vec<[u8; 3]> = img.pixels().map(|q| q.0).filter(|q| *q != [255, 255, 255]).collect();
+    let covered = shades.len();
+    shades.sort();
+    shades.dedup();
+    assert_eq!(shades.len(), 3, "three visible faces, three flat shades: {shades:?}");
+    assert!(covered > 120 * 120 / 4 && covered < 120 * 120, "coverage {covered}");
+}
+
+#[test]
+fn the_glb_reads_back_with_a_morph_target_per_frame_and_the_frame_times() {
+    let shared = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/sequences/pcow-60");
+    let seq: Sequence = if shared.is_dir() {
+        spacetime_io::read_sequence(&spacetime_io::SequenceSource::Directory(shared), &Default::default())
+            .unwrap()
+            .sequence
+    } else {
+        fixtures::bending_bar(12).with_frame_rate(24.0).unwrap()
+    };
+    let k = seq.n_frames();
+    let bytes = glb_bytes(&seq);
+    let g = gltf::Gltf::from_slice(&bytes).unwrap();
+    let blob = g.blob.as_deref().unwrap();
+    let mesh = g.meshes().next().unwrap();
+    let prim = mesh.primitives().next().unwrap();
+    assert_eq!(prim.morph_targets().count(), k);
+    assert_eq!(g.animations().count(), 1);
+    let anim = g.animations().next().unwrap();
+    let channel = anim.channels().next().unwrap();
+    let reader = channel.reader(|_| Some(blob));
+    let times: Vec<f32> = reader.read_inputs().unwrap().collect();
+    assert_eq!(times, seq.times().iter().map(|&t| t as f32).collect::<Vec<_>>());
+    // Base + target k is frame k (to f32).
+    let r = prim.reader(|_| Some(blob));
+    let base: Vec<[f32; 3]> = r.read_positions().unwrap().collect();
+    let last = r.read_morph_targets().nth(k - 1).unwrap().0.unwrap().collect::<Vec<[f32; 3]>>();
+    for (i, (b, d)) in base.iter().zip(&last).enumerate() {
+        let x = seq.frame(k - 1)[i];
+        for c in 0..3 {
+            assert!(((b[c] + d[c]) as f64 - x[c]).abs() < 1e-5 * (1.0 + x[c].abs()));
+        }
+    }
+}

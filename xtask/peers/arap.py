@@ -1,0 +1,50 @@
+"""libigl's static ARAP (spokes energy) on a mesh with three handle regions.
+
+usage: arap.py MESH OUTDIR [ITERATIONS]
+
+Writes OUTDIR/handles.txt ("vertex x y z" per line: the targets) and
+OUTDIR/igl_result.txt (the deformed positions, one "x y z" per line), and prints one
+JSON line with the median time of arap_solve per iteration.
+"""
+import json, sys, time
+import numpy as np
+import igl
+
+mesh, out = sys.argv[1], sys.argv[2]
+iters = int(sys.argv[3]) if len(sys.argv) > 3 else 10
+V, F = igl.read_triangle_mesh(mesh)
+V = V.astype(np.float64)
+F = F.astype(np.int64)
+lo, hi = V.min(0), V.max(0)
+diag = float(np.linalg.norm(hi - lo))
+axis = int(np.argmax(hi - lo))
+# Three regions along the longest axis: one end fixed, the other end translated,
+# a middle band rotated 20 degrees about the longest axis.
+t = (V[:, axis] - lo[axis]) / (hi[axis] - lo[axis])
+fixed = np.where(t < 0.08)[0]
+moved = np.where(t > 0.92)[0]
+band = np.where(np.abs(t - 0.5) < 0.03)[0]
+shift = np.zeros(3); shift[(axis + 1) % 3] = 0.15 * diag
+c = V[band].mean(0)
+a = np.radians(20.0)
+u = np.zeros(3); u[axis] = 1.0
+K = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+R = np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * K @ K
+b = np.concatenate([fixed, moved, band]).astype(np.int64)
+bc = np.concatenate([V[fixed], V[moved] + shift, (V[band] - c) @ R.T + c])
+with open(f"{out}/handles.txt", "w") as f:
+    for i, p in zip(b, bc):
+        f.write(f"{int(i)} {float(p[0])!r} {float(p[1])!r} {float(p[2])!r}\n")
+times = []
+for _ in range(5):
+    data = igl.ARAPData()
+    data.energy = igl.ARAP_ENERGY_TYPE_SPOKES
+    data.max_iter = iters
+    igl.arap_precomputation(V, F, 3, b, data)
+    U = V.copy()
+    t0 = time.perf_counter()
+    U = igl.arap_solve(bc, data, U)
+    times.append((time.perf_counter() - t0) / iters)
+np.savetxt(f"{out}/igl_result.txt", U, fmt="%.17g")
+print(json.dumps({"mesh": mesh, "vertices": len(V), "handles": len(b), "iterations": iters,
+                  "igl_arap_solve_per_iteration_s": float(np.median(times))}))
