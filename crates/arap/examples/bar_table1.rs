@@ -27,7 +27,8 @@ fn main() {
                     "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [3.0, 0.0, 0.0]}}]}}"#,
                 1e-3 / diag
             );
-            let edit = ResolvedEdit::resolve(EditFile::from_json(&json).unwrap(), 5, |k| seq.frame(k).to_vec()).unwrap();
+            let edit =
+                ResolvedEdit::resolve(EditFile::from_json(&json).unwrap(), 5, |k| seq.frame(k).to_vec()).unwrap();
             let t = Instant::now();
             let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
             let secs = t.elapsed().as_secs_f64();

@@ -4,12 +4,17 @@
 //! - [`Camera::default_view`]: one orthographic camera framing a whole sequence;
 //! - [`viridis`], [`legend`]: a perceptual colour map and its labelled bar;
 //! - [`filmstrip`]: labelled rows by columns, as the paper's Figs. 3 to 5;
+//! - [`line_plot`]: energy or displacement per iteration, propagation profiles;
 //! - [`glb_bytes`]: a glTF 2.0 binary with one morph target per frame and an animation.
+
+// `!(x > y)` is meant: NaN counts as failure.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 mod camera;
 mod colormap;
 mod filmstrip;
 mod gltf;
+mod plot;
 mod render;
 mod text;
 
@@ -17,6 +22,7 @@ pub use camera::Camera;
 pub use colormap::viridis;
 pub use filmstrip::{beside, filmstrip, legend};
 pub use gltf::glb_bytes;
+pub use plot::{line_plot, Series};
 pub use render::{render, RenderOptions};
 pub use text::{draw_text, text_width};
 

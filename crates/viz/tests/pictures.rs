@@ -112,3 +112,27 @@ fn the_glb_reads_back_with_a_morph_target_per_frame_and_the_frame_times() {
         }
     }
 }
+
+#[test]
+fn a_line_plot_draws_its_series_in_its_colour_between_the_margins() {
+    let s = Series { label: "y = x".into(), points: (0..=10).map(|i| (i as f64, i as f64)).collect() };
+    let img = line_plot("test", "x", "y", &[s], false, (300, 200));
+    assert_eq!((img.width(), img.height()), (300, 200));
+    // The first palette colour (plotters' Palette99 entry 0) appears along the diagonal.
+    let colour = img.get_pixel(10, 10).0;
+    let coloured: Vec<(u32, u32)> = (0..300)
+        .flat_map(|x| (0..200).map(move |y| (x, y)))
+        .filter(|&(x, y)| {
+            let p = img.get_pixel(x, y).0;
+            p[0] > 200 && p[1] < 60 && p[2] < 100 && p != colour
+        })
+        .collect();
+    assert!(coloured.len() > 100, "the line is drawn ({} pixels)", coloured.len());
+    // The line rises from lower left to upper right.
+    let left = coloured.iter().filter(|p| p.0 < 150).map(|p| p.1).sum::<u32>() as f64;
+    let right = coloured.iter().filter(|p| p.0 >= 150).map(|p| p.1).sum::<u32>() as f64;
+    assert!(
+        left / coloured.iter().filter(|p| p.0 < 150).count() as f64
+            > right / coloured.iter().filter(|p| p.0 >= 150).count() as f64
+    );
+}

@@ -8,6 +8,7 @@ use serde_json::json;
 use spacetime_arap::{run_edit, EditFile, EditReport, ResolvedEdit};
 use spacetime_geometry::{fixtures, Sequence};
 use spacetime_io::{write_atomic, write_frames, FrameFormat};
+use spacetime_viz::{line_plot, Series};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -51,6 +52,11 @@ pub fn run(args: Args) -> Result<()> {
     let (bottom, top) = rings();
     let roi: Vec<usize> = (0..fixtures::bar(1).n_vertices()).filter(|i| !bottom.contains(i)).collect();
     let mut summary = Vec::new();
+    let (mut energy, mut moves, mut profile) = (Vec::new(), Vec::new(), Vec::new());
+    let series = |label: String, ys: &[f64], x0: f64| Series {
+        label,
+        points: ys.iter().enumerate().map(|(i, &y)| (x0 + i as f64, y)).collect(),
+    };
     // Fig. 3: 5 identical frames, the top ring of the last frame moved 3 units.
     let still = fixtures::bar(5);
     save(out, "still-bar/input", &still)?;
@@ -69,12 +75,29 @@ pub fn run(args: Args) -> Result<()> {
                 s.frame(k).iter().zip(still.frame(k)).map(|(a, b)| (a - b).norm()).sum::<f64>() / s.n_vertices() as f64
             })
             .collect();
+        energy.push(series(format!("alpha {alpha}"), &r.energy, 0.0));
+        moves.push(series(format!("alpha {alpha}"), &r.max_displacement, 1.0));
+        profile.push(series(format!("alpha {alpha}"), &mean, 0.0));
         summary.push(json!({"experiment": "still bar (Fig. 3)", "alpha": alpha, "iterations": r.iterations,
             "converged": r.converged, "energy": r.energy.last(), "mean_displacement_per_frame": mean}));
         rows.push((format!("alpha {alpha}"), s));
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
     write_png(&out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
+    std::fs::create_dir_all(out.join("plots"))?;
+    let size = (640, 400);
+    write_png(
+        &out.join("plots/energy.png"),
+        &line_plot("ARAP energy per iteration", "iteration", "energy (log)", &energy, true, size),
+    )?;
+    write_png(
+        &out.join("plots/max-displacement.png"),
+        &line_plot("largest displacement per iteration", "iteration", "max |p' - p| (log)", &moves, true, size),
+    )?;
+    write_png(
+        &out.join("plots/propagation.png"),
+        &line_plot("propagation: mean displacement per frame", "frame", "mean |x' - x|", &profile, false, size),
+    )?;
     // Fig. 4: the bending bar, key frame in the middle, its top ring pushed sideways.
     let bending = fixtures::bending_bar(9);
     save(out, "bending-bar/input", &bending)?;
@@ -99,7 +122,7 @@ pub fn run(args: Args) -> Result<()> {
     let report = json!({"runs": summary, "seconds": started.elapsed().as_secs_f64()});
     write_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     println!(
-        "wrote {0}/fig3-alpha-sweep.png, {0}/fig4-weightings.png, the frames and {0}/report.json in {1:.1} s",
+        "wrote {0}/fig3-alpha-sweep.png, {0}/fig4-weightings.png, {0}/plots/, the frames and {0}/report.json in {1:.1} s",
         out.display(),
         started.elapsed().as_secs_f64()
     );
