@@ -33,6 +33,12 @@ fn stage(path: &Path, bytes: &[u8]) -> Result<tempfile::NamedTempFile, IoError> 
         _ => Path::new("."),
     };
     let mut tmp = tempfile::Builder::new().prefix(".spacetime-").suffix(".tmp").tempfile_in(dir).map_err(err)?;
+    // tempfile creates 0600 files; outputs are ordinary files (0644 on Unix).
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(err)?;
+    }
     tmp.write_all(bytes).map_err(err)?;
     tmp.as_file().sync_all().map_err(err)?;
     Ok(tmp)

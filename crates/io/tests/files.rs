@@ -170,3 +170,14 @@ fn static_formats_read() {
     let e = read_mesh(&dir.path().join("t.stl"), false).unwrap_err().to_string();
     assert!(e.contains("unknown mesh format"), "{e}");
 }
+
+#[cfg(unix)]
+#[test]
+fn written_files_are_readable_by_others_as_ordinary_files() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.obj");
+    spacetime_io::write_atomic(&path, b"v 0 0 0\n").unwrap();
+    let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
+    assert_eq!(mode & 0o644, 0o644, "mode {mode:o}");
+}
