@@ -157,7 +157,152 @@ fn peers() -> ExitCode {
     let _ = std::fs::write(out.join("assembly.json"), json);
     println!("(medians of 7; written to {})", out.join("assembly.json").display());
     arap_peer(&root, &py, &out, &ell);
+    solver_peer(&root, &py, &out, &ell, &horse);
     ExitCode::SUCCESS
+}
+
+/// Sparse direct and frame-parallel solves beside CHOLMOD (scikit-sparse 0.4.16 over
+/// Debian's libsuitesparse-dev, MKL's BLAS through private symlinks, one OpenMP thread),
+/// on the soft-constrained stiffness of the ellipsoid and of horse-gallop frames 1-19.
+fn solver_peer(
+    root: &std::path::Path,
+    py: &std::path::Path,
+    out: &std::path::Path,
+    ell: &std::path::Path,
+    horse: &std::path::Path,
+) {
+    let sh = |cmd: &mut Command| cmd.status().map(|s| s.success()).unwrap_or(false);
+    if !std::path::Path::new("/usr/include/suitesparse/cholmod.h").exists()
+        && !sh(Command::new("apt-get").args(["install", "-y", "-q", "libsuitesparse-dev"]))
+    {
+        eprintln!("peers: apt-get could not install libsuitesparse-dev; CHOLMOD skipped");
+        return;
+    }
+    if !sh(Command::new(py).args(["-m", "pip", "install", "-q", "scikit-sparse==0.4.16", "mkl"])) {
+        eprintln!("peers: pip could not install scikit-sparse==0.4.16 and mkl; CHOLMOD skipped");
+        return;
+    }
+    let venv_lib = py.parent().and_then(|b| b.parent()).map(|v| v.join("lib")).unwrap_or_default();
+    let blas = out.join("blas");
+    let _ = std::fs::create_dir_all(&blas);
+    for name in ["libblas.so.3", "liblapack.so.3"] {
+        let _ = std::fs::remove_file(blas.join(name));
+        #[cfg(unix)]
+        let _ = std::os::unix::fs::symlink(venv_lib.join("libmkl_rt.so.3"), blas.join(name));
+    }
+    let built = cargo()
+        .args([
+            "build",
+            "--quiet",
+            "--release",
+            "-p",
+            "spacetime-cli",
+            "-p",
+            "spacetime-blocktri",
+            "--bins",
+            "--examples",
+        ])
+        .status()
+        .is_ok_and(|s| s.success());
+    if !built {
+        eprintln!("peers: could not build the spacetime binary and the solver_timing example");
+        return;
+    }
+    let bin = root.join("target/release/spacetime");
+    let timing = root.join("target/release/examples/solver_timing");
+    let mut cases: Vec<(String, std::path::PathBuf, usize)> = Vec::new();
+    let ell_mtx = out.join("W-ellipsoid-10242x19.mtx");
+    if sh(Command::new(&bin)
+        .arg("operator")
+        .arg(ell)
+        .args(["--alpha", "1", "--matrix", "stiffness", "--out"])
+        .arg(&ell_mtx))
+    {
+        cases.push(("ellipsoid 19 x 10242".into(), ell_mtx, 19));
+    }
+    let mut frames: Vec<std::path::PathBuf> = std::fs::read_dir(horse)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "obj")).collect()
+        })
+        .unwrap_or_default();
+    frames.sort();
+    if frames.len() >= 19 {
+        let horse_mtx = out.join("W-horse-gallop-1-19.mtx");
+        let mut cmd = Command::new(&bin);
+        cmd.arg("operator").arg(&frames[0]).arg("--then").args(&frames[1..19]);
+        cmd.args(["--alpha", "1", "--matrix", "stiffness", "--out"]).arg(&horse_mtx);
+        if sh(&mut cmd) {
+            cases.push(("horse-gallop 19 x 8431".into(), horse_mtx, 19));
+        }
+    }
+    println!();
+    println!("| matrix | solver | threads | analyse | factorise | solve (4) | set-up + solve | nnz(L) | iterations | residual |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let mut json = String::from("[\n");
+    let lib_path = format!("{}:{}", blas.display(), venv_lib.display());
+    for (name, mtx, k) in &cases {
+        let theirs = Command::new(py)
+            .arg(root.join("xtask/peers/cholmod.py"))
+            .arg(mtx)
+            .arg(k.to_string())
+            .arg("1")
+            .env("LD_LIBRARY_PATH", &lib_path)
+            .env("OMP_THREAD_LIMIT", "1")
+            .env("MKL_NUM_THREADS", "1")
+            .output()
+            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+            .unwrap_or_default();
+        let mut rows: Vec<(String, String)> = theirs.lines().map(|l| ("1".to_string(), l.to_string())).collect();
+        for threads in ["1", "2"] {
+            let dir = out.join(format!("solvers-{threads}"));
+            let _ = std::fs::create_dir_all(&dir);
+            let json_path = dir.join("ours.json");
+            let ok = sh(Command::new(&timing)
+                .arg(mtx)
+                .args(["--blocks", &k.to_string(), "--repeat", "1", "--json"])
+                .arg(&json_path)
+                .env("RAYON_NUM_THREADS", threads)
+                .stdout(std::process::Stdio::null()));
+            if ok {
+                let text = std::fs::read_to_string(&json_path).unwrap_or_default();
+                rows.extend(
+                    text.lines().map(|l| {
+                        (threads.to_string(), l.trim_matches(|c| c == '[' || c == ']' || c == ',').to_string())
+                    }),
+                );
+            }
+        }
+        let num = |text: &str, key: &str| -> f64 {
+            text.find(&format!("\"{key}\":"))
+                .map(|at| text[at + key.len() + 3..].trim_start())
+                .and_then(|rest| rest[..rest.find([',', '}']).unwrap_or(rest.len())].trim().parse().ok())
+                .unwrap_or(f64::NAN)
+        };
+        let fmt = |v: f64, unit: &str| if v.is_nan() { String::new() } else { format!("{v:.3}{unit}") };
+        for (threads, row) in &rows {
+            if row.trim().is_empty() {
+                continue;
+            }
+            let solver = row.split("\"solver\":").nth(1).and_then(|r| r.trim_start().split('"').nth(1)).unwrap_or("?");
+            let (an, fa, so, su) =
+                (num(row, "analyse_s"), num(row, "factorise_s"), num(row, "solve4_s"), num(row, "setup_s"));
+            let total = if su.is_nan() { an + fa + so } else { su + so };
+            println!(
+                "| {name} | {solver} | {threads} | {} | {} | {} | {} | {} | {} | {:.1e} |",
+                fmt(an, " s"),
+                fmt(fa, " s"),
+                fmt(so, " s"),
+                fmt(total, " s"),
+                fmt(num(row, "nnz_l") / 1e6, " M"),
+                fmt(num(row, "iterations"), ""),
+                num(row, "residual")
+            );
+            json += &format!("  {{\"matrix\": \"{name}\", \"threads\": {threads}, \"row\": {}}},\n", row.trim());
+        }
+    }
+    json = json.trim_end_matches(",\n").to_string() + "\n]\n";
+    let _ = std::fs::write(out.join("solvers.json"), json);
+    println!("(one run each; written to {})", out.join("solvers.json").display());
 }
 
 /// Static ARAP beside libigl's `arap` (spokes energy, 10 iterations, three handle
