@@ -83,7 +83,7 @@ fn main() -> Result<()> {
             info.1
         ));
     }
-    let options = PcgOptions { tolerance: 1e-10, max_iterations: 5000 };
+    let options = PcgOptions { tolerance: 1e-10, max_iterations: 1000 };
     type Build<'a> = Box<dyn Fn() -> Result<Box<dyn Solver>> + 'a>;
     let paths: Vec<(&str, Build)> = vec![
         (
@@ -99,16 +99,27 @@ fn main() -> Result<()> {
     for (name, build) in paths {
         let (mut setup, mut solve) = (vec![], vec![]);
         let mut info = (0, 0.0);
+        let mut failure = None;
         for _ in 0..repeat {
             let t = Instant::now();
             let s = build()?;
             setup.push(t.elapsed().as_secs_f64());
             let t = Instant::now();
-            let (x, i) = s.solve_new(b.as_ref())?;
+            match s.solve_new(b.as_ref()) {
+                Ok((x, i)) => info = (i.iterations, residual(&x)),
+                Err(e) => failure = Some(e.to_string()),
+            }
             solve.push(t.elapsed().as_secs_f64());
-            info = (i.iterations, residual(&x));
         }
         let (su, sv) = (median(setup), median(solve));
+        if let Some(e) = failure {
+            println!("{name:<14} set-up  {su:7.3} s  failed after {sv:.3} s: {e}");
+            rows.push(format!(
+                r#"{{"solver":"{name}","threads":{threads},"setup_s":{su},"error":"{}"}}"#,
+                e.replace('"', "'")
+            ));
+            continue;
+        }
         println!(
             "{name:<14} set-up  {su:7.3} s  solve(4)  {sv:7.3} s  total {:7.3} s  {} iterations  residual {:.1e}",
             su + sv,
