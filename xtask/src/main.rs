@@ -127,12 +127,7 @@ fn peers() -> ExitCode {
         .output()
         .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
         .unwrap_or_default();
-    let field = |line: &str, key: &str| -> Option<String> {
-        let at = line.find(&format!("\"{key}\": "))? + key.len() + 4;
-        let rest = &line[at..];
-        let end = rest.find([',', '}']).unwrap_or(rest.len());
-        Some(rest[..end].trim().trim_matches('"').to_string())
-    };
+    let field = json_field;
     let mut json = String::from("[\n");
     println!("| case | K x V | igl.cotmatrix x K | ours, 1 thread | ratio | ours, 2 threads | ratio |");
     println!("|---|---|---|---|---|---|---|");
@@ -272,18 +267,13 @@ fn solver_peer(
                 );
             }
         }
-        let num = |text: &str, key: &str| -> f64 {
-            text.find(&format!("\"{key}\":"))
-                .map(|at| text[at + key.len() + 3..].trim_start())
-                .and_then(|rest| rest[..rest.find([',', '}']).unwrap_or(rest.len())].trim().parse().ok())
-                .unwrap_or(f64::NAN)
-        };
+        let num = json_number;
         let fmt = |v: f64, unit: &str| if v.is_nan() { String::new() } else { format!("{v:.3}{unit}") };
         for (threads, row) in &rows {
             if row.trim().is_empty() {
                 continue;
             }
-            let solver = row.split("\"solver\":").nth(1).and_then(|r| r.trim_start().split('"').nth(1)).unwrap_or("?");
+            let solver = json_field(row, "solver").unwrap_or_else(|| "?".into());
             let (an, fa, so, su) =
                 (num(row, "analyse_s"), num(row, "factorise_s"), num(row, "solve4_s"), num(row, "setup_s"));
             let total = if su.is_nan() { an + fa + so } else { su + so };
@@ -349,12 +339,7 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
             .output()
             .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
             .unwrap_or_default();
-        let num = |text: &str, key: &str| -> f64 {
-            text.find(&format!("\"{key}\": "))
-                .map(|at| &text[at + key.len() + 4..])
-                .and_then(|rest| rest[..rest.find([',', '}']).unwrap_or(rest.len())].trim().parse().ok())
-                .unwrap_or(f64::NAN)
-        };
+        let num = json_number;
         let (igl, us) = (num(&theirs, "igl_arap_solve_per_iteration_s"), num(&ours, "ours_per_iteration_s"));
         println!(
             "| {} | {} | {} | {:.2} ms | {:.2} ms | {:.2}x | {:.2e} | {:.2e} |",
@@ -372,4 +357,17 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
     json = json.trim_end_matches(",\n").to_string() + "\n]\n";
     let _ = std::fs::write(out.join("arap.json"), json);
     println!("(ours: median of 5 runs; written to {})", out.join("arap.json").display());
+}
+
+/// The value of `"key":` in one line of flat JSON (the peers' output), quotes trimmed.
+fn json_field(line: &str, key: &str) -> Option<String> {
+    let at = line.find(&format!("\"{key}\":"))? + key.len() + 3;
+    let rest = line[at..].trim_start();
+    let end = rest.find([',', '}']).unwrap_or(rest.len());
+    Some(rest[..end].trim().trim_matches('"').to_string())
+}
+
+/// [`json_field`] as a number, NaN where absent.
+fn json_number(line: &str, key: &str) -> f64 {
+    json_field(line, key).and_then(|v| v.parse().ok()).unwrap_or(f64::NAN)
 }
