@@ -13,8 +13,7 @@ fn main() {
     let x = seq.frame(4);
     let (lo, hi) = x.iter().fold((x[0], x[0]), |(a, b), p| (a.inf(p), b.sup(p)));
     let diag = (hi - lo).norm();
-    let bottom: Vec<usize> = (0..x.len()).filter(|&i| x[i].y <= lo.y + 1e-9).collect();
-    let top: Vec<usize> = (0..x.len()).filter(|&i| x[i].y >= hi.y - 1e-9).collect();
+    let (bottom, top) = fixtures::bar_end_rings();
     let roi: Vec<usize> = (0..x.len()).filter(|i| !bottom.contains(i)).collect();
     println!("| alpha | plain: iterations | first d < 1e-3 | time | Anderson: iterations | time | paper |");
     println!("|---|---|---|---|---|---|---|");

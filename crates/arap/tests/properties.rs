@@ -10,9 +10,7 @@ use spacetime_geometry::Sequence;
 fn bar_edit(alpha: f64, acceleration: Acceleration, max_iterations: usize, tolerance: f64) -> (Sequence, ResolvedEdit) {
     let seq = fixtures::bar(5);
     let x = seq.frame(4);
-    let (ymin, ymax) = x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.y), b.max(p.y)));
-    let bottom: Vec<usize> = (0..x.len()).filter(|&i| x[i].y <= ymin + 1e-9).collect();
-    let top: Vec<usize> = (0..x.len()).filter(|&i| x[i].y >= ymax - 1e-9).collect();
+    let (bottom, top) = fixtures::bar_end_rings();
     let roi: Vec<usize> = (0..x.len()).filter(|i| !bottom.contains(i)).collect();
     let file = EditFile::from_json(&format!(
         r#"{{"keyframe": 4, "window": [0, 4], "alpha": {alpha}, "roi": {{"vertices": {roi:?}}},

@@ -21,16 +21,6 @@ pub struct Args {
     out: PathBuf,
 }
 
-/// The bar's bottom and top rings (vertex ids of the rest bar).
-fn rings() -> (Vec<usize>, Vec<usize>) {
-    let bar = fixtures::bar(1);
-    let x = bar.frame(0);
-    let (lo, hi) = x.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.y), b.max(p.y)));
-    let bottom = (0..x.len()).filter(|&i| x[i].y <= lo + 1e-9).collect();
-    let top = (0..x.len()).filter(|&i| x[i].y >= hi - 1e-9).collect();
-    (bottom, top)
-}
-
 fn edit(seq: &Sequence, json: String) -> Result<(Sequence, EditReport)> {
     let file = EditFile::from_json(&json)?;
     let e = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())?;
@@ -49,7 +39,7 @@ pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let out = &args.out;
     std::fs::create_dir_all(out)?;
-    let (bottom, top) = rings();
+    let (bottom, top) = fixtures::bar_end_rings();
     let roi: Vec<usize> = (0..fixtures::bar(1).n_vertices()).filter(|i| !bottom.contains(i)).collect();
     let mut summary = Vec::new();
     let (mut energy, mut moves, mut profile) = (Vec::new(), Vec::new(), Vec::new());
