@@ -23,9 +23,18 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     match args.first().map(String::as_str) {
         Some("verify") => verify(args.iter().any(|a| a == "--deep")),
-        Some("peers") => peers(),
+        Some("peers") => match args.get(1).map(String::as_str) {
+            None => peers(true, true),
+            Some("assembly") => peers(false, false),
+            Some("arap") => peers(true, false),
+            Some("solvers") => peers(false, true),
+            Some(other) => {
+                eprintln!("peers: unknown part {other:?} (assembly, arap or solvers)");
+                ExitCode::from(2)
+            }
+        },
         _ => {
-            eprintln!("usage: cargo xtask verify [--deep] | cargo xtask peers\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases\n  peers    3D+t assembly beside K calls of libigl's cotmatrix (pip, in a venv), in one run");
+            eprintln!("usage: cargo xtask verify [--deep] | cargo xtask peers [assembly|arap|solvers]\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases\n  peers    in one run: 3D+t assembly beside K calls of libigl's cotmatrix, static ARAP beside\n           libigl's arap, solvers beside CHOLMOD (pip and apt, in target/); a part name runs\n           the assembly and that part only");
             ExitCode::from(2)
         }
     }
@@ -90,8 +99,9 @@ fn verify(deep: bool) -> ExitCode {
 /// K calls of libigl's `igl.cotmatrix` (Python package `libigl`, installed by pip into
 /// `target/peers-venv`) on the same frames: horse-gallop (where `../shared/data` is
 /// present) and a generated 19-frame ellipsoid of 10,242 vertices. Writes
-/// `target/peers/assembly.json` and prints a table with the ratios.
-fn peers() -> ExitCode {
+/// `target/peers/assembly.json` and prints a table with the ratios. Then, where asked,
+/// the ARAP and solver peers (which use the ellipsoid written here).
+fn peers(arap: bool, solvers: bool) -> ExitCode {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let venv = root.join("target/peers-venv");
     let py = venv.join("bin/python");
@@ -151,8 +161,12 @@ fn peers() -> ExitCode {
     json = json.trim_end_matches(",\n").to_string() + "\n]\n";
     let _ = std::fs::write(out.join("assembly.json"), json);
     println!("(medians of 7; written to {})", out.join("assembly.json").display());
-    arap_peer(&root, &py, &out, &ell);
-    solver_peer(&root, &py, &out, &ell, &horse);
+    if arap {
+        arap_peer(&root, &py, &out, &ell);
+    }
+    if solvers {
+        solver_peer(&root, &py, &out, &ell, &horse);
+    }
     ExitCode::SUCCESS
 }
 

@@ -1,32 +1,15 @@
 //! Times the 3D+t assembly (measures and stiffness) on 1 and 2 threads, release build:
 //! `cargo run --release -p spacetime-dec --example assembly_timing -- [SEQ_DIR...] [--write-ellipsoid DIR]`.
 //!
-//! Cases: each SEQ_DIR given, and a generated 19-frame ellipsoid of 10,242 vertices
-//! (icosphere, 5 subdivisions, mild motion), about the size of the paper's largest
-//! sequence. Prints one JSON object per case and thread count: the median of 7 runs of a
+//! Cases: each SEQ_DIR given, and `fixtures::breathing_ellipsoid(19)` (10,242 vertices),
+//! about the size of the paper's largest sequence. Prints one JSON object per case and thread count: the median of 7 runs of a
 //! full build (`SpacetimeOperator::new`: pattern, measures, values) and of a numeric
 //! refill (`update`, new alpha).
 
 use spacetime_dec::SpacetimeOperator;
-use spacetime_geometry::{fixtures, Metric, Sequence, Vector3};
+use spacetime_geometry::{fixtures, Metric, Sequence};
 use spacetime_io::{read_sequence, write_frames, FrameFormat, ReadOptions, SequenceSource};
 use std::time::Instant;
-
-fn ellipsoid() -> Sequence {
-    let (s, p) = fixtures::icosphere(5).into_parts();
-    let frames = (0..19)
-        .map(|k| {
-            let t = k as f64 / 18.0;
-            p.iter()
-                .map(|x| {
-                    let w = 1.0 + 0.05 * (std::f64::consts::TAU * t).sin() * x.z;
-                    Vector3::new(1.6 * x.x * w, 1.0 * x.y, 0.7 * x.z / w)
-                })
-                .collect()
-        })
-        .collect();
-    Sequence::new(s, frames).expect("valid ellipsoid")
-}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -50,7 +33,7 @@ fn main() {
         cases.push((name, s.sequence));
         i += 1;
     }
-    let e = ellipsoid();
+    let e = fixtures::breathing_ellipsoid(19);
     if let Some(d) = write_dir {
         let names: Vec<String> = (0..e.n_frames()).map(|k| format!("{k:04}.obj")).collect();
         write_frames(std::path::Path::new(&d), &names, &e, FrameFormat::Obj).expect("write ellipsoid");

@@ -65,6 +65,28 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
 struct Rule {
     x: Vec<f64>,
     w: Vec<f64>,
+    /// The smallest `sigma` at which this rule's bound is at most `REL_TOL`.
+    sigma: f64,
+}
+
+/// `ln` of the `n`-point bound `(64/15) 1.3 rho^(-2n) / ((rho^2 - 1) 1.4)`.
+fn ln_bound(n: usize, rho: f64) -> f64 {
+    ((64.0_f64 / 15.0) * 1.3 / 1.4).ln() - (rho * rho - 1.0).ln() - 2.0 * n as f64 * rho.ln()
+}
+
+/// The smallest `sigma = (rho + 1/rho) / 2` whose `n`-point bound is at most `REL_TOL`
+/// (bisection on `rho`; the bound decreases in `rho`; the end kept is the certified one).
+fn threshold_sigma(n: usize) -> f64 {
+    let (mut lo, mut hi): (f64, f64) = (1.0 + 1e-12, 1e16);
+    for _ in 0..200 {
+        let mid = (lo * hi).sqrt();
+        if ln_bound(n, mid) <= REL_TOL.ln() {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    (hi + 1.0 / hi) / 2.0 * (1.0 + 1e-12)
 }
 
 fn rules() -> &'static [Rule] {
@@ -74,7 +96,7 @@ fn rules() -> &'static [Rule] {
             .iter()
             .map(|&n| {
                 let (x, w) = gauss_legendre(n);
-                Rule { x, w }
+                Rule { x, w, sigma: threshold_sigma(n) }
             })
             .collect()
     })
@@ -93,48 +115,61 @@ pub struct VectorQuadratic {
 
 impl VectorQuadratic {
     /// `P(s)`.
+    #[inline]
     pub fn at(&self, s: f64) -> Vector3<f64> {
         self.c + (self.b + self.a * s) * s
     }
 
     /// `P'(s)`.
+    #[inline]
     pub fn derivative(&self, s: f64) -> Vector3<f64> {
         self.b + self.a * (2.0 * s)
     }
 }
 
 /// Index into [`NODES`] of the cheapest rule meeting the bound on this interval, if any.
+///
+/// `sigma r_u + sigma^2 r_v` increases with `sigma`, so the largest admissible `sigma`
+/// reaches rule `i`'s threshold `sigma_i` exactly when
+/// `sigma_i |u| + sigma_i^2 |v| <= 0.3 |P_m|`, tested squared: one square root, no
+/// division, no logarithm.
+#[inline]
 pub(crate) fn choose_rule(p: &VectorQuadratic, m: f64, h: f64) -> Option<usize> {
-    let pm = p.at(m).norm();
-    if pm == 0.0 {
+    let pm2 = p.at(m).norm_squared();
+    if pm2 == 0.0 {
         return None;
     }
-    let ru = h * p.derivative(m).norm() / pm;
-    let rv = h * h * p.a.norm() / pm;
-    // Largest sigma with sigma ru + sigma^2 rv <= 0.3.
-    let sigma = if rv == 0.0 {
-        if ru == 0.0 {
-            return Some(CONSTANT);
-        }
-        0.3 / ru
-    } else {
-        (-ru + (ru * ru + 1.2 * rv).sqrt()) / (2.0 * rv)
-    };
-    if sigma <= 1.0 {
-        return None;
+    let u2 = h * h * p.derivative(m).norm_squared();
+    let v2 = h.powi(4) * p.a.norm_squared();
+    if u2 == 0.0 && v2 == 0.0 {
+        return Some(CONSTANT);
     }
-    let rho = sigma + (sigma * sigma - 1.0).sqrt();
-    let lead = (64.0 / 15.0) * 1.3 / ((rho * rho - 1.0) * 1.4);
-    let log_rho = rho.ln();
-    NODES.iter().position(|&n| lead * (-2.0 * n as f64 * log_rho).exp() <= REL_TOL)
+    let uv = (u2 * v2).sqrt();
+    let limit2 = 0.09 * pm2;
+    rules().iter().position(|r| {
+        let s2 = r.sigma * r.sigma;
+        s2 * (u2 + 2.0 * r.sigma * uv + s2 * v2) <= limit2
+    })
 }
 
+#[inline]
 fn apply(p: &VectorQuadratic, m: f64, h: f64, rule: &Rule) -> f64 {
     let mut s = 0.0;
     for (x, w) in rule.x.iter().zip(&rule.w) {
         s += w * p.at(m + h * x).norm();
     }
     s * h
+}
+
+/// `integral_{b0}^{b1} |P(b)| db` by one Gauss-Legendre rule on the whole interval, if
+/// the bound certifies one there (`None`: `|P|` nearly vanishes near the interval).
+#[inline]
+pub(crate) fn integrate_norm_unsplit(p: &VectorQuadratic, b0: f64, b1: f64) -> Option<f64> {
+    let (m, h) = ((b0 + b1) / 2.0, (b1 - b0) / 2.0);
+    match choose_rule(p, m, h)? {
+        CONSTANT => Some(p.c.norm() * (b1 - b0)),
+        i => Some(apply(p, m, h, &rules()[i])),
+    }
 }
 
 /// `integral_{b0}^{b1} |P(b)| db`, by the rule of this module (relative error ~1e-15).
@@ -155,6 +190,52 @@ fn integrate_rec(p: &VectorQuadratic, b0: f64, b1: f64, depth: u32) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The rule the module doc states, evaluated literally: the largest `sigma`, its
+    /// Bernstein `rho`, and the first `n` whose bound is at most `REL_TOL`.
+    fn rule_by_the_formula(p: &VectorQuadratic, m: f64, h: f64) -> Option<usize> {
+        let pm = p.at(m).norm();
+        let (ru, rv) = (h * p.derivative(m).norm() / pm, h * h * p.a.norm() / pm);
+        let sigma = if rv == 0.0 { 0.3 / ru } else { (-ru + (ru * ru + 1.2 * rv).sqrt()) / (2.0 * rv) };
+        if sigma <= 1.0 {
+            return None;
+        }
+        let rho = sigma + (sigma * sigma - 1.0).sqrt();
+        NODES.iter().position(|&n| ln_bound(n, rho) <= REL_TOL.ln())
+    }
+
+    #[test]
+    fn threshold_test_chooses_the_rule_of_the_formula() {
+        // A deterministic spread of polynomials, from nearly constant to nearly vanishing.
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (mut agree, mut total) = (0, 0);
+        for _ in 0..20_000 {
+            let scale_b = 10f64.powf(3.0 * next() - 2.0);
+            let scale_a = 10f64.powf(3.0 * next() - 2.0);
+            let p = VectorQuadratic {
+                c: Vector3::new(next(), next(), next()),
+                b: Vector3::new(next(), next(), next()) * scale_b,
+                a: Vector3::new(next(), next(), next()) * scale_a,
+            };
+            let (m, h) = (0.5 * next(), 0.25 * (1.0 + next()));
+            let (fast, slow) = (choose_rule(&p, m, h), rule_by_the_formula(&p, m, h));
+            total += 1;
+            if fast == slow {
+                agree += 1;
+            } else {
+                // Only at a threshold's rounding edge, and then never a cheaper rule.
+                assert!(
+                    fast.unwrap_or(NODES.len()) >= slow.unwrap_or(NODES.len()),
+                    "{p:?} {m} {h}: {fast:?} vs {slow:?}"
+                );
+            }
+        }
+        assert!(agree + 2 >= total, "{agree} of {total}");
+    }
 
     #[test]
     fn rules_integrate_polynomials_exactly() {

@@ -1,7 +1,7 @@
 //! Measures of cells swept through a slab: a moving segment's length and a moving
 //! triangle's area, integrated over the slab parameter `b`.
 
-use crate::quadrature::{choose_rule, integrate_norm, VectorQuadratic};
+use crate::quadrature::{integrate_norm, integrate_norm_unsplit, VectorQuadratic};
 use nalgebra::Vector3;
 
 /// `integral_{b0}^{b1} |e0 + b de| db`: the length of a linearly moving segment
@@ -25,8 +25,8 @@ pub fn swept_segment_length(e0: &Vector3<f64>, de: &Vector3<f64>, b0: f64, b1: f
         return e0.norm() * (b1 - b0);
     }
     let p = VectorQuadratic { c: *e0, b: *de, a: Vector3::zeros() };
-    if choose_rule(&p, (b0 + b1) / 2.0, (b1 - b0) / 2.0).is_some() {
-        return integrate_norm(&p, b0, b1);
+    if let Some(integral) = integrate_norm_unsplit(&p, b0, b1) {
+        return integral;
     }
     let a = e0.dot(de) / dd;
     let c = e0.cross(de).norm() / dd;
