@@ -49,7 +49,7 @@ fn check_all(name: &str, seq: &Sequence, alpha_relative: f64, with_meurant: bool
     eprintln!("{name}: systems in {:.2?}", t.elapsed());
     for (mode, a) in systems {
         let b = Mat::<f64>::from_fn(a.dim(), 4, |i, c| ((i * 31 + c * 17) % 23) as f64 / 23.0 - 0.5);
-        let options = PcgOptions { tolerance: 1e-11, max_iterations: 2000 };
+        let options = PcgOptions { tolerance: 1e-11, max_iterations: 2000, reduction: None };
         type Build<'a> = Box<dyn Fn() -> Box<dyn Solver> + 'a>;
         let mut solvers: Vec<(&str, Build)> = vec![
             (

@@ -2,23 +2,50 @@
 //! al. 2018 for geometry optimisation).
 
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 use std::collections::VecDeque;
+
+/// Length of the pieces the long vector operations are split into (in parallel). The
+/// pieces and the order their partial sums are added in are fixed, so results do not
+/// depend on the number of threads.
+const PIECE: usize = 1 << 14;
+
+/// `a . b`, in parallel.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let partial: Vec<f64> =
+        a.par_chunks(PIECE).zip(b.par_chunks(PIECE)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum()).collect();
+    partial.iter().sum()
+}
+
+/// `a - b`, in parallel.
+fn difference(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len()];
+    out.par_chunks_mut(PIECE).zip(a.par_chunks(PIECE).zip(b.par_chunks(PIECE))).for_each(|(o, (x, y))| {
+        for ((o, x), y) in o.iter_mut().zip(x).zip(y) {
+            *o = x - y;
+        }
+    });
+    out
+}
 
 /// Type-II Anderson mixing over the last `m` iterates:
 /// `x_next = g_k - sum_j theta_j (g_(j+1) - g_j)` with `theta` minimising
-/// `|f_k - sum_j theta_j (f_(j+1) - f_j)|`, `f = g - x`.
+/// `|f_k - sum_j theta_j (f_(j+1) - f_j)|`, `f = g - x`. The Gram matrix of the `f`
+/// differences is kept up to date (one new row per step, not the whole matrix).
 #[derive(Debug, Clone)]
 pub struct Anderson {
     m: usize,
     last: Option<(Vec<f64>, Vec<f64>)>,
     dg: VecDeque<Vec<f64>>,
     df: VecDeque<Vec<f64>>,
+    /// `gram[i][j] = df_i . df_j`, `j <= i`.
+    gram: VecDeque<Vec<f64>>,
 }
 
 impl Anderson {
     /// A window of `m` differences.
     pub fn new(m: usize) -> Self {
-        Self { m, last: None, dg: VecDeque::new(), df: VecDeque::new() }
+        Self { m, last: None, dg: VecDeque::new(), df: VecDeque::new(), gram: VecDeque::new() }
     }
 
     /// Forgets the history (after a rejected step).
@@ -26,18 +53,27 @@ impl Anderson {
         self.last = None;
         self.dg.clear();
         self.df.clear();
+        self.gram.clear();
     }
 
     /// Records the pair `(x, g = G(x))` and returns the accelerated next iterate.
     pub fn step(&mut self, x: &[f64], g: &[f64]) -> Vec<f64> {
-        let f: Vec<f64> = g.iter().zip(x).map(|(a, b)| a - b).collect();
+        let f = difference(g, x);
         if let Some((g_prev, f_prev)) = self.last.take() {
-            self.dg.push_back(g.iter().zip(&g_prev).map(|(a, b)| a - b).collect());
-            self.df.push_back(f.iter().zip(&f_prev).map(|(a, b)| a - b).collect());
-            if self.dg.len() > self.m {
+            let df = difference(&f, &f_prev);
+            if self.df.len() == self.m {
                 self.dg.pop_front();
                 self.df.pop_front();
+                self.gram.pop_front();
+                for row in &mut self.gram {
+                    row.remove(0);
+                }
             }
+            let mut row: Vec<f64> = self.df.iter().map(|d| dot(d, &df)).collect();
+            row.push(dot(&df, &df));
+            self.gram.push_back(row);
+            self.dg.push_back(difference(g, &g_prev));
+            self.df.push_back(df);
         }
         self.last = Some((g.to_vec(), f.clone()));
         let k = self.df.len();
@@ -45,27 +81,69 @@ impl Anderson {
             return g.to_vec();
         }
         // Normal equations of the small least-squares problem, solved by SVD.
-        let mut a = DMatrix::<f64>::zeros(k, k);
-        let mut rhs = DVector::<f64>::zeros(k);
-        for i in 0..k {
-            for j in 0..=i {
-                let v: f64 = self.df[i].iter().zip(&self.df[j]).map(|(p, q)| p * q).sum();
-                a[(i, j)] = v;
-                a[(j, i)] = v;
-            }
-            rhs[i] = self.df[i].iter().zip(&f).map(|(p, q)| p * q).sum();
-        }
+        let a = DMatrix::<f64>::from_fn(k, k, |i, j| if j <= i { self.gram[i][j] } else { self.gram[j][i] });
+        let rhs = DVector::<f64>::from_iterator(k, self.df.iter().map(|d| dot(d, &f)));
         let scale = (0..k).map(|i| a[(i, i)]).fold(0.0, f64::max);
         let theta = match a.svd(true, true).solve(&rhs, 1e-12 * scale) {
             Ok(t) if t.iter().all(|v| v.is_finite()) => t,
             _ => return g.to_vec(),
         };
         let mut next = g.to_vec();
-        for (j, t) in theta.iter().enumerate() {
-            for (n, d) in next.iter_mut().zip(&self.dg[j]) {
-                *n -= t * d;
+        let dg: Vec<&[f64]> = self.dg.iter().map(Vec::as_slice).collect();
+        next.par_chunks_mut(PIECE).enumerate().for_each(|(piece, out)| {
+            let (start, len) = (piece * PIECE, out.len());
+            for (t, d) in theta.iter().zip(&dg) {
+                for (n, d) in out.iter_mut().zip(&d[start..start + len]) {
+                    *n -= t * d;
+                }
+            }
+        });
+        next
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On a linear map `G(x) = M x + c` Anderson with a full window is GMRES in
+    /// disguise: it reaches the fixed point of a 3-dimensional problem in a few steps,
+    /// where the plain iteration (contraction 0.9) needs hundreds.
+    #[test]
+    fn solves_a_linear_fixed_point_in_a_few_steps() {
+        let m = nalgebra::Matrix3::new(0.9, 0.05, 0.0, 0.0, 0.5, 0.1, 0.02, 0.0, 0.3);
+        let c = nalgebra::Vector3::new(1.0, -2.0, 0.5);
+        let fixed = (nalgebra::Matrix3::identity() - m).try_inverse().unwrap() * c;
+        let g = |x: &[f64]| {
+            let y = m * nalgebra::Vector3::from_column_slice(x) + c;
+            y.as_slice().to_vec()
+        };
+        let mut acc = Anderson::new(6);
+        let mut x = vec![0.0; 3];
+        for _ in 0..6 {
+            let gx = g(&x);
+            x = acc.step(&x, &gx);
+        }
+        let err = (nalgebra::Vector3::from_column_slice(&x) - fixed).norm();
+        assert!(err < 1e-10 * fixed.norm(), "{err:e}");
+    }
+
+    /// The incrementally kept Gram matrix equals the one computed afresh after the
+    /// window has slid.
+    #[test]
+    fn the_gram_matrix_follows_the_window() {
+        let mut acc = Anderson::new(3);
+        let mut x: Vec<f64> = (0..40_000).map(|i| (i as f64 * 0.37).sin()).collect();
+        for s in 0..7 {
+            let g: Vec<f64> = x.iter().enumerate().map(|(i, v)| 0.8 * v + ((i + s) as f64 * 0.11).cos()).collect();
+            x = acc.step(&x, &g);
+        }
+        assert_eq!(acc.df.len(), 3);
+        for i in 0..3 {
+            for j in 0..=i {
+                let fresh: f64 = acc.df[i].iter().zip(&acc.df[j]).map(|(a, b)| a * b).sum();
+                assert!((acc.gram[i][j] - fresh).abs() <= 1e-10 * fresh.abs().max(1.0), "{i} {j}");
             }
         }
-        next
     }
 }

@@ -21,6 +21,12 @@ pub struct Timings {
     pub factorize: f64,
     /// Iterations (step 1 included).
     pub iterate: f64,
+    /// Of `iterate`: step 1, the key-frame edit.
+    pub keyframe: f64,
+    /// Of `iterate`: step 2's local steps (4D rotations) and energy evaluations.
+    pub local: f64,
+    /// Of `iterate`: step 2's global steps (right-hand sides and linear solves).
+    pub global: f64,
     /// Writing the output (filled in by the caller).
     pub write: f64,
 }
@@ -125,7 +131,8 @@ pub fn run_edit(
     let t_key = Instant::now();
     let key_editor = editor(file.keyframe_method);
     let key = key_editor.deform(surface, key_in, &targets_for(key_in), key_in, &static_options)?;
-    timings.iterate += t_key.elapsed().as_secs_f64();
+    timings.keyframe = t_key.elapsed().as_secs_f64();
+    timings.iterate += timings.keyframe;
     let mut frames: Vec<Vec<Vector3<f64>>> = (0..seq.n_frames()).map(|k| seq.frame(k).to_vec()).collect();
     let report_base =
         |iterations, converged, energy, max_displacement, drift, solver: String, linear, lambda, timings| EditReport {
@@ -205,6 +212,8 @@ pub fn run_edit(
     timings.operator += times.operator;
     timings.factorize += times.factorize;
     timings.iterate += times.iterate;
+    timings.local += times.local;
+    timings.global += times.global;
     for (j, k) in (k0..=k1).enumerate() {
         frames[k] = if k == kf { key.positions.clone() } else { result.frames[j].clone() };
     }

@@ -49,8 +49,12 @@ pub struct PhaseTimes {
     pub operator: f64,
     /// Setting up the linear solvers (factorisations).
     pub factorize: f64,
-    /// The local-global iterations.
+    /// The local-global iterations (the next two included).
     pub iterate: f64,
+    /// Of `iterate`: the local steps (rotations) and the energy evaluations.
+    pub local: f64,
+    /// Of `iterate`: the global steps (right-hand sides and linear solves).
+    pub global: f64,
 }
 
 /// What the 4D iteration produced.
@@ -89,6 +93,8 @@ struct System {
 pub struct SpacetimeProblem {
     w: CsMat<f64>,
     rest: Vec<Vector4<f64>>,
+    /// `s_a = sum_(b != a) w_ab (p_a - p_b)` at rest (`w_ab = -W_ab`).
+    rest_sum: Vec<Vector4<f64>>,
     fixed: Vec<Option<Vector4<f64>>>,
     penalty: Option<f64>,
     systems: Vec<System>,
@@ -170,7 +176,7 @@ impl SpacetimeProblem {
             SolverKind::Pcg => true,
             SolverKind::Direct => false,
         };
-        let pcg_options = PcgOptions { tolerance: 1e-7, max_iterations: 2000 };
+        let pcg_options = PcgOptions { tolerance: 1e-7, max_iterations: 2000, reduction: Some(1e-1) };
         let mean_diag = (0..w.rows()).map(|a| w.get(a, a).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
         let mut systems = Vec::new();
         let penalty = match options.constraints {
@@ -216,76 +222,107 @@ impl SpacetimeProblem {
                     ranges.push(0..kw);
                 }
                 let full = if use_pcg { Some(BlockTridiagonal::from_csr(w.view(), v)?) } else { None };
-                for range in ranges {
-                    let unknowns: Vec<usize> = range
-                        .clone()
-                        .flat_map(|k| (0..v).map(move |i| k * v + i))
-                        .filter(|&a| fixed[a].is_none())
-                        .collect();
-                    let solver: Box<dyn Solver> = match &full {
-                        Some(full) => {
-                            let a = full.principal(range.clone(), &roi)?;
-                            let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
-                            Box::new(Pcg::new(a, pre, pcg_options))
-                        }
-                        None => {
-                            let mut index = vec![usize::MAX; kw * v];
-                            for (j, &a) in unknowns.iter().enumerate() {
-                                index[a] = j;
+                // The systems are independent: set up in parallel (each its own
+                // ordering and factorisations, themselves parallel over frames).
+                let built: Vec<Result<System, ArapError>> = ranges
+                    .into_par_iter()
+                    .map(|range| {
+                        let unknowns: Vec<usize> = range
+                            .clone()
+                            .flat_map(|k| (0..v).map(move |i| k * v + i))
+                            .filter(|&a| fixed[a].is_none())
+                            .collect();
+                        let solver: Box<dyn Solver> = match &full {
+                            Some(full) => {
+                                let a = full.principal(range.clone(), &roi)?;
+                                let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
+                                Box::new(Pcg::new(a, pre, pcg_options))
                             }
-                            let m = principal_sparse(&w, &unknowns, &index, None);
-                            Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
-                        }
-                    };
-                    systems.push(System { unknowns, solver, iterative: use_pcg });
-                }
+                            None => {
+                                let mut index = vec![usize::MAX; kw * v];
+                                for (j, &a) in unknowns.iter().enumerate() {
+                                    index[a] = j;
+                                }
+                                let m = principal_sparse(&w, &unknowns, &index, None);
+                                Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
+                            }
+                        };
+                        Ok(System { unknowns, solver, iterative: use_pcg })
+                    })
+                    .collect();
+                systems = built.into_iter().collect::<Result<_, _>>()?;
                 None
             }
         };
         times.factorize += t1.elapsed().as_secs_f64();
-        Ok(Self { w, rest, fixed, penalty, systems, n_frames: kw, sqrt_alpha, times: frame_times, v })
-    }
-
-    /// The local step: `R_a` from the SVD of `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T`.
-    pub fn rotations(&self, p: &[Vector4<f64>]) -> Vec<Matrix4<f64>> {
-        (0..p.len())
+        let rest_sum = (0..kw * v)
             .into_par_iter()
             .map(|a| {
-                let row = self.w.outer_view(a).expect("row");
-                let mut s = Matrix4::zeros();
-                for (b, &wab) in row.iter() {
-                    if b != a {
-                        s += (-wab) * (self.rest[a] - self.rest[b]) * (p[a] - p[b]).transpose();
-                    }
-                }
-                fit_rotation(&s)
+                let row = w.outer_view(a).expect("row");
+                row.iter().filter(|&(b, _)| b != a).map(|(b, &wab)| -wab * (rest[a] - rest[b])).sum()
             })
-            .collect()
+            .collect();
+        Ok(Self { w, rest, rest_sum, fixed, penalty, systems, n_frames: kw, sqrt_alpha, times: frame_times, v })
+    }
+
+    /// The local step: `R_a` fitted to `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T`
+    /// ([`fit_rotation4`](crate::fit_rotation4)).
+    pub fn rotations(&self, p: &[Vector4<f64>]) -> Vec<Matrix4<f64>> {
+        (0..p.len()).into_par_iter().map(|a| fit_rotation(&self.covariance(p, a))).collect()
+    }
+
+    fn covariance(&self, p: &[Vector4<f64>], a: usize) -> Matrix4<f64> {
+        let row = self.w.outer_view(a).expect("row");
+        let mut s = Matrix4::zeros();
+        for (b, &wab) in row.iter() {
+            if b != a {
+                s += (-wab) * (self.rest[a] - self.rest[b]) * (p[a] - p[b]).transpose();
+            }
+        }
+        s
+    }
+
+    /// Vertex `a`'s term of [`Self::energy`].
+    fn vertex_energy(&self, p: &[Vector4<f64>], ra: &Matrix4<f64>, a: usize) -> f64 {
+        let row = self.w.outer_view(a).expect("row");
+        let mut e = 0.0;
+        for (b, &wab) in row.iter() {
+            if b != a {
+                e += (-wab) * ((p[a] - p[b]) - ra * (self.rest[a] - self.rest[b])).norm_squared();
+            }
+        }
+        if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
+            e += 2.0 * l * (p[a] - t).norm_squared();
+        }
+        e
     }
 
     /// `sum_a sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2`, plus `2 lambda |p' - t|^2`
     /// over the constrained vertices in soft mode (the factor 2 makes the spec's
     /// system `(W + lambda C) P' = B + lambda C T` the exact minimiser).
     pub fn energy(&self, p: &[Vector4<f64>], r: &[Matrix4<f64>]) -> f64 {
-        (0..p.len())
-            .into_par_iter()
-            .map(|a| {
-                let row = self.w.outer_view(a).expect("row");
-                let mut e = 0.0;
-                for (b, &wab) in row.iter() {
-                    if b != a {
-                        e += (-wab) * ((p[a] - p[b]) - r[a] * (self.rest[a] - self.rest[b])).norm_squared();
-                    }
-                }
-                if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
-                    e += 2.0 * l * (p[a] - t).norm_squared();
-                }
-                e
-            })
-            .sum()
+        (0..p.len()).into_par_iter().map(|a| self.vertex_energy(p, &r[a], a)).sum()
     }
 
-    /// The global step from rotations `r`, warm-started from `p`.
+    /// The local step and the energy at its rotations in one pass over the rows (each
+    /// row's data still in cache for its energy term).
+    pub fn local_step(&self, p: &[Vector4<f64>]) -> (Vec<Matrix4<f64>>, f64) {
+        let per_vertex: Vec<(Matrix4<f64>, f64)> = (0..p.len())
+            .into_par_iter()
+            .map(|a| {
+                let ra = fit_rotation(&self.covariance(p, a));
+                (ra, self.vertex_energy(p, &ra, a))
+            })
+            .collect();
+        let energy = per_vertex.iter().map(|(_, e)| e).sum();
+        (per_vertex.into_iter().map(|(r, _)| r).collect(), energy)
+    }
+
+    /// The global step from rotations `r`, warm-started from `p`: for every unknown
+    /// `a`, `b_a = sum_b w_ab (R_a + R_b) e_ab / 2` (`e_ab = p_a - p_b` at rest) plus the
+    /// fixed neighbours' `w_ab p'_b`, as `R_a s_a / 2 + sum_b w_ab R_b e_ab / 2` with the
+    /// constant `s_a = sum_b w_ab e_ab` (rows in parallel); the independent systems are
+    /// solved in parallel.
     pub fn global(&self, r: &[Matrix4<f64>], p: &[Vector4<f64>]) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
         let mut out: Vec<Vector4<f64>> = (0..p.len())
             .map(|a| match (self.penalty, self.fixed[a]) {
@@ -293,37 +330,45 @@ impl SpacetimeProblem {
                 _ => p[a],
             })
             .collect();
+        let in_system = |b: usize| self.penalty.is_some() || self.fixed[b].is_none();
+        let out_ref = &out;
+        let solved: Vec<Result<(Mat<f64>, usize), ArapError>> = self
+            .systems
+            .par_iter()
+            .map(|system| {
+                let m = system.unknowns.len();
+                let rows: Vec<Vector4<f64>> = system
+                    .unknowns
+                    .par_iter()
+                    .map(|&a| {
+                        let row = self.w.outer_view(a).expect("row");
+                        let mut ba = 0.5 * (r[a] * self.rest_sum[a]);
+                        for (b, &wab) in row.iter() {
+                            if b == a {
+                                continue;
+                            }
+                            let w = -wab;
+                            ba += (0.5 * w) * (r[b] * (self.rest[a] - self.rest[b]));
+                            if !in_system(b) {
+                                ba += w * out_ref[b];
+                            }
+                        }
+                        if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
+                            ba += l * t;
+                        }
+                        ba
+                    })
+                    .collect();
+                let rhs = Mat::<f64>::from_fn(m, 4, |j, c| rows[j][c]);
+                let mut x = Mat::<f64>::from_fn(m, 4, |j, c| p[system.unknowns[j]][c]);
+                let info = system.solver.solve(rhs.as_ref(), x.as_mut())?;
+                Ok((x, if system.iterative { info.iterations } else { 0 }))
+            })
+            .collect();
         let mut linear = 0;
-        for system in &self.systems {
-            let m = system.unknowns.len();
-            let mut rhs = Mat::<f64>::zeros(m, 4);
-            let mut x = Mat::<f64>::zeros(m, 4);
-            let in_system = |b: usize| self.penalty.is_some() || self.fixed[b].is_none();
-            for (j, &a) in system.unknowns.iter().enumerate() {
-                let row = self.w.outer_view(a).expect("row");
-                let mut ba = Vector4::zeros();
-                for (b, &wab) in row.iter() {
-                    if b == a {
-                        continue;
-                    }
-                    let w = -wab;
-                    ba += 0.5 * w * (r[a] + r[b]) * (self.rest[a] - self.rest[b]);
-                    if !in_system(b) {
-                        ba += w * out[b];
-                    }
-                }
-                if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
-                    ba += l * t;
-                }
-                for c in 0..4 {
-                    rhs[(j, c)] = ba[c];
-                    x[(j, c)] = p[a][c];
-                }
-            }
-            let info = system.solver.solve(rhs.as_ref(), x.as_mut())?;
-            if system.iterative {
-                linear += info.iterations;
-            }
+        for (system, result) in self.systems.iter().zip(solved) {
+            let (x, iterations) = result?;
+            linear += iterations;
             for (j, &a) in system.unknowns.iter().enumerate() {
                 out[a] = Vector4::new(x[(j, 0)], x[(j, 1)], x[(j, 2)], x[(j, 3)]);
             }
@@ -337,14 +382,21 @@ impl SpacetimeProblem {
     /// `d_k rho / (1 - rho)`, `rho = d_k / d_(k-1)`, are both below the tolerance.
     pub fn run(&self, options: &SpacetimeOptions, times: &mut PhaseTimes) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
+        let (mut local, mut global) = (0.0, 0.0);
+        let timed = |acc: &mut f64, t: Instant| *acc += t.elapsed().as_secs_f64();
         let identity = vec![Matrix4::identity(); self.rest.len()];
+        let t = Instant::now();
         let (mut x, first_linear) = self.global(&identity, &self.rest)?;
+        timed(&mut global, t);
         let mut linear_iterations = vec![first_linear];
-        let mut r = self.rotations(&x);
-        let mut e = self.energy(&x, &r);
+        let t = Instant::now();
+        let (mut r, mut e) = self.local_step(&x);
+        timed(&mut local, t);
         let mut energy = vec![e];
         let mut max_displacement = Vec::new();
+        let t = Instant::now();
         let (mut g, li) = self.global(&r, &x)?;
+        timed(&mut global, t);
         linear_iterations.push(li);
         let mut anderson = Anderson::new(options.anderson_window);
         let mut converged = false;
@@ -357,15 +409,15 @@ impl SpacetimeProblem {
                 Acceleration::Anderson => unflat(&anderson.step(&flat(&x), &flat(&g))),
                 Acceleration::None => g.clone(),
             };
-            let mut r_c = self.rotations(&candidate);
-            let mut e_c = self.energy(&candidate, &r_c);
+            let t = Instant::now();
+            let (mut r_c, mut e_c) = self.local_step(&candidate);
             if options.acceleration == Acceleration::Anderson && !(e_c <= e) {
                 // Safeguard: the plain step never raises the energy.
                 anderson.reset();
                 candidate = g.clone();
-                r_c = self.rotations(&candidate);
-                e_c = self.energy(&candidate, &r_c);
+                (r_c, e_c) = self.local_step(&candidate);
             }
+            timed(&mut local, t);
             let d = candidate.iter().zip(&x).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
             x = candidate;
             r = r_c;
@@ -387,7 +439,9 @@ impl SpacetimeProblem {
                 converged = true;
                 break;
             }
+            let t = Instant::now();
             let (next, li) = self.global(&r, &x)?;
+            timed(&mut global, t);
             linear_iterations.push(li);
             g = next;
         }
@@ -398,6 +452,8 @@ impl SpacetimeProblem {
         let max_time_drift =
             (0..x.len()).map(|a| (x[a][0] / self.sqrt_alpha - self.times[a / v]).abs()).fold(0.0, f64::max);
         times.iterate += t0.elapsed().as_secs_f64();
+        times.local += local;
+        times.global += global;
         Ok(SpacetimeResult {
             frames,
             energy,

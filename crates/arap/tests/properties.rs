@@ -90,21 +90,46 @@ fn an_identity_edit_returns_the_input() {
     }
 }
 
-#[test]
-fn a_rigid_motion_of_input_and_targets_moves_the_output_rigidly() {
-    let (seq, edit) = bar_edit(1.0, Acceleration::None, 40, 1e-14);
-    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
-    let q = Rotation3::from_euler_angles(0.3, -0.7, 1.1);
-    let t = Vector3::new(2.0, -1.0, 0.5);
+/// Runs `edit` on `seq` and on `seq` moved by the rigid motion `x -> q x + t` (the
+/// handle targets moved alike); returns the two outcomes.
+fn with_rigid_motion(
+    seq: &Sequence,
+    edit: &ResolvedEdit,
+    q: Rotation3<f64>,
+    t: Vector3<f64>,
+) -> (EditOutcome, EditOutcome) {
+    let out = run_edit(seq, edit, &mut |_, _| {}).unwrap();
     let moved: Vec<Vec<Vector3<f64>>> = (0..5).map(|k| seq.frame(k).iter().map(|p| q * p + t).collect()).collect();
     let seq2 = Sequence::new(seq.surface().clone(), moved).unwrap();
     let mut edit2 = edit.clone();
     edit2.handles = edit.handles.iter().map(|&(i, p)| (i, q * p + t)).collect();
-    let out2 = run_edit(&seq2, &edit2, &mut |_, _| {}).unwrap();
+    (out, run_edit(&seq2, &edit2, &mut |_, _| {}).unwrap())
+}
+
+#[test]
+fn a_rigid_motion_of_input_and_targets_moves_the_output_rigidly() {
+    let q = Rotation3::from_euler_angles(0.3, -0.7, 1.1);
+    let t = Vector3::new(2.0, -1.0, 0.5);
+    // Exact global steps: every iterate moves rigidly, so 40 plain iterations (far from
+    // converged) already agree.
+    let (seq, mut edit) = bar_edit(1.0, Acceleration::None, 40, 1e-14);
+    edit.file.solver = SolverKind::Direct;
+    let (out, out2) = with_rigid_motion(&seq, &edit, q, t);
     assert_eq!(out.report.iterations, out2.report.iterations);
     for k in 0..5 {
         for (a, b) in out.frames[k].iter().zip(&out2.frames[k]) {
-            assert!((q * a + t - b).norm() < 1e-6, "frame {k}: {}", (q * a + t - b).norm());
+            assert!((q * a + t - b).norm() < 1e-6, "direct, frame {k}: {}", (q * a + t - b).norm());
+        }
+    }
+    // Inexact PCG global steps (each column stops at its own residual) are not
+    // equivariant iterate by iterate; the converged outputs agree to the tolerance.
+    let (seq, edit) = bar_edit(1.0, Acceleration::Anderson, 500, 1e-7);
+    let (out, out2) = with_rigid_motion(&seq, &edit, q, t);
+    assert!(out.report.converged && out2.report.converged);
+    assert!(out.report.solver.starts_with("pcg"), "{}", out.report.solver);
+    for k in 0..5 {
+        for (a, b) in out.frames[k].iter().zip(&out2.frames[k]) {
+            assert!((q * a + t - b).norm() < 10.0 * out.report.tolerance, "pcg, frame {k}: {}", (q * a + t - b).norm());
         }
     }
 }

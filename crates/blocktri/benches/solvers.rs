@@ -19,7 +19,7 @@ fn benches(c: &mut Criterion) {
     });
     let direct = DirectSolver::from_block_tridiagonal(&a, &Ordering::NestedDissection).unwrap();
     c.bench_function("direct_solve4_1024x19", |b| b.iter(|| direct.solve_new(rhs.as_ref()).unwrap()));
-    let options = PcgOptions { tolerance: 1e-10, max_iterations: 500 };
+    let options = PcgOptions { tolerance: 1e-10, max_iterations: 500, reduction: None };
     let sgs = Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), options);
     c.bench_function("pcg_sgs_solve4_1024x19", |b| b.iter(|| sgs.solve_new(rhs.as_ref()).unwrap()));
     let jacobi = Pcg::new(a.clone(), BlockJacobi::new(&a).unwrap(), options);

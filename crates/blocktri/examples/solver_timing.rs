@@ -83,7 +83,7 @@ fn main() -> Result<()> {
             info.1
         ));
     }
-    let options = PcgOptions { tolerance: 1e-10, max_iterations: 1000 };
+    let options = PcgOptions { tolerance: 1e-10, max_iterations: 1000, reduction: None };
     type Build<'a> = Box<dyn Fn() -> Result<Box<dyn Solver>> + 'a>;
     let paths: Vec<(&str, Build)> = vec![
         (

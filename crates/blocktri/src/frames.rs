@@ -4,7 +4,8 @@
 use crate::{
     BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, Ordering, Preconditioner,
 };
-use faer::{Mat, MatMut, MatRef};
+use faer::reborrow::{IntoConst, ReborrowMut};
+use faer::{MatMut, MatRef};
 use rayon::prelude::*;
 
 /// Sparse Cholesky factors of every diagonal block `L^(k)`, computed once, in
@@ -60,42 +61,53 @@ impl FrameFactors {
 
     /// For each block `k` in `blocks` (in parallel):
     /// `z_k = (L^(k))^-1 (r_k - D^(k-1) z_(k-1) - D^(k) z_(k+1))`, the neighbours'
-    /// terms taken from `z` where `couple` says so.
+    /// terms taken from `z` where `couple` says so. A coupled neighbour of a block in
+    /// `blocks` must not be in `blocks` itself (each phase of the sweeps is so), which
+    /// lets every block be written in place while its neighbours are read.
     fn solve_blocks(
         &self,
         blocks: &[usize],
         r: MatRef<'_, f64>,
-        z: &mut Mat<f64>,
+        z: MatMut<'_, f64>,
         couple_prev: bool,
         couple_next: bool,
     ) {
         let n = self.block_size;
         let k_count = self.num_blocks();
-        let cols = r.ncols();
-        let z_ref = z.as_ref();
-        let results: Vec<(usize, Mat<f64>)> = blocks
-            .par_iter()
-            .map(|&k| {
-                let mut rhs = r.subrows(k * n, n).to_owned();
-                for c in 0..cols {
+        let mut written = vec![false; k_count];
+        for &k in blocks {
+            written[k] = true;
+        }
+        // Disjoint row blocks of z: the written ones mutable, the others shared.
+        let mut targets: Vec<(usize, MatMut<'_, f64>)> = Vec::with_capacity(blocks.len());
+        let mut read: Vec<Option<MatRef<'_, f64>>> = Vec::with_capacity(k_count);
+        let mut rest = z;
+        for (k, &w) in written.iter().enumerate() {
+            let rows = rest.nrows();
+            let (head, tail) = rest.split_at_row_mut(n.min(rows));
+            rest = tail;
+            if w {
+                read.push(None);
+                targets.push((k, head));
+            } else {
+                read.push(Some(head.into_const()));
+            }
+        }
+        let neighbour = |k: usize| read[k].expect("a coupled neighbour is not written in the same phase");
+        targets.into_par_iter().for_each(|(k, mut zk)| {
+            zk.copy_from(r.subrows(k * n, n));
+            let prev = (couple_prev && k > 0).then(|| (neighbour(k - 1), &self.off_diagonal[k - 1]));
+            let next = (couple_next && k + 1 < k_count).then(|| (neighbour(k + 1), &self.off_diagonal[k]));
+            for (zn, d) in prev.into_iter().chain(next) {
+                for c in 0..zk.ncols() {
+                    let (mut dst, src) = (zk.rb_mut().col_mut(c), zn.col(c));
                     for i in 0..n {
-                        let mut v = rhs[(i, c)];
-                        if couple_prev && k > 0 {
-                            v -= self.off_diagonal[k - 1][i] * z_ref[((k - 1) * n + i, c)];
-                        }
-                        if couple_next && k + 1 < k_count {
-                            v -= self.off_diagonal[k][i] * z_ref[((k + 1) * n + i, c)];
-                        }
-                        rhs[(i, c)] = v;
+                        dst[i] -= d[i] * src[i];
                     }
                 }
-                self.factors[k].solve_in_place(rhs.as_mut());
-                (k, rhs)
-            })
-            .collect();
-        for (k, block) in results {
-            z.as_mut().subrows_mut(k * n, n).copy_from(&block);
-        }
+            }
+            self.factors[k].solve_in_place(zk);
+        });
     }
 }
 
@@ -121,9 +133,7 @@ impl BlockJacobi {
 impl Preconditioner for BlockJacobi {
     fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
         let all: Vec<usize> = (0..self.frames.num_blocks()).collect();
-        let mut out = Mat::zeros(r.nrows(), r.ncols());
-        self.frames.solve_blocks(&all, r, &mut out, false, false);
-        z.copy_from(&out);
+        self.frames.solve_blocks(&all, r, z.as_mut(), false, false);
     }
 }
 
@@ -161,27 +171,27 @@ impl BlockGaussSeidel {
 impl Preconditioner for BlockGaussSeidel {
     fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
         let k_count = self.frames.num_blocks();
-        let mut out = Mat::zeros(r.nrows(), r.ncols());
+        // Every block is written before any block reads it as a neighbour, except the
+        // neighbours of the first phase, which are not coupled; so `z` needs no clearing.
         match self.order {
             SweepOrder::RedBlack => {
                 let red: Vec<usize> = (0..k_count).step_by(2).collect();
                 let black: Vec<usize> = (1..k_count).step_by(2).collect();
-                self.frames.solve_blocks(&red, r, &mut out, false, false);
-                self.frames.solve_blocks(&black, r, &mut out, true, true);
-                self.frames.solve_blocks(&red, r, &mut out, true, true);
+                self.frames.solve_blocks(&red, r, z.as_mut(), false, false);
+                self.frames.solve_blocks(&black, r, z.as_mut(), true, true);
+                self.frames.solve_blocks(&red, r, z.as_mut(), true, true);
             }
             SweepOrder::Natural => {
                 // Forward: y_k = L_k^-1 (r_k - D_(k-1) y_(k-1)).
                 for k in 0..k_count {
-                    self.frames.solve_blocks(&[k], r, &mut out, true, false);
+                    self.frames.solve_blocks(&[k], r, z.as_mut(), true, false);
                 }
                 // Backward: x_k = L_k^-1 (r_k - D_(k-1) y_(k-1) - D_k x_(k+1)); block k-1
                 // still holds y, block k+1 already holds x.
                 for k in (0..k_count.saturating_sub(1)).rev() {
-                    self.frames.solve_blocks(&[k], r, &mut out, true, true);
+                    self.frames.solve_blocks(&[k], r, z.as_mut(), true, true);
                 }
             }
         }
-        z.copy_from(&out);
     }
 }

@@ -90,52 +90,71 @@ impl BlockTridiagonal {
             let idx = row.indices();
             idx.binary_search(&c).ok().map(|p| row.data()[p])
         };
-        let mut triplets: Vec<Vec<(usize, usize, f64)>> = vec![Vec::new(); k];
-        let mut off = vec![vec![0.0; n]; k.saturating_sub(1)];
-        for (r, row) in a.outer_iterator().enumerate() {
-            for (c, &v) in row.iter() {
-                if !v.is_finite() {
-                    return Err(BlockTriError::NonFinite { row: r, col: c, value: v });
-                }
-                let t = entry(c, r).unwrap_or(0.0);
-                let scale = v.abs().max(t.abs());
-                if (v - t).abs() > SYMMETRY_TOLERANCE * scale {
-                    return Err(BlockTriError::NotSymmetric { row: r, col: c, value: v, transposed: t });
-                }
-                let value = 0.5 * (v + t);
-                let (br, bc) = (r / n, c / n);
-                if br == bc {
-                    triplets[br].push((r % n, c % n, value));
-                } else if br.abs_diff(bc) == 1 {
-                    if r % n != c % n {
-                        if v == 0.0 {
-                            continue;
+        // Block rows in parallel: block row `kb` gives diagonal block `kb` and the
+        // off-diagonal block to its right (the one to its left is the transpose of the
+        // previous row's, which the symmetry check has compared entry by entry).
+        // (diagonal block kb, diagonal of the off-diagonal block (kb, kb + 1))
+        type BlockRow = (SparseColMat<usize, f64>, Vec<f64>);
+        let rows: Vec<Result<BlockRow, BlockTriError>> = (0..k)
+            .into_par_iter()
+            .map(|kb| {
+                let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
+                let mut right = vec![0.0; n];
+                for r in kb * n..(kb + 1) * n {
+                    let row = a.outer_view(r).expect("row in range");
+                    for (c, &v) in row.iter() {
+                        if !v.is_finite() {
+                            return Err(BlockTriError::NonFinite { row: r, col: c, value: v });
                         }
-                        return Err(BlockTriError::Structure {
-                            row: r,
-                            col: c,
-                            block_size,
-                            reason: "off-diagonal blocks must be diagonal",
-                        });
+                        let t = entry(c, r).unwrap_or(0.0);
+                        let scale = v.abs().max(t.abs());
+                        if (v - t).abs() > SYMMETRY_TOLERANCE * scale {
+                            return Err(BlockTriError::NotSymmetric { row: r, col: c, value: v, transposed: t });
+                        }
+                        let value = 0.5 * (v + t);
+                        let bc = c / n;
+                        if bc == kb {
+                            triplets.push((r % n, c % n, value));
+                        } else if bc.abs_diff(kb) == 1 {
+                            if r % n != c % n {
+                                if v == 0.0 {
+                                    continue;
+                                }
+                                return Err(BlockTriError::Structure {
+                                    row: r,
+                                    col: c,
+                                    block_size,
+                                    reason: "off-diagonal blocks must be diagonal",
+                                });
+                            }
+                            if bc == kb + 1 {
+                                right[r % n] = value;
+                            }
+                        } else if v != 0.0 {
+                            return Err(BlockTriError::Structure {
+                                row: r,
+                                col: c,
+                                block_size,
+                                reason: "the entry lies outside the three central block diagonals",
+                            });
+                        }
                     }
-                    off[br.min(bc)][r % n] = value;
-                } else if v != 0.0 {
-                    return Err(BlockTriError::Structure {
-                        row: r,
-                        col: c,
-                        block_size,
-                        reason: "the entry lies outside the three central block diagonals",
-                    });
                 }
+                let block = SparseColMat::try_new_from_triplets(n, n, &to_faer_triplets(&triplets))
+                    .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))?;
+                Ok((block, right))
+            })
+            .collect();
+        // The first error in row order, as a sequential scan would find it.
+        let mut diagonal = Vec::with_capacity(k);
+        let mut off = Vec::with_capacity(k.saturating_sub(1));
+        for (kb, row) in rows.into_iter().enumerate() {
+            let (block, right) = row?;
+            diagonal.push(block);
+            if kb + 1 < k {
+                off.push(right);
             }
         }
-        let diagonal = triplets
-            .into_iter()
-            .map(|t| {
-                SparseColMat::try_new_from_triplets(n, n, &to_faer_triplets(&t))
-                    .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))
-            })
-            .collect::<Result<Vec<_>, _>>()?;
         Self::new(diagonal, off)
     }
 
@@ -169,49 +188,57 @@ impl BlockTridiagonal {
         self.diagonal[k].to_dense()
     }
 
-    /// `y = A x` for a block of right-hand sides, blocks in parallel.
+    /// `y = A x` for a block of right-hand sides, block rows in parallel. Each row of a
+    /// diagonal block is read once for all columns (the blocks are symmetric, so their
+    /// CSC columns are its rows: a gather, no scatter).
     pub fn apply(&self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
         assert_eq!(x.nrows(), self.dim());
         assert_eq!(y.nrows(), self.dim());
         assert_eq!(x.ncols(), y.ncols());
         let n = self.block_size;
         let k_count = self.num_blocks();
-        let cols = x.ncols();
-        let mut out = vec![0.0; self.dim() * cols];
-        out.par_chunks_mut(n * cols).enumerate().for_each(|(k, chunk)| {
-            // chunk is column-major n x cols for block row k.
-            let block = self.diagonal[k].as_ref();
-            let col_ptr = block.col_ptr();
-            let row_idx = block.row_idx();
-            let val = block.val();
-            for c in 0..cols {
-                let yc = &mut chunk[c * n..(c + 1) * n];
-                for j in 0..n {
-                    let xj = x[(k * n + j, c)];
-                    for p in col_ptr[j]..col_ptr[j + 1] {
-                        yc[row_idx[p]] += val[p] * xj;
-                    }
-                }
-                if k > 0 {
-                    let d = &self.off_diagonal[k - 1];
-                    for i in 0..n {
-                        yc[i] += d[i] * x[((k - 1) * n + i, c)];
-                    }
-                }
-                if k + 1 < k_count {
-                    let d = &self.off_diagonal[k];
-                    for i in 0..n {
-                        yc[i] += d[i] * x[((k + 1) * n + i, c)];
-                    }
+        let contiguous = |m: MatRef<'_, f64>| m.ncols() == 0 || m.row_stride() == 1;
+        let x_copy = if contiguous(x) { None } else { Some(x.to_owned()) };
+        let x = x_copy.as_ref().map_or(x, |m| m.as_ref());
+        let xs: Vec<&[f64]> = x.col_iter().map(|c| c.try_as_col_major().expect("contiguous").as_slice()).collect();
+        let mut y_copy = if contiguous(y.as_ref()) { None } else { Some(Mat::<f64>::zeros(y.nrows(), y.ncols())) };
+        {
+            let target = match y_copy.as_mut() {
+                Some(m) => m.as_mut(),
+                None => y.as_mut(),
+            };
+            // blocks[k][c]: block row k of column c.
+            let mut blocks: Vec<Vec<&mut [f64]>> = (0..k_count).map(|_| Vec::with_capacity(xs.len())).collect();
+            for column in target.col_iter_mut() {
+                let slice = column.try_as_col_major_mut().expect("contiguous").as_slice_mut();
+                for (k, chunk) in slice.chunks_mut(n).enumerate() {
+                    blocks[k].push(chunk);
                 }
             }
-        });
-        for k in 0..k_count {
-            for c in 0..cols {
+            blocks.into_par_iter().enumerate().for_each(|(k, mut ys)| {
+                let block = self.diagonal[k].as_ref();
+                let (col_ptr, row_idx, val) = (block.col_ptr(), block.row_idx(), block.val());
+                let prev = (k > 0).then(|| &self.off_diagonal[k - 1]);
+                let next = (k + 1 < k_count).then(|| &self.off_diagonal[k]);
                 for i in 0..n {
-                    y[(k * n + i, c)] = out[k * n * cols + c * n + i];
+                    let range = col_ptr[i]..col_ptr[i + 1];
+                    for (yc, xc) in ys.iter_mut().zip(&xs) {
+                        let local = &xc[k * n..(k + 1) * n];
+                        let mut sum: f64 =
+                            row_idx[range.clone()].iter().zip(&val[range.clone()]).map(|(&j, &a)| a * local[j]).sum();
+                        if let Some(d) = prev {
+                            sum += d[i] * xc[(k - 1) * n + i];
+                        }
+                        if let Some(d) = next {
+                            sum += d[i] * xc[(k + 1) * n + i];
+                        }
+                        yc[i] = sum;
+                    }
                 }
-            }
+            });
+        }
+        if let Some(m) = y_copy {
+            y.copy_from(&m);
         }
     }
 

@@ -28,11 +28,15 @@ pub struct PcgOptions {
     pub tolerance: f64,
     /// Iteration limit.
     pub max_iterations: usize,
+    /// Where set, a column also stops once its residual is this fraction of the warm
+    /// start's, `|b - A x| <= reduction |b - A x_0|` (an inexact solve for an outer
+    /// iteration, the forcing term of inexact Newton methods).
+    pub reduction: Option<f64>,
 }
 
 impl Default for PcgOptions {
     fn default() -> Self {
-        Self { tolerance: 1e-10, max_iterations: 1000 }
+        Self { tolerance: 1e-10, max_iterations: 1000, reduction: None }
     }
 }
 
@@ -103,22 +107,23 @@ impl<P: Preconditioner> Solver for Pcg<P> {
         let residual = |x: &Mat<f64>, r: &mut Mat<f64>, ax: &mut Mat<f64>| {
             self.matrix.apply(x.as_ref(), ax.as_mut());
             for c in 0..cols {
-                let (bc, axc) = (col(&b, c).to_vec(), col(ax, c).to_vec());
-                for ((ri, bi), ai) in col_mut(r, c).iter_mut().zip(bc).zip(axc) {
+                for ((ri, bi), ai) in col_mut(r, c).iter_mut().zip(col(&b, c)).zip(col(ax, c)) {
                     *ri = bi - ai;
                 }
             }
         };
         residual(&x, &mut r, &mut ax);
-        let rel = |r: &Mat<f64>, c: usize| {
-            let rn = dot(col(r, c), col(r, c)).sqrt();
-            if b_norm[c] == 0.0 {
-                rn
-            } else {
-                rn / b_norm[c]
-            }
-        };
-        let mut active: Vec<bool> = (0..cols).map(|c| !(rel(&r, c) <= tol)).collect();
+        let norm = |r: &Mat<f64>, c: usize| dot(col(r, c), col(r, c)).sqrt();
+        // Per column: stop at |r| <= max(tol |b|, reduction |r_0|).
+        let target: Vec<f64> = (0..cols)
+            .map(|c| {
+                let by_rhs = if b_norm[c] == 0.0 { tol } else { tol * b_norm[c] };
+                by_rhs.max(self.options.reduction.map_or(0.0, |f| f * norm(&r, c)))
+            })
+            .collect();
+        let done = |r: &Mat<f64>, c: usize| norm(r, c) <= target[c];
+        let rel = |r: &Mat<f64>, c: usize| if b_norm[c] == 0.0 { norm(r, c) } else { norm(r, c) / b_norm[c] };
+        let mut active: Vec<bool> = (0..cols).map(|c| !done(&r, c)).collect();
         for c in 0..cols {
             if b_norm[c] == 0.0 {
                 col_mut(&mut x, c).fill(0.0);
@@ -127,13 +132,18 @@ impl<P: Preconditioner> Solver for Pcg<P> {
             }
         }
         let mut z = Mat::<f64>::zeros(n, cols);
-        self.preconditioner.apply(r.as_ref(), z.as_mut());
+        if active.iter().any(|&a| a) {
+            self.preconditioner.apply(r.as_ref(), z.as_mut());
+        }
         let mut p = z.clone();
         let mut rz: Vec<f64> = (0..cols).map(|c| dot(col(&r, c), col(&z, c))).collect();
         let mut ap = Mat::<f64>::zeros(n, cols);
         let mut iterations = 0;
+        let mut true_r = Mat::<f64>::zeros(n, cols);
+        let mut true_r_current = false;
         while active.iter().any(|&a| a) && iterations < self.options.max_iterations {
             iterations += 1;
+            true_r_current = false;
             self.matrix.apply(p.as_ref(), ap.as_mut());
             for c in 0..cols {
                 if !active[c] {
@@ -145,46 +155,53 @@ impl<P: Preconditioner> Solver for Pcg<P> {
                     continue;
                 }
                 let step = rz[c] / pap;
-                let pc = col(&p, c).to_vec();
-                for (xi, pi) in col_mut(&mut x, c).iter_mut().zip(&pc) {
+                for (xi, pi) in col_mut(&mut x, c).iter_mut().zip(col(&p, c)) {
                     *xi += step * pi;
                 }
-                let apc = col(&ap, c).to_vec();
-                for (ri, ai) in col_mut(&mut r, c).iter_mut().zip(&apc) {
+                for (ri, ai) in col_mut(&mut r, c).iter_mut().zip(col(&ap, c)) {
                     *ri -= step * ai;
                 }
             }
-            self.preconditioner.apply(r.as_ref(), z.as_mut());
             let mut confirm = false;
             for c in (0..cols).filter(|&c| active[c]) {
-                if rel(&r, c) <= tol {
+                if done(&r, c) {
                     confirm = true;
                 }
             }
             if confirm {
                 // Confirm converged columns with the true residual (guards against drift).
-                let mut true_r = Mat::<f64>::zeros(n, cols);
                 residual(&x, &mut true_r, &mut ax);
+                true_r_current = true;
                 for c in 0..cols {
-                    if active[c] && rel(&r, c) <= tol && rel(&true_r, c) <= tol {
+                    if active[c] && done(&r, c) && done(&true_r, c) {
                         active[c] = false;
                     }
                 }
             }
+            if !active.iter().any(|&a| a) {
+                break;
+            }
+            // The preconditioner only for a next step (not after the last one).
+            self.preconditioner.apply(r.as_ref(), z.as_mut());
             for c in (0..cols).filter(|&c| active[c]) {
                 let rz_new = dot(col(&r, c), col(&z, c));
                 let beta = rz_new / rz[c];
                 rz[c] = rz_new;
-                let zc = col(&z, c).to_vec();
-                for (pi, zi) in col_mut(&mut p, c).iter_mut().zip(&zc) {
+                for (pi, zi) in col_mut(&mut p, c).iter_mut().zip(col(&z, c)) {
                     *pi = zi + beta * *pi;
                 }
             }
         }
-        residual(&x, &mut r, &mut ax);
+        // The final check uses the true residual, from the last confirmation if x has
+        // not moved since.
+        if true_r_current {
+            std::mem::swap(&mut r, &mut true_r);
+        } else {
+            residual(&x, &mut r, &mut ax);
+        }
         let worst = (0..cols).map(|c| rel(&r, c)).fold(0.0, f64::max);
         x_out.copy_from(&x);
-        if !(worst <= tol) {
+        if !(0..cols).all(|c| done(&r, c)) {
             return Err(BlockTriError::NotConverged { iterations, residual: worst, tolerance: tol });
         }
         Ok(SolveInfo { iterations, relative_residual: Some(worst) })

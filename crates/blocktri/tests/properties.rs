@@ -164,6 +164,24 @@ proptest! {
     }
 
     #[test]
+    fn apply_is_the_dense_product_for_any_layout(case in case_strategy(), cols in 1usize..5) {
+        let a = case.matrix();
+        let dim = a.dim();
+        let dense = a.to_dense();
+        let x = Mat::<f64>::from_fn(dim, cols, |i, c| ((i * 5 + c * 11) % 13) as f64 - 6.0);
+        let expected = &dense * &x;
+        let scale = norm(expected.as_ref()).max(1.0);
+        // Contiguous columns, and a row-major view (stride != 1) in and out.
+        let mut y = Mat::<f64>::zeros(dim, cols);
+        a.apply(x.as_ref(), y.as_mut());
+        prop_assert!(norm((&y - &expected).as_ref()) <= 1e-13 * scale);
+        let xt = x.transpose().to_owned();
+        let mut yt = Mat::<f64>::zeros(cols, dim);
+        a.apply(xt.as_ref().transpose(), yt.as_mut().transpose_mut());
+        prop_assert!(norm((yt.transpose() - &expected).as_ref()) <= 1e-13 * scale);
+    }
+
+    #[test]
     fn every_solver_agrees_with_a_dense_solve(case in case_strategy(), cols in 1usize..5) {
         let a = case.matrix();
         let dim = a.dim();
@@ -172,7 +190,8 @@ proptest! {
         let reference = dense.llt(Side::Lower).unwrap().solve(&b);
         let cond = condition(&dense);
         let scale = norm(reference.as_ref());
-        let options = PcgOptions { tolerance: 1e-12, max_iterations: 20 * dim + 100 };
+        // The attainable residual of an iterative solve is a few eps times cond(A).
+        let options = PcgOptions { tolerance: 1e-12 + 4e-15 * cond, max_iterations: 20 * dim + 100, reduction: None };
         let solvers: Vec<(&str, Box<dyn Solver>)> = vec![
             ("meurant", Box::new(Meurant::new(&a).unwrap())),
             ("cholesky-nd", Box::new(DirectSolver::from_block_tridiagonal(&a, &Ordering::NestedDissection).unwrap())),
@@ -185,7 +204,9 @@ proptest! {
             ("pcg-fastdiag", Box::new(Pcg::new(a.clone(), FastDiagonalisation::approximating(&a).unwrap(), options))),
         ];
         for (name, solver) in &solvers {
-            let (x, _) = solver.solve_new(b.as_ref()).unwrap();
+            let solved = solver.solve_new(b.as_ref());
+            prop_assert!(solved.is_ok(), "{name}: {:?}", solved.err());
+            let (x, _) = solved.unwrap();
             let err = norm((&x - &reference).as_ref());
             prop_assert!(err <= 1e-11 * cond * scale, "{name}: error {:e} (cond {cond:e})", err / scale);
             let mut ax = Mat::<f64>::zeros(dim, cols);
@@ -356,6 +377,10 @@ fn pcg_warm_start_from_the_solution_takes_no_iteration() {
     let mut warm = x.clone();
     let info = pcg.solve(b.as_ref(), warm.as_mut()).unwrap();
     assert_eq!(info.iterations, 0);
-    let tight = Pcg::new(a.clone(), IdentityPreconditioner, PcgOptions { tolerance: 1e-14, max_iterations: 2 });
+    let tight = Pcg::new(
+        a.clone(),
+        IdentityPreconditioner,
+        PcgOptions { tolerance: 1e-14, max_iterations: 2, reduction: None },
+    );
     assert!(matches!(tight.solve_new(b.as_ref()), Err(BlockTriError::NotConverged { iterations: 2, .. })));
 }

@@ -1,0 +1,56 @@
+//! Criterion benches of the editing hot paths: the 4D local step's rotation fit
+//! (scaled Newton polar iteration, beside nalgebra's SVD it replaces), and the whole
+//! paper-size edit (`fixtures::breathing_ellipsoid(19)`, 19 x 10,242, PCG solver; the
+//! `paper_size_edit` example prints its phases beside the direct solver).
+#![allow(missing_docs)] // criterion_group! generates undocumented items.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use nalgebra::{Matrix4, Vector4};
+use spacetime_arap::{fit_rotation4, run_edit, EditFile, ResolvedEdit};
+use spacetime_geometry::fixtures;
+
+/// 10,000 covariances as the local step sees them: a rotation times a positive
+/// diagonal stretch (singular values 0.2 .. 2), deterministic. (Covariances with
+/// `det S < 0`, which need the sign fix and take the SVD, are rare in ARAP: 363 of 2.4
+/// million fits in the paper-size edit.)
+fn covariances() -> Vec<Matrix4<f64>> {
+    let mut state = 3u64;
+    let mut next = move || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..10_000)
+        .map(|_| {
+            let mut q = Matrix4::from_fn(|_, _| next() - 0.5).qr().q();
+            if q.determinant() < 0.0 {
+                q.column_mut(0).neg_mut();
+            }
+            let d = Vector4::from_fn(|_, _| 0.2 + 1.8 * next());
+            q * Matrix4::from_diagonal(&d)
+        })
+        .collect()
+}
+
+fn benches(c: &mut Criterion) {
+    let s = covariances();
+    c.bench_function("fit_rotation4_10k", |b| b.iter(|| s.iter().map(fit_rotation4).fold(0.0, |a, r| a + r[(0, 0)])));
+    c.bench_function("svd4_10k", |b| b.iter(|| s.iter().map(|m| m.svd(true, true).singular_values[0]).sum::<f64>()));
+    let seq = fixtures::breathing_ellipsoid(19);
+    let file = EditFile::from_json(
+        r#"{"keyframe": 9, "alpha": 1.0, "solver": "pcg",
+            "handles": [{"select": {"sphere": {"center": [1.6, 0, 0], "radius": 0.3}}, "translate": [0.3, 0.2, 0]},
+                        {"select": {"sphere": {"center": [-1.6, 0, 0], "radius": 0.3}}, "translate": [0, 0, 0]}]}"#,
+    )
+    .expect("valid edit file");
+    let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec()).expect("valid edit");
+    c.bench_function("edit_ellipsoid_19x10242_pcg", |b| {
+        b.iter(|| run_edit(&seq, &edit, &mut |_, _| {}).expect("edit"))
+    });
+}
+
+criterion_group! {
+    name = editing;
+    config = Criterion::default().sample_size(10);
+    targets = benches
+}
+criterion_main!(editing);
