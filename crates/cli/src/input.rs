@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// How to read a sequence (shared by every command that takes one).
 #[derive(Args, Debug, Clone)]
 pub struct SequenceArgs {
-    /// A directory of frame files (.obj or .ply, in natural order: 1, 2, ..., 10), or a
+    /// A directory of frame files (.obj, .ply or .off, in natural order: 1, 2, ..., 10), or a
     /// single frame file.
     pub seq: PathBuf,
     /// More frame files after SEQ, in this order (SEQ is then the first file).

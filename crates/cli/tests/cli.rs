@@ -118,6 +118,33 @@ fn operator_writes_matrix_market_with_the_formula_nnz() {
 }
 
 #[test]
+fn edit_of_an_off_sequence_writes_off_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("tet");
+    std::fs::create_dir_all(&seq).unwrap();
+    // A tetrahedron in three frames, moving up; the apex is lifted on the last frame.
+    for k in 0..3 {
+        let z = 0.1 * k as f64;
+        let text =
+            format!("OFF\n4 4 6\n0 0 {z}\n1 0 {z}\n0 1 {z}\n0 0 {}\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n", 1.0 + z);
+        std::fs::write(seq.join(format!("f{k}.off")), text).unwrap();
+    }
+    let edit = dir.path().join("edit.json");
+    std::fs::write(&edit, r#"{"keyframe": 2, "handles": [{"select": {"vertices": [3]}, "translate": [0, 0, 0.2]}, {"select": {"vertices": [0]}, "translate": [0, 0, 0]}]}"#).unwrap();
+    let out = dir.path().join("out");
+    let o =
+        spacetime(&["edit", seq.to_str().unwrap(), "--edit", edit.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for k in 0..3 {
+        let text = std::fs::read_to_string(out.join(format!("f{k}.off"))).unwrap();
+        assert!(text.starts_with("OFF\n4 4 0\n"), "{text}");
+    }
+    let last = std::fs::read_to_string(out.join("f2.off")).unwrap();
+    let apex: Vec<f64> = last.lines().nth(5).unwrap().split_whitespace().map(|t| t.parse().unwrap()).collect();
+    assert!((apex[2] - 1.4).abs() < 1e-9, "the apex moved to its target: {apex:?}");
+}
+
+#[test]
 fn edit_writes_frames_under_the_input_names_and_a_report() {
     let dir = tempfile::tempdir().unwrap();
     let bar = fixture(dir.path(), "bar", 5);

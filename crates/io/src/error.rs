@@ -83,7 +83,7 @@ pub enum IoError {
         message: String,
     },
     /// A directory holds no frame file.
-    #[error("{path}: no frame files (.obj or .ply) in this directory")]
+    #[error("{path}: no frame files (.obj, .ply or .off) in this directory")]
     NoFrames {
         /// The directory.
         path: PathBuf,

@@ -26,7 +26,7 @@ mod write;
 pub use error::{IoError, Location};
 pub use natural::natural_cmp;
 pub use obj::{obj_string, parse_obj};
-pub use off::parse_off;
+pub use off::{off_string, parse_off};
 pub use ply::{parse_ply, ply_bytes, PlyEncoding};
 pub use raw::RawMesh;
 pub use read::{

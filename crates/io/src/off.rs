@@ -2,8 +2,25 @@
 //! `n i_1 ... i_n` (0-based); `#` starts a comment.
 
 use crate::error::{IoError, Location};
+use crate::obj::Shortest;
 use crate::raw::{RawMesh, Tokens};
+use std::fmt::Write;
 use std::path::Path;
+
+/// OFF text of `positions` and triangles `faces` (0-based), every coordinate written
+/// with the shortest digits that read back to the same `f64`; the edge count is 0
+/// (readers ignore it, as [`parse_off`] does).
+pub fn off_string(positions: &[[f64; 3]], faces: &[[usize; 3]]) -> String {
+    let mut s = String::with_capacity(40 * positions.len() + 20 * faces.len() + 32);
+    let _ = writeln!(s, "OFF\n{} {} 0", positions.len(), faces.len());
+    for p in positions {
+        let _ = writeln!(s, "{} {} {}", Shortest(p[0]), Shortest(p[1]), Shortest(p[2]));
+    }
+    for f in faces {
+        let _ = writeln!(s, "3 {} {} {}", f[0], f[1], f[2]);
+    }
+    s
+}
 
 /// Parses OFF text; `path` only names the file in errors.
 pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
@@ -45,6 +62,16 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn written_off_reads_back_bit_for_bit() {
+        let p = [[0.1, -2.5e-7, 3.0], [1.0 / 3.0, 1e20, -0.0], [std::f64::consts::PI, 2.0, 7.25]];
+        let text = off_string(&p, &[[0, 1, 2]]);
+        assert!(text.starts_with("OFF\n3 1 0\n"), "{text}");
+        let m = parse_off(&text, Path::new("t.off")).unwrap();
+        assert_eq!(m.positions, p.to_vec());
+        assert_eq!(m.polygons, vec![vec![0, 1, 2]]);
+    }
 
     #[test]
     fn reads_a_tetrahedron() {

@@ -128,7 +128,7 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
             let rd = std::fs::read_dir(dir).map_err(|source| IoError::Read { path: dir.clone(), source })?;
             let mut files: Vec<PathBuf> = rd
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.is_file() && matches!(Format::from_path(p), Some(Format::Obj | Format::Ply)))
+                .filter(|p| p.is_file() && Format::from_path(p).is_some())
                 .collect();
             if files.is_empty() {
                 return Err(IoError::NoFrames { path: dir.clone() });

@@ -2,6 +2,7 @@
 
 use crate::error::IoError;
 use crate::obj::obj_string;
+use crate::off::off_string;
 use crate::ply::{ply_bytes, PlyEncoding};
 use spacetime_geometry::Sequence;
 use spacetime_topology::Triangle;
@@ -15,6 +16,8 @@ pub enum FrameFormat {
     Obj,
     /// PLY in the given encoding (binary keeps every bit).
     Ply(PlyEncoding),
+    /// OFF text, shortest round-trip digits.
+    Off,
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, synced,
@@ -48,6 +51,7 @@ fn encode(positions: &[[f64; 3]], faces: &[Triangle], format: FrameFormat) -> Ve
     match format {
         FrameFormat::Obj => obj_string(positions, faces).into_bytes(),
         FrameFormat::Ply(enc) => ply_bytes(positions, faces, enc),
+        FrameFormat::Off => off_string(positions, faces).into_bytes(),
     }
 }
 

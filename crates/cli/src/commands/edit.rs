@@ -1,7 +1,7 @@
 //! `spacetime edit`: spacetime ARAP editing from a JSON edit file (editing-spec.md).
 
 use crate::input::SequenceArgs;
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
 use spacetime_geometry::Sequence;
@@ -38,7 +38,7 @@ pub fn run(args: Args) -> Result<()> {
     let format = match loaded.format {
         Format::Obj => FrameFormat::Obj,
         Format::Ply => FrameFormat::Ply(PlyEncoding::BinaryLittleEndian),
-        Format::Off => bail!("writing OFF is not supported: convert the input to OBJ or PLY first"),
+        Format::Off => FrameFormat::Off,
     };
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())
         .with_context(|| format!("{}", args.edit.display()))?;
