@@ -1,14 +1,53 @@
-"""libigl's static ARAP (spokes energy) on a mesh with three handle regions.
+"""libigl's static ARAP (spokes energy) on a mesh with three handle regions, and the
+same iteration in double precision with numpy and scipy.
 
 usage: arap.py MESH OUTDIR [ITERATIONS]
 
-Writes OUTDIR/handles.txt ("vertex x y z" per line: the targets) and
-OUTDIR/igl_result.txt (the deformed positions, one "x y z" per line), and prints one
-JSON line with the median time of arap_solve per iteration.
+Writes OUTDIR/handles.txt ("vertex x y z" per line: the targets),
+OUTDIR/igl_result.txt (libigl's deformed positions, one "x y z" per line) and
+OUTDIR/double_result.txt (the double-precision reference's), and prints one JSON line
+with the median time of arap_solve per iteration and the largest distance between the
+two results over the bounding-box diagonal.
+
+The reference repeats libigl's arap_solve step for step (handles set before each local
+step, the initial guess the input) with the same cotangent weights (igl.cotmatrix), but
+fits rotations by LAPACK's double-precision SVD (numpy) where libigl's fit_rotations
+uses its single-precision 3x3 SVD, and solves with scipy's sparse LU.
 """
 import json, sys, time
 import numpy as np
+import scipy.sparse.linalg as spla
 import igl
+
+
+def double_arap(V, F, b, bc, iters):
+    n = len(V)
+    L = -igl.cotmatrix(V, F).tocsr()  # positive semidefinite: diagonal sum_j w_ij, off -w_ij
+    coo = L.tocoo()
+    off = coo.row != coo.col
+    rows, cols, w = coo.row[off], coo.col[off], -coo.data[off]
+    free = np.setdiff1d(np.arange(n), b)
+    solve = spla.factorized(L[free][:, free].tocsc())
+    Lfb = L[free][:, b]
+    E = V[rows] - V[cols]
+    U = V.copy()
+    for _ in range(iters):
+        U[b] = bc
+        Ep = U[rows] - U[cols]
+        S = np.zeros((n, 3, 3))
+        np.add.at(S, rows, w[:, None, None] * E[:, :, None] * Ep[:, None, :])
+        Us, _, Vt = np.linalg.svd(S)  # singular values descending: the last is the smallest
+        R = np.einsum("kji,klj->kil", Vt, Us)  # V U^T
+        flip = np.linalg.det(R) < 0
+        Us[flip, :, 2] *= -1
+        R[flip] = np.einsum("kji,klj->kil", Vt[flip], Us[flip])
+        rhs = np.zeros((n, 3))
+        np.add.at(rhs, rows, 0.5 * w[:, None] * np.einsum("kab,kb->ka", R[rows] + R[cols], E))
+        B = rhs[free] - Lfb @ bc
+        U[free] = np.column_stack([solve(B[:, c]) for c in range(3)])
+        U[b] = bc
+    return U
+
 
 mesh, out = sys.argv[1], sys.argv[2]
 iters = int(sys.argv[3]) if len(sys.argv) > 3 else 10
@@ -46,5 +85,8 @@ for _ in range(5):
     U = igl.arap_solve(bc, data, U)
     times.append((time.perf_counter() - t0) / iters)
 np.savetxt(f"{out}/igl_result.txt", U, fmt="%.17g")
+D = double_arap(V, F, b, bc, iters)
+np.savetxt(f"{out}/double_result.txt", D, fmt="%.17g")
 print(json.dumps({"mesh": mesh, "vertices": len(V), "handles": len(b), "iterations": iters,
-                  "igl_arap_solve_per_iteration_s": float(np.median(times))}))
+                  "igl_arap_solve_per_iteration_s": float(np.median(times)),
+                  "igl_to_double_max_distance_over_diagonal": float(np.linalg.norm(U - D, axis=1).max() / diag)}))

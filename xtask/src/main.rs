@@ -163,6 +163,7 @@ fn peers(arap: bool, solvers: bool) -> ExitCode {
     println!("(medians of 7; written to {})", out.join("assembly.json").display());
     if arap {
         arap_peer(&root, &py, &out, &ell);
+        paper_size_edit(&out);
     }
     if solvers {
         solver_peer(&root, &py, &out, &ell, &horse);
@@ -311,7 +312,9 @@ fn solver_peer(
 
 /// Static ARAP beside libigl's `arap` (spokes energy, 10 iterations, three handle
 /// regions chosen by xtask/peers/arap.py) on spot.obj and the ellipsoid's first frame:
-/// agreement of the results and the time per iteration, in one run.
+/// agreement of the results and the time per iteration, in one run; and both results
+/// against the script's double-precision repetition of libigl's iteration (libigl's
+/// rotations are fitted in single precision).
 fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path, ell: &std::path::Path) {
     let built = cargo()
         .args(["build", "--quiet", "--release", "-p", "spacetime-arap", "--example", "static_arap"])
@@ -331,8 +334,8 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
         .filter(|p| p.exists())
         .collect();
     println!();
-    println!("| mesh | V | handles | igl arap_solve / iteration | ours / iteration | ratio | max distance / diagonal | energy rel. difference |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!("| mesh | V | handles | igl arap_solve / iteration | ours / iteration | ratio | max distance / diagonal | energy rel. difference | ours to double ref. | libigl to double ref. |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut json = String::from("[\n");
     for mesh in meshes {
         let dir = out.join(format!("arap-{}", mesh.file_stem().unwrap_or_default().to_string_lossy()));
@@ -350,13 +353,15 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
             .arg(dir.join("handles.txt"))
             .arg("--compare")
             .arg(dir.join("igl_result.txt"))
+            .arg("--reference")
+            .arg(dir.join("double_result.txt"))
             .output()
             .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
             .unwrap_or_default();
         let num = json_number;
         let (igl, us) = (num(&theirs, "igl_arap_solve_per_iteration_s"), num(&ours, "ours_per_iteration_s"));
         println!(
-            "| {} | {} | {} | {:.2} ms | {:.2} ms | {:.2}x | {:.2e} | {:.2e} |",
+            "| {} | {} | {} | {:.2} ms | {:.2} ms | {:.2}x | {:.2e} | {:.2e} | {:.2e} | {:.2e} |",
             mesh.file_name().unwrap_or_default().to_string_lossy(),
             num(&ours, "vertices"),
             num(&theirs, "handles"),
@@ -364,13 +369,49 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
             us * 1e3,
             us / igl,
             num(&ours, "max_distance_over_diagonal"),
-            num(&ours, "energy_relative_difference")
+            num(&ours, "energy_relative_difference"),
+            num(&ours, "reference_max_distance_over_diagonal"),
+            num(&theirs, "igl_to_double_max_distance_over_diagonal")
         );
         json += &format!("  {{\"igl\": {}, \"ours\": {}}},\n", theirs.trim(), ours.trim());
     }
     json = json.trim_end_matches(",\n").to_string() + "\n]\n";
     let _ = std::fs::write(out.join("arap.json"), json);
     println!("(ours: median of 5 runs; written to {})", out.join("arap.json").display());
+}
+
+/// The 4D edit at the paper's size (19 x 10,242, whole mesh as ROI), PCG and direct in
+/// one run (the `paper_size_edit` example of spacetime-arap); table and
+/// `target/peers/edit.json`.
+fn paper_size_edit(out: &std::path::Path) {
+    let run = cargo()
+        .args(["run", "--quiet", "--release", "-p", "spacetime-arap", "--example", "paper_size_edit"])
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
+        .unwrap_or_default();
+    println!();
+    println!(
+        "| solver | operator | set-up | key frame | local | global | iterations | per iteration | CG steps | total |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for line in run.lines() {
+        let n = |k: &str| json_number(line, k);
+        println!(
+            "| {} | {:.2} s | {:.2} s | {:.2} s | {:.2} s | {:.2} s | {} | {:.3} s | {} | {:.2} s |",
+            json_field(line, "solver").unwrap_or_default(),
+            n("operator_s"),
+            n("factorize_s"),
+            n("keyframe_s"),
+            n("local_s"),
+            n("global_s"),
+            n("iterations"),
+            n("per_iteration_s"),
+            n("cg_steps"),
+            n("total_s")
+        );
+    }
+    let _ = std::fs::write(out.join("edit.json"), &run);
+    println!("(one run each; written to {})", out.join("edit.json").display());
 }
 
 /// The value of `"key":` in one line of flat JSON (the peers' output), quotes trimmed.

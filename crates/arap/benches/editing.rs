@@ -6,7 +6,9 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Matrix4, Vector4};
-use spacetime_arap::{fit_rotation4, run_edit, EditFile, ResolvedEdit};
+use spacetime_arap::edit::{Acceleration, ConstraintMode, SolverKind};
+use spacetime_arap::{fit_rotation4, run_edit, EditFile, PhaseTimes, ResolvedEdit, SpacetimeOptions, SpacetimeProblem};
+use spacetime_dec::Weighting;
 use spacetime_geometry::fixtures;
 
 /// 10,000 covariances as the local step sees them: a rotation times a positive
@@ -43,6 +45,30 @@ fn benches(c: &mut Criterion) {
     )
     .expect("valid edit file");
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec()).expect("valid edit");
+    // One local step (covariances, 4D fits, energy) of the paper-size problem, at the
+    // input scaled by 1.01.
+    let options = SpacetimeOptions {
+        alpha: 1.0,
+        weighting: Weighting::Dec,
+        constraints: ConstraintMode::Hard,
+        lambda: None,
+        acceleration: Acceleration::Anderson,
+        anderson_window: 6,
+        tolerance: 1e-3,
+        max_iterations: 1,
+        solver: SolverKind::Pcg,
+        anchor_ends: true,
+    };
+    let (v, k) = (seq.n_vertices(), seq.n_frames());
+    let problem = SpacetimeProblem::new(&seq, 9, seq.frame(9), &vec![true; v], &options, &mut PhaseTimes::default())
+        .expect("problem");
+    let p: Vec<nalgebra::Vector4<f64>> = (0..k * v)
+        .map(|a| {
+            let x = seq.frame(a / v)[a % v] * 1.01;
+            nalgebra::Vector4::new(seq.times()[a / v], x.x, x.y, x.z)
+        })
+        .collect();
+    c.bench_function("local_step_19x10242", |b| b.iter(|| problem.local_step(&p)));
     c.bench_function("edit_ellipsoid_19x10242_pcg", |b| {
         b.iter(|| run_edit(&seq, &edit, &mut |_, _| {}).expect("edit"))
     });

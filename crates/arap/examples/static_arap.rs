@@ -2,13 +2,14 @@
 //! `cargo xtask peers`):
 //!
 //! ```text
-//! cargo run --release -p spacetime-arap --example static_arap -- MESH handles.txt [--iterations N] [--compare igl_result.txt]
+//! cargo run --release -p spacetime-arap --example static_arap -- MESH handles.txt [--iterations N] [--compare igl_result.txt] [--reference double_result.txt]
 //! ```
 //!
 //! `handles.txt` holds `vertex x y z` per line. Prints one JSON line: the median time per
 //! iteration (5 runs; set-up excluded, as libigl's `arap_precomputation` is), our energy,
-//! and with `--compare` the energy at the other result (its rotations fitted) and the
-//! largest vertex distance between the two results over the bounding-box diagonal.
+//! and with `--compare` (and `--reference`) the energy at the other result (its
+//! rotations fitted) and the largest vertex distance between the two results over the
+//! bounding-box diagonal.
 
 use nalgebra::Vector3;
 use spacetime_arap::{StaticOptions, StaticProblem};
@@ -44,21 +45,24 @@ fn main() {
         rest.len(),
         times[2]
     );
-    if let Some(path) = value("--compare") {
-        let other: Vec<Vector3<f64>> = std::fs::read_to_string(path)
-            .expect("result file")
+    let (lo, hi) = rest.iter().fold((rest[0], rest[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+    let diag = (hi - lo).norm();
+    // `--compare` (libigl's result) and `--reference` (the double-precision reference
+    // of xtask/peers/arap.py), each as the energy at that result and the distance.
+    for (flag, prefix) in [("--compare", ""), ("--reference", "reference_")] {
+        let Some(path) = value(flag) else { continue };
+        let other: Vec<Vector3<f64>> = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("{path}: {e}"))
             .lines()
             .map(|l| {
                 let f: Vec<f64> = l.split_whitespace().map(|x| x.parse().expect("number")).collect();
                 Vector3::new(f[0], f[1], f[2])
             })
             .collect();
-        let (lo, hi) = rest.iter().fold((rest[0], rest[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
-        let diag = (hi - lo).norm();
         let max_d = ours.positions.iter().zip(&other).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
         let e_other = problem.energy_at(&other);
         line += &format!(
-            r#", "other_energy": {e_other}, "energy_relative_difference": {}, "max_distance_over_diagonal": {}"#,
+            r#", "{prefix}other_energy": {e_other}, "{prefix}energy_relative_difference": {}, "{prefix}max_distance_over_diagonal": {}"#,
             (energy - e_other).abs() / e_other,
             max_d / diag
         );

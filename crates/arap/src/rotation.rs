@@ -52,8 +52,13 @@ macro_rules! fit {
                 let next = x * (0.5 * g) + inv_t * (0.5 / g);
                 let change2 = (next - x).norm_squared();
                 x = next;
-                if change2 < 1e-16 {
-                    return Some(x);
+                if change2 < 1e-8 && !scaled {
+                    // Unscaled and this close, the error of `x` is about
+                    // `change^2 / 2 < 5e-9`: one Newton-Schulz step
+                    // `x (3 I - x^T x) / 2` (error `3 e^2 / 2`, below 1e-16) finishes
+                    // without another inverse.
+                    let identity = <$m>::identity();
+                    return Some(x * (identity * 3.0 - x.transpose() * x) * 0.5);
                 }
                 // Scaling only speeds up the early steps; near the end it would spoil
                 // the quadratic convergence.

@@ -95,6 +95,9 @@ pub struct SpacetimeProblem {
     rest: Vec<Vector4<f64>>,
     /// `s_a = sum_(b != a) w_ab (p_a - p_b)` at rest (`w_ab = -W_ab`).
     rest_sum: Vec<Vector4<f64>>,
+    /// The right-hand side's constant part: `sum_b w_ab t_b` over the eliminated
+    /// neighbours `b` (hard mode), or `lambda t_a` (soft mode, `a` constrained).
+    constant_rhs: Vec<Vector4<f64>>,
     fixed: Vec<Option<Vector4<f64>>>,
     penalty: Option<f64>,
     systems: Vec<System>,
@@ -262,7 +265,29 @@ impl SpacetimeProblem {
                 row.iter().filter(|&(b, _)| b != a).map(|(b, &wab)| -wab * (rest[a] - rest[b])).sum()
             })
             .collect();
-        Ok(Self { w, rest, rest_sum, fixed, penalty, systems, n_frames: kw, sqrt_alpha, times: frame_times, v })
+        let constant_rhs = (0..kw * v)
+            .into_par_iter()
+            .map(|a| match penalty {
+                Some(l) => fixed[a].map_or(Vector4::zeros(), |t| l * t),
+                None => {
+                    let row = w.outer_view(a).expect("row");
+                    row.iter().filter_map(|(b, &wab)| fixed[b].filter(|_| b != a).map(|t| -wab * t)).sum()
+                }
+            })
+            .collect();
+        Ok(Self {
+            w,
+            rest,
+            rest_sum,
+            constant_rhs,
+            fixed,
+            penalty,
+            systems,
+            n_frames: kw,
+            sqrt_alpha,
+            times: frame_times,
+            v,
+        })
     }
 
     /// The local step: `R_a` fitted to `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T`
@@ -304,15 +329,35 @@ impl SpacetimeProblem {
         (0..p.len()).into_par_iter().map(|a| self.vertex_energy(p, &r[a], a)).sum()
     }
 
-    /// The local step and the energy at its rotations in one pass over the rows (each
-    /// row's data still in cache for its energy term).
+    /// The local step and the energy at its rotations in one pass over the rows: each
+    /// row's weights and edge vectors are gathered once, for its covariance and then for
+    /// its energy term.
     pub fn local_step(&self, p: &[Vector4<f64>]) -> (Vec<Matrix4<f64>>, f64) {
+        type Spoke = (f64, Vector4<f64>, Vector4<f64>);
         let per_vertex: Vec<(Matrix4<f64>, f64)> = (0..p.len())
             .into_par_iter()
-            .map(|a| {
-                let ra = fit_rotation(&self.covariance(p, a));
-                (ra, self.vertex_energy(p, &ra, a))
-            })
+            .map_init(
+                || Vec::<Spoke>::with_capacity(32),
+                |spokes, a| {
+                    spokes.clear();
+                    let row = self.w.outer_view(a).expect("row");
+                    spokes.extend(
+                        row.iter()
+                            .filter(|&(b, _)| b != a)
+                            .map(|(b, &wab)| (-wab, self.rest[a] - self.rest[b], p[a] - p[b])),
+                    );
+                    let mut s = Matrix4::zeros();
+                    for (w, dr, dp) in spokes.iter() {
+                        s += (*w * dr) * dp.transpose();
+                    }
+                    let ra = fit_rotation(&s);
+                    let mut e: f64 = spokes.iter().map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
+                    if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
+                        e += 2.0 * l * (p[a] - t).norm_squared();
+                    }
+                    (ra, e)
+                },
+            )
             .collect();
         let energy = per_vertex.iter().map(|(_, e)| e).sum();
         (per_vertex.into_iter().map(|(r, _)| r).collect(), energy)
@@ -330,8 +375,6 @@ impl SpacetimeProblem {
                 _ => p[a],
             })
             .collect();
-        let in_system = |b: usize| self.penalty.is_some() || self.fixed[b].is_none();
-        let out_ref = &out;
         let solved: Vec<Result<(Mat<f64>, usize), ArapError>> = self
             .systems
             .par_iter()
@@ -342,19 +385,11 @@ impl SpacetimeProblem {
                     .par_iter()
                     .map(|&a| {
                         let row = self.w.outer_view(a).expect("row");
-                        let mut ba = 0.5 * (r[a] * self.rest_sum[a]);
+                        let mut ba = 0.5 * (r[a] * self.rest_sum[a]) + self.constant_rhs[a];
                         for (b, &wab) in row.iter() {
-                            if b == a {
-                                continue;
+                            if b != a {
+                                ba += (-0.5 * wab) * (r[b] * (self.rest[a] - self.rest[b]));
                             }
-                            let w = -wab;
-                            ba += (0.5 * w) * (r[b] * (self.rest[a] - self.rest[b]));
-                            if !in_system(b) {
-                                ba += w * out_ref[b];
-                            }
-                        }
-                        if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
-                            ba += l * t;
                         }
                         ba
                     })
