@@ -10,7 +10,8 @@ use rayon::prelude::*;
 use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
-    BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions, Solver, SweepOrder,
+    BlockGaussSeidel, BlockTridiagonal, CholeskySymbolic, DirectSolver, Factorisation, FrameFactors, Ordering, Pcg,
+    PcgOptions, Solver, SweepOrder,
 };
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::{Metric, Sequence};
@@ -225,6 +226,20 @@ impl SpacetimeProblem {
                     ranges.push(0..kw);
                 }
                 let full = if use_pcg { Some(BlockTridiagonal::from_csr(w.view(), v)?) } else { None };
+                // Every frame block of every system has the pattern of the ROI's mesh
+                // graph: one symbolic analysis serves them all.
+                let shared = match (&full, ranges.first()) {
+                    (Some(full), Some(range)) => {
+                        let block = full.principal(range.start..range.start + 1, &roi)?;
+                        let pattern = block.diagonal_block(0).symbolic();
+                        Some(CholeskySymbolic::analyse(
+                            pattern,
+                            &Ordering::NestedDissection,
+                            Factorisation::Simplicial,
+                        )?)
+                    }
+                    _ => None,
+                };
                 // The systems are independent: set up in parallel (each its own
                 // ordering and factorisations, themselves parallel over frames).
                 let built: Vec<Result<System, ArapError>> = ranges
@@ -238,7 +253,9 @@ impl SpacetimeProblem {
                         let solver: Box<dyn Solver> = match &full {
                             Some(full) => {
                                 let a = full.principal(range.clone(), &roi)?;
-                                let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
+                                let symbolic = shared.as_ref().expect("analysed with the full matrix");
+                                let frames = FrameFactors::with_symbolic(&a, symbolic, &Ordering::NestedDissection)?;
+                                let pre = BlockGaussSeidel::from_factors(frames, SweepOrder::RedBlack);
                                 Box::new(Pcg::new(a, pre, pcg_options))
                             }
                             None => {

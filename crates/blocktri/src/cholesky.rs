@@ -30,6 +30,8 @@ pub enum Factorisation {
 #[derive(Debug, Clone)]
 pub struct CholeskySymbolic {
     inner: Arc<SymbolicCholesky<usize>>,
+    /// The analysed pattern, `(col_ptr, row_idx)`, as given.
+    pattern: Arc<(Vec<usize>, Vec<usize>)>,
 }
 
 impl CholeskySymbolic {
@@ -71,7 +73,13 @@ impl CholeskySymbolic {
         let lower = lower_pattern(pattern);
         let inner = factorize_symbolic_cholesky(lower.as_ref(), Side::Lower, ord, params)
             .map_err(|e| BlockTriError::Ordering(format!("symbolic analysis failed: {e:?}")))?;
-        Ok(Self { inner: Arc::new(inner) })
+        let pattern = Arc::new((pattern.col_ptr().to_vec(), pattern.row_idx().to_vec()));
+        Ok(Self { inner: Arc::new(inner), pattern })
+    }
+
+    /// Whether `pattern` is the one analysed (so [`Self::factorise`] applies to it).
+    pub fn matches(&self, pattern: SymbolicSparseColMatRef<'_, usize>) -> bool {
+        pattern.col_ptr() == self.pattern.0.as_slice() && pattern.row_idx() == self.pattern.1.as_slice()
     }
 
     /// Number of unknowns.

@@ -25,21 +25,31 @@ impl FrameFactors {
 
     /// Factorises every diagonal block with the given ordering.
     pub fn with_ordering(a: &BlockTridiagonal, ordering: &Ordering) -> Result<Self, BlockTriError> {
-        let k_count = a.num_blocks();
         let first = CholeskySymbolic::analyse(a.diagonal_block(0).symbolic(), ordering, Factorisation::Simplicial)?;
-        let same_pattern = |k: usize| {
-            let (s0, sk) = (a.diagonal_block(0).symbolic(), a.diagonal_block(k).symbolic());
-            s0.col_ptr() == sk.col_ptr() && s0.row_idx() == sk.row_idx()
-        };
+        Self::with_symbolic(a, &first, ordering)
+    }
+
+    /// Factorises every diagonal block, reusing `symbolic` (an analysis of a block
+    /// pattern, e.g. of another matrix's blocks: the symbolic/numeric split) for every
+    /// block with that pattern and analysing the others with `ordering`.
+    pub fn with_symbolic(
+        a: &BlockTridiagonal,
+        symbolic: &CholeskySymbolic,
+        ordering: &Ordering,
+    ) -> Result<Self, BlockTriError> {
+        let k_count = a.num_blocks();
         let factors = (0..k_count)
             .into_par_iter()
             .map(|k| {
-                let symbolic = if same_pattern(k) {
-                    first.clone()
+                let block = a.diagonal_block(k);
+                let own;
+                let analysis = if symbolic.matches(block.symbolic()) {
+                    symbolic
                 } else {
-                    CholeskySymbolic::analyse(a.diagonal_block(k).symbolic(), ordering, Factorisation::Auto)?
+                    own = CholeskySymbolic::analyse(block.symbolic(), ordering, Factorisation::Auto)?;
+                    &own
                 };
-                symbolic.factorise(a.diagonal_block(k)).map_err(|e| match e {
+                analysis.factorise(block).map_err(|e| match e {
                     BlockTriError::NotPositiveDefinite { .. } => BlockTriError::NotPositiveDefinite { block: Some(k) },
                     other => other,
                 })

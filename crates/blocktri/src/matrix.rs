@@ -98,7 +98,10 @@ impl BlockTridiagonal {
         let rows: Vec<Result<BlockRow, BlockTriError>> = (0..k)
             .into_par_iter()
             .map(|kb| {
-                let mut triplets: Vec<(usize, usize, f64)> = Vec::new();
+                // The block is symmetric (checked entry by entry below, and stored
+                // symmetrised), so its CSR rows, already sorted, are its CSC columns.
+                let (mut col_ptr, mut row_idx, mut values) = (Vec::with_capacity(n + 1), Vec::new(), Vec::new());
+                col_ptr.push(0);
                 let mut right = vec![0.0; n];
                 for r in kb * n..(kb + 1) * n {
                     let row = a.outer_view(r).expect("row in range");
@@ -114,7 +117,8 @@ impl BlockTridiagonal {
                         let value = 0.5 * (v + t);
                         let bc = c / n;
                         if bc == kb {
-                            triplets.push((r % n, c % n, value));
+                            row_idx.push(c % n);
+                            values.push(value);
                         } else if bc.abs_diff(kb) == 1 {
                             if r % n != c % n {
                                 if v == 0.0 {
@@ -139,9 +143,9 @@ impl BlockTridiagonal {
                             });
                         }
                     }
+                    col_ptr.push(row_idx.len());
                 }
-                let block = SparseColMat::try_new_from_triplets(n, n, &to_faer_triplets(&triplets))
-                    .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))?;
+                let block = SparseColMat::new(SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx), values);
                 Ok((block, right))
             })
             .collect();
