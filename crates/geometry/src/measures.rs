@@ -37,6 +37,9 @@ pub struct Measures {
     pub spatial_edge_dual_area: Vec<f64>,
     /// `|*e|` of the temporal edge `(i,k)-(i,k+1)`, at `k V + i`.
     pub temporal_edge_dual_area: Vec<f64>,
+    /// Per slab, the near-half contributions to its two frames' vertex and edge duals
+    /// (`V + E` values each, slab after slab): kept between updates.
+    near_halves: [Vec<f64>; 2],
 }
 
 impl Measures {
@@ -55,6 +58,7 @@ impl Measures {
             vertex_dual_volume: vec![0.0; k * v],
             spatial_edge_dual_area: vec![0.0; k * e],
             temporal_edge_dual_area: vec![0.0; k.saturating_sub(1) * v],
+            near_halves: [vec![0.0; k.saturating_sub(1) * (v + e)], vec![0.0; k.saturating_sub(1) * (v + e)]],
         };
         m.update(seq, metric)?;
         Ok(m)
@@ -76,14 +80,35 @@ impl Measures {
         // weights its dual volume.
         let slabs = self.temporal_edge_length.par_chunks_mut(v).zip(self.temporal_edge_dual_area.par_chunks_mut(v));
         slabs.enumerate().for_each(|(s, (tl, ta))| slab_temporal_measures(seq, metric, s, tl, ta));
+        // Each slab's two near halves in one pass over its faces (the face data is set
+        // up once for both), then each frame adds its two halves, in a fixed order.
         let speeds = &self.temporal_edge_length;
+        let [lower, upper] = &mut self.near_halves;
+        let halves = lower.par_chunks_mut(v + e).zip(upper.par_chunks_mut(v + e)).enumerate();
+        halves.for_each(|(slab, (lo, up))| slab_near_halves(seq, metric, speeds, slab, lo, up));
+        let (lower, upper) = (&self.near_halves[0], &self.near_halves[1]);
         let frames = self
             .vertex_dual_volume
             .par_chunks_mut(v)
             .zip(self.spatial_edge_dual_area.par_chunks_mut(e))
             .zip(self.spatial_edge_length.par_chunks_mut(e))
             .enumerate();
-        frames.for_each(|(f, ((vd, ed), el))| frame_measures(seq, metric, speeds, f, vd, ed, el));
+        frames.for_each(|(f, ((vd, ed), el))| {
+            let x = seq.frame(f);
+            for (edge, &[i, j]) in seq.surface().edges().iter().enumerate() {
+                el[edge] = (x[j] - x[i]).norm();
+            }
+            // Frame f: the lower half of slab f (if any) plus the upper half of slab f-1.
+            let lo = (f + 1 < k).then(|| &lower[f * (v + e)..(f + 1) * (v + e)]);
+            let up = (f > 0).then(|| &upper[(f - 1) * (v + e)..f * (v + e)]);
+            let at = |h: Option<&[f64]>, idx: usize| h.map_or(0.0, |h| h[idx]);
+            for (i, d) in vd.iter_mut().enumerate() {
+                *d = at(lo, i) + at(up, i);
+            }
+            for (edge, d) in ed.iter_mut().enumerate() {
+                *d = at(lo, v + edge) + at(up, v + edge);
+            }
+        });
         Ok(())
     }
 
@@ -133,65 +158,39 @@ fn check_degenerate(seq: &Sequence) -> Result<(), GeometryError> {
     per_frame.into_iter().collect()
 }
 
-/// Spatial edge lengths of frame `f`, and the near-half contributions of slabs `f` and
-/// `f-1` to its vertex and edge duals (`speeds`: the temporal edge lengths, `l_i` of slab
-/// `k` at `k V + i`). Sums run over faces in order: the same bits for any number of threads.
-fn frame_measures(
-    seq: &Sequence,
-    metric: Metric,
-    speeds: &[f64],
-    f: usize,
-    vd: &mut [f64],
-    ed: &mut [f64],
-    el: &mut [f64],
-) {
+/// The near halves of slab `k`: `b in [0, 1/2]` (frame `k`'s) into `lower`, `b in
+/// [1/2, 1]` (frame `k+1`'s) into `upper`, each `V` vertex-dual then `E` edge-dual
+/// values (`speeds`: the temporal edge lengths, `l_i` of slab `k` at `k V + i`). Sums
+/// run over faces in order: the same bits for any number of threads.
+fn slab_near_halves(seq: &Sequence, metric: Metric, speeds: &[f64], k: usize, lower: &mut [f64], upper: &mut [f64]) {
     let s = seq.surface();
-    let x = seq.frame(f);
-    for (e, &[i, j]) in s.edges().iter().enumerate() {
-        el[e] = (x[j] - x[i]).norm();
-    }
-    vd.fill(0.0);
-    ed.fill(0.0);
-    if f + 1 < seq.n_frames() {
-        half_slab(seq, metric, speeds, f, (0.0, 0.5), vd, ed);
-    }
-    if f > 0 {
-        half_slab(seq, metric, speeds, f - 1, (0.5, 1.0), vd, ed);
-    }
-}
-
-/// Adds slab `k`'s integrals over `b in [b0, b1]` to the vertex and edge duals.
-fn half_slab(
-    seq: &Sequence,
-    metric: Metric,
-    speeds: &[f64],
-    k: usize,
-    (b0, b1): (f64, f64),
-    vd: &mut [f64],
-    ed: &mut [f64],
-) {
-    let s = seq.surface();
+    let v = seq.n_vertices();
     let (x, y) = (seq.frame(k), seq.frame(k + 1));
-    let l = &speeds[k * seq.n_vertices()..(k + 1) * seq.n_vertices()];
+    let l = &speeds[k * v..(k + 1) * v];
     let dt = seq.dt(k);
     let speed = |d: &Vector3<f64>| metric.length(dt, d.norm_squared());
+    lower.fill(0.0);
+    upper.fill(0.0);
     for (fi, t) in s.faces().iter().enumerate() {
         let d = [y[t[0]] - x[t[0]], y[t[1]] - x[t[1]], y[t[2]] - x[t[2]]];
         let p = [&x[t[0]], &x[t[1]], &x[t[2]]];
-        let area = swept_triangle_area(p, [&d[0], &d[1], &d[2]], b0, b1);
-        for &i in t {
-            vd[i] += l[i] * area / 3.0;
-        }
         let centroid = (p[0] + p[1] + p[2]) / 3.0;
         let d_centroid = (d[0] + d[1] + d[2]) / 3.0;
         let edges = s.face_edges(fi);
+        for (out, (b0, b1)) in [(&mut *lower, (0.0, 0.5)), (&mut *upper, (0.5, 1.0))] {
+            let area = swept_triangle_area(p, [&d[0], &d[1], &d[2]], b0, b1);
+            for &i in t {
+                out[i] += l[i] * area / 3.0;
+            }
+        }
         for c in 0..3 {
             let (a, b) = ((c + 1) % 3, (c + 2) % 3);
             let mid = (p[a] + p[b]) / 2.0;
             let d_mid = (d[a] + d[b]) / 2.0;
-            let e0 = centroid - mid;
-            let de = d_centroid - d_mid;
-            ed[edges[c]] += speed(&d_mid) * swept_segment_length(&e0, &de, b0, b1);
+            let (e0, de) = (centroid - mid, d_centroid - d_mid);
+            let l_mid = speed(&d_mid);
+            lower[v + edges[c]] += l_mid * swept_segment_length(&e0, &de, 0.0, 0.5);
+            upper[v + edges[c]] += l_mid * swept_segment_length(&e0, &de, 0.5, 1.0);
         }
     }
 }

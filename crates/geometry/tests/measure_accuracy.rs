@@ -175,3 +175,60 @@ proptest! {
         prop_assert!(rel(got, want) < 1e-12, "{got} vs {want}: {}", rel(got, want));
     }
 }
+
+/// The assembled duals of a moving sequence (non-uniform times), against their
+/// definitions summed here face by face with the reference quadrature: frame `f`'s
+/// vertex dual takes `b in [0, 1/2]` of slab `f` and `b in [1/2, 1]` of slab `f-1`,
+/// `l_i int Area(b) / 3 db` per face; its edge dual `l_mid int |c(b) - m(b)| db`.
+#[test]
+fn assembled_duals_of_a_moving_sequence_match_their_definitions() {
+    use spacetime_geometry::{fixtures, Measures, Metric, Sequence};
+    let base = fixtures::twisting_cylinder(4);
+    let times = [0.0, 0.7, 1.1, 2.3];
+    let frames: Vec<Vec<Vector3<f64>>> = (0..4).map(|k| base.frame(k).to_vec()).collect();
+    let seq = Sequence::new(base.surface().clone(), frames).unwrap().with_times(times.to_vec()).unwrap();
+    let metric = Metric::new(0.37).unwrap();
+    let m = Measures::new(&seq, metric).unwrap();
+    let s = seq.surface();
+    let (v, e) = (seq.n_vertices(), s.n_edges());
+    let halves = |f: usize| {
+        let mut h = Vec::new();
+        if f + 1 < seq.n_frames() {
+            h.push((f, 0.0, 0.5));
+        }
+        if f > 0 {
+            h.push((f - 1, 0.5, 1.0));
+        }
+        h
+    };
+    for f in 0..seq.n_frames() {
+        let mut vd = vec![0.0; v];
+        let mut ed = vec![0.0; e];
+        for (k, b0, b1) in halves(f) {
+            let (x, y, dt) = (seq.frame(k), seq.frame(k + 1), times[k + 1] - times[k]);
+            let d = |i: usize| y[i] - x[i];
+            let l = |dd: Vector3<f64>| (0.37 * dt * dt + dd.norm_squared()).sqrt();
+            for t in s.faces() {
+                let area = triangle_reference([x[t[0]], x[t[1]], x[t[2]]], [d(t[0]), d(t[1]), d(t[2])], b0, b1, &[]);
+                for &i in t {
+                    vd[i] += l(d(i)) * area / 3.0;
+                }
+                for c in 0..3 {
+                    let (a, b) = (t[(c + 1) % 3], t[(c + 2) % 3]);
+                    let edge = s.edges().iter().position(|&[p, q]| [p, q] == [a.min(b), a.max(b)]).unwrap();
+                    let centre = |q: [usize; 3]| (x[q[0]] + x[q[1]] + x[q[2]]) / 3.0;
+                    let dcentre = (d(t[0]) + d(t[1]) + d(t[2])) / 3.0;
+                    let e0 = centre(*t) - (x[a] + x[b]) / 2.0;
+                    let de = dcentre - (d(a) + d(b)) / 2.0;
+                    ed[edge] += l((d(a) + d(b)) / 2.0) * segment_reference(e0, de, b0, b1);
+                }
+            }
+        }
+        for (i, (&got, want)) in m.vertex_dual_volume[f * v..(f + 1) * v].iter().zip(&vd).enumerate() {
+            assert!(rel(got, *want) < 1e-12, "frame {f}, vertex {i}: {got} vs {want}");
+        }
+        for (j, (&got, want)) in m.spatial_edge_dual_area[f * e..(f + 1) * e].iter().zip(&ed).enumerate() {
+            assert!(rel(got, *want) < 1e-12, "frame {f}, edge {j}: {got} vs {want}");
+        }
+    }
+}
