@@ -17,15 +17,22 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     partial.iter().sum()
 }
 
-/// `a - b`, in parallel.
-fn difference(a: &[f64], b: &[f64]) -> Vec<f64> {
-    let mut out = vec![0.0; a.len()];
+/// `out = a - b`, in parallel.
+fn difference_into(out: &mut [f64], a: &[f64], b: &[f64]) {
     out.par_chunks_mut(PIECE).zip(a.par_chunks(PIECE).zip(b.par_chunks(PIECE))).for_each(|(o, (x, y))| {
         for ((o, x), y) in o.iter_mut().zip(x).zip(y) {
             *o = x - y;
         }
     });
-    out
+}
+
+/// `prev = now - prev`, in parallel (a difference in the buffer of the older value).
+fn subtract_from(prev: &mut [f64], now: &[f64]) {
+    prev.par_chunks_mut(PIECE).zip(now.par_chunks(PIECE)).for_each(|(p, n)| {
+        for (p, n) in p.iter_mut().zip(n) {
+            *p = n - *p;
+        }
+    });
 }
 
 /// Type-II Anderson mixing over the last `m` iterates:
@@ -40,30 +47,42 @@ pub struct Anderson {
     df: VecDeque<Vec<f64>>,
     /// `gram[i][j] = df_i . df_j`, `j <= i`.
     gram: VecDeque<Vec<f64>>,
+    /// Buffers of vectors that left the window, reused (no allocation per step).
+    pool: Vec<Vec<f64>>,
 }
 
 impl Anderson {
     /// A window of `m` differences.
     pub fn new(m: usize) -> Self {
-        Self { m, last: None, dg: VecDeque::new(), df: VecDeque::new(), gram: VecDeque::new() }
+        Self { m, last: None, dg: VecDeque::new(), df: VecDeque::new(), gram: VecDeque::new(), pool: Vec::new() }
     }
 
     /// Forgets the history (after a rejected step).
     pub fn reset(&mut self) {
-        self.last = None;
-        self.dg.clear();
-        self.df.clear();
+        if let Some((g, f)) = self.last.take() {
+            self.pool.extend([g, f]);
+        }
+        self.pool.extend(self.dg.drain(..).chain(self.df.drain(..)));
         self.gram.clear();
+    }
+
+    /// A buffer of length `n` (contents unspecified) from the pool.
+    fn buffer(&mut self, n: usize) -> Vec<f64> {
+        let mut v = self.pool.pop().unwrap_or_default();
+        v.resize(n, 0.0);
+        v
     }
 
     /// Records the pair `(x, g = G(x))` and returns the accelerated next iterate.
     pub fn step(&mut self, x: &[f64], g: &[f64]) -> Vec<f64> {
-        let f = difference(g, x);
-        if let Some((g_prev, f_prev)) = self.last.take() {
-            let df = difference(&f, &f_prev);
+        let mut f = self.buffer(x.len());
+        difference_into(&mut f, g, x);
+        if let Some((mut dg, mut df)) = self.last.take() {
+            // The previous g and f become the differences g - g_prev, f - f_prev.
+            subtract_from(&mut dg, g);
+            subtract_from(&mut df, &f);
             if self.df.len() == self.m {
-                self.dg.pop_front();
-                self.df.pop_front();
+                self.pool.extend(self.dg.pop_front().into_iter().chain(self.df.pop_front()));
                 self.gram.pop_front();
                 for row in &mut self.gram {
                     row.remove(0);
@@ -72,17 +91,20 @@ impl Anderson {
             let mut row: Vec<f64> = self.df.iter().map(|d| dot(d, &df)).collect();
             row.push(dot(&df, &df));
             self.gram.push_back(row);
-            self.dg.push_back(difference(g, &g_prev));
+            self.dg.push_back(dg);
             self.df.push_back(df);
         }
-        self.last = Some((g.to_vec(), f.clone()));
+        let rhs: Vec<f64> = self.df.iter().map(|d| dot(d, &f)).collect();
+        let mut g_copy = self.buffer(g.len());
+        g_copy.par_chunks_mut(PIECE).zip(g.par_chunks(PIECE)).for_each(|(c, g)| c.copy_from_slice(g));
+        self.last = Some((g_copy, f));
         let k = self.df.len();
         if k == 0 {
             return g.to_vec();
         }
         // Normal equations of the small least-squares problem, solved by SVD.
         let a = DMatrix::<f64>::from_fn(k, k, |i, j| if j <= i { self.gram[i][j] } else { self.gram[j][i] });
-        let rhs = DVector::<f64>::from_iterator(k, self.df.iter().map(|d| dot(d, &f)));
+        let rhs = DVector::<f64>::from_vec(rhs);
         let scale = (0..k).map(|i| a[(i, i)]).fold(0.0, f64::max);
         let theta = match a.svd(true, true).solve(&rhs, 1e-12 * scale) {
             Ok(t) if t.iter().all(|v| v.is_finite()) => t,

@@ -453,12 +453,21 @@ impl SpacetimeProblem {
         let mut anderson = Anderson::new(options.anderson_window);
         let mut converged = false;
         let mut iterations = 0;
-        let flat = |p: &[Vector4<f64>]| -> Vec<f64> { p.iter().flat_map(|q| q.iter().copied()).collect() };
-        let unflat = |f: &[f64]| -> Vec<Vector4<f64>> { f.chunks(4).map(Vector4::from_column_slice).collect() };
+        // Anderson works on flat coordinate vectors: two buffers, refilled in parallel.
+        let flatten = |p: &[Vector4<f64>], out: &mut Vec<f64>| {
+            out.resize(4 * p.len(), 0.0);
+            out.par_chunks_mut(4).zip(p.par_iter()).for_each(|(o, q)| o.copy_from_slice(q.as_slice()));
+        };
+        let unflat = |f: &[f64]| -> Vec<Vector4<f64>> { f.par_chunks(4).map(Vector4::from_column_slice).collect() };
+        let (mut flat_x, mut flat_g) = (Vec::new(), Vec::new());
         while iterations < options.max_iterations {
             iterations += 1;
             let mut candidate = match options.acceleration {
-                Acceleration::Anderson => unflat(&anderson.step(&flat(&x), &flat(&g))),
+                Acceleration::Anderson => {
+                    flatten(&x, &mut flat_x);
+                    flatten(&g, &mut flat_g);
+                    unflat(&anderson.step(&flat_x, &flat_g))
+                }
                 Acceleration::None => g.clone(),
             };
             let t = Instant::now();
