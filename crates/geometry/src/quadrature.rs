@@ -161,15 +161,28 @@ fn apply(p: &VectorQuadratic, m: f64, h: f64, rule: &Rule) -> f64 {
     s * h
 }
 
-/// `integral_{b0}^{b1} |P(b)| db` by one Gauss-Legendre rule on the whole interval, if
-/// the bound certifies one there (`None`: `|P|` nearly vanishes near the interval).
+/// `integral_{b0}^{b1} |c + b bb| db` by one Gauss-Legendre rule on the whole interval,
+/// if the bound certifies one there (`None`: `|P|` nearly vanishes near the interval).
+/// The linear case (`a = 0`) of [`choose_rule`] and its rule, without the quadratic
+/// term's arithmetic: the same rule and the same bits.
 #[inline]
-pub(crate) fn integrate_norm_unsplit(p: &VectorQuadratic, b0: f64, b1: f64) -> Option<f64> {
+pub(crate) fn integrate_norm_linear_unsplit(c: &Vector3<f64>, bb: &Vector3<f64>, b0: f64, b1: f64) -> Option<f64> {
     let (m, h) = ((b0 + b1) / 2.0, (b1 - b0) / 2.0);
-    match choose_rule(p, m, h)? {
-        CONSTANT => Some(p.c.norm() * (b1 - b0)),
-        i => Some(apply(p, m, h, &rules()[i])),
+    let pm2 = (c + bb * m).norm_squared();
+    if pm2 == 0.0 {
+        return None;
     }
+    let u2 = h * h * bb.norm_squared();
+    if u2 == 0.0 {
+        return Some(c.norm() * (b1 - b0));
+    }
+    let limit2 = 0.09 * pm2;
+    let rule = rules().iter().find(|r| r.sigma * r.sigma * u2 <= limit2)?;
+    let mut s = 0.0;
+    for (x, w) in rule.x.iter().zip(&rule.w) {
+        s += w * (c + bb * (m + h * x)).norm();
+    }
+    Some(s * h)
 }
 
 /// `integral_{b0}^{b1} |P(b)| db`, by the rule of this module (relative error ~1e-15).
@@ -235,6 +248,28 @@ mod tests {
             }
         }
         assert!(agree + 2 >= total, "{agree} of {total}");
+    }
+
+    #[test]
+    fn the_linear_path_is_the_general_rule_bit_for_bit() {
+        let mut seed = 99u64;
+        let mut next = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let mut certified = 0;
+        for _ in 0..5_000 {
+            let c = Vector3::new(next(), next(), next());
+            let bb = Vector3::new(next(), next(), next()) * 10f64.powf(3.0 * next() - 1.0);
+            let (b0, b1) = if next() > 0.0 { (0.0, 0.5) } else { (0.5, 1.0) };
+            let p = VectorQuadratic { c, b: bb, a: Vector3::zeros() };
+            let (m, h) = ((b0 + b1) / 2.0, (b1 - b0) / 2.0);
+            let general = choose_rule(&p, m, h).map(|i| apply(&p, m, h, &rules()[i]));
+            let linear = integrate_norm_linear_unsplit(&c, &bb, b0, b1);
+            assert_eq!(general.map(f64::to_bits), linear.map(f64::to_bits), "{p:?} on [{b0}, {b1}]");
+            certified += linear.is_some() as usize;
+        }
+        assert!(certified > 1_000 && certified < 5_000, "{certified}");
     }
 
     #[test]

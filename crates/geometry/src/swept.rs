@@ -1,7 +1,7 @@
 //! Measures of cells swept through a slab: a moving segment's length and a moving
 //! triangle's area, integrated over the slab parameter `b`.
 
-use crate::quadrature::{integrate_norm, integrate_norm_unsplit, VectorQuadratic};
+use crate::quadrature::{integrate_norm, integrate_norm_linear_unsplit, VectorQuadratic};
 use nalgebra::Vector3;
 
 /// `integral_{b0}^{b1} |e0 + b de| db`: the length of a linearly moving segment
@@ -24,8 +24,7 @@ pub fn swept_segment_length(e0: &Vector3<f64>, de: &Vector3<f64>, b0: f64, b1: f
     if dd == 0.0 {
         return e0.norm() * (b1 - b0);
     }
-    let p = VectorQuadratic { c: *e0, b: *de, a: Vector3::zeros() };
-    if let Some(integral) = integrate_norm_unsplit(&p, b0, b1) {
+    if let Some(integral) = integrate_norm_linear_unsplit(e0, de, b0, b1) {
         return integral;
     }
     let a = e0.dot(de) / dd;
