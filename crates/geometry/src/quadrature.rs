@@ -204,6 +204,15 @@ fn integrate_rec(p: &VectorQuadratic, b0: f64, b1: f64, depth: u32) -> f64 {
 mod tests {
     use super::*;
 
+    /// A deterministic stream in [-1, 1) (a linear congruential generator).
+    fn stream(seed: u64) -> impl FnMut() -> f64 {
+        let mut state = seed;
+        move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        }
+    }
+
     /// The rule the module doc states, evaluated literally: the largest `sigma`, its
     /// Bernstein `rho`, and the first `n` whose bound is at most `REL_TOL`.
     fn rule_by_the_formula(p: &VectorQuadratic, m: f64, h: f64) -> Option<usize> {
@@ -220,11 +229,7 @@ mod tests {
     #[test]
     fn threshold_test_chooses_the_rule_of_the_formula() {
         // A deterministic spread of polynomials, from nearly constant to nearly vanishing.
-        let mut seed = 12345u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = stream(12345);
         let (mut agree, mut total) = (0, 0);
         for _ in 0..20_000 {
             let scale_b = 10f64.powf(3.0 * next() - 2.0);
@@ -252,11 +257,7 @@ mod tests {
 
     #[test]
     fn the_linear_path_is_the_general_rule_bit_for_bit() {
-        let mut seed = 99u64;
-        let mut next = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        };
+        let mut next = stream(99);
         let mut certified = 0;
         for _ in 0..5_000 {
             let c = Vector3::new(next(), next(), next());
