@@ -108,6 +108,18 @@ pub struct SpacetimeProblem {
     v: usize,
 }
 
+/// One spoke of a vertex `a`: `(w_ab, p_a - p_b at rest, p'_a - p'_b)`.
+type Spoke = (f64, Vector4<f64>, Vector4<f64>);
+
+/// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` from vertex `a`'s spokes.
+fn covariance(spokes: &[Spoke]) -> Matrix4<f64> {
+    let mut s = Matrix4::zeros();
+    for (w, dr, dp) in spokes {
+        s += (*w * dr) * dp.transpose();
+    }
+    s
+}
+
 fn principal_sparse(
     w: &CsMat<f64>,
     rows: &[usize],
@@ -240,8 +252,8 @@ impl SpacetimeProblem {
                     }
                     _ => None,
                 };
-                // The systems are independent: set up in parallel (each its own
-                // ordering and factorisations, themselves parallel over frames).
+                // The systems are independent: set up in parallel (their frame
+                // factorisations, on the shared analysis, parallel over frames too).
                 let built: Vec<Result<System, ArapError>> = ranges
                     .into_par_iter()
                     .map(|range| {
@@ -307,72 +319,60 @@ impl SpacetimeProblem {
         })
     }
 
-    /// The local step: `R_a` fitted to `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T`
-    /// ([`fit_rotation4`](crate::fit_rotation4)).
-    pub fn rotations(&self, p: &[Vector4<f64>]) -> Vec<Matrix4<f64>> {
-        (0..p.len()).into_par_iter().map(|a| fit_rotation(&self.covariance(p, a))).collect()
+    /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, into `spokes`.
+    fn gather_spokes(&self, p: &[Vector4<f64>], a: usize, spokes: &mut Vec<Spoke>) {
+        spokes.clear();
+        let row = self.w.outer_view(a).expect("row");
+        spokes.extend(
+            row.iter().filter(|&(b, _)| b != a).map(|(b, &wab)| (-wab, self.rest[a] - self.rest[b], p[a] - p[b])),
+        );
     }
 
-    fn covariance(&self, p: &[Vector4<f64>], a: usize) -> Matrix4<f64> {
-        let row = self.w.outer_view(a).expect("row");
-        let mut s = Matrix4::zeros();
-        for (b, &wab) in row.iter() {
-            if b != a {
-                s += (-wab) * (self.rest[a] - self.rest[b]) * (p[a] - p[b]).transpose();
-            }
-        }
-        s
-    }
-
-    /// Vertex `a`'s term of [`Self::energy`].
-    fn vertex_energy(&self, p: &[Vector4<f64>], ra: &Matrix4<f64>, a: usize) -> f64 {
-        let row = self.w.outer_view(a).expect("row");
-        let mut e = 0.0;
-        for (b, &wab) in row.iter() {
-            if b != a {
-                e += (-wab) * ((p[a] - p[b]) - ra * (self.rest[a] - self.rest[b])).norm_squared();
-            }
-        }
+    /// Vertex `a`'s term of [`Self::energy`] at rotation `ra`, from its spokes.
+    fn vertex_energy(&self, p: &[Vector4<f64>], a: usize, spokes: &[Spoke], ra: &Matrix4<f64>) -> f64 {
+        let mut e: f64 = spokes.iter().map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
         if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
             e += 2.0 * l * (p[a] - t).norm_squared();
         }
         e
     }
 
+    /// The local step: `R_a` fitted to `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T`
+    /// ([`fit_rotation4`](crate::fit_rotation4)).
+    pub fn rotations(&self, p: &[Vector4<f64>]) -> Vec<Matrix4<f64>> {
+        (0..p.len())
+            .into_par_iter()
+            .map_init(Vec::new, |spokes, a| {
+                self.gather_spokes(p, a, spokes);
+                fit_rotation(&covariance(spokes))
+            })
+            .collect()
+    }
+
     /// `sum_a sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2`, plus `2 lambda |p' - t|^2`
     /// over the constrained vertices in soft mode (the factor 2 makes the spec's
     /// system `(W + lambda C) P' = B + lambda C T` the exact minimiser).
     pub fn energy(&self, p: &[Vector4<f64>], r: &[Matrix4<f64>]) -> f64 {
-        (0..p.len()).into_par_iter().map(|a| self.vertex_energy(p, &r[a], a)).sum()
+        (0..p.len())
+            .into_par_iter()
+            .map_init(Vec::new, |spokes, a| {
+                self.gather_spokes(p, a, spokes);
+                self.vertex_energy(p, a, spokes, &r[a])
+            })
+            .sum()
     }
 
-    /// The local step and the energy at its rotations in one pass over the rows: each
-    /// row's weights and edge vectors are gathered once, for its covariance and then for
-    /// its energy term.
+    /// [`Self::rotations`] and [`Self::energy`] at them in one pass over the rows: each
+    /// row's spokes are gathered once, for its covariance and then for its energy term.
     pub fn local_step(&self, p: &[Vector4<f64>]) -> (Vec<Matrix4<f64>>, f64) {
-        type Spoke = (f64, Vector4<f64>, Vector4<f64>);
         let per_vertex: Vec<(Matrix4<f64>, f64)> = (0..p.len())
             .into_par_iter()
             .map_init(
-                || Vec::<Spoke>::with_capacity(32),
+                || Vec::with_capacity(32),
                 |spokes, a| {
-                    spokes.clear();
-                    let row = self.w.outer_view(a).expect("row");
-                    spokes.extend(
-                        row.iter()
-                            .filter(|&(b, _)| b != a)
-                            .map(|(b, &wab)| (-wab, self.rest[a] - self.rest[b], p[a] - p[b])),
-                    );
-                    let mut s = Matrix4::zeros();
-                    for (w, dr, dp) in spokes.iter() {
-                        s += (*w * dr) * dp.transpose();
-                    }
-                    let ra = fit_rotation(&s);
-                    let mut e: f64 = spokes.iter().map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
-                    if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
-                        e += 2.0 * l * (p[a] - t).norm_squared();
-                    }
-                    (ra, e)
+                    self.gather_spokes(p, a, spokes);
+                    let ra = fit_rotation(&covariance(spokes));
+                    (ra, self.vertex_energy(p, a, spokes, &ra))
                 },
             )
             .collect();
@@ -382,9 +382,9 @@ impl SpacetimeProblem {
 
     /// The global step from rotations `r`, warm-started from `p`: for every unknown
     /// `a`, `b_a = sum_b w_ab (R_a + R_b) e_ab / 2` (`e_ab = p_a - p_b` at rest) plus the
-    /// fixed neighbours' `w_ab p'_b`, as `R_a s_a / 2 + sum_b w_ab R_b e_ab / 2` with the
-    /// constant `s_a = sum_b w_ab e_ab` (rows in parallel); the independent systems are
-    /// solved in parallel.
+    /// fixed neighbours' `w_ab p'_b`, as `R_a s_a / 2 + sum_b w_ab R_b e_ab / 2` plus
+    /// the precomputed constants `s_a = sum_b w_ab e_ab` and `constant_rhs` (rows in
+    /// parallel); the independent systems are solved in parallel.
     pub fn global(&self, r: &[Matrix4<f64>], p: &[Vector4<f64>]) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
         let mut out: Vec<Vector4<f64>> = (0..p.len())
             .map(|a| match (self.penalty, self.fixed[a]) {
