@@ -100,7 +100,8 @@ impl<P: Preconditioner> Solver for Pcg<P> {
         let cols = b.ncols();
         let b = b.to_owned();
         let mut x = x_out.to_owned();
-        let b_norm: Vec<f64> = (0..cols).map(|c| dot(col(&b, c), col(&b, c)).sqrt()).collect();
+        let norm = |m: &Mat<f64>, c: usize| dot(col(m, c), col(m, c)).sqrt();
+        let b_norm: Vec<f64> = (0..cols).map(|c| norm(&b, c)).collect();
         let tol = self.options.tolerance;
         let mut r = Mat::<f64>::zeros(n, cols);
         let mut ax = Mat::<f64>::zeros(n, cols);
@@ -113,7 +114,6 @@ impl<P: Preconditioner> Solver for Pcg<P> {
             }
         };
         residual(&x, &mut r, &mut ax);
-        let norm = |r: &Mat<f64>, c: usize| dot(col(r, c), col(r, c)).sqrt();
         // Per column: stop at |r| <= max(tol |b|, reduction |r_0|).
         let target: Vec<f64> = (0..cols)
             .map(|c| {
