@@ -49,29 +49,45 @@ fn energy_never_increases_plain_or_accelerated() {
 fn large_alpha_confines_the_change_small_alpha_spreads_it() {
     let mut profile = Vec::new();
     for alpha in [0.1, 10.0, 1000.0] {
-        let (seq, edit) = bar_edit(alpha, Acceleration::Anderson, 3000, 1e-6);
+        let (seq, edit) = bar_edit(alpha, Acceleration::Anderson, 3000, 1e-7);
         let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
         let d: Vec<f64> = (0..5).map(|k| mean_displacement(&seq, &out, k)).collect();
+        let energy = *out.report.energy.last().unwrap();
         eprintln!(
-            "alpha {alpha}: iterations {}, converged {}, energy {:.6}, mean displacement per frame {d:.3?}",
-            out.report.iterations,
-            out.report.converged,
-            out.report.energy.last().unwrap()
+            "alpha {alpha}: iterations {}, converged {}, energy {energy:.7}, mean displacement per frame {d:.4?}",
+            out.report.iterations, out.report.converged,
         );
         assert!(out.report.converged, "alpha {alpha}");
         assert_eq!(d[0], 0.0, "the anchored end does not move");
         profile.push(d[1]);
         // editing-spec.md's independent implementation, run to convergence: frame 1
-        // 0.37 and 0.29, frame 3 1.14 and 1.19 at alpha 0.1 and 10.
-        let reference = [(0.1, (0.37, 1.14)), (10.0, (0.29, 1.19))].into_iter().find(|r| r.0 == alpha).map(|r| r.1);
-        if let Some((d1, d3)) = reference {
-            assert!((d[1] - d1).abs() < 0.006 && (d[3] - d3).abs() < 0.006, "alpha {alpha}: {d:?}");
-        }
+        // 0.37, 0.29 and 0.05, frame 3 1.14, 1.19 and 0.79 at alpha 0.1, 10 and 1000.
+        let (d1, d3) = match alpha {
+            0.1 => (0.37, 1.14),
+            10.0 => (0.29, 1.19),
+            _ => (0.05, 0.79),
+        };
+        assert!((d[1] - d1).abs() <= 0.005 && (d[3] - d3).abs() <= 0.005, "alpha {alpha}: {d:?}");
     }
     assert!(
         profile[0] > profile[1] && profile[1] > profile[2],
         "frame 1 displacement {profile:?} must decrease with alpha"
     );
+}
+
+#[test]
+fn the_still_bar_at_alpha_1000_reaches_the_reference_energy_plain_and_accelerated() {
+    // editing-spec.md: 2,094 plain and 116 accelerated iterations to the same energy,
+    // 6.264965, on an independent implementation. The energy pins the bar's dimensions:
+    // 5.587 with rings 1/4 apart (length 10.5), 6.264965 with length 10.
+    for (acceleration, max_iterations) in [(Acceleration::Anderson, 500), (Acceleration::None, 4000)] {
+        let (seq, edit) = bar_edit(1000.0, acceleration, max_iterations, 1e-9);
+        let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+        let energy = *out.report.energy.last().unwrap();
+        eprintln!("{acceleration:?}: {} iterations, energy {energy:.9}", out.report.iterations);
+        assert!(out.report.converged, "{acceleration:?}");
+        assert!((energy - 6.264965).abs() < 5e-7, "{acceleration:?}: energy {energy}");
+    }
 }
 
 #[test]

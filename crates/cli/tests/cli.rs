@@ -152,7 +152,7 @@ fn edit_writes_frames_under_the_input_names_and_a_report() {
     std::fs::write(
         &edit,
         r#"{"keyframe": 4, "alpha": 1.0, "roi": {"box": {"min": [-10, 0.01, -10], "max": [10, 100, 10]}},
-            "handles": [{"select": {"box": {"min": [-10, 10.4, -10], "max": [10, 11, 10]}}, "translate": [3, 0, 0]}]}"#,
+            "handles": [{"select": {"box": {"min": [-10, 9.9, -10], "max": [10, 11, 10]}}, "translate": [3, 0, 0]}]}"#,
     )
     .unwrap();
     let out = dir.path().join("out");

@@ -64,8 +64,8 @@ mod tests {
     fn bar_edges_and_motion() {
         let bar = fixtures::bar(3);
         let s = bar.edge_length_summary();
-        // Ring spacing 1/4, side 1, cap and side diagonals up to sqrt(1 + 1/16)... and sqrt(2).
-        assert_eq!(s.min, 0.25);
+        // Ring spacing 10/42, side 1, side diagonals sqrt(1 + (10/42)^2), cap diagonals sqrt(2).
+        assert!((s.min - 10.0 / 42.0).abs() < 1e-15, "{}", s.min);
         assert!((s.max - 2f64.sqrt()).abs() < 1e-15);
         assert_eq!(bar.slab_motion(0).max, 0.0);
         let bend = fixtures::bending_bar(3);
