@@ -12,7 +12,10 @@ two results over the bounding-box diagonal.
 The reference repeats libigl's arap_solve step for step (handles set before each local
 step, the initial guess the input) with the same cotangent weights (igl.cotmatrix), but
 fits rotations by LAPACK's double-precision SVD (numpy) where libigl's fit_rotations
-uses its single-precision 3x3 SVD, and solves with scipy's sparse LU.
+uses its single-precision 3x3 SVD, and solves with scipy's sparse LU. The same
+repetition is run twice more with libigl's own fit_rotations in the local step, in
+double and in single precision: how far each lands from the reference shows what
+libigl's single-precision rotations alone do to the result.
 """
 import json, sys, time
 import numpy as np
@@ -20,7 +23,17 @@ import scipy.sparse.linalg as spla
 import igl
 
 
-def double_arap(V, F, b, bc, iters):
+def igl_rotations(S, single):
+    """Rotations of the covariances S (n x 3 x 3) by igl.fit_rotations; it takes the
+    stack with row i * n + k holding row i of S_k, and returns [R_0 R_1 ...]."""
+    n = len(S)
+    out = igl.fit_rotations(np.ascontiguousarray(np.concatenate([S[:, i, :] for i in range(3)])), single)
+    return np.stack([out[:, 3 * k:3 * k + 3] for k in range(n)])
+
+
+def double_arap(V, F, b, bc, iters, fit=None):
+    """libigl's iteration in double precision; `fit` (None: LAPACK's SVD) maps the
+    covariances to rotations."""
     n = len(V)
     L = -igl.cotmatrix(V, F).tocsr()  # positive semidefinite: diagonal sum_j w_ij, off -w_ij
     coo = L.tocoo()
@@ -36,11 +49,14 @@ def double_arap(V, F, b, bc, iters):
         Ep = U[rows] - U[cols]
         S = np.zeros((n, 3, 3))
         np.add.at(S, rows, w[:, None, None] * E[:, :, None] * Ep[:, None, :])
-        Us, _, Vt = np.linalg.svd(S)  # singular values descending: the last is the smallest
-        R = np.einsum("kji,klj->kil", Vt, Us)  # V U^T
-        flip = np.linalg.det(R) < 0
-        Us[flip, :, 2] *= -1
-        R[flip] = np.einsum("kji,klj->kil", Vt[flip], Us[flip])
+        if fit is None:
+            Us, _, Vt = np.linalg.svd(S)  # singular values descending: the last is the smallest
+            R = np.einsum("kji,klj->kil", Vt, Us)  # V U^T
+            flip = np.linalg.det(R) < 0
+            Us[flip, :, 2] *= -1
+            R[flip] = np.einsum("kji,klj->kil", Vt[flip], Us[flip])
+        else:
+            R = fit(S)
         rhs = np.zeros((n, 3))
         np.add.at(rhs, rows, 0.5 * w[:, None] * np.einsum("kab,kb->ka", R[rows] + R[cols], E))
         B = rhs[free] - Lfb @ bc
@@ -87,6 +103,11 @@ for _ in range(5):
 np.savetxt(f"{out}/igl_result.txt", U, fmt="%.17g")
 D = double_arap(V, F, b, bc, iters)
 np.savetxt(f"{out}/double_result.txt", D, fmt="%.17g")
+far = lambda A, B: float(np.linalg.norm(A - B, axis=1).max() / diag)
+D64 = double_arap(V, F, b, bc, iters, lambda S: igl_rotations(S, False))
+D32 = double_arap(V, F, b, bc, iters, lambda S: igl_rotations(S, True))
 print(json.dumps({"mesh": mesh, "vertices": len(V), "handles": len(b), "iterations": iters,
                   "igl_arap_solve_per_iteration_s": float(np.median(times)),
-                  "igl_to_double_max_distance_over_diagonal": float(np.linalg.norm(U - D, axis=1).max() / diag)}))
+                  "igl_to_double_max_distance_over_diagonal": far(U, D),
+                  "igl_fit_rotations_double_to_double_max_distance_over_diagonal": far(D64, D),
+                  "igl_fit_rotations_single_to_double_max_distance_over_diagonal": far(D32, D)}))

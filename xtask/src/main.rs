@@ -314,7 +314,8 @@ fn solver_peer(
 /// regions chosen by xtask/peers/arap.py) on spot.obj and the ellipsoid's first frame:
 /// agreement of the results and the time per iteration, in one run; and both results
 /// against the script's double-precision repetition of libigl's iteration (libigl's
-/// rotations are fitted in single precision).
+/// rotations are fitted in single precision), and that repetition with libigl's own
+/// single-precision `fit_rotations` against it.
 fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path, ell: &std::path::Path) {
     let built = cargo()
         .args(["build", "--quiet", "--release", "-p", "spacetime-arap", "--example", "static_arap"])
@@ -334,8 +335,8 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
         .filter(|p| p.exists())
         .collect();
     println!();
-    println!("| mesh | V | handles | igl arap_solve / iteration | ours / iteration | ratio | max distance / diagonal | energy rel. difference | ours to double ref. | libigl to double ref. |");
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    println!("| mesh | V | handles | igl arap_solve / iteration | ours / iteration | ratio | max distance / diagonal | energy rel. difference | ours to double ref. | libigl to double ref. | double ref. with igl's single-precision fit_rotations, to double ref. |");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     let mut json = String::from("[\n");
     for mesh in meshes {
         let dir = out.join(format!("arap-{}", mesh.file_stem().unwrap_or_default().to_string_lossy()));
@@ -361,7 +362,7 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
         let num = json_number;
         let (igl, us) = (num(&theirs, "igl_arap_solve_per_iteration_s"), num(&ours, "ours_per_iteration_s"));
         println!(
-            "| {} | {} | {} | {:.2} ms | {:.2} ms | {:.2}x | {:.2e} | {:.2e} | {:.2e} | {:.2e} |",
+            "| {} | {} | {} | {:.2} ms | {:.2} ms | {:.2}x | {:.2e} | {:.2e} | {:.2e} | {:.2e} | {:.2e} |",
             mesh.file_name().unwrap_or_default().to_string_lossy(),
             num(&ours, "vertices"),
             num(&theirs, "handles"),
@@ -371,7 +372,8 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
             num(&ours, "max_distance_over_diagonal"),
             num(&ours, "energy_relative_difference"),
             num(&ours, "reference_max_distance_over_diagonal"),
-            num(&theirs, "igl_to_double_max_distance_over_diagonal")
+            num(&theirs, "igl_to_double_max_distance_over_diagonal"),
+            num(&theirs, "igl_fit_rotations_single_to_double_max_distance_over_diagonal")
         );
         json += &format!("  {{\"igl\": {}, \"ours\": {}}},\n", theirs.trim(), ours.trim());
     }
