@@ -44,10 +44,15 @@ fn cargo() -> Command {
     Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
 }
 
+/// Runs `cmd` and tells whether it started and exited with success.
+fn succeeds(cmd: &mut Command) -> bool {
+    cmd.status().is_ok_and(|s| s.success())
+}
+
 fn run(name: &str, cmd: &mut Command, results: &mut Vec<(String, bool, f64)>) -> bool {
     println!("\n==> {name}");
     let t = Instant::now();
-    let ok = cmd.status().map(|s| s.success()).unwrap_or(false);
+    let ok = succeeds(cmd);
     let secs = t.elapsed().as_secs_f64();
     println!("<== {name}: {} ({secs:.1} s)", if ok { "passed" } else { "FAILED" });
     results.push((name.to_string(), ok, secs));
@@ -105,12 +110,11 @@ fn peers(arap: bool, solvers: bool) -> ExitCode {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
     let venv = root.join("target/peers-venv");
     let py = venv.join("bin/python");
-    let sh = |cmd: &mut Command| cmd.status().map(|s| s.success()).unwrap_or(false);
-    if !py.exists() && !sh(Command::new("python3").args(["-m", "venv"]).arg(&venv)) {
+    if !py.exists() && !succeeds(Command::new("python3").args(["-m", "venv"]).arg(&venv)) {
         eprintln!("peers: could not create a Python venv at {}", venv.display());
         return ExitCode::FAILURE;
     }
-    if !sh(Command::new(&py).args(["-m", "pip", "install", "-q", "numpy", "scipy", "libigl"])) {
+    if !succeeds(Command::new(&py).args(["-m", "pip", "install", "-q", "numpy", "scipy", "libigl"])) {
         eprintln!("peers: pip could not install numpy, scipy, libigl");
         return ExitCode::FAILURE;
     }
@@ -181,14 +185,13 @@ fn solver_peer(
     ell: &std::path::Path,
     horse: &std::path::Path,
 ) {
-    let sh = |cmd: &mut Command| cmd.status().map(|s| s.success()).unwrap_or(false);
     if !std::path::Path::new("/usr/include/suitesparse/cholmod.h").exists()
-        && !sh(Command::new("apt-get").args(["install", "-y", "-q", "libsuitesparse-dev"]))
+        && !succeeds(Command::new("apt-get").args(["install", "-y", "-q", "libsuitesparse-dev"]))
     {
         eprintln!("peers: apt-get could not install libsuitesparse-dev; CHOLMOD skipped");
         return;
     }
-    if !sh(Command::new(py).args(["-m", "pip", "install", "-q", "scikit-sparse==0.4.16", "mkl"])) {
+    if !succeeds(Command::new(py).args(["-m", "pip", "install", "-q", "scikit-sparse==0.4.16", "mkl"])) {
         eprintln!("peers: pip could not install scikit-sparse==0.4.16 and mkl; CHOLMOD skipped");
         return;
     }
@@ -200,20 +203,17 @@ fn solver_peer(
         #[cfg(unix)]
         let _ = std::os::unix::fs::symlink(venv_lib.join("libmkl_rt.so.3"), blas.join(name));
     }
-    let built = cargo()
-        .args([
-            "build",
-            "--quiet",
-            "--release",
-            "-p",
-            "spacetime-cli",
-            "-p",
-            "spacetime-blocktri",
-            "--bins",
-            "--examples",
-        ])
-        .status()
-        .is_ok_and(|s| s.success());
+    let built = succeeds(cargo().args([
+        "build",
+        "--quiet",
+        "--release",
+        "-p",
+        "spacetime-cli",
+        "-p",
+        "spacetime-blocktri",
+        "--bins",
+        "--examples",
+    ]));
     if !built {
         eprintln!("peers: could not build the spacetime binary and the solver_timing example");
         return;
@@ -222,12 +222,13 @@ fn solver_peer(
     let timing = root.join("target/release/examples/solver_timing");
     let mut cases: Vec<(String, std::path::PathBuf, usize)> = Vec::new();
     let ell_mtx = out.join("W-ellipsoid-10242x19.mtx");
-    if sh(Command::new(&bin)
-        .arg("operator")
-        .arg(ell)
-        .args(["--alpha", "1", "--matrix", "stiffness", "--out"])
-        .arg(&ell_mtx))
-    {
+    if succeeds(
+        Command::new(&bin)
+            .arg("operator")
+            .arg(ell)
+            .args(["--alpha", "1", "--matrix", "stiffness", "--out"])
+            .arg(&ell_mtx),
+    ) {
         cases.push(("ellipsoid 19 x 10242".into(), ell_mtx, 19));
     }
     let mut frames: Vec<std::path::PathBuf> = std::fs::read_dir(horse)
@@ -241,7 +242,7 @@ fn solver_peer(
         let mut cmd = Command::new(&bin);
         cmd.arg("operator").arg(&frames[0]).arg("--then").args(&frames[1..19]);
         cmd.args(["--alpha", "1", "--matrix", "stiffness", "--out"]).arg(&horse_mtx);
-        if sh(&mut cmd) {
+        if succeeds(&mut cmd) {
             cases.push(("horse-gallop 19 x 8431".into(), horse_mtx, 19));
         }
     }
@@ -267,12 +268,14 @@ fn solver_peer(
             let dir = out.join(format!("solvers-{threads}"));
             let _ = std::fs::create_dir_all(&dir);
             let json_path = dir.join("ours.json");
-            let ok = sh(Command::new(&timing)
-                .arg(mtx)
-                .args(["--blocks", &k.to_string(), "--repeat", "1", "--json"])
-                .arg(&json_path)
-                .env("RAYON_NUM_THREADS", threads)
-                .stdout(std::process::Stdio::null()));
+            let ok = succeeds(
+                Command::new(&timing)
+                    .arg(mtx)
+                    .args(["--blocks", &k.to_string(), "--repeat", "1", "--json"])
+                    .arg(&json_path)
+                    .env("RAYON_NUM_THREADS", threads)
+                    .stdout(std::process::Stdio::null()),
+            );
             if ok {
                 let text = std::fs::read_to_string(&json_path).unwrap_or_default();
                 rows.extend(
@@ -317,10 +320,8 @@ fn solver_peer(
 /// rotations are fitted in single precision), and that repetition with libigl's own
 /// single-precision `fit_rotations` against it.
 fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path, ell: &std::path::Path) {
-    let built = cargo()
-        .args(["build", "--quiet", "--release", "-p", "spacetime-arap", "--example", "static_arap"])
-        .status()
-        .is_ok_and(|s| s.success());
+    let built =
+        succeeds(cargo().args(["build", "--quiet", "--release", "-p", "spacetime-arap", "--example", "static_arap"]));
     if !built {
         eprintln!("peers: could not build the static_arap example");
         return;
