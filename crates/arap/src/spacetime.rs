@@ -328,7 +328,7 @@ impl SpacetimeProblem {
         );
     }
 
-    /// Vertex `a`'s term of [`Self::energy`] at rotation `ra`, from its spokes.
+    /// Vertex `a`'s term of the energy of [`Self::local_step`] at rotation `ra`, from its spokes.
     fn vertex_energy(&self, p: &[Vector4<f64>], a: usize, spokes: &[Spoke], ra: &Matrix4<f64>) -> f64 {
         let mut e: f64 = spokes.iter().map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
         if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
@@ -337,33 +337,12 @@ impl SpacetimeProblem {
         e
     }
 
-    /// The local step: `R_a` fitted to `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T`
-    /// ([`fit_rotation4`](crate::fit_rotation4)).
-    pub fn rotations(&self, p: &[Vector4<f64>]) -> Vec<Matrix4<f64>> {
-        (0..p.len())
-            .into_par_iter()
-            .map_init(Vec::new, |spokes, a| {
-                self.gather_spokes(p, a, spokes);
-                fit_rotation(&covariance(spokes))
-            })
-            .collect()
-    }
-
-    /// `sum_a sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2`, plus `2 lambda |p' - t|^2`
-    /// over the constrained vertices in soft mode (the factor 2 makes the spec's
-    /// system `(W + lambda C) P' = B + lambda C T` the exact minimiser).
-    pub fn energy(&self, p: &[Vector4<f64>], r: &[Matrix4<f64>]) -> f64 {
-        (0..p.len())
-            .into_par_iter()
-            .map_init(Vec::new, |spokes, a| {
-                self.gather_spokes(p, a, spokes);
-                self.vertex_energy(p, a, spokes, &r[a])
-            })
-            .sum()
-    }
-
-    /// [`Self::rotations`] and [`Self::energy`] at them in one pass over the rows: each
-    /// row's spokes are gathered once, for its covariance and then for its energy term.
+    /// The local step and the energy at its rotations, in one pass over the rows (each
+    /// row's spokes gathered once). `R_a` is fitted to
+    /// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` ([`fit_rotation4`](crate::fit_rotation4));
+    /// the energy is `sum_a sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2`, plus
+    /// `2 lambda |p' - t|^2` over the constrained vertices in soft mode (the factor 2
+    /// makes the spec's system `(W + lambda C) P' = B + lambda C T` the exact minimiser).
     pub fn local_step(&self, p: &[Vector4<f64>]) -> (Vec<Matrix4<f64>>, f64) {
         let per_vertex: Vec<(Matrix4<f64>, f64)> = (0..p.len())
             .into_par_iter()
