@@ -5,13 +5,13 @@
 //! `cargo run --release -p spacetime-arap --example bar_table1`
 
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
-use spacetime_geometry::fixtures;
+use spacetime_geometry::{bounding_box, fixtures};
 use std::time::Instant;
 
 fn main() {
     let seq = fixtures::bar(5);
     let x = seq.frame(4);
-    let (lo, hi) = x.iter().fold((x[0], x[0]), |(a, b), p| (a.inf(p), b.sup(p)));
+    let (lo, hi) = bounding_box(x);
     let diag = (hi - lo).norm();
     let (bottom, top) = fixtures::bar_end_rings();
     let roi: Vec<usize> = (0..x.len()).filter(|i| !bottom.contains(i)).collect();

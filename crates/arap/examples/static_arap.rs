@@ -13,6 +13,7 @@
 
 use nalgebra::Vector3;
 use spacetime_arap::{StaticOptions, StaticProblem};
+use spacetime_geometry::bounding_box;
 use spacetime_io::read_mesh;
 use std::time::Instant;
 
@@ -45,7 +46,7 @@ fn main() {
         rest.len(),
         times[2]
     );
-    let (lo, hi) = rest.iter().fold((rest[0], rest[0]), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+    let (lo, hi) = bounding_box(&rest);
     let diag = (hi - lo).norm();
     // `--compare` (libigl's result) and `--reference` (the double-precision reference
     // of xtask/peers/arap.py), each as the energy at that result and the distance.

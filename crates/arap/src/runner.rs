@@ -7,7 +7,7 @@ use crate::ArapError;
 use nalgebra::Vector3;
 use serde::Serialize;
 use spacetime_dec::Weighting;
-use spacetime_geometry::{Metric, Sequence};
+use spacetime_geometry::{bounding_box, Metric, Sequence};
 use std::time::Instant;
 
 /// Seconds per phase, as the report gives them.
@@ -108,15 +108,7 @@ pub fn run_edit(
         (None, None) => 1.0,
     };
     let key_in = seq.frame(kf);
-    let (lo, hi) = {
-        let mut lo = key_in[0];
-        let mut hi = key_in[0];
-        for p in key_in {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
-        (lo, hi)
-    };
+    let (lo, hi) = bounding_box(key_in);
     let tolerance = file.tolerance * (hi - lo).norm();
     let mut timings = Timings::default();
     let targets_for = |frame: &[Vector3<f64>]| -> Vec<Option<Vector3<f64>>> {

@@ -25,6 +25,6 @@ pub use measures::Measures;
 pub use mesh::Mesh;
 pub use metric::Metric;
 pub use nalgebra::Vector3;
-pub use sequence::Sequence;
+pub use sequence::{bounding_box, Sequence};
 pub use spacetime_topology as topology;
 pub use stats::Summary;

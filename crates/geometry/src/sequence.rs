@@ -110,8 +110,9 @@ impl Sequence {
     }
 }
 
-/// Axis-aligned bounding box `(min, max)` of a point set.
-pub(crate) fn bounding_box(points: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f64>) {
+/// Axis-aligned bounding box `(min, max)` of a point set (infinite and empty, with
+/// `min > max`, for no points).
+pub fn bounding_box(points: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f64>) {
     let mut lo = Vector3::repeat(f64::INFINITY);
     let mut hi = Vector3::repeat(f64::NEG_INFINITY);
     for p in points {

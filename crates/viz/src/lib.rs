@@ -30,15 +30,8 @@ use spacetime_geometry::{Sequence, Vector3};
 
 /// The bounding box of every frame of every sequence given.
 pub fn bounds(seqs: &[&Sequence]) -> (Vector3<f64>, Vector3<f64>) {
-    let mut lo = Vector3::repeat(f64::INFINITY);
-    let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-    for s in seqs {
-        for p in s.positions() {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
-    }
-    (lo, hi)
+    let empty = (Vector3::repeat(f64::INFINITY), Vector3::repeat(f64::NEG_INFINITY));
+    seqs.iter().map(|s| s.bounding_box()).fold(empty, |(lo, hi), (a, b)| (lo.inf(&a), hi.sup(&b)))
 }
 
 /// Colours per vertex of `values` on viridis, over `[min, max]`.
