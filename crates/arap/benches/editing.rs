@@ -38,12 +38,9 @@ fn benches(c: &mut Criterion) {
     c.bench_function("fit_rotation4_10k", |b| b.iter(|| s.iter().map(fit_rotation4).fold(0.0, |a, r| a + r[(0, 0)])));
     c.bench_function("svd4_10k", |b| b.iter(|| s.iter().map(|m| m.svd(true, true).singular_values[0]).sum::<f64>()));
     let seq = fixtures::breathing_ellipsoid(19);
-    let file = EditFile::from_json(
-        r#"{"keyframe": 9, "alpha": 1.0, "solver": "pcg",
-            "handles": [{"select": {"sphere": {"center": [1.6, 0, 0], "radius": 0.3}}, "translate": [0.3, 0.2, 0]},
-                        {"select": {"sphere": {"center": [-1.6, 0, 0], "radius": 0.3}}, "translate": [0, 0, 0]}]}"#,
-    )
-    .expect("valid edit file");
+    // The edit of the paper_size_edit example.
+    let mut file = EditFile::from_json(include_str!("../examples/paper_size_edit.json")).expect("valid edit file");
+    file.solver = SolverKind::Pcg;
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec()).expect("valid edit");
     // One local step (covariances, 4D fits, energy) of the paper-size problem, at the
     // input scaled by 1.01.

@@ -4,11 +4,13 @@
 //!
 //! `fixtures::breathing_ellipsoid(19)` (19 x 10,242), the whole mesh as ROI, key frame 9:
 //! the vertices within 0.3 of `(1.6, 0, 0)` moved by `(0.3, 0.2, 0)`, those within 0.3 of
-//! `(-1.6, 0, 0)` held, alpha 1, hard constraints, window ends anchored. Prints one JSON
+//! `(-1.6, 0, 0)` held, alpha 1, hard constraints, window ends anchored
+//! (`paper_size_edit.json`, also the edit of the `editing` bench). Prints one JSON
 //! object per solver, for the run of median total time out of 3 (and the fastest total):
 //! the phase times of the report, the iterations, the mean time per iteration and the
 //! conjugate-gradient steps.
 
+use spacetime_arap::edit::SolverKind;
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
 use spacetime_geometry::fixtures;
 use std::time::Instant;
@@ -16,16 +18,15 @@ use std::time::Instant;
 /// Runs per solver; the median is reported.
 const RUNS: usize = 3;
 
-const EDIT: &str = r#"{"keyframe": 9, "alpha": 1.0,
- "handles": [{"select": {"sphere": {"center": [1.6, 0, 0], "radius": 0.3}}, "translate": [0.3, 0.2, 0]},
-             {"select": {"sphere": {"center": [-1.6, 0, 0], "radius": 0.3}}, "translate": [0, 0, 0]}],
- "solver": "SOLVER"}"#;
+const EDIT: &str = include_str!("paper_size_edit.json");
 
 fn main() {
     let seq = fixtures::breathing_ellipsoid(19);
     let only = std::env::args().nth(1);
-    for solver in ["pcg", "direct"].into_iter().filter(|s| only.as_deref().map_or(true, |o| o == *s)) {
-        let file = EditFile::from_json(&EDIT.replace("SOLVER", solver)).expect("valid edit file");
+    let solvers = [("pcg", SolverKind::Pcg), ("direct", SolverKind::Direct)];
+    for (_, solver) in solvers.into_iter().filter(|s| only.as_deref().map_or(true, |o| o == s.0)) {
+        let mut file = EditFile::from_json(EDIT).expect("valid edit file");
+        file.solver = solver;
         let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec()).expect("valid edit");
         // The run of median total time out of RUNS (this machine is noisy).
         let mut runs: Vec<(f64, _)> = (0..RUNS)
