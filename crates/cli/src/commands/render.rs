@@ -48,18 +48,30 @@ pub fn strip(rows: &[(String, &Sequence)], frames: &[usize], size: u32) -> image
     let camera = Camera::default_view(lo, hi);
     let options = RenderOptions { width: size, height: size, ..Default::default() };
     let base = rows[0].1;
-    let displacement = |s: &Sequence, k: usize| -> Vec<f64> {
-        s.frame(k).iter().zip(base.frame(k)).map(|(a, b)| (a - b).norm()).collect()
-    };
-    let max = rows[1..].iter().flat_map(|r| frames.iter().flat_map(|&k| displacement(r.1, k))).fold(0.0, f64::max);
-    let cells: Vec<(String, Vec<image::RgbImage>)> = rows
+    // displacement[r][j]: row r's displacement from the first row at frames[j] (none for
+    // the first row itself).
+    let displacement: Vec<Vec<Vec<f64>>> = rows
         .iter()
         .enumerate()
-        .map(|(r, (label, s))| {
+        .map(|(r, (_, s))| {
+            let of = |k: usize| s.frame(k).iter().zip(base.frame(k)).map(|(a, b)| (a - b).norm()).collect();
+            if r == 0 {
+                Vec::new()
+            } else {
+                frames.iter().map(|&k| of(k)).collect()
+            }
+        })
+        .collect();
+    let max = displacement.iter().flatten().flatten().copied().fold(0.0, f64::max);
+    let cells: Vec<(String, Vec<image::RgbImage>)> = rows
+        .iter()
+        .zip(&displacement)
+        .map(|((label, s), d)| {
             let images = frames
                 .iter()
-                .map(|&k| {
-                    let c = (r > 0).then(|| colours(&displacement(s, k), 0.0, max));
+                .enumerate()
+                .map(|(j, &k)| {
+                    let c = d.get(j).map(|d| colours(d, 0.0, max));
                     render(s.surface(), s.frame(k), c.as_deref(), &camera, &options)
                 })
                 .collect();
