@@ -49,6 +49,17 @@ fn succeeds(cmd: &mut Command) -> bool {
     cmd.status().is_ok_and(|s| s.success())
 }
 
+/// Runs `cmd` and returns its standard output (empty if it could not start).
+fn stdout_of(cmd: &mut Command) -> String {
+    cmd.output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned()).unwrap_or_default()
+}
+
+/// Writes `items` (JSON values, one per line) as a JSON array; a failed write only
+/// loses the file, the table is printed anyway.
+fn write_json_array(path: &std::path::Path, items: &[String]) {
+    let _ = std::fs::write(path, format!("[\n{}\n]\n", items.join(",\n")));
+}
+
 fn run(name: &str, cmd: &mut Command, results: &mut Vec<(String, bool, f64)>) -> bool {
     println!("\n==> {name}");
     let t = Instant::now();
@@ -60,8 +71,7 @@ fn run(name: &str, cmd: &mut Command, results: &mut Vec<(String, bool, f64)>) ->
 }
 
 fn workspace_packages() -> String {
-    let out = cargo().args(["metadata", "--no-deps", "--format-version", "1"]).output();
-    out.map(|o| String::from_utf8_lossy(&o.stdout).into_owned()).unwrap_or_default()
+    stdout_of(cargo().args(["metadata", "--no-deps", "--format-version", "1"]))
 }
 
 fn verify(deep: bool) -> ExitCode {
@@ -133,16 +143,11 @@ fn peers(arap: bool, solvers: bool) -> ExitCode {
     }
     ours.arg("--write-ellipsoid").arg(&ell);
     dirs.push(ell.clone());
-    let ours = ours.output().map(|o| String::from_utf8_lossy(&o.stdout).into_owned()).unwrap_or_default();
-    let theirs = Command::new(&py)
-        .arg(root.join("xtask/peers/cotmatrix.py"))
-        .args(&dirs)
-        .env("OMP_NUM_THREADS", "1")
-        .output()
-        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-        .unwrap_or_default();
+    let ours = stdout_of(&mut ours);
+    let theirs =
+        stdout_of(Command::new(&py).arg(root.join("xtask/peers/cotmatrix.py")).args(&dirs).env("OMP_NUM_THREADS", "1"));
     let field = json_field;
-    let mut json = String::from("[\n");
+    let mut json = Vec::new();
     println!("| case | K x V | igl.cotmatrix x K | ours, 1 thread | ratio | ours, 2 threads | ratio |");
     println!("|---|---|---|---|---|---|---|");
     for t in theirs.lines() {
@@ -160,10 +165,9 @@ fn peers(arap: bool, solvers: bool) -> ExitCode {
         let (o1, o2) = (ours_for("1"), ours_for("2"));
         let kv = format!("{} x {}", field(t, "frames").unwrap_or_default(), field(t, "vertices").unwrap_or_default());
         println!("| {case} | {kv} | {igl:.3} s | {o1:.3} s | {:.2}x | {o2:.3} s | {:.2}x |", o1 / igl, o2 / igl);
-        json += &format!("  {{\"case\": \"{case}\", \"igl_cotmatrix_K_calls_s\": {igl}, \"ours_1_thread_s\": {o1}, \"ours_2_threads_s\": {o2}}},\n");
+        json.push(format!("  {{\"case\": \"{case}\", \"igl_cotmatrix_K_calls_s\": {igl}, \"ours_1_thread_s\": {o1}, \"ours_2_threads_s\": {o2}}}"));
     }
-    json = json.trim_end_matches(",\n").to_string() + "\n]\n";
-    let _ = std::fs::write(out.join("assembly.json"), json);
+    write_json_array(&out.join("assembly.json"), &json);
     println!("(medians of 7; written to {})", out.join("assembly.json").display());
     if arap {
         arap_peer(&root, &py, &out, &ell);
@@ -249,20 +253,19 @@ fn solver_peer(
     println!();
     println!("| matrix | solver | threads | analyse | factorise | solve (4) | set-up + solve | nnz(L) | iterations | residual |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
-    let mut json = String::from("[\n");
+    let mut json = Vec::new();
     let lib_path = format!("{}:{}", blas.display(), venv_lib.display());
     for (name, mtx, k) in &cases {
-        let theirs = Command::new(py)
-            .arg(root.join("xtask/peers/cholmod.py"))
-            .arg(mtx)
-            .arg(k.to_string())
-            .arg("1")
-            .env("LD_LIBRARY_PATH", &lib_path)
-            .env("OMP_THREAD_LIMIT", "1")
-            .env("MKL_NUM_THREADS", "1")
-            .output()
-            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-            .unwrap_or_default();
+        let theirs = stdout_of(
+            Command::new(py)
+                .arg(root.join("xtask/peers/cholmod.py"))
+                .arg(mtx)
+                .arg(k.to_string())
+                .arg("1")
+                .env("LD_LIBRARY_PATH", &lib_path)
+                .env("OMP_THREAD_LIMIT", "1")
+                .env("MKL_NUM_THREADS", "1"),
+        );
         let mut rows: Vec<(String, String)> = theirs.lines().map(|l| ("1".to_string(), l.to_string())).collect();
         for threads in ["1", "2"] {
             let dir = out.join(format!("solvers-{threads}"));
@@ -305,11 +308,10 @@ fn solver_peer(
                 fmt(num(row, "iterations"), ""),
                 num(row, "residual")
             );
-            json += &format!("  {{\"matrix\": \"{name}\", \"threads\": {threads}, \"row\": {}}},\n", row.trim());
+            json.push(format!("  {{\"matrix\": \"{name}\", \"threads\": {threads}, \"row\": {}}}", row.trim()));
         }
     }
-    json = json.trim_end_matches(",\n").to_string() + "\n]\n";
-    let _ = std::fs::write(out.join("solvers.json"), json);
+    write_json_array(&out.join("solvers.json"), &json);
     println!("(one run each; written to {})", out.join("solvers.json").display());
 }
 
@@ -338,28 +340,22 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
     println!();
     println!("| mesh | V | handles | igl arap_solve / iteration | ours / iteration | ratio | max distance / diagonal | energy rel. difference | ours to double ref. | libigl to double ref. | double ref. with igl's single-precision fit_rotations, to double ref. |");
     println!("|---|---|---|---|---|---|---|---|---|---|---|");
-    let mut json = String::from("[\n");
+    let mut json = Vec::new();
     for mesh in meshes {
         let dir = out.join(format!("arap-{}", mesh.file_stem().unwrap_or_default().to_string_lossy()));
         let _ = std::fs::create_dir_all(&dir);
-        let theirs = Command::new(py)
-            .arg(root.join("xtask/peers/arap.py"))
-            .arg(&mesh)
-            .arg(&dir)
-            .env("OMP_NUM_THREADS", "1")
-            .output()
-            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-            .unwrap_or_default();
-        let ours = Command::new(&ours)
-            .arg(&mesh)
-            .arg(dir.join("handles.txt"))
-            .arg("--compare")
-            .arg(dir.join("igl_result.txt"))
-            .arg("--reference")
-            .arg(dir.join("double_result.txt"))
-            .output()
-            .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-            .unwrap_or_default();
+        let theirs = stdout_of(
+            Command::new(py).arg(root.join("xtask/peers/arap.py")).arg(&mesh).arg(&dir).env("OMP_NUM_THREADS", "1"),
+        );
+        let ours = stdout_of(
+            Command::new(&ours)
+                .arg(&mesh)
+                .arg(dir.join("handles.txt"))
+                .arg("--compare")
+                .arg(dir.join("igl_result.txt"))
+                .arg("--reference")
+                .arg(dir.join("double_result.txt")),
+        );
         let num = json_number;
         let (igl, us) = (num(&theirs, "igl_arap_solve_per_iteration_s"), num(&ours, "ours_per_iteration_s"));
         println!(
@@ -376,10 +372,9 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
             num(&theirs, "igl_to_double_max_distance_over_diagonal"),
             num(&theirs, "igl_fit_rotations_single_to_double_max_distance_over_diagonal")
         );
-        json += &format!("  {{\"igl\": {}, \"ours\": {}}},\n", theirs.trim(), ours.trim());
+        json.push(format!("  {{\"igl\": {}, \"ours\": {}}}", theirs.trim(), ours.trim()));
     }
-    json = json.trim_end_matches(",\n").to_string() + "\n]\n";
-    let _ = std::fs::write(out.join("arap.json"), json);
+    write_json_array(&out.join("arap.json"), &json);
     println!("(ours: median of 5 runs; written to {})", out.join("arap.json").display());
 }
 
@@ -387,11 +382,15 @@ fn arap_peer(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path
 /// one run (the `paper_size_edit` example of spacetime-arap); table and
 /// `target/peers/edit.json`.
 fn paper_size_edit(out: &std::path::Path) {
-    let run = cargo()
-        .args(["run", "--quiet", "--release", "-p", "spacetime-arap", "--example", "paper_size_edit"])
-        .output()
-        .map(|o| String::from_utf8_lossy(&o.stdout).into_owned())
-        .unwrap_or_default();
+    let run = stdout_of(cargo().args([
+        "run",
+        "--quiet",
+        "--release",
+        "-p",
+        "spacetime-arap",
+        "--example",
+        "paper_size_edit",
+    ]));
     println!();
     println!(
         "| solver | operator | set-up | key frame | local | global | iterations | per iteration | CG steps | total |"
