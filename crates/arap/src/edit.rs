@@ -3,6 +3,7 @@
 use crate::ArapError;
 use nalgebra::{Rotation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
+use spacetime_geometry::Compact;
 
 /// A vertex selection, evaluated on the key frame's input positions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -219,6 +220,16 @@ pub struct ResolvedEdit {
     pub file: EditFile,
 }
 
+/// `|d|` without overflow or underflow of the squares.
+fn length(d: &Vector3<f64>) -> f64 {
+    let m = d.amax();
+    if m > 0.0 && m.is_finite() {
+        m * (d / m).norm()
+    } else {
+        m
+    }
+}
+
 fn select(sel: &Selection, x: &[Vector3<f64>], field: &str) -> Result<Vec<usize>, ArapError> {
     let n = x.len();
     let ids: Vec<usize> = match sel {
@@ -260,6 +271,17 @@ fn select(sel: &Selection, x: &[Vector3<f64>], field: &str) -> Result<Vec<usize>
     Ok(ids)
 }
 
+/// Tightest stop tolerance, relative to the key frame's bounding-box diagonal: about
+/// a hundred ulps, below which no `f64` iteration can tell steps apart.
+pub const MIN_TOLERANCE: f64 = 1e-14;
+/// Loosest stop tolerance (the whole diagonal).
+pub const MAX_TOLERANCE: f64 = 1.0;
+/// Most iterations an edit may ask for.
+pub const MAX_ITERATIONS: usize = 100_000;
+/// Farthest a handle may move a vertex, in key-frame bounding-box diagonals: beyond
+/// it the linear solves lose every digit of the mesh's own scale.
+pub const MAX_HANDLE_MOVE: f64 = 1e6;
+
 impl ResolvedEdit {
     /// Checks every reference of `file` against a sequence of `frames` frames whose key
     /// frame has positions `key` (the selections are evaluated there).
@@ -288,22 +310,40 @@ impl ResolvedEdit {
         match (file.alpha, file.alpha_relative) {
             (Some(_), Some(_)) => return Err(ArapError::invalid("alpha", "give alpha or alpha_relative, not both")),
             (Some(a), None) | (None, Some(a)) if !(a > 0.0 && a.is_finite()) => {
-                return Err(ArapError::invalid("alpha", format!("must be positive and finite, got {a}")));
+                return Err(ArapError::invalid("alpha", format!("must be positive and finite, got {}", Compact(a))));
             }
             _ => {}
         }
         if !(file.tolerance > 0.0 && file.tolerance.is_finite()) {
-            return Err(ArapError::invalid("tolerance", format!("must be positive, got {}", file.tolerance)));
+            return Err(ArapError::invalid(
+                "tolerance",
+                format!("must be positive and finite, got {}", Compact(file.tolerance)),
+            ));
         }
-        if file.max_iterations == 0 {
-            return Err(ArapError::invalid("max_iterations", "must be at least 1"));
+        if !(MIN_TOLERANCE..=MAX_TOLERANCE).contains(&file.tolerance) {
+            return Err(ArapError::invalid(
+                "tolerance",
+                format!(
+                    "{} is outside {} .. {} (relative to the key frame's bounding-box diagonal: tighter than f64 \
+                     resolves, or looser than any edit)",
+                    Compact(file.tolerance),
+                    Compact(MIN_TOLERANCE),
+                    Compact(MAX_TOLERANCE)
+                ),
+            ));
+        }
+        if file.max_iterations == 0 || file.max_iterations > MAX_ITERATIONS {
+            return Err(ArapError::invalid(
+                "max_iterations",
+                format!("must be 1 to {MAX_ITERATIONS}, got {}", file.max_iterations),
+            ));
         }
         if file.weights == WeightsKind::GaussianTemporal && !(file.beta > 0.0 && file.beta.is_finite()) {
-            return Err(ArapError::invalid("beta", format!("must be positive, got {}", file.beta)));
+            return Err(ArapError::invalid("beta", format!("must be positive and finite, got {}", Compact(file.beta))));
         }
         if let Some(l) = file.lambda {
             if !(l > 0.0 && l.is_finite()) {
-                return Err(ArapError::invalid("lambda", format!("must be positive, got {l}")));
+                return Err(ArapError::invalid("lambda", format!("must be positive and finite, got {}", Compact(l))));
             }
             if file.constraints != ConstraintMode::Soft {
                 return Err(ArapError::invalid("lambda", "applies only to \"constraints\": \"soft\""));
@@ -311,6 +351,8 @@ impl ResolvedEdit {
         }
         let x = key_positions(kf);
         let n = x.len();
+        let (lo, hi) = spacetime_geometry::bounding_box(&x);
+        let diagonal = (hi - lo).norm();
         let in_roi = match &file.roi {
             None | Some(Roi::All(_)) => vec![true; n],
             Some(Roi::Select(s)) => {
@@ -378,8 +420,34 @@ impl ResolvedEdit {
                         .collect()
                 }
             };
+            let source = match (&spec.positions, &spec.translate) {
+                (Some(_), _) => format!("{field}.positions"),
+                (None, Some(_)) => format!("{field}.translate"),
+                (None, None) => format!("{field}.rotate"),
+            };
             if let Some(q) = targets.iter().find(|q| !q.iter().all(|c| c.is_finite())) {
-                return Err(ArapError::invalid(&field, format!("a target is not finite: {q:?}")));
+                return Err(ArapError::invalid(
+                    &source,
+                    format!(
+                        "gives a target that is not finite: [{}, {}, {}]",
+                        Compact(q.x),
+                        Compact(q.y),
+                        Compact(q.z)
+                    ),
+                ));
+            }
+            let reach = MAX_HANDLE_MOVE * diagonal;
+            if let Some((&i, q)) = ids.iter().zip(&targets).find(|(&i, q)| !(length(&(*q - x[i])) <= reach)) {
+                return Err(ArapError::invalid(
+                    &source,
+                    format!(
+                        "is too large for the mesh's scale: it moves vertex {i} by {}, more than {} times the key \
+                         frame's bounding-box diagonal ({})",
+                        Compact(length(&(q - x[i]))),
+                        Compact(MAX_HANDLE_MOVE),
+                        Compact(diagonal)
+                    ),
+                ));
             }
             for (&i, q) in ids.iter().zip(targets) {
                 if target[i].is_some() {

@@ -1,6 +1,6 @@
 use spacetime_blocktri::BlockTriError;
 use spacetime_dec::DecError;
-use spacetime_geometry::GeometryError;
+use spacetime_geometry::{Compact, GeometryError};
 use thiserror::Error;
 
 /// Why an edit could not be carried out. Every check of the edit file happens before
@@ -23,12 +23,38 @@ pub enum ArapError {
         "nothing is constrained: give handles, a region of interest smaller than the mesh, or anchored window ends"
     )]
     Unconstrained,
+    /// A key-frame edge whose cotangent weight is not finite.
+    #[error("key frame: edge ({}, {}) has a non-finite cotangent weight: a triangle next to it is degenerate", edge[0], edge[1])]
+    DegenerateEdge {
+        /// The edge's vertices.
+        edge: [usize; 2],
+    },
     /// The operator could not be built on the window.
     #[error(transparent)]
     Operator(#[from] DecError),
     /// Invalid geometry.
     #[error(transparent)]
     Geometry(#[from] GeometryError),
+    /// The iteration produced a value that is not finite (an edit far beyond the
+    /// mesh's scale, or an ill-conditioned system): nothing is written.
+    #[error("the edit produced a {what} that is not finite ({where_}); nothing was written: check the edit's handles and alpha against the mesh's scale")]
+    NonFinite {
+        /// `energy`, `position`, ...
+        what: &'static str,
+        /// Where: the iteration, or the frame and vertex.
+        where_: String,
+    },
+    /// A linear solve failed on a problem whose alpha is far from the sequence's own
+    /// scale: the cause, in the edit's terms.
+    #[error("linear solve: {source}; alpha = {} is {} times this sequence's natural alpha (alpha_relative 1 gives {}), so the {} couplings are below round-off: give alpha_relative, or an alpha nearer {}", Compact(*alpha), Compact(alpha / natural), Compact(*natural), if alpha > natural { "temporal" } else { "spatial" }, Compact(*natural))]
+    AlphaOutOfScale {
+        /// The solver's failure.
+        source: BlockTriError,
+        /// The absolute alpha used.
+        alpha: f64,
+        /// The alpha of `alpha_relative = 1`.
+        natural: f64,
+    },
     /// A linear solve failed.
     #[error("linear solve: {0}")]
     Solve(#[from] BlockTriError),

@@ -165,10 +165,7 @@ impl<'a> StaticProblem<'a> {
         let weights = cotangent_weights(surface, rest);
         if let Some(e) = weights.iter().position(|w| !w.is_finite()) {
             let [a, b] = surface.edges()[e];
-            return Err(ArapError::invalid(
-                "mesh",
-                format!("edge ({a}, {b}) has a non-finite cotangent weight (a degenerate triangle)"),
-            ));
+            return Err(ArapError::DegenerateEdge { edge: [a, b] });
         }
         let area: f64 = surface
             .faces()

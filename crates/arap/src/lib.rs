@@ -31,4 +31,4 @@ pub use keyframe::{
 };
 pub use rotation::{fit_rotation3, fit_rotation4};
 pub use runner::{run_edit, EditOutcome, EditReport, Timings};
-pub use spacetime::{PhaseTimes, SpacetimeOptions, SpacetimeProblem, SpacetimeResult};
+pub use spacetime::{PhaseTimes, SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason};

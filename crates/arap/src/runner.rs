@@ -2,7 +2,7 @@
 
 use crate::edit::{Acceleration, KeyframeMethod, ResolvedEdit, WeightsKind};
 use crate::keyframe::{Arap, KeyframeEditor, SrArap, StaticOptions};
-use crate::spacetime::{PhaseTimes, SpacetimeOptions, SpacetimeProblem};
+use crate::spacetime::{PhaseTimes, SpacetimeOptions, SpacetimeProblem, StopReason};
 use crate::ArapError;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -36,8 +36,10 @@ pub struct Timings {
 pub struct EditReport {
     /// Iterations of step 2 (per-frame: the largest count of any frame).
     pub iterations: usize,
-    /// Whether the stop rule was met.
+    /// Whether the stop rule was met by a real step.
     pub converged: bool,
+    /// Why the iteration stopped (`converged`, `max-iterations`, `stalled`).
+    pub stop_reason: StopReason,
     /// Energy per iteration, the initial guess first.
     pub energy: Vec<f64>,
     /// Largest vertex displacement per iteration.
@@ -91,7 +93,108 @@ fn editor(method: KeyframeMethod) -> Box<dyn KeyframeEditor> {
 }
 
 /// Runs `edit` on `seq`. `progress(iteration, max)` is called as the iterations go.
+///
+/// Every position and every number of the report is finite, or the edit is an error
+/// ([`ArapError::NonFinite`]).
 pub fn run_edit(
+    seq: &Sequence,
+    edit: &ResolvedEdit,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<EditOutcome, ArapError> {
+    // ARAP is covariant under scaling (positions by s, absolute alpha by 1/s^2, the
+    // soft penalty by s): a sequence far from unit size is edited scaled to it by a
+    // power of two, exactly, and the results scaled back, so that no product of
+    // coordinates underflows or overflows.
+    let exponent = spacetime_geometry::unit_scale_exponent(seq.max_abs_coordinate());
+    let outcome = if exponent == 0 {
+        run_edit_unchecked(seq, edit, progress).map_err(|e| explain_solve(e, seq, edit))?
+    } else {
+        let f = 2f64.powi(-exponent);
+        let mut scaled = edit.clone();
+        for (_, t) in &mut scaled.handles {
+            *t *= f;
+        }
+        // The default alpha (1) is absolute, so it scales too.
+        scaled.alpha = match (edit.alpha, edit.alpha_relative) {
+            (Some(a), _) => Some(a * f * f),
+            (None, Some(_)) => None,
+            (None, None) => Some(DEFAULT_ALPHA * f * f),
+        };
+        scaled.file.alpha = scaled.alpha;
+        scaled.file.lambda = edit.file.lambda.map(|l| l * f);
+        let mut o = run_edit_unchecked(&seq.scaled_by_power_of_two(-exponent), &scaled, progress)
+            .map_err(|e| explain_solve(e, seq, edit))?;
+        let back = |values: &mut Vec<f64>, dimension: i32| {
+            values.iter_mut().for_each(|x| *x *= 2f64.powi(dimension * exponent))
+        };
+        for frame in &mut o.frames {
+            frame.iter_mut().for_each(|p| *p *= 2f64.powi(exponent));
+        }
+        let r = &mut o.report;
+        // The 4D energy has the stiffness's one length dimension and a squared length;
+        // the per-frame baseline reports static ARAP energies (scale-free weights).
+        let energy_dimension = if r.solver == PER_FRAME_SOLVER { 2 } else { 3 };
+        back(&mut r.energy, energy_dimension);
+        back(&mut r.keyframe_energy, 2);
+        back(&mut r.max_displacement, 1);
+        r.tolerance *= 2f64.powi(exponent);
+        r.lambda = r.lambda.map(|l| l * 2f64.powi(exponent));
+        r.alpha *= 2f64.powi(2 * exponent);
+        o
+    };
+    check_finite(&outcome)?;
+    Ok(outcome)
+}
+
+/// A solve failure with the edit's alpha far (beyond `1e8` either way) from the
+/// sequence's natural alpha becomes [`ArapError::AlphaOutOfScale`].
+fn explain_solve(e: ArapError, seq: &Sequence, edit: &ResolvedEdit) -> ArapError {
+    let ArapError::Solve(source) = e else { return e };
+    let window =
+        match Sequence::new(seq.surface().clone(), (edit.k0..=edit.k1).map(|k| seq.frame(k).to_vec()).collect())
+            .and_then(|w| w.with_times(seq.times()[edit.k0..=edit.k1].to_vec()))
+        {
+            Ok(w) if edit.k1 > edit.k0 => w,
+            _ => return ArapError::Solve(source),
+        };
+    let (Ok(natural), Some(alpha)) = (Metric::relative(1.0, &window), edit.alpha.or(Some(DEFAULT_ALPHA))) else {
+        return ArapError::Solve(source);
+    };
+    let natural = natural.alpha();
+    let alpha = edit.alpha_relative.map_or(alpha, |a| a * natural);
+    if (1e-8..=1e8).contains(&(alpha / natural)) {
+        return ArapError::Solve(source);
+    }
+    ArapError::AlphaOutOfScale { source, alpha, natural }
+}
+
+/// The absolute alpha of an edit file that gives none.
+const DEFAULT_ALPHA: f64 = 1.0;
+
+/// The solver name of the per-frame baseline.
+const PER_FRAME_SOLVER: &str = "cholesky-per-frame";
+
+fn check_finite(o: &EditOutcome) -> Result<(), ArapError> {
+    let r = &o.report;
+    for (what, values) in
+        [("energy", &r.energy), ("displacement", &r.max_displacement), ("key-frame energy", &r.keyframe_energy)]
+    {
+        if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+            return Err(ArapError::NonFinite { what, where_: format!("iteration {i}") });
+        }
+    }
+    if !r.max_time_drift.is_finite() {
+        return Err(ArapError::NonFinite { what: "time drift", where_: "at the end".into() });
+    }
+    for (k, frame) in o.frames.iter().enumerate() {
+        if let Some(i) = frame.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(ArapError::NonFinite { what: "position", where_: format!("frame {k}, vertex {i}") });
+        }
+    }
+    Ok(())
+}
+
+fn run_edit_unchecked(
     seq: &Sequence,
     edit: &ResolvedEdit,
     progress: &mut dyn FnMut(usize, usize),
@@ -105,7 +208,7 @@ pub fn run_edit(
         (Some(a), _) => a,
         (None, Some(a)) if k1 > k0 => Metric::relative(a, &window)?.alpha(),
         (None, Some(a)) => a,
-        (None, None) => 1.0,
+        (None, None) => DEFAULT_ALPHA,
     };
     let key_in = seq.frame(kf);
     let (lo, hi) = bounding_box(key_in);
@@ -126,28 +229,37 @@ pub fn run_edit(
     timings.keyframe = t_key.elapsed().as_secs_f64();
     timings.iterate += timings.keyframe;
     let mut frames: Vec<Vec<Vector3<f64>>> = (0..seq.n_frames()).map(|k| seq.frame(k).to_vec()).collect();
-    let report_base =
-        |iterations, converged, energy, max_displacement, drift, solver: String, linear, lambda, timings| EditReport {
-            iterations,
-            converged,
-            energy,
-            max_displacement,
-            max_time_drift: drift,
-            alpha,
-            acceleration: file.acceleration,
-            weights: file.weights,
-            constraints: file.constraints,
-            lambda,
-            solver,
-            linear_iterations: linear,
-            keyframe_method: file.keyframe_method,
-            keyframe_iterations: key.iterations,
-            keyframe_energy: key.energy.clone(),
-            tolerance,
-            keyframe: kf,
-            window: [k0, k1],
-            timings,
-        };
+    let report_base = |iterations,
+                       converged,
+                       stop_reason,
+                       energy,
+                       max_displacement,
+                       drift,
+                       solver: String,
+                       linear,
+                       lambda,
+                       timings| EditReport {
+        iterations,
+        converged,
+        stop_reason,
+        energy,
+        max_displacement,
+        max_time_drift: drift,
+        alpha,
+        acceleration: file.acceleration,
+        weights: file.weights,
+        constraints: file.constraints,
+        lambda,
+        solver,
+        linear_iterations: linear,
+        keyframe_method: file.keyframe_method,
+        keyframe_iterations: key.iterations,
+        keyframe_energy: key.energy.clone(),
+        tolerance,
+        keyframe: kf,
+        window: [k0, k1],
+        timings,
+    };
     if file.weights == WeightsKind::PerFrame || k0 == k1 {
         // The no-propagation baseline: every window frame edited on its own.
         let t = Instant::now();
@@ -165,13 +277,15 @@ pub fn run_edit(
             frames[k] = r.positions;
         }
         timings.iterate += t.elapsed().as_secs_f64();
+        let stop = if converged { StopReason::Converged } else { StopReason::MaxIterations };
         let report = report_base(
             iterations,
             converged,
+            stop,
             key.energy.clone(),
             vec![],
             0.0,
-            "cholesky-per-frame".into(),
+            PER_FRAME_SOLVER.into(),
             vec![],
             None,
             timings,
@@ -212,6 +326,7 @@ pub fn run_edit(
     let report = report_base(
         result.iterations,
         result.converged,
+        result.stop_reason,
         result.energy,
         result.max_displacement,
         result.max_time_drift,

@@ -58,6 +58,20 @@ pub struct PhaseTimes {
     pub global: f64,
 }
 
+/// Why an iteration stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StopReason {
+    /// The stop rule was met by a real step.
+    Converged,
+    /// The iteration limit was reached first.
+    MaxIterations,
+    /// A step moved nothing because its inexact linear solve did no work (its
+    /// residual was already at the solver's floor): the iterate is not a solution
+    /// to the tolerance asked for, and further steps cannot improve it.
+    Stalled,
+}
+
 /// What the 4D iteration produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpacetimeResult {
@@ -71,6 +85,8 @@ pub struct SpacetimeResult {
     pub iterations: usize,
     /// Whether the stop rule was met before the limit.
     pub converged: bool,
+    /// Why the iteration stopped.
+    pub stop_reason: StopReason,
     /// Largest `|t' - t^k|` at the end.
     pub max_time_drift: f64,
     /// Conjugate-gradient iterations of each global step (0 for direct solves).
@@ -106,6 +122,9 @@ pub struct SpacetimeProblem {
     sqrt_alpha: f64,
     times: Vec<f64>,
     v: usize,
+    /// Whether the conjugate-gradient tolerance sits at its floor, above what the
+    /// outer tolerance needs (a step that then moves nothing is a stall).
+    inner_floor_binds: bool,
 }
 
 /// One spoke of a vertex `a`: `(w_ab, p_a - p_b at rest, p'_a - p'_b)`.
@@ -192,7 +211,15 @@ impl SpacetimeProblem {
             SolverKind::Pcg => true,
             SolverKind::Direct => false,
         };
-        let pcg_options = PcgOptions { tolerance: 1e-7, max_iterations: 2000, reduction: Some(1e-1) };
+        // The inner tolerance follows the outer one (relative to the key frame's size),
+        // so that a tight edit is not stopped by the linear solver's floor: 1e-7 at
+        // ordinary tolerances, down to 1e-14.
+        let (lo, hi) = spacetime_geometry::bounding_box(key_positions);
+        let relative_tolerance = options.tolerance / (hi - lo).norm();
+        let inner = (1e-2 * relative_tolerance).clamp(1e-14, 1e-7);
+        let inner = if inner.is_finite() { inner } else { 1e-7 };
+        let inner_floor_binds = !(inner <= 1e-2 * relative_tolerance);
+        let pcg_options = PcgOptions { tolerance: inner, max_iterations: 2000, reduction: Some(1e-1) };
         let mean_diag = (0..w.rows()).map(|a| w.get(a, a).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
         let mut systems = Vec::new();
         let penalty = match options.constraints {
@@ -316,6 +343,7 @@ impl SpacetimeProblem {
             sqrt_alpha,
             times: frame_times,
             v,
+            inner_floor_binds,
         })
     }
 
@@ -429,6 +457,8 @@ impl SpacetimeProblem {
         let (mut g, li) = self.global(&r, &x)?;
         timed(&mut global, t);
         linear_iterations.push(li);
+        let iterative = self.systems.iter().any(|s| s.iterative);
+        let mut stop_reason = StopReason::MaxIterations;
         let mut anderson = Anderson::new(options.anderson_window);
         let mut converged = false;
         let mut iterations = 0;
@@ -475,8 +505,16 @@ impl SpacetimeProblem {
                     }
                 }
             };
+            // A step that moved nothing after an inexact solve that did no work is a
+            // stall at the solver's floor, not convergence.
+            let last_linear = linear_iterations.last().copied().unwrap_or(0);
+            if d == 0.0 && iterative && last_linear == 0 && self.inner_floor_binds {
+                stop_reason = StopReason::Stalled;
+                break;
+            }
             if d < options.tolerance && (tail < options.tolerance || d == 0.0) {
                 converged = true;
+                stop_reason = StopReason::Converged;
                 break;
             }
             let t = Instant::now();
@@ -500,6 +538,7 @@ impl SpacetimeProblem {
             max_displacement,
             iterations,
             converged,
+            stop_reason,
             max_time_drift,
             linear_iterations,
             solver: if self.systems.iter().any(|s| s.iterative) {

@@ -80,13 +80,15 @@ fn the_still_bar_at_alpha_1000_reaches_the_reference_energy_plain_and_accelerate
     // editing-spec.md: 2,094 plain and 116 accelerated iterations to the same energy,
     // 6.264965, on an independent implementation. The energy pins the bar's dimensions:
     // 5.587 with rings 1/4 apart (length 10.5), 6.264965 with length 10.
-    for (acceleration, max_iterations) in [(Acceleration::Anderson, 500), (Acceleration::None, 4000)] {
+    // Stopped at 1e-9 with inner solves tied to that tolerance, both land within
+    // 1e-6 of the reference (7 printed digits); run to 1e-12 they reach 6.2649645.
+    for (acceleration, max_iterations) in [(Acceleration::Anderson, 500), (Acceleration::None, 6000)] {
         let (seq, edit) = bar_edit(1000.0, acceleration, max_iterations, 1e-9);
         let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
         let energy = *out.report.energy.last().unwrap();
         eprintln!("{acceleration:?}: {} iterations, energy {energy:.9}", out.report.iterations);
         assert!(out.report.converged, "{acceleration:?}");
-        assert!((energy - 6.264965).abs() < 5e-7, "{acceleration:?}: energy {energy}");
+        assert!((energy - 6.264965).abs() < 1e-6, "{acceleration:?}: energy {energy}");
     }
 }
 

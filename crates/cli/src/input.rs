@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use spacetime_io::{read_sequence, FrameTimes, LoadedSequence, ReadOptions, SequenceSource};
+use spacetime_io::{read_sequence, FrameTimes, Inputs, LoadedSequence, ReadOptions, SequenceSource};
 use std::path::PathBuf;
 
 /// How to read a sequence (shared by every command that takes one).
@@ -15,7 +15,7 @@ pub struct SequenceArgs {
     #[arg(long = "then", value_name = "FILE", num_args = 1..)]
     pub more: Vec<PathBuf>,
     /// Frame times, comma separated and strictly increasing (default: 0, 1, 2, ...).
-    #[arg(long, value_delimiter = ',', conflicts_with = "fps", allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', conflicts_with = "fps", allow_hyphen_values = true)]
     pub times: Option<Vec<f64>>,
     /// Frame rate: t^k = k / FPS.
     #[arg(long, allow_negative_numbers = true)]
@@ -34,7 +34,7 @@ impl SequenceArgs {
     /// Reads and validates the sequence.
     pub fn load(&self) -> Result<LoadedSequence> {
         let source = if self.more.is_empty() {
-            if !self.seq.exists() {
+            if std::fs::symlink_metadata(&self.seq).is_err() {
                 anyhow::bail!("{}: no such file or directory", self.seq.display());
             }
             SequenceSource::from_path(&self.seq)
@@ -48,4 +48,10 @@ impl SequenceArgs {
         };
         Ok(read_sequence(&source, &ReadOptions { triangulate: self.triangulate, times })?)
     }
+}
+
+/// Records a loaded sequence's directory and frame files as inputs (`label`: how errors
+/// name it, e.g. `sequence`).
+pub fn add_inputs(inputs: &mut Inputs, args: &SequenceArgs, loaded: &LoadedSequence, label: &str) {
+    inputs.add_sequence(&args.seq, &loaded.files, label);
 }

@@ -36,7 +36,8 @@ fn main() {
     let e = fixtures::breathing_ellipsoid(19);
     if let Some(d) = write_dir {
         let names: Vec<String> = (0..e.n_frames()).map(|k| format!("{k:04}.obj")).collect();
-        write_frames(std::path::Path::new(&d), &names, &e, FrameFormat::Obj).expect("write ellipsoid");
+        write_frames(std::path::Path::new(&d), &names, &e, FrameFormat::Obj, &Default::default())
+            .expect("write ellipsoid");
     }
     cases.push(("ellipsoid-10242x19".into(), e));
     for (name, seq) in &cases {

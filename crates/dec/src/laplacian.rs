@@ -51,7 +51,9 @@ impl SpacetimeOperator {
     pub fn laplacian(&self) -> Result<CsMat<f64>, DecError> {
         self.check_mass()?;
         let s: Vec<f64> = self.mass().iter().map(|m| 1.0 / m.sqrt()).collect();
-        Ok(self.scaled(&s))
+        let l = self.scaled(&s);
+        crate::operator::check_csr_finite(&l, "Laplacian", self.n_vertices().max(1))?;
+        Ok(l)
     }
 
     /// The zero-row-sum Laplacian of paper Eq. (7), (9)-(11): the off-diagonal entries of

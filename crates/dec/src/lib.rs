@@ -40,8 +40,29 @@ pub enum DecError {
     #[error("the 3D+t operator needs at least 2 frames, got {0}")]
     TooFewFrames(usize),
     /// Gaussian width must be positive.
-    #[error("beta must be positive and finite, got {0}")]
+    #[error("beta must be positive and finite, got {}", spacetime_geometry::Compact(*.0))]
     InvalidBeta(f64),
+    /// A matrix entry is not a finite number (or a mass not positive): the sequence's
+    /// size, motion or time steps are beyond what `f64` represents in this operator.
+    #[error(
+        "the {matrix} entry at row {row}, column {col} (frame {frame}, vertex {vertex}) is {}: this sequence's \
+         size, motion or time steps are beyond the range the operator can represent; rescale the positions or times",
+        spacetime_geometry::Compact(*value)
+    )]
+    NotFinite {
+        /// `stiffness`, `mass`, `Laplacian`.
+        matrix: &'static str,
+        /// The row (frame-major `k V + i`).
+        row: usize,
+        /// The column.
+        col: usize,
+        /// The row's frame.
+        frame: usize,
+        /// The row's vertex.
+        vertex: usize,
+        /// The value.
+        value: f64,
+    },
     /// Vertices with zero dual volume (used by no face): the normalised Laplacians are
     /// undefined there.
     #[error("{} vertices belong to no face and have zero dual volume, so the normalised Laplacian is undefined (first: {:?}); remove them from the mesh", .0.len(), &.0[..(.0.len().min(10))])]

@@ -80,7 +80,20 @@ impl SpacetimeOperator {
         let stiffness = CsMat::new((n, n), pattern.indptr.clone(), pattern.indices.clone(), data);
         let mut op = Self { pattern, weighting, measures, stiffness };
         op.fill(seq);
+        op.check_finite()?;
         Ok(op)
+    }
+
+    /// Every stiffness entry finite and every mass positive and finite, or the first
+    /// that is not.
+    fn check_finite(&self) -> Result<(), DecError> {
+        let v = self.measures.n_vertices().max(1);
+        let at =
+            |matrix, row, col, value| DecError::NotFinite { matrix, row, col, frame: row / v, vertex: row % v, value };
+        if let Some((row, &value)) = self.mass().iter().enumerate().find(|(_, m)| !(m.is_finite() && **m >= 0.0)) {
+            return Err(at("mass", row, row, value));
+        }
+        check_csr_finite(&self.stiffness, "stiffness", v)
     }
 
     /// Recomputes measures and stiffness values for new positions and/or a new metric,
@@ -88,7 +101,7 @@ impl SpacetimeOperator {
     pub fn update(&mut self, seq: &Sequence, metric: Metric) -> Result<(), DecError> {
         self.measures.update(seq, metric)?;
         self.fill(seq);
-        Ok(())
+        self.check_finite()
     }
 
     fn fill(&mut self, seq: &Sequence) {
@@ -193,4 +206,18 @@ fn fill_values(
             chunk[diag] = sum;
         }
     });
+}
+
+/// The first entry of `m` that is not finite, as [`DecError::NotFinite`] (rows of `v`
+/// vertices per frame).
+pub(crate) fn check_csr_finite(m: &CsMat<f64>, matrix: &'static str, v: usize) -> Result<(), DecError> {
+    if m.data().iter().all(|x| x.is_finite()) {
+        return Ok(());
+    }
+    for (row, vec) in m.outer_iterator().enumerate() {
+        if let Some((col, &value)) = vec.iter().find(|(_, x)| !x.is_finite()) {
+            return Err(DecError::NotFinite { matrix, row, col, frame: row / v, vertex: row % v, value });
+        }
+    }
+    Ok(())
 }

@@ -1,5 +1,6 @@
 //! Typed geometry errors; each names the frame, vertex or value at fault.
 
+use crate::Compact;
 use spacetime_topology::TopologyError;
 use thiserror::Error;
 
@@ -20,7 +21,7 @@ pub enum GeometryError {
         expected: usize,
     },
     /// A coordinate is NaN or infinite.
-    #[error("frame {frame}, vertex {vertex}: coordinate {axis} is {value}, not a finite number")]
+    #[error("frame {frame}, vertex {vertex}: coordinate {axis} is {}, not a finite number", Compact(*value))]
     NonFiniteCoordinate {
         /// The frame.
         frame: usize,
@@ -40,7 +41,7 @@ pub enum GeometryError {
         frames: usize,
     },
     /// Times must be finite and strictly increasing.
-    #[error("frame times must be finite and strictly increasing: t[{index}] = {value} after t[{prev_index}] = {prev}", prev_index = index.wrapping_sub(1))]
+    #[error("{}", times_message(*index, *value, *prev))]
     TimesNotIncreasing {
         /// Index of the offending time.
         index: usize,
@@ -50,7 +51,7 @@ pub enum GeometryError {
         prev: f64,
     },
     /// `alpha` must be positive and finite.
-    #[error("alpha must be positive and finite, got {0}")]
+    #[error("alpha must be positive and finite, got {}", Compact(*.0))]
     InvalidAlpha(f64),
     /// A spatial edge has zero length in some frame: its weight would be infinite.
     #[error("frame {frame}: edge {edge} (vertices {}, {}) has zero length", vertices[0], vertices[1])]
@@ -73,6 +74,70 @@ pub enum GeometryError {
         vertices: [usize; 3],
     },
     /// A frame rate must be positive and finite.
-    #[error("the frame rate must be positive and finite, got {0}")]
+    #[error("the frame rate must be positive and finite, got {}", Compact(*.0))]
     InvalidFrameRate(f64),
+    /// A coordinate beyond [`MAX_COORDINATE`](crate::MAX_COORDINATE) in magnitude.
+    #[error("frame {frame}, vertex {vertex}: coordinate {axis} = {} is outside the supported range |{axis}| <= {}", Compact(*value), Compact(crate::MAX_COORDINATE))]
+    CoordinateOutOfRange {
+        /// The frame.
+        frame: usize,
+        /// The vertex.
+        vertex: usize,
+        /// `x`, `y` or `z`.
+        axis: char,
+        /// The value.
+        value: f64,
+    },
+    /// A time step whose 4D length `sqrt(alpha) dt` is too short or too long for the
+    /// sequence's size: the measures would underflow or overflow.
+    #[error(
+        "slab {slab} (t[{slab}] to t[{next}]): time step {} at alpha {} gives sqrt(alpha) dt = {}, outside {} .. {} \
+         times the sequence's largest coordinate ({}), the range its measures can be computed in; rescale the times \
+         or choose another alpha",
+        Compact(*dt), Compact(*alpha), Compact(alpha.sqrt() * dt), Compact(*lo), Compact(*hi), Compact(*scale),
+        next = slab + 1
+    )]
+    TimeStepOutOfRange {
+        /// The slab `k` (frames `k`, `k+1`).
+        slab: usize,
+        /// `t^{k+1} - t^k`.
+        dt: f64,
+        /// The absolute alpha.
+        alpha: f64,
+        /// The largest coordinate magnitude.
+        scale: f64,
+        /// The smallest `sqrt(alpha) dt / scale` that works.
+        lo: f64,
+        /// The largest `sqrt(alpha) dt / scale` that works.
+        hi: f64,
+    },
+    /// A relative alpha whose absolute value is not a positive normal number.
+    #[error(
+        "relative alpha {} gives alpha = {} ({} x (mean edge length {} / mean time step {})^2), which is not a \
+         usable positive number; rescale the times or give --alpha",
+        Compact(*relative), Compact(*alpha), Compact(*relative), Compact(*edge), Compact(*dt)
+    )]
+    RelativeAlphaOutOfRange {
+        /// The relative alpha `a`.
+        relative: f64,
+        /// The absolute alpha it gives.
+        alpha: f64,
+        /// The mean spatial edge length.
+        edge: f64,
+        /// The mean time step.
+        dt: f64,
+    },
+}
+
+fn times_message(index: usize, value: f64, prev: f64) -> String {
+    if !value.is_finite() {
+        format!("frame times must be finite: t[{index}] = {}", Compact(value))
+    } else {
+        format!(
+            "frame times must be strictly increasing: t[{index}] = {} after t[{}] = {}",
+            Compact(value),
+            index.wrapping_sub(1),
+            Compact(prev)
+        )
+    }
 }

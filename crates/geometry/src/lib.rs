@@ -10,6 +10,7 @@
 //! assert_eq!(bar.times(), &[0.0, 1.0, 2.0, 3.0, 4.0]);
 //! ```
 
+mod compact;
 mod error;
 pub mod fixtures;
 mod measures;
@@ -20,11 +21,12 @@ mod sequence;
 mod stats;
 pub mod swept;
 
+pub use compact::Compact;
 pub use error::GeometryError;
-pub use measures::Measures;
+pub use measures::{unit_scale_exponent, Measures};
 pub use mesh::Mesh;
 pub use metric::Metric;
 pub use nalgebra::Vector3;
-pub use sequence::{bounding_box, Sequence};
+pub use sequence::{bounding_box, Sequence, MAX_COORDINATE};
 pub use spacetime_topology as topology;
 pub use stats::Summary;

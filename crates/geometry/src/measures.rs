@@ -74,6 +74,33 @@ impl Measures {
         if v != self.n_vertices || e != self.n_edges || self.vertex_dual_volume.len() != k * v {
             return Err(GeometryError::VertexCount { frame: 0, got: k * v, expected: self.vertex_dual_volume.len() });
         }
+        // Positions scaled to unit size by a power of two (exact both ways), so that no
+        // intermediate square or product underflows or overflows: the measures of
+        // `2^-e X` under `alpha 2^-2e` are those of `X` under `alpha`, times `2^-e` per
+        // length dimension. Sequences of ordinary size are computed as they are.
+        let exponent = unit_scale_exponent(seq.max_abs_coordinate());
+        check_time_steps(seq, metric, exponent)?;
+        if exponent == 0 {
+            return self.fill(seq, metric);
+        }
+        let unit_alpha = Metric::new(metric.alpha() * 2f64.powi(-2 * exponent))?;
+        self.fill(&seq.scaled_by_power_of_two(-exponent), unit_alpha)?;
+        let scale = |values: &mut [f64], dimension: i32| {
+            let f = 2f64.powi(dimension * exponent);
+            values.par_iter_mut().for_each(|x| *x *= f);
+        };
+        scale(&mut self.spatial_edge_length, 1);
+        scale(&mut self.temporal_edge_length, 1);
+        scale(&mut self.vertex_dual_volume, 3);
+        scale(&mut self.spatial_edge_dual_area, 2);
+        scale(&mut self.temporal_edge_dual_area, 2);
+        self.alpha = metric.alpha();
+        Ok(())
+    }
+
+    /// [`Measures::update`] on positions of ordinary size.
+    fn fill(&mut self, seq: &Sequence, metric: Metric) -> Result<(), GeometryError> {
+        let (k, v, e) = (seq.n_frames(), seq.n_vertices(), seq.surface().n_edges());
         check_degenerate(seq)?;
         self.alpha = metric.alpha();
         // Slabs first: the temporal edge length l_i is also vertex i's 4D speed, which
@@ -131,6 +158,42 @@ impl Measures {
     pub fn n_edges(&self) -> usize {
         self.n_edges
     }
+}
+
+/// Coordinates up to this power of two (and down to its inverse) are computed as they
+/// are: products of four of them stay far inside `f64`'s range.
+const UNSCALED_EXPONENT: i32 = 64;
+
+/// The `e` with `2^-e max_abs` in `[1/2, 1)`, or 0 where `max_abs` (a largest
+/// coordinate magnitude) is of ordinary size, `2^-64 ..= 2^64`: the power of two that
+/// brings a sequence to unit size exactly, where it needs bringing.
+pub fn unit_scale_exponent(max_abs: f64) -> i32 {
+    let limit = 2f64.powi(UNSCALED_EXPONENT);
+    if max_abs == 0.0 || (1.0 / limit..=limit).contains(&max_abs) {
+        return 0;
+    }
+    max_abs.log2().floor() as i32 + 1
+}
+
+/// Smallest and largest `sqrt(alpha) dt / s` accepted (`s` the largest coordinate):
+/// the squares of temporal lengths stay far inside `f64`'s range.
+const TIME_STEP_RANGE: (f64, f64) = (1e-120, 1e120);
+
+/// Every slab's `sqrt(alpha) dt`, relative to the sequence's size, in [`TIME_STEP_RANGE`].
+fn check_time_steps(seq: &Sequence, metric: Metric, e: i32) -> Result<(), GeometryError> {
+    let (lo, hi) = TIME_STEP_RANGE;
+    let unit = 2f64.powi(e);
+    let sqrt_alpha = metric.alpha().sqrt();
+    for slab in 0..seq.n_frames() - 1 {
+        let dt = seq.dt(slab);
+        let relative = sqrt_alpha * dt / unit;
+        if !(lo..=hi).contains(&relative) {
+            let scale = seq.max_abs_coordinate();
+            let scale = if scale > 0.0 { scale } else { 1.0 };
+            return Err(GeometryError::TimeStepOutOfRange { slab, dt, alpha: metric.alpha(), scale, lo, hi });
+        }
+    }
+    Ok(())
 }
 
 /// The first zero-length edge or zero-area face, in frame order.

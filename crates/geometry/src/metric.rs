@@ -31,7 +31,11 @@ impl Metric {
         }
         let mean_dt = (seq.times()[k - 1] - seq.times()[0]) / (k - 1) as f64;
         let l = seq.mean_edge_length();
-        Self::new(a * (l / mean_dt).powi(2))
+        let alpha = a * (l / mean_dt).powi(2);
+        if !(alpha.is_normal() && alpha > 0.0) {
+            return Err(GeometryError::RelativeAlphaOutOfRange { relative: a, alpha, edge: l, dt: mean_dt });
+        }
+        Self::new(alpha)
     }
 
     /// The absolute `alpha`.

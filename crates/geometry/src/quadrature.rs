@@ -173,6 +173,9 @@ pub(crate) fn integrate_norm_linear_unsplit(c: &Vector3<f64>, bb: &Vector3<f64>,
         return None;
     }
     let u2 = h * h * bb.norm_squared();
+    if !(pm2.is_finite() && u2.is_finite()) {
+        return Some(f64::NAN);
+    }
     if u2 == 0.0 {
         return Some(c.norm() * (b1 - b0));
     }
@@ -186,7 +189,15 @@ pub(crate) fn integrate_norm_linear_unsplit(c: &Vector3<f64>, bb: &Vector3<f64>,
 }
 
 /// `integral_{b0}^{b1} |P(b)| db`, by the rule of this module (relative error ~1e-15).
+///
+/// NaN, at once, where a coefficient or its square is not finite: no rule could be
+/// certified there, and the halving would otherwise run to [`MAX_DEPTH`] everywhere
+/// (`2^48` intervals). Callers check their results for finiteness.
 pub fn integrate_norm(p: &VectorQuadratic, b0: f64, b1: f64) -> f64 {
+    let squares = p.c.norm_squared() + p.b.norm_squared() + p.a.norm_squared();
+    if !(squares.is_finite() && b0.is_finite() && b1.is_finite()) {
+        return f64::NAN;
+    }
     integrate_rec(p, b0, b1, 0)
 }
 

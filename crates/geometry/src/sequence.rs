@@ -16,7 +16,8 @@ pub struct Sequence {
 impl Sequence {
     /// Builds a sequence from one position list per frame; times default to `0, 1, ...`.
     ///
-    /// Every frame must have `V` finite points.
+    /// Every frame must have `V` finite points, each coordinate at most
+    /// [`MAX_COORDINATE`] in magnitude.
     pub fn new(surface: SurfaceTopology, frames: Vec<Vec<Vector3<f64>>>) -> Result<Self, GeometryError> {
         let v = surface.n_vertices();
         for (k, f) in frames.iter().enumerate() {
@@ -104,6 +105,23 @@ impl Sequence {
         self.times[k + 1] - self.times[k]
     }
 
+    /// This sequence with every position multiplied by `2^exponent`: exact (no
+    /// rounding) for positions in the supported range, so measures computed on it
+    /// scale back exactly.
+    pub fn scaled_by_power_of_two(&self, exponent: i32) -> Self {
+        let f = 2f64.powi(exponent);
+        Self {
+            complex: self.complex.clone(),
+            positions: self.positions.iter().map(|p| p * f).collect(),
+            times: self.times.clone(),
+        }
+    }
+
+    /// The largest coordinate magnitude over every frame.
+    pub fn max_abs_coordinate(&self) -> f64 {
+        self.positions.iter().map(|p| p.amax()).fold(0.0, f64::max)
+    }
+
     /// Axis-aligned bounding box of all frames, `(min, max)`.
     pub fn bounding_box(&self) -> (Vector3<f64>, Vector3<f64>) {
         bounding_box(&self.positions)
@@ -122,11 +140,19 @@ pub fn bounding_box(points: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f64>) {
     (lo, hi)
 }
 
+/// The largest coordinate magnitude a sequence or mesh may have: far enough from
+/// `f64`'s limits that every measure (up to a cube of a length, and the quadrature's
+/// squares of areas, computed on positions scaled to unit size) stays finite.
+pub const MAX_COORDINATE: f64 = 1e100;
+
 pub(crate) fn check_finite(frame: usize, points: &[Vector3<f64>]) -> Result<(), GeometryError> {
     for (vertex, p) in points.iter().enumerate() {
         for (a, axis) in ['x', 'y', 'z'].into_iter().enumerate() {
             if !p[a].is_finite() {
                 return Err(GeometryError::NonFiniteCoordinate { frame, vertex, axis, value: p[a] });
+            }
+            if p[a].abs() > MAX_COORDINATE {
+                return Err(GeometryError::CoordinateOutOfRange { frame, vertex, axis, value: p[a] });
             }
         }
     }

@@ -35,7 +35,7 @@ impl std::fmt::Display for Location {
 #[derive(Debug, Error)]
 pub enum IoError {
     /// The path does not exist or cannot be read.
-    #[error("cannot read {path}: {source}")]
+    #[error("cannot read {path}: {}", os_reason(source))]
     Read {
         /// The path.
         path: PathBuf,
@@ -102,14 +102,54 @@ pub enum IoError {
         /// The problem.
         source: GeometryError,
     },
+    /// An output path was refused before anything was written: it names an input, or
+    /// a node that is not a regular file, or a directory that already holds frames.
+    #[error("{path}: {message}")]
+    Output {
+        /// The output path.
+        path: PathBuf,
+        /// Why it is refused.
+        message: String,
+    },
+    /// An input is not a regular file (a FIFO or a device would be read forever), or
+    /// a directory entry is a dangling or looping symbolic link.
+    #[error("{path}: {message}")]
+    NotRegular {
+        /// The input path.
+        path: PathBuf,
+        /// What it is instead.
+        message: String,
+    },
+    /// A value to be written is not finite, or beyond what the format can hold.
+    #[error("{path}: {message}")]
+    Unwritable {
+        /// The output path.
+        path: PathBuf,
+        /// Which value, and the range that works.
+        message: String,
+    },
     /// A file could not be written (nothing was left behind).
-    #[error("cannot write {path}: {source}")]
+    #[error("cannot write {path}: {}", os_reason(source))]
     Write {
         /// The path.
         path: PathBuf,
         /// The operating system's reason.
         source: std::io::Error,
     },
+}
+
+/// An operating-system error in words, without the trailing `(os error N)`.
+pub(crate) fn os_reason(e: &std::io::Error) -> String {
+    let s = e.to_string();
+    let s = match s.find(" (os error") {
+        Some(p) => s[..p].to_string(),
+        None => s,
+    };
+    let mut c = s.chars();
+    match c.next() {
+        Some(first) => first.to_lowercase().chain(c).collect(),
+        None => s,
+    }
 }
 
 impl IoError {

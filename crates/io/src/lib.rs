@@ -15,6 +15,7 @@
 //! ```
 
 mod error;
+mod guard;
 mod natural;
 mod obj;
 mod off;
@@ -24,16 +25,17 @@ mod read;
 mod write;
 
 pub use error::{IoError, Location};
+pub use guard::{check_frame_targets, check_replaceable, resolve_path, Inputs};
 pub use natural::natural_cmp;
 pub use obj::{obj_string, parse_obj};
 pub use off::{off_string, parse_off};
 pub use ply::{parse_ply, ply_bytes, PlyEncoding};
 pub use raw::RawMesh;
 pub use read::{
-    frame_files, read_mesh, read_raw, read_sequence, FrameTimes, LoadedMesh, LoadedSequence, ReadOptions,
-    SequenceSource,
+    frame_files, read_mesh, read_raw, read_regular, read_sequence, read_text, FrameTimes, LoadedMesh, LoadedSequence,
+    ReadOptions, SequenceSource,
 };
-pub use write::{write_atomic, write_frames, write_matrix_market, write_mesh, FrameFormat};
+pub use write::{write_atomic, write_frames, write_matrix_market, write_mesh, FrameFormat, FrameWriteOptions};
 
 use std::path::Path;
 

@@ -91,20 +91,7 @@ pub fn obj_string(positions: &[[f64; 3]], faces: &[[usize; 3]]) -> String {
     s
 }
 
-/// Formats an `f64` with the shortest round-trip digits, in exponent form when that
-/// is shorter than plain digits (Rust's `Display` never uses an exponent).
-pub(crate) struct Shortest(pub f64);
-
-impl std::fmt::Display for Shortest {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let a = self.0.abs();
-        if a != 0.0 && !(1e-5..1e16).contains(&a) {
-            write!(f, "{:e}", self.0)
-        } else {
-            write!(f, "{}", self.0)
-        }
-    }
-}
+pub(crate) use spacetime_geometry::Compact as Shortest;
 
 #[cfg(test)]
 mod tests {

@@ -1,5 +1,7 @@
 //! Object File Format (OFF): `OFF`, then `V F E`, `V` lines `x y z`, `F` lines
-//! `n i_1 ... i_n` (0-based); `#` starts a comment.
+//! `n i_1 ... i_n` (0-based); `#` starts a comment. Values after a vertex's
+//! coordinates or a face's indices on the same line (colours, normals, texture
+//! coordinates: the `COFF`, `NOFF`, `STOFF` variants) are read past.
 
 use crate::error::{IoError, Location};
 use crate::obj::Shortest;
@@ -22,19 +24,34 @@ pub fn off_string(positions: &[[f64; 3]], faces: &[[usize; 3]]) -> String {
     s
 }
 
+/// `OFF` and its prefixed variants: `ST` (texture coordinates), `C` (colours), `N`
+/// (normals), in that order.
+fn is_off_header(h: &str) -> bool {
+    let Some(prefix) = h.strip_suffix("OFF") else { return false };
+    let rest = prefix.strip_prefix("ST").unwrap_or(prefix);
+    let rest = rest.strip_prefix('C').unwrap_or(rest);
+    let rest = rest.strip_prefix('N').unwrap_or(rest);
+    rest.is_empty()
+}
+
 /// Parses OFF text; `path` only names the file in errors.
 pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     let mut t = Tokens::new(text, 1, Some('#'));
     let err = |t: &Tokens, msg: String| IoError::parse(path, Location::Line(t.line().max(1)), msg);
     match t.next_token() {
-        Some("OFF") => {}
-        _ => return Err(err(&t, "the file must start with 'OFF'".into())),
+        Some(h) if is_off_header(h) => {}
+        Some(h) if h.ends_with("OFF") && (h.contains('4') || h.contains('n')) => {
+            return Err(err(&t, format!("'{h}': only 3D OFF files are read (no 4OFF / nOFF)")))
+        }
+        _ => return Err(err(&t, "the file must start with 'OFF' (or COFF, NOFF, STOFF, ...)".into())),
     }
     let count = |t: &mut Tokens, what: &str| -> Result<usize, IoError> {
         let s = t.next_token().ok_or_else(|| err(t, format!("missing the {what} count")))?;
         s.parse().map_err(|_| err(t, format!("'{s}' is not a {what} count")))
     };
-    let (nv, nf, _ne) = (count(&mut t, "vertex")?, count(&mut t, "face")?, count(&mut t, "edge")?);
+    let (nv, nf) = (count(&mut t, "vertex")?, count(&mut t, "face")?);
+    // The edge count is optional and ignored: whatever follows on the counts line.
+    t.skip_rest_of_line();
     let mut m = RawMesh::default();
     for v in 0..nv {
         let mut p = [0.0; 3];
@@ -44,6 +61,7 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
         }
         m.positions.push(p);
         m.position_locations.push(Location::Line(t.line()));
+        t.skip_rest_of_line();
     }
     for f in 0..nf {
         let n =
@@ -55,6 +73,7 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
         }
         m.polygons.push(poly);
         m.polygon_locations.push(Location::Line(t.line()));
+        t.skip_rest_of_line();
     }
     Ok(m)
 }

@@ -123,13 +123,10 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
     let encoding = encoding.ok_or_else(|| header_err(2, "no 'format' line".into()))?;
     let body = &bytes[end.1..];
     let first_body_line = header.lines().count() + 2;
+    // Bytes that are not UTF-8 make their token an error that names its line.
+    let ascii_text = String::from_utf8_lossy(body);
     let mut reader: Box<dyn ValueReader> = match encoding {
-        PlyEncoding::Ascii => {
-            let text = std::str::from_utf8(body).map_err(|_| {
-                IoError::parse(path, Location::Line(first_body_line), "ascii PLY body is not valid text")
-            })?;
-            Box::new(AsciiReader { tokens: Tokens::new(text, first_body_line, None) })
-        }
+        PlyEncoding::Ascii => Box::new(AsciiReader { tokens: Tokens::new(&ascii_text, first_body_line, None) }),
         PlyEncoding::BinaryLittleEndian => Box::new(BinaryReader { data: body, pos: 0, big_endian: false }),
         PlyEncoding::BinaryBigEndian => Box::new(BinaryReader { data: body, pos: 0, big_endian: true }),
     };
@@ -168,8 +165,9 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
             for (pi, p) in e.properties.iter().enumerate() {
                 match p {
                     Property::Scalar(name, ty) => {
-                        let v =
-                            reader.value(*ty).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
+                        let v = reader
+                            .value(*ty)
+                            .map_err(|bad| truncated(path, loc(&*reader), &e.name, index, name, bad))?;
                         if let Some(xyz) = xyz {
                             if let Some(a) = xyz.iter().position(|&q| q == pi) {
                                 point[a] = v;
@@ -177,8 +175,9 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
                         }
                     }
                     Property::List(name, cty, ity) => {
-                        let c =
-                            reader.value(*cty).ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
+                        let c = reader
+                            .value(*cty)
+                            .map_err(|bad| truncated(path, loc(&*reader), &e.name, index, name, bad))?;
                         let c = as_index(c).ok_or_else(|| {
                             IoError::parse(
                                 path,
@@ -191,7 +190,7 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
                         for _ in 0..c {
                             let v = reader
                                 .value(*ity)
-                                .ok_or_else(|| truncated(path, loc(&*reader), &e.name, index, name))?;
+                                .map_err(|bad| truncated(path, loc(&*reader), &e.name, index, name, bad))?;
                             if is_faces {
                                 poly.push(as_index(v).ok_or_else(|| {
                                     IoError::parse(
@@ -221,7 +220,11 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
     Ok(m)
 }
 
-fn truncated(path: &Path, loc: Location, element: &str, index: usize, property: &str) -> IoError {
+fn truncated(path: &Path, loc: Location, element: &str, index: usize, property: &str, bad: Option<String>) -> IoError {
+    if let Some(token) = bad {
+        let message = format!("{element} {index}, property '{property}': '{token}' is not a number");
+        return IoError::parse(path, loc, message);
+    }
     let message = match loc {
         Location::Element { .. } => format!("truncated: the file ends in property '{property}'"),
         _ => format!("truncated: the file ends in {element} {index}, property '{property}'"),
@@ -254,8 +257,10 @@ fn find_end_header(bytes: &[u8]) -> Option<(usize, usize)> {
     None
 }
 
+/// Reads scalars in order; `Err(None)` at the end of the data, `Err(Some(token))` for
+/// a text token that is not a number.
 trait ValueReader {
-    fn value(&mut self, ty: Scalar) -> Option<f64>;
+    fn value(&mut self, ty: Scalar) -> Result<f64, Option<String>>;
     fn line(&self) -> Option<usize>;
 }
 
@@ -264,8 +269,9 @@ struct AsciiReader<'a> {
 }
 
 impl ValueReader for AsciiReader<'_> {
-    fn value(&mut self, _ty: Scalar) -> Option<f64> {
-        self.tokens.next_token()?.parse().ok()
+    fn value(&mut self, _ty: Scalar) -> Result<f64, Option<String>> {
+        let t = self.tokens.next_token().ok_or(None)?;
+        t.parse().map_err(|_| Some(t.to_string()))
     }
     fn line(&self) -> Option<usize> {
         Some(self.tokens.line())
@@ -279,16 +285,16 @@ struct BinaryReader<'a> {
 }
 
 impl ValueReader for BinaryReader<'_> {
-    fn value(&mut self, ty: Scalar) -> Option<f64> {
+    fn value(&mut self, ty: Scalar) -> Result<f64, Option<String>> {
         let n = ty.size();
-        let b = self.data.get(self.pos..self.pos + n)?;
+        let b = self.data.get(self.pos..self.pos + n).ok_or(None)?;
         self.pos += n;
         let mut a = [0u8; 8];
         a[..n].copy_from_slice(b);
         if self.big_endian {
             a[..n].reverse();
         }
-        Some(match ty {
+        Ok(match ty {
             Scalar::I8 => a[0] as i8 as f64,
             Scalar::U8 => a[0] as f64,
             Scalar::I16 => i16::from_le_bytes([a[0], a[1]]) as f64,

@@ -85,6 +85,11 @@ impl<'a> Tokens<'a> {
         self.line
     }
 
+    /// Drops the rest of the current line (trailing values such as colours).
+    pub(crate) fn skip_rest_of_line(&mut self) {
+        self.current = "".split_whitespace();
+    }
+
     /// The next token and its line.
     pub(crate) fn next_token(&mut self) -> Option<&'a str> {
         loop {

@@ -77,22 +77,53 @@ pub struct LoadedMesh {
     pub format: Format,
 }
 
-/// Reads a file's points and polygons, by extension, without validation.
+/// The bytes of the regular file at `path` (symbolic links followed), a leading UTF-8
+/// byte-order mark removed. Anything else (a FIFO, a device, a directory) is refused
+/// before it is opened: it could be read forever.
+pub fn read_regular(path: &Path) -> Result<Vec<u8>, IoError> {
+    let meta = std::fs::metadata(path).map_err(|source| {
+        if std::fs::symlink_metadata(path).is_ok() {
+            IoError::NotRegular { path: path.to_path_buf(), message: "is a dangling or looping symbolic link".into() }
+        } else {
+            IoError::Read { path: path.to_path_buf(), source }
+        }
+    })?;
+    if !meta.is_file() {
+        return Err(IoError::NotRegular {
+            path: path.to_path_buf(),
+            message: format!("is {}, not a regular file", crate::guard::node_kind(&meta)),
+        });
+    }
+    let mut bytes = std::fs::read(path).map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
+    if bytes.starts_with(b"\xEF\xBB\xBF") {
+        bytes.drain(..3);
+    }
+    Ok(bytes)
+}
+
+/// The UTF-8 text of the regular file at `path` ([`read_regular`]), for formats where
+/// every byte matters (JSON): bytes that are not UTF-8 are an error naming the line.
+pub fn read_text(path: &Path) -> Result<String, IoError> {
+    let bytes = read_regular(path)?;
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..valid].iter().filter(|&&b| b == b'\n').count() + 1;
+        IoError::parse(path, Location::Line(line), "not valid UTF-8 text")
+    })
+}
+
+/// Reads a file's points and polygons, by extension, without validation. Text formats
+/// tolerate bytes that are not UTF-8 where they are ignored anyway (comments); in a
+/// number or an index they make that token an error naming its line.
 pub fn read_raw(path: &Path) -> Result<(RawMesh, Format), IoError> {
     let format = Format::from_path(path).ok_or_else(|| IoError::UnknownFormat { path: path.to_path_buf() })?;
-    let bytes = std::fs::read(path).map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
+    let bytes = read_regular(path)?;
     if bytes.is_empty() {
         return Err(IoError::parse(path, Location::File, "the file is empty"));
     }
-    let text = || {
-        std::str::from_utf8(&bytes).map_err(|e| {
-            let line = bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count() + 1;
-            IoError::parse(path, Location::Line(line), "not valid UTF-8 text")
-        })
-    };
     let raw = match format {
-        Format::Obj => obj::parse_obj(text()?, path)?,
-        Format::Off => off::parse_off(text()?, path)?,
+        Format::Obj => obj::parse_obj(&String::from_utf8_lossy(&bytes), path)?,
+        Format::Off => off::parse_off(&String::from_utf8_lossy(&bytes), path)?,
         Format::Ply => ply::parse_ply(&bytes, path)?,
     };
     if raw.positions.is_empty() {
@@ -126,10 +157,26 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
         SequenceSource::Files(f) => Ok(f.clone()),
         SequenceSource::Directory(dir) => {
             let rd = std::fs::read_dir(dir).map_err(|source| IoError::Read { path: dir.clone(), source })?;
-            let mut files: Vec<PathBuf> = rd
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|p| p.is_file() && Format::from_path(p).is_some())
-                .collect();
+            let mut files: Vec<PathBuf> = Vec::new();
+            for entry in rd {
+                let p = entry.map_err(|source| IoError::Read { path: dir.clone(), source })?.path();
+                if Format::from_path(&p).is_none() {
+                    continue;
+                }
+                // A frame-named entry that is not a readable regular file is an error,
+                // never skipped: the sequence would silently lose a frame.
+                match std::fs::metadata(&p) {
+                    Ok(m) if m.is_file() => files.push(p),
+                    Ok(m) => {
+                        let message = format!("is {}, not a regular frame file", crate::guard::node_kind(&m));
+                        return Err(IoError::NotRegular { path: p, message });
+                    }
+                    Err(_) => {
+                        let message = "is a dangling or looping symbolic link".to_string();
+                        return Err(IoError::NotRegular { path: p, message });
+                    }
+                }
+            }
             if files.is_empty() {
                 return Err(IoError::NoFrames { path: dir.clone() });
             }

@@ -1,6 +1,7 @@
 //! Atomic writes of meshes and frame sequences.
 
 use crate::error::IoError;
+use crate::guard::{check_frame_targets, check_replaceable};
 use crate::obj::obj_string;
 use crate::off::off_string;
 use crate::ply::{ply_bytes, PlyEncoding};
@@ -22,10 +23,15 @@ pub enum FrameFormat {
 
 /// Writes `bytes` to `path` atomically: a temporary file in the same directory, synced,
 /// then renamed over `path`. On any error nothing is left behind and an existing
-/// `path` is untouched.
+/// `path` is untouched. Only a regular file is replaced: a directory, FIFO, socket or
+/// device at `path` is an error; a symbolic link is written through (its target is
+/// replaced, the link kept).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
-    let tmp = stage(path, bytes)?;
-    tmp.persist(path).map_err(|e| IoError::Write { path: path.to_path_buf(), source: e.error })?;
+    let target = check_replaceable(path)?;
+    let tmp = stage(&target, bytes)?;
+    // Checked again at the last moment: the rename must never replace another kind of node.
+    check_replaceable(&target)?;
+    tmp.persist(&target).map_err(|e| IoError::Write { path: path.to_path_buf(), source: e.error })?;
     Ok(())
 }
 
@@ -35,6 +41,10 @@ fn stage(path: &Path, bytes: &[u8]) -> Result<tempfile::NamedTempFile, IoError> 
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
     };
+    if !dir.is_dir() {
+        let message = if dir.exists() { "its parent is not a directory" } else { "its directory does not exist" };
+        return Err(IoError::Output { path: path.to_path_buf(), message: message.into() });
+    }
     let mut tmp = tempfile::Builder::new().prefix(".spacetime-").suffix(".tmp").tempfile_in(dir).map_err(err)?;
     // tempfile creates 0600 files; outputs are ordinary files (0644 on Unix).
     #[cfg(unix)]
@@ -60,42 +70,107 @@ pub fn write_mesh(path: &Path, positions: &[[f64; 3]], faces: &[Triangle], forma
     write_atomic(path, &encode(positions, faces, format))
 }
 
+/// How a sequence is written.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct FrameWriteOptions {
+    /// Write even where the directory already holds other frame files (by default
+    /// refused: they would join the sequence when it is read back).
+    pub force: bool,
+}
+
 /// Writes every frame of `seq` into `dir` under `names` (one per frame), all or
-/// nothing: every frame is staged to a temporary file first and the renames happen only
-/// once all are complete. Creates `dir` if needed.
+/// nothing. Every target is checked first ([`check_frame_targets`]: plain, distinct
+/// names, regular files, no other frame files unless forced), every frame is staged to
+/// a temporary file, and only then are they renamed into place; should a rename still
+/// fail, the frames already moved are put back as they were. Creates `dir` if needed.
 pub fn write_frames(
     dir: &Path,
     names: &[String],
     seq: &Sequence,
     format: FrameFormat,
+    options: &FrameWriteOptions,
 ) -> Result<Vec<PathBuf>, IoError> {
-    std::fs::create_dir_all(dir).map_err(|source| IoError::Write { path: dir.to_path_buf(), source })?;
     if names.len() != seq.n_frames() {
         let msg = format!("{} file names for {} frames", names.len(), seq.n_frames());
-        return Err(IoError::Write {
-            path: dir.to_path_buf(),
-            source: std::io::Error::new(std::io::ErrorKind::InvalidInput, msg),
-        });
+        return Err(IoError::Output { path: dir.to_path_buf(), message: msg });
     }
+    check_frame_targets(dir, names, options.force)?;
+    std::fs::create_dir_all(dir).map_err(|source| IoError::Write { path: dir.to_path_buf(), source })?;
     let faces = seq.surface().faces();
     let staged = (0..seq.n_frames())
         .map(|k| {
             let p: Vec<[f64; 3]> = seq.frame(k).iter().map(|v| [v.x, v.y, v.z]).collect();
-            let path = dir.join(&names[k]);
+            let path = check_replaceable(&dir.join(&names[k]))?;
             stage(&path, &encode(&p, faces, format)).map(|t| (path, t))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let mut written = Vec::with_capacity(staged.len());
+    commit(staged)
+}
+
+/// Renames every staged file over its target, in order; on a failure, undoes the
+/// renames already made (each replaced file was first kept under a hard link, or a
+/// copy where links are not supported) and removes the rest.
+fn commit(staged: Vec<(PathBuf, tempfile::NamedTempFile)>) -> Result<Vec<PathBuf>, IoError> {
+    let mut backups: Vec<Option<tempfile::TempPath>> = Vec::with_capacity(staged.len());
+    let mut done: Vec<PathBuf> = Vec::with_capacity(staged.len());
+    let undo = |done: &[PathBuf], backups: &mut Vec<Option<tempfile::TempPath>>| {
+        for (path, backup) in done.iter().zip(backups.drain(..)).rev() {
+            match backup {
+                Some(b) => {
+                    let _ = b.persist(path);
+                }
+                None => {
+                    let _ = std::fs::remove_file(path);
+                }
+            }
+        }
+    };
     for (path, tmp) in staged {
-        tmp.persist(&path).map_err(|e| IoError::Write { path: path.clone(), source: e.error })?;
-        written.push(path);
+        let result = check_replaceable(&path).and_then(|_| backup(&path)).and_then(|b| {
+            backups.push(b);
+            tmp.persist(&path).map_err(|e| IoError::Write { path: path.clone(), source: e.error })
+        });
+        match result {
+            Ok(_) => done.push(path),
+            Err(e) => {
+                backups.truncate(done.len());
+                undo(&done, &mut backups);
+                return Err(e);
+            }
+        }
     }
-    Ok(written)
+    Ok(done) // the backups are removed as they drop
+}
+
+/// A temporary second name for an existing `path` (none when `path` does not exist).
+fn backup(path: &Path) -> Result<Option<tempfile::TempPath>, IoError> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let err = |source| IoError::Write { path: path.to_path_buf(), source };
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = tempfile::Builder::new()
+        .prefix(".spacetime-")
+        .suffix(".bak")
+        .make_in(dir, |p| std::fs::hard_link(path, p).or_else(|_| std::fs::copy(path, p).map(|_| ())));
+    Ok(Some(name.map_err(err)?.into_temp_path()))
 }
 
 /// Writes `m` as a Matrix Market file (`coordinate real general`, 1-based, every stored
 /// entry, shortest round-trip digits), atomically. `scipy.io.mmread` reads it.
+///
+/// A matrix with an entry that is not finite is refused, naming the entry: nothing is
+/// written.
 pub fn write_matrix_market(path: &Path, m: &sprs::CsMat<f64>) -> Result<(), IoError> {
+    if !m.data().iter().all(|x| x.is_finite()) {
+        let (value, (row, col)) =
+            m.iter().find(|(x, _)| !x.is_finite()).map(|(x, rc)| (*x, rc)).unwrap_or((f64::NAN, (0, 0)));
+        let message = format!(
+            "not written: entry ({row}, {col}) (0-based) is {}; every value written must be finite",
+            spacetime_geometry::Compact(value)
+        );
+        return Err(IoError::Unwritable { path: path.to_path_buf(), message });
+    }
     let mut bytes = Vec::with_capacity(32 * m.nnz() + 128);
     sprs::io::write_matrix_market_to_bufwrite(&mut bytes, m)
         .map_err(|source| IoError::Write { path: path.to_path_buf(), source })?;

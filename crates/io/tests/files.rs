@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 fn write_seq(dir: &Path, seq: &spacetime_geometry::Sequence, format: FrameFormat, ext: &str) -> Vec<PathBuf> {
     let names: Vec<String> = (1..=seq.n_frames()).map(|k| format!("{k}.{ext}")).collect();
-    write_frames(dir, &names, seq, format).unwrap()
+    write_frames(dir, &names, seq, format, &FrameWriteOptions::default()).unwrap()
 }
 
 fn read_dir(dir: &Path) -> Result<LoadedSequence, IoError> {

@@ -2,13 +2,80 @@
 //! an animation stepping through them at the frame times.
 
 use serde_json::json;
-use spacetime_geometry::{Sequence, Vector3};
+use spacetime_geometry::{Compact, Sequence, Vector3};
+use thiserror::Error;
+
+/// Why a sequence cannot be stored as glTF, whose positions and times are `f32`.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum GltfError {
+    /// A position or a displacement from frame 0 beyond `f32`'s finite range.
+    #[error("frame {frame}, vertex {vertex}: {what} {} is beyond glTF's f32 range (|x| <= 3.4e38)", Compact(*value))]
+    PositionRange {
+        /// The frame.
+        frame: usize,
+        /// The vertex.
+        vertex: usize,
+        /// `coordinate` or `displacement from frame 0`.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// Frame times that are not finite and strictly increasing once rounded to `f32`.
+    #[error("t[{index}] = {} is not after t[{}] = {} once rounded to glTF's f32 times; rescale or shift the times (--fps, --times)", Compact(*value), index - 1, Compact(*prev))]
+    TimeRange {
+        /// The time's index.
+        index: usize,
+        /// The time.
+        value: f64,
+        /// The previous time.
+        prev: f64,
+    },
+    /// The binary would exceed glTF's 4 GiB limit.
+    #[error("the .glb would take {bytes} bytes, beyond glTF's 4 GiB limit ({frames} frames of {vertices} vertices)")]
+    TooLarge {
+        /// Estimated size.
+        bytes: u128,
+        /// Frames.
+        frames: usize,
+        /// Vertices.
+        vertices: usize,
+    },
+}
+
+/// Checks that every value of `seq` fits glTF: positions, displacements from frame 0
+/// and times finite as `f32`, times strictly increasing as `f32`, the file under 4 GiB.
+fn check(seq: &Sequence) -> Result<(), GltfError> {
+    let (v, k) = (seq.n_vertices(), seq.n_frames());
+    let bytes = 12 * (k * v) as u128 + 4 * (k * k) as u128 + 12 * seq.surface().faces().len() as u128 + 65536;
+    if bytes > u32::MAX as u128 {
+        return Err(GltfError::TooLarge { bytes, frames: k, vertices: v });
+    }
+    let base = seq.frame(0);
+    for f in 0..k {
+        for (i, (a, b)) in seq.frame(f).iter().zip(base).enumerate() {
+            for (what, q) in [("coordinate", a), ("displacement from frame 0", &(a - b))] {
+                if let Some(&value) = q.iter().find(|x| !(x.abs() <= f32::MAX as f64)) {
+                    return Err(GltfError::PositionRange { frame: f, vertex: i, what, value });
+                }
+            }
+        }
+    }
+    let t = seq.times();
+    for index in 1..k {
+        let (a, b) = (t[index - 1] as f32, t[index] as f32);
+        if !(b.is_finite() && a.is_finite() && b > a) {
+            return Err(GltfError::TimeRange { index, value: t[index], prev: t[index - 1] });
+        }
+    }
+    Ok(())
+}
 
 /// The `.glb` bytes of `seq`: base positions are frame 0; morph target `k` holds
 /// `x^k - x^0` (POSITION, f32); the animation's `weights` channel samples a one-hot
 /// weight vector at each frame time with STEP interpolation, so at time `t^k` the mesh
-/// shows frame k exactly (to f32).
-pub fn glb_bytes(seq: &Sequence) -> Vec<u8> {
+/// shows frame k exactly (to f32). Refused where a value does not fit ([`GltfError`]).
+pub fn glb_bytes(seq: &Sequence) -> Result<Vec<u8>, GltfError> {
+    check(seq)?;
     let surface = seq.surface();
     let (v, k) = (seq.n_vertices(), seq.n_frames());
     let mut bin: Vec<u8> = Vec::new();
@@ -89,7 +156,8 @@ pub fn glb_bytes(seq: &Sequence) -> Vec<u8> {
         "bufferViews": views,
         "accessors": accessors,
     });
-    let mut text = serde_json::to_vec(&doc).expect("serialisable");
+    // A `Value` of numbers and strings always serialises.
+    let mut text = serde_json::to_vec(&doc).unwrap_or_default();
     while text.len() % 4 != 0 {
         text.push(b' ');
     }
@@ -104,5 +172,5 @@ pub fn glb_bytes(seq: &Sequence) -> Vec<u8> {
     out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
     out.extend_from_slice(b"BIN\0");
     out.extend_from_slice(&bin);
-    out
+    Ok(out)
 }

@@ -21,7 +21,7 @@ mod text;
 pub use camera::Camera;
 pub use colormap::viridis;
 pub use filmstrip::{beside, filmstrip, legend};
-pub use gltf::glb_bytes;
+pub use gltf::{glb_bytes, GltfError};
 pub use plot::{line_plot, Series};
 pub use render::{render, RenderOptions};
 pub use text::{draw_text, text_width};

@@ -89,7 +89,7 @@ fn the_glb_reads_back_with_a_morph_target_per_frame_and_the_frame_times() {
         fixtures::bending_bar(12).with_frame_rate(24.0).unwrap()
     };
     let k = seq.n_frames();
-    let bytes = glb_bytes(&seq);
+    let bytes = glb_bytes(&seq).unwrap();
     let g = gltf::Gltf::from_slice(&bytes).unwrap();
     let blob = g.blob.as_deref().unwrap();
     let mesh = g.meshes().next().unwrap();

@@ -3,11 +3,11 @@
 //! the comparison weightings (paper Fig. 4): frames, filmstrips and a report.
 
 use crate::commands::render::{strip, write_png};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use serde_json::json;
 use spacetime_arap::{run_edit, EditFile, EditReport, ResolvedEdit};
 use spacetime_geometry::{fixtures, Sequence};
-use spacetime_io::{write_atomic, write_frames, FrameFormat};
+use spacetime_io::{write_atomic, write_frames, FrameFormat, FrameWriteOptions};
 use spacetime_viz::{line_plot, Series};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -30,7 +30,7 @@ fn edit(seq: &Sequence, json: String) -> Result<(Sequence, EditReport)> {
 
 fn save(dir: &Path, name: &str, seq: &Sequence) -> Result<()> {
     let names: Vec<String> = (0..seq.n_frames()).map(|k| format!("{k:04}.obj")).collect();
-    write_frames(&dir.join(name), &names, seq, FrameFormat::Obj)?;
+    write_frames(&dir.join(name), &names, seq, FrameFormat::Obj, &FrameWriteOptions::default())?;
     Ok(())
 }
 
@@ -38,7 +38,12 @@ fn save(dir: &Path, name: &str, seq: &Sequence) -> Result<()> {
 pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let out = &args.out;
-    std::fs::create_dir_all(out)?;
+    if let Ok(m) = std::fs::metadata(out) {
+        if !m.is_dir() {
+            anyhow::bail!("{}: exists and is not a directory; give --out a directory (new or existing)", out.display());
+        }
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create the directory {}", out.display()))?;
     let (bottom, top) = fixtures::bar_end_rings();
     let roi: Vec<usize> = (0..fixtures::bar(1).n_vertices()).filter(|i| !bottom.contains(i)).collect();
     let mut summary = Vec::new();
@@ -74,7 +79,8 @@ pub fn run(args: Args) -> Result<()> {
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
     write_png(&out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
-    std::fs::create_dir_all(out.join("plots"))?;
+    let plots = out.join("plots");
+    std::fs::create_dir_all(&plots).with_context(|| format!("cannot create the directory {}", plots.display()))?;
     let size = (640, 400);
     write_png(
         &out.join("plots/energy.png"),

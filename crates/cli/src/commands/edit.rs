@@ -1,11 +1,13 @@
 //! `spacetime edit`: spacetime ARAP editing from a JSON edit file (editing-spec.md).
 
-use crate::input::SequenceArgs;
+use crate::input::{add_inputs, SequenceArgs};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
-use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
+use spacetime_arap::{run_edit, EditFile, ResolvedEdit, StopReason};
 use spacetime_geometry::Sequence;
-use spacetime_io::{write_atomic, write_frames, Format, FrameFormat, PlyEncoding};
+use spacetime_io::{
+    read_text, resolve_path, write_atomic, write_frames, Format, FrameFormat, FrameWriteOptions, Inputs, PlyEncoding,
+};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -20,20 +22,41 @@ pub struct Args {
     /// The edit file (JSON).
     #[arg(long)]
     edit: PathBuf,
-    /// Output directory: the edited frames, with the input's file names and format.
+    /// Output directory: the edited frames, with the input's file names and format
+    /// (never the input's directory; all frames are written or none).
     #[arg(long)]
     out: PathBuf,
-    /// Write the report (JSON) here.
+    /// Write the report (JSON) here (never an input or one of the written frames).
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Write into --out even where it already holds other frame files (by default
+    /// refused: they would join the edited sequence when it is read back).
+    #[arg(long)]
+    force: bool,
 }
 
 /// Runs `spacetime edit`.
 pub fn run(args: Args) -> Result<()> {
     let t_load = Instant::now();
-    let text = std::fs::read_to_string(&args.edit).with_context(|| format!("cannot read {}", args.edit.display()))?;
+    let text = read_text(&args.edit)?;
     let file = EditFile::from_json(&text).with_context(|| format!("{}", args.edit.display()))?;
     let loaded = args.input.load()?;
+    let mut inputs = Inputs::default();
+    add_inputs(&mut inputs, &args.input, &loaded, "sequence");
+    inputs.add(&args.edit, "the edit file");
+    let names = loaded.file_names();
+    let check_outputs = || -> Result<()> {
+        inputs.check_output_dir(&args.out, &names, args.force)?;
+        if let Some(report) = &args.report {
+            inputs.check_output(report)?;
+            let r = resolve_path(report);
+            if let Some(name) = names.iter().find(|n| resolve_path(&args.out.join(n)) == r) {
+                anyhow::bail!("{}: is where frame '{name}' is written; give the report another path", report.display());
+            }
+        }
+        Ok(())
+    };
+    check_outputs()?;
     let seq = &loaded.sequence;
     let format = match loaded.format {
         Format::Obj => FrameFormat::Obj,
@@ -59,19 +82,28 @@ pub fn run(args: Args) -> Result<()> {
     bar.finish_and_clear();
     let mut outcome = outcome?;
     let t_write = Instant::now();
-    let out_seq = Sequence::new(seq.surface().clone(), outcome.frames.clone())?.with_times(seq.times().to_vec())?;
-    write_frames(&args.out, &loaded.file_names(), &out_seq, format)?;
+    let out_seq = Sequence::new(seq.surface().clone(), outcome.frames.clone())
+        .context("the edit produced positions that cannot be written")?
+        .with_times(seq.times().to_vec())?;
+    let report_json = serde_json::to_string_pretty(&outcome.report)?;
+    check_outputs()?;
+    write_frames(&args.out, &names, &out_seq, format, &FrameWriteOptions { force: args.force })?;
     outcome.report.timings.load = load;
     outcome.report.timings.write = t_write.elapsed().as_secs_f64();
     let r = &outcome.report;
     if let Some(path) = &args.report {
-        write_atomic(path, serde_json::to_string_pretty(r)?.as_bytes())?;
+        let with_timings = serde_json::to_string_pretty(r).unwrap_or(report_json);
+        write_atomic(path, with_timings.as_bytes())?;
     }
     println!(
         "{} after {} iterations (alpha {}, {} weights, {} constraints, {}); energy {:.6e}; wrote {} frames to {}",
-        if r.converged { "converged" } else { "did NOT converge" },
+        match r.stop_reason {
+            StopReason::Converged => "converged",
+            StopReason::MaxIterations => "did NOT converge (iteration limit)",
+            StopReason::Stalled => "did NOT converge (stalled at the linear solver's floor)",
+        },
         r.iterations,
-        r.alpha,
+        spacetime_geometry::Compact(r.alpha),
         serde_json::to_value(r.weights)?.as_str().unwrap_or("?"),
         serde_json::to_value(r.constraints)?.as_str().unwrap_or("?"),
         r.solver,

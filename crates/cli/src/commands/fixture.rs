@@ -2,7 +2,7 @@
 
 use anyhow::{bail, Result};
 use spacetime_geometry::fixtures;
-use spacetime_io::{write_frames, FrameFormat, PlyEncoding};
+use spacetime_io::{write_frames, FrameFormat, FrameWriteOptions, PlyEncoding};
 use std::path::PathBuf;
 
 /// Arguments of `spacetime fixture`.
@@ -13,16 +13,22 @@ use std::path::PathBuf;
 pub struct Args {
     /// bar | bending-bar | twisting-cylinder | wobbling-sphere
     name: String,
-    /// Number of frames K.
-    #[arg(long, default_value_t = 5)]
-    frames: usize,
+    /// Number of frames K (1 to 10000).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=MAX_FRAMES as u64))]
+    frames: u64,
     /// Output directory (created if needed); frames are written as 0000.obj, 0001.obj, ...
     #[arg(long)]
     out: PathBuf,
     /// File format.
     #[arg(long, value_enum, default_value = "obj")]
     format: OutFormat,
+    /// Write into --out even where it already holds other frame files.
+    #[arg(long)]
+    force: bool,
 }
+
+/// Most frames a fixture is generated with.
+const MAX_FRAMES: usize = 10_000;
 
 #[derive(clap::ValueEnum, Clone, Copy)]
 enum OutFormat {
@@ -32,18 +38,19 @@ enum OutFormat {
 
 /// Runs `spacetime fixture`.
 pub fn run(args: Args) -> Result<()> {
-    if args.frames == 0 {
-        bail!("--frames must be at least 1");
+    let frames = args.frames as usize;
+    if !fixtures::NAMES.contains(&args.name.as_str()) {
+        bail!("unknown fixture '{}'; known: {}", args.name, fixtures::NAMES.join(", "));
     }
-    let Some(seq) = fixtures::by_name(&args.name, args.frames) else {
+    let Some(seq) = fixtures::by_name(&args.name, frames) else {
         bail!("unknown fixture '{}'; known: {}", args.name, fixtures::NAMES.join(", "));
     };
     let (format, ext) = match args.format {
         OutFormat::Obj => (FrameFormat::Obj, "obj"),
         OutFormat::Ply => (FrameFormat::Ply(PlyEncoding::BinaryLittleEndian), "ply"),
     };
-    let names: Vec<String> = (0..args.frames).map(|k| format!("{k:04}.{ext}")).collect();
-    write_frames(&args.out, &names, &seq, format)?;
+    let names: Vec<String> = (0..frames).map(|k| format!("{k:04}.{ext}")).collect();
+    write_frames(&args.out, &names, &seq, format, &FrameWriteOptions { force: args.force })?;
     println!(
         "wrote {} frames of '{}' ({} vertices) to {}",
         args.frames,

@@ -3,7 +3,7 @@
 use crate::input::SequenceArgs;
 use anyhow::Result;
 use serde::Serialize;
-use spacetime_geometry::Summary;
+use spacetime_geometry::{Compact, Summary};
 
 /// Arguments of `spacetime info`.
 #[derive(clap::Args)]
@@ -134,7 +134,7 @@ fn print_text(i: &Info) {
         _ => String::new(),
     };
     println!("{}  ({} frames, {}: {first_last})", i.path, i.frames, i.format);
-    println!("  times          {} .. {}", i.times[0], i.times[i.times.len() - 1]);
+    println!("  times          {} .. {}", Compact(i.times[0]), Compact(i.times[i.times.len() - 1]));
     println!("  V E F          {} {} {}", i.vertices, i.edges, i.faces);
     if i.unused_vertices > 0 {
         println!("  unused         {} vertices belong to no face", i.unused_vertices);
@@ -163,12 +163,27 @@ fn print_text(i: &Info) {
         c.vertices, c.spatial_edges, c.temporal_edges, c.triangles, c.temporal_quads, c.prisms
     );
     let b = &i.bounding_box;
-    println!("  bounding box   {:?} .. {:?} (diagonal {:.6})", b.min, b.max, b.diagonal);
+    let point = |p: &[f64; 3]| format!("[{}, {}, {}]", Compact(p[0]), Compact(p[1]), Compact(p[2]));
+    println!("  bounding box   {} .. {} (diagonal {})", point(&b.min), point(&b.max), Short(b.diagonal));
     let e = &i.edge_length;
-    println!("  edge length    min {:.6}  mean {:.6}  max {:.6}", e.min, e.mean, e.max);
+    println!("  edge length    min {}  mean {}  max {}", Short(e.min), Short(e.mean), Short(e.max));
     if !i.motion.is_empty() {
         let mean = i.motion.iter().map(|m| m.displacement.mean).sum::<f64>() / i.motion.len() as f64;
         let max = i.motion.iter().map(|m| m.displacement.max).fold(0.0, f64::max);
-        println!("  motion/slab    mean {mean:.6}  max {max:.6}  (--json for every slab)");
+        println!("  motion/slab    mean {}  max {}  (--json for every slab)", Short(mean), Short(max));
+    }
+}
+
+/// Seven significant digits, in exponent form outside `[1e-4, 1e7)`.
+struct Short(f64);
+
+impl std::fmt::Display for Short {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a != 0.0 && !(1e-4..1e7).contains(&a) {
+            write!(f, "{:.6e}", self.0)
+        } else {
+            write!(f, "{:.6}", self.0)
+        }
     }
 }

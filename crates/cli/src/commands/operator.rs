@@ -1,10 +1,10 @@
 //! `spacetime operator`: build a 3D+t operator and write it as Matrix Market.
 
-use crate::input::SequenceArgs;
+use crate::input::{add_inputs, SequenceArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::Metric;
-use spacetime_io::write_matrix_market;
+use spacetime_io::{write_matrix_market, Inputs};
 use sprs::CsMat;
 use std::path::PathBuf;
 
@@ -36,7 +36,8 @@ pub struct Args {
     /// Gaussian width in frames, for --weights gaussian-temporal.
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     beta: f64,
-    /// Output Matrix Market file (written atomically).
+    /// Output Matrix Market file (written atomically; never an input, never a
+    /// directory, FIFO or device; every value checked finite first).
     #[arg(long)]
     out: PathBuf,
 }
@@ -63,6 +64,9 @@ enum WeightsKind {
 /// Runs `spacetime operator`.
 pub fn run(args: Args) -> Result<()> {
     let loaded = args.input.load()?;
+    let mut inputs = Inputs::default();
+    add_inputs(&mut inputs, &args.input, &loaded, "sequence");
+    inputs.check_output(&args.out)?;
     let seq = &loaded.sequence;
     let metric = match (args.alpha, args.alpha_relative) {
         (Some(a), _) => Metric::new(a)?,
@@ -79,6 +83,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let op = SpacetimeOperator::with_weighting(seq, metric, weighting)
         .with_context(|| args.input.seq.display().to_string())?;
+    inputs.check_output(&args.out)?;
     let m = match args.matrix {
         MatrixKind::Stiffness => op.stiffness().clone(),
         MatrixKind::Mass => {
@@ -91,7 +96,7 @@ pub fn run(args: Args) -> Result<()> {
     write_matrix_market(&args.out, &m)?;
     println!(
         "alpha = {} (absolute); wrote {}x{} matrix, nnz {} (K = {}, V = {}) to {}",
-        metric.alpha(),
+        spacetime_geometry::Compact(metric.alpha()),
         m.rows(),
         m.cols(),
         m.nnz(),

@@ -1,12 +1,19 @@
 //! `spacetime render` and `spacetime export-gltf`.
 
-use crate::input::SequenceArgs;
+use crate::input::{add_inputs, SequenceArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_geometry::Sequence;
-use spacetime_io::write_atomic;
+use spacetime_io::{write_atomic, Inputs};
 use spacetime_viz::image;
 use spacetime_viz::{beside, bounds, colours, filmstrip, legend, render, Camera, RenderOptions};
 use std::path::PathBuf;
+
+/// Most frames one filmstrip shows.
+const MAX_COLUMNS: u16 = 64;
+/// Largest cell, in pixels.
+const MAX_CELL: u32 = 4096;
+/// Largest filmstrip, in pixels (about 200 MB of RGB).
+const MAX_PIXELS: u64 = 64 << 20;
 
 /// Arguments of `spacetime render`.
 #[derive(clap::Args)]
@@ -21,11 +28,11 @@ pub struct Args {
     /// Output PNG (written atomically).
     #[arg(long)]
     out: PathBuf,
-    /// Frames shown (evenly spaced, first and last included).
-    #[arg(long, default_value_t = 8)]
-    columns: usize,
-    /// Pixels per cell.
-    #[arg(long, default_value_t = 200)]
+    /// Frames shown (evenly spaced, first and last included), 1 to 64.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u16).range(1..=MAX_COLUMNS as i64))]
+    columns: u16,
+    /// Pixels per cell, 16 to 4096.
+    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(16..=MAX_CELL as i64))]
     size: u32,
 }
 
@@ -110,35 +117,73 @@ pub fn write_png(path: &std::path::Path, img: &image::RgbImage) -> Result<()> {
     Ok(())
 }
 
+/// A sequence one camera can frame: a bounding box of positive, finite size.
+fn check_drawable(seq: &Sequence, path: &std::path::Path) -> Result<()> {
+    let (lo, hi) = seq.bounding_box();
+    let d = (hi - lo).norm();
+    if !(d.is_finite() && d > 0.0) {
+        bail!("{}: every vertex of every frame is at one point; there is nothing to draw", path.display());
+    }
+    Ok(())
+}
+
 /// Runs `spacetime render`.
 pub fn run(args: Args) -> Result<()> {
-    let first = args.input.load()?.sequence;
+    let loaded = args.input.load()?;
+    let mut inputs = Inputs::default();
+    add_inputs(&mut inputs, &args.input, &loaded, "sequence");
+    let first = loaded.sequence;
+    let compared = match &args.compare {
+        Some(other) => {
+            let c_args = SequenceArgs::from_path(other.clone());
+            let c = c_args.load()?;
+            add_inputs(&mut inputs, &c_args, &c, "compared sequence");
+            Some(c.sequence)
+        }
+        None => None,
+    };
+    inputs.check_output(&args.out)?;
+    let rows_count = 1 + compared.is_some() as u64;
+    let columns = (args.columns as usize).min(first.n_frames());
+    let pixels = columns as u64 * args.size as u64 * rows_count * args.size as u64;
+    if pixels > MAX_PIXELS {
+        bail!(
+            "--columns {columns} x --size {} x {rows_count} row(s) is {pixels} pixels, over the limit of {MAX_PIXELS}; \
+             lower --size or --columns",
+            args.size
+        );
+    }
+    check_drawable(&first, &args.input.seq)?;
     let mut rows = vec![("input".to_string(), first.clone())];
-    if let Some(other) = &args.compare {
-        let s = SequenceArgs::from_path(other.clone()).load()?.sequence;
+    if let (Some(other), Some(s)) = (&args.compare, compared) {
         if s.surface().faces() != first.surface().faces() || s.n_frames() != first.n_frames() {
             bail!("{}: --compare needs the same triangles and frame count as the input", other.display());
         }
         rows.push(("compare".to_string(), s));
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
-    let img = strip(&refs, &spaced(first.n_frames(), args.columns), args.size);
-    write_png(&args.out, &img).with_context(|| format!("cannot write {}", args.out.display()))?;
+    let img = strip(&refs, &spaced(first.n_frames(), columns), args.size);
+    write_png(&args.out, &img)?;
     println!("wrote {} x {} filmstrip to {}", img.width(), img.height(), args.out.display());
     Ok(())
 }
 
 /// Runs `spacetime export-gltf`.
 pub fn run_gltf(args: GltfArgs) -> Result<()> {
-    let seq = args.input.load()?.sequence;
-    write_atomic(&args.out, &spacetime_viz::glb_bytes(&seq))?;
+    let loaded = args.input.load()?;
+    let mut inputs = Inputs::default();
+    add_inputs(&mut inputs, &args.input, &loaded, "sequence");
+    inputs.check_output(&args.out)?;
+    let seq = loaded.sequence;
+    let bytes = spacetime_viz::glb_bytes(&seq).with_context(|| format!("{}", args.input.seq.display()))?;
+    write_atomic(&args.out, &bytes)?;
     println!(
         "wrote {} ({} vertices, {} morph targets, animation over t = {} .. {})",
         args.out.display(),
         seq.n_vertices(),
         seq.n_frames(),
-        seq.times()[0],
-        seq.times()[seq.n_frames() - 1]
+        spacetime_geometry::Compact(seq.times()[0]),
+        spacetime_geometry::Compact(seq.times()[seq.n_frames() - 1])
     );
     Ok(())
 }

@@ -1,0 +1,263 @@
+//! What may be written: outputs are checked against every input before anything is
+//! written, and only regular files are ever created or replaced.
+//!
+//! | guarantee | where |
+//! |---|---|
+//! | no output names an input (through symlinks, `..`, hard links: compared by file identity) | [`Inputs::check_output`], [`Inputs::check_output_dir`] |
+//! | an existing output is a regular file (never a directory, FIFO, device or socket) | [`check_replaceable`], called by every writer |
+//! | a sequence is written into a directory that holds no other frame files, unless forced | [`check_frame_targets`] |
+//! | two frames never share an output name | [`check_frame_targets`] |
+//!
+//! ```
+//! use spacetime_io::Inputs;
+//! let dir = tempfile::tempdir()?;
+//! let frame = dir.path().join("0000.obj");
+//! std::fs::write(&frame, "v 0 0 0\n")?;
+//! let mut inputs = Inputs::default();
+//! inputs.add(&frame, "frame 0 of the sequence");
+//! // The same file through `..` is still the input.
+//! let alias = dir.path().join("sub/../0000.obj");
+//! std::fs::create_dir(dir.path().join("sub"))?;
+//! assert!(inputs.check_output(&alias).is_err());
+//! assert!(inputs.check_output(&dir.path().join("W.mtx")).is_ok());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use crate::error::IoError;
+use crate::Format;
+use std::collections::HashMap;
+use std::fs::Metadata;
+use std::path::{Path, PathBuf};
+
+/// A file's identity: device and inode on Unix (so hard links and every alias of a
+/// path compare equal), the canonical path elsewhere.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Identity {
+    #[cfg(unix)]
+    dev_ino: (u64, u64),
+    #[cfg(not(unix))]
+    canonical: PathBuf,
+}
+
+fn identity(path: &Path) -> Option<Identity> {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let m = std::fs::metadata(path).ok()?;
+        Some(Identity { dev_ino: (m.dev(), m.ino()) })
+    }
+    #[cfg(not(unix))]
+    {
+        Some(Identity { canonical: std::fs::canonicalize(path).ok()? })
+    }
+}
+
+/// What kind of file system node `m` is, in words (for errors).
+pub(crate) fn node_kind(m: &Metadata) -> &'static str {
+    let t = m.file_type();
+    if t.is_dir() {
+        return "a directory";
+    }
+    if t.is_file() {
+        return "a regular file";
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if t.is_fifo() {
+            return "a FIFO (named pipe)";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+        if t.is_block_device() || t.is_char_device() {
+            return "a device";
+        }
+    }
+    "not a regular file"
+}
+
+fn output_error(path: &Path, message: impl Into<String>) -> IoError {
+    IoError::Output { path: path.to_path_buf(), message: message.into() }
+}
+
+/// Where a write to `path` lands: `path` itself, or the file a symbolic link at `path`
+/// points to (so that writing through a link replaces its target, not the link).
+///
+/// Errors when `path` exists and is not a regular file (or a link to one): a directory,
+/// FIFO, socket or device is never replaced, and a dangling or looping link is refused.
+pub fn check_replaceable(path: &Path) -> Result<PathBuf, IoError> {
+    let Ok(own) = std::fs::symlink_metadata(path) else {
+        return Ok(path.to_path_buf());
+    };
+    if own.file_type().is_symlink() {
+        let target = std::fs::metadata(path)
+            .map_err(|_| output_error(path, "is a dangling or looping symbolic link; refusing to write through it"))?;
+        if !target.is_file() {
+            return Err(output_error(
+                path,
+                format!("is a symbolic link to {}, not to a regular file", node_kind(&target)),
+            ));
+        }
+        return std::fs::canonicalize(path).map_err(|_| output_error(path, "cannot resolve this symbolic link"));
+    }
+    if !own.is_file() {
+        return Err(output_error(
+            path,
+            format!("is {}, not a regular file; only regular files are written", node_kind(&own)),
+        ));
+    }
+    Ok(path.to_path_buf())
+}
+
+/// Checks a sequence write of `names` into `dir` before anything is written: `dir` is a
+/// directory (or absent), every name is a plain file name used once, every existing
+/// target is a regular file, and, unless `force`, `dir` holds no other frame files
+/// (they would join the sequence when it is read back).
+pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<(), IoError> {
+    if let Ok(m) = std::fs::metadata(dir) {
+        if !m.is_dir() {
+            return Err(output_error(dir, format!("exists and is {}, not a directory", node_kind(&m))));
+        }
+    } else if std::fs::symlink_metadata(dir).is_ok() {
+        return Err(output_error(dir, "is a dangling or looping symbolic link"));
+    }
+    let mut seen: HashMap<&str, usize> = HashMap::new();
+    for (k, name) in names.iter().enumerate() {
+        let plain = Path::new(name).file_name().map(|n| n == std::ffi::OsStr::new(name)).unwrap_or(false);
+        if !plain {
+            return Err(output_error(dir, format!("frame {k}: '{name}' is not a plain file name")));
+        }
+        if let Some(j) = seen.insert(name.as_str(), k) {
+            return Err(output_error(
+                dir,
+                format!("frames {j} and {k} would both be written as '{name}' (their input files share a name)"),
+            ));
+        }
+        check_replaceable(&dir.join(name))?;
+    }
+    if force {
+        return Ok(());
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(()); // absent: created empty
+    };
+    let mut others: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| Format::from_path(Path::new(n)).is_some() && !seen.contains_key(n.as_str()))
+        .collect();
+    if !others.is_empty() {
+        others.sort_by(|a, b| crate::natural_cmp(a, b));
+        return Err(output_error(
+            dir,
+            format!(
+                "already holds {} other frame file(s) ({}{}) that would join the written sequence when it is read back; \
+                 write into an empty directory, or pass --force",
+                others.len(),
+                others[0],
+                if others.len() > 1 { ", ..." } else { "" }
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// The files and directories a command reads, so that none of its outputs replaces one.
+#[derive(Debug, Clone, Default)]
+pub struct Inputs {
+    entries: Vec<(Identity, PathBuf, String)>,
+}
+
+impl Inputs {
+    /// Records `path` (a file or directory that exists), described as `what` in errors
+    /// (e.g. `"frame 3 of the sequence"`, `"the edit file"`). A path that does not exist
+    /// is not recorded: nothing can overwrite it.
+    pub fn add(&mut self, path: &Path, what: impl Into<String>) {
+        if let Some(id) = identity(path) {
+            self.entries.push((id, path.to_path_buf(), what.into()));
+        }
+    }
+
+    /// Records every frame file of a read sequence, and the directory it was read from
+    /// when `source` is one.
+    pub fn add_sequence(&mut self, source: &Path, files: &[PathBuf], label: &str) {
+        if source.is_dir() {
+            self.add(source, format!("the {label} directory"));
+        }
+        for (k, f) in files.iter().enumerate() {
+            self.add(f, format!("frame {k} of the {label}"));
+        }
+    }
+
+    fn find(&self, path: &Path) -> Option<&(Identity, PathBuf, String)> {
+        let id = identity(path)?;
+        self.entries.iter().find(|(i, _, _)| *i == id)
+    }
+
+    /// Checks one output file: it must not be any input (by identity, so every alias
+    /// counts), and where it exists it must be a regular file.
+    pub fn check_output(&self, path: &Path) -> Result<(), IoError> {
+        if let Some((_, p, what)) = self.find(path) {
+            let alias = if p == path { String::new() } else { format!(" ({})", p.display()) };
+            return Err(output_error(path, format!("is {what}{alias}; refusing to overwrite an input")));
+        }
+        check_replaceable(path)?;
+        Ok(())
+    }
+
+    /// Checks a sequence write of `names` into `dir`: `dir` is no input directory,
+    /// no target is an input, and [`check_frame_targets`] holds.
+    pub fn check_output_dir(&self, dir: &Path, names: &[String], force: bool) -> Result<(), IoError> {
+        if let Some((_, p, what)) = self.find(dir) {
+            let alias = if p == dir { String::new() } else { format!(" ({})", p.display()) };
+            return Err(output_error(dir, format!("is {what}{alias}; write the output into another directory")));
+        }
+        for name in names {
+            let target = dir.join(name);
+            if let Some((_, p, what)) = self.find(&target) {
+                return Err(output_error(
+                    &target,
+                    format!("is {what} ({}); refusing to overwrite an input", p.display()),
+                ));
+            }
+        }
+        check_frame_targets(dir, names, force)
+    }
+}
+
+/// `path` made absolute with symbolic links and `..` resolved as far as it exists (the
+/// longest existing ancestor canonicalised, the rest appended lexically): two paths
+/// that name the same place, existing or not, resolve equal.
+pub fn resolve_path(path: &Path) -> PathBuf {
+    if let Ok(c) = std::fs::canonicalize(path) {
+        return c;
+    }
+    let absolute = if path.is_absolute() {
+        path.to_path_buf()
+    } else {
+        std::env::current_dir().map(|d| d.join(path)).unwrap_or_else(|_| path.to_path_buf())
+    };
+    let mut rest = Vec::new();
+    let mut base = absolute.as_path();
+    loop {
+        if let Ok(c) = std::fs::canonicalize(base) {
+            let mut out = c;
+            for part in rest.iter().rev() {
+                if *part == std::ffi::OsStr::new("..") {
+                    out.pop();
+                } else if *part != std::ffi::OsStr::new(".") {
+                    out.push(part);
+                }
+            }
+            return out;
+        }
+        match (base.parent(), base.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_os_string());
+                base = parent;
+            }
+            _ => return absolute,
+        }
+    }
+}
