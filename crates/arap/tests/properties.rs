@@ -251,3 +251,74 @@ fn bad_edits_are_refused_before_any_work() {
     }
     assert!(matches!(EditFile::from_json(r#"{"keyframe": 1, "handles": [], "typo": 1}"#), Err(ArapError::Parse(_))));
 }
+
+#[test]
+fn the_same_edit_gives_the_same_bits_on_one_and_two_threads() {
+    // Every parallel reduction runs in a fixed order: the thread count changes nothing.
+    let seq = fixtures::bending_bar(7);
+    let (_, top) = fixtures::bar_end_rings();
+    let file = EditFile::from_json(&format!(
+        r#"{{"keyframe": 3, "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [0.5, 0.0, 1.0]}}],
+            "tolerance": 1e-6}}"#
+    ))
+    .unwrap();
+    for solver in ["pcg", "direct"] {
+        let mut f = file.clone();
+        f.solver = serde_json::from_value(serde_json::json!(solver)).unwrap();
+        let edit = ResolvedEdit::resolve(f, 7, |k| seq.frame(k).to_vec()).unwrap();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| run_edit(&seq, &edit, &mut |_, _| {}).unwrap())
+        };
+        let (one, two) = (run(1), run(2));
+        assert!(one.report.iterations > 1, "{solver}: a real iteration");
+        let bits = |o: &EditOutcome| -> Vec<u64> {
+            o.frames.iter().flatten().flat_map(|p| p.iter().map(|c| c.to_bits())).collect()
+        };
+        assert!(bits(&one) == bits(&two), "{solver}: frames differ between 1 and 2 threads");
+        assert_eq!(one.report.energy, two.report.energy, "{solver}");
+    }
+}
+
+#[test]
+fn a_tolerance_below_the_linear_solver_floor_is_reached_by_real_steps() {
+    // The inner (PCG) tolerance follows the outer one: at 1e-12 of the diagonal the
+    // edit does real conjugate-gradient work every step and ends converged, its last
+    // step below the tolerance (before, a fixed 1e-7 floor gave 0 CG iterations, a zero
+    // step and a false "converged").
+    let (seq, edit) = bar_edit(1.0, Acceleration::Anderson, 3000, 1e-12);
+    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let r = &out.report;
+    assert!(r.converged && r.stop_reason == StopReason::Converged, "{:?}", r.stop_reason);
+    let last = *r.max_displacement.last().unwrap();
+    assert!(last > 0.0 && last < r.tolerance, "last step {last} against {}", r.tolerance);
+    assert!(r.linear_iterations.iter().skip(1).all(|&n| n > 0), "{:?}", r.linear_iterations);
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 128, failure_persistence: None, ..Default::default() })]
+    /// Edit files corrupted at random bytes (or given extreme numbers) are read and
+    /// resolved, or refused with one line naming the field; never a panic.
+    #[test]
+    fn corrupted_edit_files_are_refused_on_one_line(
+        hits in proptest::collection::vec((0usize..400, 0u8..128), 0..4),
+        exponent in -320i32..320,
+    ) {
+        let seq = fixtures::bar(3);
+        let text = format!(
+            r#"{{"keyframe": 2, "alpha": 1e{exponent}, "tolerance": 1e-3, "roi": {{"box": {{"min": [-1, 0.5, -1], "max": [2, 11, 2]}}}},
+                "handles": [{{"select": {{"sphere": {{"center": [0, 10, 0], "radius": 0.6}}}}, "translate": [1e{exponent}, 0, 0]}}]}}"#
+        );
+        let mut bytes = text.into_bytes();
+        for (i, b) in hits {
+            let i = i % bytes.len();
+            bytes[i] = b;
+        }
+        let text = String::from_utf8_lossy(&bytes);
+        let result = EditFile::from_json(&text).and_then(|f| ResolvedEdit::resolve(f, 3, |k| seq.frame(k).to_vec()));
+        if let Err(e) = result {
+            let m = e.to_string();
+            proptest::prop_assert!(!m.contains('\n') && m.starts_with("edit file: "), "{}", m);
+        }
+    }
+}

@@ -80,17 +80,24 @@ impl SpacetimeOperator {
         let stiffness = CsMat::new((n, n), pattern.indptr.clone(), pattern.indices.clone(), data);
         let mut op = Self { pattern, weighting, measures, stiffness };
         op.fill(seq);
-        op.check_finite()?;
+        op.check_finite(seq)?;
         Ok(op)
     }
 
     /// Every stiffness entry finite and every mass positive and finite, or the first
     /// that is not.
-    fn check_finite(&self) -> Result<(), DecError> {
+    fn check_finite(&self, seq: &Sequence) -> Result<(), DecError> {
         let v = self.measures.n_vertices().max(1);
         let at =
             |matrix, row, col, value| DecError::NotFinite { matrix, row, col, frame: row / v, vertex: row % v, value };
-        if let Some((row, &value)) = self.mass().iter().enumerate().find(|(_, m)| !(m.is_finite() && **m >= 0.0)) {
+        // A vertex of some face has a positive, normal dual volume (one of no face has
+        // none); an underflow to zero or a subnormal is out of range.
+        let surface = seq.surface();
+        let bad = |(row, m): &(usize, &f64)| {
+            let used = !surface.vertex_faces(row % v).is_empty();
+            !(m.is_finite() && if used { **m >= f64::MIN_POSITIVE } else { **m >= 0.0 })
+        };
+        if let Some((row, &value)) = self.mass().iter().enumerate().find(bad) {
             return Err(at("mass", row, row, value));
         }
         check_csr_finite(&self.stiffness, "stiffness", v)
@@ -101,7 +108,7 @@ impl SpacetimeOperator {
     pub fn update(&mut self, seq: &Sequence, metric: Metric) -> Result<(), DecError> {
         self.measures.update(seq, metric)?;
         self.fill(seq);
-        self.check_finite()
+        self.check_finite(seq)
     }
 
     fn fill(&mut self, seq: &Sequence) {

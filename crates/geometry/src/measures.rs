@@ -78,13 +78,23 @@ impl Measures {
         // intermediate square or product underflows or overflows: the measures of
         // `2^-e X` under `alpha 2^-2e` are those of `X` under `alpha`, times `2^-e` per
         // length dimension. Sequences of ordinary size are computed as they are.
+        // Times are scaled the same way where alpha would leave f64's comfortable
+        // range: `alpha dt^2` is all the measures see of time.
         let exponent = unit_scale_exponent(seq.max_abs_coordinate());
         check_time_steps(seq, metric, exponent)?;
-        if exponent == 0 {
+        let unit_alpha = times_power_of_two(metric.alpha(), -2 * exponent);
+        let time_exponent = if (2f64.powi(-200)..=2f64.powi(200)).contains(&unit_alpha) {
+            0
+        } else {
+            (-(metric.alpha().log2() - 2.0 * exponent as f64) / 2.0).round() as i32
+        };
+        if exponent == 0 && time_exponent == 0 {
             return self.fill(seq, metric);
         }
-        let unit_alpha = Metric::new(metric.alpha() * 2f64.powi(-2 * exponent))?;
-        self.fill(&seq.scaled_by_power_of_two(-exponent), unit_alpha)?;
+        let unit_alpha = Metric::new(times_power_of_two(metric.alpha(), 2 * time_exponent - 2 * exponent))?;
+        let times: Vec<f64> = seq.times().iter().map(|t| times_power_of_two(*t, -time_exponent)).collect();
+        let unit_seq = seq.scaled_by_power_of_two(-exponent).with_times(times)?;
+        self.fill(&unit_seq, unit_alpha)?;
         let scale = |values: &mut [f64], dimension: i32| {
             let f = 2f64.powi(dimension * exponent);
             values.par_iter_mut().for_each(|x| *x *= f);
@@ -173,6 +183,11 @@ pub fn unit_scale_exponent(max_abs: f64) -> i32 {
         return 0;
     }
     max_abs.log2().floor() as i32 + 1
+}
+
+/// `x 2^n` in two exact steps, so that `2^n` itself may lie beyond `f64`'s range.
+fn times_power_of_two(x: f64, n: i32) -> f64 {
+    x * 2f64.powi(n / 2) * 2f64.powi(n - n / 2)
 }
 
 /// Smallest and largest `sqrt(alpha) dt / s` accepted (`s` the largest coordinate):

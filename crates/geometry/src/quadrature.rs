@@ -297,6 +297,23 @@ mod tests {
     }
 
     #[test]
+    fn overflowing_coefficients_end_at_once() {
+        // Squares of 1e200 overflow: no rule can be certified, and halving would run to
+        // 2^48 intervals. The answer is NaN, at once (the callers' checks report it).
+        let started = std::time::Instant::now();
+        let big = Vector3::new(1e200, -3e199, 1e200);
+        for p in [
+            VectorQuadratic { c: big, b: big, a: big },
+            VectorQuadratic { c: Vector3::new(1.0, 0.0, 0.0), b: big, a: Vector3::zeros() },
+            VectorQuadratic { c: Vector3::new(f64::NAN, 0.0, 0.0), b: Vector3::zeros(), a: Vector3::zeros() },
+        ] {
+            assert!(integrate_norm(&p, 0.0, 1.0).is_nan());
+        }
+        assert!(integrate_norm_linear_unsplit(&Vector3::new(1.0, 0.0, 0.0), &big, 0.0, 1.0).unwrap().is_nan());
+        assert!(started.elapsed().as_secs_f64() < 1.0);
+    }
+
+    #[test]
     fn norm_of_a_constant_and_of_a_kink() {
         let v = Vector3::new(3.0, 4.0, 0.0);
         let z = Vector3::zeros();

@@ -1,5 +1,6 @@
-//! Property test: valid OBJ and PLY files corrupted at random byte positions (flipped,
-//! deleted, truncated) are read or refused, never a panic.
+//! Property test: valid OBJ, PLY and OFF files corrupted at random byte positions
+//! (flipped, deleted, truncated; anywhere, or within the header) are read or refused
+//! with an error naming the file, never a panic; what is read has finite positions.
 
 use proptest::prelude::*;
 use spacetime_geometry::fixtures;
@@ -14,6 +15,7 @@ fn samples() -> Vec<(&'static str, Vec<u8>)> {
         ("a.ply", ply_bytes(&p, f, PlyEncoding::BinaryLittleEndian)),
         ("b.ply", ply_bytes(&p, f, PlyEncoding::BinaryBigEndian)),
         ("c.ply", ply_bytes(&p, f, PlyEncoding::Ascii)),
+        ("d.off", off_string(&p, f).into_bytes()),
     ]
 }
 
@@ -35,10 +37,15 @@ fn damage() -> impl Strategy<Value = Damage> {
 proptest! {
     #![proptest_config(ProptestConfig { failure_persistence: None, ..ProptestConfig::default() })]
     #[test]
-    fn corrupted_files_never_panic(which in 0usize..4, hits in prop::collection::vec(damage(), 1..6)) {
+    fn corrupted_files_never_panic(
+        which in 0usize..5,
+        header_only in any::<bool>(),
+        hits in prop::collection::vec(damage(), 1..6),
+    ) {
         let (name, mut bytes) = samples().swap_remove(which);
         for d in hits {
-            let n = bytes.len().max(1);
+            // Header damage: the first 160 bytes (PLY's header, OFF's counts, OBJ's first lines).
+            let n = if header_only { bytes.len().clamp(1, 160) } else { bytes.len().max(1) };
             match d {
                 Damage::Set(i, b) => { let i = i % n; if i < bytes.len() { bytes[i] = b; } }
                 Damage::Delete(i, k) => { let i = i % n; let end = (i + k).min(bytes.len()); bytes.drain(i.min(end)..end); }
@@ -49,8 +56,9 @@ proptest! {
         let path = dir.path().join(name);
         std::fs::write(&path, &bytes).unwrap();
         // Either outcome is fine; a panic fails the test. Errors must name the file.
-        if let Err(e) = read_mesh(&path, false) {
-            prop_assert!(e.to_string().contains(name), "{}", e);
+        match read_mesh(&path, false) {
+            Err(e) => prop_assert!(e.to_string().contains(name), "{}", e),
+            Ok(m) => prop_assert!(m.mesh.positions().iter().all(|p| p.iter().all(|c| c.is_finite()))),
         }
     }
 }

@@ -1,0 +1,277 @@
+//! The CLI never loses a file: every writing command refuses outputs that name an input
+//! (by any alias) or a node that is not a regular file, with exit code 1 and one line,
+//! and leaves every input byte for byte as it was; values out of the finite range are
+//! refused the same way, with nothing written.
+
+#![cfg(unix)]
+
+use proptest::prelude::*;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn spacetime(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_spacetime")).args(args).output().unwrap()
+}
+
+fn one_line_error(o: &Output, args: &[&str]) -> String {
+    let e = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+    assert_eq!(e.lines().count(), 1, "{args:?}: one line: {e}");
+    assert!(e.starts_with("error: ") && !e.contains("panicked") && !e.contains("internal error"), "{e}");
+    e
+}
+
+/// A sequence directory, an edit file, and a snapshot of every input's bytes.
+struct Setup {
+    _dir: tempfile::TempDir,
+    root: PathBuf,
+    seq: PathBuf,
+    edit: PathBuf,
+    frames: Vec<PathBuf>,
+}
+
+impl Setup {
+    fn new() -> Self {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path().to_path_buf();
+        let seq = root.join("seq");
+        let o = spacetime(&["fixture", "bending-bar", "--frames", "3", "--out", seq.to_str().unwrap()]);
+        assert!(o.status.success());
+        let edit = root.join("edit.json");
+        std::fs::write(
+            &edit,
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [0]}, "translate": [0.1, 0, 0]}]}"#,
+        )
+        .unwrap();
+        let frames = (0..3).map(|k| seq.join(format!("{k:04}.obj"))).collect();
+        Self { _dir: dir, root, seq, edit, frames }
+    }
+
+    /// The inputs of `command` (the edit file is an input of `edit` only).
+    fn inputs(&self, command: &str) -> Vec<(PathBuf, Vec<u8>)> {
+        let mut v: Vec<PathBuf> = self.frames.clone();
+        if command == "edit" {
+            v.push(self.edit.clone());
+        }
+        v.into_iter().map(|p| (p.clone(), std::fs::read(&p).unwrap())).collect()
+    }
+
+    fn assert_unchanged(&self, before: &[(PathBuf, Vec<u8>)]) {
+        for (p, b) in before {
+            assert!(std::fs::symlink_metadata(p).unwrap().is_file(), "{} is still a regular file", p.display());
+            assert_eq!(&std::fs::read(p).unwrap(), b, "{} changed", p.display());
+        }
+        let names: Vec<String> =
+            std::fs::read_dir(&self.seq).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into()).collect();
+        assert_eq!(names.len(), 3, "nothing added to the input directory: {names:?}");
+    }
+
+    /// Every writing command with `out` as its output (`--out`, or `--report`).
+    fn commands(&self, out: &str) -> Vec<Vec<String>> {
+        let (seq, edit) = (self.seq.to_str().unwrap().to_string(), self.edit.to_str().unwrap().to_string());
+        let fresh = self.root.join("fresh-out").to_str().unwrap().to_string();
+        let v = |a: &[&str]| a.iter().map(|s| s.to_string()).collect::<Vec<String>>();
+        vec![
+            v(&["operator", &seq, "--alpha", "1", "--out", out]),
+            v(&["render", &seq, "--out", out, "--size", "32", "--columns", "2"]),
+            v(&["export-gltf", &seq, "--out", out]),
+            v(&["edit", &seq, "--edit", &edit, "--out", out]),
+            v(&["edit", &seq, "--edit", &edit, "--out", &fresh, "--report", out]),
+        ]
+    }
+}
+
+#[test]
+fn no_command_overwrites_an_input_through_any_alias() {
+    let s = Setup::new();
+    std::fs::create_dir(s.root.join("sub")).unwrap();
+    std::os::unix::fs::symlink(&s.frames[1], s.root.join("link.obj")).unwrap();
+    std::os::unix::fs::symlink(&s.seq, s.root.join("seqlink")).unwrap();
+    std::fs::hard_link(&s.frames[2], s.root.join("hard.obj")).unwrap();
+    let aliases = [
+        s.frames[0].clone(),
+        s.root.join("sub/../seq/0001.obj"),
+        s.root.join("link.obj"),
+        s.root.join("seqlink/0002.obj"),
+        s.root.join("hard.obj"),
+        s.edit.clone(),
+    ];
+    for alias in &aliases {
+        for args in s.commands(alias.to_str().unwrap()) {
+            let a: Vec<&str> = args.iter().map(|x| x.as_str()).collect();
+            if alias == &s.edit && a[0] != "edit" {
+                continue; // not an input of this command
+            }
+            let before = s.inputs(a[0]);
+            let e = one_line_error(&spacetime(&a), &a);
+            assert!(e.contains("refusing to overwrite an input") || e.contains("directory"), "{a:?}: {e}");
+            s.assert_unchanged(&before);
+        }
+    }
+    // The sequence directory itself, and through a link, as the edit's output.
+    let before = s.inputs("edit");
+    for dir in [s.seq.clone(), s.root.join("seqlink"), s.root.join("sub/../seq")] {
+        let a = ["edit", s.seq.to_str().unwrap(), "--edit", s.edit.to_str().unwrap(), "--out", dir.to_str().unwrap()];
+        let e = one_line_error(&spacetime(&a), &a);
+        assert!(e.contains("is the sequence directory"), "{e}");
+        s.assert_unchanged(&before);
+    }
+}
+
+#[test]
+fn outputs_that_are_not_regular_files_are_refused() {
+    let s = Setup::new();
+    let fifo = s.root.join("fifo");
+    assert!(Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+    let dir = s.root.join("a-dir");
+    std::fs::create_dir(&dir).unwrap();
+    let before = s.inputs("edit");
+    for out in [fifo.as_path(), dir.as_path(), Path::new("/dev/null")] {
+        for args in s.commands(out.to_str().unwrap()) {
+            let a: Vec<&str> = args.iter().map(|x| x.as_str()).collect();
+            if a[0] == "edit" && a.contains(&"a-dir") {
+                continue;
+            }
+            let o = spacetime(&a);
+            if a[0] == "edit" && out == dir.as_path() && !a.contains(&"--report") {
+                assert!(o.status.success(), "an existing empty directory takes the edited frames");
+                continue;
+            }
+            let e = one_line_error(&o, &a);
+            assert!(e.contains("not a regular file") || e.contains("not a directory"), "{a:?}: {e}");
+        }
+    }
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo());
+    assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device());
+    s.assert_unchanged(&before);
+}
+
+#[test]
+fn values_out_of_range_are_refused_with_nothing_written() {
+    let s = Setup::new();
+    let seq = s.seq.to_str().unwrap();
+    let out = s.root.join("W.mtx");
+    let o = out.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["operator", seq, "--fps", "1e-300", "--alpha", "1", "--out", o], "outside 1e-120 .. 1e120"),
+        (vec!["operator", seq, "--times", "0,1e-300,2e-300", "--alpha", "1", "--out", o], "time step 1e-300"),
+        (vec!["operator", seq, "--alpha", "1e300", "--out", o], "outside 1e-120 .. 1e120"),
+        (
+            vec!["operator", seq, "--fps", "1e-300", "--alpha-relative", "1", "--out", o],
+            "relative alpha 1 gives alpha = 0",
+        ),
+        (vec!["operator", seq, "--alpha", "-1", "--out", o], "alpha must be positive"),
+        (vec!["render", seq, "--out", o, "--columns", "0"], "--columns"),
+        (vec!["render", seq, "--out", o, "--size", "4294967295"], "16..=4096"),
+        (vec!["fixture", "bar", "--frames", "100000000", "--out", o], "1..=10000"),
+    ] {
+        let e = one_line_error(&spacetime(&args), &args);
+        assert!(e.contains(needle), "{args:?}: {e}");
+        assert!(!out.exists(), "{args:?} wrote {o}");
+    }
+    // Negative times are times like any other.
+    let ok = spacetime(&["info", seq, "--times", "-4,-3,-2", "--json"]);
+    assert!(ok.status.success(), "{}", String::from_utf8_lossy(&ok.stderr));
+    // Coordinates at 1e200: refused at reading, with the range, instead of printing inf.
+    let big = s.root.join("big.obj");
+    std::fs::write(&big, "v 0 0 0\nv 1e200 0 0\nv 0 1e200 0\nf 1 2 3\n").unwrap();
+    let e = one_line_error(&spacetime(&["info", big.to_str().unwrap()]), &["info"]);
+    assert!(e.contains("vertex 1") && e.contains("|x| <= 1e100"), "{e}");
+    // A handle moved far beyond the mesh names the field and the scale.
+    let edit = s.root.join("far.json");
+    std::fs::write(&edit, r#"{"keyframe": 1, "handles": [{"select": {"vertices": [0]}, "translate": [1e200, 0, 0]}]}"#)
+        .unwrap();
+    let far = s.root.join("far");
+    let args = ["edit", seq, "--edit", edit.to_str().unwrap(), "--out", far.to_str().unwrap()];
+    let e = one_line_error(&spacetime(&args), &args);
+    assert!(e.contains("handles[0].translate: is too large for the mesh's scale") && e.contains("1e200"), "{e}");
+    assert!(!s.root.join("far").exists());
+}
+
+#[test]
+fn a_sequence_is_not_written_over_other_frames_unless_forced() {
+    let s = Setup::new();
+    let out = s.root.join("out");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("stale.obj"), "v 0 0 0\n").unwrap();
+    let args = ["edit", s.seq.to_str().unwrap(), "--edit", s.edit.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let e = one_line_error(&spacetime(&args), &args);
+    assert!(e.contains("stale.obj") && e.contains("--force"), "{e}");
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 1);
+    let mut forced = args.to_vec();
+    forced.push("--force");
+    assert!(spacetime(&forced).status.success());
+    // Two inputs of one name.
+    let (a, b) = (s.root.join("a"), s.root.join("b"));
+    std::fs::create_dir(&a).unwrap();
+    std::fs::create_dir(&b).unwrap();
+    std::fs::copy(&s.frames[0], a.join("f.obj")).unwrap();
+    std::fs::copy(&s.frames[1], b.join("f.obj")).unwrap();
+    let edit0 = s.root.join("e0.json");
+    std::fs::write(&edit0, r#"{"keyframe": 0, "handles": [{"select": {"vertices": [0]}, "translate": [0.1, 0, 0]}]}"#)
+        .unwrap();
+    let af = a.join("f.obj");
+    let bf = b.join("f.obj");
+    let o2 = s.root.join("o2");
+    let args = [
+        "edit",
+        af.to_str().unwrap(),
+        "--then",
+        bf.to_str().unwrap(),
+        "--edit",
+        edit0.to_str().unwrap(),
+        "--out",
+        o2.to_str().unwrap(),
+    ];
+    let e = one_line_error(&spacetime(&args), &args);
+    assert!(e.contains("frames 0 and 1 would both be written as 'f.obj'"), "{e}");
+    assert!(!o2.exists());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() })]
+    /// Random output paths (inputs, aliases, links, directories, FIFOs, devices, fresh
+    /// paths) for every writing command: inputs never change, and a refused output is
+    /// one line with exit code 1.
+    #[test]
+    fn random_output_paths_never_change_an_input(command in 0usize..5, target in 0usize..12) {
+        let s = Setup::new();
+        std::fs::create_dir(s.root.join("sub")).unwrap();
+        std::os::unix::fs::symlink(&s.frames[0], s.root.join("link.obj")).unwrap();
+        std::os::unix::fs::symlink(s.root.join("nowhere"), s.root.join("dangling.obj")).unwrap();
+        std::os::unix::fs::symlink(&s.seq, s.root.join("seqlink")).unwrap();
+        assert!(Command::new("mkfifo").arg(s.root.join("fifo")).status().unwrap().success());
+        // A device node of our own where we may make one (root), else /dev/null.
+        let device = s.root.join("device");
+        let made = Command::new("mknod").arg(&device).args(["c", "1", "3"]).status().map(|st| st.success()).unwrap_or(false);
+        let device = if made { device } else { PathBuf::from("/dev/null") };
+        let targets = [
+            s.frames[1].clone(),
+            s.root.join("seq/../seq/./0002.obj"),
+            s.root.join("link.obj"),
+            s.root.join("seqlink/0000.obj"),
+            s.edit.clone(),
+            s.seq.clone(),
+            s.root.join("fifo"),
+            device,
+            s.root.join("sub"),
+            s.root.join("dangling.obj"),
+            s.root.join("fresh.out"),
+            s.root.join("sub/fresh.out"),
+        ];
+        let out = targets[target].to_str().unwrap().to_string();
+        let args = s.commands(&out).swap_remove(command);
+        let a: Vec<&str> = args.iter().map(|x| x.as_str()).collect();
+        let before = s.inputs(a[0]);
+        let o = spacetime(&a);
+        if !o.status.success() {
+            one_line_error(&o, &a);
+        }
+        let fresh = target >= 10
+            || (target == 8 && a[0] == "edit" && !a.contains(&"--report"))
+            || (target == 4 && a[0] != "edit");
+        prop_assert_eq!(o.status.success(), fresh, "{:?}: {}", a, String::from_utf8_lossy(&o.stderr));
+        s.assert_unchanged(&before);
+    }
+}

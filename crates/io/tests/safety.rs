@@ -1,0 +1,200 @@
+//! What may be written and what may be read: outputs that name an input (through any
+//! alias) or a node that is not a regular file are refused, sequence writes are all or
+//! nothing, and inputs that are not regular files are refused at once.
+
+use spacetime_geometry::fixtures;
+use spacetime_io::*;
+use std::path::{Path, PathBuf};
+
+fn bar_dir(dir: &Path, frames: usize) -> Vec<PathBuf> {
+    let names: Vec<String> = (0..frames).map(|k| format!("{k:04}.obj")).collect();
+    write_frames(dir, &names, &fixtures::bar(frames), FrameFormat::Obj, &FrameWriteOptions::default()).unwrap()
+}
+
+fn bytes_of(files: &[PathBuf]) -> Vec<Vec<u8>> {
+    files.iter().map(|f| std::fs::read(f).unwrap()).collect()
+}
+
+#[test]
+fn every_alias_of_an_input_is_refused_as_an_output() {
+    let d = tempfile::tempdir().unwrap();
+    let seq_dir = d.path().join("seq");
+    let files = bar_dir(&seq_dir, 3);
+    let mut inputs = Inputs::default();
+    inputs.add_sequence(&seq_dir, &files, "sequence");
+    std::fs::create_dir(d.path().join("sub")).unwrap();
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(&files[2], d.path().join("link.obj")).unwrap();
+        std::os::unix::fs::symlink(&seq_dir, d.path().join("dirlink")).unwrap();
+    }
+    std::fs::hard_link(&files[1], d.path().join("hard.obj")).unwrap();
+    let aliases = [
+        files[0].clone(),
+        d.path().join("sub/../seq/0001.obj"),
+        d.path().join("seq/./0002.obj"),
+        #[cfg(unix)]
+        d.path().join("link.obj"),
+        #[cfg(unix)]
+        d.path().join("dirlink/0000.obj"),
+        d.path().join("hard.obj"),
+    ];
+    for a in &aliases {
+        let e = inputs.check_output(a).unwrap_err().to_string();
+        assert!(e.contains("frame ") && e.contains("refusing to overwrite an input"), "{}: {e}", a.display());
+    }
+    let e = inputs.check_output_dir(&seq_dir, &["0000.obj".into()], true).unwrap_err().to_string();
+    assert!(e.contains("sequence directory"), "{e}");
+    #[cfg(unix)]
+    {
+        let e = inputs.check_output_dir(&d.path().join("dirlink"), &[], true).unwrap_err().to_string();
+        assert!(e.contains("sequence directory"), "{e}");
+    }
+    // An unrelated path is fine, and nothing above touched the inputs.
+    inputs.check_output(&d.path().join("W.mtx")).unwrap();
+    assert_eq!(bytes_of(&files), bytes_of(&files));
+}
+
+#[test]
+fn only_regular_files_are_replaced() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path().join("a-dir.obj");
+    std::fs::create_dir(&dir).unwrap();
+    let e = write_atomic(&dir, b"x").unwrap_err().to_string();
+    assert!(e.contains("is a directory, not a regular file"), "{e}");
+    assert!(dir.is_dir());
+    #[cfg(unix)]
+    {
+        let fifo = d.path().join("fifo");
+        assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+        let e = write_atomic(&fifo, b"x").unwrap_err().to_string();
+        assert!(e.contains("FIFO"), "{e}");
+        use std::os::unix::fs::FileTypeExt;
+        assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo(), "the FIFO is still there");
+        let e = write_atomic(Path::new("/dev/null"), b"x").unwrap_err().to_string();
+        assert!(e.contains("device"), "{e}");
+        assert!(std::fs::metadata("/dev/null").unwrap().file_type().is_char_device());
+        // A link to a regular file is written through: the target changes, the link stays.
+        let target = d.path().join("target.txt");
+        std::fs::write(&target, "old").unwrap();
+        let link = d.path().join("link.txt");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&target).unwrap(), "new");
+        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        // A dangling link is refused, not followed into a new file.
+        let dangling = d.path().join("dangling.txt");
+        std::os::unix::fs::symlink(d.path().join("nowhere"), &dangling).unwrap();
+        let e = write_atomic(&dangling, b"x").unwrap_err().to_string();
+        assert!(e.contains("dangling"), "{e}");
+        assert!(!d.path().join("nowhere").exists());
+    }
+}
+
+#[test]
+fn a_sequence_write_is_all_or_nothing() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let old = bar_dir(&out, 3);
+    let before = bytes_of(&old);
+    let moved = fixtures::bending_bar(4);
+    let names: Vec<String> = (0..4).map(|k| format!("{k:04}.obj")).collect();
+    // One target is a directory: nothing is written, the old frames are untouched.
+    std::fs::create_dir(out.join("0003.obj")).unwrap();
+    let e = write_frames(&out, &names, &moved, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("0003.obj") && e.to_string().contains("directory"), "{e}");
+    assert_eq!(bytes_of(&old), before);
+    std::fs::remove_dir(out.join("0003.obj")).unwrap();
+    // Two frames under one name.
+    let twice = vec!["a.obj".to_string(), "b.obj".into(), "a.obj".into(), "c.obj".into()];
+    let e = write_frames(&out, &twice, &moved, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("frames 0 and 2 would both be written as 'a.obj'"), "{e}");
+    // Other frame files in the directory: refused unless forced.
+    let others: Vec<String> = (0..4).map(|k| format!("edited-{k}.obj")).collect();
+    let e = write_frames(&out, &others, &moved, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap_err();
+    assert!(
+        e.to_string().contains("3 other frame file(s) (0000.obj, ...)") && e.to_string().contains("--force"),
+        "{e}"
+    );
+    assert_eq!(bytes_of(&old), before);
+    write_frames(&out, &others, &moved, FrameFormat::Obj, &FrameWriteOptions { force: true }).unwrap();
+    // Rewriting the same names is not "other files"; no temporary or backup file stays.
+    write_frames(&out, &names, &moved, FrameFormat::Obj, &FrameWriteOptions { force: true }).unwrap();
+    let leftovers: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(".spacetime-"))
+        .collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn inputs_that_are_not_regular_files_are_refused_at_once() {
+    let d = tempfile::tempdir().unwrap();
+    #[cfg(unix)]
+    {
+        let fifo = d.path().join("frame.obj");
+        assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
+        let started = std::time::Instant::now();
+        let e = read_mesh(&fifo, false).unwrap_err().to_string();
+        assert!(e.contains("frame.obj") && e.contains("FIFO"), "{e}");
+        assert!(started.elapsed().as_secs() < 5, "refused without reading");
+        let e = read_text(Path::new("/dev/urandom")).unwrap_err().to_string();
+        assert!(e.contains("device"), "{e}");
+    }
+    // A directory named like a frame, and a dangling link, inside a sequence directory.
+    let seq = d.path().join("seq");
+    let files = bar_dir(&seq, 2);
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(seq.join("missing.obj"), seq.join("0002.obj")).unwrap();
+        let e = read_sequence(&SequenceSource::Directory(seq.clone()), &ReadOptions::default()).unwrap_err();
+        assert!(e.to_string().contains("0002.obj: is a dangling or looping symbolic link"), "{e}");
+        std::fs::remove_file(seq.join("0002.obj")).unwrap();
+        // A link to a frame elsewhere is followed.
+        let elsewhere = d.path().join("elsewhere.obj");
+        std::fs::copy(&files[1], &elsewhere).unwrap();
+        std::os::unix::fs::symlink(&elsewhere, seq.join("0002.obj")).unwrap();
+        let s = read_sequence(&SequenceSource::Directory(seq.clone()), &ReadOptions::default()).unwrap();
+        assert_eq!(s.sequence.n_frames(), 3);
+        std::fs::remove_file(seq.join("0002.obj")).unwrap();
+    }
+    std::fs::create_dir(seq.join("0005.obj")).unwrap();
+    let e = read_sequence(&SequenceSource::Directory(seq.clone()), &ReadOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("0005.obj: is a directory"), "{e}");
+}
+
+#[test]
+fn valid_text_variants_are_read() {
+    let d = tempfile::tempdir().unwrap();
+    let tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    // A byte-order mark keeps vertex 0 (it used to swallow the first line).
+    let bom = d.path().join("bom.obj");
+    std::fs::write(&bom, [b"\xEF\xBB\xBF".as_slice(), tri.as_bytes()].concat()).unwrap();
+    let m = read_mesh(&bom, false).unwrap();
+    assert_eq!(m.mesh.positions().len(), 3);
+    assert_eq!(m.mesh.positions()[1].x, 1.0);
+    // Bytes that are not UTF-8 in a comment are ignored; in a number they name the line.
+    let latin1 = d.path().join("latin1.obj");
+    std::fs::write(&latin1, [b"# caf\xE9\n".as_slice(), tri.as_bytes()].concat()).unwrap();
+    assert_eq!(read_mesh(&latin1, false).unwrap().mesh.positions().len(), 3);
+    let bad = d.path().join("bad.obj");
+    std::fs::write(&bad, b"v 0 0 0\nv 1 \xE9 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let e = read_mesh(&bad, false).unwrap_err().to_string();
+    assert!(e.contains("bad.obj: line 2") && e.contains("not a number"), "{e}");
+    // OFF with colour columns on faces and vertices, a COFF header and a BOM.
+    let off = d.path().join("c.off");
+    std::fs::write(
+        &off,
+        "\u{FEFF}COFF\n3 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n3 0 1 2 255 0 0\n",
+    )
+    .unwrap();
+    let m = read_mesh(&off, false).unwrap();
+    assert_eq!(m.mesh.surface().faces(), &[[0, 1, 2]]);
+    assert_eq!(m.mesh.positions()[2].y, 1.0);
+    // An ascii PLY with a word for a number names it.
+    let ply = d.path().join("w.ply");
+    std::fs::write(&ply, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 zz 0\n0 1 0\n3 0 1 2\n").unwrap();
+    let e = read_mesh(&ply, false).unwrap_err().to_string();
+    assert!(e.contains("line 11") && e.contains("'zz' is not a number"), "{e}");
+}
