@@ -1,4 +1,4 @@
-//! `cargo xtask verify [--deep]`: formatting, clippy with warnings denied, then the tests
+//! `cargo xtask verify [--deep]`: formatting, clippy and rustdoc with warnings denied, then the tests
 //! of every layer in dependency order, with a summary saying which layer failed.
 
 use std::process::{Command, ExitCode};
@@ -82,6 +82,11 @@ fn verify(deep: bool) -> ExitCode {
         cargo().args(["clippy", "--workspace", "--all-targets", "--quiet", "--", "-D", "warnings"]),
         &mut results,
     );
+    let docs_ok = run(
+        "docs (cargo doc, warnings denied)",
+        cargo().args(["doc", "--workspace", "--no-deps", "--quiet"]).env("RUSTDOCFLAGS", "-D warnings"),
+        &mut results,
+    );
     let meta = workspace_packages();
     let mut tests_ok = true;
     for (pkg, layer) in LAYERS {
@@ -102,7 +107,7 @@ fn verify(deep: bool) -> ExitCode {
     let failed: Vec<&str> = results.iter().filter(|r| !r.1).map(|r| r.0.as_str()).collect();
     let passed = results.len() - failed.len();
     println!("{passed} passed, {} failed", failed.len());
-    if fmt_ok && lint_ok && tests_ok {
+    if fmt_ok && lint_ok && docs_ok && tests_ok {
         ExitCode::SUCCESS
     } else {
         println!("failed: {}", failed.join("; "));

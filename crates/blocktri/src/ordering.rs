@@ -3,7 +3,7 @@
 use crate::BlockTriError;
 use faer::sparse::SymbolicSparseColMatRef;
 
-/// The fill-reducing ordering of a [`crate::SparseCholesky`].
+/// The fill-reducing ordering of a sparse Cholesky analysis ([`crate::CholeskySymbolic`]).
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub enum Ordering {
     /// METIS nested dissection (`METIS_NodeND`). On space-time product graphs it fills

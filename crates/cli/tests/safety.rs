@@ -108,6 +108,14 @@ fn no_command_overwrites_an_input_through_any_alias() {
             s.assert_unchanged(&before);
         }
     }
+    // A new frame-named file or directory inside the input's directory would join it.
+    let inside = s.seq.join("new.obj");
+    for args in s.commands(inside.to_str().unwrap()) {
+        let a: Vec<&str> = args.iter().map(|x| x.as_str()).collect();
+        let e = one_line_error(&spacetime(&a), &a);
+        assert!(e.contains("would join that sequence"), "{a:?}: {e}");
+        s.assert_unchanged(&s.inputs(a[0]));
+    }
     // The sequence directory itself, and through a link, as the edit's output.
     let before = s.inputs("edit");
     for dir in [s.seq.clone(), s.root.join("seqlink"), s.root.join("sub/../seq")] {
@@ -235,7 +243,7 @@ proptest! {
     /// paths) for every writing command: inputs never change, and a refused output is
     /// one line with exit code 1.
     #[test]
-    fn random_output_paths_never_change_an_input(command in 0usize..5, target in 0usize..12) {
+    fn random_output_paths_never_change_an_input(command in 0usize..5, target in 0usize..13) {
         let s = Setup::new();
         std::fs::create_dir(s.root.join("sub")).unwrap();
         std::os::unix::fs::symlink(&s.frames[0], s.root.join("link.obj")).unwrap();
@@ -259,6 +267,7 @@ proptest! {
             s.root.join("dangling.obj"),
             s.root.join("fresh.out"),
             s.root.join("sub/fresh.out"),
+            s.root.join("seq/new.obj"),
         ];
         let out = targets[target].to_str().unwrap().to_string();
         let args = s.commands(&out).swap_remove(command);
@@ -268,7 +277,7 @@ proptest! {
         if !o.status.success() {
             one_line_error(&o, &a);
         }
-        let fresh = target >= 10
+        let fresh = (10..12).contains(&target)
             || (target == 8 && a[0] == "edit" && !a.contains(&"--report"))
             || (target == 4 && a[0] != "edit");
         prop_assert_eq!(o.status.success(), fresh, "{:?}: {}", a, String::from_utf8_lossy(&o.stderr));

@@ -202,7 +202,25 @@ impl Inputs {
             let alias = if p == path { String::new() } else { format!(" ({})", p.display()) };
             return Err(output_error(path, format!("is {what}{alias}; refusing to overwrite an input")));
         }
+        self.check_not_in_input_sequence(path)?;
         check_replaceable(path)?;
+        Ok(())
+    }
+
+    /// A frame-named output (file or directory) in an input sequence's directory would
+    /// join that sequence, or break it, the next time it is read: refused.
+    fn check_not_in_input_sequence(&self, path: &Path) -> Result<(), IoError> {
+        if Format::from_path(path).is_none() {
+            return Ok(());
+        }
+        let parent = resolve_path(path).parent().map(Path::to_path_buf);
+        if let Some((_, p, what)) = parent.as_deref().and_then(|d| self.find(d)) {
+            if p.is_dir() {
+                let message =
+                    format!("is frame-named and inside {what} ({}): it would join that sequence", p.display());
+                return Err(output_error(path, format!("{message}; write it elsewhere")));
+            }
+        }
         Ok(())
     }
 
@@ -213,6 +231,7 @@ impl Inputs {
             let alias = if p == dir { String::new() } else { format!(" ({})", p.display()) };
             return Err(output_error(dir, format!("is {what}{alias}; write the output into another directory")));
         }
+        self.check_not_in_input_sequence(dir)?;
         for name in names {
             let target = dir.join(name);
             if let Some((_, p, what)) = self.find(&target) {
