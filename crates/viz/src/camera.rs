@@ -22,7 +22,7 @@ impl Camera {
         let right = forward.cross(&world_up).normalize();
         let up = right.cross(&forward);
         let centre = 0.5 * (lo + hi);
-        let mut half = 1e-12f64;
+        let mut half = 0.0f64;
         for c in 0..8 {
             let corner = Vector3::new(
                 if c & 1 == 0 { lo.x } else { hi.x },
@@ -31,6 +31,8 @@ impl Camera {
             ) - centre;
             half = half.max(corner.dot(&right).abs()).max(corner.dot(&up).abs());
         }
+        // A box of no extent (a single point) is framed as a unit box.
+        let half = if half > 0.0 && half.is_finite() { half } else { 1.0 };
         Self { right, up, forward, centre, scale: 1.0 / (half * (1.0 + margin)) }
     }
 

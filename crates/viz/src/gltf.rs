@@ -20,6 +20,12 @@ pub enum GltfError {
         /// The value.
         value: f64,
     },
+    /// A sequence so small that `f32` would flush it to zero or keep too few digits.
+    #[error("the sequence's largest coordinate is {}, below what glTF's f32 positions keep ({} and up); scale it first", Compact(*max), Compact(MIN_GLTF_SIZE))]
+    TooSmall {
+        /// The largest coordinate magnitude.
+        max: f64,
+    },
     /// Frame times that are not finite and strictly increasing once rounded to `f32`.
     #[error("t[{index}] = {} is not after t[{}] = {} once rounded to glTF's f32 times; rescale or shift the times (--fps, --times)", Compact(*value), index - 1, Compact(*prev))]
     TimeRange {
@@ -42,6 +48,10 @@ pub enum GltfError {
     },
 }
 
+/// The smallest largest-coordinate a glTF export accepts: `f32` keeps its 24 bits
+/// of precision from about `1.2e-38`; this leaves room for the mesh's own detail.
+const MIN_GLTF_SIZE: f64 = 1e-30;
+
 /// Checks that every value of `seq` fits glTF: positions, displacements from frame 0
 /// and times finite as `f32`, times strictly increasing as `f32`, the file under 4 GiB.
 fn check(seq: &Sequence) -> Result<(), GltfError> {
@@ -49,6 +59,10 @@ fn check(seq: &Sequence) -> Result<(), GltfError> {
     let bytes = 12 * (k * v) as u128 + 4 * (k * k) as u128 + 12 * seq.surface().faces().len() as u128 + 65536;
     if bytes > u32::MAX as u128 {
         return Err(GltfError::TooLarge { bytes, frames: k, vertices: v });
+    }
+    let max = seq.max_abs_coordinate();
+    if max > 0.0 && max < MIN_GLTF_SIZE {
+        return Err(GltfError::TooSmall { max });
     }
     let base = seq.frame(0);
     for f in 0..k {

@@ -49,8 +49,16 @@ pub fn render(
     let view = camera.forward();
     for tri in surface.faces() {
         let [a, b, c] = *tri;
-        let n = (positions[b] - positions[a]).cross(&(positions[c] - positions[a]));
-        let norm = n.norm();
+        let (e1, e2) = (positions[b] - positions[a], positions[c] - positions[a]);
+        let mut n = e1.cross(&e2);
+        let mut norm = n.norm();
+        if !(norm > 1e-200 && norm < 1e200) {
+            // Far from unit size the cross product's squares under- or overflow: take
+            // the normal's direction from the edges scaled to unit size.
+            let m = e1.amax().max(e2.amax());
+            n = (e1 / m).cross(&(e2 / m));
+            norm = n.norm();
+        }
         if norm.is_nan() || norm <= 0.0 {
             continue;
         }

@@ -136,3 +136,23 @@ fn a_line_plot_draws_its_series_in_its_colour_between_the_margins() {
             > right / coloured.iter().filter(|p| p.0 >= 150).count() as f64
     );
 }
+
+#[test]
+fn a_mesh_far_from_unit_size_is_drawn_as_at_unit_size() {
+    // The camera frames any size; normals of triangles whose cross products under- or
+    // overflow are taken from the edges scaled to unit size.
+    let bar = fixtures::bar(1);
+    let draw = |s: f64| {
+        let p: Vec<Vector3<f64>> = bar.frame(0).iter().map(|q| q * s).collect();
+        let (lo, hi) = spacetime_geometry::bounding_box(&p);
+        render(bar.surface(), &p, None, &Camera::default_view(lo, hi), &options(120))
+    };
+    let unit = draw(1.0);
+    let covered = |img: &image::RgbImage| img.pixels().filter(|px| px.0 != [255, 255, 255]).count();
+    assert!(covered(&unit) > 1000);
+    for s in [1e-100, 1e90] {
+        let img = draw(s);
+        let diff = unit.pixels().zip(img.pixels()).filter(|(a, b)| a != b).count();
+        assert!(diff * 100 <= covered(&unit), "scale {s:e}: {diff} pixels differ of {}", covered(&unit));
+    }
+}
