@@ -44,6 +44,29 @@ fn cargo() -> Command {
     Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
 }
 
+/// The Python package's layer as one shell command: the CLI binary (the tests compare
+/// against it), a venv under `target/python-venv` with numpy, scipy, pytest,
+/// `dask[distributed]`, libigl and maturin, the package installed by pip, then pytest.
+///
+/// The wheel is built with the `dev` profile here (dependencies and the numeric crates
+/// optimised, as for every other test), reusing the test build's artifacts: a release
+/// build would rebuild every dependency (about 8 minutes). `pip install ./crates/python`
+/// without `MATURIN_PEP517_ARGS` is a release build.
+fn python_layer() -> Command {
+    let venv = "target/python-venv";
+    let script = format!(
+        "set -e\n\
+         cargo build --quiet --package spacetime-cli\n\
+         [ -x {venv}/bin/python ] || python3 -m venv {venv}\n\
+         {venv}/bin/python -m pip install --quiet --disable-pip-version-check numpy scipy pytest 'dask[distributed]' libigl 'maturin>=1.7,<2'\n\
+         PATH=\"$PWD/{venv}/bin:$PATH\" MATURIN_PEP517_ARGS='--profile dev' {venv}/bin/python -m pip install --quiet --disable-pip-version-check --no-build-isolation --no-deps --force-reinstall ./crates/python\n\
+         SPACETIME_BIN=\"$PWD/target/debug/spacetime\" {venv}/bin/python -m pytest -q -p no:cacheprovider crates/python/tests\n"
+    );
+    let mut cmd = Command::new("bash");
+    cmd.args(["-c", &script]);
+    cmd
+}
+
 /// Runs `cmd` and tells whether it started and exited with success.
 fn succeeds(cmd: &mut Command) -> bool {
     cmd.status().is_ok_and(|s| s.success())
@@ -100,6 +123,7 @@ fn verify(deep: bool) -> ExitCode {
         }
         tests_ok &= run(&format!("layer {layer} ({pkg})"), &mut cmd, &mut results);
     }
+    tests_ok &= run("layer 6 python (crates/python, pytest)", &mut python_layer(), &mut results);
     println!("\nsummary{}:", if deep { " (deep)" } else { "" });
     for (name, ok, secs) in &results {
         println!("  {:<8} {name} ({secs:.1} s)", if *ok { "passed" } else { "FAILED" });

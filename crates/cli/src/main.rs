@@ -60,27 +60,10 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", one_line(&e));
+            eprintln!("error: {}", spacetime_io::error_line(e.as_ref()));
             ExitCode::FAILURE
         }
     }
-}
-
-/// The error and its causes on one line, each cause once: a cause whose text is
-/// already in the message is left out (typed errors name their source in their own
-/// words), and so are operating-system errors, which our errors give with their path.
-fn one_line(e: &anyhow::Error) -> String {
-    let mut msg = e.to_string();
-    for cause in e.chain().skip(1) {
-        if cause.downcast_ref::<std::io::Error>().is_some() {
-            continue;
-        }
-        let c = cause.to_string();
-        if !msg.contains(&c) {
-            msg = format!("{msg}: {c}");
-        }
-    }
-    msg.replace(['\n', '\r'], " ")
 }
 
 /// `--help` and `--version` print as clap writes them; every other argument error is one

@@ -157,3 +157,23 @@ impl IoError {
         IoError::Parse { path: path.to_path_buf(), location, message: message.into() }
     }
 }
+
+/// An error and its causes on one line, each cause once: a cause whose text is already
+/// in the message is left out (typed errors name their source in their own words), and
+/// so are operating-system errors, which every error here gives with its path. Line
+/// breaks become spaces. The CLI prints this after `error: `; the Python package
+/// raises it.
+pub fn error_line(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut msg = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        if c.downcast_ref::<std::io::Error>().is_none() {
+            let text = c.to_string();
+            if !msg.contains(&text) {
+                msg = format!("{msg}: {text}");
+            }
+        }
+        cause = c.source();
+    }
+    msg.replace(['\n', '\r'], " ")
+}

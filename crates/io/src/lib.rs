@@ -16,6 +16,7 @@
 
 mod error;
 mod guard;
+mod info;
 mod natural;
 mod obj;
 mod off;
@@ -24,8 +25,9 @@ mod raw;
 mod read;
 mod write;
 
-pub use error::{IoError, Location};
+pub use error::{error_line, IoError, Location};
 pub use guard::{check_frame_targets, check_replaceable, resolve_path, Inputs};
+pub use info::{BoundingBox, Cells, SequenceInfo, SlabMotion, Stats};
 pub use natural::natural_cmp;
 pub use obj::{obj_string, parse_obj};
 pub use off::{off_string, parse_off};

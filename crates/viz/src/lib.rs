@@ -4,6 +4,7 @@
 //! - [`Camera::default_view`]: one orthographic camera framing a whole sequence;
 //! - [`viridis`], [`legend`]: a perceptual colour map and its labelled bar;
 //! - [`filmstrip`]: labelled rows by columns, as the paper's Figs. 3 to 5;
+//! - [`comparison_strip`]: sequences side by side, coloured by displacement, with a legend;
 //! - [`line_plot`]: energy or displacement per iteration, propagation profiles;
 //! - [`glb_bytes`]: a glTF 2.0 binary with one morph target per frame and an animation.
 
@@ -16,6 +17,7 @@ mod filmstrip;
 mod gltf;
 mod plot;
 mod render;
+mod strip;
 mod text;
 
 pub use camera::Camera;
@@ -24,6 +26,7 @@ pub use filmstrip::{beside, filmstrip, legend};
 pub use gltf::{glb_bytes, GltfError};
 pub use plot::{line_plot, Series};
 pub use render::{render, RenderOptions};
+pub use strip::{comparison_strip, spaced};
 pub use text::{draw_text, text_width};
 
 use spacetime_geometry::{Sequence, Vector3};
@@ -41,3 +44,10 @@ pub fn colours(values: &[f64], min: f64, max: f64) -> Vec<[u8; 3]> {
 }
 
 pub use image;
+
+/// The PNG bytes of `img`.
+pub fn png_bytes(img: &image::RgbImage) -> Result<Vec<u8>, image::ImageError> {
+    let mut bytes = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
+    Ok(bytes)
+}

@@ -2,8 +2,8 @@
 
 use crate::input::SequenceArgs;
 use anyhow::Result;
-use serde::Serialize;
-use spacetime_geometry::{Compact, Summary};
+use spacetime_geometry::Compact;
+use spacetime_io::SequenceInfo;
 
 /// Arguments of `spacetime info`.
 #[derive(clap::Args)]
@@ -16,109 +16,10 @@ pub struct Args {
     json: bool,
 }
 
-#[derive(Serialize)]
-struct Stats {
-    min: f64,
-    max: f64,
-    mean: f64,
-}
-
-impl From<Summary> for Stats {
-    fn from(s: Summary) -> Self {
-        Stats { min: s.min, max: s.max, mean: s.mean }
-    }
-}
-
-#[derive(Serialize)]
-struct SlabMotion {
-    slab: usize,
-    #[serde(flatten)]
-    displacement: Stats,
-}
-
-#[derive(Serialize)]
-struct Cells {
-    vertices: usize,
-    spatial_edges: usize,
-    temporal_edges: usize,
-    triangles: usize,
-    temporal_quads: usize,
-    prisms: usize,
-}
-
-#[derive(Serialize)]
-struct BoundingBox {
-    min: [f64; 3],
-    max: [f64; 3],
-    diagonal: f64,
-}
-
-#[derive(Serialize)]
-struct Info {
-    path: String,
-    format: String,
-    frames: usize,
-    frame_files: Vec<String>,
-    times: Vec<f64>,
-    vertices: usize,
-    edges: usize,
-    faces: usize,
-    unused_vertices: usize,
-    manifold: bool,
-    closed: bool,
-    boundary_edges: usize,
-    boundary_loops: usize,
-    components: usize,
-    euler_characteristic: i64,
-    genus: Option<i64>,
-    orientable: bool,
-    consistently_oriented: bool,
-    complex: Cells,
-    bounding_box: BoundingBox,
-    edge_length: Stats,
-    motion: Vec<SlabMotion>,
-}
-
 /// Runs `spacetime info`.
 pub fn run(args: Args) -> Result<()> {
     let loaded = args.input.load()?;
-    let seq = &loaded.sequence;
-    let topo = seq.surface().summary();
-    let c = seq.complex().counts();
-    let (lo, hi) = seq.bounding_box();
-    let info = Info {
-        path: args.input.seq.display().to_string(),
-        format: format!("{:?}", loaded.format).to_lowercase(),
-        frames: seq.n_frames(),
-        frame_files: loaded.file_names(),
-        times: seq.times().to_vec(),
-        vertices: seq.n_vertices(),
-        edges: topo.edges,
-        faces: topo.faces,
-        unused_vertices: seq.n_vertices() - topo.used_vertices,
-        manifold: true, // reading refuses non-manifold input
-        closed: topo.is_closed(),
-        boundary_edges: topo.boundary_edges,
-        boundary_loops: topo.boundary_loops,
-        components: topo.components,
-        euler_characteristic: topo.euler_characteristic,
-        genus: topo.genus,
-        orientable: topo.orientable,
-        consistently_oriented: topo.consistently_oriented,
-        complex: Cells {
-            vertices: c.vertices,
-            spatial_edges: c.spatial_edges,
-            temporal_edges: c.temporal_edges,
-            triangles: c.triangles,
-            temporal_quads: c.temporal_quads,
-            prisms: c.prisms,
-        },
-        bounding_box: BoundingBox { min: lo.into(), max: hi.into(), diagonal: (hi - lo).norm() },
-        edge_length: seq.edge_length_summary().into(),
-        motion: (0..seq.complex().n_slabs())
-            .map(|k| SlabMotion { slab: k, displacement: seq.slab_motion(k).into() })
-            .collect(),
-    };
+    let info = SequenceInfo::of_loaded(&args.input.seq.display().to_string(), &loaded);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&info)?);
     } else {
@@ -127,13 +28,14 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-fn print_text(i: &Info) {
+fn print_text(i: &SequenceInfo) {
     let first_last = match (i.frame_files.first(), i.frame_files.last()) {
         (Some(a), Some(b)) if i.frames > 1 => format!("{a} .. {b}"),
         (Some(a), _) => a.clone(),
         _ => String::new(),
     };
-    println!("{}  ({} frames, {}: {first_last})", i.path, i.frames, i.format);
+    let (path, format) = (i.path.as_deref().unwrap_or("(in memory)"), i.format.as_deref().unwrap_or("-"));
+    println!("{path}  ({} frames, {format}: {first_last})", i.frames);
     println!("  times          {} .. {}", Compact(i.times[0]), Compact(i.times[i.times.len() - 1]));
     println!("  V E F          {} {} {}", i.vertices, i.edges, i.faces);
     if i.unused_vertices > 0 {

@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use spacetime_geometry::Sequence;
 use spacetime_io::{write_atomic, Inputs};
 use spacetime_viz::image;
-use spacetime_viz::{beside, bounds, colours, filmstrip, legend, render, Camera, RenderOptions};
+pub use spacetime_viz::{comparison_strip as strip, spaced};
 use std::path::PathBuf;
 
 /// Most frames one filmstrip shows.
@@ -47,73 +47,9 @@ pub struct GltfArgs {
     out: PathBuf,
 }
 
-/// Renders rows of sequences (same triangles) over the given frames with one camera;
-/// rows after the first are coloured by their displacement from the first, with a legend.
-pub fn strip(rows: &[(String, &Sequence)], frames: &[usize], size: u32) -> image::RgbImage {
-    let seqs: Vec<&Sequence> = rows.iter().map(|r| r.1).collect();
-    let (lo, hi) = bounds(&seqs);
-    let camera = Camera::default_view(lo, hi);
-    let options = RenderOptions { width: size, height: size, ..Default::default() };
-    let base = rows[0].1;
-    // displacement[r][j]: row r's displacement from the first row at frames[j] (none for
-    // the first row itself).
-    let displacement: Vec<Vec<Vec<f64>>> = rows
-        .iter()
-        .enumerate()
-        .map(|(r, (_, s))| {
-            let of = |k: usize| s.frame(k).iter().zip(base.frame(k)).map(|(a, b)| (a - b).norm()).collect();
-            if r == 0 {
-                Vec::new()
-            } else {
-                frames.iter().map(|&k| of(k)).collect()
-            }
-        })
-        .collect();
-    let max = displacement.iter().flatten().flatten().copied().fold(0.0, f64::max);
-    let cells: Vec<(String, Vec<image::RgbImage>)> = rows
-        .iter()
-        .zip(&displacement)
-        .map(|((label, s), d)| {
-            let images = frames
-                .iter()
-                .enumerate()
-                .map(|(j, &k)| {
-                    let c = d.get(j).map(|d| colours(d, 0.0, max));
-                    render(s.surface(), s.frame(k), c.as_deref(), &camera, &options)
-                })
-                .collect();
-            (label.clone(), images)
-        })
-        .collect();
-    let labels: Vec<String> = frames.iter().map(|k| format!("frame {k}")).collect();
-    let film = filmstrip(&cells, &labels);
-    if rows.len() > 1 {
-        beside(&film, &legend(film.height(), 0.0, max, "|x - x0|"))
-    } else {
-        film
-    }
-}
-
-/// `columns` evenly spaced frames of `k`, first and last included.
-pub fn spaced(k: usize, columns: usize) -> Vec<usize> {
-    let c = columns.clamp(1, k);
-    if c == 1 {
-        return vec![0];
-    }
-    let mut f: Vec<usize> = (0..c).map(|j| (j * (k - 1) + (c - 1) / 2) / (c - 1)).collect();
-    f.dedup();
-    f
-}
-
-fn png(img: &image::RgbImage) -> Result<Vec<u8>> {
-    let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)?;
-    Ok(bytes)
-}
-
 /// Writes `img` as a PNG, atomically.
 pub fn write_png(path: &std::path::Path, img: &image::RgbImage) -> Result<()> {
-    write_atomic(path, &png(img)?)?;
+    write_atomic(path, &spacetime_viz::png_bytes(img)?)?;
     Ok(())
 }
 

@@ -1,0 +1,108 @@
+//! Writing: frames (all or nothing, never over an input), glTF and filmstrips.
+
+use crate::error::{message, to_py};
+use crate::sequence::PySequence;
+use pyo3::prelude::*;
+use spacetime_io::{write_atomic, write_frames, FrameFormat, FrameWriteOptions, Inputs, PlyEncoding};
+use std::path::PathBuf;
+
+/// The inputs of `seq` (its files and directory, when it was read).
+fn inputs(seq: &PySequence) -> Inputs {
+    let mut inputs = Inputs::default();
+    if let Some(s) = &seq.source {
+        inputs.add_sequence(&s.path, &s.files, "sequence");
+    }
+    inputs
+}
+
+/// `write_sequence(seq, dir, format, names, force) -> paths`: every frame into `dir`,
+/// all or nothing; `names` default to the files read (with `format`'s extension) or
+/// `0000.<ext>, 0001.<ext>, ...`.
+#[pyfunction]
+#[pyo3(signature = (seq, dir, format="obj", names=None, force=false))]
+pub fn write_sequence(
+    py: Python<'_>,
+    seq: &PySequence,
+    dir: PathBuf,
+    format: &str,
+    names: Option<Vec<String>>,
+    force: bool,
+) -> PyResult<Vec<PathBuf>> {
+    let (frame_format, ext) = match format {
+        "obj" => (FrameFormat::Obj, "obj"),
+        "ply" => (FrameFormat::Ply(PlyEncoding::BinaryLittleEndian), "ply"),
+        "off" => (FrameFormat::Off, "off"),
+        other => return Err(message(format!("format must be \"obj\", \"ply\" or \"off\", got {other:?}"))),
+    };
+    let names = match (names, &seq.source) {
+        (Some(n), _) => n,
+        (None, Some(s)) => s
+            .file_names()
+            .iter()
+            .map(|n| {
+                let stem = std::path::Path::new(n).file_stem().map(|s| s.to_string_lossy().into_owned());
+                format!("{}.{ext}", stem.unwrap_or_default())
+            })
+            .collect(),
+        (None, None) => (0..seq.seq.n_frames()).map(|k| format!("{k:04}.{ext}")).collect(),
+    };
+    if names.len() != seq.seq.n_frames() {
+        return Err(message(format!("{} names for {} frames", names.len(), seq.seq.n_frames())));
+    }
+    let inputs = inputs(seq);
+    py.detach(|| {
+        inputs.check_output_dir(&dir, &names, force)?;
+        write_frames(&dir, &names, &seq.seq, frame_format, &FrameWriteOptions { force })
+    })
+    .map_err(|e| to_py(&e, None))
+}
+
+/// `export_gltf(seq, path)`: glTF 2.0 binary, one morph target per frame.
+#[pyfunction]
+pub fn export_gltf(py: Python<'_>, seq: &PySequence, path: PathBuf) -> PyResult<()> {
+    let inputs = inputs(seq);
+    let context = seq.context();
+    py.detach(|| {
+        inputs.check_output(&path).map_err(|e| to_py(&e, None))?;
+        let bytes = spacetime_viz::glb_bytes(&seq.seq).map_err(|e| to_py(&e, context.as_deref()))?;
+        write_atomic(&path, &bytes).map_err(|e| to_py(&e, None))
+    })
+}
+
+/// `render(seq, path, compare, columns, size)`: a filmstrip PNG, the compared sequence
+/// (same triangles and frame count) below, coloured by its displacement.
+#[pyfunction]
+#[pyo3(signature = (seq, path, compare=None, columns=8, size=200))]
+pub fn render(
+    py: Python<'_>,
+    seq: &PySequence,
+    path: PathBuf,
+    compare: Option<&PySequence>,
+    columns: usize,
+    size: u32,
+) -> PyResult<()> {
+    if !(1..=64).contains(&columns) {
+        return Err(message(format!("columns must be 1 to 64, got {columns}")));
+    }
+    if !(16..=4096).contains(&size) {
+        return Err(message(format!("size must be 16 to 4096 pixels, got {size}")));
+    }
+    let mut inputs = inputs(seq);
+    if let Some(c) = compare.and_then(|c| c.source.as_ref()) {
+        inputs.add_sequence(&c.path, &c.files, "compared sequence");
+    }
+    let mut rows = vec![("input".to_string(), &seq.seq)];
+    if let Some(c) = compare {
+        if c.seq.surface().faces() != seq.seq.surface().faces() || c.seq.n_frames() != seq.seq.n_frames() {
+            return Err(message("compare needs the same triangles and frame count as the sequence"));
+        }
+        rows.push(("compare".to_string(), &c.seq));
+    }
+    py.detach(|| {
+        inputs.check_output(&path).map_err(|e| to_py(&e, None))?;
+        let frames = spacetime_viz::spaced(seq.seq.n_frames(), columns);
+        let img = spacetime_viz::comparison_strip(&rows, &frames, size);
+        let bytes = spacetime_viz::png_bytes(&img).map_err(|e| to_py(&e, None))?;
+        write_atomic(&path, &bytes).map_err(|e| to_py(&e, None))
+    })
+}

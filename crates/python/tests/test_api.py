@@ -1,0 +1,204 @@
+"""Files, editing, errors, memory and threads: each against the CLI or an independent fact."""
+
+import json
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import spacetime
+
+EDIT = {
+    "keyframe": 2,
+    "alpha_relative": 1.0,
+    "tolerance": 1e-5,
+    "handles": [{"select": {"sphere": {"center": [0.5, 10.0, 0.5], "radius": 0.8}}, "translate": [0.8, 0.0, 0.3]}],
+    "roi": {"box": {"min": [-1, 0.5, -1], "max": [2, 11, 2]}},
+}
+
+
+def test_info_is_the_clis(cli, fixture_dir):
+    d = fixture_dir("twisting-cylinder", 6)
+    expected = json.loads(cli("info", d, "--json", "--fps", "30").stdout)
+    seq = spacetime.read_sequence(d, fps=30)
+    assert seq.info() == expected
+    assert seq.file_names == expected["frame_files"]
+    # In memory: the same counts, no path.
+    mem = spacetime.Sequence(seq.frames, seq.faces, seq.times).info()
+    assert mem["path"] is None and mem["frame_files"] == []
+    assert {k: v for k, v in mem.items() if k not in ("path", "format", "frame_files")} == {
+        k: v for k, v in expected.items() if k not in ("path", "format", "frame_files")
+    }
+
+
+def test_edit_equals_the_cli_bit_for_bit(tmp_path, cli, fixture_dir):
+    d = fixture_dir("bar", 5)
+    edit_file = tmp_path / "edit.json"
+    edit_file.write_text(json.dumps(EDIT))
+    out = tmp_path / "edited"
+    cli("edit", d, "--edit", edit_file, "--out", out, "--report", tmp_path / "report.json")
+    expected = spacetime.read_sequence(out).frames
+    seq = spacetime.read_sequence(d)
+    for given in (EDIT, edit_file, str(edit_file)):
+        frames, report = spacetime.edit(seq, given)
+        assert frames.shape == (5, seq.n_vertices, 3) and frames.dtype == np.float64
+        assert np.array_equal(frames.view(np.uint64), np.asarray(expected).view(np.uint64))
+    cli_report = json.loads((tmp_path / "report.json").read_text())
+    for key in ("iterations", "converged", "stop_reason", "energy", "alpha", "linear_iterations", "window"):
+        assert report[key] == cli_report[key], key
+    assert report["converged"] and report["stop_reason"] == "converged"
+
+
+def test_written_frames_read_back_bit_for_bit(tmp_path, fixture_dir):
+    seq = spacetime.read_sequence(fixture_dir("wobbling-sphere", 3))
+    for fmt in ("obj", "ply", "off"):
+        paths = spacetime.write_sequence(seq, tmp_path / fmt, fmt)
+        assert [p.rsplit("/", 1)[1] for p in paths] == [f"{k:04}.{fmt}" for k in range(3)]
+        back = spacetime.read_sequence(tmp_path / fmt)
+        assert np.array_equal(np.asarray(back.frames).view(np.uint64), np.asarray(seq.frames).view(np.uint64))
+        assert np.array_equal(back.faces, seq.faces)
+    spacetime.export_gltf(seq, tmp_path / "a.glb")
+    assert (tmp_path / "a.glb").read_bytes()[:4] == b"glTF"
+    spacetime.render(seq, tmp_path / "a.png", compare=seq, columns=3, size=64)
+    assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def cli_error(cli, *args):
+    p = cli(*args, check=False)
+    assert p.returncode == 1 and p.stderr.startswith("error: ")
+    return p.stderr[len("error: ") :].strip()
+
+
+def test_errors_carry_the_clis_message(tmp_path, cli, fixture_dir):
+    d = fixture_dir("bar", 3)
+    bad = tmp_path / "bad.obj"
+    bad.write_text("v 0 0 0\nv 1 x 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        spacetime.read_sequence(bad)
+    assert str(e.value) == cli_error(cli, "info", bad)
+    missing = tmp_path / "missing"
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        spacetime.read_sequence(missing)
+    assert str(e.value) == cli_error(cli, "info", missing)
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        spacetime.read_sequence(d, times=[0, 1])
+    assert str(e.value) == cli_error(cli, "info", d, "--times", "0,1")
+    seq = spacetime.read_sequence(d)
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        spacetime.operator(seq, alpha=1e300)
+    assert str(e.value) == cli_error(cli, "operator", d, "--alpha", "1e300", "--out", tmp_path / "w.mtx")
+    far = dict(EDIT, handles=[{"select": {"vertices": [0]}, "translate": [1e200, 0, 0]}])
+    (tmp_path / "far.json").write_text(json.dumps(far))
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        spacetime.edit(seq, tmp_path / "far.json")
+    assert str(e.value) == cli_error(cli, "edit", d, "--edit", tmp_path / "far.json", "--out", tmp_path / "o")
+    assert isinstance(e.value, ValueError)
+
+
+@pytest.mark.parametrize(
+    "call, needle",
+    [
+        (lambda: spacetime.Sequence(np.zeros((2, 3)), [[0, 1, 2]]), "frames must have shape (K, V, 3), got (2, 3)"),
+        (lambda: spacetime.Sequence(np.zeros((1, 3, 3)), [[0.0, 1.0, 2.0]]), "faces must hold integer vertex ids"),
+        (lambda: spacetime.Sequence(np.eye(3)[None], [[0, 1, 7]]), "faces[0] refers to vertex 7"),
+        (lambda: spacetime.Sequence(np.eye(3)[None], [[0, 1, 2]], times=[0, 1]), "2 frame times given for 1 frames"),
+        (lambda: spacetime.Sequence([[["a", 0, 0]]], [[0, 0, 0]]), "frames must hold numbers"),
+        (lambda: spacetime.Sequence(np.full((1, 3, 3), np.nan), [[0, 1, 2]]), "not a finite number"),
+        (lambda: spacetime.read_sequence("x", times=[0], fps=2), "give times or fps, not both"),
+    ],
+)
+def test_wrong_arguments_name_the_argument(call, needle):
+    with pytest.raises(spacetime.SpacetimeError, match=None) as e:
+        call()
+    assert needle in str(e.value), str(e.value)
+
+
+def test_documented_operation_errors(tmp_path, fixture_dir):
+    d = fixture_dir("bar", 3)
+    seq = spacetime.read_sequence(d)
+    for call, needle in [
+        (lambda: spacetime.operator(seq), "give exactly one of alpha and alpha_relative"),
+        (lambda: spacetime.operator(seq, alpha=1, alpha_relative=1), "give exactly one of alpha and alpha_relative"),
+        (lambda: spacetime.operator(seq, alpha=1, weights="cot"), 'weights must be "dec", "uniform"'),
+        (lambda: spacetime.operator(seq, alpha=1).block(0, 3), "block (0, 3) does not exist"),
+        (lambda: spacetime.write_sequence(seq, d), "is the sequence directory"),
+        (lambda: spacetime.write_sequence(seq, tmp_path / "o", "stl"), 'format must be "obj", "ply" or "off"'),
+        (lambda: spacetime.write_sequence(seq, tmp_path / "o", names=["a.obj"] * 3), "would both be written as 'a.obj'"),
+        (lambda: spacetime.export_gltf(seq, d / "0000.obj"), "refusing to overwrite an input"),
+        (lambda: spacetime.render(seq, tmp_path / "r.png", columns=0), "columns must be 1 to 64"),
+        (lambda: spacetime.edit(seq, {"keyframe": 9, "handles": []}), "edit file: keyframe"),
+        (lambda: spacetime.edit(seq, {"keyframe": 0, "tolerance": float("nan")}), "not an edit file's JSON"),
+        (lambda: spacetime.edit(seq, 42), "edit must be a dict or a path"),
+    ]:
+        with pytest.raises(spacetime.SpacetimeError) as e:
+            call()
+        assert needle in str(e.value), str(e.value)
+    assert all((d / f"{k:04}.obj").is_file() for k in range(3))
+
+
+def owner(a):
+    """What finally owns `a`'s memory: the Rust buffer's container for arrays made in
+    Rust (and views of them); `None` would mean numpy made its own copy."""
+    while isinstance(a.base, np.ndarray):
+        a = a.base
+    return a.base
+
+
+def test_no_copy_where_none_is_promised(fixture_dir):
+    # A C-contiguous float64 / int64 argument is kept as it is; others are converted once.
+    frames = np.random.default_rng(1).normal(size=(2, 3, 3))
+    faces = np.array([[0, 1, 2]], dtype=np.int64)
+    s = spacetime.Sequence(frames, faces)
+    assert np.shares_memory(s.frames, frames) and np.shares_memory(s.faces, faces)
+    assert not s.frames.flags.writeable
+    converted = spacetime.Sequence(frames.astype(np.float32), faces.astype(np.int32))
+    assert not np.shares_memory(converted.frames, frames) and converted.frames.dtype == np.float64
+    # Arrays made in Rust are handed over as they are: numpy owns no copy of them.
+    seq = spacetime.read_sequence(fixture_dir("bar", 2))
+    for a in (seq.frames, seq.faces, seq.times):
+        assert type(owner(a)).__name__ == "PySliceContainer"
+    frames_out, _ = spacetime.edit(seq, {"keyframe": 0, "handles": [{"select": {"vertices": [0]}, "translate": [0.1, 0, 0]}]})
+    assert type(owner(frames_out)).__name__ == "PySliceContainer"
+    op = spacetime.operator(seq, alpha=1.0)
+    w = op.stiffness
+    assert w is op.stiffness, "built once, kept"
+    assert w.indices.dtype == np.int32 and w.indptr.dtype == np.int32
+    for a in (w.data, w.indices, w.indptr):
+        assert type(owner(a)).__name__ == "PySliceContainer", "scipy kept Rust's buffer (at most a view of it)"
+
+
+def grid_sequence(n, frames):
+    """An n x n grid, its heights waving in time."""
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    faces = []
+    idx = (i * n + j)[:-1, :-1].ravel()
+    faces = np.concatenate([np.stack([idx, idx + n, idx + 1], 1), np.stack([idx + 1, idx + n, idx + n + 1], 1)])
+    xy = np.stack([i.ravel(), j.ravel()], 1) / n
+    pos = [np.column_stack([xy, 0.1 * np.sin(6 * xy[:, 0] + 0.3 * k) * np.cos(4 * xy[:, 1])]) for k in range(frames)]
+    return spacetime.Sequence(np.stack(pos), faces)
+
+
+def test_the_gil_is_released_during_a_long_call():
+    seq = grid_sequence(120, 12)
+    started = time.perf_counter()
+    spacetime.operator(seq, alpha=1.0)
+    one = time.perf_counter() - started
+    done = threading.Event()
+
+    def work():
+        for _ in range(3):
+            spacetime.operator(seq, alpha=1.0)
+        done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    ticks, gap, last = 0, 0.0, time.perf_counter()
+    while not done.is_set():
+        ticks += 1
+        now = time.perf_counter()
+        gap, last = max(gap, now - last), now
+    t.join()
+    # Holding the GIL, one call would stall this loop for its whole duration.
+    assert one > 0.05, f"a call of {one:.3f} s is too short to tell"
+    assert ticks > 1000 and gap < 0.5 * one, f"{ticks} ticks, longest stall {gap:.3f} s, a call {one:.3f} s"
