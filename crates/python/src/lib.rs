@@ -21,9 +21,24 @@ mod sequence;
 
 pub use error::SpacetimeError;
 
+/// Every Rust allocation of the extension (see Cargo.toml for why not the host's malloc).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
+/// mimalloc's `mi_option_purge_delay` (the same index in its v2 and v3 headers).
+const MI_OPTION_PURGE_DELAY: libmimalloc_sys::mi_option_t = 15;
+/// How long freed memory is kept for reuse before it goes back to the OS.
+const PURGE_DELAY_MS: std::ffi::c_long = 50;
+
 /// The extension module.
 #[pymodule]
 fn _spacetime(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // Freed memory goes back to the OS after 50 ms, not mimalloc's default 10 ms: long
+    // enough that blocks freed and reallocated across one build are reused (0 ms cost
+    // 10% of a horse-gallop build), short enough that the peak stays near the live
+    // data (measured in docs/python.md).
+    // SAFETY: sets a process-wide mimalloc option; any value is valid at any time.
+    unsafe { libmimalloc_sys::mi_option_set(MI_OPTION_PURGE_DELAY, PURGE_DELAY_MS) };
     m.add("SpacetimeError", m.py().get_type::<SpacetimeError>())?;
     m.add_class::<sequence::PySequence>()?;
     m.add_class::<operator::PyOperator>()?;

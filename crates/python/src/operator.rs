@@ -13,19 +13,20 @@ use sprs::CsMat;
 /// keeps the arrays as given), int64 otherwise.
 pub type Csr<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyAny>, Bound<'py, PyAny>);
 
-/// Moves `m`'s buffers into numpy arrays (the values are not copied again).
-pub fn csr_parts(py: Python<'_>, m: CsMat<f64>) -> PyResult<Csr<'_>> {
+/// `m`'s CSR parts as new numpy arrays: the values copied once, the indices narrowed
+/// to int32 where they fit (so scipy keeps them as given): at most one copy of the
+/// matrix beside the operator's own, and no larger transient.
+pub fn csr_parts<'py>(py: Python<'py>, m: &CsMat<f64>) -> PyResult<Csr<'py>> {
     let fits = m.rows().max(m.nnz()) < i32::MAX as usize;
-    let (indptr, indices, data) = m.into_raw_storage();
-    let data = data.into_pyarray(py);
-    let index = |v: Vec<usize>| -> Bound<'_, PyAny> {
+    let data = m.data().to_vec().into_pyarray(py);
+    let index = |v: &[usize]| -> Bound<'py, PyAny> {
         if fits {
-            v.into_iter().map(|i| i as i32).collect::<Vec<i32>>().into_pyarray(py).into_any()
+            v.iter().map(|&i| i as i32).collect::<Vec<i32>>().into_pyarray(py).into_any()
         } else {
-            v.into_iter().map(|i| i as i64).collect::<Vec<i64>>().into_pyarray(py).into_any()
+            v.iter().map(|&i| i as i64).collect::<Vec<i64>>().into_pyarray(py).into_any()
         }
     };
-    Ok((data, index(indices), index(indptr)))
+    Ok((data, index(m.indices()), index(m.indptr().raw_storage())))
 }
 
 fn weighting(weights: &str, beta: Option<f64>) -> PyResult<Weighting> {
@@ -44,8 +45,15 @@ fn weighting(weights: &str, beta: Option<f64>) -> PyResult<Weighting> {
 #[pyclass(name = "_Operator", module = "spacetime._spacetime")]
 pub struct PyOperator {
     op: SpacetimeOperator,
-    seq: Sequence,
+    /// The sequence of the current values (held, not copied).
+    seq: Py<PySequence>,
     context: Option<String>,
+}
+
+impl PyOperator {
+    fn sequence(&self) -> &Sequence {
+        &self.seq.get().seq
+    }
 }
 
 #[pymethods]
@@ -56,25 +64,25 @@ impl PyOperator {
     #[pyo3(signature = (seq, alpha=None, alpha_relative=None, weights="dec", beta=None))]
     fn new(
         py: Python<'_>,
-        seq: &PySequence,
+        seq: Py<PySequence>,
         alpha: Option<f64>,
         alpha_relative: Option<f64>,
         weights: &str,
         beta: Option<f64>,
     ) -> PyResult<Self> {
         let weighting = weighting(weights, beta)?;
-        let context = seq.context();
-        let s = seq.seq.clone();
+        let context = seq.get().context();
+        let s = &seq.get().seq;
         let op = py.detach(|| {
             let metric = match (alpha, alpha_relative) {
                 (Some(a), None) => Metric::new(a),
-                (None, Some(a)) => Metric::relative(a, &s),
+                (None, Some(a)) => Metric::relative(a, s),
                 _ => return Err(message("give exactly one of alpha and alpha_relative")),
             }
             .map_err(|e| to_py(&e, None))?;
-            SpacetimeOperator::with_weighting(&s, metric, weighting).map_err(|e| to_py(&e, context.as_deref()))
+            SpacetimeOperator::with_weighting(s, metric, weighting).map_err(|e| to_py(&e, context.as_deref()))
         })?;
-        Ok(Self { op, seq: s, context })
+        Ok(Self { op, seq, context })
     }
 
     /// The absolute alpha.
@@ -86,37 +94,37 @@ impl PyOperator {
     /// `(K, V)`.
     #[getter]
     fn dims(&self) -> (usize, usize) {
-        (self.seq.n_frames(), self.seq.n_vertices())
+        (self.sequence().n_frames(), self.sequence().n_vertices())
     }
 
     /// The stiffness `W` as CSR parts.
     fn stiffness<'py>(&self, py: Python<'py>) -> PyResult<Csr<'py>> {
-        csr_parts(py, self.op.stiffness().clone())
+        csr_parts(py, self.op.stiffness())
     }
 
     /// The mass `M = *0` as a diagonal CSR matrix (the CLI's `--matrix mass`).
     fn mass<'py>(&self, py: Python<'py>) -> PyResult<Csr<'py>> {
         let d = self.op.mass().to_vec();
         let n = d.len();
-        csr_parts(py, CsMat::new((n, n), (0..=n).collect(), (0..n).collect(), d))
+        csr_parts(py, &CsMat::new((n, n), (0..=n).collect(), (0..n).collect(), d))
     }
 
     /// `Delta = M^-1/2 W M^-1/2` as CSR parts.
     fn laplacian<'py>(&self, py: Python<'py>) -> PyResult<Csr<'py>> {
         let l = py.detach(|| self.op.laplacian()).map_err(|e| to_py(&e, self.context.as_deref()))?;
-        csr_parts(py, l)
+        csr_parts(py, &l)
     }
 
     /// The zero-row-sum Laplacian (paper Eq. 7, 11) as CSR parts.
     fn laplacian_zero_row_sum<'py>(&self, py: Python<'py>) -> PyResult<Csr<'py>> {
         let l = py.detach(|| self.op.laplacian_zero_row_sum()).map_err(|e| to_py(&e, self.context.as_deref()))?;
-        csr_parts(py, l)
+        csr_parts(py, &l)
     }
 
     /// Block `(k, l)` of the stiffness (`V x V`, zero unless `|k - l| <= 1` for the
     /// DEC weights) as CSR parts.
     fn block<'py>(&self, py: Python<'py>, k: usize, l: usize) -> PyResult<Csr<'py>> {
-        let (kk, v) = (self.seq.n_frames(), self.seq.n_vertices());
+        let (kk, v) = (self.sequence().n_frames(), self.sequence().n_vertices());
         if k >= kk || l >= kk {
             return Err(message(format!("block ({k}, {l}) does not exist: the sequence has {kk} frames")));
         }
@@ -132,25 +140,29 @@ impl PyOperator {
             }
             indptr.push(indices.len());
         }
-        csr_parts(py, CsMat::new((v, v), indptr, indices, data))
+        csr_parts(py, &CsMat::new((v, v), indptr, indices, data))
     }
 
     /// Recomputes the values in place for new positions (same topology and frame
     /// count) and/or a new absolute alpha.
     #[pyo3(signature = (seq=None, alpha=None))]
-    fn update(&mut self, py: Python<'_>, seq: Option<&PySequence>, alpha: Option<f64>) -> PyResult<()> {
-        if let Some(s) = seq {
-            if s.seq.surface() != self.seq.surface() || s.seq.n_frames() != self.seq.n_frames() {
+    fn update(&mut self, py: Python<'_>, seq: Option<Py<PySequence>>, alpha: Option<f64>) -> PyResult<()> {
+        if let Some(s) = &seq {
+            let (new, old) = (&s.get().seq, self.sequence());
+            if new.surface() != old.surface() || new.n_frames() != old.n_frames() {
                 return Err(message("update: the sequence must have the operator's triangles and frame count"));
             }
-            self.seq = s.seq.clone();
-            self.context = s.context();
         }
+        let target = seq.unwrap_or_else(|| self.seq.clone_ref(py));
         let alpha = alpha.unwrap_or(self.op.alpha());
-        let (op, s, context) = (&mut self.op, &self.seq, self.context.as_deref());
+        let context = target.get().context();
+        let (op, s) = (&mut self.op, &target.get().seq);
         py.detach(|| {
             let metric = Metric::new(alpha).map_err(|e| to_py(&e, None))?;
-            op.update(s, metric).map_err(|e| to_py(&e, context))
-        })
+            op.update(s, metric).map_err(|e| to_py(&e, context.as_deref()))
+        })?;
+        self.seq = target;
+        self.context = context;
+        Ok(())
     }
 }
