@@ -229,9 +229,11 @@ impl<'a> StaticProblem<'a> {
         self.energy(x, &r)
     }
 
-    /// The energy at `x` with rotations `r`.
+    /// The energy at `x` with rotations `r`. Per-vertex terms in parallel, summed in
+    /// vertex order: the same bits on any number of threads (rayon's parallel `sum`
+    /// splits by thread count, and float addition does not associate).
     pub fn energy(&self, x: &[Vector3<f64>], r: &[Matrix3<f64>]) -> f64 {
-        (0..x.len())
+        let terms: Vec<f64> = (0..x.len())
             .into_par_iter()
             .map(|i| {
                 let mut e = 0.0;
@@ -244,7 +246,8 @@ impl<'a> StaticProblem<'a> {
                 }
                 e
             })
-            .sum()
+            .collect();
+        terms.iter().sum()
     }
 
     /// The global step: constrained vertices at their targets, the free ones solving

@@ -42,6 +42,11 @@ pub fn nested_dissection(pattern: SymbolicSparseColMatRef<'_, usize>) -> Result<
     let mut nvtxs = to_idx(n)?;
     let mut perm = vec![0i32; n];
     let mut iperm = vec![0i32; n];
+    // METIS draws from one process-wide random stream, reseeded at each call: two calls
+    // at once interleave their draws and give orderings (and so factors) that differ
+    // from run to run. One call at a time keeps every ordering reproducible.
+    static METIS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = METIS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
     // SAFETY: the arrays are a valid CSR graph of `n` vertices without self-loops, and
     // `perm`, `iperm` hold `n` entries; METIS reads `options = NULL` as its defaults.
     let status = unsafe {
