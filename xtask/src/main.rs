@@ -12,6 +12,7 @@ const LAYERS: &[(&str, &str)] = &[
     ("spacetime-dec", "3 dec"),
     ("spacetime-blocktri", "4 blocktri"),
     ("spacetime-arap", "5 arap"),
+    ("spacetime-smooth", "5 smooth"),
     ("spacetime-io", "6 io"),
     ("spacetime-viz", "6 viz"),
     ("spacetime-cli", "6 cli"),

@@ -2,7 +2,9 @@
 
 use anyhow::Result;
 use clap::Args;
-use spacetime_io::{read_sequence, FrameTimes, Inputs, LoadedSequence, ReadOptions, SequenceSource};
+use spacetime_io::{
+    read_sequence, Format, FrameFormat, FrameTimes, Inputs, LoadedSequence, PlyEncoding, ReadOptions, SequenceSource,
+};
 use std::path::PathBuf;
 
 /// How to read a sequence (shared by every command that takes one).
@@ -54,4 +56,14 @@ impl SequenceArgs {
 /// name it, e.g. `sequence`).
 pub fn add_inputs(inputs: &mut Inputs, args: &SequenceArgs, loaded: &LoadedSequence, label: &str) {
     inputs.add_sequence(&args.seq, &loaded.files, label);
+}
+
+/// The format a command writes a sequence read in `format` back in: the same, PLY as
+/// binary (every bit kept).
+pub fn output_format(format: Format) -> FrameFormat {
+    match format {
+        Format::Obj => FrameFormat::Obj,
+        Format::Ply => FrameFormat::Ply(PlyEncoding::BinaryLittleEndian),
+        Format::Off => FrameFormat::Off,
+    }
 }

@@ -25,6 +25,10 @@ enum Command {
     Operator(commands::operator::Args),
     /// Edit a sequence by spacetime ARAP from a JSON edit file.
     Edit(commands::edit::Args),
+    /// Smooth a sequence in space and time at once: implicit steps of the 3D+t operator.
+    Smooth(commands::smooth::Args),
+    /// Add reproducible Gaussian noise to every vertex of every frame (for benchmarks).
+    Noise(commands::noise::Args),
     /// The main job on a built-in example: the paper's bar experiments, frames, filmstrips, report.
     Demo(commands::demo::Args),
     /// Render a sequence (and optionally a second one beside it) as a filmstrip PNG.
@@ -53,6 +57,8 @@ fn main() -> ExitCode {
         Command::Fixture(a) => commands::fixture::run(a),
         Command::Operator(a) => commands::operator::run(a),
         Command::Edit(a) => commands::edit::run(a),
+        Command::Smooth(a) => commands::smooth::run(a),
+        Command::Noise(a) => commands::noise::run(a),
         Command::Demo(a) => commands::demo::run(a),
         Command::Render(a) => commands::render::run(a),
         Command::ExportGltf(a) => commands::render::run_gltf(a),

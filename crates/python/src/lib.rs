@@ -9,6 +9,7 @@
 //! | `Sequence`, `read_sequence`, `Sequence.info` | `sequence.rs` | `spacetime_io::read_sequence`, `SequenceInfo` |
 //! | `Operator` | `operator.rs` | `spacetime_dec::SpacetimeOperator` |
 //! | `edit` | `edit.rs` | `spacetime_arap::run_edit` |
+//! | `smooth`, `noise` | `smooth.rs` | `spacetime_smooth::smooth`, `add_noise` |
 //! | `write_sequence`, `export_gltf`, `render` | `files.rs` | `spacetime_io`, `spacetime_viz` |
 
 use pyo3::prelude::*;
@@ -18,6 +19,7 @@ mod error;
 mod files;
 mod operator;
 mod sequence;
+mod smooth;
 
 pub use error::SpacetimeError;
 
@@ -44,6 +46,8 @@ fn _spacetime(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<operator::PyOperator>()?;
     m.add_function(wrap_pyfunction!(sequence::read_sequence, m)?)?;
     m.add_function(wrap_pyfunction!(edit::edit, m)?)?;
+    m.add_function(wrap_pyfunction!(smooth::smooth, m)?)?;
+    m.add_function(wrap_pyfunction!(smooth::noise, m)?)?;
     m.add_function(wrap_pyfunction!(files::write_sequence, m)?)?;
     m.add_function(wrap_pyfunction!(files::export_gltf, m)?)?;
     m.add_function(wrap_pyfunction!(files::render, m)?)?;

@@ -29,7 +29,8 @@ pub fn csr_parts<'py>(py: Python<'py>, m: &CsMat<f64>) -> PyResult<Csr<'py>> {
     Ok((data, index(m.indices()), index(m.indptr().raw_storage())))
 }
 
-fn weighting(weights: &str, beta: Option<f64>) -> PyResult<Weighting> {
+/// The weighting named `weights` (`beta`: the Gaussian width, default 1 frame).
+pub fn weighting(weights: &str, beta: Option<f64>) -> PyResult<Weighting> {
     match (weights, beta) {
         ("dec", None) => Ok(Weighting::Dec),
         ("uniform", None) => Ok(Weighting::Uniform),

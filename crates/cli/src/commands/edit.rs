@@ -1,13 +1,11 @@
 //! `spacetime edit`: spacetime ARAP editing from a JSON edit file (editing-spec.md).
 
-use crate::input::{add_inputs, SequenceArgs};
+use crate::input::{add_inputs, output_format, SequenceArgs};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit, StopReason};
 use spacetime_geometry::Sequence;
-use spacetime_io::{
-    read_text, resolve_path, write_atomic, write_frames, Format, FrameFormat, FrameWriteOptions, Inputs, PlyEncoding,
-};
+use spacetime_io::{read_text, resolve_path, write_atomic, write_frames, FrameWriteOptions, Inputs};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -58,11 +56,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     check_outputs()?;
     let seq = &loaded.sequence;
-    let format = match loaded.format {
-        Format::Obj => FrameFormat::Obj,
-        Format::Ply => FrameFormat::Ply(PlyEncoding::BinaryLittleEndian),
-        Format::Off => FrameFormat::Off,
-    };
+    let format = output_format(loaded.format);
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())
         .with_context(|| format!("{}", args.edit.display()))?;
     let load = t_load.elapsed().as_secs_f64();

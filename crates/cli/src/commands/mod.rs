@@ -4,5 +4,7 @@ pub mod demo;
 pub mod edit;
 pub mod fixture;
 pub mod info;
+pub mod noise;
 pub mod operator;
 pub mod render;
+pub mod smooth;

@@ -37,6 +37,8 @@ __all__ = [
     "write_sequence",
     "operator",
     "edit",
+    "smooth",
+    "noise",
     "export_gltf",
     "render",
 ]
@@ -352,6 +354,61 @@ def edit(
     else:
         raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
     return frames, json.loads(report)
+
+
+def smooth(
+    seq: Sequence,
+    *,
+    alpha: Optional[float] = None,
+    alpha_relative: Optional[float] = None,
+    strength: float,
+    steps: int = 1,
+    fixed_frames: _Seq[int] = (),
+    fixed_vertices: _Seq[int] = (),
+    preserve_volume: bool = False,
+    weights: str = "dec",
+    beta: Optional[float] = None,
+    solver: str = "auto",
+) -> Tuple[np.ndarray, Dict[str, Any]]:
+    """Implicit spacetime smoothing, exactly as ``spacetime smooth`` runs it.
+
+    Each of ``steps`` steps solves ``(M + h W) X' = M X`` on the whole sequence (Desbrun
+    et al. 1999's implicit step on the 3D+t operator), ``W`` and ``M`` the stiffness and
+    mass of the current positions and ``h = strength * mean_edge_length^2``, so that
+    noise is smoothed in space and jitter in time together, ``alpha`` trading one
+    against the other (exactly one of ``alpha`` and ``alpha_relative``).
+    ``fixed_frames`` and ``fixed_vertices`` keep their input positions;
+    ``preserve_volume`` rescales each frame of a closed mesh to its input volume;
+    ``weights`` as in :func:`operator`; ``solver`` ``"auto"``, ``"pcg"`` or
+    ``"direct"``. Returns the smoothed frames ``(K, V, 3)`` and the report (alpha, h,
+    solver, iterations, timings).
+
+    >>> frames, report = spacetime.smooth(seq, alpha_relative=1.0, strength=0.5)  # doctest: +SKIP
+    """
+    if (alpha is None) == (alpha_relative is None):
+        raise SpacetimeError("give exactly one of alpha and alpha_relative")
+    frames, report = _spacetime.smooth(
+        seq._inner,
+        None if alpha is None else float(alpha),
+        None if alpha_relative is None else float(alpha_relative),
+        float(strength),
+        int(steps),
+        [int(f) for f in fixed_frames],
+        [int(v) for v in fixed_vertices],
+        bool(preserve_volume),
+        str(weights),
+        None if beta is None else float(beta),
+        str(solver),
+    )
+    return frames, json.loads(report)
+
+
+def noise(seq: Sequence, sigma: float, *, seed: int = 1) -> Sequence:
+    """``seq`` with i.i.d. Gaussian noise of standard deviation ``sigma`` times the
+    bounding-box diagonal on every coordinate, from a ChaCha8 stream seeded by ``seed``
+    (the same noise as ``spacetime noise`` on every machine)."""
+    frames = _spacetime.noise(seq._inner, float(sigma), int(seed))
+    return Sequence(frames, seq.faces, seq.times)
 
 
 def export_gltf(seq: Sequence, path: PathLike) -> None:

@@ -51,6 +51,20 @@ def read_sequence(
 def edit(
     seq: _Sequence, text: Optional[str] = None, path: Optional[str] = None, progress: bool = False
 ) -> Tuple[npt.NDArray[np.float64], str]: ...
+def smooth(
+    seq: _Sequence,
+    alpha: Optional[float] = None,
+    alpha_relative: Optional[float] = None,
+    strength: float = 1.0,
+    steps: int = 1,
+    fixed_frames: List[int] = ...,
+    fixed_vertices: List[int] = ...,
+    preserve_volume: bool = False,
+    weights: str = "dec",
+    beta: Optional[float] = None,
+    solver: str = "auto",
+) -> Tuple[npt.NDArray[np.float64], str]: ...
+def noise(seq: _Sequence, sigma: float, seed: int = 1) -> npt.NDArray[np.float64]: ...
 def write_sequence(
     seq: _Sequence, dir: str, format: str = "obj", names: Optional[List[str]] = None, force: bool = False
 ) -> List[str]: ...

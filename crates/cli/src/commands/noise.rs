@@ -1,0 +1,49 @@
+//! `spacetime noise`: reproducible Gaussian noise on every vertex of every frame.
+
+use crate::input::{add_inputs, output_format, SequenceArgs};
+use anyhow::{Context, Result};
+use spacetime_io::{write_frames, FrameWriteOptions, Inputs};
+use std::path::PathBuf;
+
+/// Arguments of `spacetime noise`.
+#[derive(clap::Args)]
+#[command(after_help = "Example:\n  spacetime noise clean/ --sigma 0.003 --seed 1 --out noisy/")]
+pub struct Args {
+    #[command(flatten)]
+    input: SequenceArgs,
+    /// Standard deviation of each coordinate's noise, relative to the bounding-box
+    /// diagonal over all frames.
+    #[arg(long, allow_negative_numbers = true)]
+    sigma: f64,
+    /// Seed of the (ChaCha8) random stream: the same noise on every machine.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output directory: the noisy frames, under the input's names and format.
+    #[arg(long)]
+    out: PathBuf,
+    /// Write into --out even where it already holds other frame files.
+    #[arg(long)]
+    force: bool,
+}
+
+/// Runs `spacetime noise`.
+pub fn run(args: Args) -> Result<()> {
+    let loaded = args.input.load()?;
+    let mut inputs = Inputs::default();
+    add_inputs(&mut inputs, &args.input, &loaded, "sequence");
+    let names = loaded.file_names();
+    inputs.check_output_dir(&args.out, &names, args.force)?;
+    let noisy = spacetime_smooth::add_noise(&loaded.sequence, args.sigma, args.seed)
+        .with_context(|| args.input.seq.display().to_string())?;
+    let format = output_format(loaded.format);
+    inputs.check_output_dir(&args.out, &names, args.force)?;
+    write_frames(&args.out, &names, &noisy, format, &FrameWriteOptions { force: args.force })?;
+    println!(
+        "added noise of sigma {} x the diagonal (seed {}) to {} frames; wrote {}",
+        spacetime_geometry::Compact(args.sigma),
+        args.seed,
+        noisy.n_frames(),
+        args.out.display()
+    );
+    Ok(())
+}

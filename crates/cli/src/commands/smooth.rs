@@ -1,0 +1,137 @@
+//! `spacetime smooth`: implicit 3D+t smoothing, `(M + h W) X' = M X` per step.
+
+use crate::input::{add_inputs, output_format, SequenceArgs};
+use anyhow::{bail, Context, Result};
+use spacetime_dec::Weighting;
+use spacetime_io::{write_atomic, write_frames, FrameWriteOptions, Inputs};
+use spacetime_smooth::{smooth, Alpha, SmoothOptions, SmoothSolver};
+use std::path::PathBuf;
+
+/// Arguments of `spacetime smooth`.
+#[derive(clap::Args)]
+#[command(
+    after_help = "Example:\n  spacetime smooth noisy/ --alpha-relative 1 --strength 0.5 --steps 2 --out smoothed/ --report r.json\n\nEach step solves (M + h W) X' = M X on the whole sequence, W and M the 3D+t stiffness and\nmass of the current positions, h = strength * mean_edge_length^2 (docs/smoothing.md)."
+)]
+pub struct Args {
+    #[command(flatten)]
+    input: SequenceArgs,
+    /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
+    #[arg(
+        long,
+        required_unless_present = "alpha_relative",
+        conflicts_with = "alpha_relative",
+        allow_negative_numbers = true
+    )]
+    alpha: Option<f64>,
+    /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
+    #[arg(long, allow_negative_numbers = true)]
+    alpha_relative: Option<f64>,
+    /// Strength s: h = s * mean_edge_length^2.
+    #[arg(long, allow_negative_numbers = true)]
+    strength: f64,
+    /// Implicit steps, the operator re-evaluated on each step's result (1 to 1000).
+    #[arg(long, default_value_t = 1)]
+    steps: usize,
+    /// Frames held at their input positions (comma separated, 0-based).
+    #[arg(long, value_delimiter = ',')]
+    fixed_frames: Vec<usize>,
+    /// Vertices held at their input positions in every frame (comma separated, 0-based).
+    #[arg(long, value_delimiter = ',')]
+    fixed_vertices: Vec<usize>,
+    /// Rescale each frame about its centroid to its input volume (closed meshes).
+    #[arg(long)]
+    preserve_volume: bool,
+    /// Stiffness weights: the DEC operator, or a comparison scheme.
+    #[arg(long, value_enum, default_value = "dec")]
+    weights: WeightsKind,
+    /// Gaussian width in frames, for --weights gaussian-temporal.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    beta: f64,
+    /// Linear solver.
+    #[arg(long, value_enum, default_value = "auto")]
+    solver: SolverKind,
+    /// Output directory: the smoothed frames, under the input's names and format.
+    #[arg(long)]
+    out: PathBuf,
+    /// Write the report (JSON) here.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Write into --out even where it already holds other frame files.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy)]
+enum WeightsKind {
+    Dec,
+    Uniform,
+    GaussianTemporal,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy)]
+enum SolverKind {
+    Auto,
+    Pcg,
+    Direct,
+}
+
+/// Runs `spacetime smooth`.
+pub fn run(args: Args) -> Result<()> {
+    let loaded = args.input.load()?;
+    let mut inputs = Inputs::default();
+    add_inputs(&mut inputs, &args.input, &loaded, "sequence");
+    let names = loaded.file_names();
+    let check = || -> Result<()> {
+        inputs.check_output_dir(&args.out, &names, args.force)?;
+        if let Some(r) = &args.report {
+            inputs.check_output(r)?;
+            if names.iter().any(|n| spacetime_io::resolve_path(&args.out.join(n)) == spacetime_io::resolve_path(r)) {
+                bail!("{}: is where a smoothed frame is written; give the report another path", r.display());
+            }
+        }
+        Ok(())
+    };
+    check()?;
+    let alpha = match (args.alpha, args.alpha_relative) {
+        (Some(a), _) => Alpha::Absolute(a),
+        (None, Some(a)) => Alpha::Relative(a),
+        (None, None) => bail!("give --alpha or --alpha-relative"),
+    };
+    let options = SmoothOptions {
+        alpha,
+        strength: args.strength,
+        steps: args.steps,
+        fixed_frames: args.fixed_frames.clone(),
+        fixed_vertices: args.fixed_vertices.clone(),
+        preserve_volume: args.preserve_volume,
+        weighting: match args.weights {
+            WeightsKind::Dec => Weighting::Dec,
+            WeightsKind::Uniform => Weighting::Uniform,
+            WeightsKind::GaussianTemporal => Weighting::GaussianTemporal { beta: args.beta },
+        },
+        solver: match args.solver {
+            SolverKind::Auto => SmoothSolver::Auto,
+            SolverKind::Pcg => SmoothSolver::Pcg,
+            SolverKind::Direct => SmoothSolver::Direct,
+        },
+    };
+    let (out, report) = smooth(&loaded.sequence, &options).with_context(|| args.input.seq.display().to_string())?;
+    let format = output_format(loaded.format);
+    check()?;
+    write_frames(&args.out, &names, &out, format, &FrameWriteOptions { force: args.force })?;
+    if let Some(path) = &args.report {
+        write_atomic(path, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    }
+    println!(
+        "smoothed {} frames in {} step(s) (alpha {}, h {}, {} weights, {}) in {:.2} s; wrote {}",
+        out.n_frames(),
+        report.steps,
+        spacetime_geometry::Compact(report.alpha),
+        spacetime_geometry::Compact(report.h),
+        report.weights,
+        report.solver,
+        report.timings.total,
+        args.out.display()
+    );
+    Ok(())
+}

@@ -1,0 +1,412 @@
+//! The 3D+t implicit step `(M + h W) X' = M X`, repeated, with fixed unknowns and
+//! volume preservation.
+
+use crate::SmoothError;
+use rayon::prelude::*;
+use serde::Serialize;
+use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
+use spacetime_blocktri::faer::Mat;
+use spacetime_blocktri::{
+    BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions, Solver, SweepOrder,
+};
+use spacetime_dec::{SpacetimeOperator, Weighting};
+use spacetime_geometry::{Compact, Metric, Sequence, Vector3};
+use sprs::CsMat;
+use std::time::Instant;
+
+/// How `alpha` is given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Alpha {
+    /// The absolute `alpha` of `Diag(alpha, 1, 1, 1)`.
+    Absolute(f64),
+    /// `a` in `alpha = a (mean edge length / mean time step)^2`, of the input.
+    Relative(f64),
+}
+
+/// The linear solver of each step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SmoothSolver {
+    /// Frame-parallel PCG where the weights are block tridiagonal, else direct.
+    #[default]
+    Auto,
+    /// PCG with block Gauss-Seidel over frames (block-tridiagonal weights only).
+    Pcg,
+    /// Sparse Cholesky with nested dissection.
+    Direct,
+}
+
+/// What to smooth, and how.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SmoothOptions {
+    /// The metric's alpha.
+    pub alpha: Alpha,
+    /// `s` in `h = s * mean_edge^2` (mean spatial edge length of the input).
+    pub strength: f64,
+    /// Implicit steps, each on the operator of the previous step's positions (1 to 1000).
+    pub steps: usize,
+    /// Frames held at their input positions.
+    pub fixed_frames: Vec<usize>,
+    /// Vertices held at their input positions in every frame.
+    pub fixed_vertices: Vec<usize>,
+    /// After each step, rescale each frame about its centroid to its input volume
+    /// (closed meshes only).
+    pub preserve_volume: bool,
+    /// Stiffness weights: the DEC operator, or a comparison weighting.
+    pub weighting: Weighting,
+    /// The linear solver.
+    pub solver: SmoothSolver,
+}
+
+impl SmoothOptions {
+    /// One step of strength 1 under `alpha`, nothing fixed, DEC weights.
+    pub fn new(alpha: Alpha) -> Self {
+        Self {
+            alpha,
+            strength: 1.0,
+            steps: 1,
+            fixed_frames: Vec::new(),
+            fixed_vertices: Vec::new(),
+            preserve_volume: false,
+            weighting: Weighting::Dec,
+            solver: SmoothSolver::Auto,
+        }
+    }
+}
+
+/// Seconds per phase.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct SmoothTimings {
+    /// Building the operator (every step).
+    pub operator: f64,
+    /// Setting up and running the linear solves.
+    pub solve: f64,
+    /// Everything.
+    pub total: f64,
+}
+
+/// What a smoothing did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SmoothReport {
+    /// The absolute alpha used.
+    pub alpha: f64,
+    /// `h = strength * mean_edge_length^2`.
+    pub h: f64,
+    /// The strength `s`.
+    pub strength: f64,
+    /// The input's mean spatial edge length.
+    pub mean_edge_length: f64,
+    /// Steps taken.
+    pub steps: usize,
+    /// `pcg-block-gauss-seidel` or `cholesky-nested-dissection`.
+    pub solver: String,
+    /// `dec`, `uniform` or `gaussian-temporal`.
+    pub weights: String,
+    /// Conjugate-gradient iterations of each step (summed over its systems; 0 direct).
+    pub linear_iterations: Vec<usize>,
+    /// The fixed frames, sorted.
+    pub fixed_frames: Vec<usize>,
+    /// How many vertices were held in every frame (given, plus those of no face,
+    /// which have no mass and cannot move).
+    pub fixed_vertices: usize,
+    /// Whether each frame was rescaled to its input volume.
+    pub preserve_volume: bool,
+    /// Seconds per phase.
+    pub timings: SmoothTimings,
+}
+
+/// The signed volume `sum_f x0 . (x1 x x2) / 6` of a closed frame.
+fn volume(seq: &Sequence, k: usize) -> f64 {
+    let x = seq.frame(k);
+    seq.surface().faces().iter().map(|t| x[t[0]].dot(&x[t[1]].cross(&x[t[2]])) / 6.0).sum()
+}
+
+/// Checks the options against `seq`; returns the fixed-frame and fixed-vertex masks.
+fn validate(seq: &Sequence, o: &SmoothOptions) -> Result<(Vec<bool>, Vec<bool>), SmoothError> {
+    let (k, v) = (seq.n_frames(), seq.n_vertices());
+    if !(o.strength.is_finite() && o.strength > 0.0) {
+        return Err(SmoothError::positive("strength", o.strength));
+    }
+    if !(1..=1000).contains(&o.steps) {
+        return Err(SmoothError::invalid("steps", format!("must be 1 to 1000, got {}", o.steps)));
+    }
+    match o.alpha {
+        Alpha::Absolute(a) if !(a.is_finite() && a > 0.0) => return Err(SmoothError::positive("alpha", a)),
+        Alpha::Relative(a) if !(a.is_finite() && a > 0.0) => return Err(SmoothError::positive("alpha_relative", a)),
+        _ => {}
+    }
+    let mut fixed_frame = vec![false; k];
+    for &f in &o.fixed_frames {
+        if f >= k {
+            return Err(SmoothError::invalid(
+                "fixed_frames",
+                format!("frame {f} does not exist (frames 0..{})", k - 1),
+            ));
+        }
+        fixed_frame[f] = true;
+    }
+    if fixed_frame.iter().all(|&f| f) {
+        return Err(SmoothError::invalid("fixed_frames", "every frame is fixed: nothing would move"));
+    }
+    let surface = seq.surface();
+    let mut fixed_vertex: Vec<bool> = (0..v).map(|i| surface.vertex_faces(i).is_empty()).collect();
+    for &i in &o.fixed_vertices {
+        if i >= v {
+            return Err(SmoothError::invalid("fixed_vertices", format!("vertex {i} does not exist ({v} vertices)")));
+        }
+        fixed_vertex[i] = true;
+    }
+    if fixed_vertex.iter().all(|&f| f) {
+        return Err(SmoothError::invalid("fixed_vertices", "every vertex is fixed: nothing would move"));
+    }
+    if o.preserve_volume {
+        if !surface.summary().is_closed() {
+            return Err(SmoothError::invalid("preserve_volume", "needs a closed mesh (this one has a boundary)"));
+        }
+        if !o.fixed_vertices.is_empty() {
+            return Err(SmoothError::invalid(
+                "preserve_volume",
+                "rescales whole frames, which would move the fixed vertices: give one or the other",
+            ));
+        }
+    }
+    Ok((fixed_frame, fixed_vertex))
+}
+
+/// One linear system: its unknowns (global ids, in the solver's order) and solver.
+struct System {
+    unknowns: Vec<usize>,
+    solver: Box<dyn Solver>,
+}
+
+/// The principal submatrix of `a` on `unknowns` (sorted global ids) as faer CSC.
+fn principal(a: &CsMat<f64>, unknowns: &[usize]) -> Result<SparseColMat<usize, f64>, SmoothError> {
+    let mut index = vec![usize::MAX; a.rows()];
+    for (j, &u) in unknowns.iter().enumerate() {
+        index[u] = j;
+    }
+    let mut t = Vec::new();
+    for (c, &u) in unknowns.iter().enumerate() {
+        if let Some(row) = a.outer_view(u) {
+            for (b, &x) in row.iter() {
+                if index[b] != usize::MAX {
+                    t.push(Triplet::new(index[b], c, x));
+                }
+            }
+        }
+    }
+    SparseColMat::try_new_from_triplets(unknowns.len(), unknowns.len(), &t)
+        .map_err(|e| SmoothError::invalid("system", format!("{e:?}")))
+}
+
+/// The systems of one step: runs of free frames (block-tridiagonal weights couple only
+/// neighbours, so fixed frames split them), or all free unknowns at once.
+fn systems(
+    a: &CsMat<f64>,
+    v: usize,
+    fixed_frame: &[bool],
+    keep: &[usize],
+    tridiagonal: bool,
+    use_pcg: bool,
+) -> Result<Vec<System>, SmoothError> {
+    let k = fixed_frame.len();
+    // Block-tridiagonal weights: each run of free frames is its own system. Banded
+    // weights couple across fixed frames: one system over every free frame.
+    let mut runs: Vec<std::ops::Range<usize>> = Vec::new();
+    let mut f = 0;
+    while f < k {
+        if tridiagonal && fixed_frame[f] {
+            f += 1;
+            continue;
+        }
+        let start = f;
+        while f < k && (!tridiagonal || !fixed_frame[f]) {
+            f += 1;
+        }
+        runs.push(start..f);
+    }
+    let full = if use_pcg { Some(BlockTridiagonal::from_csr(a.view(), v)?) } else { None };
+    runs.into_par_iter()
+        .map(|run| {
+            let unknowns: Vec<usize> =
+                run.clone().filter(|&f| !fixed_frame[f]).flat_map(|f| keep.iter().map(move |&i| f * v + i)).collect();
+            let solver: Box<dyn Solver> = match &full {
+                Some(full) => {
+                    let sub = full.principal(run, keep)?;
+                    let pre = BlockGaussSeidel::new(&sub, SweepOrder::RedBlack)?;
+                    Box::new(Pcg::new(sub, pre, PcgOptions { tolerance: 1e-12, max_iterations: 5000, reduction: None }))
+                }
+                None => Box::new(DirectSolver::new(
+                    &principal(a, &unknowns)?,
+                    &Ordering::NestedDissection,
+                    Factorisation::Supernodal,
+                )?),
+            };
+            Ok(System { unknowns, solver })
+        })
+        .collect()
+}
+
+/// `M + h W` (the stiffness's pattern, the mass on its diagonal).
+fn system_matrix(op: &SpacetimeOperator, h: f64) -> CsMat<f64> {
+    let mut a = op.stiffness().map(|x| h * x);
+    let mass = op.mass();
+    let indptr = a.indptr().raw_storage().to_vec();
+    let indices = a.indices().to_vec();
+    let data = a.data_mut();
+    for (r, m) in mass.iter().enumerate() {
+        // Every row of the stiffness stores its diagonal (the pattern's invariant).
+        if let Some(p) = (indptr[r]..indptr[r + 1]).find(|&p| indices[p] == r) {
+            data[p] += m;
+        }
+    }
+    a
+}
+
+/// Smooths `seq` by `options.steps` implicit 3D+t steps `(M + h W) X' = M X`, `W` and
+/// `M` the operator of the current positions, `h = s * mean_edge^2`; fixed frames and
+/// vertices keep their input positions exactly (their couplings move to the
+/// right-hand side). Vertices of no face have no mass and are held too.
+pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, SmoothReport), SmoothError> {
+    let started = Instant::now();
+    let (fixed_frame, fixed_vertex) = validate(seq, options)?;
+    let (k, v) = (seq.n_frames(), seq.n_vertices());
+    let metric = match options.alpha {
+        Alpha::Absolute(a) => Metric::new(a)?,
+        Alpha::Relative(a) => Metric::relative(a, seq)?,
+    };
+    let mean_edge = seq.mean_edge_length();
+    let h = options.strength * mean_edge * mean_edge;
+    if !(h.is_finite() && h > 0.0) {
+        return Err(SmoothError::invalid(
+            "strength",
+            format!(
+                "{} x mean edge length {} squared is not a usable step",
+                Compact(options.strength),
+                Compact(mean_edge)
+            ),
+        ));
+    }
+    let tridiagonal = options.weighting.bandwidth() == 1;
+    let use_pcg = match options.solver {
+        SmoothSolver::Auto => tridiagonal,
+        SmoothSolver::Pcg if !tridiagonal => {
+            return Err(SmoothError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"))
+        }
+        SmoothSolver::Pcg => true,
+        SmoothSolver::Direct => false,
+    };
+    let keep: Vec<usize> = (0..v).filter(|&i| !fixed_vertex[i]).collect();
+    let volumes: Vec<f64> = if options.preserve_volume { (0..k).map(|f| volume(seq, f)).collect() } else { vec![] };
+    let mut current = seq.clone();
+    let mut timings = SmoothTimings::default();
+    let mut linear_iterations = Vec::with_capacity(options.steps);
+    for step in 0..options.steps {
+        let t = Instant::now();
+        let op = SpacetimeOperator::with_weighting(&current, metric, options.weighting)?;
+        timings.operator += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let a = system_matrix(&op, h);
+        let x = current.positions();
+        // b = M X - A Y, Y the positions at the fixed unknowns (zero elsewhere): the
+        // free rows' right-hand side once the fixed unknowns are eliminated.
+        let is_fixed = |g: usize| fixed_frame[g / v] || fixed_vertex[g % v];
+        let y: Vec<Vector3<f64>> = (0..k * v).map(|g| if is_fixed(g) { x[g] } else { Vector3::zeros() }).collect();
+        let mass = op.mass();
+        let b: Vec<Vector3<f64>> = (0..k * v)
+            .into_par_iter()
+            .map(|r| {
+                let mut s = x[r] * mass[r];
+                if let Some(row) = a.outer_view(r) {
+                    for (c, &w) in row.iter() {
+                        s -= y[c] * w;
+                    }
+                }
+                s
+            })
+            .collect();
+        let systems = systems(&a, v, &fixed_frame, &keep, tridiagonal, use_pcg)?;
+        let solved: Vec<Result<(Mat<f64>, usize), SmoothError>> = systems
+            .par_iter()
+            .map(|s| {
+                let m = s.unknowns.len();
+                let rhs = Mat::<f64>::from_fn(m, 3, |j, c| b[s.unknowns[j]][c]);
+                let mut out = Mat::<f64>::from_fn(m, 3, |j, c| x[s.unknowns[j]][c]);
+                let info = s.solver.solve(rhs.as_ref(), out.as_mut())?;
+                Ok((out, info.iterations))
+            })
+            .collect();
+        let mut next = x.to_vec();
+        let mut iterations = 0;
+        for (s, r) in systems.iter().zip(solved) {
+            let (out, its) = r?;
+            iterations += its;
+            for (j, &g) in s.unknowns.iter().enumerate() {
+                next[g] = Vector3::new(out[(j, 0)], out[(j, 1)], out[(j, 2)]);
+            }
+        }
+        linear_iterations.push(iterations);
+        if let Some(g) = next.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(SmoothError::NonFinite { step, frame: g / v, vertex: g % v });
+        }
+        if options.preserve_volume {
+            rescale_volumes(&mut next, &current, &volumes, (&fixed_frame, &fixed_vertex), step)?;
+        }
+        current.set_positions(next)?;
+        timings.solve += t.elapsed().as_secs_f64();
+    }
+    timings.total = started.elapsed().as_secs_f64();
+    let mut fixed_frames: Vec<usize> = (0..k).filter(|&f| fixed_frame[f]).collect();
+    fixed_frames.dedup();
+    let report = SmoothReport {
+        alpha: metric.alpha(),
+        h,
+        strength: options.strength,
+        mean_edge_length: mean_edge,
+        steps: options.steps,
+        solver: if use_pcg { "pcg-block-gauss-seidel" } else { "cholesky-nested-dissection" }.into(),
+        weights: match options.weighting {
+            Weighting::Dec => "dec",
+            Weighting::Uniform => "uniform",
+            Weighting::GaussianTemporal { .. } => "gaussian-temporal",
+        }
+        .into(),
+        linear_iterations,
+        fixed_frames,
+        fixed_vertices: fixed_vertex.iter().filter(|&&f| f).count(),
+        preserve_volume: options.preserve_volume,
+        timings,
+    };
+    Ok((current, report))
+}
+
+/// Scales each free frame of `next` about its centroid (over vertices of some face) to
+/// the input volume `volumes[k]`; `held`: the fixed frames and the vertices of no face.
+fn rescale_volumes(
+    next: &mut [Vector3<f64>],
+    current: &Sequence,
+    volumes: &[f64],
+    held: (&[bool], &[bool]),
+    step: usize,
+) -> Result<(), SmoothError> {
+    let (fixed_frame, unused) = held;
+    let v = current.n_vertices();
+    let faces = current.surface().faces();
+    for (f, frame) in next.chunks_mut(v).enumerate().filter(|(f, _)| !fixed_frame[*f]) {
+        let now: f64 = faces.iter().map(|t| frame[t[0]].dot(&frame[t[1]].cross(&frame[t[2]])) / 6.0).sum();
+        let ratio = volumes[f] / now;
+        if !(ratio.is_finite() && ratio > 0.0) {
+            return Err(SmoothError::invalid(
+                "preserve_volume",
+                format!("step {step}: frame {f}'s volume went from {} to {}", Compact(volumes[f]), Compact(now)),
+            ));
+        }
+        let used: Vec<usize> = (0..v).filter(|&i| !unused[i]).collect();
+        let c = used.iter().map(|&i| frame[i]).sum::<Vector3<f64>>() / used.len() as f64;
+        let s = ratio.cbrt();
+        for &i in &used {
+            frame[i] = c + (frame[i] - c) * s;
+        }
+    }
+    Ok(())
+}

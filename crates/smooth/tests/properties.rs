@@ -1,0 +1,300 @@
+//! Implicit 3D+t smoothing against independent computations: the static step on a still
+//! sequence (a dense solve of the spec's static identity, computed here), rigid motions,
+//! the small-strength limit, the decoupling rate of Property 4.5, and every option.
+
+use nalgebra::{DMatrix, DVector, Rotation3, Vector3};
+use spacetime_dec::Weighting;
+use spacetime_geometry::{fixtures, Sequence};
+use spacetime_smooth::*;
+
+/// A jittered icosphere (closed, irregular), moving.
+fn moving_sphere(frames: usize, seed: u64) -> Sequence {
+    let (s, p) = fixtures::icosphere(2).into_parts();
+    let mut r = seed | 1;
+    let mut next = move || {
+        r ^= r << 13;
+        r ^= r >> 7;
+        r ^= r << 17;
+        (r >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let base: Vec<Vector3<f64>> = p.iter().map(|x| x + Vector3::new(next(), next(), next()) * 0.05).collect();
+    let data = (0..frames)
+        .map(|k| {
+            let t = k as f64 * 0.3;
+            base.iter().map(|x| Vector3::new(x.x * (1.0 + 0.1 * t.sin()), x.y + 0.05 * t, x.z)).collect()
+        })
+        .collect();
+    Sequence::new(s, data).unwrap()
+}
+
+fn still(frames: usize, times: Vec<f64>) -> Sequence {
+    let m = moving_sphere(1, 7);
+    Sequence::new(m.surface().clone(), vec![m.frame(0).to_vec(); frames]).unwrap().with_times(times).unwrap()
+}
+
+/// The static step `(A + h W_s) x' = A x`, dense, with W_s and A from their formulas.
+fn static_step(seq: &Sequence, h: f64) -> Vec<Vector3<f64>> {
+    let x = seq.frame(0);
+    let s = seq.surface();
+    let n = x.len();
+    let mut a = DMatrix::<f64>::zeros(n, n);
+    let mut area = vec![0.0; n];
+    for t in s.faces() {
+        let c = (x[t[0]] + x[t[1]] + x[t[2]]) / 3.0;
+        let ar = (x[t[1]] - x[t[0]]).cross(&(x[t[2]] - x[t[0]])).norm() / 2.0;
+        for &i in t {
+            area[i] += ar / 3.0;
+        }
+        for (p, q) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let w = (c - (x[p] + x[q]) / 2.0).norm() / (x[p] - x[q]).norm();
+            a[(p, q)] -= h * w;
+            a[(q, p)] -= h * w;
+            a[(p, p)] += h * w;
+            a[(q, q)] += h * w;
+        }
+    }
+    for i in 0..n {
+        a[(i, i)] += area[i];
+    }
+    let lu = a.lu();
+    let cols: Vec<DVector<f64>> =
+        (0..3).map(|c| lu.solve(&DVector::from_iterator(n, (0..n).map(|i| area[i] * x[i][c]))).unwrap()).collect();
+    (0..n).map(|i| Vector3::new(cols[0][i], cols[1][i], cols[2][i])).collect()
+}
+
+fn max_diff(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> f64 {
+    a.iter().zip(b).map(|(p, q)| (p - q).amax()).fold(0.0, f64::max)
+}
+
+fn options(alpha: Alpha, strength: f64) -> SmoothOptions {
+    SmoothOptions { strength, ..SmoothOptions::new(alpha) }
+}
+
+#[test]
+fn a_still_sequence_takes_the_static_step_in_every_frame_for_any_alpha() {
+    let seq = still(5, vec![0.0, 0.4, 1.5, 1.7, 3.0]);
+    for alpha in [1e-3, 0.3, 50.0, 1e4] {
+        for solver in [SmoothSolver::Direct, SmoothSolver::Pcg] {
+            let o = SmoothOptions { solver, ..options(Alpha::Absolute(alpha), 0.8) };
+            let (out, report) = smooth(&seq, &o).unwrap();
+            let expected = static_step(&seq, report.h);
+            let tol = if solver == SmoothSolver::Direct { 1e-12 } else { 1e-9 };
+            for k in 0..5 {
+                let d = max_diff(out.frame(k), &expected);
+                assert!(d <= tol, "alpha {alpha}, {solver:?}, frame {k}: {d:e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn the_per_frame_baseline_is_the_static_step() {
+    let seq = moving_sphere(3, 3);
+    let out = smooth_per_frame(&seq, 0.6).unwrap();
+    let l = seq.mean_edge_length();
+    for k in 0..3 {
+        let one = Sequence::new(seq.surface().clone(), vec![seq.frame(k).to_vec()]).unwrap();
+        assert!(max_diff(out.frame(k), &static_step(&one, 0.6 * l * l)) <= 1e-12);
+    }
+}
+
+#[test]
+fn rigid_motions_commute_with_smoothing() {
+    let seq = moving_sphere(4, 11);
+    let r = Rotation3::from_euler_angles(0.3, -1.1, 2.0);
+    let t = Vector3::new(3.0, -2.0, 0.5);
+    let moved = Sequence::new(
+        seq.surface().clone(),
+        (0..4).map(|k| seq.frame(k).iter().map(|p| r * p + t).collect()).collect(),
+    )
+    .unwrap();
+    let o = SmoothOptions { steps: 2, solver: SmoothSolver::Direct, ..options(Alpha::Relative(1.0), 1.5) };
+    let (a, _) = smooth(&seq, &o).unwrap();
+    let (b, _) = smooth(&moved, &o).unwrap();
+    for k in 0..4 {
+        let rotated: Vec<Vector3<f64>> = a.frame(k).iter().map(|p| r * p + t).collect();
+        assert!(max_diff(b.frame(k), &rotated) <= 1e-11, "frame {k}");
+    }
+}
+
+#[test]
+fn a_vanishing_strength_returns_the_input() {
+    let seq = moving_sphere(3, 5);
+    let (out, _) = smooth(&seq, &options(Alpha::Relative(1.0), 1e-12)).unwrap();
+    let d = max_diff(out.positions(), seq.positions());
+    assert!(d <= 1e-10, "{d:e}");
+    let (out, _) = smooth(&seq, &options(Alpha::Relative(1.0), 1.0)).unwrap();
+    assert!(max_diff(out.positions(), seq.positions()) > 1e-3, "a real step moves");
+}
+
+/// Frame 1's result moved by a change of frame 2's input, as alpha grows.
+fn spill(seq: &Sequence, changed: &Sequence, alphas: &[f64]) -> Vec<f64> {
+    alphas
+        .iter()
+        .map(|&alpha| {
+            let o = SmoothOptions { solver: SmoothSolver::Direct, ..options(Alpha::Absolute(alpha), 1.0) };
+            let (a, _) = smooth(seq, &o).unwrap();
+            let (b, _) = smooth(changed, &o).unwrap();
+            max_diff(a.frame(1), b.frame(1))
+        })
+        .collect()
+}
+
+fn with_frame(seq: &Sequence, k: usize, f: impl Fn(usize, &Vector3<f64>) -> Vector3<f64>) -> Sequence {
+    let mut frames: Vec<Vec<Vector3<f64>>> = (0..seq.n_frames()).map(|j| seq.frame(j).to_vec()).collect();
+    frames[k] = frames[k].iter().enumerate().map(|(i, p)| f(i, p)).collect();
+    Sequence::new(seq.surface().clone(), frames).unwrap()
+}
+
+#[test]
+fn frames_decouple_as_alpha_grows_at_the_rate_of_property_4_5() {
+    // Frame 2 of a still sequence moved rigidly: the swept cells keep their shapes, so
+    // frame 1 feels frame 2 only through the temporal couplings, A_i / (sqrt(alpha) dt)
+    // against the frame's own sqrt(alpha) h (A + h W_s): its result moves by O(1/alpha),
+    // a tenth per decade.
+    let seq = still(5, vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+    let moved = with_frame(&seq, 2, |_, p| p + Vector3::new(2e-3, -1e-3, 5e-4));
+    let s = spill(&seq, &moved, &[1e2, 1e3, 1e4, 1e5]);
+    for w in s.windows(2) {
+        let ratio = w[0] / w[1];
+        assert!((9.0..11.0).contains(&ratio), "spill {s:?}: ratio {ratio}");
+    }
+}
+
+#[test]
+fn a_frames_shape_reaches_its_neighbours_through_the_half_slab_measures_at_any_alpha() {
+    // Found while testing the decoupling (and not in the spec's Property 4.5, which is
+    // about the off-diagonal blocks): frame k's dual cells take the near halves of the
+    // slabs to frames k-1 and k+1, so a non-rigid change of frame 2 reshapes frame 1's
+    // own spatial weights. That part of the spill does not vanish as alpha grows: it
+    // tends to a constant, here about 1% of the change.
+    let seq = moving_sphere(5, 9);
+    let bumped = with_frame(&seq, 2, |i, p| p + Vector3::new(1e-3 * ((i * 7919) % 13) as f64 / 13.0, 0.0, 0.0));
+    let s = spill(&seq, &bumped, &[1e2, 1e3, 1e4, 1e5]);
+    assert!(s.iter().all(|&x| x > 1e-6), "{s:?}");
+    assert!((s[3] / s[2] - 1.0).abs() < 1e-2 && (s[2] / s[1] - 1.0).abs() < 1e-1, "converges: {s:?}");
+}
+
+#[test]
+fn every_option_does_what_it_says() {
+    let seq = moving_sphere(6, 13);
+    // Steps re-evaluate the operator: two steps are one step on one step's output.
+    let o = SmoothOptions { solver: SmoothSolver::Direct, ..options(Alpha::Relative(2.0), 0.7) };
+    let (two, report) = smooth(&seq, &SmoothOptions { steps: 2, ..o.clone() }).unwrap();
+    assert_eq!(report.steps, 2);
+    let (one, r1) = smooth(&seq, &o).unwrap();
+    let mut next = h_strength_of(&seq, &one, 0.7);
+    next.alpha = Alpha::Absolute(r1.alpha);
+    let (again, _) = smooth(&one, &next).unwrap();
+    assert!(max_diff(two.positions(), again.positions()) <= 1e-12);
+    // Fixed frames and vertices keep their input bits.
+    let fixed = SmoothOptions { fixed_frames: vec![0, 5], fixed_vertices: vec![3, 17], ..o.clone() };
+    let (out, report) = smooth(&seq, &fixed).unwrap();
+    assert_eq!(report.fixed_frames, vec![0, 5]);
+    for k in [0, 5] {
+        assert_eq!(out.frame(k), seq.frame(k));
+    }
+    for k in 0..6 {
+        assert_eq!(out.frame(k)[3], seq.frame(k)[3]);
+        assert_eq!(out.frame(k)[17], seq.frame(k)[17]);
+    }
+    assert!(max_diff(out.frame(2), seq.frame(2)) > 1e-4);
+    // Volume preservation: every frame's volume is its input's.
+    let (out, _) = smooth(&seq, &SmoothOptions { preserve_volume: true, steps: 3, ..o.clone() }).unwrap();
+    let vol = |s: &Sequence, k: usize| -> f64 {
+        let x = s.frame(k);
+        s.surface().faces().iter().map(|t| x[t[0]].dot(&x[t[1]].cross(&x[t[2]])) / 6.0).sum()
+    };
+    let (shrunk, _) = smooth(&seq, &SmoothOptions { steps: 3, ..o.clone() }).unwrap();
+    for k in 0..6 {
+        assert!((vol(&out, k) / vol(&seq, k) - 1.0).abs() <= 1e-12);
+        assert!(vol(&shrunk, k) < 0.99 * vol(&seq, k), "without it, smoothing shrinks");
+    }
+    // The comparison weightings run, on both solvers where they apply; PCG matches direct.
+    for weighting in [Weighting::Uniform, Weighting::GaussianTemporal { beta: 1.5 }] {
+        let (w, r) = smooth(&seq, &SmoothOptions { weighting, ..o.clone() }).unwrap();
+        assert!(max_diff(w.positions(), seq.positions()) > 1e-4, "{}", r.weights);
+    }
+    let (pcg, r) = smooth(&seq, &SmoothOptions { solver: SmoothSolver::Pcg, ..o.clone() }).unwrap();
+    assert_eq!(r.solver, "pcg-block-gauss-seidel");
+    assert!(r.linear_iterations[0] > 0);
+    assert!(max_diff(pcg.positions(), one.positions()) <= 1e-9);
+}
+
+/// The options of one more step on `one` with the absolute alpha and `h` of the first.
+fn h_strength_of(seq: &Sequence, one: &Sequence, strength: f64) -> SmoothOptions {
+    // h = s * mean_edge^2 of the input: the second step's strength keeps the first's h.
+    let (l0, l1) = (seq.mean_edge_length(), one.mean_edge_length());
+    SmoothOptions {
+        strength: strength * (l0 / l1).powi(2),
+        solver: SmoothSolver::Direct,
+        ..SmoothOptions::new(Alpha::Absolute(1.0))
+    }
+}
+
+#[test]
+fn bad_options_are_named() {
+    let seq = moving_sphere(3, 1);
+    let open = fixtures::twisting_cylinder(3);
+    let o = options(Alpha::Relative(1.0), 1.0);
+    for (opts, s, needle) in [
+        (options(Alpha::Relative(1.0), 0.0), &seq, "strength: must be positive and finite, got 0"),
+        (options(Alpha::Relative(1.0), f64::NAN), &seq, "strength: must be positive and finite, got NaN"),
+        (options(Alpha::Absolute(-1.0), 1.0), &seq, "alpha: must be positive"),
+        (options(Alpha::Relative(f64::INFINITY), 1.0), &seq, "alpha_relative: must be positive"),
+        (SmoothOptions { steps: 0, ..o.clone() }, &seq, "steps: must be 1 to 1000, got 0"),
+        (SmoothOptions { fixed_frames: vec![3], ..o.clone() }, &seq, "fixed_frames: frame 3 does not exist"),
+        (SmoothOptions { fixed_frames: vec![0, 1, 2], ..o.clone() }, &seq, "every frame is fixed"),
+        (SmoothOptions { fixed_vertices: vec![100_000], ..o.clone() }, &seq, "vertex 100000 does not exist"),
+        (SmoothOptions { preserve_volume: true, ..o.clone() }, &open, "needs a closed mesh"),
+        (
+            SmoothOptions {
+                weighting: Weighting::GaussianTemporal { beta: 1.0 },
+                solver: SmoothSolver::Pcg,
+                ..o.clone()
+            },
+            &seq,
+            "pcg needs block-tridiagonal weights",
+        ),
+    ] {
+        let e = smooth(s, &opts).unwrap_err().to_string();
+        assert!(e.contains(needle), "{e}");
+    }
+    assert!(smooth_temporal(&seq, 0.0).is_err() && smooth_per_frame(&seq, -1.0).is_err());
+    assert!(add_noise(&seq, f64::NAN, 1).is_err());
+}
+
+#[test]
+fn the_temporal_filter_is_scipys_gaussian_filter1d() {
+    // A path along x of a single moving vertex value per frame: frames 0..6 with x = k^2;
+    // scipy.ndimage.gaussian_filter1d([0, 1, 4, 9, 16, 25, 36], 1.0) (mode reflect,
+    // truncate 4):
+    let expected = [
+        0.572887049436,
+        1.931972134423,
+        4.995094646333,
+        9.998054371082,
+        16.937094404407,
+        25.116501749577,
+        31.448395644742,
+    ];
+    let (s, p) = fixtures::icosphere(0).into_parts();
+    let frames = (0..7).map(|k| p.iter().map(|x| x + Vector3::new((k * k) as f64, 0.0, 0.0)).collect()).collect();
+    let seq = Sequence::new(s, frames).unwrap();
+    let out = smooth_temporal(&seq, 1.0).unwrap();
+    for (k, want) in expected.iter().enumerate() {
+        let x = out.frame(k)[0].x - p[0].x;
+        assert!((x - want).abs() <= 1e-10, "frame {k}: {x} against {want}");
+    }
+}
+
+#[test]
+fn noise_is_reproducible_and_of_the_asked_size() {
+    let seq = moving_sphere(4, 2);
+    let a = add_noise(&seq, 0.01, 7).unwrap();
+    assert_eq!(a, add_noise(&seq, 0.01, 7).unwrap());
+    assert_ne!(a, add_noise(&seq, 0.01, 8).unwrap());
+    // The RMS vertex displacement is sqrt(3) sigma d.
+    let rms = rms_error(&a, &seq);
+    assert!((rms / (0.01 * 3f64.sqrt()) - 1.0).abs() < 0.05, "{rms}");
+}
