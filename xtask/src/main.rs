@@ -29,13 +29,14 @@ fn main() -> ExitCode {
             Some("assembly") => peers(false, false),
             Some("arap") => peers(true, false),
             Some("solvers") => peers(false, true),
+            Some("smoothing") => smoothing_peer(),
             Some(other) => {
-                eprintln!("peers: unknown part {other:?} (assembly, arap or solvers)");
+                eprintln!("peers: unknown part {other:?} (assembly, arap, solvers or smoothing)");
                 ExitCode::from(2)
             }
         },
         _ => {
-            eprintln!("usage: cargo xtask verify [--deep] | cargo xtask peers [assembly|arap|solvers]\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases\n  peers    in one run: 3D+t assembly beside K calls of libigl's cotmatrix, static ARAP beside\n           libigl's arap, solvers beside CHOLMOD (pip and apt, in target/); a part name runs\n           the assembly and that part only");
+            eprintln!("usage: cargo xtask verify [--deep] | cargo xtask peers [assembly|arap|solvers|smoothing]\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases\n  peers    in one run: 3D+t assembly beside K calls of libigl's cotmatrix, static ARAP beside\n           libigl's arap, solvers beside CHOLMOD (pip and apt, in target/); a part name runs\n           the assembly and that part only;\n           smoothing: 3D+t smoothing beside libigl per-frame and scipy temporal filtering");
             ExitCode::from(2)
         }
     }
@@ -66,6 +67,48 @@ fn python_layer() -> Command {
     let mut cmd = Command::new("bash");
     cmd.args(["-c", &script]);
     cmd
+}
+
+/// `cargo xtask peers smoothing`: denoising horse-gallop (first 16 frames) and pcow-60
+/// (first 20) with the 3D+t step beside libigl per-frame and scipy temporal filtering,
+/// in one run (`xtask/peers/smoothing.py`); the package is installed in the peers venv
+/// by pip as users get it (a release build).
+fn smoothing_peer() -> ExitCode {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let venv = root.join("target/peers-venv");
+    let py = venv.join("bin/python");
+    if !py.exists() && !succeeds(Command::new("python3").args(["-m", "venv"]).arg(&venv)) {
+        eprintln!("peers: could not create a Python venv at {}", venv.display());
+        return ExitCode::FAILURE;
+    }
+    let pip = |args: &[&str]| succeeds(Command::new(&py).args(["-m", "pip", "install", "-q"]).args(args));
+    let package = root.join("crates/python").display().to_string();
+    if !pip(&["numpy", "scipy", "libigl"]) || !pip(&["--force-reinstall", "--no-deps", &package]) {
+        eprintln!("peers: pip could not install numpy, scipy, libigl and ./crates/python");
+        return ExitCode::FAILURE;
+    }
+    let data = root.join("../shared/data/sequences");
+    let cases: Vec<String> = [("horse-gallop", 16), ("pcow-60", 20)]
+        .iter()
+        .filter(|(name, _)| data.join(name).is_dir())
+        .map(|(name, frames)| format!("{}:{frames}", data.join(name).display()))
+        .collect();
+    if cases.is_empty() {
+        eprintln!("peers: no sequence of ../shared/data to smooth");
+        return ExitCode::FAILURE;
+    }
+    let out = root.join("target/peers");
+    let _ = std::fs::create_dir_all(&out);
+    let json = out.join("smoothing.json");
+    let ok = succeeds(
+        Command::new(&py).arg(root.join("xtask/peers/smoothing.py")).arg(&json).args(&cases).current_dir(&root),
+    );
+    println!("(written to {})", json.display());
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }
 
 /// Runs `cmd` and tells whether it started and exited with success.

@@ -85,8 +85,11 @@ fn usage_error(e: clap::Error) -> ExitCode {
         return ExitCode::FAILURE;
     }
     let text = e.to_string();
-    let first = text.lines().next().unwrap_or("invalid arguments");
-    let first = first.strip_prefix("error: ").unwrap_or(first);
+    // The message is the first paragraph (a missing argument lists the names on the
+    // lines after it), joined into one line.
+    let first: Vec<&str> = text.lines().take_while(|l| !l.trim().is_empty()).map(str::trim).collect();
+    let first = first.join(" ");
+    let first = first.strip_prefix("error: ").unwrap_or(&first);
     let tip =
         text.lines().map(str::trim).find(|l| l.starts_with("tip:")).map(|t| format!(" ({t})")).unwrap_or_default();
     eprintln!("error: {first}{tip} (see --help)");

@@ -228,3 +228,58 @@ fn demo_render_and_gltf_write_their_files() {
         "no such file",
     );
 }
+
+#[test]
+fn smooth_and_noise_write_frames_and_refuse_bad_options() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "wobbling-sphere", 4);
+    let noisy = d.path().join("noisy");
+    let o = spacetime(&["noise", &seq, "--sigma", "0.01", "--seed", "2", "--out", noisy.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let noisy = noisy.to_str().unwrap();
+    let out = d.path().join("smoothed");
+    let report = d.path().join("r.json");
+    let o = spacetime(&[
+        "smooth",
+        noisy,
+        "--alpha-relative",
+        "1",
+        "--strength",
+        "0.5",
+        "--steps",
+        "2",
+        "--fixed-frames",
+        "0",
+        "--preserve-volume",
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["steps"], 2);
+    assert_eq!(r["fixed_frames"][0], 0);
+    assert_eq!(r["preserve_volume"], true);
+    // Frame 0 is fixed: byte for byte the input's frame.
+    let name = "0000.obj";
+    assert_eq!(std::fs::read(out.join(name)).unwrap(), std::fs::read(Path::new(noisy).join(name)).unwrap());
+    let o2 = d.path().join("o2");
+    let o2 = o2.to_str().unwrap();
+    fails_with(
+        &["smooth", noisy, "--alpha-relative", "1", "--strength", "-1", "--out", o2],
+        "strength: must be positive",
+    );
+    fails_with(&["smooth", noisy, "--alpha", "0", "--strength", "1", "--out", o2], "alpha");
+    fails_with(
+        &["smooth", noisy, "--alpha", "1", "--strength", "1", "--fixed-frames", "0,9", "--out", o2],
+        "frame 9 does not exist",
+    );
+    fails_with(
+        &["smooth", noisy, "--alpha", "1", "--strength", "1", "--steps", "0", "--out", o2],
+        "steps: must be 1 to 1000",
+    );
+    fails_with(&["smooth", noisy, "--strength", "1", "--out", o2], "--alpha");
+    fails_with(&["noise", noisy, "--sigma", "nan", "--out", o2], "sigma");
+    assert!(!Path::new(o2).exists());
+}

@@ -77,6 +77,9 @@ impl Setup {
             v(&["export-gltf", &seq, "--out", out]),
             v(&["edit", &seq, "--edit", &edit, "--out", out]),
             v(&["edit", &seq, "--edit", &edit, "--out", &fresh, "--report", out]),
+            v(&["smooth", &seq, "--alpha-relative", "1", "--strength", "0.5", "--out", out]),
+            v(&["smooth", &seq, "--alpha-relative", "1", "--strength", "0.5", "--out", &fresh, "--report", out]),
+            v(&["noise", &seq, "--sigma", "0.01", "--out", out]),
         ]
     }
 }
@@ -104,7 +107,12 @@ fn no_command_overwrites_an_input_through_any_alias() {
             }
             let before = s.inputs(a[0]);
             let e = one_line_error(&spacetime(&a), &a);
-            assert!(e.contains("refusing to overwrite an input") || e.contains("directory"), "{a:?}: {e}");
+            assert!(
+                e.contains("refusing to overwrite an input")
+                    || e.contains("directory")
+                    || e.contains("not a directory"),
+                "{a:?}: {e}"
+            );
             s.assert_unchanged(&before);
         }
     }
@@ -137,11 +145,8 @@ fn outputs_that_are_not_regular_files_are_refused() {
     for out in [fifo.as_path(), dir.as_path(), Path::new("/dev/null")] {
         for args in s.commands(out.to_str().unwrap()) {
             let a: Vec<&str> = args.iter().map(|x| x.as_str()).collect();
-            if a[0] == "edit" && a.contains(&"a-dir") {
-                continue;
-            }
             let o = spacetime(&a);
-            if a[0] == "edit" && out == dir.as_path() && !a.contains(&"--report") {
+            if matches!(a[0], "edit" | "smooth" | "noise") && out == dir.as_path() && !a.contains(&"--report") {
                 assert!(o.status.success(), "an existing empty directory takes the edited frames");
                 continue;
             }
@@ -243,7 +248,7 @@ proptest! {
     /// paths) for every writing command: inputs never change, and a refused output is
     /// one line with exit code 1.
     #[test]
-    fn random_output_paths_never_change_an_input(command in 0usize..5, target in 0usize..13) {
+    fn random_output_paths_never_change_an_input(command in 0usize..8, target in 0usize..13) {
         let s = Setup::new();
         std::fs::create_dir(s.root.join("sub")).unwrap();
         std::os::unix::fs::symlink(&s.frames[0], s.root.join("link.obj")).unwrap();
@@ -277,8 +282,9 @@ proptest! {
         if !o.status.success() {
             one_line_error(&o, &a);
         }
+        let writes_a_directory = matches!(a[0], "edit" | "smooth" | "noise") && !a.contains(&"--report");
         let fresh = (10..12).contains(&target)
-            || (target == 8 && a[0] == "edit" && !a.contains(&"--report"))
+            || (target == 8 && writes_a_directory)
             || (target == 4 && a[0] != "edit");
         prop_assert_eq!(o.status.success(), fresh, "{:?}: {}", a, String::from_utf8_lossy(&o.stderr));
         s.assert_unchanged(&before);

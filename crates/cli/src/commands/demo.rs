@@ -34,6 +34,58 @@ fn save(dir: &Path, name: &str, seq: &Sequence) -> Result<()> {
     Ok(())
 }
 
+/// Strengths of the demo's smoothing sweep (sigma in frames for the temporal filter).
+const SWEEP: [f64; 8] = [0.05, 0.1, 0.2, 0.35, 0.5, 1.0, 2.0, 4.0];
+
+/// The smoothing part: a wobbling sphere with noise, smoothed per frame, temporally and
+/// in 3D+t over a sweep; a filmstrip of each method's best, coloured by the error to
+/// the clean sequence, and the error against strength.
+fn smoothing_part(out: &Path, size: (u32, u32)) -> Result<Vec<serde_json::Value>> {
+    use spacetime_smooth::{add_noise, rms_error, smooth, smooth_per_frame, smooth_temporal, Alpha, SmoothOptions};
+    let clean = fixtures::wobbling_icosphere(4, 12);
+    let noisy = add_noise(&clean, 0.003, 1)?;
+    save(out, "smoothing/noisy", &noisy)?;
+    let three_d = |s: f64| {
+        smooth(&noisy, &SmoothOptions { strength: s, ..SmoothOptions::new(Alpha::Relative(3.0)) }).map(|r| r.0)
+    };
+    type Method<'a> = (&'a str, Box<dyn Fn(f64) -> Result<Sequence, spacetime_smooth::SmoothError> + 'a>);
+    let methods: Vec<Method> = vec![
+        ("per-frame", Box::new(|s| smooth_per_frame(&noisy, s))),
+        ("temporal", Box::new(|s| smooth_temporal(&noisy, s))),
+        ("3D+t a=3", Box::new(three_d)),
+    ];
+    let mut series = Vec::new();
+    let mut rows = vec![("clean".to_string(), clean.clone()), ("noisy".to_string(), noisy.clone())];
+    let mut summary = Vec::new();
+    for (label, run) in &methods {
+        let results: Vec<(f64, Sequence)> =
+            SWEEP.iter().map(|&s| run(s).map(|r| (s, r))).collect::<Result<_, spacetime_smooth::SmoothError>>()?;
+        let errors: Vec<(f64, f64)> = results.iter().map(|(s, r)| (*s, rms_error(r, &clean))).collect();
+        let (best, _) = errors.iter().enumerate().min_by(|a, b| a.1 .1.total_cmp(&b.1 .1)).unwrap_or((0, &(0.0, 0.0)));
+        summary.push(json!({"experiment": "smoothing (wobbling sphere, 2,562 vertices, noise 0.003)", "method": label,
+            "best_parameter": errors[best].0, "best_rms_error": errors[best].1, "sweep": errors}));
+        series.push(Series { label: label.to_string(), points: errors });
+        rows.push((format!("{label} best"), results[best].1.clone()));
+    }
+    save(out, "smoothing/3dt-best", &rows[rows.len() - 1].1)?;
+    summary.push(json!({"experiment": "smoothing (wobbling sphere, 2,562 vertices, noise 0.003)", "method": "noisy",
+        "best_rms_error": rms_error(&noisy, &clean)}));
+    let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
+    write_png(&out.join("smoothing.png"), &strip(&refs, &[0, 3, 6, 9, 11], 150))?;
+    write_png(
+        &out.join("plots/smoothing-error.png"),
+        &line_plot(
+            "RMS error to the clean sequence / diagonal",
+            "strength s (temporal: sigma in frames)",
+            "error (log)",
+            &series,
+            true,
+            size,
+        ),
+    )?;
+    Ok(summary)
+}
+
 /// Runs `spacetime demo`.
 pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
@@ -115,10 +167,11 @@ pub fn run(args: Args) -> Result<()> {
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
     write_png(&out.join("fig4-weightings.png"), &strip(&refs, &[0, 2, 4, 6, 8], 150))?;
+    summary.extend(smoothing_part(out, size)?);
     let report = json!({"runs": summary, "seconds": started.elapsed().as_secs_f64()});
     write_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     println!(
-        "wrote {0}/fig3-alpha-sweep.png, {0}/fig4-weightings.png, {0}/plots/, the frames and {0}/report.json in {1:.1} s",
+        "wrote {0}/fig3-alpha-sweep.png, {0}/fig4-weightings.png, {0}/smoothing.png, {0}/plots/, the frames and {0}/report.json in {1:.1} s",
         out.display(),
         started.elapsed().as_secs_f64()
     );
