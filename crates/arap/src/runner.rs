@@ -199,9 +199,23 @@ fn run_edit_unchecked(
     edit: &ResolvedEdit,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<EditOutcome, ArapError> {
+    // A vertex of no face has no edges and no mass: nothing determines where it goes,
+    // so it keeps its input position (or its handle's target) in every frame.
+    let surface = seq.surface();
+    let held = (0..seq.n_vertices()).filter(|&i| edit.in_roi[i] && surface.vertex_faces(i).is_empty()).count();
+    let owned;
+    let edit = if held > 0 {
+        let mut e = edit.clone();
+        for (i, r) in e.in_roi.iter_mut().enumerate() {
+            *r &= !surface.vertex_faces(i).is_empty();
+        }
+        owned = e;
+        &owned
+    } else {
+        edit
+    };
     let file = &edit.file;
     let (k0, k1, kf) = (edit.k0, edit.k1, edit.keyframe);
-    let surface = seq.surface();
     let frames_in: Vec<Vec<Vector3<f64>>> = (k0..=k1).map(|k| seq.frame(k).to_vec()).collect();
     let window = Sequence::new(surface.clone(), frames_in.clone())?.with_times(seq.times()[k0..=k1].to_vec())?;
     let alpha = match (edit.alpha, edit.alpha_relative) {

@@ -322,3 +322,32 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn a_vertex_of_no_face_keeps_its_place() {
+    // It has no edges and no mass: nothing determines it, and it used to make the
+    // systems singular.
+    let bar = fixtures::bar(4);
+    let v = bar.n_vertices();
+    let surface = spacetime_topology::SurfaceTopology::new(v + 1, bar.surface().faces().to_vec()).unwrap();
+    let frames = (0..4)
+        .map(|k| {
+            let mut f = bar.frame(k).to_vec();
+            f.push(Vector3::new(5.0, 5.0, 5.0 + k as f64));
+            f
+        })
+        .collect();
+    let seq = Sequence::new(surface, frames).unwrap();
+    let (_, top) = fixtures::bar_end_rings();
+    let file = EditFile::from_json(&format!(
+        r#"{{"keyframe": 3, "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [1.0, 0.0, 0.0]}}]}}"#
+    ))
+    .unwrap();
+    let edit = ResolvedEdit::resolve(file, 4, |k| seq.frame(k).to_vec()).unwrap();
+    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    assert!(out.report.converged);
+    for k in 0..4 {
+        assert_eq!(out.frames[k][v], seq.frame(k)[v]);
+    }
+    assert!((out.frames[2][top[0]] - seq.frame(2)[top[0]]).norm() > 0.1, "the rest is edited");
+}
