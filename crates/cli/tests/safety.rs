@@ -243,7 +243,7 @@ fn a_sequence_is_not_written_over_other_frames_unless_forced() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 40, failure_persistence: None, ..ProptestConfig::default() })]
     /// Random output paths (inputs, aliases, links, directories, FIFOs, devices, fresh
     /// paths) for every writing command: inputs never change, and a refused output is
     /// one line with exit code 1.
@@ -285,7 +285,7 @@ proptest! {
         let writes_a_directory = matches!(a[0], "edit" | "smooth" | "noise") && !a.contains(&"--report");
         let fresh = (10..12).contains(&target)
             || (target == 8 && writes_a_directory)
-            || (target == 4 && a[0] != "edit");
+            || (target == 4 && a[0] != "edit" && !writes_a_directory);
         prop_assert_eq!(o.status.success(), fresh, "{:?}: {}", a, String::from_utf8_lossy(&o.stderr));
         s.assert_unchanged(&before);
     }
