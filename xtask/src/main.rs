@@ -13,6 +13,7 @@ const LAYERS: &[(&str, &str)] = &[
     ("spacetime-blocktri", "4 blocktri"),
     ("spacetime-arap", "5 arap"),
     ("spacetime-smooth", "5 smooth"),
+    ("spacetime-spectrum", "5 spectrum"),
     ("spacetime-io", "6 io"),
     ("spacetime-viz", "6 viz"),
     ("spacetime-cli", "6 cli"),

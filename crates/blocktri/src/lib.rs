@@ -8,6 +8,9 @@
 //! | sparse Cholesky, nested dissection (METIS) or AMD | [`DirectSolver`], [`CholeskyFactor`] | fill of a 3D grid |
 //! | conjugate gradients, frame-parallel preconditioners | [`Pcg`] with [`BlockJacobi`], [`BlockGaussSeidel`], [`FastDiagonalisation`] | K factorisations of n x n blocks |
 //!
+//! The lowest eigenpairs of a pencil `W phi = lambda M phi` (`M` diagonal): shift-invert
+//! Lanczos with thick restarts on one sparse Cholesky factor, [`lowest_eigenpairs`].
+//!
 //! Every path implements [`Solver`]: set up once, then solve for any number of
 //! right-hand sides (iterative ones warm-start from the given guess).
 //!
@@ -30,6 +33,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 mod cholesky;
+mod eigen;
 mod error;
 mod fastdiag;
 mod frames;
@@ -41,6 +45,7 @@ mod pcg;
 mod solver;
 
 pub use cholesky::{CholeskyFactor, CholeskySymbolic, Factorisation};
+pub use eigen::{lowest_eigenpairs, EigenOptions, EigenPairs};
 pub use error::BlockTriError;
 pub use fastdiag::{separable_matrix, FastDiagonalisation};
 pub use frames::{BlockGaussSeidel, BlockJacobi, FrameFactors, SweepOrder};

@@ -27,6 +27,8 @@ enum Command {
     Edit(commands::edit::Args),
     /// Smooth a sequence in space and time at once: implicit steps of the 3D+t operator.
     Smooth(commands::smooth::Args),
+    /// The lowest eigenpairs of the 3D+t Laplacian, their pictures and the heat kernel signature.
+    Spectrum(commands::spectrum::Args),
     /// Add reproducible Gaussian noise to every vertex of every frame (for benchmarks).
     Noise(commands::noise::Args),
     /// The main job on a built-in example: the paper's bar experiments, frames, filmstrips, report.
@@ -59,6 +61,7 @@ fn main() -> ExitCode {
         Command::Edit(a) => commands::edit::run(a),
         Command::Smooth(a) => commands::smooth::run(a),
         Command::Noise(a) => commands::noise::run(a),
+        Command::Spectrum(a) => commands::spectrum::run(a),
         Command::Demo(a) => commands::demo::run(a),
         Command::Render(a) => commands::render::run(a),
         Command::ExportGltf(a) => commands::render::run_gltf(a),

@@ -283,3 +283,31 @@ fn smooth_and_noise_write_frames_and_refuse_bad_options() {
     fails_with(&["noise", noisy, "--sigma", "nan", "--out", o2], "sigma");
     assert!(!Path::new(o2).exists());
 }
+
+#[test]
+fn spectrum_writes_its_files_and_refuses_bad_counts() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "wobbling-sphere", 4);
+    let out = d.path().join("spec");
+    let o =
+        spacetime(&["spectrum", &seq, "--alpha", "1", "--count", "8", "--hks", "1", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eigenvalues.json")).unwrap()).unwrap();
+    let values: Vec<f64> = r["eigenvalues"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    assert_eq!(values.len(), 8);
+    assert!(values.windows(2).all(|w| w[0] <= w[1]) && values[0].abs() < 1e-12 && values[1] > 0.0);
+    assert_eq!(r["constant"], 0);
+    let npy = std::fs::read(out.join("eigenvectors.npy")).unwrap();
+    assert!(npy.starts_with(b"\x93NUMPY") && String::from_utf8_lossy(&npy[..128]).contains("(648, 8"));
+    for f in ["spectrum.png", "eigenfunctions.png", "hks.npy", "hks.png"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+    let o2 = d.path().join("s2");
+    let o2 = o2.to_str().unwrap();
+    fails_with(&["spectrum", &seq, "--alpha", "1", "--count", "0", "--out", o2], "--count");
+    fails_with(&["spectrum", &seq, "--alpha", "1", "--count", "2000", "--out", o2], "count: must be 1 to 647");
+    fails_with(&["spectrum", &seq, "--alpha", "1", "--count", "4", "--hks", "-1", "--out", o2], "hks");
+    fails_with(&["spectrum", &seq, "--alpha", "1", "--count", "4", "--out", &seq], "is the sequence directory");
+    assert!(!Path::new(o2).exists());
+}

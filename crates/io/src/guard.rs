@@ -190,6 +190,11 @@ impl Inputs {
         }
     }
 
+    /// What `path` is among the inputs (`"frame 3 of the sequence"`, ...), by identity.
+    pub fn describe(&self, path: &Path) -> Option<&str> {
+        self.find(path).map(|(_, _, what)| what.as_str())
+    }
+
     fn find(&self, path: &Path) -> Option<&(Identity, PathBuf, String)> {
         let id = identity(path)?;
         self.entries.iter().find(|(i, _, _)| *i == id)

@@ -42,6 +42,9 @@ pub fn weighting(weights: &str, beta: Option<f64>) -> PyResult<Weighting> {
     }
 }
 
+/// `(values, vectors, index of the constant pair)`.
+pub type Eigs<'py> = (Bound<'py, numpy::PyArray1<f64>>, Bound<'py, numpy::PyArray2<f64>>, Option<usize>);
+
 /// The operator of one sequence under one metric.
 #[pyclass(name = "_Operator", module = "spacetime._spacetime")]
 pub struct PyOperator {
@@ -142,6 +145,37 @@ impl PyOperator {
             indptr.push(indices.len());
         }
         csr_parts(py, &CsMat::new((v, v), indptr, indices, data))
+    }
+
+    /// `eigs(count) -> (values, vectors)`: the lowest `count` eigenpairs of
+    /// `W phi = lambda M phi` (shift-invert Lanczos on one sparse Cholesky factor),
+    /// values ascending, vectors `(K V, count)`, `M`-orthonormal.
+    fn eigs<'py>(&self, py: Python<'py>, count: usize) -> PyResult<Eigs<'py>> {
+        use spacetime_blocktri::faer::sparse::{SparseColMat, SymbolicSparseColMat};
+        let w = self.op.stiffness();
+        let n = w.rows();
+        if count == 0 || count >= n {
+            return Err(message(format!("k must be 1 to {}, got {count}", n.saturating_sub(1))));
+        }
+        let pairs = py
+            .detach(|| {
+                let symbolic = SymbolicSparseColMat::new_checked(
+                    n,
+                    n,
+                    w.indptr().raw_storage().to_vec(),
+                    None,
+                    w.indices().to_vec(),
+                );
+                let csc = SparseColMat::new(symbolic, w.data().to_vec());
+                let options = spacetime_blocktri::EigenOptions { count, ..Default::default() };
+                spacetime_blocktri::lowest_eigenpairs(csc.as_ref(), self.op.mass(), &options)
+            })
+            .map_err(|e| to_py(&e, self.context.as_deref()))?;
+        let k = pairs.values.len();
+        let flat: Vec<f64> =
+            (0..n).flat_map(|i| (0..k).map(move |j| (i, j))).map(|(i, j)| pairs.vectors[(i, j)]).collect();
+        let vectors = numpy::ndarray::Array2::from_shape_vec((n, k), flat).map_err(|e| message(e.to_string()))?;
+        Ok((pairs.values.into_pyarray(py), vectors.into_pyarray(py), pairs.constant))
     }
 
     /// Recomputes the values in place for new positions (same topology and frame

@@ -24,3 +24,19 @@ pub fn viridis(t: f64) -> [u8; 3] {
     let c = |k: usize| (VIRIDIS[i][k] * (1.0 - f) + VIRIDIS[i + 1][k] * f).round() as u8;
     [c(0), c(1), c(2)]
 }
+
+/// A diverging map for signed values: blue at `t = -1`, near-white at 0, red at `+1`
+/// (the end and middle colours of Moreland's cool-warm map), linear in between;
+/// clamped; NaN is grey.
+pub fn diverging(t: f64) -> [u8; 3] {
+    const COOL: [f64; 3] = [59.0, 76.0, 192.0];
+    const MID: [f64; 3] = [221.0, 221.0, 221.0];
+    const WARM: [f64; 3] = [180.0, 4.0, 38.0];
+    if t.is_nan() {
+        return [128, 128, 128];
+    }
+    let t = t.clamp(-1.0, 1.0);
+    let (a, b, f) = if t < 0.0 { (MID, COOL, -t) } else { (MID, WARM, t) };
+    let c = |k: usize| (a[k] * (1.0 - f) + b[k] * f).round() as u8;
+    [c(0), c(1), c(2)]
+}

@@ -21,12 +21,12 @@ mod strip;
 mod text;
 
 pub use camera::Camera;
-pub use colormap::viridis;
+pub use colormap::{diverging, viridis};
 pub use filmstrip::{beside, filmstrip, legend};
 pub use gltf::{glb_bytes, GltfError};
 pub use plot::{line_plot, Series};
 pub use render::{render, RenderOptions};
-pub use strip::{comparison_strip, spaced};
+pub use strip::{comparison_strip, scalar_strip, spaced};
 pub use text::{draw_text, text_width};
 
 use spacetime_geometry::{Sequence, Vector3};

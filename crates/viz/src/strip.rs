@@ -1,7 +1,7 @@
 //! A filmstrip comparing sequences with the same triangles: one camera for every
 //! frame of every row, rows after the first coloured by their displacement from it.
 
-use crate::{beside, bounds, colours, filmstrip, legend, render, Camera, RenderOptions};
+use crate::{beside, bounds, colours, diverging, filmstrip, legend, render, Camera, RenderOptions};
 use image::RgbImage;
 use spacetime_geometry::Sequence;
 
@@ -61,4 +61,31 @@ pub fn spaced(k: usize, columns: usize) -> Vec<usize> {
     let mut f: Vec<usize> = (0..c).map(|j| (j * (k - 1) + (c - 1) / 2) / (c - 1)).collect();
     f.dedup();
     f
+}
+
+/// Rows of one sequence coloured by signed per-vertex values (`K V` each, frame-major),
+/// on the diverging map symmetric about zero (each row its own range `[-m, m]`), one
+/// camera for every cell: eigenfunctions, for one.
+pub fn scalar_strip(seq: &Sequence, rows: &[(String, Vec<f64>)], frames: &[usize], size: u32) -> RgbImage {
+    let (lo, hi) = bounds(&[seq]);
+    let camera = Camera::default_view(lo, hi);
+    let options = RenderOptions { width: size, height: size, ..Default::default() };
+    let v = seq.n_vertices();
+    let cells: Vec<(String, Vec<RgbImage>)> = rows
+        .iter()
+        .map(|(label, values)| {
+            let m = values.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            let m = if m > 0.0 { m } else { 1.0 };
+            let images = frames
+                .iter()
+                .map(|&k| {
+                    let c: Vec<[u8; 3]> = values[k * v..(k + 1) * v].iter().map(|x| diverging(x / m)).collect();
+                    render(seq.surface(), seq.frame(k), Some(&c), &camera, &options)
+                })
+                .collect();
+            (label.clone(), images)
+        })
+        .collect();
+    let labels: Vec<String> = frames.iter().map(|k| format!("frame {k}")).collect();
+    filmstrip(&cells, &labels)
 }

@@ -8,3 +8,4 @@ pub mod noise;
 pub mod operator;
 pub mod render;
 pub mod smooth;
+pub mod spectrum;

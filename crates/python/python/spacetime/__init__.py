@@ -39,6 +39,7 @@ __all__ = [
     "edit",
     "smooth",
     "noise",
+    "eigs",
     "export_gltf",
     "render",
 ]
@@ -325,6 +326,19 @@ def operator(
         None if beta is None else float(beta),
     )
     return Operator(inner)
+
+
+def eigs(op: Operator, k: int) -> Tuple[np.ndarray, np.ndarray]:
+    """The lowest ``k`` eigenpairs of ``W phi = lambda M phi`` (``op.stiffness``,
+    ``op.mass``): shift-invert Lanczos with thick restarts on one sparse Cholesky factor,
+    fully reorthogonalised in the ``M``-inner product; the constant vector (eigenvalue 0)
+    is found exactly. Returns the values ``(k,)`` ascending and the ``M``-orthonormal
+    vectors ``(K V, k)``, frame-major rows (docs/spectrum.md).
+
+    >>> values, vectors = spacetime.eigs(spacetime.operator(seq, alpha_relative=1.0), 20)  # doctest: +SKIP
+    """
+    values, vectors, _ = op._inner.eigs(int(k))
+    return values, vectors
 
 
 def edit(

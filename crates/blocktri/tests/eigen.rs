@@ -1,0 +1,74 @@
+//! The pencil eigensolver against closed forms and dense solves, with and without the
+//! locked constant vector, through thick restarts.
+
+use faer::sparse::{SparseColMat, Triplet};
+use faer::Mat;
+use spacetime_blocktri::{lowest_eigenpairs, EigenOptions};
+
+/// The path graph of `n` vertices, each edge weighted `w`, plus `shift` on the diagonal.
+fn path(n: usize, shift: f64) -> SparseColMat<usize, f64> {
+    let mut t = Vec::new();
+    for i in 0..n - 1 {
+        t.extend([Triplet::new(i, i, 1.0), Triplet::new(i + 1, i + 1, 1.0)]);
+        t.extend([Triplet::new(i, i + 1, -1.0), Triplet::new(i + 1, i, -1.0)]);
+    }
+    t.extend((0..n).map(|i| Triplet::new(i, i, shift)));
+    SparseColMat::try_new_from_triplets(n, n, &t).unwrap()
+}
+
+#[test]
+fn the_path_graph_spectrum_through_restarts() {
+    // 4 sin^2(pi j / 2n): exact, where 2 - 2 cos loses digits.
+    let n = 2000;
+    for krylov in [None, Some(24)] {
+        let options = EigenOptions { count: 12, krylov_dimension: krylov, ..Default::default() };
+        let p = lowest_eigenpairs(path(n, 0.0).as_ref(), &vec![1.0; n], &options).unwrap();
+        for (j, v) in p.values.iter().enumerate() {
+            let exact = 4.0 * (std::f64::consts::PI * j as f64 / (2 * n) as f64).sin().powi(2);
+            assert!((v - exact).abs() <= 1e-12 * p.values[11], "{krylov:?}: lambda_{j} {v} against {exact}");
+        }
+        assert_eq!(p.constant, Some(0));
+        assert!(p.residuals.iter().all(|r| *r <= 1e-10), "{:?}", p.residuals);
+        if krylov.is_some() {
+            assert!(p.restarts > 0, "a small basis restarts");
+        }
+    }
+}
+
+#[test]
+fn a_definite_pencil_with_masses_against_a_dense_solve() {
+    // W = path + 0.3 I (no null vector, nothing locked), M random positive.
+    let n = 300;
+    let w = path(n, 0.3);
+    let mass: Vec<f64> = (0..n).map(|i| 0.5 + ((i * 7919) % 101) as f64 / 101.0).collect();
+    let p = lowest_eigenpairs(w.as_ref(), &mass, &EigenOptions { count: 8, ..Default::default() }).unwrap();
+    let dense = Mat::<f64>::from_fn(n, n, |i, j| {
+        let d = w.as_ref().to_dense()[(i, j)];
+        d / (mass[i] * mass[j]).sqrt()
+    });
+    let exact = dense.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+    for j in 0..8 {
+        assert!((p.values[j] - exact[j]).abs() <= 1e-12 * exact[7], "{} against {}", p.values[j], exact[j]);
+    }
+    assert_eq!(p.constant, None);
+    for i in 0..8 {
+        for j in 0..8 {
+            let g: f64 = (0..n).map(|a| p.vectors[(a, i)] * mass[a] * p.vectors[(a, j)]).sum();
+            assert!((g - if i == j { 1.0 } else { 0.0 }).abs() <= 1e-10);
+        }
+    }
+}
+
+#[test]
+fn bad_requests_are_errors() {
+    let w = path(10, 0.0);
+    let e = |count, mass: &[f64]| {
+        lowest_eigenpairs(w.as_ref(), mass, &EigenOptions { count, ..Default::default() }).unwrap_err().to_string()
+    };
+    assert!(e(0, &[1.0; 10]).contains("1 to 9"));
+    assert!(e(10, &[1.0; 10]).contains("1 to 9"));
+    let mut bad = vec![1.0; 10];
+    bad[3] = 0.0;
+    assert!(e(2, &bad).contains("(3, 3)"));
+    assert!(e(2, &[1.0; 9]).contains("masses"));
+}

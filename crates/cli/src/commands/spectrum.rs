@@ -1,0 +1,173 @@
+//! `spacetime spectrum`: the lowest eigenpairs of `W phi = lambda M phi`, as JSON, NumPy
+//! arrays and pictures, and the heat kernel signature.
+
+use crate::commands::render::{spaced, write_png};
+use crate::input::{add_inputs, SequenceArgs};
+use anyhow::{bail, Context, Result};
+use npyz::WriterBuilder;
+use serde_json::json;
+use spacetime_dec::Weighting;
+use spacetime_geometry::{Compact, Metric};
+use spacetime_io::{write_atomic, Inputs};
+use spacetime_spectrum::{heat_kernel_signature, spectrum};
+use spacetime_viz::{line_plot, scalar_strip, Series};
+use std::path::PathBuf;
+
+/// Arguments of `spacetime spectrum`.
+#[derive(clap::Args)]
+#[command(
+    after_help = "Example:\n  spacetime spectrum ../shared/data/sequences/pcow-60 --alpha-relative 1 --count 20 --hks 0.1,1,10 --out spectrum/\n\nWrites eigenvalues.json (ascending), eigenvectors.npy (float64, (K*V, count), frame-major\nrows, M-orthonormal), spectrum.png, eigenfunctions.png and, with --hks, hks.npy\n((K*V, times)) and hks.png (docs/spectrum.md)."
+)]
+pub struct Args {
+    #[command(flatten)]
+    input: SequenceArgs,
+    /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
+    #[arg(
+        long,
+        required_unless_present = "alpha_relative",
+        conflicts_with = "alpha_relative",
+        allow_negative_numbers = true
+    )]
+    alpha: Option<f64>,
+    /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
+    #[arg(long, allow_negative_numbers = true)]
+    alpha_relative: Option<f64>,
+    /// How many of the lowest eigenpairs (1 to 2000).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=2000))]
+    count: u32,
+    /// Stiffness weights: the DEC operator, or a comparison scheme.
+    #[arg(long, value_enum, default_value = "dec")]
+    weights: WeightsKind,
+    /// Gaussian width in frames, for --weights gaussian-temporal.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    beta: f64,
+    /// Heat kernel signature times, comma separated (positive).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    hks: Vec<f64>,
+    /// Output directory (created if needed).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy)]
+enum WeightsKind {
+    Dec,
+    Uniform,
+    GaussianTemporal,
+}
+
+/// The `.npy` bytes of a `rows x cols` float64 array given by `at(row, col)`, C order.
+fn npy(rows: usize, cols: usize, at: impl Fn(usize, usize) -> f64) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    let mut w =
+        npyz::WriteOptions::new().default_dtype().shape(&[rows as u64, cols as u64]).writer(&mut bytes).begin_nd()?;
+    w.extend((0..rows).flat_map(|r| (0..cols).map(move |c| (r, c))).map(|(r, c)| at(r, c)))?;
+    w.finish()?;
+    Ok(bytes)
+}
+
+/// Runs `spacetime spectrum`.
+pub fn run(args: Args) -> Result<()> {
+    let loaded = args.input.load()?;
+    let mut inputs = Inputs::default();
+    add_inputs(&mut inputs, &args.input, &loaded, "sequence");
+    let out = &args.out;
+    let files = ["eigenvalues.json", "eigenvectors.npy", "spectrum.png", "eigenfunctions.png", "hks.npy", "hks.png"];
+    let targets: Vec<PathBuf> = files.iter().map(|f| out.join(f)).collect();
+    let check = || -> Result<()> {
+        if let Some(what) = inputs.describe(out) {
+            bail!("{}: is {what}; write the spectrum elsewhere", out.display());
+        }
+        for t in &targets {
+            inputs.check_output(t)?;
+        }
+        Ok(())
+    };
+    check()?;
+    let seq = &loaded.sequence;
+    let metric = match (args.alpha, args.alpha_relative) {
+        (Some(a), _) => Metric::new(a)?,
+        (None, Some(a)) => Metric::relative(a, seq)?,
+        (None, None) => bail!("give --alpha or --alpha-relative"),
+    };
+    let weighting = match args.weights {
+        WeightsKind::Dec => Weighting::Dec,
+        WeightsKind::Uniform => Weighting::Uniform,
+        WeightsKind::GaussianTemporal => Weighting::GaussianTemporal { beta: args.beta },
+    };
+    let started = std::time::Instant::now();
+    let s =
+        spectrum(seq, metric, weighting, args.count as usize).with_context(|| args.input.seq.display().to_string())?;
+    let seconds = started.elapsed().as_secs_f64();
+    let hks = if args.hks.is_empty() { None } else { Some(heat_kernel_signature(&s, &args.hks)?) };
+    check()?;
+    if let Ok(m) = std::fs::metadata(out) {
+        if !m.is_dir() {
+            bail!("{}: exists and is not a directory", out.display());
+        }
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create the directory {}", out.display()))?;
+    let (k, v) = s.dims;
+    let n = k * v;
+    let report = json!({
+        "eigenvalues": s.values, "residuals": s.residuals, "constant": s.constant, "alpha": s.alpha,
+        "frames": k, "vertices": v, "weights": weighting_name(weighting), "solver": s.stats, "seconds": seconds,
+        "eigenvectors": {"file": "eigenvectors.npy", "shape": [n, s.values.len()], "rows": "frame-major, k*V + i",
+            "normalised": "M-orthonormal"},
+    });
+    write_atomic(&out.join("eigenvalues.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    write_atomic(&out.join("eigenvectors.npy"), &npy(n, s.values.len(), |r, c| s.vectors[(r, c)])?)?;
+    let points: Vec<(f64, f64)> = s.values.iter().enumerate().map(|(i, l)| (i as f64, *l)).collect();
+    let plot = line_plot(
+        "lowest eigenvalues",
+        "index",
+        "lambda",
+        &[Series { label: "lambda_i".into(), points }],
+        false,
+        (640, 400),
+    );
+    write_png(&out.join("spectrum.png"), &plot)?;
+    let shown: Vec<usize> = (0..s.values.len()).filter(|&i| Some(i) != s.constant).take(4).collect();
+    let rows: Vec<(String, Vec<f64>)> = shown
+        .iter()
+        .map(|&i| (format!("phi_{i} ({})", short(s.values[i])), (0..n).map(|a| s.vectors[(a, i)]).collect()))
+        .collect();
+    let frames = spaced(k, 6);
+    if !rows.is_empty() {
+        write_png(&out.join("eigenfunctions.png"), &scalar_strip(seq, &rows, &frames, 150))?;
+    }
+    if let Some(h) = &hks {
+        write_atomic(&out.join("hks.npy"), &npy(n, h.len(), |r, c| h[c][r])?)?;
+        // The signature is positive: shown about its mean, per time.
+        let rows: Vec<(String, Vec<f64>)> = h
+            .iter()
+            .zip(&args.hks)
+            .map(|(values, t)| {
+                let mean = values.iter().sum::<f64>() / values.len() as f64;
+                (format!("HKS t={}", Compact(*t)), values.iter().map(|x| x - mean).collect())
+            })
+            .collect();
+        write_png(&out.join("hks.png"), &scalar_strip(seq, &rows, &frames, 150))?;
+    }
+    println!(
+        "{} eigenpairs in {seconds:.2} s (lambda {} .. {}, largest residual {}); wrote {}",
+        s.values.len(),
+        Compact(s.values[0]),
+        Compact(*s.values.last().unwrap_or(&0.0)),
+        Compact(s.residuals.iter().copied().fold(0.0, f64::max)),
+        out.display()
+    );
+    Ok(())
+}
+
+fn weighting_name(w: Weighting) -> &'static str {
+    match w {
+        Weighting::Dec => "dec",
+        Weighting::Uniform => "uniform",
+        Weighting::GaussianTemporal { .. } => "gaussian-temporal",
+    }
+}
+
+fn short(x: f64) -> String {
+    format!("{x:.4e}")
+}

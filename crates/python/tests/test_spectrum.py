@@ -1,0 +1,31 @@
+"""spacetime.eigs against scipy's eigsh on the same pencil, and the CLI's files."""
+
+import json
+
+import numpy as np
+import scipy.sparse.linalg
+
+import spacetime
+
+
+def test_eigs_agrees_with_eigsh_and_the_cli(tmp_path, cli, fixture_dir):
+    d = fixture_dir("twisting-cylinder", 6)
+    seq = spacetime.read_sequence(d)
+    op = spacetime.operator(seq, alpha_relative=1.0)
+    values, vectors = spacetime.eigs(op, 12)
+    assert values.shape == (12,) and vectors.shape == (6 * seq.n_vertices, 12)
+    theirs = scipy.sparse.linalg.eigsh(op.stiffness.tocsc(), k=12, M=op.mass.tocsc(), sigma=-1e-8, tol=1e-12)[0]
+    assert np.allclose(np.sort(theirs), values, rtol=0, atol=1e-9 * values[-1])
+    gram = vectors.T @ (op.mass @ vectors)
+    assert np.abs(gram - np.eye(12)).max() <= 1e-10
+    resid = op.stiffness @ vectors - (op.mass @ vectors) * values
+    assert np.abs(resid).max() <= 1e-9 * abs(op.stiffness).sum(axis=0).max()
+    out = tmp_path / "spec"
+    cli("spectrum", d, "--alpha-relative", "1", "--count", "12", "--hks", "0.5,2", "--out", out)
+    report = json.loads((out / "eigenvalues.json").read_text())
+    assert np.array_equal(np.array(report["eigenvalues"]), values)
+    assert np.array_equal(np.load(out / "eigenvectors.npy"), vectors)
+    hks = np.load(out / "hks.npy")
+    expected = (vectors**2) @ np.exp(-np.outer(np.maximum(values, 0), [0.5, 2.0]))
+    assert np.allclose(hks, expected, rtol=1e-12, atol=0)
+    assert report["constant"] == 0

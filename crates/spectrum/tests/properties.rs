@@ -1,0 +1,151 @@
+//! The spectrum against dense, independent computations: the still-sequence Kronecker
+//! sum (operator-spec property 2), residuals and M-orthonormality, the constant pair,
+//! continuity in alpha, and the heat kernel signature against its definition.
+
+use nalgebra::{DMatrix, Vector3};
+use spacetime_dec::{SpacetimeOperator, Weighting};
+use spacetime_geometry::{fixtures, Metric, Sequence};
+use spacetime_spectrum::{heat_kernel_signature, spectrum};
+
+/// A jittered icosphere (no symmetry, so no repeated eigenvalues), moving or still.
+fn sphere(frames: usize, moving: bool) -> Sequence {
+    let (s, p) = fixtures::icosphere(1).into_parts();
+    let mut r = 0x2545_F491_4F6C_DD1Du64;
+    let mut next = move || {
+        r ^= r << 13;
+        r ^= r >> 7;
+        r ^= r << 17;
+        (r >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let base: Vec<Vector3<f64>> = p.iter().map(|x| x + Vector3::new(next(), next(), next()) * 0.1).collect();
+    let data = (0..frames)
+        .map(|k| {
+            let t = if moving { k as f64 * 0.4 } else { 0.0 };
+            base.iter().map(|x| Vector3::new(x.x * (1.0 + 0.2 * t.sin()), x.y, x.z + 0.1 * t)).collect()
+        })
+        .collect();
+    Sequence::new(s, data).unwrap()
+}
+
+/// The generalised eigenvalues of `(a, b)`, `b` diagonal positive, ascending (dense).
+fn pencil_values(a: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
+    let n = b.len();
+    let s = DMatrix::from_fn(n, n, |i, j| a[(i, j)] / (b[i] * b[j]).sqrt());
+    let mut v: Vec<f64> = s.symmetric_eigen().eigenvalues.iter().copied().collect();
+    v.sort_by(f64::total_cmp);
+    v
+}
+
+/// The barycentric-dual stiffness and areas of one frame, from their formulas.
+fn static_pencil(seq: &Sequence) -> (DMatrix<f64>, Vec<f64>) {
+    let x = seq.frame(0);
+    let n = x.len();
+    let mut w = DMatrix::<f64>::zeros(n, n);
+    let mut area = vec![0.0; n];
+    for t in seq.surface().faces() {
+        let c = (x[t[0]] + x[t[1]] + x[t[2]]) / 3.0;
+        let ar = (x[t[1]] - x[t[0]]).cross(&(x[t[2]] - x[t[0]])).norm() / 2.0;
+        for &i in t {
+            area[i] += ar / 3.0;
+        }
+        for (p, q) in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            let e = (c - (x[p] + x[q]) / 2.0).norm() / (x[p] - x[q]).norm();
+            w[(p, q)] -= e;
+            w[(q, p)] -= e;
+            w[(p, p)] += e;
+            w[(q, q)] += e;
+        }
+    }
+    (w, area)
+}
+
+#[test]
+fn a_still_sequence_has_the_kronecker_sum_spectrum() {
+    // W = H (x) sqrt(alpha) W_s + L_path (x) A / (sqrt(alpha) dt), M = sqrt(alpha) H (x) A:
+    // lambda = mu + nu, W_s v = mu A v, L_path u = nu alpha dt H u (dt uniform).
+    let (k, dt, alpha) = (6usize, 0.5, 0.8);
+    let seq = sphere(k, false).with_times((0..k).map(|j| j as f64 * dt).collect()).unwrap();
+    let (ws, area) = static_pencil(&seq);
+    let mu = pencil_values(&ws, &area);
+    let mut lp = DMatrix::<f64>::zeros(k, k);
+    for j in 0..k - 1 {
+        lp[(j, j)] += 1.0;
+        lp[(j + 1, j + 1)] += 1.0;
+        lp[(j, j + 1)] -= 1.0;
+        lp[(j + 1, j)] -= 1.0;
+    }
+    let h: Vec<f64> = (0..k).map(|j| if j == 0 || j == k - 1 { dt / 2.0 } else { dt } * alpha * dt).collect();
+    let nu = pencil_values(&lp, &h);
+    let mut sums: Vec<f64> = mu.iter().flat_map(|m| nu.iter().map(move |n| m + n)).collect();
+    sums.sort_by(f64::total_cmp);
+    let count = 24;
+    let s = spectrum(&seq, Metric::new(alpha).unwrap(), Weighting::Dec, count).unwrap();
+    let top = sums[count - 1];
+    for (j, (got, want)) in s.values.iter().zip(&sums).enumerate() {
+        assert!((got - want).abs() <= 1e-10 * top, "lambda_{j}: {got} against {want}");
+    }
+    assert_eq!(s.constant, Some(0));
+}
+
+#[test]
+fn pairs_are_accurate_and_m_orthonormal() {
+    let seq = sphere(5, true);
+    let s = spectrum(&seq, Metric::new(2.0).unwrap(), Weighting::Dec, 30).unwrap();
+    let op = SpacetimeOperator::new(&seq, Metric::new(2.0).unwrap()).unwrap();
+    let mass = op.mass();
+    assert!(s.residuals.iter().all(|r| *r <= 1e-10), "{:?} {:?} {:?}", s.residuals, s.values, s.stats);
+    for i in 0..30 {
+        for j in 0..30 {
+            let g: f64 = (0..mass.len()).map(|a| s.vectors[(a, i)] * mass[a] * s.vectors[(a, j)]).sum();
+            let want = if i == j { 1.0 } else { 0.0 };
+            assert!((g - want).abs() <= 1e-10, "<phi_{i}, phi_{j}>_M = {g}");
+        }
+    }
+    // Against a dense solve of the same pencil.
+    let w = op.stiffness().to_dense();
+    let dense = pencil_values(&DMatrix::from_fn(w.nrows(), w.ncols(), |i, j| w[[i, j]]), mass);
+    for (got, want) in s.values.iter().zip(&dense) {
+        assert!((got - want).abs() <= 1e-10 * dense[29], "{got} against {want}");
+    }
+    assert!(s.values[0].abs() <= 1e-12 * s.values[29] && s.constant == Some(0));
+}
+
+#[test]
+fn eigenvalues_move_continuously_with_alpha() {
+    let seq = sphere(4, true);
+    let a = spectrum(&seq, Metric::new(1.0).unwrap(), Weighting::Dec, 12).unwrap();
+    let b = spectrum(&seq, Metric::new(1.0 + 1e-6).unwrap(), Weighting::Dec, 12).unwrap();
+    for (x, y) in a.values.iter().zip(&b.values).skip(1) {
+        assert!((x - y).abs() <= 1e-5 * x.abs(), "{x} against {y}");
+    }
+}
+
+#[test]
+fn the_heat_kernel_signature_is_its_definition() {
+    let seq = sphere(4, true);
+    let metric = Metric::new(1.5).unwrap();
+    let s = spectrum(&seq, metric, Weighting::Dec, 20).unwrap();
+    let hks = heat_kernel_signature(&s, &[0.1, 1.0]).unwrap();
+    // Dense: eigenvectors of M^-1/2 W M^-1/2, phi = M^-1/2 z.
+    let op = SpacetimeOperator::new(&seq, metric).unwrap();
+    let (w, mass) = (op.stiffness().to_dense(), op.mass());
+    let n = mass.len();
+    let sym = DMatrix::from_fn(n, n, |i, j| w[[i, j]] / (mass[i] * mass[j]).sqrt());
+    let e = sym.symmetric_eigen();
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&i, &j| e.eigenvalues[i].total_cmp(&e.eigenvalues[j]));
+    for (ti, t) in [0.1, 1.0].iter().enumerate() {
+        for a in 0..n {
+            let want: f64 = order[..20]
+                .iter()
+                .map(|&c| (-e.eigenvalues[c].max(0.0) * t).exp() * e.eigenvectors[(a, c)].powi(2) / mass[a])
+                .sum();
+            assert!(
+                (hks[ti][a] - want).abs() <= 1e-9 * want.abs().max(1e-12),
+                "t {t}, row {a}: {} against {want}",
+                hks[ti][a]
+            );
+        }
+    }
+    assert!(heat_kernel_signature(&s, &[0.0]).is_err());
+}
