@@ -31,13 +31,14 @@ fn main() -> ExitCode {
             Some("arap") => peers(true, false),
             Some("solvers") => peers(false, true),
             Some("smoothing") => smoothing_peer(),
+            Some("spectrum") => spectrum_peer(),
             Some(other) => {
-                eprintln!("peers: unknown part {other:?} (assembly, arap, solvers or smoothing)");
+                eprintln!("peers: unknown part {other:?} (assembly, arap, solvers, smoothing or spectrum)");
                 ExitCode::from(2)
             }
         },
         _ => {
-            eprintln!("usage: cargo xtask verify [--deep] | cargo xtask peers [assembly|arap|solvers|smoothing]\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases\n  peers    in one run: 3D+t assembly beside K calls of libigl's cotmatrix, static ARAP beside\n           libigl's arap, solvers beside CHOLMOD (pip and apt, in target/); a part name runs\n           the assembly and that part only;\n           smoothing: 3D+t smoothing beside libigl per-frame and scipy temporal filtering");
+            eprintln!("usage: cargo xtask verify [--deep] | cargo xtask peers [assembly|arap|solvers|smoothing|spectrum]\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases\n  peers    in one run: 3D+t assembly beside K calls of libigl's cotmatrix, static ARAP beside\n           libigl's arap, solvers beside CHOLMOD (pip and apt, in target/); a part name runs\n           the assembly and that part only;\n           smoothing: 3D+t smoothing beside libigl per-frame and scipy temporal filtering;\n           spectrum: spacetime.eigs beside scipy eigsh (SuperLU, CHOLMOD)");
             ExitCode::from(2)
         }
     }
@@ -70,24 +71,61 @@ fn python_layer() -> Command {
     cmd
 }
 
+/// `cargo xtask peers spectrum`: the lowest 20 and 100 eigenpairs of horse-gallop frames
+/// 1-19 with `spacetime.eigs` beside scipy's `eigsh` (SuperLU, and CHOLMOD where it can
+/// be installed), each in its own process (`xtask/peers/spectrum.py`).
+fn spectrum_peer() -> ExitCode {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let Some(py) = peers_venv_with_package(&root) else { return ExitCode::FAILURE };
+    install_cholmod(&py);
+    let horse = root.join("../shared/data/sequences/horse-gallop");
+    if !horse.is_dir() {
+        eprintln!("peers: {} absent", horse.display());
+        return ExitCode::FAILURE;
+    }
+    let out = root.join("target/peers");
+    let _ = std::fs::create_dir_all(&out);
+    let json = out.join("spectrum.json");
+    let ok = succeeds(
+        Command::new(&py)
+            .arg(root.join("xtask/peers/spectrum.py"))
+            .arg(&json)
+            .arg(&horse)
+            .args(["1", "19", "20", "100"]),
+    );
+    println!("(written to {})", json.display());
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}
+
+/// The peers venv with numpy, scipy, libigl and the package (a release build, as pip
+/// gives it to users); its python, or `None` with the reason on stderr.
+fn peers_venv_with_package(root: &std::path::Path) -> Option<std::path::PathBuf> {
+    let venv = root.join("target/peers-venv");
+    let py = venv.join("bin/python");
+    if !py.exists() && !succeeds(Command::new("python3").args(["-m", "venv"]).arg(&venv)) {
+        eprintln!("peers: could not create a Python venv at {}", venv.display());
+        return None;
+    }
+    let pip = |args: &[&str]| succeeds(Command::new(&py).args(["-m", "pip", "install", "-q"]).args(args));
+    let package = root.join("crates/python").display().to_string();
+    if !pip(&["numpy", "scipy", "libigl"]) || !pip(&["--force-reinstall", "--no-deps", &package]) {
+        eprintln!("peers: pip could not install numpy, scipy, libigl and ./crates/python");
+        return None;
+    }
+    Some(py)
+}
+
 /// `cargo xtask peers smoothing`: denoising horse-gallop (first 16 frames) and pcow-60
 /// (first 20) with the 3D+t step beside libigl per-frame and scipy temporal filtering,
 /// in one run (`xtask/peers/smoothing.py`); the package is installed in the peers venv
 /// by pip as users get it (a release build).
 fn smoothing_peer() -> ExitCode {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
-    let venv = root.join("target/peers-venv");
-    let py = venv.join("bin/python");
-    if !py.exists() && !succeeds(Command::new("python3").args(["-m", "venv"]).arg(&venv)) {
-        eprintln!("peers: could not create a Python venv at {}", venv.display());
-        return ExitCode::FAILURE;
-    }
-    let pip = |args: &[&str]| succeeds(Command::new(&py).args(["-m", "pip", "install", "-q"]).args(args));
-    let package = root.join("crates/python").display().to_string();
-    if !pip(&["numpy", "scipy", "libigl"]) || !pip(&["--force-reinstall", "--no-deps", &package]) {
-        eprintln!("peers: pip could not install numpy, scipy, libigl and ./crates/python");
-        return ExitCode::FAILURE;
-    }
+    let Some(py) = peers_venv_with_package(&root) else { return ExitCode::FAILURE };
     let data = root.join("../shared/data/sequences");
     let cases: Vec<String> = [("horse-gallop", 16), ("pcow-60", 20)]
         .iter()
@@ -253,6 +291,22 @@ fn peers(arap: bool, solvers: bool) -> ExitCode {
     ExitCode::SUCCESS
 }
 
+/// CHOLMOD for the peers venv: Debian's libsuitesparse-dev by apt, scikit-sparse 0.4.16
+/// and MKL by pip; false (with the reason on stderr) where either cannot be had.
+fn install_cholmod(py: &std::path::Path) -> bool {
+    if !std::path::Path::new("/usr/include/suitesparse/cholmod.h").exists()
+        && !succeeds(Command::new("apt-get").args(["install", "-y", "-q", "libsuitesparse-dev"]))
+    {
+        eprintln!("peers: apt-get could not install libsuitesparse-dev; CHOLMOD skipped");
+        return false;
+    }
+    if !succeeds(Command::new(py).args(["-m", "pip", "install", "-q", "scikit-sparse==0.4.16", "mkl"])) {
+        eprintln!("peers: pip could not install scikit-sparse==0.4.16 and mkl; CHOLMOD skipped");
+        return false;
+    }
+    true
+}
+
 /// Sparse direct and frame-parallel solves beside CHOLMOD (scikit-sparse 0.4.16 over
 /// Debian's libsuitesparse-dev, MKL's BLAS through private symlinks, one OpenMP thread),
 /// on the soft-constrained stiffness of the ellipsoid and of horse-gallop frames 1-19.
@@ -263,14 +317,7 @@ fn solver_peer(
     ell: &std::path::Path,
     horse: &std::path::Path,
 ) {
-    if !std::path::Path::new("/usr/include/suitesparse/cholmod.h").exists()
-        && !succeeds(Command::new("apt-get").args(["install", "-y", "-q", "libsuitesparse-dev"]))
-    {
-        eprintln!("peers: apt-get could not install libsuitesparse-dev; CHOLMOD skipped");
-        return;
-    }
-    if !succeeds(Command::new(py).args(["-m", "pip", "install", "-q", "scikit-sparse==0.4.16", "mkl"])) {
-        eprintln!("peers: pip could not install scikit-sparse==0.4.16 and mkl; CHOLMOD skipped");
+    if !install_cholmod(py) {
         return;
     }
     let venv_lib = py.parent().and_then(|b| b.parent()).map(|v| v.join("lib")).unwrap_or_default();
