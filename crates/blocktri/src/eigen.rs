@@ -234,9 +234,9 @@ pub fn lowest_eigenpairs(
             if !converged {
                 let worst =
                     order[..k].iter().map(|&c| (beta * y[(m - 1, c)]).abs() / theta[c].abs()).fold(0.0, f64::max);
-                return Err(BlockTriError::NotConverged {
+                return Err(BlockTriError::EigenNotConverged {
                     tolerance: options.tolerance,
-                    iterations: restart,
+                    restarts: restart,
                     residual: worst,
                 });
             }

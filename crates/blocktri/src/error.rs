@@ -79,6 +79,16 @@ pub enum BlockTriError {
         /// The requested tolerance.
         tolerance: f64,
     },
+    /// The eigensolver stopped before every wanted pair converged.
+    #[error("the eigensolver did not reach the relative residual {tolerance:e} in {restarts} restarts (reached {residual:e}); ask for fewer pairs or a larger Krylov basis")]
+    EigenNotConverged {
+        /// Thick restarts performed.
+        restarts: usize,
+        /// The worst residual in `T`, relative to its `theta`.
+        residual: f64,
+        /// The requested tolerance.
+        tolerance: f64,
+    },
     /// The fill-reducing ordering failed.
     #[error("ordering failed: {0}")]
     Ordering(String),

@@ -72,3 +72,12 @@ fn bad_requests_are_errors() {
     assert!(e(2, &bad).contains("(3, 3)"));
     assert!(e(2, &[1.0; 9]).contains("masses"));
 }
+
+#[test]
+fn a_solve_that_cannot_converge_says_so() {
+    // No restarts allowed and a basis barely larger than the request: not converged.
+    let n = 3000;
+    let options = EigenOptions { count: 10, krylov_dimension: Some(12), max_restarts: 0, ..Default::default() };
+    let e = lowest_eigenpairs(path(n, 0.0).as_ref(), &vec![1.0; n], &options).unwrap_err().to_string();
+    assert!(e.contains("eigensolver did not reach") && e.contains("0 restarts"), "{e}");
+}
