@@ -149,3 +149,57 @@ fn the_heat_kernel_signature_is_its_definition() {
     }
     assert!(heat_kernel_signature(&s, &[0.0]).is_err());
 }
+
+#[test]
+fn on_a_still_sequence_the_heat_kernel_signature_is_the_static_one_times_the_paths() {
+    // phi = u (x) v, lambda = mu + nu: HKS(x_k, t) = HKS_s(x, t) P(k, t), with
+    // HKS_s = sum exp(-mu t) v^2 (v A-orthonormal) and P = sum exp(-nu t) u_k^2
+    // (u orthonormal in sqrt(alpha) H, so that phi is M-orthonormal). Every pair but the
+    // top one is computed; at these times its weight exp(-lambda_max t) is negligible.
+    let (k, dt, alpha) = (3usize, 0.7, 2.5);
+    let (s, p) = fixtures::icosphere(0).into_parts();
+    let frame: Vec<Vector3<f64>> = p.iter().enumerate().map(|(i, x)| x * (1.0 + 0.05 * (i % 3) as f64)).collect();
+    let seq = Sequence::new(s, vec![frame; k]).unwrap().with_times((0..k).map(|j| j as f64 * dt).collect()).unwrap();
+    let n = seq.n_vertices() * k;
+    let spec = spectrum(&seq, Metric::new(alpha).unwrap(), Weighting::Dec, n - 1).unwrap();
+    let lambda_max = spec.values[n - 2] * 2.0;
+    let times = [60.0 / lambda_max, 100.0 / lambda_max];
+    let hks = heat_kernel_signature(&spec, &times).unwrap();
+    // The frame's pencil (W_s, A) and the path's (L_path, alpha dt H), densely.
+    let (ws, area) = static_pencil(&seq);
+    let v = area.len();
+    let generalised = |a: &DMatrix<f64>, b: &[f64]| {
+        let m = b.len();
+        let e = DMatrix::from_fn(m, m, |i, j| a[(i, j)] / (b[i] * b[j]).sqrt()).symmetric_eigen();
+        // Vectors b-orthonormal: z / sqrt(b).
+        let vectors = DMatrix::from_fn(m, m, |i, j| e.eigenvectors[(i, j)] / b[i].sqrt());
+        (e.eigenvalues, vectors)
+    };
+    let (mu, vs) = generalised(&ws, &area);
+    let mut lp = DMatrix::<f64>::zeros(k, k);
+    for j in 0..k - 1 {
+        lp[(j, j)] += 1.0;
+        lp[(j + 1, j + 1)] += 1.0;
+        lp[(j, j + 1)] -= 1.0;
+        lp[(j + 1, j)] -= 1.0;
+    }
+    let h: Vec<f64> = (0..k).map(|j| if j == 0 || j == k - 1 { dt / 2.0 } else { dt }).collect();
+    let path_mass: Vec<f64> = h.iter().map(|x| x * alpha * dt).collect();
+    let (nu, us) = generalised(&lp, &path_mass);
+    for (ti, &t) in times.iter().enumerate() {
+        for f in 0..k {
+            // u orthonormal in sqrt(alpha) H: the path_mass-orthonormal u times sqrt(alpha dt / sqrt(alpha)).
+            let path: f64 =
+                (0..k).map(|j| (-nu[j].max(0.0) * t).exp() * us[(f, j)].powi(2) * alpha * dt / alpha.sqrt()).sum();
+            for i in 0..v {
+                let stat: f64 = (0..v).map(|c| (-mu[c].max(0.0) * t).exp() * vs[(i, c)].powi(2)).sum();
+                let got = hks[ti][f * v + i];
+                assert!(
+                    (got - stat * path).abs() <= 1e-9 * got.abs(),
+                    "t {t}, frame {f}, vertex {i}: {got} against {}",
+                    stat * path
+                );
+            }
+        }
+    }
+}
