@@ -91,6 +91,37 @@ fn dot_m(m: &[f64], a: &[f64], b: &[f64]) -> f64 {
         .sum()
 }
 
+/// Classical Gram-Schmidt of `x` against every vector of `basis` in the `M`-inner
+/// product: the coefficients `c_i = <v_i, x>_M`, and `x <- x - sum_i c_i v_i`. Both
+/// sweeps go chunk by chunk of the rows, so each chunk of `x` is read once per sweep
+/// while the basis streams past (about 2.5 times less memory traffic than a dot and an
+/// axpy per vector); the chunks' partial sums are added in order, so the result does
+/// not depend on the thread count.
+fn project_out(basis: &[Vec<f64>], mass: &[f64], x: &mut [f64]) -> Vec<f64> {
+    const CHUNK: usize = 2048;
+    let nb = basis.len();
+    let partial: Vec<Vec<f64>> = x
+        .par_chunks(CHUNK)
+        .enumerate()
+        .map(|(ci, xc)| {
+            let start = ci * CHUNK;
+            let mc = &mass[start..start + xc.len()];
+            let mx: Vec<f64> = xc.iter().zip(mc).map(|(a, m)| a * m).collect();
+            basis.iter().map(|v| v[start..start + xc.len()].iter().zip(&mx).map(|(a, b)| a * b).sum()).collect()
+        })
+        .collect();
+    let coefficients: Vec<f64> = (0..nb).map(|i| partial.iter().map(|p| p[i]).sum()).collect();
+    x.par_chunks_mut(CHUNK).enumerate().for_each(|(ci, xc)| {
+        let (start, len) = (ci * CHUNK, xc.len());
+        for (v, c) in basis.iter().zip(&coefficients) {
+            for (xi, vi) in xc.iter_mut().zip(&v[start..start + len]) {
+                *xi -= c * vi;
+            }
+        }
+    });
+    coefficients
+}
+
 fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     y.par_iter_mut().zip(x.par_iter()).for_each(|(yi, xi)| *yi += alpha * xi);
 }
@@ -184,9 +215,8 @@ pub fn lowest_eigenpairs(
             for pass in 0..2 {
                 lock(&mut x);
                 // Classical Gram-Schmidt against every basis vector, twice.
-                let coefficients: Vec<f64> = basis.par_iter().map(|v| dot_m(mass, v, &x)).collect();
+                let coefficients = project_out(&basis, mass, &mut x);
                 for (i, c) in coefficients.iter().enumerate() {
-                    axpy(-c, &basis[i], &mut x);
                     if i < m {
                         h[i][j] = if pass == 0 { *c } else { h[i][j] + c };
                     }
