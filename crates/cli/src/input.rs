@@ -2,6 +2,8 @@
 
 use anyhow::Result;
 use clap::Args;
+use spacetime_dec::Weighting;
+use spacetime_geometry::{Metric, Sequence};
 use spacetime_io::{
     read_sequence, Format, FrameFormat, FrameTimes, Inputs, LoadedSequence, PlyEncoding, ReadOptions, SequenceSource,
 };
@@ -66,4 +68,85 @@ pub fn output_format(format: Format) -> FrameFormat {
         Format::Ply => FrameFormat::Ply(PlyEncoding::BinaryLittleEndian),
         Format::Off => FrameFormat::Off,
     }
+}
+
+/// The metric `Diag(alpha, 1, 1, 1)`: exactly one of an absolute and a relative alpha.
+#[derive(Args, Debug, Clone)]
+pub struct MetricArgs {
+    /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
+    #[arg(
+        long,
+        required_unless_present = "alpha_relative",
+        conflicts_with = "alpha_relative",
+        allow_negative_numbers = true
+    )]
+    pub alpha: Option<f64>,
+    /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
+    #[arg(long, allow_negative_numbers = true)]
+    pub alpha_relative: Option<f64>,
+}
+
+impl MetricArgs {
+    /// The metric for `seq` (a relative alpha is taken on `seq`).
+    pub fn metric(&self, seq: &Sequence) -> Result<Metric> {
+        Ok(match (self.alpha, self.alpha_relative) {
+            (Some(a), _) => Metric::new(a)?,
+            (None, Some(a)) => Metric::relative(a, seq)?,
+            (None, None) => anyhow::bail!("give --alpha or --alpha-relative"),
+        })
+    }
+}
+
+/// Stiffness weights: the DEC operator, or a comparison scheme of docs/editing.md.
+#[derive(Args, Debug, Clone)]
+pub struct WeightArgs {
+    /// Stiffness weights: the DEC operator, or a comparison scheme.
+    #[arg(long, value_enum, default_value = "dec")]
+    pub weights: WeightsKind,
+    /// Gaussian width in frames, for --weights gaussian-temporal.
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub beta: f64,
+}
+
+/// The names of the weightings on the command line.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WeightsKind {
+    /// The 3D+t DEC operator.
+    Dec,
+    /// Uniform weights.
+    Uniform,
+    /// Gaussian temporal weights.
+    GaussianTemporal,
+}
+
+impl WeightArgs {
+    /// The weighting asked for.
+    pub fn weighting(&self) -> Weighting {
+        match self.weights {
+            WeightsKind::Dec => Weighting::Dec,
+            WeightsKind::Uniform => Weighting::Uniform,
+            WeightsKind::GaussianTemporal => Weighting::GaussianTemporal { beta: self.beta },
+        }
+    }
+}
+
+/// Checks a sequence write into `out` under `names` and an optional report file
+/// against `inputs`: neither may replace an input, and the report may not be where a
+/// frame goes.
+pub fn check_sequence_outputs(
+    inputs: &Inputs,
+    out: &std::path::Path,
+    names: &[String],
+    report: Option<&std::path::Path>,
+    force: bool,
+) -> Result<()> {
+    inputs.check_output_dir(out, names, force)?;
+    if let Some(report) = report {
+        inputs.check_output(report)?;
+        let r = spacetime_io::resolve_path(report);
+        if let Some(name) = names.iter().find(|n| spacetime_io::resolve_path(&out.join(n)) == r) {
+            anyhow::bail!("{}: is where frame '{name}' is written; give the report another path", report.display());
+        }
+    }
+    Ok(())
 }

@@ -1,11 +1,11 @@
 //! `spacetime edit`: spacetime ARAP editing from a JSON edit file (editing-spec.md).
 
-use crate::input::{add_inputs, output_format, SequenceArgs};
+use crate::input::{add_inputs, check_sequence_outputs, output_format, SequenceArgs};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit, StopReason};
 use spacetime_geometry::Sequence;
-use spacetime_io::{read_text, resolve_path, write_atomic, write_frames, FrameWriteOptions, Inputs};
+use spacetime_io::{read_text, write_atomic, write_frames, FrameWriteOptions, Inputs};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -43,17 +43,7 @@ pub fn run(args: Args) -> Result<()> {
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     inputs.add(&args.edit, "the edit file");
     let names = loaded.file_names();
-    let check_outputs = || -> Result<()> {
-        inputs.check_output_dir(&args.out, &names, args.force)?;
-        if let Some(report) = &args.report {
-            inputs.check_output(report)?;
-            let r = resolve_path(report);
-            if let Some(name) = names.iter().find(|n| resolve_path(&args.out.join(n)) == r) {
-                anyhow::bail!("{}: is where frame '{name}' is written; give the report another path", report.display());
-            }
-        }
-        Ok(())
-    };
+    let check_outputs = || check_sequence_outputs(&inputs, &args.out, &names, args.report.as_deref(), args.force);
     check_outputs()?;
     let seq = &loaded.sequence;
     let format = output_format(loaded.format);

@@ -1,9 +1,8 @@
 //! `spacetime operator`: build a 3D+t operator and write it as Matrix Market.
 
-use crate::input::{add_inputs, SequenceArgs};
+use crate::input::{add_inputs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_dec::{SpacetimeOperator, Weighting};
-use spacetime_geometry::Metric;
 use spacetime_io::{write_matrix_market, Inputs};
 use sprs::CsMat;
 use std::path::PathBuf;
@@ -16,26 +15,13 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     input: SequenceArgs,
-    /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
-    #[arg(
-        long,
-        required_unless_present = "alpha_relative",
-        conflicts_with = "alpha_relative",
-        allow_negative_numbers = true
-    )]
-    alpha: Option<f64>,
-    /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
-    #[arg(long, allow_negative_numbers = true)]
-    alpha_relative: Option<f64>,
+    #[command(flatten)]
+    metric: MetricArgs,
     /// Which matrix to write.
     #[arg(long, value_enum, default_value = "stiffness")]
     matrix: MatrixKind,
-    /// Stiffness weights (editing-spec.md): the DEC operator, or a comparison scheme.
-    #[arg(long, value_enum, default_value = "dec")]
-    weights: WeightsKind,
-    /// Gaussian width in frames, for --weights gaussian-temporal.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    beta: f64,
+    #[command(flatten)]
+    weights: WeightArgs,
     /// Output Matrix Market file (written atomically; never an input, never a
     /// directory, FIFO or device; every value checked finite first).
     #[arg(long)]
@@ -54,13 +40,6 @@ enum MatrixKind {
     LaplacianZeroRowSum,
 }
 
-#[derive(clap::ValueEnum, Clone, Copy)]
-enum WeightsKind {
-    Dec,
-    Uniform,
-    GaussianTemporal,
-}
-
 /// Runs `spacetime operator`.
 pub fn run(args: Args) -> Result<()> {
     let loaded = args.input.load()?;
@@ -68,16 +47,8 @@ pub fn run(args: Args) -> Result<()> {
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     inputs.check_output(&args.out)?;
     let seq = &loaded.sequence;
-    let metric = match (args.alpha, args.alpha_relative) {
-        (Some(a), _) => Metric::new(a)?,
-        (None, Some(a)) => Metric::relative(a, seq)?,
-        (None, None) => bail!("give --alpha or --alpha-relative"),
-    };
-    let weighting = match args.weights {
-        WeightsKind::Dec => Weighting::Dec,
-        WeightsKind::Uniform => Weighting::Uniform,
-        WeightsKind::GaussianTemporal => Weighting::GaussianTemporal { beta: args.beta },
-    };
+    let metric = args.metric.metric(seq)?;
+    let weighting = args.weights.weighting();
     if !matches!(weighting, Weighting::Dec) && args.matrix != MatrixKind::Stiffness {
         bail!("--weights other than dec define a stiffness only; use --matrix stiffness");
     }

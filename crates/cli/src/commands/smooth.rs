@@ -1,8 +1,7 @@
 //! `spacetime smooth`: implicit 3D+t smoothing, `(M + h W) X' = M X` per step.
 
-use crate::input::{add_inputs, output_format, SequenceArgs};
+use crate::input::{add_inputs, check_sequence_outputs, output_format, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
-use spacetime_dec::Weighting;
 use spacetime_io::{write_atomic, write_frames, FrameWriteOptions, Inputs};
 use spacetime_smooth::{smooth, Alpha, SmoothOptions, SmoothSolver};
 use std::path::PathBuf;
@@ -15,17 +14,8 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     input: SequenceArgs,
-    /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
-    #[arg(
-        long,
-        required_unless_present = "alpha_relative",
-        conflicts_with = "alpha_relative",
-        allow_negative_numbers = true
-    )]
-    alpha: Option<f64>,
-    /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
-    #[arg(long, allow_negative_numbers = true)]
-    alpha_relative: Option<f64>,
+    #[command(flatten)]
+    metric: MetricArgs,
     /// Strength s: h = s * mean_edge_length^2.
     #[arg(long, allow_negative_numbers = true)]
     strength: f64,
@@ -41,12 +31,8 @@ pub struct Args {
     /// Rescale each frame about its centroid to its input volume (closed meshes).
     #[arg(long)]
     preserve_volume: bool,
-    /// Stiffness weights: the DEC operator, or a comparison scheme.
-    #[arg(long, value_enum, default_value = "dec")]
-    weights: WeightsKind,
-    /// Gaussian width in frames, for --weights gaussian-temporal.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    beta: f64,
+    #[command(flatten)]
+    weights: WeightArgs,
     /// Linear solver.
     #[arg(long, value_enum, default_value = "auto")]
     solver: SolverKind,
@@ -62,13 +48,6 @@ pub struct Args {
 }
 
 #[derive(clap::ValueEnum, Clone, Copy)]
-enum WeightsKind {
-    Dec,
-    Uniform,
-    GaussianTemporal,
-}
-
-#[derive(clap::ValueEnum, Clone, Copy)]
 enum SolverKind {
     Auto,
     Pcg,
@@ -81,18 +60,9 @@ pub fn run(args: Args) -> Result<()> {
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     let names = loaded.file_names();
-    let check = || -> Result<()> {
-        inputs.check_output_dir(&args.out, &names, args.force)?;
-        if let Some(r) = &args.report {
-            inputs.check_output(r)?;
-            if names.iter().any(|n| spacetime_io::resolve_path(&args.out.join(n)) == spacetime_io::resolve_path(r)) {
-                bail!("{}: is where a smoothed frame is written; give the report another path", r.display());
-            }
-        }
-        Ok(())
-    };
+    let check = || check_sequence_outputs(&inputs, &args.out, &names, args.report.as_deref(), args.force);
     check()?;
-    let alpha = match (args.alpha, args.alpha_relative) {
+    let alpha = match (args.metric.alpha, args.metric.alpha_relative) {
         (Some(a), _) => Alpha::Absolute(a),
         (None, Some(a)) => Alpha::Relative(a),
         (None, None) => bail!("give --alpha or --alpha-relative"),
@@ -104,11 +74,7 @@ pub fn run(args: Args) -> Result<()> {
         fixed_frames: args.fixed_frames.clone(),
         fixed_vertices: args.fixed_vertices.clone(),
         preserve_volume: args.preserve_volume,
-        weighting: match args.weights {
-            WeightsKind::Dec => Weighting::Dec,
-            WeightsKind::Uniform => Weighting::Uniform,
-            WeightsKind::GaussianTemporal => Weighting::GaussianTemporal { beta: args.beta },
-        },
+        weighting: args.weights.weighting(),
         solver: match args.solver {
             SolverKind::Auto => SmoothSolver::Auto,
             SolverKind::Pcg => SmoothSolver::Pcg,

@@ -2,12 +2,12 @@
 //! arrays and pictures, and the heat kernel signature.
 
 use crate::commands::render::{spaced, write_png};
-use crate::input::{add_inputs, SequenceArgs};
+use crate::input::{add_inputs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use npyz::WriterBuilder;
 use serde_json::json;
 use spacetime_dec::Weighting;
-use spacetime_geometry::{Compact, Metric};
+use spacetime_geometry::Compact;
 use spacetime_io::{write_atomic, Inputs};
 use spacetime_spectrum::{heat_kernel_signature, spectrum};
 use spacetime_viz::{line_plot, scalar_strip, Series};
@@ -21,39 +21,19 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     input: SequenceArgs,
-    /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
-    #[arg(
-        long,
-        required_unless_present = "alpha_relative",
-        conflicts_with = "alpha_relative",
-        allow_negative_numbers = true
-    )]
-    alpha: Option<f64>,
-    /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
-    #[arg(long, allow_negative_numbers = true)]
-    alpha_relative: Option<f64>,
+    #[command(flatten)]
+    metric: MetricArgs,
     /// How many of the lowest eigenpairs (1 to 2000).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=2000))]
     count: u32,
-    /// Stiffness weights: the DEC operator, or a comparison scheme.
-    #[arg(long, value_enum, default_value = "dec")]
-    weights: WeightsKind,
-    /// Gaussian width in frames, for --weights gaussian-temporal.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    beta: f64,
+    #[command(flatten)]
+    weights: WeightArgs,
     /// Heat kernel signature times, comma separated (positive).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     hks: Vec<f64>,
     /// Output directory (created if needed).
     #[arg(long)]
     out: PathBuf,
-}
-
-#[derive(clap::ValueEnum, Clone, Copy)]
-enum WeightsKind {
-    Dec,
-    Uniform,
-    GaussianTemporal,
 }
 
 /// The `.npy` bytes of a `rows x cols` float64 array given by `at(row, col)`, C order.
@@ -85,16 +65,8 @@ pub fn run(args: Args) -> Result<()> {
     };
     check()?;
     let seq = &loaded.sequence;
-    let metric = match (args.alpha, args.alpha_relative) {
-        (Some(a), _) => Metric::new(a)?,
-        (None, Some(a)) => Metric::relative(a, seq)?,
-        (None, None) => bail!("give --alpha or --alpha-relative"),
-    };
-    let weighting = match args.weights {
-        WeightsKind::Dec => Weighting::Dec,
-        WeightsKind::Uniform => Weighting::Uniform,
-        WeightsKind::GaussianTemporal => Weighting::GaussianTemporal { beta: args.beta },
-    };
+    let metric = args.metric.metric(seq)?;
+    let weighting = args.weights.weighting();
     let started = std::time::Instant::now();
     let s =
         spectrum(seq, metric, weighting, args.count as usize).with_context(|| args.input.seq.display().to_string())?;
