@@ -36,6 +36,18 @@ fn pencil_values(a: &DMatrix<f64>, b: &[f64]) -> Vec<f64> {
     v
 }
 
+/// The Laplacian of the path graph of `k` vertices (unit weights).
+fn path_laplacian(k: usize) -> DMatrix<f64> {
+    let mut lp = DMatrix::<f64>::zeros(k, k);
+    for j in 0..k - 1 {
+        lp[(j, j)] += 1.0;
+        lp[(j + 1, j + 1)] += 1.0;
+        lp[(j, j + 1)] -= 1.0;
+        lp[(j + 1, j)] -= 1.0;
+    }
+    lp
+}
+
 /// The barycentric-dual stiffness and areas of one frame, from their formulas.
 fn static_pencil(seq: &Sequence) -> (DMatrix<f64>, Vec<f64>) {
     let x = seq.frame(0);
@@ -67,13 +79,7 @@ fn a_still_sequence_has_the_kronecker_sum_spectrum() {
     let seq = sphere(k, false).with_times((0..k).map(|j| j as f64 * dt).collect()).unwrap();
     let (ws, area) = static_pencil(&seq);
     let mu = pencil_values(&ws, &area);
-    let mut lp = DMatrix::<f64>::zeros(k, k);
-    for j in 0..k - 1 {
-        lp[(j, j)] += 1.0;
-        lp[(j + 1, j + 1)] += 1.0;
-        lp[(j, j + 1)] -= 1.0;
-        lp[(j + 1, j)] -= 1.0;
-    }
+    let lp = path_laplacian(k);
     let h: Vec<f64> = (0..k).map(|j| if j == 0 || j == k - 1 { dt / 2.0 } else { dt } * alpha * dt).collect();
     let nu = pencil_values(&lp, &h);
     let mut sums: Vec<f64> = mu.iter().flat_map(|m| nu.iter().map(move |n| m + n)).collect();
@@ -176,13 +182,7 @@ fn on_a_still_sequence_the_heat_kernel_signature_is_the_static_one_times_the_pat
         (e.eigenvalues, vectors)
     };
     let (mu, vs) = generalised(&ws, &area);
-    let mut lp = DMatrix::<f64>::zeros(k, k);
-    for j in 0..k - 1 {
-        lp[(j, j)] += 1.0;
-        lp[(j + 1, j + 1)] += 1.0;
-        lp[(j, j + 1)] -= 1.0;
-        lp[(j + 1, j)] -= 1.0;
-    }
+    let lp = path_laplacian(k);
     let h: Vec<f64> = (0..k).map(|j| if j == 0 || j == k - 1 { dt / 2.0 } else { dt }).collect();
     let path_mass: Vec<f64> = h.iter().map(|x| x * alpha * dt).collect();
     let (nu, us) = generalised(&lp, &path_mass);
