@@ -34,8 +34,8 @@ pub use off::{off_string, parse_off};
 pub use ply::{parse_ply, ply_bytes, PlyEncoding};
 pub use raw::RawMesh;
 pub use read::{
-    frame_files, read_mesh, read_raw, read_regular, read_sequence, read_text, FrameTimes, LoadedMesh, LoadedSequence,
-    ReadOptions, SequenceSource,
+    file_names, frame_files, read_mesh, read_raw, read_regular, read_sequence, read_text, FrameTimes, LoadedMesh,
+    LoadedSequence, ReadOptions, SequenceSource,
 };
 pub use write::{write_atomic, write_frames, write_matrix_market, write_mesh, FrameFormat, FrameWriteOptions};
 

@@ -64,8 +64,13 @@ pub struct LoadedSequence {
 impl LoadedSequence {
     /// The frame files' names (for writing edited frames under the same names).
     pub fn file_names(&self) -> Vec<String> {
-        self.files.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect()
+        file_names(&self.files)
     }
+}
+
+/// The names (last components) of `files`, in order.
+pub fn file_names(files: &[PathBuf]) -> Vec<String> {
+    files.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect()
 }
 
 /// A static mesh and its format.
@@ -81,6 +86,17 @@ pub struct LoadedMesh {
 /// byte-order mark removed. Anything else (a FIFO, a device, a directory) is refused
 /// before it is opened: it could be read forever.
 pub fn read_regular(path: &Path) -> Result<Vec<u8>, IoError> {
+    check_regular(path)?;
+    let mut bytes = std::fs::read(path).map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
+    if bytes.starts_with(b"\xEF\xBB\xBF") {
+        bytes.drain(..3);
+    }
+    Ok(bytes)
+}
+
+/// Whether `path` is a regular file (symbolic links followed), or why not: a dangling
+/// or looping link, another kind of node, or the operating system's reason.
+fn check_regular(path: &Path) -> Result<(), IoError> {
     let meta = std::fs::metadata(path).map_err(|source| {
         if std::fs::symlink_metadata(path).is_ok() {
             IoError::NotRegular { path: path.to_path_buf(), message: "is a dangling or looping symbolic link".into() }
@@ -94,11 +110,7 @@ pub fn read_regular(path: &Path) -> Result<Vec<u8>, IoError> {
             message: format!("is {}, not a regular file", crate::guard::node_kind(&meta)),
         });
     }
-    let mut bytes = std::fs::read(path).map_err(|source| IoError::Read { path: path.to_path_buf(), source })?;
-    if bytes.starts_with(b"\xEF\xBB\xBF") {
-        bytes.drain(..3);
-    }
-    Ok(bytes)
+    Ok(())
 }
 
 /// The UTF-8 text of the regular file at `path` ([`read_regular`]), for formats where
@@ -165,17 +177,8 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
                 }
                 // A frame-named entry that is not a readable regular file is an error,
                 // never skipped: the sequence would silently lose a frame.
-                match std::fs::metadata(&p) {
-                    Ok(m) if m.is_file() => files.push(p),
-                    Ok(m) => {
-                        let message = format!("is {}, not a regular frame file", crate::guard::node_kind(&m));
-                        return Err(IoError::NotRegular { path: p, message });
-                    }
-                    Err(_) => {
-                        let message = "is a dangling or looping symbolic link".to_string();
-                        return Err(IoError::NotRegular { path: p, message });
-                    }
-                }
+                check_regular(&p)?;
+                files.push(p);
             }
             if files.is_empty() {
                 return Err(IoError::NoFrames { path: dir.clone() });

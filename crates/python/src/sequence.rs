@@ -29,7 +29,7 @@ pub struct Source {
 impl Source {
     /// The frame files' names.
     pub fn file_names(&self) -> Vec<String> {
-        self.files.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect()
+        spacetime_io::file_names(&self.files)
     }
 }
 
