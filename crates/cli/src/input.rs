@@ -1,6 +1,6 @@
 //! Reading a sequence argument: a directory of frames, one file, or frame times.
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use spacetime_dec::Weighting;
 use spacetime_geometry::{Metric, Sequence};
@@ -58,6 +58,17 @@ impl SequenceArgs {
 /// name it, e.g. `sequence`).
 pub fn add_inputs(inputs: &mut Inputs, args: &SequenceArgs, loaded: &LoadedSequence, label: &str) {
     inputs.add_sequence(&args.seq, &loaded.files, label);
+}
+
+/// Creates the output directory `dir` (and its parents), refusing a path that exists
+/// and is not a directory.
+pub fn create_output_dir(dir: &std::path::Path) -> Result<()> {
+    if let Ok(m) = std::fs::metadata(dir) {
+        if !m.is_dir() {
+            anyhow::bail!("{}: exists and is not a directory; give --out a directory (new or existing)", dir.display());
+        }
+    }
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create the directory {}", dir.display()))
 }
 
 /// The format a command writes a sequence read in `format` back in: the same, PLY as

@@ -3,7 +3,8 @@
 //! the comparison weightings (paper Fig. 4): frames, filmstrips and a report.
 
 use crate::commands::render::{strip, write_png};
-use anyhow::{Context, Result};
+use crate::input::create_output_dir;
+use anyhow::Result;
 use serde_json::json;
 use spacetime_arap::{run_edit, EditFile, EditReport, ResolvedEdit};
 use spacetime_geometry::{fixtures, Sequence};
@@ -90,12 +91,7 @@ fn smoothing_part(out: &Path, size: (u32, u32)) -> Result<Vec<serde_json::Value>
 pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let out = &args.out;
-    if let Ok(m) = std::fs::metadata(out) {
-        if !m.is_dir() {
-            anyhow::bail!("{}: exists and is not a directory; give --out a directory (new or existing)", out.display());
-        }
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create the directory {}", out.display()))?;
+    create_output_dir(out)?;
     let (bottom, top) = fixtures::bar_end_rings();
     let roi: Vec<usize> = (0..fixtures::bar(1).n_vertices()).filter(|i| !bottom.contains(i)).collect();
     let mut summary = Vec::new();
@@ -131,8 +127,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
     write_png(&out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
-    let plots = out.join("plots");
-    std::fs::create_dir_all(&plots).with_context(|| format!("cannot create the directory {}", plots.display()))?;
+    create_output_dir(&out.join("plots"))?;
     let size = (640, 400);
     write_png(
         &out.join("plots/energy.png"),
