@@ -23,6 +23,15 @@ pub enum Weighting {
 }
 
 impl Weighting {
+    /// Its name on the command line and in reports: `dec`, `uniform`, `gaussian-temporal`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Weighting::Dec => "dec",
+            Weighting::Uniform => "uniform",
+            Weighting::GaussianTemporal { .. } => "gaussian-temporal",
+        }
+    }
+
     /// How many frames apart the temporal couplings reach.
     pub fn bandwidth(&self) -> usize {
         match self {

@@ -115,10 +115,9 @@ pub struct SmoothReport {
     pub timings: SmoothTimings,
 }
 
-/// The signed volume `sum_f x0 . (x1 x x2) / 6` of a closed frame.
-fn volume(seq: &Sequence, k: usize) -> f64 {
-    let x = seq.frame(k);
-    seq.surface().faces().iter().map(|t| x[t[0]].dot(&x[t[1]].cross(&x[t[2]])) / 6.0).sum()
+/// The signed volume `sum_f x0 . (x1 x x2) / 6` of a closed frame `x`.
+fn volume(faces: &[[usize; 3]], x: &[Vector3<f64>]) -> f64 {
+    faces.iter().map(|t| x[t[0]].dot(&x[t[1]].cross(&x[t[2]])) / 6.0).sum()
 }
 
 /// Checks the options against `seq`; returns the fixed-frame and fixed-vertex masks.
@@ -250,14 +249,10 @@ fn systems(
 /// `M + h W` (the stiffness's pattern, the mass on its diagonal).
 fn system_matrix(op: &SpacetimeOperator, h: f64) -> CsMat<f64> {
     let mut a = op.stiffness().map(|x| h * x);
-    let mass = op.mass();
-    let indptr = a.indptr().raw_storage().to_vec();
-    let indices = a.indices().to_vec();
-    let data = a.data_mut();
-    for (r, m) in mass.iter().enumerate() {
+    for (r, m) in op.mass().iter().enumerate() {
         // Every row of the stiffness stores its diagonal (the pattern's invariant).
-        if let Some(p) = (indptr[r]..indptr[r + 1]).find(|&p| indices[p] == r) {
-            data[p] += m;
+        if let Some(d) = a.get_mut(r, r) {
+            *d += m;
         }
     }
     a
@@ -297,7 +292,9 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         SmoothSolver::Direct => false,
     };
     let keep: Vec<usize> = (0..v).filter(|&i| !fixed_vertex[i]).collect();
-    let volumes: Vec<f64> = if options.preserve_volume { (0..k).map(|f| volume(seq, f)).collect() } else { vec![] };
+    let faces = seq.surface().faces();
+    let volumes: Vec<f64> =
+        if options.preserve_volume { (0..k).map(|f| volume(faces, seq.frame(f))).collect() } else { vec![] };
     let mut current = seq.clone();
     let mut timings = SmoothTimings::default();
     let mut linear_iterations = Vec::with_capacity(options.steps);
@@ -356,8 +353,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         timings.solve += t.elapsed().as_secs_f64();
     }
     timings.total = started.elapsed().as_secs_f64();
-    let mut fixed_frames: Vec<usize> = (0..k).filter(|&f| fixed_frame[f]).collect();
-    fixed_frames.dedup();
+    let fixed_frames: Vec<usize> = (0..k).filter(|&f| fixed_frame[f]).collect();
     let report = SmoothReport {
         alpha: metric.alpha(),
         h,
@@ -365,12 +361,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         mean_edge_length: mean_edge,
         steps: options.steps,
         solver: if use_pcg { "pcg-block-gauss-seidel" } else { "cholesky-nested-dissection" }.into(),
-        weights: match options.weighting {
-            Weighting::Dec => "dec",
-            Weighting::Uniform => "uniform",
-            Weighting::GaussianTemporal { .. } => "gaussian-temporal",
-        }
-        .into(),
+        weights: options.weighting.name().into(),
         linear_iterations,
         fixed_frames,
         fixed_vertices: fixed_vertex.iter().filter(|&&f| f).count(),
@@ -392,8 +383,9 @@ fn rescale_volumes(
     let (fixed_frame, unused) = held;
     let v = current.n_vertices();
     let faces = current.surface().faces();
+    let used: Vec<usize> = (0..v).filter(|&i| !unused[i]).collect();
     for (f, frame) in next.chunks_mut(v).enumerate().filter(|(f, _)| !fixed_frame[*f]) {
-        let now: f64 = faces.iter().map(|t| frame[t[0]].dot(&frame[t[1]].cross(&frame[t[2]])) / 6.0).sum();
+        let now = volume(faces, frame);
         let ratio = volumes[f] / now;
         if !(ratio.is_finite() && ratio > 0.0) {
             return Err(SmoothError::invalid(
@@ -401,7 +393,6 @@ fn rescale_volumes(
                 format!("step {step}: frame {f}'s volume went from {} to {}", Compact(volumes[f]), Compact(now)),
             ));
         }
-        let used: Vec<usize> = (0..v).filter(|&i| !unused[i]).collect();
         let c = used.iter().map(|&i| frame[i]).sum::<Vector3<f64>>() / used.len() as f64;
         let s = ratio.cbrt();
         for &i in &used {

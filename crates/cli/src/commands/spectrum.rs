@@ -2,11 +2,10 @@
 //! arrays and pictures, and the heat kernel signature.
 
 use crate::commands::render::{spaced, write_png};
-use crate::input::{add_inputs, MetricArgs, SequenceArgs, WeightArgs};
+use crate::input::{add_inputs, create_output_dir, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use npyz::WriterBuilder;
 use serde_json::json;
-use spacetime_dec::Weighting;
 use spacetime_geometry::Compact;
 use spacetime_io::{write_atomic, Inputs};
 use spacetime_spectrum::{heat_kernel_signature, spectrum};
@@ -73,17 +72,12 @@ pub fn run(args: Args) -> Result<()> {
     let seconds = started.elapsed().as_secs_f64();
     let hks = if args.hks.is_empty() { None } else { Some(heat_kernel_signature(&s, &args.hks)?) };
     check()?;
-    if let Ok(m) = std::fs::metadata(out) {
-        if !m.is_dir() {
-            bail!("{}: exists and is not a directory", out.display());
-        }
-    }
-    std::fs::create_dir_all(out).with_context(|| format!("cannot create the directory {}", out.display()))?;
+    create_output_dir(out)?;
     let (k, v) = s.dims;
     let n = k * v;
     let report = json!({
         "eigenvalues": s.values, "residuals": s.residuals, "constant": s.constant, "alpha": s.alpha,
-        "frames": k, "vertices": v, "weights": weighting_name(weighting), "solver": s.stats, "seconds": seconds,
+        "frames": k, "vertices": v, "weights": weighting.name(), "solver": s.stats, "seconds": seconds,
         "eigenvectors": {"file": "eigenvectors.npy", "shape": [n, s.values.len()], "rows": "frame-major, k*V + i",
             "normalised": "M-orthonormal"},
     });
@@ -130,14 +124,6 @@ pub fn run(args: Args) -> Result<()> {
         out.display()
     );
     Ok(())
-}
-
-fn weighting_name(w: Weighting) -> &'static str {
-    match w {
-        Weighting::Dec => "dec",
-        Weighting::Uniform => "uniform",
-        Weighting::GaussianTemporal { .. } => "gaussian-temporal",
-    }
 }
 
 fn short(x: f64) -> String {
