@@ -101,7 +101,7 @@ pub fn run_edit(
     edit: &ResolvedEdit,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<EditOutcome, ArapError> {
-    // ARAP is covariant under scaling (positions by s, absolute alpha by 1/s^2, the
+    // ARAP is covariant under scaling (positions by s, absolute alpha by s^2, the
     // soft penalty by s): a sequence far from unit size is edited scaled to it by a
     // power of two, exactly, and the results scaled back, so that no product of
     // coordinates underflows or overflows.
@@ -150,22 +150,26 @@ pub fn run_edit(
 /// sequence's natural alpha becomes [`ArapError::AlphaOutOfScale`].
 fn explain_solve(e: ArapError, seq: &Sequence, edit: &ResolvedEdit) -> ArapError {
     let ArapError::Solve(source) = e else { return e };
-    let window =
-        match Sequence::new(seq.surface().clone(), (edit.k0..=edit.k1).map(|k| seq.frame(k).to_vec()).collect())
-            .and_then(|w| w.with_times(seq.times()[edit.k0..=edit.k1].to_vec()))
-        {
-            Ok(w) if edit.k1 > edit.k0 => w,
-            _ => return ArapError::Solve(source),
-        };
-    let (Ok(natural), Some(alpha)) = (Metric::relative(1.0, &window), edit.alpha.or(Some(DEFAULT_ALPHA))) else {
-        return ArapError::Solve(source);
+    let natural = match window(seq, edit).and_then(|w| Metric::relative(1.0, &w)) {
+        Ok(m) if edit.k1 > edit.k0 => m.alpha(),
+        _ => return ArapError::Solve(source),
     };
-    let natural = natural.alpha();
-    let alpha = edit.alpha_relative.map_or(alpha, |a| a * natural);
+    // A relative alpha is linear in the natural one (docs/operator.md).
+    let alpha = match (edit.alpha, edit.alpha_relative) {
+        (Some(a), _) => a,
+        (None, Some(a)) => a * natural,
+        (None, None) => DEFAULT_ALPHA,
+    };
     if (1e-8..=1e8).contains(&(alpha / natural)) {
         return ArapError::Solve(source);
     }
     ArapError::AlphaOutOfScale { source, alpha, natural }
+}
+
+/// The edit's window of `seq`: frames `k0..=k1` with their times.
+fn window(seq: &Sequence, edit: &ResolvedEdit) -> Result<Sequence, spacetime_geometry::GeometryError> {
+    let frames = (edit.k0..=edit.k1).map(|k| seq.frame(k).to_vec()).collect();
+    Sequence::new(seq.surface().clone(), frames)?.with_times(seq.times()[edit.k0..=edit.k1].to_vec())
 }
 
 /// The absolute alpha of an edit file that gives none.
@@ -202,9 +206,8 @@ fn run_edit_unchecked(
     // A vertex of no face has no edges and no mass: nothing determines where it goes,
     // so it keeps its input position (or its handle's target) in every frame.
     let surface = seq.surface();
-    let held = (0..seq.n_vertices()).filter(|&i| edit.in_roi[i] && surface.vertex_faces(i).is_empty()).count();
     let owned;
-    let edit = if held > 0 {
+    let edit = if (0..seq.n_vertices()).any(|i| edit.in_roi[i] && surface.vertex_faces(i).is_empty()) {
         let mut e = edit.clone();
         for (i, r) in e.in_roi.iter_mut().enumerate() {
             *r &= !surface.vertex_faces(i).is_empty();
@@ -216,8 +219,7 @@ fn run_edit_unchecked(
     };
     let file = &edit.file;
     let (k0, k1, kf) = (edit.k0, edit.k1, edit.keyframe);
-    let frames_in: Vec<Vec<Vector3<f64>>> = (k0..=k1).map(|k| seq.frame(k).to_vec()).collect();
-    let window = Sequence::new(surface.clone(), frames_in.clone())?.with_times(seq.times()[k0..=k1].to_vec())?;
+    let window = window(seq, edit)?;
     let alpha = match (edit.alpha, edit.alpha_relative) {
         (Some(a), _) => a,
         (None, Some(a)) if k1 > k0 => Metric::relative(a, &window)?.alpha(),
