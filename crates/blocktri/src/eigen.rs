@@ -170,8 +170,7 @@ pub fn lowest_eigenpairs(
     // exactly. It is locked (every Krylov vector kept M-orthogonal to it) so that its
     // theta = 1 / -sigma, by far the largest, does not set the round-off of the others.
     let ones = vec![1.0; n];
-    let w_norm =
-        (0..n).map(|j| val[col_ptr[j]..col_ptr[j + 1]].iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
+    let w_norm = one_norm(w);
     let null_constant = product(w, &ones).iter().all(|x| x.abs() <= 1e-12 * w_norm);
     let locked: Vec<Vec<f64>> = if null_constant {
         let c = 1.0 / mass.iter().sum::<f64>().sqrt();
@@ -184,10 +183,7 @@ pub fn lowest_eigenpairs(
         return polish(w, mass, &factor, locked, options.count, sigma, 0, 0);
     }
     let lock = |x: &mut Vec<f64>| {
-        for l in &locked {
-            let c = dot_m(mass, l, x);
-            axpy(-c, l, x);
-        }
+        project_out(&locked, mass, x);
     };
     let m = options.krylov_dimension.unwrap_or((2 * k + 20).max(k + 32)).max(k + 2).min(n - locked.len());
     let keep = ((k + m) / 2).min(m - 1);
@@ -229,10 +225,7 @@ pub fn lowest_eigenpairs(
                     let mut r: Vec<f64> = (0..n).map(|_| random()).collect();
                     for _ in 0..2 {
                         lock(&mut r);
-                        for v in &basis {
-                            let c = dot_m(mass, v, &r);
-                            axpy(-c, v, &mut r);
-                        }
+                        project_out(&basis, mass, &mut r);
                     }
                     let nr = dot_m(mass, &r, &r).sqrt();
                     r.iter_mut().for_each(|x| *x /= nr);
@@ -279,16 +272,7 @@ pub fn lowest_eigenpairs(
             return polish(w, mass, &factor, ritz, options.count, sigma, restart, solves + 2 * polished);
         }
         // Thick restart: the best `keep` Ritz vectors, then the residual direction.
-        let kept: Vec<Vec<f64>> = order[..keep]
-            .par_iter()
-            .map(|&c| {
-                let mut v = vec![0.0; n];
-                for (i, b) in basis.iter().take(m).enumerate() {
-                    axpy(y[(i, c)], b, &mut v);
-                }
-                v
-            })
-            .collect();
+        let kept = ritz_vectors(&basis, &order[..keep], y, mass);
         h = vec![vec![0.0; m]; m];
         for (i, &c) in order[..keep].iter().enumerate() {
             h[i][i] = theta[c];
@@ -301,6 +285,12 @@ pub fn lowest_eigenpairs(
         start = keep;
     }
     unreachable!("the loop returns at its last restart")
+}
+
+/// `|W|_1`, the largest column sum of `|W_ij|`: the scale of the residuals.
+fn one_norm(w: SparseColMatRef<'_, usize, f64>) -> f64 {
+    let (col_ptr, val) = (w.col_ptr(), w.val());
+    (0..w.ncols()).map(|j| val[col_ptr[j]..col_ptr[j + 1]].iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 
 /// `W v` for a symmetric `W` stored by columns: `(W v)_i = sum over column i of W_ji v_j`.
@@ -383,10 +373,7 @@ fn polish(
     // The lowest `count` (Rayleigh-Ritz gives them ascending).
     x.truncate(count);
     values.truncate(count);
-    let (col_ptr, val) = (w.col_ptr(), w.val());
-    // The 1-norm of W (its largest column sum), the scale of the residuals.
-    let w_norm =
-        (0..n).map(|j| val[col_ptr[j]..col_ptr[j + 1]].iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
+    let w_norm = one_norm(w);
     let residuals: Vec<f64> = x
         .par_iter()
         .zip(values.par_iter())
