@@ -1,21 +1,24 @@
 //! The lowest eigenpairs of a symmetric pencil `W phi = lambda M phi`, `W` symmetric
-//! positive semidefinite and `M` diagonal positive: shift-invert Lanczos with thick
-//! restarts and full reorthogonalisation in the `M`-inner product.
+//! positive semidefinite and `M` diagonal positive: shift-invert block Lanczos with
+//! thick restarts and full reorthogonalisation in the `M`-inner product.
 //!
 //! With a shift `sigma` below the lowest eigenvalue, `A = W - sigma M` is positive
 //! definite and is factorised once (sparse Cholesky, nested dissection). The operator
 //! `T = A^-1 M` is self-adjoint in `<x, y>_M = x^T M y` and has the eigenvalues
 //! `theta = 1 / (lambda - sigma)`, the lowest `lambda` becoming the largest, best
-//! separated `theta`. Lanczos builds an `M`-orthonormal basis `V` of a Krylov space of
-//! `T`, each new vector orthogonalised against all the others twice (classical
-//! Gram-Schmidt, repeated), so that the projected matrix `H = V^T M T V` is accurate;
-//! its eigenpairs `(theta, y)` give Ritz vectors `V y` whose residual in `T` is
-//! `|beta y_m|`, and the eigenvalues are their Rayleigh quotients `phi^T W phi` in the
-//! pencil itself (accurate to the square of the residual; `sigma + 1/theta` would keep
-//! only round-off of the largest `theta`, the null vector's `1 / -sigma`). When the basis is full, the best Ritz vectors are kept
-//! (a thick restart, Wu and Simon 2000: `H` becomes the diagonal of their `theta`
-//! bordered by `beta y_m`) and the space grows again from the last residual. Every
-//! operator application is two triangular solves with the one factor.
+//! separated `theta`. Block Lanczos builds an `M`-orthonormal basis `V` of a Krylov
+//! space of `T`, [`BLOCK`] vectors at a time: each new block `T V_j` is orthogonalised
+//! against all the others twice (block classical Gram-Schmidt: matrix products) and
+//! then within itself, `T V_j = V C + V_(j+1) R`, so that the projected matrix
+//! `H = V^T M T V` is accurate; its eigenpairs `(theta, y)` give Ritz vectors `V y`
+//! whose residual in `T` is `|R E^T y|` (`E^T y` the last block's rows), and the
+//! eigenvalues are their Rayleigh quotients `phi^T W phi` in the pencil itself (accurate
+//! to the square of the residual; `sigma + 1/theta` would keep only round-off of the
+//! largest `theta`, the null vector's `1 / -sigma`). When the basis is full, the best
+//! Ritz vectors are kept (a thick restart, Wu and Simon 2000: `H` becomes the diagonal
+//! of their `theta` bordered by `R E^T y`) and the space grows again from the last
+//! residual block. Every operator application is two triangular solves with the one
+//! factor, a block's columns in two halves side by side.
 //!
 //! ```
 //! use faer::sparse::{SparseColMat, Triplet};
@@ -36,8 +39,9 @@
 //! ```
 
 use crate::{BlockTriError, DirectSolver, Factorisation, Ordering, Solver};
+use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
-use faer::{Mat, Side};
+use faer::{get_global_parallelism, Accum, Mat, MatRef, Side};
 use rayon::prelude::*;
 
 /// What [`lowest_eigenpairs`] computes, and how.
@@ -97,7 +101,7 @@ fn dot_m(m: &[f64], a: &[f64], b: &[f64]) -> f64 {
 /// while the basis streams past (about 2.5 times less memory traffic than a dot and an
 /// axpy per vector); the chunks' partial sums are added in order, so the result does
 /// not depend on the thread count.
-fn project_out(basis: &[Vec<f64>], mass: &[f64], x: &mut [f64]) -> Vec<f64> {
+fn project_out(basis: &[&[f64]], mass: &[f64], x: &mut [f64]) -> Vec<f64> {
     const CHUNK: usize = 2048;
     let nb = basis.len();
     let partial: Vec<Vec<f64>> = x
@@ -120,10 +124,6 @@ fn project_out(basis: &[Vec<f64>], mass: &[f64], x: &mut [f64]) -> Vec<f64> {
         }
     });
     coefficients
-}
-
-fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    y.par_iter_mut().zip(x.par_iter()).for_each(|(yi, xi)| *yi += alpha * xi);
 }
 
 /// The lowest `options.count` eigenpairs of `W phi = lambda M phi`: `w` symmetric (both
@@ -159,35 +159,35 @@ pub fn lowest_eigenpairs(
     let a = SparseColMat::try_new_from_triplets(n, n, &t)
         .map_err(|e| BlockTriError::Dimension(format!("shifted matrix: {e:?}")))?;
     let factor = DirectSolver::new(&a, &Ordering::NestedDissection, Factorisation::Supernodal)?;
-    let mut solves = 0;
-    let mut apply = |x: &[f64]| -> Result<Vec<f64>, BlockTriError> {
-        let b = Mat::<f64>::from_fn(n, 1, |i, _| mass[i] * x[i]);
-        let (y, _) = factor.solve_new(b.as_ref())?;
-        solves += 1;
-        Ok((0..n).map(|i| y[(i, 0)]).collect())
-    };
     // W 1 = 0 (a Laplacian): the constant vector is the eigenvector of 0, known
     // exactly. It is locked (every Krylov vector kept M-orthogonal to it) so that its
     // theta = 1 / -sigma, by far the largest, does not set the round-off of the others.
     let ones = vec![1.0; n];
     let w_norm = one_norm(w);
     let null_constant = product(w, &ones).iter().all(|x| x.abs() <= 1e-12 * w_norm);
-    let locked: Vec<Vec<f64>> = if null_constant {
-        let c = 1.0 / mass.iter().sum::<f64>().sqrt();
-        vec![vec![c; n]]
-    } else {
-        Vec::new()
+    let locked: Vec<f64> = if null_constant { vec![1.0 / mass.iter().sum::<f64>().sqrt(); n] } else { Vec::new() };
+    let locked_cols: Vec<&[f64]> = if null_constant { vec![&locked[..]] } else { Vec::new() };
+    let with_locked = |x: Mat<f64>| -> Mat<f64> {
+        if locked.is_empty() {
+            return x;
+        }
+        let mut all = Mat::<f64>::zeros(n, x.ncols() + 1);
+        all.col_as_slice_mut(0).copy_from_slice(&locked);
+        all.subcols_mut(1, x.ncols()).copy_from(&x);
+        all
     };
-    let k = k - locked.len();
+    let k = k - locked_cols.len();
+    let mut solves = 0;
     if k == 0 {
-        return polish(w, mass, &factor, locked, options.count, sigma, 0, 0);
+        return polish(w, mass, &factor, with_locked(Mat::zeros(n, 0)), options.count, sigma, 0, 0);
     }
-    let lock = |x: &mut Vec<f64>| {
-        project_out(&locked, mass, x);
-    };
-    let m = options.krylov_dimension.unwrap_or((2 * k + 20).max(k + 32)).max(k + 2).min(n - locked.len());
-    let keep = ((k + m) / 2).min(m - 1);
-    // A fixed pseudo-random start (xorshift), M-normalised.
+    let space = n - locked_cols.len();
+    let m = options.krylov_dimension.unwrap_or((2 * k + 20).max(k + 32)).max(k + 2).min(space);
+    // Every residual block must fit in the space left (m + p <= space); where it would
+    // not (a small pencil), one vector at a time, the last residual then ~0 with m = space.
+    let p = if m + BLOCK.min(m - k) <= space { BLOCK.min(m - k) } else { 1 };
+    let keep = ((k + m) / 2).min(m - p);
+    // A fixed pseudo-random start (xorshift).
     let mut state = 0x9E37_79B9_7F4A_7C15u64;
     let mut random = move || {
         state ^= state << 13;
@@ -195,68 +195,48 @@ pub fn lowest_eigenpairs(
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
-    let mut basis: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
-    let mut v0: Vec<f64> = (0..n).map(|_| random()).collect();
-    lock(&mut v0);
-    let norm0 = dot_m(mass, &v0, &v0).sqrt();
-    v0.iter_mut().for_each(|x| *x /= norm0);
-    basis.push(v0);
-    let mut h = vec![vec![0.0; m]; m];
-    let mut start = 0;
+    // The Krylov basis V, one column per vector (columns 0..len in use), with room for
+    // the residual block; H = V^T M T V from the Gram-Schmidt coefficients.
+    let mut basis = Mat::<f64>::zeros(n, m + p);
+    let start = Mat::<f64>::from_fn(n, p, |_, _| random());
+    let (_, _, q) = orthonormalise_block(basis.subcols(0, 0), &locked_cols, mass, start, &mut random);
+    basis.subcols_mut(0, p).copy_from(&q);
+    let mut len = p;
+    let mut h = Mat::<f64>::zeros(m, m);
     for restart in 0..=options.max_restarts {
-        let mut beta = 0.0;
-        let mut residual = Vec::new();
-        for j in start..m {
-            let mut x = apply(&basis[j])?;
-            for pass in 0..2 {
-                lock(&mut x);
-                // Classical Gram-Schmidt against every basis vector, twice.
-                let coefficients = project_out(&basis, mass, &mut x);
-                for (i, c) in coefficients.iter().enumerate() {
-                    if i < m {
-                        h[i][j] = if pass == 0 { *c } else { h[i][j] + c };
-                    }
-                }
+        // Block Lanczos steps until the basis is full: T V_j = V C + Q R, the last Q
+        // (M-orthogonal to the whole basis) the residual block of T V = V H + Q R E^T.
+        let residual_coupling = loop {
+            let block = len - p;
+            let tv = apply_block(&factor, mass, basis.subcols(block, p))?;
+            solves += p;
+            let (c, r, q) = orthonormalise_block(basis.subcols(0, len), &locked_cols, mass, tv, &mut random);
+            h.submatrix_mut(0, block, len, p).copy_from(&c);
+            basis.subcols_mut(len, p).copy_from(&q);
+            if len + p > m {
+                break r;
             }
-            let b = dot_m(mass, &x, &x).sqrt();
-            if j + 1 < m {
-                if !(b > 1e-14 * h[j][j].abs().max(f64::MIN_POSITIVE)) {
-                    // An invariant subspace: continue from a fresh direction.
-                    let mut r: Vec<f64> = (0..n).map(|_| random()).collect();
-                    for _ in 0..2 {
-                        lock(&mut r);
-                        project_out(&basis, mass, &mut r);
-                    }
-                    let nr = dot_m(mass, &r, &r).sqrt();
-                    r.iter_mut().for_each(|x| *x /= nr);
-                    basis.push(r);
-                    h[j + 1][j] = 0.0;
-                } else {
-                    x.iter_mut().for_each(|v| *v /= b);
-                    basis.push(x);
-                    h[j + 1][j] = b;
-                }
-            } else {
-                beta = b;
-                residual = x;
-            }
-        }
+            h.submatrix_mut(len, block, p, p).copy_from(&r);
+            len += p;
+        };
         // Rayleigh-Ritz on the symmetrised projection.
-        let hs = Mat::<f64>::from_fn(m, m, |i, j| 0.5 * (h[i][j] + h[j][i]));
+        let hs = Mat::<f64>::from_fn(len, len, |i, j| 0.5 * (h[(i, j)] + h[(j, i)]));
         let evd = hs.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Dimension(format!("{e:?}")))?;
         let (theta, y) = (evd.S().column_vector(), evd.U());
-        // Largest theta first: the lowest lambda.
-        let order: Vec<usize> = (0..m).rev().collect();
+        // Largest theta first: the lowest lambda. A Ritz pair's residual in T is
+        // |R E^T y|, E^T y the last block's rows of y.
+        let order: Vec<usize> = (0..len).rev().collect();
+        let coupling = &residual_coupling * y.subrows(len - p, p);
+        let residual = |c: usize| (0..p).map(|i| coupling[(i, c)].powi(2)).sum::<f64>().sqrt();
         // The residuals in T cannot go below round-off of its norm, theta_max (the
         // null vector's theta is 1 / -sigma): accepted there too, the eigenvalues
         // then refined by Rayleigh quotients in the pencil itself.
-        let floor = 4.0 * f64::EPSILON * (0..m).map(|c| theta[c].abs()).fold(0.0, f64::max);
-        let accepted = |c: usize| (beta * y[(m - 1, c)]).abs() <= (options.tolerance * theta[c].abs()).max(floor);
+        let floor = 4.0 * f64::EPSILON * (0..len).map(|c| theta[c].abs()).fold(0.0, f64::max);
+        let accepted = |c: usize| residual(c) <= (options.tolerance * theta[c].abs()).max(floor);
         let converged = order[..k].iter().all(|&c| accepted(c));
         if converged || restart == options.max_restarts {
             if !converged {
-                let worst =
-                    order[..k].iter().map(|&c| (beta * y[(m - 1, c)]).abs() / theta[c].abs()).fold(0.0, f64::max);
+                let worst = order[..k].iter().map(|&c| residual(c) / theta[c].abs()).fold(0.0, f64::max);
                 return Err(BlockTriError::EigenNotConverged {
                     tolerance: options.tolerance,
                     restarts: restart,
@@ -265,26 +245,110 @@ pub fn lowest_eigenpairs(
             }
             // Polished on a wider span than asked for, so that the highest wanted pair
             // gains from the step too (its contamination shrinks by theta_(k+p+1) / theta_k).
-            let wider = (k + (m - k).min(k).min(16)).min(m);
-            let mut ritz = locked;
-            ritz.extend(ritz_vectors(&basis, &order[..wider], y, mass));
-            let polished = ritz.len();
+            let wider = (k + (len - k).min(k).min(16)).min(len);
+            let ritz = with_locked(ritz_vectors(basis.as_ref(), &order[..wider], y));
+            let polished = ritz.ncols();
             return polish(w, mass, &factor, ritz, options.count, sigma, restart, solves + 2 * polished);
         }
-        // Thick restart: the best `keep` Ritz vectors, then the residual direction.
-        let kept = ritz_vectors(&basis, &order[..keep], y, mass);
-        h = vec![vec![0.0; m]; m];
+        // Thick restart: the best `keep` Ritz vectors, then the residual block, H an
+        // arrowhead: diag(theta) bordered by R E^T y.
+        let kept = ritz_vectors(basis.as_ref(), &order[..keep], y);
+        h.fill(0.0);
         for (i, &c) in order[..keep].iter().enumerate() {
-            h[i][i] = theta[c];
-            h[keep][i] = beta * y[(m - 1, c)];
-            h[i][keep] = h[keep][i];
+            h[(i, i)] = theta[c];
+            for r in 0..p {
+                h[(keep + r, i)] = coupling[(r, c)];
+                h[(i, keep + r)] = coupling[(r, c)];
+            }
         }
-        basis = kept;
-        residual.iter_mut().for_each(|x| *x /= beta);
-        basis.push(residual);
-        start = keep;
+        let residual_block = basis.subcols(len, p).to_owned();
+        basis.subcols_mut(0, keep).copy_from(&kept);
+        basis.subcols_mut(keep, p).copy_from(&residual_block);
+        len = keep + p;
     }
     unreachable!("the loop returns at its last restart")
+}
+
+/// Vectors per Lanczos block: one sparse solve of 4 columns costs about 1.4 of one
+/// column (the factor is read once), and the two halves of a block are solved side by
+/// side; the Gram-Schmidt sweeps become matrix products.
+const BLOCK: usize = 8;
+
+/// `T X = A^-1 M X`, the columns solved in two halves side by side (each solve is
+/// sequential). The split is fixed, so the result does not depend on the thread count.
+fn apply_block(factor: &DirectSolver, mass: &[f64], x: MatRef<'_, f64>) -> Result<Mat<f64>, BlockTriError> {
+    let (n, p) = x.shape();
+    let solve = |from: usize, to: usize| -> Result<Mat<f64>, BlockTriError> {
+        let b = Mat::<f64>::from_fn(n, to - from, |i, j| mass[i] * x[(i, from + j)]);
+        Ok(factor.solve_new(b.as_ref())?.0)
+    };
+    let half = p.div_ceil(2);
+    let (a, b) = rayon::join(|| solve(0, half), || solve(half, p));
+    let (a, b) = (a?, b?);
+    Ok(Mat::<f64>::from_fn(n, p, |i, j| if j < half { a[(i, j)] } else { b[(i, j - half)] }))
+}
+
+/// Splits the block `w` along the `M`-orthonormal `basis` and across it:
+/// `w = V C + Q R` with `Q` `M`-orthonormal and `M`-orthogonal to `V` and to `locked`;
+/// returns `(C, R, Q)`. Block classical Gram-Schmidt twice (matrix products), then `Q`
+/// from the eigendecomposition of the block's Gram matrix `G = U D U^T`
+/// (`Q = W U D^-1/2`, `R = D^1/2 U^T`), all of it twice. A direction whose norm falls
+/// below `1e-14` of the block's largest is an invariant subspace: it is replaced by a
+/// fresh random one, its row of `R` zero.
+fn orthonormalise_block(
+    basis: MatRef<'_, f64>,
+    locked: &[&[f64]],
+    mass: &[f64],
+    mut w: Mat<f64>,
+    random: &mut impl FnMut() -> f64,
+) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
+    let (n, p) = w.shape();
+    let len = basis.ncols();
+    let mut c = Mat::<f64>::zeros(len, p);
+    let mut r = Mat::<f64>::identity(p, p);
+    let mut redo = false;
+    for round in 0..2 {
+        // Twice is enough against V; the second round's sweep only where the block was
+        // ill-conditioned or a direction replaced (each amplifies what is left along V).
+        let passes = if round == 0 { 2 } else { usize::from(redo) };
+        for _pass in 0..passes {
+            for j in 0..p {
+                project_out(locked, mass, w.col_as_slice_mut(j));
+            }
+            if len > 0 {
+                let mw = Mat::<f64>::from_fn(n, p, |i, j| mass[i] * w[(i, j)]);
+                let d = basis.transpose() * &mw;
+                matmul(w.as_mut(), Accum::Add, basis, &d, -1.0, get_global_parallelism());
+                c = &c + &d * &r;
+            }
+        }
+        let mw = Mat::<f64>::from_fn(n, p, |i, j| mass[i] * w[(i, j)]);
+        let g = w.transpose() * &mw;
+        let g = Mat::<f64>::from_fn(p, p, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
+        let Ok(evd) = g.self_adjoint_eigen(Side::Lower) else {
+            // Not finite: no direction is kept.
+            return (c, Mat::zeros(p, p), Mat::from_fn(n, p, |_, _| random()));
+        };
+        let (d, u) = (evd.S().column_vector(), evd.U());
+        let largest = (0..p).map(|i| d[i]).fold(0.0, f64::max).sqrt();
+        let smallest = (0..p).map(|i| d[i]).fold(f64::INFINITY, f64::min).max(0.0).sqrt();
+        redo = smallest < 1e-3 * largest;
+        let wu = &w * u;
+        let mut s = Mat::<f64>::zeros(p, p);
+        for i in 0..p {
+            let norm = d[i].max(0.0).sqrt();
+            if norm > 1e-14 * largest {
+                w.col_as_slice_mut(i).iter_mut().zip(wu.col_as_slice(i)).for_each(|(q, x)| *q = x / norm);
+                for j in 0..p {
+                    s[(i, j)] = norm * u[(j, i)];
+                }
+            } else {
+                w.col_as_slice_mut(i).iter_mut().for_each(|q| *q = random());
+            }
+        }
+        r = &s * &r;
+    }
+    (c, r, w)
 }
 
 /// `|W|_1`, the largest column sum of `|W_ij|`: the scale of the residuals.
@@ -299,86 +363,72 @@ fn product(w: SparseColMatRef<'_, usize, f64>, v: &[f64]) -> Vec<f64> {
     (0..w.nrows()).into_par_iter().map(|i| (col_ptr[i]..col_ptr[i + 1]).map(|p| val[p] * v[row_idx[p]]).sum()).collect()
 }
 
-/// The Ritz vectors `V y_c` of the columns `picked`, M-normalised.
-fn ritz_vectors(basis: &[Vec<f64>], picked: &[usize], y: faer::MatRef<'_, f64>, mass: &[f64]) -> Vec<Vec<f64>> {
-    let n = basis[0].len();
+/// The Ritz vectors `V y_c` of the columns `picked` of `y` (one matrix product over the
+/// first `y.nrows()` basis vectors; `M`-orthonormal as `V` and `y` are).
+fn ritz_vectors(basis: faer::MatRef<'_, f64>, picked: &[usize], y: faer::MatRef<'_, f64>) -> Mat<f64> {
     let m = y.nrows();
-    picked
-        .par_iter()
-        .map(|&c| {
-            let mut v = vec![0.0; n];
-            for (i, b) in basis.iter().take(m).enumerate() {
-                axpy(y[(i, c)], b, &mut v);
-            }
-            let norm = dot_m(mass, &v, &v).sqrt();
-            v.iter_mut().for_each(|x| *x /= norm);
-            v
-        })
-        .collect()
+    let chosen = Mat::<f64>::from_fn(m, picked.len(), |i, c| y[(i, picked[c])]);
+    basis.subcols(0, m) * chosen
 }
 
-/// Two steps of subspace iteration on the Ritz vectors `x` (`X <- T X`, M-orthonormalised,
-/// then Rayleigh-Ritz with `W` on their span): each removes from every pair the
+/// Makes the columns of `y` `M`-orthonormal, spanning the same space: each column
+/// `M`-normalised, then Cholesky QR twice (`G = Y^T M Y = L L^T`, `Y <- Y L^-T`), the
+/// second pass taking the first's round-off from `cond(G) eps` to `eps`.
+fn m_orthonormalise(y: &mut Mat<f64>, mass: &[f64]) -> Result<(), BlockTriError> {
+    let k = y.ncols();
+    for j in 0..k {
+        let col = y.col_as_slice_mut(j);
+        let norm = dot_m(mass, col, col).sqrt();
+        col.iter_mut().for_each(|v| *v /= norm);
+    }
+    for _ in 0..2 {
+        let my = Mat::<f64>::from_fn(y.nrows(), k, |i, j| mass[i] * y[(i, j)]);
+        let g = y.transpose() * &my;
+        let llt =
+            g.llt(Side::Lower).map_err(|e| BlockTriError::Dimension(format!("polish: a dependent span ({e:?})")))?;
+        let mut l_inv = Mat::<f64>::identity(k, k);
+        llt.L().solve_lower_triangular_in_place(&mut l_inv);
+        *y = &*y * l_inv.transpose();
+    }
+    Ok(())
+}
+
+/// One step of subspace iteration on the Ritz vectors `x` (`X <- T X`, M-orthonormalised,
+/// then Rayleigh-Ritz with `W` on their span): it removes from every pair the
 /// components of the unwanted eigenvectors by `theta_next / theta_i`, and the Lanczos
-/// vectors' round-off relative to the largest `theta`. Then the pairs, ascending, with
-/// their residuals and the constant one flagged.
+/// vectors' round-off relative to the largest `theta` (a second step changed no
+/// residual on horse-gallop's 100 pairs). Then the pairs, ascending, with
+/// their residuals and the constant one flagged. Dense products throughout (BLAS 3).
 #[allow(clippy::too_many_arguments)]
 fn polish(
     w: SparseColMatRef<'_, usize, f64>,
     mass: &[f64],
     factor: &DirectSolver,
-    mut x: Vec<Vec<f64>>,
+    mut x: Mat<f64>,
     count: usize,
     sigma: f64,
     restarts: usize,
     solves: usize,
 ) -> Result<EigenPairs, BlockTriError> {
-    let n = w.nrows();
-    let k = x.len();
-    let mut values = vec![0.0; k];
-    for _ in 0..2 {
-        let b = Mat::<f64>::from_fn(n, k, |i, j| mass[i] * x[j][i]);
-        let (t, _) = factor.solve_new(b.as_ref())?;
-        let mut y: Vec<Vec<f64>> = (0..k).map(|j| (0..n).map(|i| t[(i, j)]).collect()).collect();
-        for j in 0..k {
-            for _ in 0..2 {
-                for i in 0..j {
-                    let c = dot_m(mass, &y[i], &y[j]);
-                    let (head, tail) = y.split_at_mut(j);
-                    axpy(-c, &head[i], &mut tail[0]);
-                }
-            }
-            let norm = dot_m(mass, &y[j], &y[j]).sqrt();
-            y[j].iter_mut().for_each(|v| *v /= norm);
-        }
-        let wy: Vec<Vec<f64>> = y.par_iter().map(|v| product(w, v)).collect();
-        let g = Mat::<f64>::from_fn(k, k, |i, j| {
-            0.5 * (y[i].iter().zip(&wy[j]).map(|(a, b)| a * b).sum::<f64>()
-                + y[j].iter().zip(&wy[i]).map(|(a, b)| a * b).sum::<f64>())
-        });
-        let evd = g.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Dimension(format!("{e:?}")))?;
-        let (s, u) = (evd.S().column_vector(), evd.U());
-        x = (0..k)
-            .into_par_iter()
-            .map(|c| {
-                let mut v = vec![0.0; n];
-                for (i, yi) in y.iter().enumerate() {
-                    axpy(u[(i, c)], yi, &mut v);
-                }
-                v
-            })
-            .collect();
-        values = (0..k).map(|c| s[c]).collect();
-    }
+    let (n, k) = x.shape();
+    let mut y = apply_block(factor, mass, x.as_ref())?;
+    m_orthonormalise(&mut y, mass)?;
+    let wy = columns_product(w, &y);
+    let g = y.transpose() * &wy;
+    let g = Mat::<f64>::from_fn(k, k, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
+    let evd = g.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Dimension(format!("{e:?}")))?;
+    let (s, u) = (evd.S().column_vector(), evd.U());
+    x = &y * u;
+    let mut values: Vec<f64> = (0..k).map(|c| s[c]).collect();
     // The lowest `count` (Rayleigh-Ritz gives them ascending).
-    x.truncate(count);
+    let x = x.subcols(0, count).to_owned();
     values.truncate(count);
     let w_norm = one_norm(w);
-    let residuals: Vec<f64> = x
-        .par_iter()
-        .zip(values.par_iter())
-        .map(|(v, lambda)| {
-            let wv = product(w, v);
+    let wx = columns_product(w, &x);
+    let residuals: Vec<f64> = (0..count)
+        .into_par_iter()
+        .map(|j| {
+            let (v, wv, lambda) = (x.col_as_slice(j), wx.col_as_slice(j), values[j]);
             let (mut r2, mut x2, mut b2) = (0.0, 0.0, 0.0);
             for i in 0..n {
                 let mv = mass[i] * v[i];
@@ -390,10 +440,15 @@ fn polish(
         })
         .collect();
     let total_mass: f64 = mass.iter().sum();
-    let constant = x.iter().position(|v| {
-        let along: f64 = v.iter().zip(mass).map(|(a, m)| a * m).sum();
+    let constant = (0..count).position(|j| {
+        let along: f64 = x.col_as_slice(j).iter().zip(mass).map(|(a, m)| a * m).sum();
         (along.abs() / total_mass.sqrt() - 1.0).abs() < 1e-8
     });
-    let vectors = Mat::<f64>::from_fn(n, count, |i, j| x[j][i]);
-    Ok(EigenPairs { values, vectors, residuals, constant, shift: sigma, restarts, solves })
+    Ok(EigenPairs { values, vectors: x, residuals, constant, shift: sigma, restarts, solves })
+}
+
+/// `W Y`, column by column.
+fn columns_product(w: SparseColMatRef<'_, usize, f64>, y: &Mat<f64>) -> Mat<f64> {
+    let cols: Vec<Vec<f64>> = (0..y.ncols()).into_par_iter().map(|j| product(w, y.col_as_slice(j))).collect();
+    Mat::<f64>::from_fn(y.nrows(), y.ncols(), |i, j| cols[j][i])
 }

@@ -81,3 +81,56 @@ fn a_solve_that_cannot_converge_says_so() {
     let e = lowest_eigenpairs(path(n, 0.0).as_ref(), &vec![1.0; n], &options).unwrap_err().to_string();
     assert!(e.contains("eigensolver did not reach") && e.contains("0 restarts"), "{e}");
 }
+
+/// Two disjoint copies of `path(n, 0)`: every eigenvalue twice, 0 among them (the
+/// constant vector locked, the difference of the two halves' constants not).
+fn two_paths(n: usize) -> SparseColMat<usize, f64> {
+    let mut t = Vec::new();
+    for offset in [0, n] {
+        for i in offset..offset + n - 1 {
+            t.extend([Triplet::new(i, i, 1.0), Triplet::new(i + 1, i + 1, 1.0)]);
+            t.extend([Triplet::new(i, i + 1, -1.0), Triplet::new(i + 1, i, -1.0)]);
+        }
+    }
+    SparseColMat::try_new_from_triplets(2 * n, 2 * n, &t).unwrap()
+}
+
+#[test]
+fn double_eigenvalues_are_all_found() {
+    // Single-vector Krylov spaces see one vector of each double eigenvalue; the block
+    // start (and the fresh directions of an invariant subspace) must find both.
+    let n = 400;
+    let w = two_paths(n);
+    let p =
+        lowest_eigenpairs(w.as_ref(), &vec![1.0; 2 * n], &EigenOptions { count: 12, ..Default::default() }).unwrap();
+    for (j, v) in p.values.iter().enumerate() {
+        let exact = 4.0 * (std::f64::consts::PI * (j / 2) as f64 / (2 * n) as f64).sin().powi(2);
+        assert!((v - exact).abs() <= 1e-12 * p.values[11], "lambda_{j} {v} against {exact}");
+    }
+    assert!(p.residuals.iter().all(|r| *r <= 1e-12), "{:?}", p.residuals);
+}
+
+#[test]
+fn small_pencils_up_to_every_pair() {
+    // Spaces hardly larger than the pairs asked for (the block narrows to one vector
+    // there), against a dense solve, with masses.
+    for n in [3usize, 4, 7, 12, 25, 40, 61] {
+        let w = path(n, 0.0);
+        let mass: Vec<f64> = (0..n).map(|i| 0.5 + ((i * 7919) % 101) as f64 / 101.0).collect();
+        let dense = Mat::<f64>::from_fn(n, n, |i, j| w.as_ref().to_dense()[(i, j)] / (mass[i] * mass[j]).sqrt());
+        let exact = dense.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+        for count in [1, 2, n / 2, n - 1].into_iter().filter(|&c| c >= 1 && c < n) {
+            let p = lowest_eigenpairs(w.as_ref(), &mass, &EigenOptions { count, ..Default::default() })
+                .unwrap_or_else(|e| panic!("n {n}, count {count}: {e}"));
+            for j in 0..count {
+                assert!(
+                    (p.values[j] - exact[j]).abs() <= 1e-11 * exact[n - 1],
+                    "n {n}, count {count}: lambda_{j} {} against {}",
+                    p.values[j],
+                    exact[j]
+                );
+            }
+            assert_eq!(p.constant, Some(0), "n {n}, count {count}");
+        }
+    }
+}
