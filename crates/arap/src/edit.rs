@@ -1,4 +1,4 @@
-//! The edit file (editing-spec.md, "The edit file"): schema, defaults and validation.
+//! The edit file (docs/editing.md): schema, defaults and validation.
 
 use crate::ArapError;
 use nalgebra::{Rotation3, Unit, Vector3};
@@ -155,7 +155,7 @@ pub struct EditFile {
     pub window: Option<[usize; 2]>,
     /// Absolute alpha (default 1 unless `alpha_relative`).
     pub alpha: Option<f64>,
-    /// Relative alpha (operator-spec.md).
+    /// Relative alpha (docs/conventions.md, "Input and indexing").
     pub alpha_relative: Option<f64>,
     /// Region of interest, default all.
     pub roi: Option<Roi>,

@@ -81,7 +81,7 @@ pub fn cotangent_weights(surface: &SurfaceTopology, x: &[Vector3<f64>]) -> Vec<f
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Arap;
 
-/// SR-ARAP (Levi & Gotsman 2015) as editing-spec.md fixes it: the ARAP energy plus
+/// SR-ARAP (Levi & Gotsman 2015) as docs/conventions.md fixes it: the ARAP energy plus
 /// `beta * A * sum_i sum_j |R_i - R_j|_F^2` (`A` the rest area). The local step takes
 /// `S_i = sum_j w_ij e_ij e'_ij^T + 2 beta A sum_j R_j^T`, updating the rotations one
 /// vertex after another with the neighbours' newest rotations (Gauss-Seidel): each

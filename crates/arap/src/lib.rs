@@ -1,4 +1,4 @@
-//! As-rigid-as-possible editing of mesh sequences (paper section 5, editing-spec.md).
+//! As-rigid-as-possible editing of mesh sequences (paper section 5, docs/conventions.md "Editing").
 //!
 //! An edit has two steps:
 //!

@@ -31,7 +31,7 @@ pub struct Timings {
     pub write: f64,
 }
 
-/// The report of an edit (editing-spec.md's fields, and more).
+/// The report of an edit (the fields of docs/editing.md).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EditReport {
     /// Iterations of step 2 (per-frame: the largest count of any frame).

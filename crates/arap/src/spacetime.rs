@@ -1,5 +1,5 @@
 //! Step 2 of an edit: spacetime ARAP in 4D on the 3D+t stiffness (paper section 5.3,
-//! editing-spec.md).
+//! docs/conventions.md, "Editing").
 
 use crate::anderson::Anderson;
 use crate::edit::{Acceleration, ConstraintMode, SolverKind};

@@ -1,4 +1,4 @@
-//! The properties of editing-spec.md ("What must hold"), on the still bar and an
+//! The editor's properties of docs/conventions.md, on the still bar and an
 //! icosphere.
 
 use nalgebra::{Rotation3, Vector3};
@@ -60,7 +60,7 @@ fn large_alpha_confines_the_change_small_alpha_spreads_it() {
         assert!(out.report.converged, "alpha {alpha}");
         assert_eq!(d[0], 0.0, "the anchored end does not move");
         profile.push(d[1]);
-        // editing-spec.md's independent implementation, run to convergence: frame 1
+        // the independent implementation of docs/conventions.md (editor property 4), run to convergence: frame 1
         // 0.37, 0.29 and 0.05, frame 3 1.14, 1.19 and 0.79 at alpha 0.1, 10 and 1000.
         let (d1, d3) = match alpha {
             0.1 => (0.37, 1.14),
@@ -77,7 +77,7 @@ fn large_alpha_confines_the_change_small_alpha_spreads_it() {
 
 #[test]
 fn the_still_bar_at_alpha_1000_reaches_the_reference_energy_plain_and_accelerated() {
-    // editing-spec.md: 2,094 plain and 116 accelerated iterations to the same energy,
+    // docs/conventions.md, editor property 4: 2,094 plain and 116 accelerated iterations to the same energy,
     // 6.264965, on an independent implementation. The energy pins the bar's dimensions:
     // 5.587 with rings 1/4 apart (length 10.5), 6.264965 with length 10.
     // Stopped at 1e-9 with inner solves tied to that tolerance, both land within

@@ -1,6 +1,6 @@
 //! Times every solver of this crate on a block-tridiagonal Matrix Market file, the
 //! first and last blocks softly constrained (`+ lambda I`, lambda = 100 x the mean
-//! diagonal, as solver-notes.md's CHOLMOD runs) or eliminated (`--hard`):
+//! diagonal, as the CHOLMOD runs of docs/solvers.md) or eliminated (`--hard`):
 //!
 //! ```text
 //! cargo run --release -p spacetime-blocktri --example solver_timing -- W.mtx --blocks K [--hard] [--json out.json]

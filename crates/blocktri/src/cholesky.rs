@@ -17,7 +17,7 @@ use std::sync::Arc;
 pub enum Factorisation {
     /// faer's flop-ratio heuristic.
     Auto,
-    /// Dense supernodes: the fast choice beyond about 10k unknowns (solver-notes.md).
+    /// Dense supernodes: the fast choice beyond about 10k unknowns (docs/solvers.md).
     #[default]
     Supernodal,
     /// Column by column.

@@ -159,7 +159,7 @@ pub enum SweepOrder {
 
 /// Block symmetric Gauss-Seidel over frames, `M = (D + L) D^-1 (D + L^T)` with `D`
 /// the block diagonal and `L` the strictly block-lower part in the chosen order.
-/// The most robust preconditioner on real motion in solver-notes.md.
+/// The most robust preconditioner on real motion (docs/solvers.md).
 #[derive(Debug, Clone)]
 pub struct BlockGaussSeidel {
     frames: FrameFactors,

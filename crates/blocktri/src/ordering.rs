@@ -7,7 +7,7 @@ use faer::sparse::SymbolicSparseColMatRef;
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub enum Ordering {
     /// METIS nested dissection (`METIS_NodeND`). On space-time product graphs it fills
-    /// about three times less than AMD (solver-notes.md).
+    /// about three times less than AMD (docs/solvers.md).
     #[default]
     NestedDissection,
     /// faer's approximate minimum degree.

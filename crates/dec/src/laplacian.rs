@@ -1,5 +1,5 @@
 //! Hodge stars, mass, and the three Laplacians built from the stiffness
-//! (operator-spec.md, "Operators").
+//! (docs/conventions.md, "Operators").
 
 use crate::operator::SpacetimeOperator;
 use crate::DecError;

@@ -1,5 +1,5 @@
 //! The discrete 3D+t Laplace operator (Fernández Abrevaya et al. 2016, sections 3.4 and
-//! 4.1), exactly as `operator-spec.md` fixes it.
+//! 4.1), exactly as docs/conventions.md fixes it.
 //!
 //! With `d0` the signed incidence over spatial and temporal edges
 //! ([`spacetime_topology::SequenceComplex::d0`]), `*0 = diag(|*v|)` and

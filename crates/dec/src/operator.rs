@@ -7,7 +7,7 @@ use spacetime_geometry::{Measures, Metric, Sequence};
 use sprs::CsMat;
 use std::sync::Arc;
 
-/// Edge weights of the space-time stiffness (editing-spec.md, paper 5.5).
+/// Edge weights of the space-time stiffness (docs/conventions.md, "Editing"; paper 5.5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Weighting {
     /// The 3D+t DEC weights `w = |*e| / |e|` (paper Eq. 20).

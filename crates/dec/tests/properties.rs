@@ -1,4 +1,4 @@
-//! The properties of operator-spec.md, each checked against an independent computation
+//! The operator's properties of docs/conventions.md, each checked against an independent computation
 //! (explicit `d0^T *1 d0`, closed-form static operators, dense spectra, cotangent
 //! weights), over random meshes (closed and with boundary), random smooth motions,
 //! random non-uniform times and alpha from 1e-6 to 1e6.

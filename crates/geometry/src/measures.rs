@@ -1,4 +1,4 @@
-//! Primal and barycentric dual measures of the 3D+t complex (operator-spec.md).
+//! Primal and barycentric dual measures of the 3D+t complex (docs/conventions.md, "Measures").
 //!
 //! Slab `k` joins frames `k` and `k+1`; inside it every point moves linearly,
 //! `p(b) = x^k + b (x^{k+1} - x^k)`, with constant 4D speed `l_p = sqrt(alpha dt_k^2 + |d_p|^2)`.

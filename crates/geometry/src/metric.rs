@@ -18,7 +18,7 @@ impl Metric {
         }
     }
 
-    /// Relative alpha (operator-spec.md): `alpha = a (mean spatial edge length / mean
+    /// Relative alpha (docs/conventions.md, "Input and indexing"): `alpha = a (mean spatial edge length / mean
     /// time step)^2`, the mean taken over every spatial edge of every frame, so that at
     /// `a = 1` a still vertex's temporal edge is as long as an average spatial edge.
     pub fn relative(a: f64, seq: &Sequence) -> Result<Self, GeometryError> {

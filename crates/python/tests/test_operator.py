@@ -55,7 +55,7 @@ def test_matrices_equal_the_cli_bit_for_bit(tmp_path, cli, fixture_dir, options)
 
 def barycentric_stiffness(x, faces):
     """W_s with w_ij = sum over faces f of ij of |c_f - m_ij| / |x_i - x_j|, and the
-    barycentric areas A_i (operator-spec's static identity), in numpy."""
+    barycentric areas A_i (docs/conventions.md, Property 2), in numpy."""
     n = len(x)
     w = {}
     area = np.zeros(n)
@@ -76,7 +76,7 @@ def barycentric_stiffness(x, faces):
 
 
 def test_a_still_sequence_gives_the_static_identity(fixture_dir):
-    # operator-spec property 2: W = blockdiag(sqrt(alpha) h_k W_s) + T, T coupling (i,k)
+    # docs/conventions.md, Property 2: W = blockdiag(sqrt(alpha) h_k W_s) + T, T coupling (i,k)
     # and (i,k+1) with weight A_i / (sqrt(alpha) dt_k); *0 = sqrt(alpha) h_k A_i.
     base = spacetime.read_sequence(fixture_dir("wobbling-sphere", 2))
     x = np.array(base.frames[1])
@@ -106,7 +106,7 @@ def test_a_still_sequence_gives_the_static_identity(fixture_dir):
 
 
 def test_libigl_takes_our_arrays_and_agrees_on_an_equilateral_lattice():
-    # operator-spec property 6: on an equilateral lattice the barycentric dual length is
+    # docs/conventions.md, Property 6: on an equilateral lattice the barycentric dual length is
     # the circumcentric one, so a still frame's spatial block is libigl's cotmatrix,
     # negated, times sqrt(alpha) h_k.
     igl = pytest.importorskip("igl")
@@ -146,5 +146,5 @@ def test_block_update_and_alpha(fixture_dir):
     moved = spacetime.Sequence(np.asarray(seq.frames) * 2.0, seq.faces, seq.times)
     op.update(seq=moved, alpha=20.0)
     assert_bit_equal(op.stiffness, spacetime.operator(moved, alpha=20.0).stiffness)
-    # The scaling law (operator-spec property 5): W scales by s with alpha by s^2.
+    # The scaling law (docs/conventions.md, Property 5): W scales by s with alpha by s^2.
     assert np.allclose(op.stiffness.toarray(), 2.0 * fresh.stiffness.toarray(), rtol=1e-12, atol=1e-14)

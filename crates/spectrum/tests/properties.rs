@@ -1,5 +1,5 @@
 //! The spectrum against dense, independent computations: the still-sequence Kronecker
-//! sum (operator-spec property 2), residuals and M-orthonormality, the constant pair,
+//! sum (docs/conventions.md, Property 2), residuals and M-orthonormality, the constant pair,
 //! continuity in alpha, and the heat kernel signature against its definition.
 
 use nalgebra::{DMatrix, Vector3};

@@ -1,4 +1,4 @@
-//! `spacetime edit`: spacetime ARAP editing from a JSON edit file (editing-spec.md).
+//! `spacetime edit`: spacetime ARAP editing from a JSON edit file (docs/conventions.md, "Editing").
 
 use crate::input::{add_inputs, check_sequence_outputs, output_format, SequenceArgs};
 use anyhow::{Context, Result};
