@@ -37,7 +37,9 @@ pub use read::{
     file_names, frame_files, read_mesh, read_raw, read_regular, read_sequence, read_text, FrameTimes, LoadedMesh,
     LoadedSequence, ReadOptions, SequenceSource,
 };
-pub use write::{write_atomic, write_frames, write_matrix_market, write_mesh, FrameFormat, FrameWriteOptions};
+pub use write::{
+    write_atomic, write_frames, write_matrix_market, write_mesh, write_npz, FrameFormat, FrameWriteOptions,
+};
 
 use std::path::Path;
 

@@ -1,4 +1,4 @@
-//! Atomic writes of meshes and frame sequences.
+//! Atomic writes of meshes, frame sequences and sparse matrices.
 
 use crate::error::IoError;
 use crate::guard::{check_frame_targets, check_replaceable};
@@ -162,17 +162,90 @@ fn backup(path: &Path) -> Result<Option<tempfile::TempPath>, IoError> {
 /// A matrix with an entry that is not finite is refused, naming the entry: nothing is
 /// written.
 pub fn write_matrix_market(path: &Path, m: &sprs::CsMat<f64>) -> Result<(), IoError> {
-    if !m.data().iter().all(|x| x.is_finite()) {
-        let (value, (row, col)) =
-            m.iter().find(|(x, _)| !x.is_finite()).map(|(x, rc)| (*x, rc)).unwrap_or((f64::NAN, (0, 0)));
-        let message = format!(
-            "not written: entry ({row}, {col}) (0-based) is {}; every value written must be finite",
-            spacetime_geometry::Compact(value)
-        );
-        return Err(IoError::Unwritable { path: path.to_path_buf(), message });
-    }
+    check_finite_entries(path, m)?;
     let mut bytes = Vec::with_capacity(32 * m.nnz() + 128);
     sprs::io::write_matrix_market_to_bufwrite(&mut bytes, m)
         .map_err(|source| IoError::Write { path: path.to_path_buf(), source })?;
     write_atomic(path, &bytes)
+}
+
+/// Writes `m` in the layout of `scipy.sparse.save_npz` (a zip of `format.npy` = `b"csr"`,
+/// `shape.npy`, `indptr.npy`, `indices.npy` and `data.npy`, the indices `int32` where
+/// they fit as scipy's are), atomically; `scipy.sparse.load_npz` reads it. The entries
+/// are stored uncompressed: binary, so 12 bytes per nonzero instead of a Matrix Market
+/// line, and read without parsing. A CSC matrix is written as its CSR equivalent.
+///
+/// A matrix with an entry that is not finite is refused, naming the entry: nothing is
+/// written.
+pub fn write_npz(path: &Path, m: &sprs::CsMat<f64>) -> Result<(), IoError> {
+    check_finite_entries(path, m)?;
+    let csr;
+    let m = if m.is_csr() {
+        m
+    } else {
+        csr = m.to_csr();
+        &csr
+    };
+    let err = |e: std::io::Error| IoError::Write { path: path.to_path_buf(), source: e };
+    let zip_err = |e: zip::result::ZipError| err(std::io::Error::other(e));
+    let wide = m.nnz() > i32::MAX as usize || m.cols() > i32::MAX as usize;
+    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::with_capacity(12 * m.nnz() + 8 * m.rows() + 1024)));
+    let options = zip::write::SimpleFileOptions::default()
+        .compression_method(zip::CompressionMethod::Stored)
+        .large_file(12 * m.nnz() > u32::MAX as usize);
+    let mut entry = |name: &str, bytes: Vec<u8>| -> Result<(), IoError> {
+        zip.start_file(format!("{name}.npy"), options).map_err(zip_err)?;
+        zip.write_all(&bytes).map_err(err)
+    };
+    entry("format", npy_bytes_scalar(b"csr").map_err(err)?)?;
+    entry("shape", npy_bytes(&[m.rows() as i64, m.cols() as i64]).map_err(err)?)?;
+    let indices = m.indices().iter().map(|&i| i as i64);
+    let indptr = m.indptr();
+    let indptr = indptr.raw_storage().iter().map(|&i| i as i64);
+    if wide {
+        entry("indices", npy_bytes(&indices.collect::<Vec<i64>>()).map_err(err)?)?;
+        entry("indptr", npy_bytes(&indptr.collect::<Vec<i64>>()).map_err(err)?)?;
+    } else {
+        entry("indices", npy_bytes(&indices.map(|i| i as i32).collect::<Vec<i32>>()).map_err(err)?)?;
+        entry("indptr", npy_bytes(&indptr.map(|i| i as i32).collect::<Vec<i32>>()).map_err(err)?)?;
+    }
+    entry("data", npy_bytes(m.data()).map_err(err)?)?;
+    let bytes = zip.finish().map_err(zip_err)?.into_inner();
+    write_atomic(path, &bytes)
+}
+
+/// A one-dimensional `.npy` array of `values`.
+fn npy_bytes<T: npyz::AutoSerialize + Copy>(values: &[T]) -> std::io::Result<Vec<u8>> {
+    use npyz::WriterBuilder;
+    let mut bytes = Vec::with_capacity(std::mem::size_of_val(values) + 128);
+    let mut w =
+        npyz::WriteOptions::new().default_dtype().shape(&[values.len() as u64]).writer(&mut bytes).begin_nd()?;
+    w.extend(values.iter().copied())?;
+    w.finish()?;
+    Ok(bytes)
+}
+
+/// A zero-dimensional `.npy` byte string (dtype `|S<len>`), as scipy stores the format.
+fn npy_bytes_scalar(value: &[u8]) -> std::io::Result<Vec<u8>> {
+    use npyz::WriterBuilder;
+    let dtype = npyz::DType::Plain(format!("|S{}", value.len()).parse().map_err(std::io::Error::other)?);
+    let mut bytes = Vec::new();
+    let mut w = npyz::WriteOptions::new().dtype(dtype).shape(&[]).writer(&mut bytes).begin_nd()?;
+    w.push(value)?;
+    w.finish()?;
+    Ok(bytes)
+}
+
+/// Refuses a matrix with an entry that is not finite, naming the entry.
+fn check_finite_entries(path: &Path, m: &sprs::CsMat<f64>) -> Result<(), IoError> {
+    if m.data().iter().all(|x| x.is_finite()) {
+        return Ok(());
+    }
+    let (value, (row, col)) =
+        m.iter().find(|(x, _)| !x.is_finite()).map(|(x, rc)| (*x, rc)).unwrap_or((f64::NAN, (0, 0)));
+    let message = format!(
+        "not written: entry ({row}, {col}) (0-based) is {}; every value written must be finite",
+        spacetime_geometry::Compact(value)
+    );
+    Err(IoError::Unwritable { path: path.to_path_buf(), message })
 }

@@ -198,3 +198,42 @@ fn valid_text_variants_are_read() {
     let e = read_mesh(&ply, false).unwrap_err().to_string();
     assert!(e.contains("line 11") && e.contains("'zz' is not a number"), "{e}");
 }
+
+#[test]
+fn a_matrix_with_a_non_finite_entry_is_not_written_in_either_format() {
+    let d = tempfile::tempdir().unwrap();
+    let m = sprs::CsMat::new((2, 2), vec![0, 1, 2], vec![0, 1], vec![1.0, f64::NAN]);
+    for name in ["m.mtx", "m.npz"] {
+        let path = d.path().join(name);
+        std::fs::write(&path, b"earlier").unwrap();
+        let write = if name.ends_with("npz") { write_npz } else { write_matrix_market };
+        let e = write(&path, &m).unwrap_err().to_string();
+        assert!(e.contains("entry (1, 1)") && e.contains("NaN"), "{e}");
+        assert_eq!(std::fs::read(&path).unwrap(), b"earlier", "{name} replaced");
+    }
+}
+
+#[test]
+fn npz_holds_scipys_five_arrays() {
+    // The archive's entries and the data array read back by npyz's reader (scipy's
+    // load_npz reads these files in crates/python/tests/test_operator.py).
+    let d = tempfile::tempdir().unwrap();
+    let path = d.path().join("m.npz");
+    let m = sprs::CsMat::new((3, 4), vec![0, 2, 2, 3], vec![0, 3, 1], vec![1.5, -2.0, 1e-300]);
+    write_npz(&path, &m).unwrap();
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(&path).unwrap()).unwrap();
+    let mut names: Vec<String> = zip.file_names().map(String::from).collect();
+    names.sort();
+    assert_eq!(names, ["data.npy", "format.npy", "indices.npy", "indptr.npy", "shape.npy"]);
+    let read = |zip: &mut zip::ZipArchive<std::fs::File>, name: &str| {
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut zip.by_name(name).unwrap(), &mut bytes).unwrap();
+        npyz::NpyFile::new(std::io::Cursor::new(bytes)).unwrap()
+    };
+    assert_eq!(read(&mut zip, "data.npy").into_vec::<f64>().unwrap(), [1.5, -2.0, 1e-300]);
+    assert_eq!(read(&mut zip, "indices.npy").into_vec::<i32>().unwrap(), [0, 3, 1]);
+    assert_eq!(read(&mut zip, "indptr.npy").into_vec::<i32>().unwrap(), [0, 2, 2, 3]);
+    assert_eq!(read(&mut zip, "shape.npy").into_vec::<i64>().unwrap(), [3, 4]);
+    let format = read(&mut zip, "format.npy");
+    assert_eq!(format.header().shape(), &[] as &[u64]);
+}

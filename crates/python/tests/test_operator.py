@@ -1,5 +1,5 @@
 """The operator from Python against independent computations: the CLI's Matrix Market
-files (bit for bit), the spec's static identity computed here in numpy, and libigl."""
+and .npz files (bit for bit, read by scipy), the spec's static identity computed here in numpy, and libigl."""
 
 import numpy as np
 import pytest
@@ -34,11 +34,18 @@ def assert_bit_equal(a, b):
         ["--alpha", "3", "--matrix", "stiffness", "--weights", "gaussian-temporal", "--beta", "1.5"],
     ],
 )
-def test_matrices_equal_the_cli_bit_for_bit(tmp_path, cli, fixture_dir, options):
+@pytest.mark.parametrize("extension", ["mtx", "npz"])
+def test_matrices_equal_the_cli_bit_for_bit(tmp_path, cli, fixture_dir, options, extension):
     seq_dir = fixture_dir("twisting-cylinder", 5)
-    out = tmp_path / "m.mtx"
+    out = tmp_path / f"m.{extension}"
     cli("operator", seq_dir, *options, "--out", out, "--fps", "24")
-    expected = scipy.io.mmread(str(out))
+    if extension == "npz":
+        # scipy's own reader of save_npz files; the stored pattern as the CLI wrote it.
+        expected = scipy.sparse.load_npz(str(out))
+        assert expected.format == "csr" and expected.indices.dtype == np.int32
+        assert expected.has_sorted_indices
+    else:
+        expected = scipy.io.mmread(str(out))
     seq = spacetime.read_sequence(seq_dir, fps=24)
     kw = dict(zip(options[0::2], options[1::2]))
     op = spacetime.operator(

@@ -1,16 +1,17 @@
-//! `spacetime operator`: build a 3D+t operator and write it as Matrix Market.
+//! `spacetime operator`: build a 3D+t operator and write it as Matrix Market or as
+//! scipy's `.npz`.
 
 use crate::input::{add_inputs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_dec::{SpacetimeOperator, Weighting};
-use spacetime_io::{write_matrix_market, Inputs};
+use spacetime_io::{write_matrix_market, write_npz, Inputs};
 use sprs::CsMat;
 use std::path::PathBuf;
 
 /// Arguments of `spacetime operator`.
 #[derive(clap::Args)]
 #[command(
-    after_help = "Example:\n  spacetime operator ../shared/data/sequences/horse-gallop --alpha 1 --matrix stiffness --out W.mtx\n\nRows and columns are frame-major: vertex i of frame k is row k*V + i (0-based)."
+    after_help = "Example:\n  spacetime operator ../shared/data/sequences/horse-gallop --alpha 1 --matrix stiffness --out W.mtx\n  spacetime operator ../shared/data/sequences/horse-gallop --alpha-relative 1 --out W.npz\n\nRows and columns are frame-major: vertex i of frame k is row k*V + i (0-based)."
 )]
 pub struct Args {
     #[command(flatten)]
@@ -22,8 +23,10 @@ pub struct Args {
     matrix: MatrixKind,
     #[command(flatten)]
     weights: WeightArgs,
-    /// Output Matrix Market file (written atomically; never an input, never a
-    /// directory, FIFO or device; every value checked finite first).
+    /// Output file, its format by the extension: `.npz` is scipy's `save_npz` layout
+    /// (`scipy.sparse.load_npz` reads it), anything else Matrix Market text. Written
+    /// atomically; never an input, never a directory, FIFO or device; every value
+    /// checked finite first.
     #[arg(long)]
     out: PathBuf,
 }
@@ -64,7 +67,12 @@ pub fn run(args: Args) -> Result<()> {
         MatrixKind::Laplacian => op.laplacian()?,
         MatrixKind::LaplacianZeroRowSum => op.laplacian_zero_row_sum()?,
     };
-    write_matrix_market(&args.out, &m)?;
+    let npz = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("npz"));
+    if npz {
+        write_npz(&args.out, &m)?;
+    } else {
+        write_matrix_market(&args.out, &m)?;
+    }
     println!(
         "alpha = {} (absolute); wrote {}x{} matrix, nnz {} (K = {}, V = {}) to {}",
         spacetime_geometry::Compact(metric.alpha()),
