@@ -58,12 +58,16 @@ def main():
         methods.append("eigsh-cholmod")
     except ImportError:
         print("(scikit-sparse absent: eigsh with CHOLMOD not run)")
+    blas = os.path.realpath("/usr/lib/x86_64-linux-gnu/libblas.so.3")
+    print(f"(CHOLMOD's BLAS: {blas})")
     rows = []
     for k in map(int, sys.argv[5:]):
         results = {}
         for method in methods:
+            # Two threads each: rayon's (ours) and OpenBLAS's (CHOLMOD's supernodes).
+            env = dict(os.environ, RAYON_NUM_THREADS="2", OPENBLAS_NUM_THREADS="2", OMP_NUM_THREADS="2")
             p = subprocess.run([sys.executable, __file__, "--worker", method, seq_dir, first, last, str(k)],
-                               capture_output=True, text=True)
+                               capture_output=True, text=True, env=env)
             if p.returncode != 0:
                 results[method] = {"error": p.stderr.strip().splitlines()[-1:]}
                 continue
@@ -72,7 +76,7 @@ def main():
         for method, r in results.items():
             if "values" in r:
                 r["max_rel_diff_to_ours"] = max(abs(a - b) for a, b in zip(r["values"], ours)) / max(abs(ours[-1]), 1e-300)
-        rows.append({"k": k, "n": results["ours"].get("n"), "results": results})
+        rows.append({"k": k, "n": results["ours"].get("n"), "blas": blas, "results": results})
         print(f"\nk = {k}, n = {results['ours'].get('n')}")
         print("| method | time | peak memory | above set-up | eigenvalues vs ours |")
         print("|---|---|---|---|---|")

@@ -291,13 +291,16 @@ fn peers(arap: bool, solvers: bool) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-/// CHOLMOD for the peers venv: Debian's libsuitesparse-dev by apt, scikit-sparse 0.4.16
-/// and MKL by pip; false (with the reason on stderr) where either cannot be had.
+/// CHOLMOD for the peers venv: Debian's libsuitesparse-dev and OpenBLAS by apt,
+/// scikit-sparse 0.4.16 and MKL by pip; false (with the reason on stderr) where either
+/// cannot be had. Debian's CHOLMOD calls whichever `libblas.so.3` is installed: the
+/// reference BLAS, alone, makes its supernodal factorisation 7x slower (horse-gallop
+/// 1-19: 11.2 s against 1.5 s), so OpenBLAS is installed for a fair comparison.
 fn install_cholmod(py: &std::path::Path) -> bool {
-    if !std::path::Path::new("/usr/include/suitesparse/cholmod.h").exists()
-        && !succeeds(Command::new("apt-get").args(["install", "-y", "-q", "libsuitesparse-dev"]))
-    {
-        eprintln!("peers: apt-get could not install libsuitesparse-dev; CHOLMOD skipped");
+    let packages = ["libsuitesparse-dev", "libopenblas0-pthread"];
+    let apt_install = || succeeds(Command::new("apt-get").args(["install", "-y", "-q"]).args(packages));
+    if !apt_install() && !(succeeds(Command::new("apt-get").args(["update", "-q"])) && apt_install()) {
+        eprintln!("peers: apt-get could not install {}; CHOLMOD skipped", packages.join(" and "));
         return false;
     }
     if !succeeds(Command::new(py).args(["-m", "pip", "install", "-q", "scikit-sparse==0.4.16", "mkl"])) {

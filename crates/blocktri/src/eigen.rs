@@ -38,7 +38,7 @@
 //! assert_eq!(pairs.constant, Some(0));
 //! ```
 
-use crate::{BlockTriError, DirectSolver, Factorisation, Ordering, Solver};
+use crate::{BlockTriError, DirectSolver, Factorisation, Ordering};
 use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
 use faer::{get_global_parallelism, Accum, Mat, MatRef, Side};
@@ -54,7 +54,9 @@ pub struct EigenOptions {
     pub shift: Option<f64>,
     /// A Ritz pair is accepted when its residual in `T` is at most `tolerance * theta`.
     pub tolerance: f64,
-    /// The Krylov basis size before a restart; default `max(2 count + 20, count + 32)`.
+    /// The Krylov basis size before a restart; default `max(2 count + 20, count + 60)`
+    /// (`count` without the locked constant vector; the wider floor saves restarts for
+    /// few pairs: horse-gallop's 20 pairs took 15% less time at 79 than at 58).
     pub krylov_dimension: Option<usize>,
     /// Thick restarts before giving up.
     pub max_restarts: usize,
@@ -83,16 +85,6 @@ pub struct EigenPairs {
     pub restarts: usize,
     /// Applications of `T` (each two triangular solves).
     pub solves: usize,
-}
-
-fn dot_m(m: &[f64], a: &[f64], b: &[f64]) -> f64 {
-    a.par_chunks(4096)
-        .zip(b.par_chunks(4096))
-        .zip(m.par_chunks(4096))
-        .map(|((a, b), m)| a.iter().zip(b).zip(m).map(|((x, y), w)| x * w * y).sum::<f64>())
-        .collect::<Vec<f64>>()
-        .iter()
-        .sum()
 }
 
 /// Classical Gram-Schmidt of `x` against every vector of `basis` in the `M`-inner
@@ -149,16 +141,7 @@ pub fn lowest_eigenpairs(
     let diag = |j: usize| (col_ptr[j]..col_ptr[j + 1]).find(|&p| row_idx[p] == j).map_or(0.0, |p| val[p]);
     let scale = (0..n).map(|j| diag(j).abs() / mass[j]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
     let sigma = options.shift.unwrap_or(-1e-8 * scale);
-    let mut t = Vec::with_capacity(val.len() + n);
-    for j in 0..n {
-        for p in col_ptr[j]..col_ptr[j + 1] {
-            t.push(Triplet::new(row_idx[p], j, val[p]));
-        }
-        t.push(Triplet::new(j, j, -sigma * mass[j]));
-    }
-    let a = SparseColMat::try_new_from_triplets(n, n, &t)
-        .map_err(|e| BlockTriError::Dimension(format!("shifted matrix: {e:?}")))?;
-    let factor = DirectSolver::new(&a, &Ordering::NestedDissection, Factorisation::Supernodal)?;
+    let factor = DirectSolver::new(&shifted(w, mass, sigma)?, &Ordering::NestedDissection, Factorisation::Supernodal)?;
     // W 1 = 0 (a Laplacian): the constant vector is the eigenvector of 0, known
     // exactly. It is locked (every Krylov vector kept M-orthogonal to it) so that its
     // theta = 1 / -sigma, by far the largest, does not set the round-off of the others.
@@ -182,7 +165,7 @@ pub fn lowest_eigenpairs(
         return polish(w, mass, &factor, with_locked(Mat::zeros(n, 0)), options.count, sigma, 0, 0);
     }
     let space = n - locked_cols.len();
-    let m = options.krylov_dimension.unwrap_or((2 * k + 20).max(k + 32)).max(k + 2).min(space);
+    let m = options.krylov_dimension.unwrap_or((2 * k + 20).max(k + 60)).max(k + 2).min(space);
     // Every residual block must fit in the space left (m + p <= space); where it would
     // not (a small pencil), one vector at a time, the last residual then ~0 with m = space.
     let p = if m + BLOCK.min(m - k) <= space { BLOCK.min(m - k) } else { 1 };
@@ -246,13 +229,19 @@ pub fn lowest_eigenpairs(
             // Polished on a wider span than asked for, so that the highest wanted pair
             // gains from the step too (its contamination shrinks by theta_(k+p+1) / theta_k).
             let wider = (k + (len - k).min(k).min(16)).min(len);
-            let ritz = with_locked(ritz_vectors(basis.as_ref(), &order[..wider], y));
+            // The Ritz vectors in place of the basis, the locked vector after them.
+            let chosen = Mat::<f64>::from_fn(len, wider, |i, c| y[(i, order[c])]);
+            restart_in_place(&mut basis, chosen.as_ref());
+            if !locked.is_empty() {
+                basis.col_as_slice_mut(wider).copy_from_slice(&locked);
+            }
+            let mut ritz = basis;
+            ritz.truncate(n, wider + locked_cols.len());
             let polished = ritz.ncols();
             return polish(w, mass, &factor, ritz, options.count, sigma, restart, solves + 2 * polished);
         }
         // Thick restart: the best `keep` Ritz vectors, then the residual block, H an
         // arrowhead: diag(theta) bordered by R E^T y.
-        let kept = ritz_vectors(basis.as_ref(), &order[..keep], y);
         h.fill(0.0);
         for (i, &c) in order[..keep].iter().enumerate() {
             h[(i, i)] = theta[c];
@@ -262,7 +251,8 @@ pub fn lowest_eigenpairs(
             }
         }
         let residual_block = basis.subcols(len, p).to_owned();
-        basis.subcols_mut(0, keep).copy_from(&kept);
+        let chosen = Mat::<f64>::from_fn(len, keep, |i, c| y[(i, order[c])]);
+        restart_in_place(&mut basis, chosen.as_ref());
         basis.subcols_mut(keep, p).copy_from(&residual_block);
         len = keep + p;
     }
@@ -275,17 +265,15 @@ pub fn lowest_eigenpairs(
 const BLOCK: usize = 8;
 
 /// `T X = A^-1 M X`, the columns solved in two halves side by side (each solve is
-/// sequential). The split is fixed, so the result does not depend on the thread count.
+/// sequential) in place in the result. The split is fixed, so the result does not
+/// depend on the thread count.
 fn apply_block(factor: &DirectSolver, mass: &[f64], x: MatRef<'_, f64>) -> Result<Mat<f64>, BlockTriError> {
     let (n, p) = x.shape();
-    let solve = |from: usize, to: usize| -> Result<Mat<f64>, BlockTriError> {
-        let b = Mat::<f64>::from_fn(n, to - from, |i, j| mass[i] * x[(i, from + j)]);
-        Ok(factor.solve_new(b.as_ref())?.0)
-    };
-    let half = p.div_ceil(2);
-    let (a, b) = rayon::join(|| solve(0, half), || solve(half, p));
-    let (a, b) = (a?, b?);
-    Ok(Mat::<f64>::from_fn(n, p, |i, j| if j < half { a[(i, j)] } else { b[(i, j - half)] }))
+    let mut y = Mat::<f64>::from_fn(n, p, |i, j| mass[i] * x[(i, j)]);
+    let (first, second) = y.as_mut().split_at_col_mut(p.div_ceil(2));
+    let factor = factor.factor();
+    rayon::join(|| factor.solve_in_place(first), || factor.solve_in_place(second));
+    Ok(y)
 }
 
 /// Splits the block `w` along the `M`-orthonormal `basis` and across it:
@@ -351,6 +339,42 @@ fn orthonormalise_block(
     (c, r, w)
 }
 
+/// `A = W - sigma M`: `W`'s pattern with every diagonal entry present.
+fn shifted(
+    w: SparseColMatRef<'_, usize, f64>,
+    mass: &[f64],
+    sigma: f64,
+) -> Result<SparseColMat<usize, f64>, BlockTriError> {
+    let n = w.nrows();
+    let (col_ptr, row_idx, val) = (w.col_ptr(), w.row_idx(), w.val());
+    let has_diagonal = |j: usize| row_idx[col_ptr[j]..col_ptr[j + 1]].contains(&j);
+    if (0..n).all(has_diagonal) {
+        // The common case: the same arrays, the diagonal shifted (no triplets to sort).
+        let mut values = val[..col_ptr[n]].to_vec();
+        for j in 0..n {
+            let p = (col_ptr[j]..col_ptr[j + 1]).find(|&p| row_idx[p] == j).unwrap_or(col_ptr[j]);
+            values[p] -= sigma * mass[j];
+        }
+        let symbolic = faer::sparse::SymbolicSparseColMat::new_unsorted_checked(
+            n,
+            n,
+            col_ptr[..=n].to_vec(),
+            None,
+            row_idx[..col_ptr[n]].to_vec(),
+        );
+        return Ok(SparseColMat::new(symbolic, values));
+    }
+    let mut t = Vec::with_capacity(val.len() + n);
+    for j in 0..n {
+        for p in col_ptr[j]..col_ptr[j + 1] {
+            t.push(Triplet::new(row_idx[p], j, val[p]));
+        }
+        t.push(Triplet::new(j, j, -sigma * mass[j]));
+    }
+    SparseColMat::try_new_from_triplets(n, n, &t)
+        .map_err(|e| BlockTriError::Dimension(format!("shifted matrix: {e:?}")))
+}
+
 /// `|W|_1`, the largest column sum of `|W_ij|`: the scale of the residuals.
 fn one_norm(w: SparseColMatRef<'_, usize, f64>) -> f64 {
     let (col_ptr, val) = (w.col_ptr(), w.val());
@@ -359,36 +383,53 @@ fn one_norm(w: SparseColMatRef<'_, usize, f64>) -> f64 {
 
 /// `W v` for a symmetric `W` stored by columns: `(W v)_i = sum over column i of W_ji v_j`.
 fn product(w: SparseColMatRef<'_, usize, f64>, v: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; w.nrows()];
+    product_into(w, v, &mut out);
+    out
+}
+
+/// [`product`] into `out`.
+fn product_into(w: SparseColMatRef<'_, usize, f64>, v: &[f64], out: &mut [f64]) {
     let (col_ptr, row_idx, val) = (w.col_ptr(), w.row_idx(), w.val());
-    (0..w.nrows()).into_par_iter().map(|i| (col_ptr[i]..col_ptr[i + 1]).map(|p| val[p] * v[row_idx[p]]).sum()).collect()
+    out.par_iter_mut()
+        .enumerate()
+        .for_each(|(i, o)| *o = (col_ptr[i]..col_ptr[i + 1]).map(|p| val[p] * v[row_idx[p]]).sum());
 }
 
-/// The Ritz vectors `V y_c` of the columns `picked` of `y` (one matrix product over the
-/// first `y.nrows()` basis vectors; `M`-orthonormal as `V` and `y` are).
-fn ritz_vectors(basis: faer::MatRef<'_, f64>, picked: &[usize], y: faer::MatRef<'_, f64>) -> Mat<f64> {
-    let m = y.nrows();
-    let chosen = Mat::<f64>::from_fn(m, picked.len(), |i, c| y[(i, picked[c])]);
-    basis.subcols(0, m) * chosen
+/// `V[:, ..keep] <- V[:, ..m] Y` (`Y` of `m x keep`) in place, chunk by chunk of rows
+/// (a chunk's rows of the product depend on its rows of `V` only): no second copy of
+/// the basis. Each chunk's product is sequential, so the result does not depend on the
+/// thread count.
+fn restart_in_place(basis: &mut Mat<f64>, y: MatRef<'_, f64>) {
+    let (m, keep) = y.shape();
+    basis.as_mut().par_row_chunks_mut(1024).for_each(|rows| {
+        let mut product = Mat::<f64>::zeros(rows.nrows(), keep);
+        matmul(product.as_mut(), Accum::Replace, rows.as_ref().subcols(0, m), y, 1.0, faer::Par::Seq);
+        rows.subcols_mut(0, keep).copy_from(&product);
+    });
 }
 
-/// Makes the columns of `y` `M`-orthonormal, spanning the same space: each column
-/// `M`-normalised, then Cholesky QR twice (`G = Y^T M Y = L L^T`, `Y <- Y L^-T`), the
-/// second pass taking the first's round-off from `cond(G) eps` to `eps`.
+/// Makes the columns of `y` `M`-orthonormal, spanning the same space, in place: with
+/// `Z = M^1/2 Y` (each column first normalised), Cholesky QR twice (`G = Z^T Z = L L^T`,
+/// `Z <- Z L^-T`, the second pass taking the first's round-off from `cond(G) eps` to
+/// `eps`), then `Y = M^-1/2 Z`.
 fn m_orthonormalise(y: &mut Mat<f64>, mass: &[f64]) -> Result<(), BlockTriError> {
     let k = y.ncols();
+    let root: Vec<f64> = mass.iter().map(|m| m.sqrt()).collect();
     for j in 0..k {
         let col = y.col_as_slice_mut(j);
-        let norm = dot_m(mass, col, col).sqrt();
+        col.iter_mut().zip(&root).for_each(|(v, r)| *v *= r);
+        let norm = col.iter().map(|v| v * v).sum::<f64>().sqrt();
         col.iter_mut().for_each(|v| *v /= norm);
     }
     for _ in 0..2 {
-        let my = Mat::<f64>::from_fn(y.nrows(), k, |i, j| mass[i] * y[(i, j)]);
-        let g = y.transpose() * &my;
+        let g = y.transpose() * &*y;
         let llt =
             g.llt(Side::Lower).map_err(|e| BlockTriError::Dimension(format!("polish: a dependent span ({e:?})")))?;
-        let mut l_inv = Mat::<f64>::identity(k, k);
-        llt.L().solve_lower_triangular_in_place(&mut l_inv);
-        *y = &*y * l_inv.transpose();
+        llt.L().solve_lower_triangular_in_place(y.as_mut().transpose_mut());
+    }
+    for j in 0..k {
+        y.col_as_slice_mut(j).iter_mut().zip(&root).for_each(|(v, r)| *v /= r);
     }
     Ok(())
 }
@@ -404,7 +445,7 @@ fn polish(
     w: SparseColMatRef<'_, usize, f64>,
     mass: &[f64],
     factor: &DirectSolver,
-    mut x: Mat<f64>,
+    x: Mat<f64>,
     count: usize,
     sigma: f64,
     restarts: usize,
@@ -412,23 +453,26 @@ fn polish(
 ) -> Result<EigenPairs, BlockTriError> {
     let (n, k) = x.shape();
     let mut y = apply_block(factor, mass, x.as_ref())?;
+    drop(x);
     m_orthonormalise(&mut y, mass)?;
     let wy = columns_product(w, &y);
     let g = y.transpose() * &wy;
+    drop(wy);
     let g = Mat::<f64>::from_fn(k, k, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
     let evd = g.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Dimension(format!("{e:?}")))?;
     let (s, u) = (evd.S().column_vector(), evd.U());
-    x = &y * u;
+    let x = &y * u;
+    drop(y);
     let mut values: Vec<f64> = (0..k).map(|c| s[c]).collect();
     // The lowest `count` (Rayleigh-Ritz gives them ascending).
     let x = x.subcols(0, count).to_owned();
     values.truncate(count);
     let w_norm = one_norm(w);
-    let wx = columns_product(w, &x);
+    // One column's W x at a time.
     let residuals: Vec<f64> = (0..count)
-        .into_par_iter()
         .map(|j| {
-            let (v, wv, lambda) = (x.col_as_slice(j), wx.col_as_slice(j), values[j]);
+            let (v, lambda) = (x.col_as_slice(j), values[j]);
+            let wv = product(w, v);
             let (mut r2, mut x2, mut b2) = (0.0, 0.0, 0.0);
             for i in 0..n {
                 let mv = mass[i] * v[i];
@@ -447,8 +491,11 @@ fn polish(
     Ok(EigenPairs { values, vectors: x, residuals, constant, shift: sigma, restarts, solves })
 }
 
-/// `W Y`, column by column.
+/// `W Y`, column by column (each product parallel over rows).
 fn columns_product(w: SparseColMatRef<'_, usize, f64>, y: &Mat<f64>) -> Mat<f64> {
-    let cols: Vec<Vec<f64>> = (0..y.ncols()).into_par_iter().map(|j| product(w, y.col_as_slice(j))).collect();
-    Mat::<f64>::from_fn(y.nrows(), y.ncols(), |i, j| cols[j][i])
+    let mut out = Mat::<f64>::zeros(y.nrows(), y.ncols());
+    for j in 0..y.ncols() {
+        product_into(w, y.col_as_slice(j), out.col_as_slice_mut(j));
+    }
+    out
 }

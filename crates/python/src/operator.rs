@@ -151,7 +151,7 @@ impl PyOperator {
     /// `W phi = lambda M phi` (shift-invert Lanczos on one sparse Cholesky factor),
     /// values ascending, vectors `(K V, count)`, `M`-orthonormal.
     fn eigs<'py>(&self, py: Python<'py>, count: usize) -> PyResult<Eigs<'py>> {
-        use spacetime_blocktri::faer::sparse::{SparseColMat, SymbolicSparseColMat};
+        use spacetime_blocktri::faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
         let w = self.op.stiffness();
         let n = w.rows();
         if count == 0 || count >= n {
@@ -159,23 +159,20 @@ impl PyOperator {
         }
         let pairs = py
             .detach(|| {
-                let symbolic = SymbolicSparseColMat::new_checked(
-                    n,
-                    n,
-                    w.indptr().raw_storage().to_vec(),
-                    None,
-                    w.indices().to_vec(),
-                );
-                let csc = SparseColMat::new(symbolic, w.data().to_vec());
+                // W is symmetric: its CSR arrays are its CSC arrays, borrowed as they are.
+                let indptr = w.indptr();
+                let symbolic = SymbolicSparseColMatRef::new_checked(n, n, indptr.raw_storage(), None, w.indices());
+                let csc = SparseColMatRef::new(symbolic, w.data());
                 let options = spacetime_blocktri::EigenOptions { count, ..Default::default() };
-                spacetime_blocktri::lowest_eigenpairs(csc.as_ref(), self.op.mass(), &options)
+                spacetime_blocktri::lowest_eigenpairs(csc, self.op.mass(), &options)
             })
             .map_err(|e| to_py(&e, self.context.as_deref()))?;
         let k = pairs.values.len();
-        let flat: Vec<f64> =
-            (0..n).flat_map(|i| (0..k).map(move |j| (i, j))).map(|(i, j)| pairs.vectors[(i, j)]).collect();
+        let (values, columns, constant) = (pairs.values, pairs.vectors, pairs.constant);
+        let flat: Vec<f64> = (0..n).flat_map(|i| (0..k).map(move |j| (i, j))).map(|(i, j)| columns[(i, j)]).collect();
+        drop(columns);
         let vectors = numpy::ndarray::Array2::from_shape_vec((n, k), flat).map_err(|e| message(e.to_string()))?;
-        Ok((pairs.values.into_pyarray(py), vectors.into_pyarray(py), pairs.constant))
+        Ok((values.into_pyarray(py), vectors.into_pyarray(py), constant))
     }
 
     /// Recomputes the values in place for new positions (same topology and frame
