@@ -97,6 +97,20 @@ pub enum WeightsKind {
     PerFrame,
 }
 
+impl WeightsKind {
+    /// The operator's weighting (`beta` for Gaussian temporal weights); `None` for the
+    /// per-frame baseline, which has no spacetime operator.
+    pub fn weighting(self, beta: f64) -> Option<spacetime_dec::Weighting> {
+        use spacetime_dec::Weighting;
+        match self {
+            Self::Dec => Some(Weighting::Dec),
+            Self::Uniform => Some(Weighting::Uniform),
+            Self::GaussianTemporal => Some(Weighting::GaussianTemporal { beta }),
+            Self::PerFrame => None,
+        }
+    }
+}
+
 /// How constraints enter the 4D system.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]

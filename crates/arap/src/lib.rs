@@ -30,5 +30,5 @@ pub use keyframe::{
     cotangent_weights, Arap, KeyframeEditor, SrArap, StaticOptions, StaticProblem, StaticResult, Targets,
 };
 pub use rotation::{fit_rotation3, fit_rotation4};
-pub use runner::{run_edit, EditOutcome, EditReport, Timings};
+pub use runner::{run_edit, EditOutcome, EditReport, Editor, Timings};
 pub use spacetime::{PhaseTimes, SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason};

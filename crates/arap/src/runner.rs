@@ -6,7 +6,6 @@ use crate::spacetime::{PhaseTimes, SpacetimeOptions, SpacetimeProblem, StopReaso
 use crate::ArapError;
 use nalgebra::Vector3;
 use serde::Serialize;
-use spacetime_dec::Weighting;
 use spacetime_geometry::{bounding_box, Metric, Sequence};
 use std::time::Instant;
 
@@ -93,6 +92,7 @@ fn editor(method: KeyframeMethod) -> Box<dyn KeyframeEditor> {
 }
 
 /// Runs `edit` on `seq`. `progress(iteration, max)` is called as the iterations go.
+/// One [`Editor::prepare`] and one [`Editor::solve_with_progress`] at the edit's targets.
 ///
 /// Every position and every number of the report is finite, or the edit is an error
 /// ([`ArapError::NonFinite`]).
@@ -101,49 +101,324 @@ pub fn run_edit(
     edit: &ResolvedEdit,
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<EditOutcome, ArapError> {
-    // ARAP is covariant under scaling (positions by s, absolute alpha by s^2, the
-    // soft penalty by s): a sequence far from unit size is edited scaled to it by a
-    // power of two, exactly, and the results scaled back, so that no product of
-    // coordinates underflows or overflows.
-    let exponent = spacetime_geometry::unit_scale_exponent(seq.max_abs_coordinate());
-    let outcome = if exponent == 0 {
-        run_edit_unchecked(seq, edit, progress).map_err(|e| explain_solve(e, seq, edit))?
-    } else {
+    let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|h| h.1).collect();
+    Editor::prepare(seq, edit)?.solve_with_progress(&targets, progress)
+}
+
+/// A prepared edit: libigl's `arap_precomputation` / `arap_solve` split, in 4D.
+/// [`Editor::prepare`] does once what does not depend on where the handles go (the
+/// window's operator, the constraint split, the factorisations and preconditioners);
+/// [`Editor::solve`] runs steps 1 and 2 for new handle targets, each warm-started from
+/// the previous solve's result.
+///
+/// ```
+/// use nalgebra::Vector3;
+/// use spacetime_arap::{EditFile, Editor, ResolvedEdit};
+/// let seq = spacetime_geometry::fixtures::bar(5);
+/// let file = EditFile::from_json(
+///     r#"{"keyframe": 4, "handles": [{"select": {"vertices": [0]}, "translate": [0.1, 0, 0]}]}"#,
+/// ).unwrap();
+/// let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec()).unwrap();
+/// let mut editor = Editor::prepare(&seq, &edit).unwrap();
+/// let start = seq.frame(4)[0];
+/// for step in 1..=3 {
+///     let target = start + Vector3::new(0.1 * step as f64, 0.0, 0.0);
+///     let outcome = editor.solve(&[target]).unwrap();
+///     assert!((outcome.frames[4][0] - target).norm() < 1e-9);
+/// }
+/// ```
+pub struct Editor {
+    /// The input, scaled by `2^-exponent` (exactly) where it is far from unit size.
+    seq: Sequence,
+    /// The edit on `seq` (scaled), vertices of no face out of the region of interest.
+    edit: ResolvedEdit,
+    /// The input's scale exponent (see [`run_edit`]'s scaling note in the source).
+    exponent: i32,
+    alpha: f64,
+    tolerance: f64,
+    spacetime: Option<(SpacetimeProblem, SpacetimeOptions)>,
+    /// The set-up's seconds (operator, factorisations), reported with every solve.
+    setup: Timings,
+    /// The previous key-frame result and 4D solution, the next solve's warm start.
+    warm_key: Option<Vec<Vector3<f64>>>,
+    warm: Option<Vec<nalgebra::Vector4<f64>>>,
+}
+
+impl Editor {
+    /// Everything of `edit` on `seq` that does not depend on the handle targets.
+    ///
+    /// ARAP is covariant under scaling (positions by s, absolute alpha by s^2, the soft
+    /// penalty by s): a sequence far from unit size is edited scaled to it by a power of
+    /// two, exactly, and the results are scaled back, so that no product of coordinates
+    /// underflows or overflows.
+    pub fn prepare(seq: &Sequence, edit: &ResolvedEdit) -> Result<Self, ArapError> {
+        Self::prepare_unexplained(seq, edit).map_err(|e| explain_solve(e, seq, edit))
+    }
+
+    fn prepare_unexplained(input: &Sequence, edit: &ResolvedEdit) -> Result<Self, ArapError> {
+        let exponent = spacetime_geometry::unit_scale_exponent(input.max_abs_coordinate());
         let f = 2f64.powi(-exponent);
-        let mut scaled = edit.clone();
-        for (_, t) in &mut scaled.handles {
-            *t *= f;
-        }
-        // The default alpha (1) is absolute, so it scales too.
-        scaled.alpha = match (edit.alpha, edit.alpha_relative) {
-            (Some(a), _) => Some(a * f * f),
-            (None, Some(_)) => None,
-            (None, None) => Some(DEFAULT_ALPHA * f * f),
+        let mut edit = edit.clone();
+        let seq = if exponent == 0 {
+            input.clone()
+        } else {
+            for (_, t) in &mut edit.handles {
+                *t *= f;
+            }
+            // The default alpha (1) is absolute, so it scales too.
+            edit.alpha = match (edit.alpha, edit.alpha_relative) {
+                (Some(a), _) => Some(a * f * f),
+                (None, Some(_)) => None,
+                (None, None) => Some(DEFAULT_ALPHA * f * f),
+            };
+            edit.file.alpha = edit.alpha;
+            edit.file.lambda = edit.file.lambda.map(|l| l * f);
+            input.scaled_by_power_of_two(-exponent)
         };
-        scaled.file.alpha = scaled.alpha;
-        scaled.file.lambda = edit.file.lambda.map(|l| l * f);
-        let mut o = run_edit_unchecked(&seq.scaled_by_power_of_two(-exponent), &scaled, progress)
-            .map_err(|e| explain_solve(e, seq, edit))?;
-        let back = |values: &mut Vec<f64>, dimension: i32| {
-            values.iter_mut().for_each(|x| *x *= 2f64.powi(dimension * exponent))
-        };
-        for frame in &mut o.frames {
-            frame.iter_mut().for_each(|p| *p *= 2f64.powi(exponent));
+        // A vertex of no face has no edges and no mass: nothing determines where it
+        // goes, so it keeps its input position (or its handle's target) in every frame.
+        let surface = seq.surface();
+        for (i, r) in edit.in_roi.iter_mut().enumerate() {
+            *r &= !surface.vertex_faces(i).is_empty();
         }
-        let r = &mut o.report;
-        // The 4D energy has the stiffness's one length dimension and a squared length;
-        // the per-frame baseline reports static ARAP energies (scale-free weights).
-        let energy_dimension = if r.solver == PER_FRAME_SOLVER { 2 } else { 3 };
-        back(&mut r.energy, energy_dimension);
-        back(&mut r.keyframe_energy, 2);
-        back(&mut r.max_displacement, 1);
-        r.tolerance *= 2f64.powi(exponent);
-        r.lambda = r.lambda.map(|l| l * 2f64.powi(exponent));
-        r.alpha *= 2f64.powi(2 * exponent);
-        o
-    };
-    check_finite(&outcome)?;
-    Ok(outcome)
+        let (k0, k1, kf) = (edit.k0, edit.k1, edit.keyframe);
+        let window = window(&seq, &edit)?;
+        let alpha = match (edit.alpha, edit.alpha_relative) {
+            (Some(a), _) => a,
+            (None, Some(a)) if k1 > k0 => Metric::relative(a, &window)?.alpha(),
+            (None, Some(a)) => a,
+            (None, None) => DEFAULT_ALPHA,
+        };
+        let (lo, hi) = bounding_box(seq.frame(kf));
+        let tolerance = edit.file.tolerance * (hi - lo).norm();
+        let file = &edit.file;
+        let mut setup = Timings::default();
+        let spacetime = if let (Some(weighting), false) = (file.weights.weighting(file.beta), k0 == k1) {
+            let options = SpacetimeOptions {
+                alpha,
+                weighting,
+                constraints: file.constraints,
+                lambda: file.lambda,
+                acceleration: file.acceleration,
+                anderson_window: 6,
+                tolerance,
+                max_iterations: file.max_iterations,
+                solver: file.solver,
+                anchor_ends: file.anchor_window_ends,
+            };
+            let mut times = PhaseTimes::default();
+            // The key frame's constraint starts at its input; each solve moves it.
+            let problem = SpacetimeProblem::new(&window, kf - k0, seq.frame(kf), &edit.in_roi, &options, &mut times)?;
+            setup.operator = times.operator;
+            setup.factorize = times.factorize;
+            Some((problem, options))
+        } else {
+            None
+        };
+        Ok(Self { seq, edit, exponent, alpha, tolerance, spacetime, setup, warm_key: None, warm: None })
+    }
+
+    /// The handle vertices, in the order [`Editor::solve`] takes their targets.
+    pub fn handle_vertices(&self) -> Vec<usize> {
+        self.edit.handles.iter().map(|h| h.0).collect()
+    }
+
+    /// Steps 1 and 2 with the handles at `targets` (one key-frame position per handle,
+    /// in [`Editor::handle_vertices`] order), warm-started from the previous solve.
+    pub fn solve(&mut self, targets: &[Vector3<f64>]) -> Result<EditOutcome, ArapError> {
+        self.solve_with_progress(targets, &mut |_, _| {})
+    }
+
+    /// [`Editor::solve`], calling `progress(iteration, max)` as the iterations go.
+    pub fn solve_with_progress(
+        &mut self,
+        targets: &[Vector3<f64>],
+        progress: &mut dyn FnMut(usize, usize),
+    ) -> Result<EditOutcome, ArapError> {
+        if targets.len() != self.edit.handles.len() {
+            return Err(ArapError::invalid(
+                "targets",
+                format!("{} targets for {} handle vertices", targets.len(), self.edit.handles.len()),
+            ));
+        }
+        if let Some(i) = targets.iter().position(|t| !t.iter().all(|c| c.is_finite())) {
+            return Err(ArapError::invalid("targets", format!("target {i} is not finite")));
+        }
+        let f = 2f64.powi(-self.exponent);
+        for (h, t) in self.edit.handles.iter_mut().zip(targets) {
+            h.1 = t * f;
+        }
+        let mut o = self.solve_scaled(progress).map_err(|e| self.explain(e))?;
+        if self.exponent != 0 {
+            scale_back(&mut o, self.exponent);
+        }
+        check_finite(&o)?;
+        Ok(o)
+    }
+
+    fn explain(&self, e: ArapError) -> ArapError {
+        match explain_solve(e, &self.seq, &self.edit) {
+            ArapError::AlphaOutOfScale { source, alpha, natural } => {
+                let s = 4f64.powi(self.exponent);
+                ArapError::AlphaOutOfScale { source, alpha: alpha * s, natural: natural * s }
+            }
+            other => other,
+        }
+    }
+
+    fn solve_scaled(&mut self, progress: &mut dyn FnMut(usize, usize)) -> Result<EditOutcome, ArapError> {
+        let (seq, edit) = (&self.seq, &self.edit);
+        let file = &edit.file;
+        let (k0, k1, kf) = (edit.k0, edit.k1, edit.keyframe);
+        let surface = seq.surface();
+        let key_in = seq.frame(kf);
+        let targets_for = |frame: &[Vector3<f64>]| -> Vec<Option<Vector3<f64>>> {
+            let mut t: Vec<Option<Vector3<f64>>> =
+                (0..frame.len()).map(|i| if edit.in_roi[i] { None } else { Some(frame[i]) }).collect();
+            for &(h, target) in &edit.handles {
+                t[h] = Some(frame[h] + (target - key_in[h]));
+            }
+            t
+        };
+        let static_options = StaticOptions { max_iterations: file.max_iterations, tolerance: self.tolerance };
+        let mut timings = self.setup;
+        let t_key = Instant::now();
+        let start = self.warm_key.as_deref().unwrap_or(key_in);
+        let key = editor(file.keyframe_method).deform(surface, key_in, &targets_for(key_in), start, &static_options)?;
+        timings.keyframe = t_key.elapsed().as_secs_f64();
+        timings.iterate += timings.keyframe;
+        let mut frames: Vec<Vec<Vector3<f64>>> = (0..seq.n_frames()).map(|k| seq.frame(k).to_vec()).collect();
+        let base = ReportBase { edit, alpha: self.alpha, tolerance: self.tolerance, key: &key };
+        let Some((problem, options)) = &mut self.spacetime else {
+            // The no-propagation baseline: every window frame edited on its own.
+            let t = Instant::now();
+            let mut iterations = 0;
+            let mut converged = key.iterations < file.max_iterations;
+            for k in k0..=k1 {
+                progress(k - k0, k1 - k0 + 1);
+                if k == kf {
+                    frames[k] = key.positions.clone();
+                    continue;
+                }
+                let r =
+                    Arap.deform(surface, seq.frame(k), &targets_for(seq.frame(k)), seq.frame(k), &static_options)?;
+                iterations = iterations.max(r.iterations);
+                converged &= r.iterations < file.max_iterations;
+                frames[k] = r.positions;
+            }
+            timings.iterate += t.elapsed().as_secs_f64();
+            let stop = if converged { StopReason::Converged } else { StopReason::MaxIterations };
+            let report = base.report(Step2 {
+                iterations,
+                converged,
+                stop_reason: stop,
+                energy: key.energy.clone(),
+                max_displacement: vec![],
+                max_time_drift: 0.0,
+                solver: PER_FRAME_SOLVER.into(),
+                linear_iterations: vec![],
+                lambda: None,
+                timings,
+            });
+            self.warm_key = Some(key.positions);
+            return Ok(EditOutcome { frames, report });
+        };
+        problem.set_key_positions(&key.positions);
+        let mut times = PhaseTimes::default();
+        progress(0, file.max_iterations);
+        let result = problem.run_from(self.warm.as_deref(), options, &mut times)?;
+        progress(result.iterations, file.max_iterations);
+        timings.iterate += times.iterate;
+        timings.local += times.local;
+        timings.global += times.global;
+        for (j, k) in (k0..=k1).enumerate() {
+            frames[k] = if k == kf { key.positions.clone() } else { result.frames[j].clone() };
+        }
+        let report = base.report(Step2 {
+            iterations: result.iterations,
+            converged: result.converged,
+            stop_reason: result.stop_reason,
+            energy: result.energy,
+            max_displacement: result.max_displacement,
+            max_time_drift: result.max_time_drift,
+            solver: result.solver.into(),
+            linear_iterations: result.linear_iterations,
+            lambda: result.lambda,
+            timings,
+        });
+        self.warm = Some(result.solution);
+        self.warm_key = Some(key.positions);
+        Ok(EditOutcome { frames, report })
+    }
+}
+
+/// The report's fields that step 1 and the edit fix.
+struct ReportBase<'a> {
+    edit: &'a ResolvedEdit,
+    alpha: f64,
+    tolerance: f64,
+    key: &'a crate::keyframe::StaticResult,
+}
+
+/// The report's fields that step 2 gives.
+struct Step2 {
+    iterations: usize,
+    converged: bool,
+    stop_reason: StopReason,
+    energy: Vec<f64>,
+    max_displacement: Vec<f64>,
+    max_time_drift: f64,
+    solver: String,
+    linear_iterations: Vec<usize>,
+    lambda: Option<f64>,
+    timings: Timings,
+}
+
+impl ReportBase<'_> {
+    fn report(&self, s: Step2) -> EditReport {
+        let file = &self.edit.file;
+        EditReport {
+            iterations: s.iterations,
+            converged: s.converged,
+            stop_reason: s.stop_reason,
+            energy: s.energy,
+            max_displacement: s.max_displacement,
+            max_time_drift: s.max_time_drift,
+            alpha: self.alpha,
+            acceleration: file.acceleration,
+            weights: file.weights,
+            constraints: file.constraints,
+            lambda: s.lambda,
+            solver: s.solver,
+            linear_iterations: s.linear_iterations,
+            keyframe_method: file.keyframe_method,
+            keyframe_iterations: self.key.iterations,
+            keyframe_energy: self.key.energy.clone(),
+            tolerance: self.tolerance,
+            keyframe: self.edit.keyframe,
+            window: [self.edit.k0, self.edit.k1],
+            timings: s.timings,
+        }
+    }
+}
+
+/// Positions and the report's lengths back from the scaled edit: by `2^exponent`.
+fn scale_back(o: &mut EditOutcome, exponent: i32) {
+    let back =
+        |values: &mut Vec<f64>, dimension: i32| values.iter_mut().for_each(|x| *x *= 2f64.powi(dimension * exponent));
+    for frame in &mut o.frames {
+        frame.iter_mut().for_each(|p| *p *= 2f64.powi(exponent));
+    }
+    let r = &mut o.report;
+    // The 4D energy has the stiffness's one length dimension and a squared length;
+    // the per-frame baseline reports static ARAP energies (scale-free weights).
+    let energy_dimension = if r.solver == PER_FRAME_SOLVER { 2 } else { 3 };
+    back(&mut r.energy, energy_dimension);
+    back(&mut r.keyframe_energy, 2);
+    back(&mut r.max_displacement, 1);
+    r.tolerance *= 2f64.powi(exponent);
+    r.lambda = r.lambda.map(|l| l * 2f64.powi(exponent));
+    r.alpha *= 2f64.powi(2 * exponent);
 }
 
 /// A solve failure with the edit's alpha far (beyond `1e8` either way) from the
@@ -196,160 +471,4 @@ fn check_finite(o: &EditOutcome) -> Result<(), ArapError> {
         }
     }
     Ok(())
-}
-
-fn run_edit_unchecked(
-    seq: &Sequence,
-    edit: &ResolvedEdit,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<EditOutcome, ArapError> {
-    // A vertex of no face has no edges and no mass: nothing determines where it goes,
-    // so it keeps its input position (or its handle's target) in every frame.
-    let surface = seq.surface();
-    let owned;
-    let edit = if (0..seq.n_vertices()).any(|i| edit.in_roi[i] && surface.vertex_faces(i).is_empty()) {
-        let mut e = edit.clone();
-        for (i, r) in e.in_roi.iter_mut().enumerate() {
-            *r &= !surface.vertex_faces(i).is_empty();
-        }
-        owned = e;
-        &owned
-    } else {
-        edit
-    };
-    let file = &edit.file;
-    let (k0, k1, kf) = (edit.k0, edit.k1, edit.keyframe);
-    let window = window(seq, edit)?;
-    let alpha = match (edit.alpha, edit.alpha_relative) {
-        (Some(a), _) => a,
-        (None, Some(a)) if k1 > k0 => Metric::relative(a, &window)?.alpha(),
-        (None, Some(a)) => a,
-        (None, None) => DEFAULT_ALPHA,
-    };
-    let key_in = seq.frame(kf);
-    let (lo, hi) = bounding_box(key_in);
-    let tolerance = file.tolerance * (hi - lo).norm();
-    let mut timings = Timings::default();
-    let targets_for = |frame: &[Vector3<f64>]| -> Vec<Option<Vector3<f64>>> {
-        let mut t: Vec<Option<Vector3<f64>>> =
-            (0..frame.len()).map(|i| if edit.in_roi[i] { None } else { Some(frame[i]) }).collect();
-        for &(h, target) in &edit.handles {
-            t[h] = Some(frame[h] + (target - key_in[h]));
-        }
-        t
-    };
-    let static_options = StaticOptions { max_iterations: file.max_iterations, tolerance };
-    let t_key = Instant::now();
-    let key_editor = editor(file.keyframe_method);
-    let key = key_editor.deform(surface, key_in, &targets_for(key_in), key_in, &static_options)?;
-    timings.keyframe = t_key.elapsed().as_secs_f64();
-    timings.iterate += timings.keyframe;
-    let mut frames: Vec<Vec<Vector3<f64>>> = (0..seq.n_frames()).map(|k| seq.frame(k).to_vec()).collect();
-    let report_base = |iterations,
-                       converged,
-                       stop_reason,
-                       energy,
-                       max_displacement,
-                       drift,
-                       solver: String,
-                       linear,
-                       lambda,
-                       timings| EditReport {
-        iterations,
-        converged,
-        stop_reason,
-        energy,
-        max_displacement,
-        max_time_drift: drift,
-        alpha,
-        acceleration: file.acceleration,
-        weights: file.weights,
-        constraints: file.constraints,
-        lambda,
-        solver,
-        linear_iterations: linear,
-        keyframe_method: file.keyframe_method,
-        keyframe_iterations: key.iterations,
-        keyframe_energy: key.energy.clone(),
-        tolerance,
-        keyframe: kf,
-        window: [k0, k1],
-        timings,
-    };
-    if file.weights == WeightsKind::PerFrame || k0 == k1 {
-        // The no-propagation baseline: every window frame edited on its own.
-        let t = Instant::now();
-        let mut iterations = 0;
-        let mut converged = key.iterations < file.max_iterations;
-        for k in k0..=k1 {
-            progress(k - k0, k1 - k0 + 1);
-            if k == kf {
-                frames[k] = key.positions.clone();
-                continue;
-            }
-            let r = Arap.deform(surface, seq.frame(k), &targets_for(seq.frame(k)), seq.frame(k), &static_options)?;
-            iterations = iterations.max(r.iterations);
-            converged &= r.iterations < file.max_iterations;
-            frames[k] = r.positions;
-        }
-        timings.iterate += t.elapsed().as_secs_f64();
-        let stop = if converged { StopReason::Converged } else { StopReason::MaxIterations };
-        let report = report_base(
-            iterations,
-            converged,
-            stop,
-            key.energy.clone(),
-            vec![],
-            0.0,
-            PER_FRAME_SOLVER.into(),
-            vec![],
-            None,
-            timings,
-        );
-        return Ok(EditOutcome { frames, report });
-    }
-    let weighting = match file.weights {
-        WeightsKind::Dec => Weighting::Dec,
-        WeightsKind::Uniform => Weighting::Uniform,
-        WeightsKind::GaussianTemporal => Weighting::GaussianTemporal { beta: file.beta },
-        WeightsKind::PerFrame => unreachable!("handled above"),
-    };
-    let options = SpacetimeOptions {
-        alpha,
-        weighting,
-        constraints: file.constraints,
-        lambda: file.lambda,
-        acceleration: file.acceleration,
-        anderson_window: 6,
-        tolerance,
-        max_iterations: file.max_iterations,
-        solver: file.solver,
-        anchor_ends: file.anchor_window_ends,
-    };
-    let mut times = PhaseTimes::default();
-    let problem = SpacetimeProblem::new(&window, kf - k0, &key.positions, &edit.in_roi, &options, &mut times)?;
-    progress(0, file.max_iterations);
-    let result = problem.run(&options, &mut times)?;
-    progress(result.iterations, file.max_iterations);
-    timings.operator += times.operator;
-    timings.factorize += times.factorize;
-    timings.iterate += times.iterate;
-    timings.local += times.local;
-    timings.global += times.global;
-    for (j, k) in (k0..=k1).enumerate() {
-        frames[k] = if k == kf { key.positions.clone() } else { result.frames[j].clone() };
-    }
-    let report = report_base(
-        result.iterations,
-        result.converged,
-        result.stop_reason,
-        result.energy,
-        result.max_displacement,
-        result.max_time_drift,
-        result.solver.into(),
-        result.linear_iterations,
-        result.lambda,
-        timings,
-    );
-    Ok(EditOutcome { frames, report })
 }

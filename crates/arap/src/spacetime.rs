@@ -77,6 +77,9 @@ pub enum StopReason {
 pub struct SpacetimeResult {
     /// The x, y, z of every window frame (each vertex kept in its frame).
     pub frames: Vec<Vec<Vector3<f64>>>,
+    /// The 4D solution `p'`, one point per window vertex (frame-major): the warm start
+    /// of a next [`SpacetimeProblem::run_from`].
+    pub solution: Vec<Vector4<f64>>,
     /// Energy after the initial guess, then after each iteration.
     pub energy: Vec<f64>,
     /// Largest 4D displacement of each iteration.
@@ -119,6 +122,8 @@ pub struct SpacetimeProblem {
     penalty: Option<f64>,
     systems: Vec<System>,
     n_frames: usize,
+    /// The key frame, an index into the window.
+    keyframe: usize,
     sqrt_alpha: f64,
     times: Vec<f64>,
     v: usize,
@@ -161,7 +166,33 @@ fn principal_sparse(
     SparseColMat::try_new_from_triplets(m, m, &t).expect("valid principal submatrix")
 }
 
+/// The right-hand side's constant part: `sum_b w_ab t_b` over the eliminated neighbours
+/// `b` of each unknown `a` (hard mode), or `lambda t_a` (soft mode, `a` constrained).
+fn constant_rhs(w: &CsMat<f64>, fixed: &[Option<Vector4<f64>>], penalty: Option<f64>) -> Vec<Vector4<f64>> {
+    (0..fixed.len())
+        .into_par_iter()
+        .map(|a| match penalty {
+            Some(l) => fixed[a].map_or(Vector4::zeros(), |t| l * t),
+            None => {
+                let row = w.outer_view(a).expect("row");
+                row.iter().filter_map(|(b, &wab)| fixed[b].filter(|_| b != a).map(|t| -wab * t)).sum()
+            }
+        })
+        .collect()
+}
+
 impl SpacetimeProblem {
+    /// Moves the key frame's constraint to `key_positions` (the matrices and their
+    /// factorisations do not depend on where it is: only the right-hand side changes).
+    pub fn set_key_positions(&mut self, key_positions: &[Vector3<f64>]) {
+        let (v, k) = (self.v, self.keyframe);
+        let time = self.sqrt_alpha * self.times[k];
+        for (i, x) in key_positions.iter().enumerate().take(v) {
+            self.fixed[k * v + i] = Some(Vector4::new(time, x.x, x.y, x.z));
+        }
+        self.constant_rhs = constant_rhs(&self.w, &self.fixed, self.penalty);
+    }
+
     /// Builds `W` on `window` and the constraint set: the key frame (`keyframe`, an
     /// index into the window) at `key_positions`, vertices outside the ROI at their
     /// input positions in every frame, and the end frames where anchored.
@@ -321,16 +352,7 @@ impl SpacetimeProblem {
                 row.iter().filter(|&(b, _)| b != a).map(|(b, &wab)| -wab * (rest[a] - rest[b])).sum()
             })
             .collect();
-        let constant_rhs = (0..kw * v)
-            .into_par_iter()
-            .map(|a| match penalty {
-                Some(l) => fixed[a].map_or(Vector4::zeros(), |t| l * t),
-                None => {
-                    let row = w.outer_view(a).expect("row");
-                    row.iter().filter_map(|(b, &wab)| fixed[b].filter(|_| b != a).map(|t| -wab * t)).sum()
-                }
-            })
-            .collect();
+        let constant_rhs = constant_rhs(&w, &fixed, penalty);
         Ok(Self {
             w,
             rest,
@@ -340,6 +362,7 @@ impl SpacetimeProblem {
             penalty,
             systems,
             n_frames: kw,
+            keyframe,
             sqrt_alpha,
             times: frame_times,
             v,
@@ -440,12 +463,28 @@ impl SpacetimeProblem {
     /// until the largest displacement and its geometric-tail estimate
     /// `d_k rho / (1 - rho)`, `rho = d_k / d_(k-1)`, are both below the tolerance.
     pub fn run(&self, options: &SpacetimeOptions, times: &mut PhaseTimes) -> Result<SpacetimeResult, ArapError> {
+        self.run_from(None, options, times)
+    }
+
+    /// [`Self::run`] from `start` (a previous solution, 4D, one point per window vertex:
+    /// a warm start, the constrained vertices moved to their targets) in place of the
+    /// initial guess; `None` is [`Self::run`].
+    pub fn run_from(
+        &self,
+        start: Option<&[Vector4<f64>]>,
+        options: &SpacetimeOptions,
+        times: &mut PhaseTimes,
+    ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
         let (mut local, mut global) = (0.0, 0.0);
         let timed = |acc: &mut f64, t: Instant| *acc += t.elapsed().as_secs_f64();
-        let identity = vec![Matrix4::identity(); self.rest.len()];
         let t = Instant::now();
-        let (mut x, first_linear) = self.global(&identity, &self.rest)?;
+        let (mut x, first_linear) = match start {
+            Some(p) if p.len() == self.rest.len() => {
+                (p.iter().zip(&self.fixed).map(|(x, f)| f.unwrap_or(*x)).collect::<Vec<_>>(), 0)
+            }
+            _ => self.global(&vec![Matrix4::identity(); self.rest.len()], &self.rest)?,
+        };
         timed(&mut global, t);
         let mut linear_iterations = vec![first_linear];
         let t = Instant::now();
@@ -534,6 +573,7 @@ impl SpacetimeProblem {
         times.global += global;
         Ok(SpacetimeResult {
             frames,
+            solution: x,
             energy,
             max_displacement,
             iterations,

@@ -79,6 +79,23 @@ pub enum BlockTriError {
         /// The requested tolerance.
         tolerance: f64,
     },
+    /// Conjugate gradients cannot go on: the preconditioner gave a non-finite or
+    /// non-positive `r^T M^-1 r`, or the matrix a non-positive `p^T A p` (neither is
+    /// symmetric positive definite on this right-hand side). `x` holds the last finite
+    /// iterate.
+    #[error("conjugate gradients broke down at iteration {iteration} with the {preconditioner} preconditioner: {cause} (reached the relative residual {residual:e}, asked for {tolerance:e})")]
+    Breakdown {
+        /// The preconditioner's name.
+        preconditioner: &'static str,
+        /// The iteration at which it happened.
+        iteration: usize,
+        /// What broke down.
+        cause: BreakdownCause,
+        /// The worst relative residual reached (of the last finite iterate).
+        residual: f64,
+        /// The requested tolerance.
+        tolerance: f64,
+    },
     /// The eigensolver stopped before every wanted pair converged.
     #[error("the eigensolver did not reach the relative residual {tolerance:e} in {restarts} restarts (reached {residual:e}); ask for fewer pairs or a larger Krylov basis")]
     EigenNotConverged {
@@ -92,4 +109,25 @@ pub enum BlockTriError {
     /// The fill-reducing ordering failed.
     #[error("ordering failed: {0}")]
     Ordering(String),
+}
+
+/// What stopped conjugate gradients in [`BlockTriError::Breakdown`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BreakdownCause {
+    /// `r^T M^-1 r` was not finite: the preconditioner returned an infinity or a NaN.
+    PreconditionerNotFinite,
+    /// `r^T M^-1 r <= 0` for `r != 0`: the preconditioner is not positive definite.
+    PreconditionerIndefinite,
+    /// `p^T A p` was not positive and finite: the matrix is not positive definite.
+    MatrixIndefinite,
+}
+
+impl std::fmt::Display for BreakdownCause {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::PreconditionerNotFinite => "the preconditioned residual is not finite",
+            Self::PreconditionerIndefinite => "the preconditioner is not positive definite here (r^T M^-1 r <= 0)",
+            Self::MatrixIndefinite => "the matrix is not positive definite here (p^T A p <= 0)",
+        })
+    }
 }

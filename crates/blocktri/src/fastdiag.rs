@@ -209,6 +209,10 @@ impl Preconditioner for FastDiagonalisation {
     fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) {
         self.apply_inverse(r, z);
     }
+
+    fn name(&self) -> &'static str {
+        "fast diagonalisation"
+    }
 }
 
 impl Solver for FastDiagonalisation {

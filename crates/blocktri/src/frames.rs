@@ -145,6 +145,10 @@ impl Preconditioner for BlockJacobi {
         let all: Vec<usize> = (0..self.frames.num_blocks()).collect();
         self.frames.solve_blocks(&all, r, z.as_mut(), false, false);
     }
+
+    fn name(&self) -> &'static str {
+        "block Jacobi"
+    }
 }
 
 /// The order of the block Gauss-Seidel sweeps.
@@ -179,6 +183,10 @@ impl BlockGaussSeidel {
 }
 
 impl Preconditioner for BlockGaussSeidel {
+    fn name(&self) -> &'static str {
+        "block Gauss-Seidel"
+    }
+
     fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
         let k_count = self.frames.num_blocks();
         // Every block is written before any block reads it as a neighbour, except the

@@ -2,13 +2,18 @@
 //! right-hand sides at once.
 
 use crate::solver::check_solve_shapes;
-use crate::{BlockTriError, BlockTridiagonal, SolveInfo, Solver};
+use crate::{BlockTriError, BlockTridiagonal, BreakdownCause, SolveInfo, Solver};
 use faer::{Mat, MatMut, MatRef};
 
 /// `z = M^-1 r` for a symmetric positive definite preconditioner `M`.
 pub trait Preconditioner: Send + Sync {
     /// Applies `M^-1` to every column of `r`.
     fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>);
+
+    /// Its name in errors ("block Gauss-Seidel").
+    fn name(&self) -> &'static str {
+        "custom"
+    }
 }
 
 /// No preconditioning (plain conjugate gradients).
@@ -18,6 +23,10 @@ pub struct IdentityPreconditioner;
 impl Preconditioner for IdentityPreconditioner {
     fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
         z.copy_from(r);
+    }
+
+    fn name(&self) -> &'static str {
+        "identity"
     }
 }
 
@@ -137,6 +146,23 @@ impl<P: Preconditioner> Solver for Pcg<P> {
         }
         let mut p = z.clone();
         let mut rz: Vec<f64> = (0..cols).map(|c| dot(col(&r, c), col(&z, c))).collect();
+        // A breakdown: the first (iteration, column, cause); x keeps its last finite iterate.
+        let mut breakdown: Option<(usize, BreakdownCause)> = None;
+        let check_rz = |value: f64| {
+            if !value.is_finite() {
+                Some(BreakdownCause::PreconditionerNotFinite)
+            } else if value <= 0.0 {
+                Some(BreakdownCause::PreconditionerIndefinite)
+            } else {
+                None
+            }
+        };
+        for c in 0..cols {
+            if let Some(cause) = check_rz(rz[c]).filter(|_| active[c]) {
+                breakdown = breakdown.or(Some((0, cause)));
+                active[c] = false;
+            }
+        }
         let mut ap = Mat::<f64>::zeros(n, cols);
         let mut iterations = 0;
         let mut true_r = Mat::<f64>::zeros(n, cols);
@@ -150,11 +176,12 @@ impl<P: Preconditioner> Solver for Pcg<P> {
                     continue;
                 }
                 let pap = dot(col(&p, c), col(&ap, c));
-                if !(pap > 0.0) {
+                let step = rz[c] / pap;
+                if !(pap > 0.0 && step.is_finite()) {
+                    breakdown = breakdown.or(Some((iterations, BreakdownCause::MatrixIndefinite)));
                     active[c] = false;
                     continue;
                 }
-                let step = rz[c] / pap;
                 for (xi, pi) in col_mut(&mut x, c).iter_mut().zip(col(&p, c)) {
                     *xi += step * pi;
                 }
@@ -183,8 +210,16 @@ impl<P: Preconditioner> Solver for Pcg<P> {
             }
             // The preconditioner only for a next step (not after the last one).
             self.preconditioner.apply(r.as_ref(), z.as_mut());
-            for c in (0..cols).filter(|&c| active[c]) {
+            for c in 0..cols {
+                if !active[c] {
+                    continue;
+                }
                 let rz_new = dot(col(&r, c), col(&z, c));
+                if let Some(cause) = check_rz(rz_new) {
+                    breakdown = breakdown.or(Some((iterations, cause)));
+                    active[c] = false;
+                    continue;
+                }
                 let beta = rz_new / rz[c];
                 rz[c] = rz_new;
                 for (pi, zi) in col_mut(&mut p, c).iter_mut().zip(col(&z, c)) {
@@ -199,9 +234,19 @@ impl<P: Preconditioner> Solver for Pcg<P> {
         } else {
             residual(&x, &mut r, &mut ax);
         }
+        // x is finite (no non-finite step is taken), and so is its residual.
         let worst = (0..cols).map(|c| rel(&r, c)).fold(0.0, f64::max);
         x_out.copy_from(&x);
         if !(0..cols).all(|c| done(&r, c)) {
+            if let Some((iteration, cause)) = breakdown {
+                return Err(BlockTriError::Breakdown {
+                    preconditioner: self.preconditioner.name(),
+                    iteration,
+                    cause,
+                    residual: worst,
+                    tolerance: tol,
+                });
+            }
             return Err(BlockTriError::NotConverged { iterations, residual: worst, tolerance: tol });
         }
         Ok(SolveInfo { iterations, relative_residual: Some(worst) })

@@ -3,7 +3,7 @@
 
 use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::sparse::{SparseColMat, Triplet};
-use faer::{Mat, MatRef, Side};
+use faer::{Mat, MatMut, MatRef, Side};
 use proptest::prelude::*;
 use spacetime_blocktri::*;
 
@@ -275,13 +275,18 @@ proptest! {
 
 /// The graph Laplacian of a path in time times a path in space: singular (constants).
 fn singular_laplacian(k: usize, n: usize) -> BlockTridiagonal {
+    shifted_laplacian(k, n, 0.0)
+}
+
+/// The path-by-path Laplacian of [`singular_laplacian`] plus `shift` on the diagonal.
+fn shifted_laplacian(k: usize, n: usize, shift: f64) -> BlockTridiagonal {
     let mut blocks = Vec::new();
     for b in 0..k {
         let temporal = if b == 0 || b + 1 == k { 1.0 } else { 2.0 };
         let mut t = Vec::new();
         for i in 0..n {
             let spatial = if i == 0 || i + 1 == n { 1.0 } else { 2.0 };
-            t.push(Triplet::new(i, i, spatial + temporal));
+            t.push(Triplet::new(i, i, spatial + temporal + shift));
             if i + 1 < n {
                 t.push(Triplet::new(i, i + 1, -1.0));
                 t.push(Triplet::new(i + 1, i, -1.0));
@@ -354,22 +359,7 @@ fn structure_errors_name_the_entry() {
 
 #[test]
 fn pcg_warm_start_from_the_solution_takes_no_iteration() {
-    let a = singular_laplacian(4, 5);
-    // Regularise: + identity.
-    let reg: Vec<_> = (0..4)
-        .map(|k| {
-            let b = a.diagonal_block(k);
-            let mut t = Vec::new();
-            for j in 0..5 {
-                for p in b.col_ptr()[j]..b.col_ptr()[j + 1] {
-                    let i = b.row_idx()[p];
-                    t.push(Triplet::new(i, j, b.val()[p] + if i == j { 1.0 } else { 0.0 }));
-                }
-            }
-            SparseColMat::try_new_from_triplets(5, 5, &t).unwrap()
-        })
-        .collect();
-    let a = BlockTridiagonal::new(reg, vec![vec![-1.0; 5]; 3]).unwrap();
+    let a = shifted_laplacian(4, 5, 1.0);
     let pcg = Pcg::new(a.clone(), BlockJacobi::new(&a).unwrap(), PcgOptions::default());
     let b = Mat::<f64>::from_fn(20, 2, |i, c| (i + c) as f64);
     let (x, cold) = pcg.solve_new(b.as_ref()).unwrap();
@@ -383,4 +373,51 @@ fn pcg_warm_start_from_the_solution_takes_no_iteration() {
         PcgOptions { tolerance: 1e-14, max_iterations: 2, reduction: None },
     );
     assert!(matches!(tight.solve_new(b.as_ref()), Err(BlockTriError::NotConverged { iterations: 2, .. })));
+}
+
+/// A preconditioner that returns `factor * r`, or NaN from the second call on.
+struct Scaled {
+    factor: f64,
+    nan_after_first: bool,
+    calls: std::sync::atomic::AtomicUsize,
+}
+
+impl Preconditioner for Scaled {
+    fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
+        let call = self.calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let f = if self.nan_after_first && call > 0 { f64::NAN } else { self.factor };
+        z.copy_from(r);
+        for c in 0..z.ncols() {
+            for i in 0..z.nrows() {
+                z[(i, c)] *= f;
+            }
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        "scaled"
+    }
+}
+
+#[test]
+fn a_preconditioner_that_breaks_down_is_an_error_naming_it_never_a_nan() {
+    let reg = shifted_laplacian(4, 6, 1.0);
+    let b = Mat::<f64>::from_fn(24, 2, |i, c| 1.0 + (i * (c + 1)) as f64);
+    for (factor, nan, cause) in
+        [(-1.0, false, BreakdownCause::PreconditionerIndefinite), (1.0, true, BreakdownCause::PreconditionerNotFinite)]
+    {
+        let pre = Scaled { factor, nan_after_first: nan, calls: 0.into() };
+        let pcg = Pcg::new(reg.clone(), pre, PcgOptions::default());
+        let mut x = Mat::<f64>::zeros(24, 2);
+        let e = pcg.solve(b.as_ref(), x.as_mut()).unwrap_err();
+        match &e {
+            BlockTriError::Breakdown { preconditioner, cause: c, residual, .. } => {
+                assert_eq!((*preconditioner, *c), ("scaled", cause));
+                assert!(residual.is_finite() && *residual > 1e-10, "{e}");
+            }
+            other => panic!("{other}"),
+        }
+        assert!(e.to_string().contains("scaled preconditioner"), "{e}");
+        assert!((0..24).all(|i| x[(i, 0)].is_finite() && x[(i, 1)].is_finite()), "a non-finite iterate returned");
+    }
 }

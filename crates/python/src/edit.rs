@@ -5,7 +5,7 @@ use crate::sequence::PySequence;
 use numpy::ndarray::Array3;
 use numpy::{IntoPyArray, PyArray3};
 use pyo3::prelude::*;
-use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
+use spacetime_arap::{run_edit, EditFile, Editor, ResolvedEdit};
 use std::time::{Duration, Instant};
 
 /// `edit(seq, text, path, progress) -> (frames, report_json)`: the edit file's JSON
@@ -22,16 +22,7 @@ pub fn edit<'py>(
 ) -> PyResult<(Bound<'py, PyArray3<f64>>, String)> {
     let s = &seq.seq;
     let (frames, report) = py.detach(|| {
-        let (text, context) = match (text, &path) {
-            (Some(t), None) => (t, None),
-            (None, Some(p)) => {
-                (spacetime_io::read_text(p).map_err(|e| to_py(&e, None))?, Some(p.display().to_string()))
-            }
-            _ => return Err(message("give the edit as a dict or as a path")),
-        };
-        let err = |e: &(dyn std::error::Error + 'static)| to_py(e, context.as_deref());
-        let file = EditFile::from_json(&text).map_err(|e| err(&e))?;
-        let resolved = ResolvedEdit::resolve(file, s.n_frames(), |k| s.frame(k).to_vec()).map_err(|e| err(&e))?;
+        let (resolved, context) = resolve(s, text, path)?;
         let started = Instant::now();
         let mut last = Instant::now();
         let mut report_progress = |i: usize, max: usize| {
@@ -40,12 +31,80 @@ pub fn edit<'py>(
                 last = Instant::now();
             }
         };
-        let outcome = run_edit(s, &resolved, &mut report_progress).map_err(|e| to_py(&e, None))?;
+        let outcome = run_edit(s, &resolved, &mut report_progress).map_err(|e| to_py(&e, context.as_deref()))?;
         let report = serde_json::to_string(&outcome.report).map_err(|e| message(e.to_string()))?;
-        Ok((outcome.frames, report))
+        Ok::<_, PyErr>((outcome.frames, report))
     })?;
-    let (k, v) = (frames.len(), s.n_vertices());
+    Ok((frames_array(py, &frames, s.n_vertices())?, report))
+}
+
+/// The edit file's JSON `text` (or the file at `path`, read as the CLI reads it),
+/// resolved on `s`; and the path, for messages.
+fn resolve(
+    s: &spacetime_geometry::Sequence,
+    text: Option<String>,
+    path: Option<std::path::PathBuf>,
+) -> PyResult<(ResolvedEdit, Option<String>)> {
+    let (text, context) = match (text, &path) {
+        (Some(t), None) => (t, None),
+        (None, Some(p)) => (spacetime_io::read_text(p).map_err(|e| to_py(&e, None))?, Some(p.display().to_string())),
+        _ => return Err(message("give the edit as a dict or as a path")),
+    };
+    let err = |e: &(dyn std::error::Error + 'static)| to_py(e, context.as_deref());
+    let file = EditFile::from_json(&text).map_err(|e| err(&e))?;
+    let resolved = ResolvedEdit::resolve(file, s.n_frames(), |k| s.frame(k).to_vec()).map_err(|e| err(&e))?;
+    Ok((resolved, context))
+}
+
+/// Frames as a `(K, V, 3)` array owning its buffer.
+fn frames_array<'py>(
+    py: Python<'py>,
+    frames: &[Vec<nalgebra::Vector3<f64>>],
+    v: usize,
+) -> PyResult<Bound<'py, PyArray3<f64>>> {
     let flat: Vec<f64> = frames.iter().flatten().flat_map(|p| [p.x, p.y, p.z]).collect();
-    let array = Array3::from_shape_vec((k, v, 3), flat).map_err(|e| message(e.to_string()))?;
-    Ok((array.into_pyarray(py), report))
+    let array = Array3::from_shape_vec((frames.len(), v, 3), flat).map_err(|e| message(e.to_string()))?;
+    Ok(array.into_pyarray(py))
+}
+
+/// A prepared edit (`spacetime.Editor`): the set-up once, then `solve(targets)` per
+/// handle move, warm-started from the previous solve.
+#[pyclass(name = "_Editor", module = "spacetime._spacetime")]
+pub struct PyEditor {
+    editor: Editor,
+    vertices: usize,
+    context: Option<String>,
+}
+
+#[pymethods]
+impl PyEditor {
+    #[new]
+    #[pyo3(signature = (seq, text=None, path=None))]
+    fn new(py: Python<'_>, seq: &PySequence, text: Option<String>, path: Option<std::path::PathBuf>) -> PyResult<Self> {
+        let s = &seq.seq;
+        py.detach(|| {
+            let (resolved, context) = resolve(s, text, path)?;
+            let editor = Editor::prepare(s, &resolved).map_err(|e| to_py(&e, context.as_deref()))?;
+            Ok(Self { editor, vertices: s.n_vertices(), context })
+        })
+    }
+
+    /// The handle vertices, in the order `solve` takes their targets.
+    #[getter]
+    fn handles(&self) -> Vec<usize> {
+        self.editor.handle_vertices()
+    }
+
+    /// `solve(targets) -> (frames, report_json)`: `targets` one key-frame position per
+    /// handle vertex, `(H, 3)`.
+    fn solve<'py>(&mut self, py: Python<'py>, targets: Vec<[f64; 3]>) -> PyResult<(Bound<'py, PyArray3<f64>>, String)> {
+        let targets: Vec<nalgebra::Vector3<f64>> = targets.into_iter().map(nalgebra::Vector3::from).collect();
+        let (editor, context) = (&mut self.editor, self.context.as_deref());
+        let (frames, report) = py.detach(|| {
+            let outcome = editor.solve(&targets).map_err(|e| to_py(&e, context))?;
+            let report = serde_json::to_string(&outcome.report).map_err(|e| message(e.to_string()))?;
+            Ok::<_, PyErr>((outcome.frames, report))
+        })?;
+        Ok((frames_array(py, &frames, self.vertices)?, report))
+    }
 }

@@ -44,6 +44,7 @@ fn _spacetime(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SpacetimeError", m.py().get_type::<SpacetimeError>())?;
     m.add_class::<sequence::PySequence>()?;
     m.add_class::<operator::PyOperator>()?;
+    m.add_class::<edit::PyEditor>()?;
     m.add_function(wrap_pyfunction!(sequence::read_sequence, m)?)?;
     m.add_function(wrap_pyfunction!(edit::edit, m)?)?;
     m.add_function(wrap_pyfunction!(smooth::smooth, m)?)?;

@@ -37,6 +37,7 @@ __all__ = [
     "write_sequence",
     "operator",
     "edit",
+    "Editor",
     "smooth",
     "noise",
     "eigs",
@@ -368,6 +369,50 @@ def edit(
     else:
         raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
     return frames, json.loads(report)
+
+
+class Editor:
+    """A prepared spacetime ARAP edit, for interactive use (libigl's
+    ``arap_precomputation`` / ``arap_solve`` split, in 4D): the constructor does once
+    what does not depend on where the handles go (the window's operator, the
+    constraint split, the factorisations); ``solve(targets)`` re-solves for new handle
+    positions, warm-started from the previous solve.
+
+    ``edit`` is a dict or a path, as for :func:`edit`; its handle targets are the
+    default of nothing: ``solve`` gives them.
+
+    >>> ed = spacetime.Editor(seq, {"keyframe": 4, "handles": [
+    ...     {"select": {"vertices": [0]}, "translate": [0.1, 0, 0]}]})  # doctest: +SKIP
+    >>> frames, report = ed.solve(seq.frames[4][ed.handles] + [0.05, 0, 0])  # doctest: +SKIP
+    """
+
+    def __init__(self, seq: Sequence, edit: Union[Dict[str, Any], PathLike]):
+        if isinstance(edit, dict):
+            try:
+                text = json.dumps(edit, allow_nan=False)
+            except (TypeError, ValueError) as e:
+                raise SpacetimeError(f"edit: not an edit file's JSON ({e})") from None
+            self._inner = _spacetime._Editor(seq._inner, text, None)
+        elif isinstance(edit, (str, os.PathLike)):
+            self._inner = _spacetime._Editor(seq._inner, None, os.fspath(edit))
+        else:
+            raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
+
+    @property
+    def handles(self) -> np.ndarray:
+        """The handle vertex ids, ascending: the rows ``solve`` takes targets for."""
+        return np.asarray(self._inner.handles, dtype=np.int64)
+
+    def solve(self, targets: Any) -> Tuple[np.ndarray, Dict[str, Any]]:
+        """The edit with the handles at ``targets`` (``(H, 3)``, one key-frame position
+        per handle vertex, in ``handles`` order): the frames ``(K, V, 3)`` and the
+        report, as :func:`edit` returns them."""
+        t = np.asarray(targets, dtype=np.float64)
+        h = len(self._inner.handles)
+        if t.shape != (h, 3):
+            raise SpacetimeError(f"targets must have shape ({h}, 3), got {t.shape}")
+        frames, report = self._inner.solve(t.tolist())
+        return frames, json.loads(report)
 
 
 def smooth(

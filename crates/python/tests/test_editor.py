@@ -1,0 +1,54 @@
+"""The prepared editor: a drag of warm-started re-solves ends where a fresh edit at the
+final targets ends (to the stop tolerance), the handles sit exactly at their targets,
+the warm starts save iterations, and bad targets are errors."""
+
+import numpy as np
+import pytest
+
+import spacetime
+
+EDIT = {
+    "keyframe": 4,
+    "alpha": 1.0,
+    "tolerance": 1e-8,
+    "roi": {"box": {"min": [-1, 0.5, -1], "max": [2, 11, 2]}},
+    "handles": [{"select": {"box": {"min": [-1, 9.5, -1], "max": [2, 11, 2]}}, "translate": [0.6, 0, 0]}],
+}
+
+
+def test_a_drag_ends_where_a_fresh_edit_ends(fixture_dir):
+    seq = spacetime.read_sequence(fixture_dir("bar", 5))
+    editor = spacetime.Editor(seq, EDIT)
+    handles = editor.handles
+    assert len(handles) > 0 and np.all(np.diff(handles) > 0)
+    key = np.asarray(seq.frames)[4][handles]
+    iterations = []
+    for step in range(1, 5):
+        target = key + np.array([0.6 * step / 4, 0.0, 0.0])
+        frames, report = editor.solve(target)
+        assert np.array_equal(frames[4][handles], target), "the handles must sit at their targets"
+        assert report["converged"]
+        iterations.append(report["iterations"])
+    fresh, fresh_report = spacetime.edit(seq, EDIT)
+    # Both converged to the same tolerance: the same minimum, to the stop rule's size.
+    tol = fresh_report["tolerance"]
+    assert np.abs(frames - fresh).max() <= 20 * tol
+    e_drag, e_fresh = report["energy"][-1], fresh_report["energy"][-1]
+    assert abs(e_drag - e_fresh) <= 1e-6 * abs(e_fresh)
+    # A quarter of the move from the last solution takes fewer iterations than the
+    # whole move from the initial guess.
+    assert max(iterations[1:]) < fresh_report["iterations"]
+
+
+def test_bad_targets_are_errors(fixture_dir):
+    seq = spacetime.read_sequence(fixture_dir("bar", 5))
+    editor = spacetime.Editor(seq, EDIT)
+    h = len(editor.handles)
+    with pytest.raises(spacetime.SpacetimeError, match=rf"shape \({h}, 3\)"):
+        editor.solve(np.zeros((h + 1, 3)))
+    bad = np.zeros((h, 3))
+    bad[0, 1] = np.nan
+    with pytest.raises(spacetime.SpacetimeError, match="target 0 is not finite"):
+        editor.solve(bad)
+    with pytest.raises(spacetime.SpacetimeError):
+        spacetime.Editor(seq, {"keyframe": 9, "handles": []})
