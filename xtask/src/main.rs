@@ -299,7 +299,8 @@ fn peers(arap: bool, solvers: bool) -> ExitCode {
 fn install_cholmod(py: &std::path::Path) -> bool {
     let packages = ["libsuitesparse-dev", "libopenblas0-pthread"];
     let apt_install = || succeeds(Command::new("apt-get").args(["install", "-y", "-q"]).args(packages));
-    if !apt_install() && !(succeeds(Command::new("apt-get").args(["update", "-q"])) && apt_install()) {
+    let installed = apt_install() || (succeeds(Command::new("apt-get").args(["update", "-q"])) && apt_install());
+    if !installed {
         eprintln!("peers: apt-get could not install {}; CHOLMOD skipped", packages.join(" and "));
         return false;
     }
