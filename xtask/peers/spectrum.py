@@ -58,14 +58,19 @@ def main():
         methods.append("eigsh-cholmod")
     except ImportError:
         print("(scikit-sparse absent: eigsh with CHOLMOD not run)")
-    blas = os.path.realpath("/usr/lib/x86_64-linux-gnu/libblas.so.3")
+    # What CHOLMOD's libblas.so.3 resolves to: the first on LD_LIBRARY_PATH (MKL, set by
+    # the harness), else the system's alternative.
+    candidates = [os.path.join(d, "libblas.so.3") for d in os.environ.get("LD_LIBRARY_PATH", "").split(":") if d]
+    blas = next((os.path.realpath(c) for c in candidates if os.path.exists(c)),
+                os.path.realpath("/usr/lib/x86_64-linux-gnu/libblas.so.3"))
     print(f"(CHOLMOD's BLAS: {blas})")
     rows = []
     for k in map(int, sys.argv[5:]):
         results = {}
         for method in methods:
-            # Two threads each: rayon's (ours) and OpenBLAS's (CHOLMOD's supernodes).
-            env = dict(os.environ, RAYON_NUM_THREADS="2", OPENBLAS_NUM_THREADS="2", OMP_NUM_THREADS="2")
+            # Two threads each: rayon's (ours) and the BLAS's (CHOLMOD's supernodes).
+            env = dict(os.environ, RAYON_NUM_THREADS="2", OPENBLAS_NUM_THREADS="2", OMP_NUM_THREADS="2",
+                       MKL_NUM_THREADS="2")
             p = subprocess.run([sys.executable, __file__, "--worker", method, seq_dir, first, last, str(k)],
                                capture_output=True, text=True, env=env)
             if p.returncode != 0:

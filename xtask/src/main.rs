@@ -86,6 +86,9 @@ fn spectrum_peer() -> ExitCode {
     let out = root.join("target/peers");
     let _ = std::fs::create_dir_all(&out);
     let json = out.join("spectrum.json");
+    // CHOLMOD's BLAS: the system's OpenBLAS (install_cholmod), two threads (spectrum.py).
+    // MKL through LD_LIBRARY_PATH, as `peers solvers` does, factorised horse-gallop 1-19
+    // in 8.6-14 s here against OpenBLAS's 1.5 s.
     let ok = succeeds(
         Command::new(&py)
             .arg(root.join("xtask/peers/spectrum.py"))
@@ -311,6 +314,21 @@ fn install_cholmod(py: &std::path::Path) -> bool {
     true
 }
 
+/// The `LD_LIBRARY_PATH` under which Debian's CHOLMOD calls MKL (pip's, in the peers
+/// venv) for its BLAS and LAPACK: `libblas.so.3` and `liblapack.so.3` links to
+/// `libmkl_rt` in `out/blas`.
+fn mkl_library_path(py: &std::path::Path, out: &std::path::Path) -> String {
+    let venv_lib = py.parent().and_then(|b| b.parent()).map(|v| v.join("lib")).unwrap_or_default();
+    let blas = out.join("blas");
+    let _ = std::fs::create_dir_all(&blas);
+    for name in ["libblas.so.3", "liblapack.so.3"] {
+        let _ = std::fs::remove_file(blas.join(name));
+        #[cfg(unix)]
+        let _ = std::os::unix::fs::symlink(venv_lib.join("libmkl_rt.so.3"), blas.join(name));
+    }
+    format!("{}:{}", blas.display(), venv_lib.display())
+}
+
 /// Sparse direct and frame-parallel solves beside CHOLMOD (scikit-sparse 0.4.16 over
 /// Debian's libsuitesparse-dev, MKL's BLAS through private symlinks, one OpenMP thread),
 /// on the soft-constrained stiffness of the ellipsoid and of horse-gallop frames 1-19.
@@ -324,14 +342,7 @@ fn solver_peer(
     if !install_cholmod(py) {
         return;
     }
-    let venv_lib = py.parent().and_then(|b| b.parent()).map(|v| v.join("lib")).unwrap_or_default();
-    let blas = out.join("blas");
-    let _ = std::fs::create_dir_all(&blas);
-    for name in ["libblas.so.3", "liblapack.so.3"] {
-        let _ = std::fs::remove_file(blas.join(name));
-        #[cfg(unix)]
-        let _ = std::os::unix::fs::symlink(venv_lib.join("libmkl_rt.so.3"), blas.join(name));
-    }
+    let lib_path = mkl_library_path(py, out);
     let built = succeeds(cargo().args([
         "build",
         "--quiet",
@@ -379,7 +390,6 @@ fn solver_peer(
     println!("| matrix | solver | threads | analyse | factorise | solve (4) | set-up + solve | nnz(L) | iterations | residual |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut json = Vec::new();
-    let lib_path = format!("{}:{}", blas.display(), venv_lib.display());
     for (name, mtx, k) in &cases {
         let theirs = stdout_of(
             Command::new(py)
