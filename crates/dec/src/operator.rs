@@ -82,11 +82,13 @@ impl SpacetimeOperator {
                 return Err(DecError::InvalidBeta(beta));
             }
         }
-        let pattern = Arc::new(Pattern::new(seq.complex(), weighting.bandwidth()));
+        // The measures first: their scratch is freed before the matrix exists.
         let measures = Measures::new(seq, metric)?;
+        let (pattern, indices) = Pattern::with_indices(seq.complex(), weighting.bandwidth());
+        let pattern = Arc::new(pattern);
         let n = seq.n_frames() * seq.n_vertices();
         let data = vec![0.0; pattern.nnz()];
-        let stiffness = CsMat::new((n, n), pattern.indptr.clone(), pattern.indices.clone(), data);
+        let stiffness = CsMat::new((n, n), pattern.indptr.clone(), indices, data);
         let mut op = Self { pattern, weighting, measures, stiffness };
         op.fill(seq);
         op.check_finite(seq)?;

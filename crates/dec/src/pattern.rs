@@ -15,7 +15,6 @@ pub struct Pattern {
     pub(crate) n_vertices: usize,
     pub(crate) bandwidth: usize,
     pub(crate) indptr: Vec<usize>,
-    pub(crate) indices: Vec<usize>,
     /// Offset of the diagonal within the frame-local part of row `i`.
     pub(crate) local_diag: Vec<usize>,
     /// Offsets of edge `e = [i, j]` within the frame-local parts of rows `i` and `j`.
@@ -26,6 +25,12 @@ impl Pattern {
     /// The pattern of `complex` with temporal couplings up to `bandwidth` frames apart
     /// (clamped to `K - 1`).
     pub fn new(complex: &SequenceComplex, bandwidth: usize) -> Self {
+        Self::with_indices(complex, bandwidth).0
+    }
+
+    /// [`Pattern::new`] and the column indices of its rows, which the matrix keeps: the
+    /// pattern holds only the row pointers and the offsets (one copy of the indices).
+    pub(crate) fn with_indices(complex: &SequenceComplex, bandwidth: usize) -> (Self, Vec<usize>) {
         let s = complex.surface();
         let (kk, v) = (complex.n_frames(), s.n_vertices());
         let bandwidth = bandwidth.min(kk - 1);
@@ -58,12 +63,12 @@ impl Pattern {
                 indptr.push(indices.len());
             }
         }
-        Self { n_frames: kk, n_vertices: v, bandwidth, indptr, indices, local_diag, local_edge }
+        (Self { n_frames: kk, n_vertices: v, bandwidth, indptr, local_diag, local_edge }, indices)
     }
 
     /// Number of structural non-zeros.
     pub fn nnz(&self) -> usize {
-        self.indices.len()
+        self.indptr.last().copied().unwrap_or(0)
     }
 
     /// Temporal entries before the frame-local part of a frame-`k` row.

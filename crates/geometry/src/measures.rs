@@ -37,9 +37,6 @@ pub struct Measures {
     pub spatial_edge_dual_area: Vec<f64>,
     /// `|*e|` of the temporal edge `(i,k)-(i,k+1)`, at `k V + i`.
     pub temporal_edge_dual_area: Vec<f64>,
-    /// Per slab, the near-half contributions to its two frames' vertex and edge duals
-    /// (`V + E` values each, slab after slab): kept between updates.
-    near_halves: [Vec<f64>; 2],
 }
 
 impl Measures {
@@ -58,7 +55,6 @@ impl Measures {
             vertex_dual_volume: vec![0.0; k * v],
             spatial_edge_dual_area: vec![0.0; k * e],
             temporal_edge_dual_area: vec![0.0; k.saturating_sub(1) * v],
-            near_halves: [vec![0.0; k.saturating_sub(1) * (v + e)], vec![0.0; k.saturating_sub(1) * (v + e)]],
         };
         m.update(seq, metric)?;
         Ok(m)
@@ -119,11 +115,15 @@ impl Measures {
         slabs.enumerate().for_each(|(s, (tl, ta))| slab_temporal_measures(seq, metric, s, tl, ta));
         // Each slab's two near halves in one pass over its faces (the face data is set
         // up once for both), then each frame adds its two halves, in a fixed order.
+        // Per slab, the near-half contributions to its two frames' vertex and edge duals
+        // (`V + E` values each, slab after slab): scratch, freed once the frames have
+        // them (7 bytes per stiffness nonzero if kept).
         let speeds = &self.temporal_edge_length;
-        let [lower, upper] = &mut self.near_halves;
+        let slabs = k.saturating_sub(1) * (v + e);
+        let (mut lower, mut upper) = (vec![0.0; slabs], vec![0.0; slabs]);
         let halves = lower.par_chunks_mut(v + e).zip(upper.par_chunks_mut(v + e)).enumerate();
         halves.for_each(|(slab, (lo, up))| slab_near_halves(seq, metric, speeds, slab, lo, up));
-        let (lower, upper) = (&self.near_halves[0], &self.near_halves[1]);
+        let (lower, upper) = (&lower, &upper);
         let frames = self
             .vertex_dual_volume
             .par_chunks_mut(v)

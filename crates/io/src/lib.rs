@@ -38,7 +38,8 @@ pub use read::{
     LoadedSequence, ReadOptions, SequenceSource,
 };
 pub use write::{
-    write_atomic, write_frames, write_matrix_market, write_mesh, write_npz, FrameFormat, FrameWriteOptions,
+    write_atomic, write_atomic_with, write_frames, write_matrix_market, write_mesh, write_npz, FrameFormat,
+    FrameWriteOptions,
 };
 
 use std::path::Path;

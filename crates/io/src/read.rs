@@ -195,37 +195,48 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
 }
 
 /// Reads a temporally coherent sequence: every frame must have frame 0's vertex count
-/// and exactly its face list. Frames are parsed in parallel.
+/// and exactly its face list. Frames are parsed in parallel, each checked against frame
+/// 0 and reduced to its points as soon as it is parsed (so only the frames in flight
+/// hold their text and polygon lists); the first error in frame order is reported.
 pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<LoadedSequence, IoError> {
     let files = frame_files(source)?;
-    let frames: Vec<(RawMesh, Format)> = files.par_iter().map(|p| read_raw(p)).collect::<Result<_, _>>()?;
-    let faces0 = frames[0].0.triangles(&files[0], options.triangulate)?;
-    let v0 = frames[0].0.positions.len();
-    for (k, (raw, _)) in frames.iter().enumerate().skip(1) {
-        let path = &files[k];
-        let incoherent = |message: String| IoError::Incoherent { path: path.clone(), frame: k, message };
-        if raw.positions.len() != v0 {
-            return Err(incoherent(format!(
-                "{} vertices, but frame 0 ({}) has {v0}",
-                raw.positions.len(),
-                files[0].display()
-            )));
-        }
-        let faces = raw.triangles(path, options.triangulate)?;
-        if faces.len() != faces0.len() {
-            return Err(incoherent(format!("{} faces, but frame 0 has {}", faces.len(), faces0.len())));
-        }
-        if let Some(f) = (0..faces.len()).find(|&f| faces[f] != faces0[f]) {
-            return Err(incoherent(format!(
-                "face {f} is {:?}, but in frame 0 it is {:?} (0-based vertex ids): frames must share one face list",
-                faces[f], faces0[f]
-            )));
-        }
+    let (first, format) = read_raw(&files[0])?;
+    let faces0 = first.triangles(&files[0], options.triangulate)?;
+    let v0 = first.positions.len();
+    let mut points: Vec<Vec<Vector3<f64>>> = vec![to_points(&first)];
+    drop(first);
+    let rest: Vec<Result<Vec<Vector3<f64>>, IoError>> = files[1..]
+        .par_iter()
+        .enumerate()
+        .map(|(i, path)| {
+            let k = i + 1;
+            let (raw, _) = read_raw(path)?;
+            let incoherent = |message: String| IoError::Incoherent { path: path.clone(), frame: k, message };
+            if raw.positions.len() != v0 {
+                return Err(incoherent(format!(
+                    "{} vertices, but frame 0 ({}) has {v0}",
+                    raw.positions.len(),
+                    files[0].display()
+                )));
+            }
+            let faces = raw.triangles(path, options.triangulate)?;
+            if faces.len() != faces0.len() {
+                return Err(incoherent(format!("{} faces, but frame 0 has {}", faces.len(), faces0.len())));
+            }
+            if let Some(f) = (0..faces.len()).find(|&f| faces[f] != faces0[f]) {
+                return Err(incoherent(format!(
+                    "face {f} is {:?}, but in frame 0 it is {:?} (0-based vertex ids): frames must share one face list",
+                    faces[f], faces0[f]
+                )));
+            }
+            Ok(to_points(&raw))
+        })
+        .collect();
+    for frame in rest {
+        points.push(frame?);
     }
     let surface =
         SurfaceTopology::new(v0, faces0).map_err(|source| IoError::Topology { path: files[0].clone(), source })?;
-    let format = frames[0].1;
-    let points: Vec<Vec<Vector3<f64>>> = frames.iter().map(|(r, _)| to_points(r)).collect();
     let geometry_err = |source| IoError::Geometry { context: describe(&files, &source), source };
     let mut sequence = Sequence::new(surface, points).map_err(geometry_err)?;
     sequence = match &options.times {

@@ -27,8 +27,18 @@ pub enum FrameFormat {
 /// device at `path` is an error; a symbolic link is written through (its target is
 /// replaced, the link kept).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    write_atomic_with(path, |f| f.write_all(bytes))
+}
+
+/// [`write_atomic`] with the contents streamed by `write` into the temporary file (no
+/// copy of them in memory), which is synced and renamed over `path` once `write`
+/// returns; on any error nothing is left behind.
+pub fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> Result<(), IoError> {
     let target = check_replaceable(path)?;
-    let tmp = stage(&target, bytes)?;
+    let tmp = stage_with(&target, write)?;
     // Checked again at the last moment: the rename must never replace another kind of node.
     check_replaceable(&target)?;
     tmp.persist(&target).map_err(|e| IoError::Write { path: path.to_path_buf(), source: e.error })?;
@@ -36,6 +46,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), IoError> {
 }
 
 fn stage(path: &Path, bytes: &[u8]) -> Result<tempfile::NamedTempFile, IoError> {
+    stage_with(path, |f| f.write_all(bytes))
+}
+
+fn stage_with(
+    path: &Path,
+    write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
+) -> Result<tempfile::NamedTempFile, IoError> {
     let err = |source| IoError::Write { path: path.to_path_buf(), source };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
@@ -52,7 +69,7 @@ fn stage(path: &Path, bytes: &[u8]) -> Result<tempfile::NamedTempFile, IoError> 
         use std::os::unix::fs::PermissionsExt;
         tmp.as_file().set_permissions(std::fs::Permissions::from_mode(0o644)).map_err(err)?;
     }
-    tmp.write_all(bytes).map_err(err)?;
+    write(tmp.as_file_mut()).map_err(err)?;
     tmp.as_file().sync_all().map_err(err)?;
     Ok(tmp)
 }
@@ -163,10 +180,12 @@ fn backup(path: &Path) -> Result<Option<tempfile::TempPath>, IoError> {
 /// written.
 pub fn write_matrix_market(path: &Path, m: &sprs::CsMat<f64>) -> Result<(), IoError> {
     check_finite_entries(path, m)?;
-    let mut bytes = Vec::with_capacity(32 * m.nnz() + 128);
-    sprs::io::write_matrix_market_to_bufwrite(&mut bytes, m)
-        .map_err(|source| IoError::Write { path: path.to_path_buf(), source })?;
-    write_atomic(path, &bytes)
+    // Streamed into the temporary file: no copy of the text in memory.
+    write_atomic_with(path, |file| {
+        let mut w = std::io::BufWriter::new(file);
+        sprs::io::write_matrix_market_to_bufwrite(&mut w, m)?;
+        w.flush()
+    })
 }
 
 /// Writes `m` in the layout of `scipy.sparse.save_npz` (a zip of `format.npy` = `b"csr"`,
@@ -186,54 +205,54 @@ pub fn write_npz(path: &Path, m: &sprs::CsMat<f64>) -> Result<(), IoError> {
         csr = m.to_csr();
         &csr
     };
-    let err = |e: std::io::Error| IoError::Write { path: path.to_path_buf(), source: e };
-    let zip_err = |e: zip::result::ZipError| err(std::io::Error::other(e));
-    let wide = m.nnz() > i32::MAX as usize || m.cols() > i32::MAX as usize;
-    let mut zip = zip::ZipWriter::new(std::io::Cursor::new(Vec::with_capacity(12 * m.nnz() + 8 * m.rows() + 1024)));
-    let options = zip::write::SimpleFileOptions::default()
-        .compression_method(zip::CompressionMethod::Stored)
-        .large_file(12 * m.nnz() > u32::MAX as usize);
-    let mut entry = |name: &str, bytes: Vec<u8>| -> Result<(), IoError> {
-        zip.start_file(format!("{name}.npy"), options).map_err(zip_err)?;
-        zip.write_all(&bytes).map_err(err)
-    };
-    entry("format", npy_bytes_scalar(b"csr").map_err(err)?)?;
-    entry("shape", npy_bytes(&[m.rows() as i64, m.cols() as i64]).map_err(err)?)?;
-    let indices = m.indices().iter().map(|&i| i as i64);
-    let indptr = m.indptr();
-    let indptr = indptr.raw_storage().iter().map(|&i| i as i64);
-    if wide {
-        entry("indices", npy_bytes(&indices.collect::<Vec<i64>>()).map_err(err)?)?;
-        entry("indptr", npy_bytes(&indptr.collect::<Vec<i64>>()).map_err(err)?)?;
-    } else {
-        entry("indices", npy_bytes(&indices.map(|i| i as i32).collect::<Vec<i32>>()).map_err(err)?)?;
-        entry("indptr", npy_bytes(&indptr.map(|i| i as i32).collect::<Vec<i32>>()).map_err(err)?)?;
-    }
-    entry("data", npy_bytes(m.data()).map_err(err)?)?;
-    let bytes = zip.finish().map_err(zip_err)?.into_inner();
-    write_atomic(path, &bytes)
+    // Streamed into the temporary file: no copy of the matrix in memory.
+    write_atomic_with(path, |file| {
+        let wide = m.nnz() > i32::MAX as usize || m.cols() > i32::MAX as usize;
+        let mut zip = zip::ZipWriter::new(std::io::BufWriter::new(file));
+        let options = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Stored)
+            .large_file(12 * m.nnz() > u32::MAX as usize);
+        let zip_err = std::io::Error::other;
+        zip.start_file("format.npy", options).map_err(zip_err)?;
+        npy_scalar_bytes(&mut zip, b"csr")?;
+        zip.start_file("shape.npy", options).map_err(zip_err)?;
+        npy_array(&mut zip, [m.rows() as i64, m.cols() as i64].into_iter())?;
+        let indptr = m.indptr();
+        let indptr = indptr.raw_storage();
+        zip.start_file("indices.npy", options).map_err(zip_err)?;
+        if wide {
+            npy_array(&mut zip, m.indices().iter().map(|&i| i as i64))?;
+        } else {
+            npy_array(&mut zip, m.indices().iter().map(|&i| i as i32))?;
+        }
+        zip.start_file("indptr.npy", options).map_err(zip_err)?;
+        if wide {
+            npy_array(&mut zip, indptr.iter().map(|&i| i as i64))?;
+        } else {
+            npy_array(&mut zip, indptr.iter().map(|&i| i as i32))?;
+        }
+        zip.start_file("data.npy", options).map_err(zip_err)?;
+        npy_array(&mut zip, m.data().iter().copied())?;
+        zip.finish().map_err(zip_err)?.into_inner().map_err(|e| e.into_error())?;
+        Ok(())
+    })
 }
 
-/// A one-dimensional `.npy` array of `values`.
-fn npy_bytes<T: npyz::AutoSerialize + Copy>(values: &[T]) -> std::io::Result<Vec<u8>> {
+/// A one-dimensional `.npy` array of `values`, written to `w`.
+fn npy_array<T: npyz::AutoSerialize>(w: impl Write, values: impl ExactSizeIterator<Item = T>) -> std::io::Result<()> {
     use npyz::WriterBuilder;
-    let mut bytes = Vec::with_capacity(std::mem::size_of_val(values) + 128);
-    let mut w =
-        npyz::WriteOptions::new().default_dtype().shape(&[values.len() as u64]).writer(&mut bytes).begin_nd()?;
-    w.extend(values.iter().copied())?;
-    w.finish()?;
-    Ok(bytes)
+    let mut writer = npyz::WriteOptions::new().default_dtype().shape(&[values.len() as u64]).writer(w).begin_nd()?;
+    writer.extend(values)?;
+    writer.finish()
 }
 
 /// A zero-dimensional `.npy` byte string (dtype `|S<len>`), as scipy stores the format.
-fn npy_bytes_scalar(value: &[u8]) -> std::io::Result<Vec<u8>> {
+fn npy_scalar_bytes(w: impl Write, value: &[u8]) -> std::io::Result<()> {
     use npyz::WriterBuilder;
     let dtype = npyz::DType::Plain(format!("|S{}", value.len()).parse().map_err(std::io::Error::other)?);
-    let mut bytes = Vec::new();
-    let mut w = npyz::WriteOptions::new().dtype(dtype).shape(&[]).writer(&mut bytes).begin_nd()?;
-    w.push(value)?;
-    w.finish()?;
-    Ok(bytes)
+    let mut writer = npyz::WriteOptions::new().dtype(dtype).shape(&[]).writer(w).begin_nd()?;
+    writer.push(value)?;
+    writer.finish()
 }
 
 /// Refuses a matrix with an entry that is not finite, naming the entry.

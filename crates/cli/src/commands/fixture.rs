@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// Arguments of `spacetime fixture`.
 #[derive(clap::Args)]
 #[command(
-    after_help = "Example:\n  spacetime fixture bending-bar --frames 11 --out bend/\n\nNames: bar, bending-bar, twisting-cylinder, wobbling-sphere"
+    after_help = "Example:\n  spacetime fixture bending-bar --frames 11 --out bend/\n  spacetime fixture wobbling-sphere --subdivisions 6 --frames 48 --format ply --out big/\n\nNames: bar, bending-bar, twisting-cylinder, wobbling-sphere"
 )]
 pub struct Args {
     /// bar | bending-bar | twisting-cylinder | wobbling-sphere
@@ -25,6 +25,10 @@ pub struct Args {
     /// Write into --out even where it already holds other frame files.
     #[arg(long)]
     force: bool,
+    /// wobbling-sphere only: icosphere subdivisions, 10 4^s + 2 vertices (default 2:
+    /// 162; 6: 40,962, with 48 frames about 2 million vertex-frames).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=7))]
+    subdivisions: Option<u64>,
 }
 
 /// Most frames a fixture is generated with.
@@ -42,8 +46,13 @@ pub fn run(args: Args) -> Result<()> {
     if !fixtures::NAMES.contains(&args.name.as_str()) {
         bail!("unknown fixture '{}'; known: {}", args.name, fixtures::NAMES.join(", "));
     }
-    let Some(seq) = fixtures::by_name(&args.name, frames) else {
-        bail!("unknown fixture '{}'; known: {}", args.name, fixtures::NAMES.join(", "));
+    let seq = match (args.subdivisions, args.name.as_str()) {
+        (Some(s), "wobbling-sphere") => fixtures::wobbling_icosphere(s as usize, frames),
+        (Some(_), name) => bail!("--subdivisions is for wobbling-sphere, not '{name}'"),
+        (None, name) => match fixtures::by_name(name, frames) {
+            Some(seq) => seq,
+            None => bail!("unknown fixture '{}'; known: {}", args.name, fixtures::NAMES.join(", ")),
+        },
     };
     let (format, ext) = match args.format {
         OutFormat::Obj => (FrameFormat::Obj, "obj"),

@@ -58,14 +58,15 @@ pub fn run(args: Args) -> Result<()> {
     let op = SpacetimeOperator::with_weighting(seq, metric, weighting)
         .with_context(|| args.input.seq.display().to_string())?;
     inputs.check_output(&args.out)?;
-    let m = match args.matrix {
-        MatrixKind::Stiffness => op.stiffness().clone(),
+    // The stiffness is written from the operator itself (no copy of the matrix).
+    let m: std::borrow::Cow<'_, CsMat<f64>> = match args.matrix {
+        MatrixKind::Stiffness => std::borrow::Cow::Borrowed(op.stiffness()),
         MatrixKind::Mass => {
             let d = op.mass().to_vec();
-            CsMat::new((d.len(), d.len()), (0..=d.len()).collect(), (0..d.len()).collect(), d)
+            std::borrow::Cow::Owned(CsMat::new((d.len(), d.len()), (0..=d.len()).collect(), (0..d.len()).collect(), d))
         }
-        MatrixKind::Laplacian => op.laplacian()?,
-        MatrixKind::LaplacianZeroRowSum => op.laplacian_zero_row_sum()?,
+        MatrixKind::Laplacian => std::borrow::Cow::Owned(op.laplacian()?),
+        MatrixKind::LaplacianZeroRowSum => std::borrow::Cow::Owned(op.laplacian_zero_row_sum()?),
     };
     let npz = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("npz"));
     if npz {
