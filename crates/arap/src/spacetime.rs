@@ -207,8 +207,8 @@ impl SpacetimeProblem {
         let t0 = Instant::now();
         let kw = window.n_frames();
         let v = window.n_vertices();
-        let op = SpacetimeOperator::with_weighting(window, Metric::new(options.alpha)?, options.weighting)?;
-        let w = op.stiffness().clone();
+        let w =
+            SpacetimeOperator::with_weighting(window, Metric::new(options.alpha)?, options.weighting)?.into_stiffness();
         times.operator += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
         let sqrt_alpha = options.alpha.sqrt();
@@ -395,7 +395,7 @@ impl SpacetimeProblem {
     /// `2 lambda |p' - t|^2` over the constrained vertices in soft mode (the factor 2
     /// makes the spec's system `(W + lambda C) P' = B + lambda C T` the exact minimiser).
     pub fn local_step(&self, p: &[Vector4<f64>]) -> (Vec<Matrix4<f64>>, f64) {
-        let per_vertex: Vec<(Matrix4<f64>, f64)> = (0..p.len())
+        let (rotations, energies): (Vec<Matrix4<f64>>, Vec<f64>) = (0..p.len())
             .into_par_iter()
             .map_init(
                 || Vec::with_capacity(32),
@@ -405,9 +405,8 @@ impl SpacetimeProblem {
                     (ra, self.vertex_energy(p, a, spokes, &ra))
                 },
             )
-            .collect();
-        let energy = per_vertex.iter().map(|(_, e)| e).sum();
-        (per_vertex.into_iter().map(|(r, _)| r).collect(), energy)
+            .unzip();
+        (rotations, energies.iter().sum())
     }
 
     /// The global step from rotations `r`, warm-started from `p`: for every unknown
@@ -519,6 +518,9 @@ impl SpacetimeProblem {
                 Acceleration::None => g.clone(),
             };
             let t = Instant::now();
+            // The rotations of x are used no more (the next global step takes the
+            // candidate's): freed before the candidate's are computed.
+            drop(std::mem::take(&mut r));
             let (mut r_c, mut e_c) = self.local_step(&candidate);
             if options.acceleration == Acceleration::Anderson && !(e_c <= e) {
                 // Safeguard: the plain step never raises the energy.

@@ -145,6 +145,11 @@ impl SpacetimeOperator {
         &self.stiffness
     }
 
+    /// The stiffness, the rest of the operator dropped (no copy of the matrix).
+    pub fn into_stiffness(self) -> CsMat<f64> {
+        self.stiffness
+    }
+
     /// The measures the values were computed from.
     pub fn measures(&self) -> &Measures {
         &self.measures
