@@ -342,7 +342,7 @@ fn solver_peer(
     if !install_cholmod(py) {
         return;
     }
-    let lib_path = mkl_library_path(py, out);
+    let mkl_path = mkl_library_path(py, out);
     let built = succeeds(cargo().args([
         "build",
         "--quiet",
@@ -387,67 +387,143 @@ fn solver_peer(
         }
     }
     println!();
-    println!("| matrix | solver | threads | analyse | factorise | solve (4) | set-up + solve | nnz(L) | iterations | residual |");
+    println!("| matrix | solver | threads | analyse | factorise | solve (4) | set-up + solve (spread) | nnz(L) | iterations | residual |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut json = Vec::new();
     for (name, mtx, k) in &cases {
-        let theirs = stdout_of(
-            Command::new(py)
-                .arg(root.join("xtask/peers/cholmod.py"))
-                .arg(mtx)
-                .arg(k.to_string())
-                .arg("1")
-                .env("LD_LIBRARY_PATH", &lib_path)
-                .env("OMP_THREAD_LIMIT", "1")
-                .env("MKL_NUM_THREADS", "1"),
-        );
-        let mut rows: Vec<(String, String)> = theirs.lines().map(|l| ("1".to_string(), l.to_string())).collect();
-        for threads in ["1", "2"] {
-            let dir = out.join(format!("solvers-{threads}"));
-            let _ = std::fs::create_dir_all(&dir);
-            let json_path = dir.join("ours.json");
-            let ok = succeeds(
-                Command::new(&timing)
-                    .arg(mtx)
-                    .args(["--blocks", &k.to_string(), "--repeat", "1", "--json"])
-                    .arg(&json_path)
-                    .env("RAYON_NUM_THREADS", threads)
-                    .stdout(std::process::Stdio::null()),
-            );
-            if ok {
-                let text = std::fs::read_to_string(&json_path).unwrap_or_default();
-                rows.extend(
-                    text.lines().map(|l| {
-                        (threads.to_string(), l.trim_matches(|c| c == '[' || c == ']' || c == ',').to_string())
-                    }),
+        // Three rounds, each running CHOLMOD and ours on one thread, then on two, each
+        // run its own process: the machine's drift falls on both alike.
+        let mut runs: Vec<(String, usize, serde_json::Value)> = Vec::new();
+        for _round in 0..ROUNDS {
+            for threads in [1usize, 2] {
+                runs.extend(
+                    cholmod_run(py, root, mtx, *k, threads, &mkl_path).into_iter().map(|r| (r.0, threads, r.1)),
                 );
+                runs.extend(ours_run(&timing, out, mtx, *k, threads).into_iter().map(|r| (r.0, threads, r.1)));
             }
         }
-        let num = json_number;
-        let fmt = |v: f64, unit: &str| if v.is_nan() { String::new() } else { format!("{v:.3}{unit}") };
-        for (threads, row) in &rows {
-            if row.trim().is_empty() {
-                continue;
-            }
-            let solver = json_field(row, "solver").unwrap_or_else(|| "?".into());
-            let (an, fa, so, su) =
-                (num(row, "analyse_s"), num(row, "factorise_s"), num(row, "solve4_s"), num(row, "setup_s"));
-            let total = if su.is_nan() { an + fa + so } else { su + so };
+        let mut keys: Vec<(String, usize)> = runs.iter().map(|r| (r.0.clone(), r.1)).collect();
+        keys.dedup();
+        keys.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.cmp(&b.0)));
+        keys.dedup();
+        for (solver, threads) in keys {
+            let rows: Vec<&serde_json::Value> =
+                runs.iter().filter(|r| r.0 == solver && r.1 == threads).map(|r| &r.2).collect();
+            let field = |key: &str| median(rows.iter().filter_map(|r| r.get(key).and_then(serde_json::Value::as_f64)));
+            let totals: Vec<f64> = rows.iter().filter_map(|r| total_seconds(r)).collect();
+            let total = median(totals.iter().copied());
+            let spread =
+                totals.iter().copied().fold(f64::INFINITY, f64::min)..=totals.iter().copied().fold(0.0, f64::max);
+            let error = rows.iter().find_map(|r| r.get("error").and_then(serde_json::Value::as_str));
+            let fmt = |v: Option<f64>, unit: &str| v.map_or(String::new(), |v| format!("{v:.3}{unit}"));
+            let total_text = match (total, error) {
+                (_, Some(e)) => format!("failed: {e}"),
+                (Some(t), None) => format!("{t:.3} s ({:.3}-{:.3})", spread.start(), spread.end()),
+                (None, None) => String::new(),
+            };
             println!(
-                "| {name} | {solver} | {threads} | {} | {} | {} | {} | {} | {} | {:.1e} |",
-                fmt(an, " s"),
-                fmt(fa, " s"),
-                fmt(so, " s"),
-                fmt(total, " s"),
-                fmt(num(row, "nnz_l") / 1e6, " M"),
-                fmt(num(row, "iterations"), ""),
-                num(row, "residual")
+                "| {name} | {solver} | {threads} | {} | {} | {} | {total_text} | {} | {} | {} |",
+                fmt(field("analyse_s"), " s"),
+                fmt(field("factorise_s"), " s"),
+                fmt(field("solve4_s"), " s"),
+                fmt(field("nnz_l").map(|v| v / 1e6), " M"),
+                fmt(field("iterations"), ""),
+                field("residual").map_or(String::new(), |v| format!("{v:.1e}")),
             );
-            json.push(format!("  {{\"matrix\": \"{name}\", \"threads\": {threads}, \"row\": {}}}", row.trim()));
+            json.push(serde_json::json!({"matrix": name, "solver": solver, "threads": threads,
+                "runs": rows.len(), "median_total_s": total, "min_total_s": spread.start(),
+                "max_total_s": spread.end(), "rows": rows}));
         }
     }
-    write_json_array(&out.join("solvers.json"), &json);
-    println!("(one run each; written to {})", out.join("solvers.json").display());
+    let text = serde_json::to_string_pretty(&json).unwrap_or_default();
+    let path = out.join("solvers.json");
+    if std::fs::write(&path, text + "\n").is_err() {
+        eprintln!("peers: could not write {}", path.display());
+    }
+    println!("(medians of {ROUNDS} interleaved runs, spread in brackets; written to {})", path.display());
+}
+
+/// Interleaved rounds of `peers solvers`.
+const ROUNDS: usize = 3;
+
+/// The median of `values` (the upper one of an even count), `None` if empty.
+fn median(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied()
+}
+
+/// Set-up plus one 4-column solve of a `solver_timing` or `cholmod.py` row.
+fn total_seconds(row: &serde_json::Value) -> Option<f64> {
+    let f = |k: &str| row.get(k).and_then(serde_json::Value::as_f64);
+    match f("setup_s") {
+        Some(setup) => Some(setup + f("solve4_s")?),
+        None => Some(f("analyse_s")? + f("factorise_s")? + f("solve4_s")?),
+    }
+}
+
+/// One run of `xtask/peers/cholmod.py` on `threads` threads: one thread on MKL,
+/// sequential (its fastest here: horse-gallop 1-19 factorised in 1.2 s); two on the
+/// system's OpenBLAS (1.5 s; MKL's threaded layers, nested in CHOLMOD's OpenMP,
+/// took 14 s). Rows `(solver, json)`.
+fn cholmod_run(
+    py: &std::path::Path,
+    root: &std::path::Path,
+    mtx: &std::path::Path,
+    k: usize,
+    threads: usize,
+    mkl_path: &str,
+) -> Vec<(String, serde_json::Value)> {
+    let mut cmd = Command::new(py);
+    cmd.arg(root.join("xtask/peers/cholmod.py")).arg(mtx).arg(k.to_string()).arg("1");
+    if threads == 1 {
+        cmd.env("LD_LIBRARY_PATH", mkl_path).env("OMP_THREAD_LIMIT", "1").env("MKL_NUM_THREADS", "1");
+    } else {
+        cmd.env("OPENBLAS_NUM_THREADS", threads.to_string()).env("OMP_NUM_THREADS", threads.to_string());
+    }
+    parse_rows(&stdout_of(&mut cmd))
+}
+
+/// One run of the `solver_timing` example with `threads` rayon threads.
+fn ours_run(
+    timing: &std::path::Path,
+    out: &std::path::Path,
+    mtx: &std::path::Path,
+    k: usize,
+    threads: usize,
+) -> Vec<(String, serde_json::Value)> {
+    let json_path = out.join(format!("solvers-{threads}-ours.json"));
+    let ok = succeeds(
+        Command::new(timing)
+            .arg(mtx)
+            .args(["--blocks", &k.to_string(), "--repeat", "1", "--json"])
+            .arg(&json_path)
+            .env("RAYON_NUM_THREADS", threads.to_string())
+            .stdout(std::process::Stdio::null()),
+    );
+    if !ok {
+        return Vec::new();
+    }
+    let text = std::fs::read_to_string(&json_path).unwrap_or_default();
+    match serde_json::from_str::<Vec<serde_json::Value>>(&text) {
+        Ok(rows) => rows.into_iter().map(|r| (solver_name(&r), r)).collect(),
+        Err(e) => {
+            eprintln!("peers: {}: {e}", json_path.display());
+            Vec::new()
+        }
+    }
+}
+
+/// One JSON object per line, each with its `solver`.
+fn parse_rows(text: &str) -> Vec<(String, serde_json::Value)> {
+    text.lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l.trim()).ok())
+        .map(|r| (solver_name(&r), r))
+        .collect()
+}
+
+fn solver_name(row: &serde_json::Value) -> String {
+    row.get("solver").and_then(serde_json::Value::as_str).unwrap_or("?").to_string()
 }
 
 /// Static ARAP beside libigl's `arap` (spokes energy, 10 iterations, three handle
