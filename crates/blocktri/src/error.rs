@@ -70,8 +70,10 @@ pub enum BlockTriError {
         index: usize,
     },
     /// An iterative solve stopped before reaching the tolerance.
-    #[error("conjugate gradients did not reach the relative residual {tolerance:e} in {iterations} iterations (reached {residual:e})")]
+    #[error("conjugate gradients with the {preconditioner} preconditioner did not reach the relative residual {tolerance:e} in {iterations} iterations (reached {residual:e})")]
     NotConverged {
+        /// The preconditioner's name.
+        preconditioner: &'static str,
         /// Iterations performed.
         iterations: usize,
         /// The worst relative residual over the right-hand sides.

@@ -247,7 +247,12 @@ impl<P: Preconditioner> Solver for Pcg<P> {
                     tolerance: tol,
                 });
             }
-            return Err(BlockTriError::NotConverged { iterations, residual: worst, tolerance: tol });
+            return Err(BlockTriError::NotConverged {
+                preconditioner: self.preconditioner.name(),
+                iterations,
+                residual: worst,
+                tolerance: tol,
+            });
         }
         Ok(SolveInfo { iterations, relative_residual: Some(worst) })
     }

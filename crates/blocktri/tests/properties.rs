@@ -372,7 +372,9 @@ fn pcg_warm_start_from_the_solution_takes_no_iteration() {
         IdentityPreconditioner,
         PcgOptions { tolerance: 1e-14, max_iterations: 2, reduction: None },
     );
-    assert!(matches!(tight.solve_new(b.as_ref()), Err(BlockTriError::NotConverged { iterations: 2, .. })));
+    let e = tight.solve_new(b.as_ref()).unwrap_err();
+    assert!(matches!(e, BlockTriError::NotConverged { iterations: 2, preconditioner: "identity", .. }), "{e}");
+    assert!(e.to_string().contains("with the identity preconditioner"), "{e}");
 }
 
 /// A preconditioner that returns `factor * r`, or NaN from the second call on.
