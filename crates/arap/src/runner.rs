@@ -132,7 +132,7 @@ pub struct Editor {
     seq: Sequence,
     /// The edit on `seq` (scaled), vertices of no face out of the region of interest.
     edit: ResolvedEdit,
-    /// The input's scale exponent (see [`run_edit`]'s scaling note in the source).
+    /// The input's scale exponent: `seq` is the input times `2^-exponent` ([`Editor::prepare`]).
     exponent: i32,
     alpha: f64,
     tolerance: f64,
