@@ -132,6 +132,13 @@ pub struct SpacetimeProblem {
     inner_floor_binds: bool,
 }
 
+/// Row `a` of the stiffness. Every caller's `a` is a vertex of the window, below
+/// `w.rows()` (the matrix is built on the window), so the row exists.
+fn row_of(w: &CsMat<f64>, a: usize) -> sprs::CsVecView<'_, f64> {
+    debug_assert!(a < w.rows(), "row {a} of a {}-row stiffness", w.rows());
+    w.outer_view(a).unwrap_or_else(|| sprs::CsVecView::new(w.cols(), &[], &[]))
+}
+
 /// One spoke of a vertex `a`: `(w_ab, p_a - p_b at rest, p'_a - p'_b)`.
 type Spoke = (f64, Vector4<f64>, Vector4<f64>);
 
@@ -153,7 +160,7 @@ fn principal_sparse(
     let m = rows.len();
     let mut t = Vec::new();
     for (c, &a) in rows.iter().enumerate() {
-        let row = w.outer_view(a).expect("row");
+        let row = row_of(w, a);
         for (b, &v) in row.iter() {
             if index[b] != usize::MAX {
                 t.push(Triplet::new(index[b], c, v));
@@ -174,7 +181,7 @@ fn constant_rhs(w: &CsMat<f64>, fixed: &[Option<Vector4<f64>>], penalty: Option<
         .map(|a| match penalty {
             Some(l) => fixed[a].map_or(Vector4::zeros(), |t| l * t),
             None => {
-                let row = w.outer_view(a).expect("row");
+                let row = row_of(w, a);
                 row.iter().filter_map(|(b, &wab)| fixed[b].filter(|_| b != a).map(|t| -wab * t)).sum()
             }
         })
@@ -348,7 +355,7 @@ impl SpacetimeProblem {
         let rest_sum = (0..kw * v)
             .into_par_iter()
             .map(|a| {
-                let row = w.outer_view(a).expect("row");
+                let row = row_of(&w, a);
                 row.iter().filter(|&(b, _)| b != a).map(|(b, &wab)| -wab * (rest[a] - rest[b])).sum()
             })
             .collect();
@@ -373,7 +380,7 @@ impl SpacetimeProblem {
     /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, into `spokes`.
     fn gather_spokes(&self, p: &[Vector4<f64>], a: usize, spokes: &mut Vec<Spoke>) {
         spokes.clear();
-        let row = self.w.outer_view(a).expect("row");
+        let row = row_of(&self.w, a);
         spokes.extend(
             row.iter().filter(|&(b, _)| b != a).map(|(b, &wab)| (-wab, self.rest[a] - self.rest[b], p[a] - p[b])),
         );
@@ -430,7 +437,7 @@ impl SpacetimeProblem {
                     .unknowns
                     .par_iter()
                     .map(|&a| {
-                        let row = self.w.outer_view(a).expect("row");
+                        let row = row_of(&self.w, a);
                         let mut ba = 0.5 * (r[a] * self.rest_sum[a]) + self.constant_rhs[a];
                         for (b, &wab) in row.iter() {
                             if b != a {
