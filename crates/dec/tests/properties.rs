@@ -14,18 +14,8 @@ use sprs::CsMat;
 /// A random irregular mesh: a jittered icosphere (closed) or open cylinder (boundary).
 fn mesh(closed: bool, seed: u64) -> (SurfaceTopology, Vec<Vector3<f64>>) {
     let m = if closed { fixtures::icosphere(1) } else { fixtures::cylinder(7, 5, 1.0, 1.5) };
-    let (s, mut p) = m.into_parts();
-    let mut r = seed | 1;
-    let mut next = move || {
-        r ^= r << 13;
-        r ^= r >> 7;
-        r ^= r << 17;
-        (r >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    for x in p.iter_mut() {
-        *x += Vector3::new(next(), next(), next()) * 0.08;
-    }
-    (s, p)
+    let (s, p) = m.into_parts();
+    (s, fixtures::jittered(&p, 0.08, seed))
 }
 
 /// `K` frames: a smooth non-rigid wave plus a rotation growing with time.

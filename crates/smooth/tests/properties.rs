@@ -10,14 +10,7 @@ use spacetime_smooth::*;
 /// A jittered icosphere (closed, irregular), moving.
 fn moving_sphere(frames: usize, seed: u64) -> Sequence {
     let (s, p) = fixtures::icosphere(2).into_parts();
-    let mut r = seed | 1;
-    let mut next = move || {
-        r ^= r << 13;
-        r ^= r >> 7;
-        r ^= r << 17;
-        (r >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    let base: Vec<Vector3<f64>> = p.iter().map(|x| x + Vector3::new(next(), next(), next()) * 0.05).collect();
+    let base = fixtures::jittered(&p, 0.05, seed);
     let data = (0..frames)
         .map(|k| {
             let t = k as f64 * 0.3;

@@ -10,14 +10,7 @@ use spacetime_spectrum::{heat_kernel_signature, spectrum};
 /// A jittered icosphere (no symmetry, so no repeated eigenvalues), moving or still.
 fn sphere(frames: usize, moving: bool) -> Sequence {
     let (s, p) = fixtures::icosphere(1).into_parts();
-    let mut r = 0x2545_F491_4F6C_DD1Du64;
-    let mut next = move || {
-        r ^= r << 13;
-        r ^= r >> 7;
-        r ^= r << 17;
-        (r >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    let base: Vec<Vector3<f64>> = p.iter().map(|x| x + Vector3::new(next(), next(), next()) * 0.1).collect();
+    let base = fixtures::jittered(&p, 0.1, 0x2545_F491_4F6C_DD1D);
     let data = (0..frames)
         .map(|k| {
             let t = if moving { k as f64 * 0.4 } else { 0.0 };
