@@ -151,21 +151,12 @@ impl PyOperator {
     /// `W phi = lambda M phi` (shift-invert Lanczos on one sparse Cholesky factor),
     /// values ascending, vectors `(K V, count)`, `M`-orthonormal.
     fn eigs<'py>(&self, py: Python<'py>, count: usize) -> PyResult<Eigs<'py>> {
-        use spacetime_blocktri::faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-        let w = self.op.stiffness();
-        let n = w.rows();
+        let n = self.op.stiffness().rows();
         if count == 0 || count >= n {
             return Err(message(format!("k must be 1 to {}, got {count}", n.saturating_sub(1))));
         }
         let pairs = py
-            .detach(|| {
-                // W is symmetric: its CSR arrays are its CSC arrays, borrowed as they are.
-                let indptr = w.indptr();
-                let symbolic = SymbolicSparseColMatRef::new_checked(n, n, indptr.raw_storage(), None, w.indices());
-                let csc = SparseColMatRef::new(symbolic, w.data());
-                let options = spacetime_blocktri::EigenOptions { count, ..Default::default() };
-                spacetime_blocktri::lowest_eigenpairs(csc, self.op.mass(), &options)
-            })
+            .detach(|| spacetime_spectrum::operator_eigenpairs(&self.op, count))
             .map_err(|e| to_py(&e, self.context.as_deref()))?;
         let k = pairs.values.len();
         let (values, columns, constant) = (pairs.values, pairs.vectors, pairs.constant);

@@ -5,6 +5,7 @@
 //! | item | what |
 //! |---|---|
 //! | [`spectrum`], [`Spectrum`] | the lowest `k` eigenpairs, `M`-orthonormal, the constant one flagged ([`spacetime_blocktri::lowest_eigenpairs`]: shift-invert Lanczos on one sparse Cholesky factor) |
+//! | [`operator_eigenpairs`] | the same for an operator already built, its stiffness borrowed |
 //! | [`heat_kernel_signature`] | `HKS(x, t) = sum_i exp(-lambda_i t) phi_i(x)^2` per vertex and frame |
 //!
 //! On a still sequence with uniform steps the spectrum is the Kronecker sum of the
@@ -26,9 +27,9 @@
 
 use rayon::prelude::*;
 use serde::Serialize;
-use spacetime_blocktri::faer::sparse::{SparseColMat, SymbolicSparseColMat};
+use spacetime_blocktri::faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use spacetime_blocktri::faer::Mat;
-use spacetime_blocktri::{lowest_eigenpairs, BlockTriError, EigenOptions};
+use spacetime_blocktri::{lowest_eigenpairs, BlockTriError, EigenOptions, EigenPairs};
 use spacetime_dec::{DecError, SpacetimeOperator, Weighting};
 use spacetime_geometry::{Metric, Sequence};
 use thiserror::Error;
@@ -88,30 +89,9 @@ pub struct SolverStats {
 /// The lowest `count` eigenpairs of `W phi = lambda M phi` for `seq` under `metric`.
 pub fn spectrum(seq: &Sequence, metric: Metric, weighting: Weighting, count: usize) -> Result<Spectrum, SpectrumError> {
     let n = seq.n_frames() * seq.n_vertices();
-    if count == 0 || count >= n {
-        return Err(SpectrumError::Invalid {
-            option: "count",
-            message: format!("must be 1 to {}, got {count}", n - 1),
-        });
-    }
+    check_count(count, n)?;
     let op = SpacetimeOperator::with_weighting(seq, metric, weighting)?;
-    let w = op.stiffness();
-    // W is symmetric: its CSR arrays are its CSC arrays.
-    let symbolic =
-        SymbolicSparseColMat::new_checked(n, n, w.indptr().raw_storage().to_vec(), None, w.indices().to_vec());
-    let w = SparseColMat::new(symbolic, w.data().to_vec());
-    let mass = op.mass();
-    if let Some(i) = mass.iter().position(|m| m.is_nan() || *m <= 0.0) {
-        return Err(SpectrumError::Invalid {
-            option: "mesh",
-            message: format!(
-                "vertex {} of frame {} belongs to no face (zero mass)",
-                i % seq.n_vertices(),
-                i / seq.n_vertices()
-            ),
-        });
-    }
-    let pairs = lowest_eigenpairs(w.as_ref(), mass, &EigenOptions { count, ..Default::default() })?;
+    let pairs = operator_eigenpairs(&op, count)?;
     Ok(Spectrum {
         values: pairs.values,
         vectors: pairs.vectors,
@@ -121,6 +101,37 @@ pub fn spectrum(seq: &Sequence, metric: Metric, weighting: Weighting, count: usi
         dims: (seq.n_frames(), seq.n_vertices()),
         stats: SolverStats { shift: pairs.shift, restarts: pairs.restarts, solves: pairs.solves },
     })
+}
+
+/// The lowest `count` eigenpairs of the pencil `(W, M)` of an operator already built
+/// ([`spectrum`] builds one). `W` is borrowed, not copied: it is symmetric, so its CSR
+/// arrays are its CSC arrays. A vertex of no face (zero mass) is an error naming it.
+pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<EigenPairs, SpectrumError> {
+    let w = op.stiffness();
+    let (n, v) = (w.rows(), op.n_vertices().max(1));
+    check_count(count, n)?;
+    let mass = op.mass();
+    if let Some(i) = mass.iter().position(|m| m.is_nan() || *m <= 0.0) {
+        return Err(SpectrumError::Invalid {
+            option: "mesh",
+            message: format!("vertex {} of frame {} belongs to no face (zero mass)", i % v, i / v),
+        });
+    }
+    let indptr = w.indptr();
+    let symbolic = SymbolicSparseColMatRef::new_checked(n, n, indptr.raw_storage(), None, w.indices());
+    let w = SparseColMatRef::new(symbolic, w.data());
+    Ok(lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() })?)
+}
+
+/// `1 <= count < n`.
+fn check_count(count: usize, n: usize) -> Result<(), SpectrumError> {
+    if count == 0 || count >= n {
+        return Err(SpectrumError::Invalid {
+            option: "count",
+            message: format!("must be 1 to {}, got {count}", n.saturating_sub(1)),
+        });
+    }
+    Ok(())
 }
 
 /// `HKS(x, t) = sum_i exp(-lambda_i t) phi_i(x)^2` over the spectrum's pairs, for each
