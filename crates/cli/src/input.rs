@@ -141,23 +141,46 @@ impl WeightArgs {
     }
 }
 
-/// Checks a sequence write into `out` under `names` and an optional report file
-/// against `inputs`: neither may replace an input, and the report may not be where a
-/// frame goes.
-pub fn check_sequence_outputs(
-    inputs: &Inputs,
-    out: &std::path::Path,
-    names: &[String],
-    report: Option<&std::path::Path>,
-    force: bool,
-) -> Result<()> {
-    inputs.check_output_dir(out, names, force)?;
-    if let Some(report) = report {
-        inputs.check_output(report)?;
-        let r = spacetime_io::resolve_path(report);
-        if let Some(name) = names.iter().find(|n| spacetime_io::resolve_path(&out.join(n)) == r) {
-            anyhow::bail!("{}: is where frame '{name}' is written; give the report another path", report.display());
+/// Where a command that writes a whole sequence puts its frames and its report.
+#[derive(clap::Args)]
+pub struct FrameOutputArgs {
+    /// Output directory: the frames, with the input's file names and format (never the
+    /// input's directory; all frames are written or none).
+    #[arg(long)]
+    pub out: std::path::PathBuf,
+    /// Write the report (JSON) here (never an input or one of the written frames).
+    #[arg(long)]
+    pub report: Option<std::path::PathBuf>,
+    /// Write into --out even where it already holds other frame files (by default
+    /// refused: they would join the written sequence when it is read back).
+    #[arg(long)]
+    pub force: bool,
+}
+
+impl FrameOutputArgs {
+    /// Checks a write of frames `names` and the report against `inputs`: neither may
+    /// replace an input, and the report may not be where a frame goes.
+    pub fn check(&self, inputs: &Inputs, names: &[String]) -> Result<()> {
+        inputs.check_output_dir(&self.out, names, self.force)?;
+        if let Some(report) = &self.report {
+            inputs.check_output(report)?;
+            let r = spacetime_io::resolve_path(report);
+            if let Some(name) = names.iter().find(|n| spacetime_io::resolve_path(&self.out.join(n)) == r) {
+                anyhow::bail!("{}: is where frame '{name}' is written; give the report another path", report.display());
+            }
         }
+        Ok(())
     }
-    Ok(())
+
+    /// Writes `seq`'s frames into `out` under `names`, all or nothing.
+    pub fn write_frames(
+        &self,
+        names: &[String],
+        seq: &spacetime_geometry::Sequence,
+        format: spacetime_io::FrameFormat,
+    ) -> Result<()> {
+        let options = spacetime_io::FrameWriteOptions { force: self.force };
+        spacetime_io::write_frames(&self.out, names, seq, format, &options)?;
+        Ok(())
+    }
 }

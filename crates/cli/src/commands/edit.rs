@@ -1,11 +1,11 @@
 //! `spacetime edit`: spacetime ARAP editing from a JSON edit file (docs/conventions.md, "Editing").
 
-use crate::input::{add_inputs, check_sequence_outputs, output_format, SequenceArgs};
+use crate::input::{add_inputs, output_format, FrameOutputArgs, SequenceArgs};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit, StopReason};
 use spacetime_geometry::Sequence;
-use spacetime_io::{read_text, write_atomic, write_frames, FrameWriteOptions, Inputs};
+use spacetime_io::{read_text, write_atomic, Inputs};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -20,17 +20,8 @@ pub struct Args {
     /// The edit file (JSON).
     #[arg(long)]
     edit: PathBuf,
-    /// Output directory: the edited frames, with the input's file names and format
-    /// (never the input's directory; all frames are written or none).
-    #[arg(long)]
-    out: PathBuf,
-    /// Write the report (JSON) here (never an input or one of the written frames).
-    #[arg(long)]
-    report: Option<PathBuf>,
-    /// Write into --out even where it already holds other frame files (by default
-    /// refused: they would join the edited sequence when it is read back).
-    #[arg(long)]
-    force: bool,
+    #[command(flatten)]
+    output: FrameOutputArgs,
 }
 
 /// Runs `spacetime edit`.
@@ -43,8 +34,7 @@ pub fn run(args: Args) -> Result<()> {
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     inputs.add(&args.edit, "the edit file");
     let names = loaded.file_names();
-    let check_outputs = || check_sequence_outputs(&inputs, &args.out, &names, args.report.as_deref(), args.force);
-    check_outputs()?;
+    args.output.check(&inputs, &names)?;
     let seq = &loaded.sequence;
     let format = output_format(loaded.format);
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())
@@ -70,12 +60,12 @@ pub fn run(args: Args) -> Result<()> {
         .context("the edit produced positions that cannot be written")?
         .with_times(seq.times().to_vec())?;
     let report_json = serde_json::to_string_pretty(&outcome.report)?;
-    check_outputs()?;
-    write_frames(&args.out, &names, &out_seq, format, &FrameWriteOptions { force: args.force })?;
+    args.output.check(&inputs, &names)?;
+    args.output.write_frames(&names, &out_seq, format)?;
     outcome.report.timings.load = load;
     outcome.report.timings.write = t_write.elapsed().as_secs_f64();
     let r = &outcome.report;
-    if let Some(path) = &args.report {
+    if let Some(path) = &args.output.report {
         let with_timings = serde_json::to_string_pretty(r).unwrap_or(report_json);
         write_atomic(path, with_timings.as_bytes())?;
     }
@@ -93,7 +83,7 @@ pub fn run(args: Args) -> Result<()> {
         r.solver,
         r.energy.last().copied().unwrap_or(f64::NAN),
         seq.n_frames(),
-        args.out.display()
+        args.output.out.display()
     );
     Ok(())
 }

@@ -1,10 +1,9 @@
 //! `spacetime smooth`: implicit 3D+t smoothing, `(M + h W) X' = M X` per step.
 
-use crate::input::{add_inputs, check_sequence_outputs, output_format, MetricArgs, SequenceArgs, WeightArgs};
+use crate::input::{add_inputs, output_format, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
-use spacetime_io::{write_atomic, write_frames, FrameWriteOptions, Inputs};
+use spacetime_io::{write_atomic, Inputs};
 use spacetime_smooth::{smooth, Alpha, SmoothOptions, SmoothSolver};
-use std::path::PathBuf;
 
 /// Arguments of `spacetime smooth`.
 #[derive(clap::Args)]
@@ -36,15 +35,8 @@ pub struct Args {
     /// Linear solver.
     #[arg(long, value_enum, default_value = "auto")]
     solver: SolverKind,
-    /// Output directory: the smoothed frames, under the input's names and format.
-    #[arg(long)]
-    out: PathBuf,
-    /// Write the report (JSON) here.
-    #[arg(long)]
-    report: Option<PathBuf>,
-    /// Write into --out even where it already holds other frame files.
-    #[arg(long)]
-    force: bool,
+    #[command(flatten)]
+    output: FrameOutputArgs,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy)]
@@ -60,8 +52,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     let names = loaded.file_names();
-    let check = || check_sequence_outputs(&inputs, &args.out, &names, args.report.as_deref(), args.force);
-    check()?;
+    args.output.check(&inputs, &names)?;
     let alpha = match (args.metric.alpha, args.metric.alpha_relative) {
         (Some(a), _) => Alpha::Absolute(a),
         (None, Some(a)) => Alpha::Relative(a),
@@ -83,9 +74,9 @@ pub fn run(args: Args) -> Result<()> {
     };
     let (out, report) = smooth(&loaded.sequence, &options).with_context(|| args.input.seq.display().to_string())?;
     let format = output_format(loaded.format);
-    check()?;
-    write_frames(&args.out, &names, &out, format, &FrameWriteOptions { force: args.force })?;
-    if let Some(path) = &args.report {
+    args.output.check(&inputs, &names)?;
+    args.output.write_frames(&names, &out, format)?;
+    if let Some(path) = &args.output.report {
         write_atomic(path, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }
     println!(
@@ -97,7 +88,7 @@ pub fn run(args: Args) -> Result<()> {
         report.weights,
         report.solver,
         report.timings.total,
-        args.out.display()
+        args.output.out.display()
     );
     Ok(())
 }
