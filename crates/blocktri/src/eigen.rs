@@ -150,19 +150,11 @@ pub fn lowest_eigenpairs(
     let null_constant = product(w, &ones).iter().all(|x| x.abs() <= 1e-12 * w_norm);
     let locked: Vec<f64> = if null_constant { vec![1.0 / mass.iter().sum::<f64>().sqrt(); n] } else { Vec::new() };
     let locked_cols: Vec<&[f64]> = if null_constant { vec![&locked[..]] } else { Vec::new() };
-    let with_locked = |x: Mat<f64>| -> Mat<f64> {
-        if locked.is_empty() {
-            return x;
-        }
-        let mut all = Mat::<f64>::zeros(n, x.ncols() + 1);
-        all.col_as_slice_mut(0).copy_from_slice(&locked);
-        all.subcols_mut(1, x.ncols()).copy_from(&x);
-        all
-    };
     let k = k - locked_cols.len();
     let mut solves = 0;
     if k == 0 {
-        return polish(w, mass, &factor, with_locked(Mat::zeros(n, 0)), options.count, sigma, 0, 0);
+        // Only the constant pair was asked for (k was 1 and it is locked).
+        return polish(w, mass, &factor, Mat::from_fn(n, 1, |i, _| locked[i]), options.count, sigma, 0, 0);
     }
     let space = n - locked_cols.len();
     let m = options.krylov_dimension.unwrap_or((2 * k + 20).max(k + 60)).max(k + 2).min(space);
