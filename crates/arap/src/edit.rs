@@ -207,9 +207,14 @@ pub struct EditFile {
 }
 
 impl EditFile {
-    /// Parses JSON text.
+    /// Parses JSON text. The parser's message quotes the text at fault (an unknown
+    /// key, say); control characters in it (a `\n` escape decoded inside a key) are
+    /// written escaped, so the message stays one printable line.
     pub fn from_json(text: &str) -> Result<Self, ArapError> {
-        serde_json::from_str(text).map_err(|e| ArapError::Parse(e.to_string()))
+        serde_json::from_str(text).map_err(|e| {
+            let printable = |c: char| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() };
+            ArapError::Parse(e.to_string().chars().map(printable).collect())
+        })
     }
 }
 

@@ -250,6 +250,10 @@ fn bad_edits_are_refused_before_any_work() {
         assert!(err.to_string().contains(expected), "{json}: {err}");
     }
     assert!(matches!(EditFile::from_json(r#"{"keyframe": 1, "handles": [], "typo": 1}"#), Err(ArapError::Parse(_))));
+    // A key with an escaped line break: the parser quotes it decoded; the message
+    // writes it escaped and stays one line (found by the corruption property test).
+    let err = EditFile::from_json(r#"{"keyframe": 1, "handles": [], "toler\nce": 1}"#).unwrap_err().to_string();
+    assert!(!err.contains('\n') && err.contains(r"toler\nce"), "{err}");
 }
 
 #[test]

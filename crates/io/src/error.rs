@@ -161,8 +161,9 @@ impl IoError {
 /// An error and its causes on one line, each cause once: a cause whose text is already
 /// in the message is left out (typed errors name their source in their own words), and
 /// so are operating-system errors, which every error here gives with its path. Line
-/// breaks become spaces. The CLI prints this after `error: `; the Python package
-/// raises it.
+/// breaks become spaces and other control characters (from a file name or a quoted
+/// token) are written escaped (`\u{1b}`), so a terminal shows one plain line. The CLI
+/// prints this after `error: `; the Python package raises it.
 pub fn error_line(e: &(dyn std::error::Error + 'static)) -> String {
     let mut msg = e.to_string();
     let mut cause = e.source();
@@ -175,5 +176,11 @@ pub fn error_line(e: &(dyn std::error::Error + 'static)) -> String {
         }
         cause = c.source();
     }
-    msg.replace(['\n', '\r'], " ")
+    msg.chars()
+        .map(|c| match c {
+            '\n' | '\r' => " ".to_string(),
+            c if c.is_control() => c.escape_debug().to_string(),
+            c => c.to_string(),
+        })
+        .collect()
 }

@@ -57,8 +57,25 @@ proptest! {
         std::fs::write(&path, &bytes).unwrap();
         // Either outcome is fine; a panic fails the test. Errors must name the file.
         match read_mesh(&path, false) {
-            Err(e) => prop_assert!(e.to_string().contains(name), "{}", e),
+            Err(e) => {
+                prop_assert!(e.to_string().contains(name), "{}", e);
+                let line = error_line(&e);
+                prop_assert!(!line.chars().any(char::is_control), "{:?}", line);
+            }
             Ok(m) => prop_assert!(m.mesh.positions().iter().all(|p| p.iter().all(|c| c.is_finite()))),
         }
     }
+}
+
+#[test]
+fn an_error_line_has_no_control_characters_even_from_a_hostile_file_name() {
+    // A file name may hold a line break or a terminal escape; the one-line message
+    // writes them visibly instead of passing them to the terminal.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("bad\nname\u{1b}[2J.obj");
+    std::fs::write(&path, b"v 0 0 0\nf 1 2 3\n").unwrap();
+    let e = read_mesh(&path, false).unwrap_err();
+    let line = error_line(&e);
+    assert!(!line.chars().any(char::is_control), "{line:?}");
+    assert!(line.contains("bad name\\u{1b}[2J.obj"), "{line}");
 }
