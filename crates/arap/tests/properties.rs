@@ -300,7 +300,7 @@ fn a_tolerance_below_the_linear_solver_floor_is_reached_by_real_steps() {
 }
 
 proptest::proptest! {
-    #![proptest_config(proptest::prelude::ProptestConfig { cases: 128, failure_persistence: None, ..Default::default() })]
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: if std::env::var_os("SPACETIME_DEEP").is_some() { 1024 } else { 128 }, failure_persistence: None, ..Default::default() })]
     /// Edit files corrupted at random bytes (or given extreme numbers) are read and
     /// resolved, or refused with one line naming the field; never a panic.
     #[test]

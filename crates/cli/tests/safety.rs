@@ -243,7 +243,7 @@ fn a_sequence_is_not_written_over_other_frames_unless_forced() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 40, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: if std::env::var_os("SPACETIME_DEEP").is_some() { 320 } else { 40 }, failure_persistence: None, ..ProptestConfig::default() })]
     /// Random output paths (inputs, aliases, links, directories, FIFOs, devices, fresh
     /// paths) for every writing command: inputs never change, and a refused output is
     /// one line with exit code 1.

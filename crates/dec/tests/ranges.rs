@@ -50,7 +50,7 @@ fn a_tiny_mesh_is_not_degenerate() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: if std::env::var_os("SPACETIME_DEEP").is_some() { 768 } else { 96 }, failure_persistence: None, ..ProptestConfig::default() })]
     /// Sizes 1e-110 .. 1e110, time steps and alpha 1e-310 .. 1e310 (through the
     /// boundaries of the range): finite positive matrices, or an error that names the
     /// range or the value.
