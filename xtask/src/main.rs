@@ -210,6 +210,11 @@ fn verify(deep: bool) -> ExitCode {
         tests_ok &= run(&format!("layer {layer} ({pkg})"), &mut cmd, &mut results);
     }
     tests_ok &= run("layer 6 python (crates/python, pytest)", &mut python_layer(), &mut results);
+    tests_ok &= run(
+        "layer 6 viewer (crates/viz/viewer, node and headless chromium)",
+        Command::new("bash").arg("crates/viz/viewer/tests/run.sh"),
+        &mut results,
+    );
     println!("\nsummary{}:", if deep { " (deep)" } else { "" });
     for (name, ok, secs) in &results {
         println!("  {:<8} {name} ({secs:.1} s)", if *ok { "passed" } else { "FAILED" });

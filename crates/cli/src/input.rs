@@ -60,6 +60,27 @@ pub fn add_inputs(inputs: &mut Inputs, args: &SequenceArgs, loaded: &LoadedSeque
     inputs.add_sequence(&args.seq, &loaded.files, label);
 }
 
+/// Loads `input` and, where given, the sequence at `compare` (default times), recording
+/// both as inputs.
+pub fn load_with_compare(
+    input: &SequenceArgs,
+    compare: Option<&std::path::Path>,
+    inputs: &mut Inputs,
+) -> Result<(Sequence, Option<Sequence>)> {
+    let loaded = input.load()?;
+    add_inputs(inputs, input, &loaded, "sequence");
+    let compared = match compare {
+        Some(other) => {
+            let c_args = SequenceArgs::from_path(other.to_path_buf());
+            let c = c_args.load()?;
+            add_inputs(inputs, &c_args, &c, "compared sequence");
+            Some(c.sequence)
+        }
+        None => None,
+    };
+    Ok((loaded.sequence, compared))
+}
+
 /// Creates the output directory `dir` (and its parents), refusing a path that exists
 /// and is not a directory.
 pub fn create_output_dir(dir: &std::path::Path) -> Result<()> {
@@ -155,19 +176,51 @@ pub struct FrameOutputArgs {
     /// refused: they would join the written sequence when it is read back).
     #[arg(long)]
     pub force: bool,
+    /// Also write --out/view.html: the browser viewer of the result beside the input,
+    /// coloured by its displacement from it (see `spacetime view`).
+    #[arg(long)]
+    pub view: bool,
 }
 
 impl FrameOutputArgs {
-    /// Checks a write of frames `names` and the report against `inputs`: neither may
-    /// replace an input, and the report may not be where a frame goes.
-    pub fn check(&self, inputs: &Inputs, names: &[String]) -> Result<()> {
+    /// Checks a write of frames `names` of `seq`, the report and the viewer against
+    /// `inputs`: none may replace an input, the report may not be where a frame goes, and
+    /// the viewer of `seq` and its result must fit one page.
+    pub fn check(&self, inputs: &Inputs, names: &[String], seq: &spacetime_geometry::Sequence) -> Result<()> {
         inputs.check_output_dir(&self.out, names, self.force)?;
+        if self.view {
+            inputs.check_output(&self.view_path())?;
+            spacetime_viz::check_viewer_size(seq.n_frames(), seq.n_vertices(), 2).context("--view")?;
+        }
         if let Some(report) = &self.report {
             inputs.check_output(report)?;
             let r = spacetime_io::resolve_path(report);
             if let Some(name) = names.iter().find(|n| spacetime_io::resolve_path(&self.out.join(n)) == r) {
                 anyhow::bail!("{}: is where frame '{name}' is written; give the report another path", report.display());
             }
+        }
+        Ok(())
+    }
+
+    /// Where `--view` writes the viewer.
+    pub fn view_path(&self) -> PathBuf {
+        self.out.join("view.html")
+    }
+
+    /// With `--view`, writes the viewer of `result` beside `input` (read from `input_path`).
+    pub fn write_view(
+        &self,
+        input: &spacetime_geometry::Sequence,
+        input_path: &std::path::Path,
+        result: &spacetime_geometry::Sequence,
+    ) -> Result<()> {
+        if self.view {
+            crate::commands::view::write_view(
+                &self.view_path(),
+                (input, input_path),
+                Some((result, &self.out)),
+                spacetime_viz::ViewerColour::Displacement,
+            )?;
         }
         Ok(())
     }

@@ -37,6 +37,8 @@ enum Command {
     Render(commands::render::Args),
     /// Export a sequence as glTF 2.0 binary: one morph target per frame and an animation.
     ExportGltf(commands::render::GltfArgs),
+    /// Write one self-contained HTML page that plays a sequence (or two, compared) in the browser.
+    View(commands::view::Args),
 }
 
 fn main() -> ExitCode {
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
         Command::Demo(a) => commands::demo::run(a),
         Command::Render(a) => commands::render::run(a),
         Command::ExportGltf(a) => commands::render::run_gltf(a),
+        Command::View(a) => commands::view::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -201,6 +201,7 @@ fn demo_render_and_gltf_write_their_files() {
         "report.json",
         "still-bar/alpha-0.1/0004.obj",
         "bending-bar/dec/0008.obj",
+        "view.html",
     ] {
         assert!(demo.join(f).is_file(), "demo wrote no {f}");
     }
@@ -227,6 +228,44 @@ fn demo_render_and_gltf_write_their_files() {
         &["render", input.to_str().unwrap(), "--compare", "/nonexistent", "--out", film.to_str().unwrap()],
         "no such file",
     );
+}
+
+#[test]
+fn view_writes_one_page_and_refuses_what_it_cannot_show() {
+    let dir = tempfile::tempdir().unwrap();
+    let bar = fixture(dir.path(), "bar", 4);
+    let bend = fixture(dir.path(), "bending-bar", 4);
+    let page = dir.path().join("view.html");
+    let o = spacetime(&["view", &bar, "--compare", &bend, "--out", page.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert!(html.starts_with("<!doctype html>") && html.contains(r#"id="legend-bar""#));
+    assert!(!html.contains("http://") && !html.contains("https://"), "nothing fetched at view time");
+    // Another frame count, and a path that is no sequence.
+    let short = fixture(&dir.path().join("short"), "bending-bar", 3);
+    fails_with(&["view", &bar, "--compare", &short, "--out", page.to_str().unwrap()], "3 frames, the first 4");
+    fails_with(&["view", "/nonexistent", "--out", page.to_str().unwrap()], "no such file");
+    // A non-finite coordinate names its file and line, as every reader does.
+    let broken = dir.path().join("broken");
+    std::fs::create_dir(&broken).unwrap();
+    std::fs::write(broken.join("0.obj"), "v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n").unwrap();
+    fails_with(&["view", broken.to_str().unwrap(), "--out", page.to_str().unwrap()], "0.obj");
+    // --view on smooth: the viewer beside the frames.
+    let out = dir.path().join("smoothed");
+    let o = spacetime(&[
+        "smooth",
+        &bend,
+        "--alpha-relative",
+        "1",
+        "--strength",
+        "0.2",
+        "--view",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(out.join("view.html")).unwrap().contains("smoothed"));
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 5, "four frames and view.html");
 }
 
 #[test]

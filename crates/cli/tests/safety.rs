@@ -75,6 +75,7 @@ impl Setup {
             v(&["operator", &seq, "--alpha", "1", "--out", out]),
             v(&["render", &seq, "--out", out, "--size", "32", "--columns", "2"]),
             v(&["export-gltf", &seq, "--out", out]),
+            v(&["view", &seq, "--out", out]),
             v(&["edit", &seq, "--edit", &edit, "--out", out]),
             v(&["edit", &seq, "--edit", &edit, "--out", &fresh, "--report", out]),
             v(&["smooth", &seq, "--alpha-relative", "1", "--strength", "0.5", "--out", out]),

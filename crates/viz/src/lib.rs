@@ -1,4 +1,4 @@
-//! Pictures of mesh sequences with no GPU and no display, and glTF export.
+//! Pictures of mesh sequences with no GPU and no display, glTF export and the browser viewer.
 //!
 //! - [`render`]: z-buffered, shaded triangles to an RGB image, optional per-vertex colour;
 //! - [`Camera::default_view`]: one orthographic camera framing a whole sequence;
@@ -6,7 +6,9 @@
 //! - [`filmstrip`]: labelled rows by columns, as the paper's Figs. 3 to 5;
 //! - [`comparison_strip`]: sequences side by side, coloured by displacement, with a legend;
 //! - [`line_plot`]: energy or displacement per iteration, propagation profiles;
-//! - [`glb_bytes`]: a glTF 2.0 binary with one morph target per frame and an animation.
+//! - [`glb_bytes`]: a glTF 2.0 binary with one morph target per frame and an animation;
+//! - [`viewer_html`]: one self-contained HTML page playing a sequence (or two compared) in
+//!   WebGL2, its renderer `viewer/viewer.js` (no third-party code, no network).
 
 // `!(x > y)` is meant: NaN counts as failure.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
@@ -19,6 +21,7 @@ mod plot;
 mod render;
 mod strip;
 mod text;
+mod viewer;
 
 pub use camera::Camera;
 pub use colormap::{diverging, viridis};
@@ -28,6 +31,10 @@ pub use plot::{line_plot, Series};
 pub use render::{render, RenderOptions};
 pub use strip::{comparison_strip, scalar_strip, spaced};
 pub use text::{draw_text, text_width};
+pub use viewer::{
+    check_viewer_size, viewer_html, DisplacementStats, ViewedSequence, ViewerColour, ViewerError,
+    MAX_VIEWER_POSITION_BYTES,
+};
 
 use spacetime_geometry::{Sequence, Vector3};
 

@@ -162,11 +162,18 @@ pub fn run(args: Args) -> Result<()> {
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
     write_png(&out.join("fig4-weightings.png"), &strip(&refs, &[0, 2, 4, 6, 8], 150))?;
+    // The browser viewer of the 3D+t edit of Fig. 4 beside its input.
+    crate::commands::view::write_view(
+        &out.join("view.html"),
+        (&bending, Path::new("bending-bar/input")),
+        Some((&rows[1].1, Path::new("bending-bar/dec"))),
+        spacetime_viz::ViewerColour::Displacement,
+    )?;
     summary.extend(smoothing_part(out, size)?);
     let report = json!({"runs": summary, "seconds": started.elapsed().as_secs_f64()});
     write_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     println!(
-        "wrote {0}/fig3-alpha-sweep.png, {0}/fig4-weightings.png, {0}/smoothing.png, {0}/plots/, the frames and {0}/report.json in {1:.1} s",
+        "wrote {0}/fig3-alpha-sweep.png, {0}/fig4-weightings.png, {0}/smoothing.png, {0}/plots/, the frames, {0}/view.html (open it in a browser) and {0}/report.json in {1:.1} s",
         out.display(),
         started.elapsed().as_secs_f64()
     );

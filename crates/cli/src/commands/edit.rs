@@ -34,8 +34,8 @@ pub fn run(args: Args) -> Result<()> {
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     inputs.add(&args.edit, "the edit file");
     let names = loaded.file_names();
-    args.output.check(&inputs, &names)?;
     let seq = &loaded.sequence;
+    args.output.check(&inputs, &names, seq)?;
     let format = output_format(loaded.format);
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())
         .with_context(|| format!("{}", args.edit.display()))?;
@@ -60,8 +60,9 @@ pub fn run(args: Args) -> Result<()> {
         .context("the edit produced positions that cannot be written")?
         .with_times(seq.times().to_vec())?;
     let report_json = serde_json::to_string_pretty(&outcome.report)?;
-    args.output.check(&inputs, &names)?;
+    args.output.check(&inputs, &names, seq)?;
     args.output.write_frames(&names, &out_seq, format)?;
+    args.output.write_view(seq, &args.input.seq, &out_seq)?;
     outcome.report.timings.load = load;
     outcome.report.timings.write = t_write.elapsed().as_secs_f64();
     let r = &outcome.report;
@@ -70,7 +71,7 @@ pub fn run(args: Args) -> Result<()> {
         write_atomic(path, with_timings.as_bytes())?;
     }
     println!(
-        "{} after {} iterations (alpha {}, {} weights, {} constraints, {}); energy {:.6e}; wrote {} frames to {}",
+        "{} after {} iterations (alpha {}, {} weights, {} constraints, {}); energy {:.6e}; wrote {} frames to {}{}",
         match r.stop_reason {
             StopReason::Converged => "converged",
             StopReason::MaxIterations => "did NOT converge (iteration limit)",
@@ -83,7 +84,8 @@ pub fn run(args: Args) -> Result<()> {
         r.solver,
         r.energy.last().copied().unwrap_or(f64::NAN),
         seq.n_frames(),
-        args.output.out.display()
+        args.output.out.display(),
+        if args.output.view { " and the viewer, view.html" } else { "" }
     );
     Ok(())
 }

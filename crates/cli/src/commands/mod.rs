@@ -9,3 +9,4 @@ pub mod operator;
 pub mod render;
 pub mod smooth;
 pub mod spectrum;
+pub mod view;

@@ -1,6 +1,6 @@
 //! `spacetime render` and `spacetime export-gltf`.
 
-use crate::input::{add_inputs, SequenceArgs};
+use crate::input::{add_inputs, load_with_compare, SequenceArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_geometry::Sequence;
 use spacetime_io::{write_atomic, Inputs};
@@ -65,19 +65,8 @@ fn check_drawable(seq: &Sequence, path: &std::path::Path) -> Result<()> {
 
 /// Runs `spacetime render`.
 pub fn run(args: Args) -> Result<()> {
-    let loaded = args.input.load()?;
     let mut inputs = Inputs::default();
-    add_inputs(&mut inputs, &args.input, &loaded, "sequence");
-    let first = loaded.sequence;
-    let compared = match &args.compare {
-        Some(other) => {
-            let c_args = SequenceArgs::from_path(other.clone());
-            let c = c_args.load()?;
-            add_inputs(&mut inputs, &c_args, &c, "compared sequence");
-            Some(c.sequence)
-        }
-        None => None,
-    };
+    let (first, compared) = load_with_compare(&args.input, args.compare.as_deref(), &mut inputs)?;
     inputs.check_output(&args.out)?;
     let rows_count = 1 + compared.is_some() as u64;
     let columns = (args.columns as usize).min(first.n_frames());

@@ -52,7 +52,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     let names = loaded.file_names();
-    args.output.check(&inputs, &names)?;
+    args.output.check(&inputs, &names, &loaded.sequence)?;
     let alpha = match (args.metric.alpha, args.metric.alpha_relative) {
         (Some(a), _) => Alpha::Absolute(a),
         (None, Some(a)) => Alpha::Relative(a),
@@ -74,13 +74,14 @@ pub fn run(args: Args) -> Result<()> {
     };
     let (out, report) = smooth(&loaded.sequence, &options).with_context(|| args.input.seq.display().to_string())?;
     let format = output_format(loaded.format);
-    args.output.check(&inputs, &names)?;
+    args.output.check(&inputs, &names, &loaded.sequence)?;
     args.output.write_frames(&names, &out, format)?;
+    args.output.write_view(&loaded.sequence, &args.input.seq, &out)?;
     if let Some(path) = &args.output.report {
         write_atomic(path, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }
     println!(
-        "smoothed {} frames in {} step(s) (alpha {}, h {}, {} weights, {}) in {:.2} s; wrote {}",
+        "smoothed {} frames in {} step(s) (alpha {}, h {}, {} weights, {}) in {:.2} s; wrote {}{}",
         out.n_frames(),
         report.steps,
         spacetime_geometry::Compact(report.alpha),
@@ -88,7 +89,8 @@ pub fn run(args: Args) -> Result<()> {
         report.weights,
         report.solver,
         report.timings.total,
-        args.output.out.display()
+        args.output.out.display(),
+        if args.output.view { " and the viewer, view.html" } else { "" }
     );
     Ok(())
 }
