@@ -1,4 +1,4 @@
-//! Writing: frames (all or nothing, never over an input), glTF and filmstrips.
+//! Writing: frames (all or nothing, never over an input), glTF, filmstrips and the viewer.
 
 use crate::error::{message, to_py};
 use crate::sequence::PySequence;
@@ -104,5 +104,38 @@ pub fn render(
         let img = spacetime_viz::comparison_strip(&rows, &frames, size);
         let bytes = spacetime_viz::png_bytes(&img).map_err(|e| to_py(&e, None))?;
         write_atomic(&path, &bytes).map_err(|e| to_py(&e, None))
+    })
+}
+
+/// `view(seq, path, compare, color)`: the self-contained HTML viewer of `spacetime view`
+/// (`compare`, same triangles and frame count, beside `seq`, coloured by its
+/// displacement; `color` "displacement" or "none").
+#[pyfunction]
+#[pyo3(signature = (seq, path, compare=None, color="displacement"))]
+pub fn view(
+    py: Python<'_>,
+    seq: &PySequence,
+    path: PathBuf,
+    compare: Option<&PySequence>,
+    color: &str,
+) -> PyResult<()> {
+    let colour = match color {
+        "displacement" => spacetime_viz::ViewerColour::Displacement,
+        "none" => spacetime_viz::ViewerColour::None,
+        other => return Err(message(format!("color must be \"displacement\" or \"none\", got {other:?}"))),
+    };
+    let mut inputs = inputs(seq);
+    if let Some(c) = compare.and_then(|c| c.source.as_ref()) {
+        inputs.add_sequence(&c.path, &c.files, "compared sequence");
+    }
+    let name = |s: &PySequence, fallback: &str| s.context().unwrap_or_else(|| fallback.to_string());
+    let (a_name, b_name) = (name(seq, "sequence"), compare.map(|c| name(c, "compared")));
+    py.detach(|| {
+        inputs.check_output(&path).map_err(|e| to_py(&e, None))?;
+        let a = spacetime_viz::ViewedSequence { sequence: &seq.seq, name: &a_name };
+        let b =
+            compare.zip(b_name.as_deref()).map(|(c, name)| spacetime_viz::ViewedSequence { sequence: &c.seq, name });
+        let page = spacetime_viz::viewer_html(&a, b.as_ref(), colour, &a_name).map_err(|e| to_py(&e, None))?;
+        write_atomic(&path, page.as_bytes()).map_err(|e| to_py(&e, None))
     })
 }

@@ -52,6 +52,7 @@ fn _spacetime(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(files::write_sequence, m)?)?;
     m.add_function(wrap_pyfunction!(files::export_gltf, m)?)?;
     m.add_function(wrap_pyfunction!(files::render, m)?)?;
+    m.add_function(wrap_pyfunction!(files::view, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

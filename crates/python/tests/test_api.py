@@ -62,6 +62,11 @@ def test_written_frames_read_back_bit_for_bit(tmp_path, fixture_dir):
     assert (tmp_path / "a.glb").read_bytes()[:4] == b"glTF"
     spacetime.render(seq, tmp_path / "a.png", compare=seq, columns=3, size=64)
     assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    moved = spacetime.Sequence(np.asarray(seq.frames) + [0.3, 0.4, 0.0], seq.faces, seq.times)
+    spacetime.view(seq, tmp_path / "v.html", compare=moved)
+    page = (tmp_path / "v.html").read_text()
+    data = json.loads(page.split('type="application/json">', 1)[1].split("</script>", 1)[0])
+    assert np.allclose(data["displacement"]["max"], 0.5) and len(data["sequences"]) == 2
 
 
 def cli_error(cli, *args):
@@ -127,6 +132,12 @@ def test_documented_operation_errors(tmp_path, fixture_dir):
         (lambda: spacetime.write_sequence(seq, tmp_path / "o", names=["a.obj"] * 3), "would both be written as 'a.obj'"),
         (lambda: spacetime.export_gltf(seq, d / "0000.obj"), "refusing to overwrite an input"),
         (lambda: spacetime.render(seq, tmp_path / "r.png", columns=0), "columns must be 1 to 64"),
+        (lambda: spacetime.view(seq, d / "0001.obj"), "refusing to overwrite an input"),
+        (lambda: spacetime.view(seq, tmp_path / "v.html", color="red"), 'color must be "displacement" or "none"'),
+        (
+            lambda: spacetime.view(seq, tmp_path / "v.html", compare=spacetime.read_sequence(fixture_dir("bar", 4))),
+            "has 4 frames, the first 3",
+        ),
         (lambda: spacetime.edit(seq, {"keyframe": 9, "handles": []}), "edit file: keyframe"),
         (lambda: spacetime.edit(seq, {"keyframe": 0, "tolerance": float("nan")}), "not an edit file's JSON"),
         (lambda: spacetime.edit(seq, 42), "edit must be a dict or a path"),

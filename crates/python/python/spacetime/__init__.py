@@ -43,6 +43,7 @@ __all__ = [
     "eigs",
     "export_gltf",
     "render",
+    "view",
 ]
 __version__ = _spacetime.__version__
 
@@ -486,3 +487,12 @@ def render(
     _spacetime.render(
         seq._inner, os.fspath(path), None if compare is None else compare._inner, int(columns), int(size)
     )
+
+
+def view(seq: Sequence, path: PathLike, compare: Optional[Sequence] = None, *, color: str = "displacement") -> None:
+    """Writes the browser viewer of ``spacetime view``: one self-contained HTML page that
+    plays ``seq`` at its frame times (WebGL2, offline). ``compare`` (same faces and frame
+    count) is shown beside it, coloured by its displacement from ``seq``, with a legend
+    and a per-frame plot; ``color="none"`` draws plain grey. ``#frame=N&paused=1`` after
+    the file name opens it at frame ``N``, paused."""
+    _spacetime.view(seq._inner, os.fspath(path), None if compare is None else compare._inner, str(color))
