@@ -9,7 +9,8 @@
 //! (`fixtures::breathing_ellipsoid(19)`, 19 x 10,242, `paper_size_edit.json`). The other
 //! handles stay at their full targets. Prints the set-up, then one JSON line per step:
 //! `{"step": i, "ms": ..., "iterations": ..., "energy": ...}` (step 0 is the first solve,
-//! from the initial guess, with the first handle at its input position).
+//! from the initial guess, with the first handle at its input position), then the median
+//! time of steps 1 to N (the upper median for an even N).
 
 use nalgebra::Vector3;
 use spacetime_arap::{EditFile, Editor, ResolvedEdit};
@@ -54,6 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "vertices": seq.n_vertices(), "dragged_vertices": dragged.len(), "steps": steps})
     );
     let key = seq.frame(edit.keyframe);
+    let mut drag_ms = Vec::new();
     for step in 0..=steps {
         let along = step as f64 / steps.max(1) as f64;
         let targets: Vec<Vector3<f64>> = edit
@@ -64,12 +66,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let t = Instant::now();
         let outcome = editor.solve(&targets)?;
         let ms = 1e3 * t.elapsed().as_secs_f64();
+        if step > 0 {
+            drag_ms.push(ms);
+        }
         let r = &outcome.report;
         println!(
             "{}",
             serde_json::json!({"step": step, "ms": ms, "iterations": r.iterations,
-                "energy": r.energy.last().copied().unwrap_or(0.0), "converged": r.converged})
+                "energy": r.energy.last().copied().unwrap_or(0.0), "converged": r.converged,
+                "keyframe_ms": 1e3 * r.timings.keyframe, "local_ms": 1e3 * r.timings.local,
+                "global_ms": 1e3 * r.timings.global, "cg_steps": r.linear_iterations.iter().sum::<usize>()})
         );
+    }
+    drag_ms.sort_by(f64::total_cmp);
+    if let Some(&median) = drag_ms.get(drag_ms.len() / 2) {
+        println!("{}", serde_json::json!({"drag_steps": drag_ms.len(), "median_ms": median}));
     }
     Ok(())
 }

@@ -109,7 +109,7 @@ pub fn run_edit(
 /// [`Editor::prepare`] does once what does not depend on where the handles go (the
 /// window's operator, the constraint split, the factorisations and preconditioners);
 /// [`Editor::solve`] runs steps 1 and 2 for new handle targets, each warm-started from
-/// the previous solve's result.
+/// the previous results (extrapolated along the handles' last move, see `History`).
 ///
 /// ```
 /// use nalgebra::Vector3;
@@ -139,9 +139,66 @@ pub struct Editor {
     spacetime: Option<(SpacetimeProblem, SpacetimeOptions)>,
     /// The set-up's seconds (operator, factorisations), reported with every solve.
     setup: Timings,
-    /// The previous key-frame result and 4D solution, the next solve's warm start.
-    warm_key: Option<Vec<Vector3<f64>>>,
-    warm: Option<Vec<nalgebra::Vector4<f64>>>,
+    /// The last solves, from which the next one starts.
+    history: History,
+}
+
+/// One solve of an [`Editor`]: its (scaled) handle targets, key frame and 4D solution.
+struct Solved {
+    targets: Vec<Vector3<f64>>,
+    key: Vec<Vector3<f64>>,
+    solution: Option<Vec<nalgebra::Vector4<f64>>>,
+}
+
+/// The last two solves of an [`Editor`] and the warm start they predict.
+///
+/// With solves `(t1, x1)` then `(t2, x2)` (handle targets, result), the start for
+/// targets `t` is the secant step `x2 + c (x2 - x1)`, `c = <t - t2, t2 - t1> / |t2 - t1|^2`
+/// (clamped to `[-2, 2]`): the result's change along the last move of the handles,
+/// scaled to the new move's component along it. A drag in equal steps gives `c = 1`; a
+/// move across the last one gives `c = 0`, the previous result.
+#[derive(Default)]
+struct History {
+    last: Option<Solved>,
+    before: Option<Solved>,
+}
+
+impl History {
+    /// The secant coefficient `c` for `targets` (0 without two earlier solves).
+    fn coefficient(&self, targets: &[Vector3<f64>]) -> f64 {
+        let (Some(last), Some(before)) = (&self.last, &self.before) else { return 0.0 };
+        let (mut along, mut norm2) = (0.0, 0.0);
+        for ((t, t2), t1) in targets.iter().zip(&last.targets).zip(&before.targets) {
+            along += (t - t2).dot(&(t2 - t1));
+            norm2 += (t2 - t1).norm_squared();
+        }
+        let c = along / norm2;
+        if c.is_finite() {
+            c.clamp(-2.0, 2.0)
+        } else {
+            0.0
+        }
+    }
+
+    /// The predicted key frame and 4D solution for `targets` (`None` before any solve).
+    fn start(&self, targets: &[Vector3<f64>]) -> (Option<Vec<Vector3<f64>>>, Option<Vec<nalgebra::Vector4<f64>>>) {
+        let Some(last) = &self.last else { return (None, None) };
+        let c = self.coefficient(targets);
+        let before = self.before.as_ref().filter(|_| c != 0.0);
+        let key = match before {
+            Some(b) => last.key.iter().zip(&b.key).map(|(x2, x1)| x2 + c * (x2 - x1)).collect(),
+            None => last.key.clone(),
+        };
+        let solution = match (&last.solution, before.and_then(|b| b.solution.as_ref())) {
+            (Some(x2), Some(x1)) => Some(x2.iter().zip(x1).map(|(x2, x1)| x2 + c * (x2 - x1)).collect()),
+            (x2, _) => x2.clone(),
+        };
+        (Some(key), solution)
+    }
+
+    fn push(&mut self, solved: Solved) {
+        self.before = self.last.replace(solved);
+    }
 }
 
 impl Editor {
@@ -215,7 +272,7 @@ impl Editor {
         } else {
             None
         };
-        Ok(Self { seq, edit, exponent, alpha, tolerance, spacetime, setup, warm_key: None, warm: None })
+        Ok(Self { seq, edit, exponent, alpha, tolerance, spacetime, setup, history: History::default() })
     }
 
     /// The handle vertices, in the order [`Editor::solve`] takes their targets.
@@ -283,7 +340,9 @@ impl Editor {
         let static_options = StaticOptions { max_iterations: file.max_iterations, tolerance: self.tolerance };
         let mut timings = self.setup;
         let t_key = Instant::now();
-        let start = self.warm_key.as_deref().unwrap_or(key_in);
+        let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|h| h.1).collect();
+        let (warm_key, warm) = self.history.start(&targets);
+        let start = warm_key.as_deref().unwrap_or(key_in);
         let key = editor(file.keyframe_method).deform(surface, key_in, &targets_for(key_in), start, &static_options)?;
         timings.keyframe = t_key.elapsed().as_secs_f64();
         timings.iterate += timings.keyframe;
@@ -320,13 +379,13 @@ impl Editor {
                 lambda: None,
                 timings,
             });
-            self.warm_key = Some(key.positions);
+            self.history.push(Solved { targets, key: key.positions, solution: None });
             return Ok(EditOutcome { frames, report });
         };
         problem.set_key_positions(&key.positions);
         let mut times = PhaseTimes::default();
         progress(0, file.max_iterations);
-        let result = problem.run_from(self.warm.as_deref(), options, &mut times)?;
+        let result = problem.run_from(warm.as_deref(), options, &mut times)?;
         progress(result.iterations, file.max_iterations);
         timings.iterate += times.iterate;
         timings.local += times.local;
@@ -346,8 +405,7 @@ impl Editor {
             lambda: result.lambda,
             timings,
         });
-        self.warm = Some(result.solution);
-        self.warm_key = Some(key.positions);
+        self.history.push(Solved { targets, key: key.positions, solution: Some(result.solution) });
         Ok(EditOutcome { frames, report })
     }
 }
@@ -471,4 +529,39 @@ fn check_finite(o: &EditOutcome) -> Result<(), ArapError> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{History, Solved};
+    use nalgebra::{Vector3, Vector4};
+
+    fn solved(t: [f64; 3], x: f64) -> Solved {
+        Solved {
+            targets: vec![Vector3::from(t)],
+            key: vec![Vector3::repeat(x)],
+            solution: Some(vec![Vector4::repeat(x)]),
+        }
+    }
+
+    #[test]
+    fn the_start_is_the_secant_step_along_the_last_move() {
+        let mut h = History::default();
+        assert_eq!(h.start(&[Vector3::zeros()]), (None, None), "no solve yet: the initial guess");
+        h.push(solved([0.0, 0.0, 0.0], 1.0));
+        assert_eq!(h.coefficient(&[Vector3::x()]), 0.0, "one solve: its result");
+        h.push(solved([1.0, 0.0, 0.0], 3.0));
+        // An equal step on: c = 1, the result moved on by its last change (3 + (3 - 1)).
+        let (key, x) = h.start(&[Vector3::new(2.0, 0.0, 0.0)]);
+        assert_eq!(key.unwrap()[0], Vector3::repeat(5.0));
+        assert_eq!(x.unwrap()[0], Vector4::repeat(5.0));
+        // Half a step back, across, far on (clamped), and the same targets again.
+        assert_eq!(h.coefficient(&[Vector3::new(0.5, 0.0, 0.0)]), -0.5);
+        assert_eq!(h.coefficient(&[Vector3::new(1.0, 4.0, 0.0)]), 0.0);
+        assert_eq!(h.coefficient(&[Vector3::new(9.0, 0.0, 0.0)]), 2.0);
+        assert_eq!(h.coefficient(&[Vector3::x()]), 0.0);
+        // Two solves at the same targets: no direction to extrapolate along.
+        h.push(solved([1.0, 0.0, 0.0], 3.0));
+        assert_eq!(h.coefficient(&[Vector3::new(2.0, 0.0, 0.0)]), 0.0);
+    }
 }

@@ -355,3 +355,41 @@ fn a_vertex_of_no_face_keeps_its_place() {
     }
     assert!((out.frames[2][top[0]] - seq.frame(2)[top[0]]).norm() > 0.1, "the rest is edited");
 }
+
+#[test]
+fn a_prepared_drag_reaches_what_cold_edits_reach() {
+    // The bar's top ring dragged in four equal steps, then back across: each warm
+    // (extrapolated) solve of the prepared editor ends where a cold edit to the same
+    // targets ends, to the tolerance (both converge to it from different starts).
+    let (seq, edit) = bar_edit(10.0, Acceleration::Anderson, 3000, 1e-9);
+    let mut editor = Editor::prepare(&seq, &edit).unwrap();
+    let key = seq.frame(4);
+    let moves = [0.2, 0.4, 0.6, 0.8, 0.4].map(|x| Vector3::new(x, 0.0, 0.3 * x));
+    let (mut warm_iterations, mut cold_iterations) = (0, 0);
+    for (step, shift) in moves.iter().enumerate() {
+        let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|&(i, _)| key[i] + shift).collect();
+        let warm = editor.solve(&targets).unwrap();
+        let mut cold_edit = edit.clone();
+        for (h, t) in cold_edit.handles.iter_mut().zip(&targets) {
+            h.1 = *t;
+        }
+        let cold = run_edit(&seq, &cold_edit, &mut |_, _| {}).unwrap();
+        assert!(warm.report.converged && cold.report.converged, "step {step}");
+        let gap = warm
+            .frames
+            .iter()
+            .flatten()
+            .zip(cold.frames.iter().flatten())
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max);
+        assert!(gap < 1e-6, "step {step}: warm and cold results {gap} apart");
+        let (ew, ec) = (*warm.report.energy.last().unwrap(), *cold.report.energy.last().unwrap());
+        assert!((ew - ec).abs() <= 1e-5 * ec, "step {step}: energies {ew} and {ec}");
+        if (1..4).contains(&step) {
+            (warm_iterations, cold_iterations) =
+                (warm_iterations + warm.report.iterations, cold_iterations + cold.report.iterations);
+        }
+    }
+    // Along the equal steps the warm starts save work (151 against 192 iterations here).
+    assert!(warm_iterations < cold_iterations, "{warm_iterations} warm iterations against {cold_iterations} cold");
+}
