@@ -150,6 +150,9 @@ struct Solved {
     solution: Option<Vec<nalgebra::Vector4<f64>>>,
 }
 
+/// A predicted start: the key frame and the 4D solution (`None`: the initial guess).
+type Start = (Option<Vec<Vector3<f64>>>, Option<Vec<nalgebra::Vector4<f64>>>);
+
 /// The last two solves of an [`Editor`] and the warm start they predict.
 ///
 /// With solves `(t1, x1)` then `(t2, x2)` (handle targets, result), the start for
@@ -181,7 +184,7 @@ impl History {
     }
 
     /// The predicted key frame and 4D solution for `targets` (`None` before any solve).
-    fn start(&self, targets: &[Vector3<f64>]) -> (Option<Vec<Vector3<f64>>>, Option<Vec<nalgebra::Vector4<f64>>>) {
+    fn start(&self, targets: &[Vector3<f64>]) -> Start {
         let Some(last) = &self.last else { return (None, None) };
         let c = self.coefficient(targets);
         let before = self.before.as_ref().filter(|_| c != 0.0);
