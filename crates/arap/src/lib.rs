@@ -11,6 +11,17 @@
 //!
 //! [`EditFile`] is the JSON edit file; [`ResolvedEdit::resolve`] checks it before any
 //! work starts; [`run_edit`] runs it and returns the frames and the [`EditReport`].
+//!
+//! | concept (docs/editing.md, docs/conventions.md) | item |
+//! |---|---|
+//! | the edit file's schema, its checks | [`EditFile`], [`ResolvedEdit::resolve`] |
+//! | prepare once, re-solve for new targets (libigl's precomputation / solve) | [`Editor`] |
+//! | best rotation of a covariance, `R = V U^T` with the sign fix | [`fit_rotation3`], [`fit_rotation4`] |
+//! | cotangent weights of the key frame | [`cotangent_weights`] |
+//! | static ARAP / SR-ARAP on the key frame | [`Arap`], [`SrArap`], [`StaticProblem`] |
+//! | 4D embedding `(sqrt(alpha) t, x, y, z)`, local and global steps | [`SpacetimeProblem`] |
+//! | Anderson acceleration with the energy safeguard | [`Anderson`] |
+//! | the report: energies, displacements, stop reason, phase times | [`EditReport`], [`StopReason`], [`Timings`] |
 
 // `!(x <= y)` is meant: NaN counts as failure. Index loops mirror the formulas.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]

@@ -7,6 +7,19 @@
 //! count that differs. Writes are atomic: a temporary file in the target directory,
 //! renamed into place once complete, so nothing half-written is ever left behind.
 //!
+//! | concept (docs/file-formats.md) | item |
+//! |---|---|
+//! | a sequence from a directory or a file list, frame times | [`read_sequence`], [`SequenceSource`], [`FrameTimes`] |
+//! | one mesh file, its raw polygons | [`read_mesh`], [`read_raw`], [`RawMesh`] |
+//! | OBJ, PLY (ascii, binary), OFF: parse and write | [`parse_obj`], [`parse_ply`], [`parse_off`], [`obj_string`], [`ply_bytes`], [`off_string`] |
+//! | frames written all or nothing | [`write_frames`] |
+//! | one file written atomically (whole or not at all) | [`write_atomic`], [`write_atomic_with`] |
+//! | no output replaces an input (links, `..`, hard links) | [`Inputs`], [`check_replaceable`], [`check_frame_targets`] |
+//! | frame files in natural order (`1, 2, ..., 10`) | [`natural_cmp`], [`frame_files`] |
+//! | `spacetime info`: counts, topology, motion | [`SequenceInfo`] |
+//! | scipy's `.npz` sparse layout, Matrix Market | [`write_npz`], [`write_matrix_market`] |
+//! | an error and its causes on one printable line | [`error_line`], [`IoError`] |
+//!
 //! ```no_run
 //! use spacetime_io::{read_sequence, SequenceSource, ReadOptions};
 //! let seq = read_sequence(&SequenceSource::Directory("frames/".into()), &ReadOptions::default())?;
