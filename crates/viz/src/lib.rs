@@ -27,7 +27,7 @@ pub use camera::Camera;
 pub use colormap::{diverging, viridis};
 pub use filmstrip::{beside, filmstrip, legend};
 pub use gltf::{glb_bytes, GltfError};
-pub use plot::{line_plot, Series};
+pub use plot::{line_plot, PlotError, Series, YScale};
 pub use render::{render, RenderOptions};
 pub use strip::{comparison_strip, scalar_strip, spaced};
 pub use text::{draw_text, text_width};

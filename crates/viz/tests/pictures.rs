@@ -114,9 +114,25 @@ fn the_glb_reads_back_with_a_morph_target_per_frame_and_the_frame_times() {
 }
 
 #[test]
+fn a_plot_too_small_for_its_margins_is_an_error_not_a_panic() {
+    let s = Series { label: "a long legend entry".into(), points: vec![(0.0, 1.0), (1.0, 10.0)] };
+    for size in [(0, 0), (1, 1), (110, 300), (300, 84)] {
+        let err = line_plot("tiny", "x", "y", std::slice::from_ref(&s), YScale::Log, size).unwrap_err();
+        assert!(err.to_string().contains("needs more than 110 x 84 pixels"), "{size:?}: {err}");
+    }
+    // Just above the margins it draws, legend clipped. No drawable point (none, or
+    // none positive on a log axis) draws an empty frame: it used to hang, its x range
+    // being 0 to infinity.
+    assert!(line_plot("small", "x", "y", std::slice::from_ref(&s), YScale::Log, (111, 85)).is_ok());
+    assert!(line_plot("empty", "x", "y", &[], YScale::Log, (300, 200)).is_ok());
+    let negative = Series { label: "negative".into(), points: vec![(0.0, -1.0), (1.0, 0.0)] };
+    assert!(line_plot("negative", "x", "y", &[negative], YScale::Log, (300, 200)).is_ok());
+}
+
+#[test]
 fn a_line_plot_draws_its_series_in_its_colour_between_the_margins() {
     let s = Series { label: "y = x".into(), points: (0..=10).map(|i| (i as f64, i as f64)).collect() };
-    let img = line_plot("test", "x", "y", &[s], false, (300, 200));
+    let img = line_plot("test", "x", "y", &[s], YScale::Linear, (300, 200)).unwrap();
     assert_eq!((img.width(), img.height()), (300, 200));
     // The first palette colour (plotters' Palette99 entry 0) appears along the diagonal.
     let colour = img.get_pixel(10, 10).0;

@@ -9,7 +9,7 @@ use serde_json::json;
 use spacetime_arap::{run_edit, EditFile, EditReport, ResolvedEdit};
 use spacetime_geometry::{fixtures, Sequence};
 use spacetime_io::{write_atomic, write_frames, FrameFormat, FrameWriteOptions};
-use spacetime_viz::{line_plot, Series};
+use spacetime_viz::{line_plot, Series, YScale};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -80,9 +80,9 @@ fn smoothing_part(out: &Path, size: (u32, u32)) -> Result<Vec<serde_json::Value>
             "strength s (temporal: sigma in frames)",
             "error (log)",
             &series,
-            true,
+            YScale::Log,
             size,
-        ),
+        )?,
     )?;
     Ok(summary)
 }
@@ -131,15 +131,22 @@ pub fn run(args: Args) -> Result<()> {
     let size = (640, 400);
     write_png(
         &out.join("plots/energy.png"),
-        &line_plot("ARAP energy per iteration", "iteration", "energy (log)", &energy, true, size),
+        &line_plot("ARAP energy per iteration", "iteration", "energy (log)", &energy, YScale::Log, size)?,
     )?;
     write_png(
         &out.join("plots/max-displacement.png"),
-        &line_plot("largest displacement per iteration", "iteration", "max |p' - p| (log)", &moves, true, size),
+        &line_plot("largest displacement per iteration", "iteration", "max |p' - p| (log)", &moves, YScale::Log, size)?,
     )?;
     write_png(
         &out.join("plots/propagation.png"),
-        &line_plot("propagation: mean displacement per frame", "frame", "mean |x' - x|", &profile, false, size),
+        &line_plot(
+            "propagation: mean displacement per frame",
+            "frame",
+            "mean |x' - x|",
+            &profile,
+            YScale::Linear,
+            size,
+        )?,
     )?;
     // Fig. 4: the bending bar, key frame in the middle, its top ring pushed sideways.
     let bending = fixtures::bending_bar(9);

@@ -9,7 +9,7 @@ use serde_json::json;
 use spacetime_geometry::Compact;
 use spacetime_io::{write_atomic, Inputs};
 use spacetime_spectrum::{heat_kernel_signature, spectrum};
-use spacetime_viz::{line_plot, scalar_strip, Series};
+use spacetime_viz::{line_plot, scalar_strip, Series, YScale};
 use std::path::PathBuf;
 
 /// Arguments of `spacetime spectrum`.
@@ -89,9 +89,9 @@ pub fn run(args: Args) -> Result<()> {
         "index",
         "lambda",
         &[Series { label: "lambda_i".into(), points }],
-        false,
+        YScale::Linear,
         (640, 400),
-    );
+    )?;
     write_png(&out.join("spectrum.png"), &plot)?;
     let shown: Vec<usize> = (0..s.values.len()).filter(|&i| Some(i) != s.constant).take(4).collect();
     let rows: Vec<(String, Vec<f64>)> = shown
