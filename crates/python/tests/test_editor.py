@@ -10,7 +10,11 @@ import spacetime
 EDIT = {
     "keyframe": 4,
     "alpha": 1.0,
-    "tolerance": 1e-8,
+    # Tight: differently started solves stop about 170 tolerances apart in the key frame
+    # (its static ARAP converges slowly) and their relative energies about 340 apart
+    # (measured at 1e-8, 1e-10 and 1e-12: both scale with the tolerance), so the 1e-6
+    # energy check below needs 1e-10.
+    "tolerance": 1e-10,
     "roi": {"box": {"min": [-1, 0.5, -1], "max": [2, 11, 2]}},
     "handles": [{"select": {"box": {"min": [-1, 9.5, -1], "max": [2, 11, 2]}}, "translate": [0.6, 0, 0]}],
 }
