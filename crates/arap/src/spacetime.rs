@@ -16,6 +16,7 @@ use spacetime_blocktri::{
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::{Metric, Sequence};
 use sprs::CsMat;
+use std::ops::Range;
 use std::time::Instant;
 
 /// Options of the 4D iteration.
@@ -188,6 +189,174 @@ fn constant_rhs(w: &CsMat<f64>, fixed: &[Option<Vector4<f64>>], penalty: Option<
         .collect()
 }
 
+/// Every window vertex as `(sqrt(alpha) t^k, x, y, z)`, frame-major.
+fn embedding(window: &Sequence, sqrt_alpha: f64) -> Vec<Vector4<f64>> {
+    let v = window.n_vertices();
+    (0..window.n_frames() * v)
+        .map(|a| {
+            let (k, i) = (a / v, a % v);
+            let x = window.frame(k)[i];
+            Vector4::new(sqrt_alpha * window.times()[k], x.x, x.y, x.z)
+        })
+        .collect()
+}
+
+/// The constrained frame of an edit: its index in the window, its embedded time
+/// `sqrt(alpha) t^k`, and where its vertices go.
+struct KeyConstraint<'a> {
+    index: usize,
+    time: f64,
+    positions: &'a [Vector3<f64>],
+}
+
+/// Where each window vertex is held (`None`: free): the key frame at its positions,
+/// vertices outside the ROI and (anchored) the end frames at rest.
+fn constraints(
+    rest: &[Vector4<f64>],
+    kw: usize,
+    v: usize,
+    key: &KeyConstraint,
+    in_roi: &[bool],
+    anchor_ends: bool,
+) -> Vec<Option<Vector4<f64>>> {
+    let mut fixed: Vec<Option<Vector4<f64>>> = vec![None; kw * v];
+    for k in 0..kw {
+        let end = anchor_ends && kw > 1 && (k == 0 || k == kw - 1);
+        for i in 0..v {
+            let a = k * v + i;
+            if k == key.index {
+                let x = key.positions[i];
+                fixed[a] = Some(Vector4::new(key.time, x.x, x.y, x.z));
+            } else if end || !in_roi[i] {
+                fixed[a] = Some(rest[a]);
+            }
+        }
+    }
+    fixed
+}
+
+/// The conjugate-gradient options of the global step, and whether their tolerance sits
+/// at its floor. The inner tolerance follows the outer one (relative to the key frame's
+/// size), so that a tight edit is not stopped by the linear solver's floor: `1e-7` at
+/// ordinary tolerances, down to `1e-14`.
+fn inner_pcg_options(tolerance: f64, key_positions: &[Vector3<f64>]) -> (PcgOptions, bool) {
+    let (lo, hi) = spacetime_geometry::bounding_box(key_positions);
+    let relative_tolerance = tolerance / (hi - lo).norm();
+    let inner = (1e-2 * relative_tolerance).clamp(1e-14, 1e-7);
+    let inner = if inner.is_finite() { inner } else { 1e-7 };
+    let floor_binds = !(inner <= 1e-2 * relative_tolerance);
+    (PcgOptions { tolerance: inner, max_iterations: 2000, reduction: Some(1e-1) }, floor_binds)
+}
+
+/// How the global step's systems are solved.
+struct SystemPolicy {
+    /// Frame-parallel PCG (else sparse Cholesky).
+    use_pcg: bool,
+    /// Whether the weights couple adjacent frames only.
+    tridiagonal: bool,
+    /// The PCG options.
+    pcg: PcgOptions,
+}
+
+/// Soft constraints: one system over every vertex, `W + lambda C` (`C` the indicator of
+/// the constrained vertices).
+fn soft_system(
+    w: &CsMat<f64>,
+    fixed: &[Option<Vector4<f64>>],
+    lambda: f64,
+    v: usize,
+    policy: &SystemPolicy,
+) -> Result<System, ArapError> {
+    let n = fixed.len();
+    let shift = |a: usize| if fixed[a].is_some() { lambda } else { 0.0 };
+    let unknowns: Vec<usize> = (0..n).collect();
+    let solver: Box<dyn Solver> = if policy.use_pcg {
+        let mut c = sprs::TriMat::new((w.rows(), w.cols()));
+        for a in 0..n {
+            c.add_triplet(a, a, shift(a));
+        }
+        let a = BlockTridiagonal::from_csr((w + &c.to_csr::<usize>()).view(), v)?;
+        let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
+        Box::new(Pcg::new(a, pre, policy.pcg))
+    } else {
+        let m = principal_sparse(w, &unknowns, &unknowns, Some(&shift));
+        Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
+    };
+    Ok(System { unknowns, solver, iterative: policy.use_pcg })
+}
+
+/// The frame ranges whose unknowns couple: with tridiagonal weights, runs of frames
+/// between fully constrained frames; otherwise all frames at once (if any is free).
+fn coupled_ranges(fixed: &[Option<Vector4<f64>>], kw: usize, v: usize, tridiagonal: bool) -> Vec<Range<usize>> {
+    let frame_free = |k: usize| (0..v).any(|i| fixed[k * v + i].is_none());
+    if !tridiagonal {
+        return if (0..kw).any(frame_free) { std::iter::once(0..kw).collect() } else { Vec::new() };
+    }
+    let mut ranges = Vec::new();
+    let mut k = 0;
+    while k < kw {
+        if frame_free(k) {
+            let start = k;
+            while k < kw && frame_free(k) {
+                k += 1;
+            }
+            ranges.push(start..k);
+        } else {
+            k += 1;
+        }
+    }
+    ranges
+}
+
+/// Hard constraints: one system per coupled frame range, the constrained vertices
+/// eliminated, set up in parallel (with PCG, every frame block shares the ROI mesh
+/// graph's pattern: one symbolic analysis serves them all).
+fn hard_systems(
+    w: &CsMat<f64>,
+    fixed: &[Option<Vector4<f64>>],
+    in_roi: &[bool],
+    kw: usize,
+    v: usize,
+    policy: &SystemPolicy,
+) -> Result<Vec<System>, ArapError> {
+    let roi: Vec<usize> = (0..v).filter(|&i| in_roi[i]).collect();
+    let ranges = coupled_ranges(fixed, kw, v, policy.tridiagonal);
+    let full = if policy.use_pcg { Some(BlockTridiagonal::from_csr(w.view(), v)?) } else { None };
+    let shared = match (&full, ranges.first()) {
+        (Some(full), Some(range)) => {
+            let block = full.principal(range.start..range.start + 1, &roi)?;
+            let pattern = block.diagonal_block(0).symbolic();
+            Some(CholeskySymbolic::analyse(pattern, &Ordering::NestedDissection, Factorisation::Simplicial)?)
+        }
+        _ => None,
+    };
+    let built: Vec<Result<System, ArapError>> = ranges
+        .into_par_iter()
+        .map(|range| {
+            let unknowns: Vec<usize> =
+                range.clone().flat_map(|k| (0..v).map(move |i| k * v + i)).filter(|&a| fixed[a].is_none()).collect();
+            let solver: Box<dyn Solver> = match (&full, &shared) {
+                (Some(full), Some(symbolic)) => {
+                    let a = full.principal(range.clone(), &roi)?;
+                    let frames = FrameFactors::with_symbolic(&a, symbolic, &Ordering::NestedDissection)?;
+                    let pre = BlockGaussSeidel::from_factors(frames, SweepOrder::RedBlack);
+                    Box::new(Pcg::new(a, pre, policy.pcg))
+                }
+                _ => {
+                    let mut index = vec![usize::MAX; kw * v];
+                    for (j, &a) in unknowns.iter().enumerate() {
+                        index[a] = j;
+                    }
+                    let m = principal_sparse(w, &unknowns, &index, None);
+                    Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
+                }
+            };
+            Ok(System { unknowns, solver, iterative: policy.use_pcg })
+        })
+        .collect();
+    built.into_iter().collect()
+}
+
 impl SpacetimeProblem {
     /// Moves the key frame's constraint to `key_positions` (the matrices and their
     /// factorisations do not depend on where it is: only the right-hand side changes).
@@ -202,7 +371,8 @@ impl SpacetimeProblem {
 
     /// Builds `W` on `window` and the constraint set: the key frame (`keyframe`, an
     /// index into the window) at `key_positions`, vertices outside the ROI at their
-    /// input positions in every frame, and the end frames where anchored.
+    /// input positions in every frame, and the end frames where anchored; then the
+    /// global step's systems and their solvers.
     pub fn new(
         window: &Sequence,
         keyframe: usize,
@@ -212,34 +382,16 @@ impl SpacetimeProblem {
         times: &mut PhaseTimes,
     ) -> Result<Self, ArapError> {
         let t0 = Instant::now();
-        let kw = window.n_frames();
-        let v = window.n_vertices();
+        let (kw, v) = (window.n_frames(), window.n_vertices());
         let w =
             SpacetimeOperator::with_weighting(window, Metric::new(options.alpha)?, options.weighting)?.into_stiffness();
         times.operator += t0.elapsed().as_secs_f64();
         let t1 = Instant::now();
         let sqrt_alpha = options.alpha.sqrt();
-        let frame_times = window.times().to_vec();
-        let rest: Vec<Vector4<f64>> = (0..kw * v)
-            .map(|a| {
-                let (k, i) = (a / v, a % v);
-                let x = window.frame(k)[i];
-                Vector4::new(sqrt_alpha * frame_times[k], x.x, x.y, x.z)
-            })
-            .collect();
-        let mut fixed: Vec<Option<Vector4<f64>>> = vec![None; kw * v];
-        for k in 0..kw {
-            let end = options.anchor_ends && kw > 1 && (k == 0 || k == kw - 1);
-            for i in 0..v {
-                let a = k * v + i;
-                if k == keyframe {
-                    let x = key_positions[i];
-                    fixed[a] = Some(Vector4::new(sqrt_alpha * frame_times[k], x.x, x.y, x.z));
-                } else if end || !in_roi[i] {
-                    fixed[a] = Some(rest[a]);
-                }
-            }
-        }
+        let rest = embedding(window, sqrt_alpha);
+        let key =
+            KeyConstraint { index: keyframe, time: sqrt_alpha * window.times()[keyframe], positions: key_positions };
+        let fixed = constraints(&rest, kw, v, &key, in_roi, options.anchor_ends);
         let tridiagonal = options.weighting.bandwidth() == 1;
         let use_pcg = match options.solver {
             SolverKind::Auto => tridiagonal,
@@ -249,107 +401,16 @@ impl SpacetimeProblem {
             SolverKind::Pcg => true,
             SolverKind::Direct => false,
         };
-        // The inner tolerance follows the outer one (relative to the key frame's size),
-        // so that a tight edit is not stopped by the linear solver's floor: 1e-7 at
-        // ordinary tolerances, down to 1e-14.
-        let (lo, hi) = spacetime_geometry::bounding_box(key_positions);
-        let relative_tolerance = options.tolerance / (hi - lo).norm();
-        let inner = (1e-2 * relative_tolerance).clamp(1e-14, 1e-7);
-        let inner = if inner.is_finite() { inner } else { 1e-7 };
-        let inner_floor_binds = !(inner <= 1e-2 * relative_tolerance);
-        let pcg_options = PcgOptions { tolerance: inner, max_iterations: 2000, reduction: Some(1e-1) };
-        let mean_diag = (0..w.rows()).map(|a| w.get(a, a).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
-        let mut systems = Vec::new();
-        let penalty = match options.constraints {
+        let (pcg_options, inner_floor_binds) = inner_pcg_options(options.tolerance, key_positions);
+        let policy = SystemPolicy { use_pcg, tridiagonal, pcg: pcg_options };
+        let (systems, penalty) = match options.constraints {
             ConstraintMode::Soft => {
+                let mean_diag =
+                    (0..w.rows()).map(|a| w.get(a, a).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
                 let lambda = options.lambda.unwrap_or(100.0 * mean_diag);
-                let shift = |a: usize| if fixed[a].is_some() { lambda } else { 0.0 };
-                let unknowns: Vec<usize> = (0..kw * v).collect();
-                let solver: Box<dyn Solver> = if use_pcg {
-                    let mut c = sprs::TriMat::new((w.rows(), w.cols()));
-                    for a in 0..kw * v {
-                        c.add_triplet(a, a, shift(a));
-                    }
-                    let a = BlockTridiagonal::from_csr((&w + &c.to_csr::<usize>()).view(), v)?;
-                    let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
-                    Box::new(Pcg::new(a, pre, pcg_options))
-                } else {
-                    let m = principal_sparse(&w, &unknowns, &unknowns, Some(&shift));
-                    Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
-                };
-                systems.push(System { unknowns, solver, iterative: use_pcg });
-                Some(lambda)
+                (vec![soft_system(&w, &fixed, lambda, v, &policy)?], Some(lambda))
             }
-            ConstraintMode::Hard => {
-                // Groups of unknowns that do not couple: with tridiagonal weights, runs
-                // of frames between fully constrained frames; otherwise all at once.
-                let roi: Vec<usize> = (0..v).filter(|&i| in_roi[i]).collect();
-                let frame_free = |k: usize| (0..v).any(|i| fixed[k * v + i].is_none());
-                let mut ranges: Vec<std::ops::Range<usize>> = Vec::new();
-                if tridiagonal {
-                    let mut k = 0;
-                    while k < kw {
-                        if frame_free(k) {
-                            let start = k;
-                            while k < kw && frame_free(k) {
-                                k += 1;
-                            }
-                            ranges.push(start..k);
-                        } else {
-                            k += 1;
-                        }
-                    }
-                } else if (0..kw).any(frame_free) {
-                    ranges.push(0..kw);
-                }
-                let full = if use_pcg { Some(BlockTridiagonal::from_csr(w.view(), v)?) } else { None };
-                // Every frame block of every system has the pattern of the ROI's mesh
-                // graph: one symbolic analysis serves them all.
-                let shared = match (&full, ranges.first()) {
-                    (Some(full), Some(range)) => {
-                        let block = full.principal(range.start..range.start + 1, &roi)?;
-                        let pattern = block.diagonal_block(0).symbolic();
-                        Some(CholeskySymbolic::analyse(
-                            pattern,
-                            &Ordering::NestedDissection,
-                            Factorisation::Simplicial,
-                        )?)
-                    }
-                    _ => None,
-                };
-                // The systems are independent: set up in parallel (their frame
-                // factorisations, on the shared analysis, parallel over frames too).
-                let built: Vec<Result<System, ArapError>> = ranges
-                    .into_par_iter()
-                    .map(|range| {
-                        let unknowns: Vec<usize> = range
-                            .clone()
-                            .flat_map(|k| (0..v).map(move |i| k * v + i))
-                            .filter(|&a| fixed[a].is_none())
-                            .collect();
-                        let solver: Box<dyn Solver> = match &full {
-                            Some(full) => {
-                                let a = full.principal(range.clone(), &roi)?;
-                                let symbolic = shared.as_ref().expect("analysed with the full matrix");
-                                let frames = FrameFactors::with_symbolic(&a, symbolic, &Ordering::NestedDissection)?;
-                                let pre = BlockGaussSeidel::from_factors(frames, SweepOrder::RedBlack);
-                                Box::new(Pcg::new(a, pre, pcg_options))
-                            }
-                            None => {
-                                let mut index = vec![usize::MAX; kw * v];
-                                for (j, &a) in unknowns.iter().enumerate() {
-                                    index[a] = j;
-                                }
-                                let m = principal_sparse(&w, &unknowns, &index, None);
-                                Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
-                            }
-                        };
-                        Ok(System { unknowns, solver, iterative: use_pcg })
-                    })
-                    .collect();
-                systems = built.into_iter().collect::<Result<_, _>>()?;
-                None
-            }
+            ConstraintMode::Hard => (hard_systems(&w, &fixed, in_roi, kw, v, &policy)?, None),
         };
         times.factorize += t1.elapsed().as_secs_f64();
         let rest_sum = (0..kw * v)
@@ -371,7 +432,7 @@ impl SpacetimeProblem {
             n_frames: kw,
             keyframe,
             sqrt_alpha,
-            times: frame_times,
+            times: window.times().to_vec(),
             v,
             inner_floor_binds,
         })
