@@ -38,7 +38,7 @@
 //! assert_eq!(pairs.constant, Some(0));
 //! ```
 
-use crate::{BlockTriError, DirectSolver, Factorisation, Ordering};
+use crate::{BlockTriError, DirectSolver, Factorisation, Ordering, ShapeError};
 use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
 use faer::{get_global_parallelism, Accum, Mat, MatRef, Side};
@@ -129,10 +129,10 @@ pub fn lowest_eigenpairs(
     let n = w.nrows();
     let k = options.count;
     if w.ncols() != n || mass.len() != n {
-        return Err(BlockTriError::Dimension(format!("a {n} x {} matrix with {} masses", w.ncols(), mass.len())));
+        return Err(ShapeError::Pencil { n, cols: w.ncols(), masses: mass.len() }.into());
     }
     if k == 0 || k >= n {
-        return Err(BlockTriError::Dimension(format!("{k} eigenpairs of a {n} x {n} pencil (1 to {})", n - 1)));
+        return Err(ShapeError::PairCount { count: k, n }.into());
     }
     if let Some(i) = mass.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
         return Err(BlockTriError::NonFinite { row: i, col: i, value: mass[i] });
@@ -196,7 +196,10 @@ pub fn lowest_eigenpairs(
         };
         // Rayleigh-Ritz on the symmetrised projection.
         let hs = Mat::<f64>::from_fn(len, len, |i, j| 0.5 * (h[(i, j)] + h[(j, i)]));
-        let evd = hs.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Dimension(format!("{e:?}")))?;
+        let evd = hs.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Kernel {
+            step: "the Rayleigh-Ritz eigen decomposition",
+            reason: format!("{e:?}"),
+        })?;
         let (theta, y) = (evd.S().column_vector(), evd.U());
         // Largest theta first: the lowest lambda. A Ritz pair's residual in T is
         // |R E^T y|, E^T y the last block's rows of y.
@@ -364,7 +367,7 @@ fn shifted(
         t.push(Triplet::new(j, j, -sigma * mass[j]));
     }
     SparseColMat::try_new_from_triplets(n, n, &t)
-        .map_err(|e| BlockTriError::Dimension(format!("shifted matrix: {e:?}")))
+        .map_err(|e| BlockTriError::Kernel { step: "the shifted matrix", reason: format!("{e:?}") })
 }
 
 /// `|W|_1`, the largest column sum of `|W_ij|`: the scale of the residuals.
@@ -416,8 +419,10 @@ fn m_orthonormalise(y: &mut Mat<f64>, mass: &[f64]) -> Result<(), BlockTriError>
     }
     for _ in 0..2 {
         let g = y.transpose() * &*y;
-        let llt =
-            g.llt(Side::Lower).map_err(|e| BlockTriError::Dimension(format!("polish: a dependent span ({e:?})")))?;
+        let llt = g.llt(Side::Lower).map_err(|e| BlockTriError::Kernel {
+            step: "the polish's Cholesky QR (a dependent span)",
+            reason: format!("{e:?}"),
+        })?;
         llt.L().solve_lower_triangular_in_place(y.as_mut().transpose_mut());
     }
     for j in 0..k {
@@ -451,7 +456,10 @@ fn polish(
     let g = y.transpose() * &wy;
     drop(wy);
     let g = Mat::<f64>::from_fn(k, k, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
-    let evd = g.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Dimension(format!("{e:?}")))?;
+    let evd = g.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Kernel {
+        step: "the polish's Rayleigh-Ritz eigen decomposition",
+        reason: format!("{e:?}"),
+    })?;
     let (s, u) = (evd.S().column_vector(), evd.U());
     let x = &y * u;
     drop(y);

@@ -5,7 +5,15 @@ use thiserror::Error;
 pub enum BlockTriError {
     /// The blocks do not fit together (sizes, counts, right-hand side shapes).
     #[error("dimension mismatch: {0}")]
-    Dimension(String),
+    Shape(#[from] ShapeError),
+    /// A dense or sparse kernel (faer) reported a failure of its own.
+    #[error("{step} failed: {reason}")]
+    Kernel {
+        /// What was being computed.
+        step: &'static str,
+        /// faer's report.
+        reason: String,
+    },
     /// A nonzero lies outside the block-tridiagonal structure, or an off-diagonal
     /// block is not diagonal.
     #[error("entry ({row}, {col}) breaks the block-tridiagonal structure with blocks of size {block_size}: {reason}")]
@@ -111,6 +119,136 @@ pub enum BlockTriError {
     /// The fill-reducing ordering failed.
     #[error("ordering failed: {0}")]
     Ordering(String),
+}
+
+/// Sizes that do not fit together, in [`BlockTriError::Shape`].
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum ShapeError {
+    /// A block-tridiagonal matrix needs at least one diagonal block.
+    #[error("no diagonal blocks")]
+    NoBlocks,
+    /// `K` diagonal blocks need `K - 1` off-diagonal ones.
+    #[error("{diagonal} diagonal blocks need {} off-diagonal blocks, got {got}", diagonal - 1)]
+    OffDiagonalCount {
+        /// Diagonal blocks.
+        diagonal: usize,
+        /// Off-diagonal blocks given.
+        got: usize,
+    },
+    /// A diagonal block of another size than the first.
+    #[error("diagonal block {block} is {rows} x {cols}, expected {expected} x {expected}")]
+    DiagonalBlock {
+        /// The block.
+        block: usize,
+        /// Its rows.
+        rows: usize,
+        /// Its columns.
+        cols: usize,
+        /// The first block's size.
+        expected: usize,
+    },
+    /// An off-diagonal block's diagonal of another length than the block size.
+    #[error("off-diagonal block {block} has {len} entries, expected {expected}")]
+    OffDiagonalBlock {
+        /// The block.
+        block: usize,
+        /// Its length.
+        len: usize,
+        /// The block size.
+        expected: usize,
+    },
+    /// A matrix that should be square is not.
+    #[error("the matrix is {rows} x {cols}, not square")]
+    NotSquare {
+        /// Rows.
+        rows: usize,
+        /// Columns.
+        cols: usize,
+    },
+    /// The dimension is not a multiple of the block size (or the block size is 0).
+    #[error("dimension {dim} is not a multiple of block size {block_size}")]
+    BlockSize {
+        /// The matrix dimension.
+        dim: usize,
+        /// The block size asked for.
+        block_size: usize,
+    },
+    /// A block index beyond the matrix.
+    #[error("block ({row}, {col}) of a matrix with {blocks} x {blocks} blocks")]
+    NoSuchBlock {
+        /// Block row.
+        row: usize,
+        /// Block column.
+        col: usize,
+        /// Blocks per side.
+        blocks: usize,
+    },
+    /// An empty range of blocks, or one beyond the matrix.
+    #[error("blocks {start}..{end} of {blocks}")]
+    BlockRange {
+        /// First block.
+        start: usize,
+        /// One past the last.
+        end: usize,
+        /// Blocks in the matrix.
+        blocks: usize,
+    },
+    /// The kept unknowns of a principal submatrix are not sorted, distinct and in range.
+    #[error("kept unknowns must be sorted, distinct and below {block_size}")]
+    KeptUnknowns {
+        /// The block size they index.
+        block_size: usize,
+    },
+    /// A right-hand side or solution of another shape than the matrix.
+    #[error(
+        "right-hand side {rhs_rows} x {rhs_cols} and solution {x_rows} x {x_cols} for a matrix of dimension {dim}"
+    )]
+    RightHandSide {
+        /// Rows of `B`.
+        rhs_rows: usize,
+        /// Columns of `B`.
+        rhs_cols: usize,
+        /// Rows of `X`.
+        x_rows: usize,
+        /// Columns of `X`.
+        x_cols: usize,
+        /// The matrix dimension.
+        dim: usize,
+    },
+    /// The separable factors of a fast diagonalisation do not fit together.
+    #[error("H has {h} entries, P is {p_rows} x {p_cols}, A is {a_rows} x {a_cols}, B has {b} entries")]
+    Separable {
+        /// Entries of `H`.
+        h: usize,
+        /// Rows of `P`.
+        p_rows: usize,
+        /// Columns of `P`.
+        p_cols: usize,
+        /// Rows of `A`.
+        a_rows: usize,
+        /// Columns of `A`.
+        a_cols: usize,
+        /// Entries of `B`.
+        b: usize,
+    },
+    /// A pencil whose matrix and masses disagree in size.
+    #[error("a {n} x {cols} matrix with {masses} masses")]
+    Pencil {
+        /// Rows of the matrix.
+        n: usize,
+        /// Its columns.
+        cols: usize,
+        /// Masses given.
+        masses: usize,
+    },
+    /// More eigenpairs than the pencil has below its top (or none).
+    #[error("{count} eigenpairs of a {n} x {n} pencil (1 to {})", n.saturating_sub(1))]
+    PairCount {
+        /// Pairs asked for.
+        count: usize,
+        /// The pencil's dimension.
+        n: usize,
+    },
 }
 
 /// What stopped conjugate gradients in [`BlockTriError::Breakdown`].

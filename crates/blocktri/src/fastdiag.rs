@@ -3,7 +3,7 @@
 
 use crate::matrix::to_faer_triplets;
 use crate::solver::check_solve_shapes;
-use crate::{BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, Ordering};
+use crate::{BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, Ordering, ShapeError};
 use crate::{Preconditioner, SolveInfo, Solver};
 use faer::sparse::{SparseColMat, SparseColMatRef};
 use faer::{Mat, MatMut, MatRef, Side};
@@ -37,14 +37,15 @@ impl FastDiagonalisation {
         let k = h.len();
         let n = a.nrows();
         if p.nrows() != k || p.ncols() != k || a.ncols() != n || b.len() != n {
-            return Err(BlockTriError::Dimension(format!(
-                "H has {k} entries, P is {} x {}, A is {} x {}, B has {} entries",
-                p.nrows(),
-                p.ncols(),
-                a.nrows(),
-                a.ncols(),
-                b.len()
-            )));
+            return Err(ShapeError::Separable {
+                h: k,
+                p_rows: p.nrows(),
+                p_cols: p.ncols(),
+                a_rows: a.nrows(),
+                a_cols: a.ncols(),
+                b: b.len(),
+            }
+            .into());
         }
         if let Some(i) = h.iter().position(|&x| !(x > 0.0 && x.is_finite())) {
             return Err(BlockTriError::SingularBlock { block: i, which: "H", pivot: h[i], scale: 1.0 });
@@ -52,9 +53,10 @@ impl FastDiagonalisation {
         // C = H^-1/2 P H^-1/2 = Q diag(mu) Q^T, Phi = H^-1/2 Q.
         let s: Vec<f64> = h.iter().map(|x| 1.0 / x.sqrt()).collect();
         let c = Mat::<f64>::from_fn(k, k, |i, j| 0.5 * (p[(i, j)] + p[(j, i)]) * s[i] * s[j]);
-        let eig = c
-            .self_adjoint_eigen(Side::Lower)
-            .map_err(|e| BlockTriError::Dimension(format!("eigen decomposition of the K x K problem failed: {e:?}")))?;
+        let eig = c.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Kernel {
+            step: "the eigen decomposition of the K x K problem",
+            reason: format!("{e:?}"),
+        })?;
         let mu: Vec<f64> = (0..k).map(|m| eig.S()[m]).collect();
         let phi = Mat::<f64>::from_fn(k, k, |i, m| s[i] * eig.U()[(i, m)]);
         // A + mu_m B: the pattern of A with its diagonal made explicit.
@@ -71,7 +73,7 @@ impl FastDiagonalisation {
                 t.push((j, j, mu[m] * bj));
             }
             SparseColMat::try_new_from_triplets(n, n, &to_faer_triplets(&t))
-                .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))
+                .map_err(|e| BlockTriError::Kernel { step: "a shifted block", reason: format!("{e:?}") })
         };
         let first = shifted(0)?;
         let symbolic = CholeskySymbolic::analyse(first.symbolic(), &Ordering::NestedDissection, Factorisation::Auto)?;
@@ -160,7 +162,7 @@ impl FastDiagonalisation {
             triplets.extend(t.iter().map(|&(i, j, v)| (i, j, v * scale)));
         }
         let a_mean = SparseColMat::try_new_from_triplets(n, n, &to_faer_triplets(&triplets))
-            .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))?;
+            .map_err(|e| BlockTriError::Kernel { step: "a shifted block", reason: format!("{e:?}") })?;
         Self::new(&h, p.as_ref(), a_mean.as_ref(), &b)
     }
 
@@ -247,7 +249,7 @@ pub fn separable_matrix(
                 t.push((j, j, p[(kk, kk)] * b[j]));
             }
             SparseColMat::try_new_from_triplets(n, n, &to_faer_triplets(&t))
-                .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))
+                .map_err(|e| BlockTriError::Kernel { step: "a shifted block", reason: format!("{e:?}") })
         })
         .collect::<Result<Vec<_>, _>>()?;
     let off = (0..k.saturating_sub(1)).map(|kk| b.iter().map(|bj| p[(kk, kk + 1)] * bj).collect()).collect();

@@ -46,7 +46,7 @@ mod solver;
 
 pub use cholesky::{CholeskyFactor, CholeskySymbolic, Factorisation};
 pub use eigen::{lowest_eigenpairs, EigenOptions, EigenPairs};
-pub use error::{BlockTriError, BreakdownCause};
+pub use error::{BlockTriError, BreakdownCause, ShapeError};
 pub use fastdiag::{separable_matrix, FastDiagonalisation};
 pub use frames::{BlockGaussSeidel, BlockJacobi, FrameFactors, SweepOrder};
 pub use matrix::{BlockTridiagonal, SYMMETRY_TOLERANCE};

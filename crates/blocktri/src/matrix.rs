@@ -1,6 +1,6 @@
 //! The symmetric block-tridiagonal matrix type.
 
-use crate::BlockTriError;
+use crate::{BlockTriError, ShapeError};
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
@@ -34,32 +34,27 @@ impl BlockTridiagonal {
     pub fn new(diagonal: Vec<SparseColMat<usize, f64>>, off_diagonal: Vec<Vec<f64>>) -> Result<Self, BlockTriError> {
         let k = diagonal.len();
         if k == 0 {
-            return Err(BlockTriError::Dimension("no diagonal blocks".into()));
+            return Err(ShapeError::NoBlocks.into());
         }
         if off_diagonal.len() + 1 != k {
-            return Err(BlockTriError::Dimension(format!(
-                "{k} diagonal blocks need {} off-diagonal blocks, got {}",
-                k - 1,
-                off_diagonal.len()
-            )));
+            return Err(ShapeError::OffDiagonalCount { diagonal: k, got: off_diagonal.len() }.into());
         }
         let n = diagonal[0].nrows();
         for (b, block) in diagonal.iter().enumerate() {
             if block.nrows() != n || block.ncols() != n {
-                return Err(BlockTriError::Dimension(format!(
-                    "diagonal block {b} is {} x {}, expected {n} x {n}",
-                    block.nrows(),
-                    block.ncols()
-                )));
+                return Err(ShapeError::DiagonalBlock {
+                    block: b,
+                    rows: block.nrows(),
+                    cols: block.ncols(),
+                    expected: n,
+                }
+                .into());
             }
             check_block(block.as_ref(), b * n)?;
         }
         for (b, d) in off_diagonal.iter().enumerate() {
             if d.len() != n {
-                return Err(BlockTriError::Dimension(format!(
-                    "off-diagonal block {b} has {} entries, expected {n}",
-                    d.len()
-                )));
+                return Err(ShapeError::OffDiagonalBlock { block: b, len: d.len(), expected: n }.into());
             }
             if let Some((i, &value)) = d.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                 return Err(BlockTriError::NonFinite { row: (b + 1) * n + i, col: b * n + i, value });
@@ -75,12 +70,10 @@ impl BlockTridiagonal {
     pub fn from_csr(a: sprs::CsMatView<'_, f64>, block_size: usize) -> Result<Self, BlockTriError> {
         let dim = a.rows();
         if a.cols() != dim {
-            return Err(BlockTriError::Dimension(format!("the matrix is {} x {}, not square", a.rows(), a.cols())));
+            return Err(ShapeError::NotSquare { rows: a.rows(), cols: a.cols() }.into());
         }
         if block_size == 0 || dim % block_size != 0 {
-            return Err(BlockTriError::Dimension(format!(
-                "dimension {dim} is not a multiple of block size {block_size}"
-            )));
+            return Err(ShapeError::BlockSize { dim, block_size }.into());
         }
         let a = if a.is_csr() { a.to_owned() } else { a.to_csr() };
         let n = block_size;
@@ -252,12 +245,14 @@ impl BlockTridiagonal {
     pub fn principal(&self, frames: std::ops::Range<usize>, keep: &[usize]) -> Result<Self, BlockTriError> {
         let n = self.block_size;
         if frames.is_empty() || frames.end > self.num_blocks() {
-            return Err(BlockTriError::Dimension(format!("blocks {frames:?} of {}", self.num_blocks())));
+            return Err(
+                ShapeError::BlockRange { start: frames.start, end: frames.end, blocks: self.num_blocks() }.into()
+            );
         }
         let mut new_index = vec![usize::MAX; n];
         for (new, &old) in keep.iter().enumerate() {
             if old >= n || new_index[old] != usize::MAX || (new > 0 && old <= keep[new - 1]) {
-                return Err(BlockTriError::Dimension(format!("kept unknowns must be sorted, distinct and below {n}")));
+                return Err(ShapeError::KeptUnknowns { block_size: n }.into());
             }
             new_index[old] = new;
         }
@@ -276,7 +271,7 @@ impl BlockTridiagonal {
                     }
                 }
                 SparseColMat::try_new_from_triplets(m, m, &to_faer_triplets(&t))
-                    .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))
+                    .map_err(|e| BlockTriError::Kernel { step: "a principal block", reason: format!("{e:?}") })
             })
             .collect::<Result<Vec<_>, _>>()?;
         let off = frames.start..frames.end - 1;

@@ -1,7 +1,7 @@
 //! Meurant's block LDL^T factorisations and inverse blocks (paper Def. 4.2, Prop. 4.3
 //! and 4.4; Meurant 1992), with dense blocks.
 
-use crate::{BlockTriError, BlockTridiagonal};
+use crate::{BlockTriError, BlockTridiagonal, ShapeError};
 use faer::linalg::solvers::{DenseSolveCore, Llt, Solve};
 use faer::{Mat, MatMut, MatRef, Side};
 
@@ -132,7 +132,7 @@ impl Meurant {
     pub fn inverse_block(&self, i: usize, j: usize) -> Result<Mat<f64>, BlockTriError> {
         let k = self.num_blocks();
         if i >= k || j >= k {
-            return Err(BlockTriError::Dimension(format!("block ({i}, {j}) of a matrix with {k} x {k} blocks")));
+            return Err(ShapeError::NoSuchBlock { row: i, col: j, blocks: k }.into());
         }
         let (lo, hi) = (i.min(j), i.max(j));
         let block = &self.u(lo)? * &self.v(hi);

@@ -39,7 +39,7 @@ pub fn grid_in_time(side: usize, frames: usize, coupling: f64, shift: f64) -> Re
             }
         }
         SparseColMat::try_new_from_triplets(n, n, &to_faer_triplets(&t))
-            .map_err(|e| BlockTriError::Dimension(format!("{e:?}")))
+            .map_err(|e| BlockTriError::Kernel { step: "the model problem's block", reason: format!("{e:?}") })
     };
     let diagonal = (0..frames).map(block).collect::<Result<Vec<_>, _>>()?;
     BlockTridiagonal::new(diagonal, vec![vec![-coupling; n]; frames.saturating_sub(1)])

@@ -1,6 +1,8 @@
 //! The `Solver` trait every path of this crate implements, and the direct solvers.
 
-use crate::{BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, Meurant, Ordering};
+use crate::{
+    BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, Meurant, Ordering, ShapeError,
+};
 use faer::sparse::SparseColMat;
 use faer::{Mat, MatMut, MatRef};
 
@@ -34,13 +36,14 @@ pub trait Solver: Send + Sync {
 
 pub(crate) fn check_solve_shapes(dim: usize, b: MatRef<'_, f64>, x: &MatMut<'_, f64>) -> Result<(), BlockTriError> {
     if b.nrows() != dim || x.nrows() != dim || b.ncols() != x.ncols() {
-        return Err(BlockTriError::Dimension(format!(
-            "right-hand side {} x {} and solution {} x {} for a matrix of dimension {dim}",
-            b.nrows(),
-            b.ncols(),
-            x.nrows(),
-            x.ncols()
-        )));
+        return Err(ShapeError::RightHandSide {
+            rhs_rows: b.nrows(),
+            rhs_cols: b.ncols(),
+            x_rows: x.nrows(),
+            x_cols: x.ncols(),
+            dim,
+        }
+        .into());
     }
     Ok(())
 }

@@ -354,7 +354,33 @@ fn structure_errors_name_the_entry() {
     let err = BlockTridiagonal::from_csr(tri.to_csr::<usize>().view(), 2).unwrap_err();
     assert!(matches!(err, BlockTriError::NotSymmetric { .. }), "{err}");
     let err = BlockTridiagonal::from_csr(tri.to_csr::<usize>().view(), 3).unwrap_err();
-    assert!(matches!(err, BlockTriError::Dimension(_)), "{err}");
+    assert_eq!(err, BlockTriError::Shape(ShapeError::BlockSize { dim: 4, block_size: 3 }));
+    assert_eq!(err.to_string(), "dimension mismatch: dimension 4 is not a multiple of block size 3");
+    // Sizes that disagree, each named with its numbers.
+    let identity = |n: usize| {
+        let t: Vec<Triplet<usize, usize, f64>> = (0..n).map(|i| Triplet::new(i, i, 4.0)).collect();
+        SparseColMat::try_new_from_triplets(n, n, &t).unwrap()
+    };
+    let shape = |r: Result<BlockTridiagonal, BlockTriError>| match r {
+        Err(BlockTriError::Shape(e)) => e,
+        other => panic!("not a shape error: {other:?}"),
+    };
+    assert_eq!(shape(BlockTridiagonal::new(vec![], vec![])), ShapeError::NoBlocks);
+    assert_eq!(
+        shape(BlockTridiagonal::new(vec![identity(2), identity(3)], vec![vec![0.0; 2]])),
+        ShapeError::DiagonalBlock { block: 1, rows: 3, cols: 3, expected: 2 }
+    );
+    assert_eq!(
+        shape(BlockTridiagonal::new(vec![identity(2), identity(2)], vec![])),
+        ShapeError::OffDiagonalCount { diagonal: 2, got: 0 }
+    );
+    assert_eq!(
+        shape(BlockTridiagonal::new(vec![identity(2), identity(2)], vec![vec![0.0; 3]])),
+        ShapeError::OffDiagonalBlock { block: 0, len: 3, expected: 2 }
+    );
+    let a = BlockTridiagonal::new(vec![identity(2), identity(2)], vec![vec![-1.0; 2]]).unwrap();
+    assert_eq!(shape(a.principal(1..3, &[0, 1])), ShapeError::BlockRange { start: 1, end: 3, blocks: 2 });
+    assert_eq!(shape(a.principal(0..2, &[1, 0])), ShapeError::KeptUnknowns { block_size: 2 });
 }
 
 #[test]
