@@ -7,7 +7,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Matrix4, Vector4};
 use spacetime_arap::edit::{Acceleration, ConstraintMode, SolverKind};
-use spacetime_arap::{fit_rotation4, run_edit, EditFile, PhaseTimes, ResolvedEdit, SpacetimeOptions, SpacetimeProblem};
+use spacetime_arap::{fit_rotation4, run_edit, EditFile, ResolvedEdit, SpacetimeOptions, SpacetimeProblem, Timings};
 use spacetime_dec::Weighting;
 use spacetime_geometry::fixtures;
 
@@ -57,7 +57,7 @@ fn benches(c: &mut Criterion) {
         anchor_ends: true,
     };
     let (v, k) = (seq.n_vertices(), seq.n_frames());
-    let problem = SpacetimeProblem::new(&seq, 9, seq.frame(9), &vec![true; v], &options, &mut PhaseTimes::default())
+    let problem = SpacetimeProblem::new(&seq, 9, seq.frame(9), &vec![true; v], &options, &mut Timings::default())
         .expect("problem");
     let p: Vec<nalgebra::Vector4<f64>> = (0..k * v)
         .map(|a| {

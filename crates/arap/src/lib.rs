@@ -33,6 +33,7 @@ mod keyframe;
 mod rotation;
 mod runner;
 mod spacetime;
+mod timings;
 
 pub use anderson::Anderson;
 pub use edit::{EditFile, ResolvedEdit};
@@ -41,5 +42,6 @@ pub use keyframe::{
     cotangent_weights, Arap, KeyframeEditor, SrArap, StaticOptions, StaticProblem, StaticResult, Targets,
 };
 pub use rotation::{fit_rotation3, fit_rotation4};
-pub use runner::{run_edit, EditOutcome, EditReport, Editor, Timings};
-pub use spacetime::{PhaseTimes, SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason};
+pub use runner::{run_edit, EditOutcome, EditReport, Editor};
+pub use spacetime::{SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason};
+pub use timings::Timings;

@@ -2,33 +2,13 @@
 
 use crate::edit::{Acceleration, KeyframeMethod, ResolvedEdit, WeightsKind};
 use crate::keyframe::{Arap, KeyframeEditor, SrArap, StaticOptions};
-use crate::spacetime::{PhaseTimes, SpacetimeOptions, SpacetimeProblem, StopReason};
+use crate::spacetime::{SpacetimeOptions, SpacetimeProblem, StopReason};
 use crate::ArapError;
+use crate::Timings;
 use nalgebra::Vector3;
 use serde::Serialize;
 use spacetime_geometry::{bounding_box, Metric, Sequence};
 use std::time::Instant;
-
-/// Seconds per phase, as the report gives them.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct Timings {
-    /// Reading the input (filled in by the caller).
-    pub load: f64,
-    /// Building the operator.
-    pub operator: f64,
-    /// Factorisations and preconditioner set-up.
-    pub factorize: f64,
-    /// Iterations (step 1 included).
-    pub iterate: f64,
-    /// Of `iterate`: step 1, the key-frame edit.
-    pub keyframe: f64,
-    /// Of `iterate`: step 2's local steps (4D rotations) and energy evaluations.
-    pub local: f64,
-    /// Of `iterate`: step 2's global steps (right-hand sides and linear solves).
-    pub global: f64,
-    /// Writing the output (filled in by the caller).
-    pub write: f64,
-}
 
 /// The report of an edit (the fields of docs/editing.md).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -266,11 +246,8 @@ impl Editor {
                 solver: file.solver,
                 anchor_ends: file.anchor_window_ends,
             };
-            let mut times = PhaseTimes::default();
             // The key frame's constraint starts at its input; each solve moves it.
-            let problem = SpacetimeProblem::new(&window, kf - k0, seq.frame(kf), &edit.in_roi, &options, &mut times)?;
-            setup.operator = times.operator;
-            setup.factorize = times.factorize;
+            let problem = SpacetimeProblem::new(&window, kf - k0, seq.frame(kf), &edit.in_roi, &options, &mut setup)?;
             Some((problem, options))
         } else {
             None
@@ -386,13 +363,9 @@ impl Editor {
             return Ok(EditOutcome { frames, report });
         };
         problem.set_key_positions(&key.positions);
-        let mut times = PhaseTimes::default();
         progress(0, file.max_iterations);
-        let result = problem.run_from(warm.as_deref(), options, &mut times)?;
+        let result = problem.run_from(warm.as_deref(), options, &mut timings)?;
         progress(result.iterations, file.max_iterations);
-        timings.iterate += times.iterate;
-        timings.local += times.local;
-        timings.global += times.global;
         for (j, k) in (k0..=k1).enumerate() {
             frames[k] = if k == kf { key.positions.clone() } else { result.frames[j].clone() };
         }

@@ -4,7 +4,7 @@
 use crate::anderson::Anderson;
 use crate::edit::{Acceleration, ConstraintMode, SolverKind};
 use crate::rotation::fit_rotation4 as fit_rotation;
-use crate::ArapError;
+use crate::{ArapError, Timings};
 use nalgebra::{Matrix4, Vector3, Vector4};
 use rayon::prelude::*;
 use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
@@ -42,21 +42,6 @@ pub struct SpacetimeOptions {
     pub solver: SolverKind,
     /// Anchor the first and last window frames at their input positions.
     pub anchor_ends: bool,
-}
-
-/// Time spent per phase, in seconds.
-#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
-pub struct PhaseTimes {
-    /// Building the stiffness on the window.
-    pub operator: f64,
-    /// Setting up the linear solvers (factorisations).
-    pub factorize: f64,
-    /// The local-global iterations (the next two included).
-    pub iterate: f64,
-    /// Of `iterate`: the local steps (rotations) and the energy evaluations.
-    pub local: f64,
-    /// Of `iterate`: the global steps (right-hand sides and linear solves).
-    pub global: f64,
 }
 
 /// Why an iteration stopped.
@@ -100,7 +85,7 @@ pub struct SpacetimeResult {
     /// Soft penalty used (soft mode).
     pub lambda: Option<f64>,
     /// Phase times.
-    pub times: PhaseTimes,
+    pub times: Timings,
 }
 
 /// One linear system of the global step: unknowns (4D vertex ids) and its solver.
@@ -379,7 +364,7 @@ impl SpacetimeProblem {
         key_positions: &[Vector3<f64>],
         in_roi: &[bool],
         options: &SpacetimeOptions,
-        times: &mut PhaseTimes,
+        times: &mut Timings,
     ) -> Result<Self, ArapError> {
         let t0 = Instant::now();
         let (kw, v) = (window.n_frames(), window.n_vertices());
@@ -529,7 +514,7 @@ impl SpacetimeProblem {
     /// local-global steps (Anderson-accelerated with an energy safeguard, or plain)
     /// until the largest displacement and its geometric-tail estimate
     /// `d_k rho / (1 - rho)`, `rho = d_k / d_(k-1)`, are both below the tolerance.
-    pub fn run(&self, options: &SpacetimeOptions, times: &mut PhaseTimes) -> Result<SpacetimeResult, ArapError> {
+    pub fn run(&self, options: &SpacetimeOptions, times: &mut Timings) -> Result<SpacetimeResult, ArapError> {
         self.run_from(None, options, times)
     }
 
@@ -540,7 +525,7 @@ impl SpacetimeProblem {
         &self,
         start: Option<&[Vector4<f64>]>,
         options: &SpacetimeOptions,
-        times: &mut PhaseTimes,
+        times: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
         let (mut local, mut global) = (0.0, 0.0);

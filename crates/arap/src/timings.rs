@@ -1,0 +1,24 @@
+//! Seconds per phase of an edit, as the report gives them.
+
+use serde::Serialize;
+
+/// Seconds per phase, as the report gives them.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Timings {
+    /// Reading the input (filled in by the caller).
+    pub load: f64,
+    /// Building the operator.
+    pub operator: f64,
+    /// Factorisations and preconditioner set-up.
+    pub factorize: f64,
+    /// Iterations (step 1 included).
+    pub iterate: f64,
+    /// Of `iterate`: step 1, the key-frame edit.
+    pub keyframe: f64,
+    /// Of `iterate`: step 2's local steps (4D rotations) and energy evaluations.
+    pub local: f64,
+    /// Of `iterate`: step 2's global steps (right-hand sides and linear solves).
+    pub global: f64,
+    /// Writing the output (filled in by the caller).
+    pub write: f64,
+}
