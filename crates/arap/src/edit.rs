@@ -213,7 +213,11 @@ impl EditFile {
     pub fn from_json(text: &str) -> Result<Self, ArapError> {
         serde_json::from_str(text).map_err(|e| {
             let printable = |c: char| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() };
-            ArapError::Parse(e.to_string().chars().map(printable).collect())
+            let (line, column) = (e.line(), e.column());
+            let full = e.to_string();
+            // serde_json appends the position to its message: kept apart here.
+            let message = full.strip_suffix(&format!(" at line {line} column {column}")).unwrap_or(&full);
+            ArapError::Parse { message: message.chars().map(printable).collect(), line, column }
         })
     }
 }

@@ -8,8 +8,15 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ArapError {
     /// The edit file is not valid JSON or does not follow the schema.
-    #[error("edit file: {0}")]
-    Parse(String),
+    #[error("edit file: {message}{}", if *line > 0 { format!(" at line {line} column {column}") } else { String::new() })]
+    Parse {
+        /// What is wrong (the parser's words, control characters escaped).
+        message: String,
+        /// The 1-based line where the parser stopped (0 where unknown).
+        line: usize,
+        /// The 1-based column there.
+        column: usize,
+    },
     /// A field of the edit refers to something that does not exist or contradicts another.
     #[error("edit file: {field}: {message}")]
     Invalid {

@@ -249,7 +249,12 @@ fn bad_edits_are_refused_before_any_work() {
             EditFile::from_json(json).and_then(|f| ResolvedEdit::resolve(f, 4, |k| seq.frame(k).to_vec())).unwrap_err();
         assert!(err.to_string().contains(expected), "{json}: {err}");
     }
-    assert!(matches!(EditFile::from_json(r#"{"keyframe": 1, "handles": [], "typo": 1}"#), Err(ArapError::Parse(_))));
+    let err = EditFile::from_json("{\"keyframe\": 1,\n \"handles\": [], \"typo\": 1}").unwrap_err();
+    assert!(
+        matches!(&err, ArapError::Parse { line: 2, message, .. } if message.starts_with("unknown field `typo`")),
+        "{err:?}"
+    );
+    assert!(err.to_string().ends_with("at line 2 column 22"), "{err}");
     // A key with an escaped line break: the parser quotes it decoded; the message
     // writes it escaped and stays one line (found by the corruption property test).
     let err = EditFile::from_json(r#"{"keyframe": 1, "handles": [], "toler\nce": 1}"#).unwrap_err().to_string();
