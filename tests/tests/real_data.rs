@@ -49,7 +49,8 @@ fn static_meshes_match_the_readme() {
         ("nefertiti.obj", 49971, 99938, Some(0), 0, 0),
         ("stanford-bunny.obj", 35947, 69451, None, 223, 1113),
     ] {
-        let m = read_mesh(&d.join("static").join(file), false).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let m = read_mesh(&d.join("static").join(file), spacetime_io::Polygons::Refuse)
+            .unwrap_or_else(|e| panic!("{file}: {e}"));
         let s = m.mesh.surface();
         let sum = s.summary();
         assert_eq!((s.n_vertices(), s.n_faces()), (v, f), "{file}");

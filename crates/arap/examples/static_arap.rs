@@ -14,13 +14,13 @@
 use nalgebra::Vector3;
 use spacetime_arap::{StaticOptions, StaticProblem};
 use spacetime_geometry::bounding_box;
-use spacetime_io::read_mesh;
+use spacetime_io::{read_mesh, Polygons};
 use std::time::Instant;
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
-    let mesh = read_mesh(std::path::Path::new(&args[0]), false).unwrap_or_else(|e| panic!("{e}")).mesh;
+    let mesh = read_mesh(std::path::Path::new(&args[0]), Polygons::Refuse).unwrap_or_else(|e| panic!("{e}")).mesh;
     let (surface, rest) = (mesh.surface().clone(), mesh.positions().to_vec());
     let mut targets = vec![None; rest.len()];
     for line in std::fs::read_to_string(&args[1]).expect("handles file").lines() {

@@ -5,7 +5,8 @@ use clap::Args;
 use spacetime_dec::Weighting;
 use spacetime_geometry::{Metric, Sequence};
 use spacetime_io::{
-    read_sequence, Format, FrameFormat, FrameTimes, Inputs, LoadedSequence, PlyEncoding, ReadOptions, SequenceSource,
+    read_sequence, Format, FrameFormat, FrameTimes, Inputs, LoadedSequence, PlyEncoding, Polygons, ReadOptions,
+    SequenceSource,
 };
 use std::path::PathBuf;
 
@@ -50,7 +51,8 @@ impl SequenceArgs {
             (None, Some(f)) => FrameTimes::FrameRate(f),
             (None, None) => FrameTimes::Indices,
         };
-        Ok(read_sequence(&source, &ReadOptions { triangulate: self.triangulate, times })?)
+        let polygons = if self.triangulate { Polygons::FanTriangulate } else { Polygons::Refuse };
+        Ok(read_sequence(&source, &ReadOptions { polygons, times })?)
     }
 }
 

@@ -45,7 +45,7 @@ pub use natural::natural_cmp;
 pub use obj::{obj_string, parse_obj};
 pub use off::{off_string, parse_off};
 pub use ply::{parse_ply, ply_bytes, PlyEncoding};
-pub use raw::RawMesh;
+pub use raw::{Polygons, RawMesh};
 pub use read::{
     file_names, frame_files, read_mesh, read_raw, read_regular, read_sequence, read_text, FrameTimes, LoadedMesh,
     LoadedSequence, ReadOptions, SequenceSource,

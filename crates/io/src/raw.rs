@@ -17,10 +17,20 @@ pub struct RawMesh {
     pub polygon_locations: Vec<Location>,
 }
 
+/// What a reader does with a polygon of more than three vertices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Polygons {
+    /// Refuses it, naming the face and its vertex count.
+    #[default]
+    Refuse,
+    /// Splits it into the fan `(0, i, i+1)`.
+    FanTriangulate,
+}
+
 impl RawMesh {
     /// Checks coordinates and indices and returns triangles; polygons with more than three
-    /// vertices are an error unless `fan` asks for fan triangulation `(0, i, i+1)`.
-    pub fn triangles(&self, path: &Path, fan: bool) -> Result<Vec<Triangle>, IoError> {
+    /// vertices are an error unless `polygons` asks for fan triangulation `(0, i, i+1)`.
+    pub fn triangles(&self, path: &Path, polygons: Polygons) -> Result<Vec<Triangle>, IoError> {
         for (i, p) in self.positions.iter().enumerate() {
             if let Some(a) = (0..3).find(|&a| !p[a].is_finite()) {
                 return Err(IoError::parse(
@@ -48,7 +58,7 @@ impl RawMesh {
                     format!("face {f} refers to vertex {bad} (0-based), but the file has {n} vertices"),
                 ));
             }
-            if poly.len() > 3 && !fan {
+            if poly.len() > 3 && polygons == Polygons::Refuse {
                 return Err(IoError::NotTriangle {
                     path: path.to_path_buf(),
                     location: loc.clone(),

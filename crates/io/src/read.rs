@@ -2,7 +2,7 @@
 
 use crate::error::{IoError, Location};
 use crate::natural::natural_cmp;
-use crate::raw::RawMesh;
+use crate::raw::{Polygons, RawMesh};
 use crate::{obj, off, ply, Format};
 use rayon::prelude::*;
 use spacetime_geometry::{Mesh, Sequence, Vector3};
@@ -44,8 +44,8 @@ pub enum FrameTimes {
 /// How to read.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ReadOptions {
-    /// Fan-triangulate polygons with more than three vertices instead of refusing them.
-    pub triangulate: bool,
+    /// Polygons with more than three vertices: refused, or fan-triangulated.
+    pub polygons: Polygons,
     /// Frame times.
     pub times: FrameTimes,
 }
@@ -152,9 +152,9 @@ fn to_points(raw: &RawMesh) -> Vec<Vector3<f64>> {
 }
 
 /// Reads and validates one static mesh (OBJ, PLY or OFF).
-pub fn read_mesh(path: &Path, triangulate: bool) -> Result<LoadedMesh, IoError> {
+pub fn read_mesh(path: &Path, polygons: Polygons) -> Result<LoadedMesh, IoError> {
     let (raw, format) = read_raw(path)?;
-    let tris = raw.triangles(path, triangulate)?;
+    let tris = raw.triangles(path, polygons)?;
     let surface = SurfaceTopology::new(raw.positions.len(), tris)
         .map_err(|source| IoError::Topology { path: path.to_path_buf(), source })?;
     let mesh = Mesh::new(surface, to_points(&raw))
@@ -201,7 +201,7 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
 pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<LoadedSequence, IoError> {
     let files = frame_files(source)?;
     let (first, format) = read_raw(&files[0])?;
-    let faces0 = first.triangles(&files[0], options.triangulate)?;
+    let faces0 = first.triangles(&files[0], options.polygons)?;
     let v0 = first.positions.len();
     let mut points: Vec<Vec<Vector3<f64>>> = vec![to_points(&first)];
     drop(first);
@@ -219,7 +219,7 @@ pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<L
                     files[0].display()
                 )));
             }
-            let faces = raw.triangles(path, options.triangulate)?;
+            let faces = raw.triangles(path, options.polygons)?;
             if faces.len() != faces0.len() {
                 return Err(incoherent(format!("{} faces, but frame 0 has {}", faces.len(), faces0.len())));
             }

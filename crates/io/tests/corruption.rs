@@ -56,7 +56,7 @@ proptest! {
         let path = dir.path().join(name);
         std::fs::write(&path, &bytes).unwrap();
         // Either outcome is fine; a panic fails the test. Errors must name the file.
-        match read_mesh(&path, false) {
+        match read_mesh(&path, Polygons::Refuse) {
             Err(e) => {
                 prop_assert!(e.to_string().contains(name), "{}", e);
                 let line = error_line(&e);
@@ -74,7 +74,7 @@ fn an_error_line_has_no_control_characters_even_from_a_hostile_file_name() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("bad\nname\u{1b}[2J.obj");
     std::fs::write(&path, b"v 0 0 0\nf 1 2 3\n").unwrap();
-    let e = read_mesh(&path, false).unwrap_err();
+    let e = read_mesh(&path, Polygons::Refuse).unwrap_err();
     let line = error_line(&e);
     assert!(!line.chars().any(char::is_control), "{line:?}");
     assert!(line.contains("bad name\\u{1b}[2J.obj"), "{line}");

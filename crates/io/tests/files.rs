@@ -117,9 +117,9 @@ fn a_quad_face_is_refused_unless_triangulated() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("quad.obj");
     std::fs::write(&p, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
-    let e = read_mesh(&p, false).unwrap_err().to_string();
+    let e = read_mesh(&p, Polygons::Refuse).unwrap_err().to_string();
     assert!(e.contains("quad.obj: line 5") && e.contains("4 vertices") && e.contains("triangulat"), "{e}");
-    let m = read_mesh(&p, true).unwrap();
+    let m = read_mesh(&p, Polygons::FanTriangulate).unwrap();
     assert_eq!(m.mesh.surface().faces(), &[[0, 1, 2], [0, 2, 3]]);
 }
 
@@ -132,7 +132,7 @@ fn empty_and_missing_inputs() {
     assert!(e.starts_with("cannot read") && e.contains("nope"), "{e}");
     let p = dir.path().join("empty.obj");
     std::fs::write(&p, "").unwrap();
-    let e = read_mesh(&p, false).unwrap_err().to_string();
+    let e = read_mesh(&p, Polygons::Refuse).unwrap_err().to_string();
     assert!(e.contains("empty.obj") && e.contains("empty"), "{e}");
 }
 
@@ -164,10 +164,10 @@ fn static_formats_read() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("t.off");
     std::fs::write(&p, "OFF\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n").unwrap();
-    let m = read_mesh(&p, false).unwrap();
+    let m = read_mesh(&p, Polygons::Refuse).unwrap();
     assert_eq!(m.format, Format::Off);
     assert_eq!(m.mesh.surface().n_edges(), 6);
-    let e = read_mesh(&dir.path().join("t.stl"), false).unwrap_err().to_string();
+    let e = read_mesh(&dir.path().join("t.stl"), Polygons::Refuse).unwrap_err().to_string();
     assert!(e.contains("unknown mesh format"), "{e}");
 }
 

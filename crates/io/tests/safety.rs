@@ -136,7 +136,7 @@ fn inputs_that_are_not_regular_files_are_refused_at_once() {
         let fifo = d.path().join("frame.obj");
         assert!(std::process::Command::new("mkfifo").arg(&fifo).status().unwrap().success());
         let started = std::time::Instant::now();
-        let e = read_mesh(&fifo, false).unwrap_err().to_string();
+        let e = read_mesh(&fifo, Polygons::Refuse).unwrap_err().to_string();
         assert!(e.contains("frame.obj") && e.contains("FIFO"), "{e}");
         assert!(started.elapsed().as_secs() < 5, "refused without reading");
         let e = read_text(Path::new("/dev/urandom")).unwrap_err().to_string();
@@ -171,16 +171,16 @@ fn valid_text_variants_are_read() {
     // A byte-order mark keeps vertex 0 (it used to swallow the first line).
     let bom = d.path().join("bom.obj");
     std::fs::write(&bom, [b"\xEF\xBB\xBF".as_slice(), tri.as_bytes()].concat()).unwrap();
-    let m = read_mesh(&bom, false).unwrap();
+    let m = read_mesh(&bom, Polygons::Refuse).unwrap();
     assert_eq!(m.mesh.positions().len(), 3);
     assert_eq!(m.mesh.positions()[1].x, 1.0);
     // Bytes that are not UTF-8 in a comment are ignored; in a number they name the line.
     let latin1 = d.path().join("latin1.obj");
     std::fs::write(&latin1, [b"# caf\xE9\n".as_slice(), tri.as_bytes()].concat()).unwrap();
-    assert_eq!(read_mesh(&latin1, false).unwrap().mesh.positions().len(), 3);
+    assert_eq!(read_mesh(&latin1, Polygons::Refuse).unwrap().mesh.positions().len(), 3);
     let bad = d.path().join("bad.obj");
     std::fs::write(&bad, b"v 0 0 0\nv 1 \xE9 0\nv 0 1 0\nf 1 2 3\n").unwrap();
-    let e = read_mesh(&bad, false).unwrap_err().to_string();
+    let e = read_mesh(&bad, Polygons::Refuse).unwrap_err().to_string();
     assert!(e.contains("bad.obj: line 2") && e.contains("not a number"), "{e}");
     // OFF with colour columns on faces and vertices, a COFF header and a BOM.
     let off = d.path().join("c.off");
@@ -189,13 +189,13 @@ fn valid_text_variants_are_read() {
         "\u{FEFF}COFF\n3 1 0\n0 0 0 255 0 0 255\n1 0 0 0 255 0 255\n0 1 0 0 0 255 255\n3 0 1 2 255 0 0\n",
     )
     .unwrap();
-    let m = read_mesh(&off, false).unwrap();
+    let m = read_mesh(&off, Polygons::Refuse).unwrap();
     assert_eq!(m.mesh.surface().faces(), &[[0, 1, 2]]);
     assert_eq!(m.mesh.positions()[2].y, 1.0);
     // An ascii PLY with a word for a number names it.
     let ply = d.path().join("w.ply");
     std::fs::write(&ply, "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 zz 0\n0 1 0\n3 0 1 2\n").unwrap();
-    let e = read_mesh(&ply, false).unwrap_err().to_string();
+    let e = read_mesh(&ply, Polygons::Refuse).unwrap_err().to_string();
     assert!(e.contains("line 11") && e.contains("'zz' is not a number"), "{e}");
 }
 

@@ -10,7 +10,7 @@ use numpy::{
 use pyo3::prelude::*;
 use spacetime_geometry::{Sequence, Vector3};
 use spacetime_io::{
-    read_sequence as read, Format, FrameTimes, LoadedSequence, ReadOptions, SequenceInfo, SequenceSource,
+    read_sequence as read, Format, FrameTimes, LoadedSequence, Polygons, ReadOptions, SequenceInfo, SequenceSource,
 };
 use spacetime_topology::SurfaceTopology;
 use std::path::PathBuf;
@@ -158,7 +158,8 @@ pub fn read_sequence<'py>(
             (None, Some(f)) => FrameTimes::FrameRate(f),
             (None, None) => FrameTimes::Indices,
         };
-        read(&SequenceSource::from_path(&path), &ReadOptions { triangulate, times }).map_err(|e| to_py(&e, None))
+        let polygons = if triangulate { Polygons::FanTriangulate } else { Polygons::Refuse };
+        read(&SequenceSource::from_path(&path), &ReadOptions { polygons, times }).map_err(|e| to_py(&e, None))
     })?;
     let out = arrays(py, &loaded.sequence)?;
     let LoadedSequence { sequence, files, format } = loaded;
