@@ -125,6 +125,13 @@ fn row_of(w: &CsMat<f64>, a: usize) -> sprs::CsVecView<'_, f64> {
     w.outer_view(a).unwrap_or_else(|| sprs::CsVecView::new(w.cols(), &[], &[]))
 }
 
+/// The ARAP weights of vertex `a`'s spokes: `(b, w_ab)` with `w_ab = -W_ab`, `b != a`
+/// (docs/conventions.md, "Editing": the weights are the negated off-diagonal stiffness).
+fn weights_of(w: &CsMat<f64>, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+    let (columns, entries) = row_of(w, a).into_raw_storage();
+    columns.iter().zip(entries).filter(move |&(&b, _)| b != a).map(|(&b, &entry)| (b, -entry))
+}
+
 /// One spoke of a vertex `a`: `(w_ab, p_a - p_b at rest, p'_a - p'_b)`.
 type Spoke = (f64, Vector4<f64>, Vector4<f64>);
 
@@ -166,10 +173,7 @@ fn constant_rhs(w: &CsMat<f64>, fixed: &[Option<Vector4<f64>>], penalty: Option<
         .into_par_iter()
         .map(|a| match penalty {
             Some(l) => fixed[a].map_or(Vector4::zeros(), |t| l * t),
-            None => {
-                let row = row_of(w, a);
-                row.iter().filter_map(|(b, &wab)| fixed[b].filter(|_| b != a).map(|t| -wab * t)).sum()
-            }
+            None => weights_of(w, a).filter_map(|(b, w_ab)| fixed[b].map(|t| w_ab * t)).sum(),
         })
         .collect()
 }
@@ -400,10 +404,7 @@ impl SpacetimeProblem {
         times.factorize += t1.elapsed().as_secs_f64();
         let rest_sum = (0..kw * v)
             .into_par_iter()
-            .map(|a| {
-                let row = row_of(&w, a);
-                row.iter().filter(|&(b, _)| b != a).map(|(b, &wab)| -wab * (rest[a] - rest[b])).sum()
-            })
+            .map(|a| weights_of(&w, a).map(|(b, w_ab)| w_ab * (rest[a] - rest[b])).sum())
             .collect();
         let constant_rhs = constant_rhs(&w, &fixed, penalty);
         Ok(Self {
@@ -426,10 +427,7 @@ impl SpacetimeProblem {
     /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, into `spokes`.
     fn gather_spokes(&self, p: &[Vector4<f64>], a: usize, spokes: &mut Vec<Spoke>) {
         spokes.clear();
-        let row = row_of(&self.w, a);
-        spokes.extend(
-            row.iter().filter(|&(b, _)| b != a).map(|(b, &wab)| (-wab, self.rest[a] - self.rest[b], p[a] - p[b])),
-        );
+        spokes.extend(weights_of(&self.w, a).map(|(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b])));
     }
 
     /// Vertex `a`'s term of the energy of [`Self::local_step`] at rotation `ra`, from its spokes.
@@ -483,12 +481,9 @@ impl SpacetimeProblem {
                     .unknowns
                     .par_iter()
                     .map(|&a| {
-                        let row = row_of(&self.w, a);
                         let mut ba = 0.5 * (r[a] * self.rest_sum[a]) + self.constant_rhs[a];
-                        for (b, &wab) in row.iter() {
-                            if b != a {
-                                ba += (-0.5 * wab) * (r[b] * (self.rest[a] - self.rest[b]));
-                            }
+                        for (b, w_ab) in weights_of(&self.w, a) {
+                            ba += (0.5 * w_ab) * (r[b] * (self.rest[a] - self.rest[b]));
                         }
                         ba
                     })
