@@ -229,8 +229,9 @@ impl Solver for FastDiagonalisation {
     }
 }
 
-/// Checks that `a` equals `H (x) A + P (x) B` block by block, for tests and callers
-/// who want to know whether the fast diagonalisation is exact.
+/// Builds `H (x) A + P (x) B` as a block-tridiagonal matrix (block by block): the matrix
+/// the fast diagonalisation inverts exactly, for tests and for callers comparing it with
+/// the matrix they solve.
 pub fn separable_matrix(
     h: &[f64],
     p: MatRef<'_, f64>,

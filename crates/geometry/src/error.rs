@@ -40,6 +40,17 @@ pub enum GeometryError {
         /// Frames.
         frames: usize,
     },
+    /// A computation over time steps (the 3D+t measures, relative alpha) got fewer
+    /// frames than it needs.
+    #[error("{what} needs at least {needed} frames (one time step), got {got}")]
+    TooFewFrames {
+        /// What needs them.
+        what: &'static str,
+        /// Frames given.
+        got: usize,
+        /// Frames needed.
+        needed: usize,
+    },
     /// Times must be finite and strictly increasing.
     #[error("{}", times_message(*index, *value, *prev))]
     TimesNotIncreasing {

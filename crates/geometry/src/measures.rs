@@ -65,7 +65,7 @@ impl Measures {
     pub fn update(&mut self, seq: &Sequence, metric: Metric) -> Result<(), GeometryError> {
         let (k, v, e) = (seq.n_frames(), seq.n_vertices(), seq.surface().n_edges());
         if k < 2 {
-            return Err(GeometryError::TimeCount { got: k, frames: 2 });
+            return Err(GeometryError::TooFewFrames { what: "the 3D+t measures", got: k, needed: 2 });
         }
         if v != self.n_vertices || e != self.n_edges || self.vertex_dual_volume.len() != k * v {
             return Err(GeometryError::VertexCount { frame: 0, got: k * v, expected: self.vertex_dual_volume.len() });

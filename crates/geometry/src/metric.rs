@@ -27,7 +27,7 @@ impl Metric {
         }
         let k = seq.n_frames();
         if k < 2 {
-            return Err(GeometryError::TimeCount { got: k, frames: 2 });
+            return Err(GeometryError::TooFewFrames { what: "relative alpha", got: k, needed: 2 });
         }
         let mean_dt = (seq.times()[k - 1] - seq.times()[0]) / (k - 1) as f64;
         let l = seq.mean_edge_length();

@@ -232,3 +232,14 @@ fn assembled_duals_of_a_moving_sequence_match_their_definitions() {
         }
     }
 }
+
+#[test]
+fn one_frame_is_too_few_for_time_steps_and_the_error_says_so() {
+    let still = spacetime_geometry::fixtures::bar(1);
+    let err = spacetime_geometry::Metric::relative(1.0, &still).unwrap_err();
+    assert_eq!(err, spacetime_geometry::GeometryError::TooFewFrames { what: "relative alpha", got: 1, needed: 2 });
+    assert_eq!(err.to_string(), "relative alpha needs at least 2 frames (one time step), got 1");
+    let metric = spacetime_geometry::Metric::new(1.0).unwrap();
+    let err = spacetime_geometry::Measures::new(&still, metric).unwrap_err();
+    assert!(matches!(err, spacetime_geometry::GeometryError::TooFewFrames { got: 1, .. }), "{err}");
+}
