@@ -313,65 +313,8 @@ impl ResolvedEdit {
         frames: usize,
         key_positions: impl Fn(usize) -> Vec<Vector3<f64>>,
     ) -> Result<Self, ArapError> {
-        let kf = file.keyframe;
-        if kf >= frames {
-            return Err(ArapError::invalid(
-                "keyframe",
-                format!("frame {kf} does not exist (the sequence has {frames} frames, 0..{})", frames - 1),
-            ));
-        }
-        let [k0, k1] = file.window.unwrap_or([0, frames - 1]);
-        if k1 >= frames || k0 > k1 {
-            return Err(ArapError::invalid(
-                "window",
-                format!("[{k0}, {k1}] is not a range of frames 0..{}", frames - 1),
-            ));
-        }
-        if !(k0 <= kf && kf <= k1) {
-            return Err(ArapError::invalid("window", format!("[{k0}, {k1}] does not hold the key frame {kf}")));
-        }
-        match (file.alpha, file.alpha_relative) {
-            (Some(_), Some(_)) => return Err(ArapError::invalid("alpha", "give alpha or alpha_relative, not both")),
-            (Some(a), None) | (None, Some(a)) if !(a > 0.0 && a.is_finite()) => {
-                return Err(ArapError::invalid("alpha", format!("must be positive and finite, got {}", Compact(a))));
-            }
-            _ => {}
-        }
-        if !(file.tolerance > 0.0 && file.tolerance.is_finite()) {
-            return Err(ArapError::invalid(
-                "tolerance",
-                format!("must be positive and finite, got {}", Compact(file.tolerance)),
-            ));
-        }
-        if !(MIN_TOLERANCE..=MAX_TOLERANCE).contains(&file.tolerance) {
-            return Err(ArapError::invalid(
-                "tolerance",
-                format!(
-                    "{} is outside {} .. {} (relative to the key frame's bounding-box diagonal: tighter than f64 \
-                     resolves, or looser than any edit)",
-                    Compact(file.tolerance),
-                    Compact(MIN_TOLERANCE),
-                    Compact(MAX_TOLERANCE)
-                ),
-            ));
-        }
-        if file.max_iterations == 0 || file.max_iterations > MAX_ITERATIONS {
-            return Err(ArapError::invalid(
-                "max_iterations",
-                format!("must be 1 to {MAX_ITERATIONS}, got {}", file.max_iterations),
-            ));
-        }
-        if file.weights == WeightsKind::GaussianTemporal && !(file.beta > 0.0 && file.beta.is_finite()) {
-            return Err(ArapError::invalid("beta", format!("must be positive and finite, got {}", Compact(file.beta))));
-        }
-        if let Some(l) = file.lambda {
-            if !(l > 0.0 && l.is_finite()) {
-                return Err(ArapError::invalid("lambda", format!("must be positive and finite, got {}", Compact(l))));
-            }
-            if file.constraints != ConstraintMode::Soft {
-                return Err(ArapError::invalid("lambda", "applies only to \"constraints\": \"soft\""));
-            }
-        }
+        let (kf, k0, k1) = check_frames(&file, frames)?;
+        check_numbers(&file)?;
         let x = key_positions(kf);
         let n = x.len();
         let (lo, hi) = spacetime_geometry::bounding_box(&x);
@@ -392,86 +335,7 @@ impl ResolvedEdit {
         let mut target: Vec<Option<Vector3<f64>>> = vec![None; n];
         for (h, spec) in file.handles.iter().enumerate() {
             let field = format!("handles[{h}]");
-            let ids = select(&spec.select, &x, &format!("{field}.select"))?;
-            if let Some(&i) = ids.iter().find(|&&i| !in_roi[i]) {
-                return Err(ArapError::invalid(
-                    format!("{field}.select"),
-                    format!("vertex {i} is outside the region of interest"),
-                ));
-            }
-            let targets: Vec<Vector3<f64>> = match (&spec.positions, &spec.translate, &spec.rotate) {
-                (Some(p), None, None) => {
-                    if p.len() != ids.len() {
-                        return Err(ArapError::invalid(
-                            format!("{field}.positions"),
-                            format!("{} positions for {} selected vertices", p.len(), ids.len()),
-                        ));
-                    }
-                    p.iter().map(|q| Vector3::from(*q)).collect()
-                }
-                (None, None, None) => {
-                    return Err(ArapError::invalid(&field, "give positions, or rotate and/or translate"));
-                }
-                (Some(_), _, _) => return Err(ArapError::invalid(&field, "positions exclude rotate and translate")),
-                (None, t, r) => {
-                    let t = Vector3::from(t.unwrap_or([0.0; 3]));
-                    let rot = match r {
-                        None => None,
-                        Some(r) => {
-                            let axis = Vector3::from(r.axis);
-                            if !(axis.norm() > 0.0) || !r.degrees.is_finite() {
-                                return Err(ArapError::invalid(
-                                    format!("{field}.rotate"),
-                                    "needs a non-zero axis and a finite angle",
-                                ));
-                            }
-                            let centre = r
-                                .center
-                                .map(Vector3::from)
-                                .unwrap_or_else(|| ids.iter().map(|&i| x[i]).sum::<Vector3<f64>>() / ids.len() as f64);
-                            Some((
-                                Rotation3::from_axis_angle(&Unit::new_normalize(axis), r.degrees.to_radians()),
-                                centre,
-                            ))
-                        }
-                    };
-                    ids.iter()
-                        .map(|&i| match &rot {
-                            Some((q, c)) => q * (x[i] - c) + c + t,
-                            None => x[i] + t,
-                        })
-                        .collect()
-                }
-            };
-            let source = match (&spec.positions, &spec.translate) {
-                (Some(_), _) => format!("{field}.positions"),
-                (None, Some(_)) => format!("{field}.translate"),
-                (None, None) => format!("{field}.rotate"),
-            };
-            if let Some(q) = targets.iter().find(|q| !q.iter().all(|c| c.is_finite())) {
-                return Err(ArapError::invalid(
-                    &source,
-                    format!(
-                        "gives a target that is not finite: [{}, {}, {}]",
-                        Compact(q.x),
-                        Compact(q.y),
-                        Compact(q.z)
-                    ),
-                ));
-            }
-            let reach = MAX_HANDLE_MOVE * diagonal;
-            if let Some((&i, q)) = ids.iter().zip(&targets).find(|(&i, q)| !(length(&(*q - x[i])) <= reach)) {
-                return Err(ArapError::invalid(
-                    &source,
-                    format!(
-                        "is too large for the mesh's scale: it moves vertex {i} by {}, more than {} times the key \
-                         frame's bounding-box diagonal ({})",
-                        Compact(length(&(q - x[i]))),
-                        Compact(MAX_HANDLE_MOVE),
-                        Compact(diagonal)
-                    ),
-                ));
-            }
+            let (ids, targets) = handle_targets(spec, &field, &x, &in_roi, diagonal)?;
             for (&i, q) in ids.iter().zip(targets) {
                 if target[i].is_some() {
                     return Err(ArapError::invalid(&field, format!("vertex {i} belongs to two handles")));
@@ -482,4 +346,155 @@ impl ResolvedEdit {
         let handles = target.iter().enumerate().filter_map(|(i, t)| t.map(|t| (i, t))).collect();
         Ok(Self { keyframe: kf, k0, k1, alpha: file.alpha, alpha_relative: file.alpha_relative, in_roi, handles, file })
     }
+}
+
+/// The key frame and the window `(kf, k0, k1)` of `file` on a sequence of `frames`
+/// frames, checked: the window a range of frames holding the key frame.
+fn check_frames(file: &EditFile, frames: usize) -> Result<(usize, usize, usize), ArapError> {
+    let kf = file.keyframe;
+    if kf >= frames {
+        return Err(ArapError::invalid(
+            "keyframe",
+            format!("frame {kf} does not exist (the sequence has {frames} frames, 0..{})", frames - 1),
+        ));
+    }
+    let [k0, k1] = file.window.unwrap_or([0, frames - 1]);
+    if k1 >= frames || k0 > k1 {
+        return Err(ArapError::invalid("window", format!("[{k0}, {k1}] is not a range of frames 0..{}", frames - 1)));
+    }
+    if !(k0 <= kf && kf <= k1) {
+        return Err(ArapError::invalid("window", format!("[{k0}, {k1}] does not hold the key frame {kf}")));
+    }
+    Ok((kf, k0, k1))
+}
+
+/// The numbers of `file` in their ranges: alpha, tolerance, iteration limit, beta, lambda.
+fn check_numbers(file: &EditFile) -> Result<(), ArapError> {
+    match (file.alpha, file.alpha_relative) {
+        (Some(_), Some(_)) => return Err(ArapError::invalid("alpha", "give alpha or alpha_relative, not both")),
+        (Some(a), None) | (None, Some(a)) if !(a > 0.0 && a.is_finite()) => {
+            return Err(ArapError::invalid("alpha", format!("must be positive and finite, got {}", Compact(a))));
+        }
+        _ => {}
+    }
+    if !(file.tolerance > 0.0 && file.tolerance.is_finite()) {
+        return Err(ArapError::invalid(
+            "tolerance",
+            format!("must be positive and finite, got {}", Compact(file.tolerance)),
+        ));
+    }
+    if !(MIN_TOLERANCE..=MAX_TOLERANCE).contains(&file.tolerance) {
+        return Err(ArapError::invalid(
+            "tolerance",
+            format!(
+                "{} is outside {} .. {} (relative to the key frame's bounding-box diagonal: tighter than f64 \
+                 resolves, or looser than any edit)",
+                Compact(file.tolerance),
+                Compact(MIN_TOLERANCE),
+                Compact(MAX_TOLERANCE)
+            ),
+        ));
+    }
+    if file.max_iterations == 0 || file.max_iterations > MAX_ITERATIONS {
+        return Err(ArapError::invalid(
+            "max_iterations",
+            format!("must be 1 to {MAX_ITERATIONS}, got {}", file.max_iterations),
+        ));
+    }
+    if file.weights == WeightsKind::GaussianTemporal && !(file.beta > 0.0 && file.beta.is_finite()) {
+        return Err(ArapError::invalid("beta", format!("must be positive and finite, got {}", Compact(file.beta))));
+    }
+    if let Some(l) = file.lambda {
+        if !(l > 0.0 && l.is_finite()) {
+            return Err(ArapError::invalid("lambda", format!("must be positive and finite, got {}", Compact(l))));
+        }
+        if file.constraints != ConstraintMode::Soft {
+            return Err(ArapError::invalid("lambda", "applies only to \"constraints\": \"soft\""));
+        }
+    }
+    Ok(())
+}
+
+/// Handle `spec`'s vertices and their targets, checked: inside the region of interest,
+/// finite, and within [`MAX_HANDLE_MOVE`] key-frame diagonals of where they start.
+fn handle_targets(
+    spec: &HandleSpec,
+    field: &str,
+    x: &[Vector3<f64>],
+    in_roi: &[bool],
+    diagonal: f64,
+) -> Result<(Vec<usize>, Vec<Vector3<f64>>), ArapError> {
+    let ids = select(&spec.select, x, &format!("{field}.select"))?;
+    if let Some(&i) = ids.iter().find(|&&i| !in_roi[i]) {
+        return Err(ArapError::invalid(
+            format!("{field}.select"),
+            format!("vertex {i} is outside the region of interest"),
+        ));
+    }
+    let targets: Vec<Vector3<f64>> = match (&spec.positions, &spec.translate, &spec.rotate) {
+        (Some(p), None, None) => {
+            if p.len() != ids.len() {
+                return Err(ArapError::invalid(
+                    format!("{field}.positions"),
+                    format!("{} positions for {} selected vertices", p.len(), ids.len()),
+                ));
+            }
+            p.iter().map(|q| Vector3::from(*q)).collect()
+        }
+        (None, None, None) => {
+            return Err(ArapError::invalid(field, "give positions, or rotate and/or translate"));
+        }
+        (Some(_), _, _) => return Err(ArapError::invalid(field, "positions exclude rotate and translate")),
+        (None, t, r) => {
+            let t = Vector3::from(t.unwrap_or([0.0; 3]));
+            let rot = match r {
+                None => None,
+                Some(r) => {
+                    let axis = Vector3::from(r.axis);
+                    if !(axis.norm() > 0.0) || !r.degrees.is_finite() {
+                        return Err(ArapError::invalid(
+                            format!("{field}.rotate"),
+                            "needs a non-zero axis and a finite angle",
+                        ));
+                    }
+                    let centre = r
+                        .center
+                        .map(Vector3::from)
+                        .unwrap_or_else(|| ids.iter().map(|&i| x[i]).sum::<Vector3<f64>>() / ids.len() as f64);
+                    Some((Rotation3::from_axis_angle(&Unit::new_normalize(axis), r.degrees.to_radians()), centre))
+                }
+            };
+            ids.iter()
+                .map(|&i| match &rot {
+                    Some((q, c)) => q * (x[i] - c) + c + t,
+                    None => x[i] + t,
+                })
+                .collect()
+        }
+    };
+    let source = match (&spec.positions, &spec.translate) {
+        (Some(_), _) => format!("{field}.positions"),
+        (None, Some(_)) => format!("{field}.translate"),
+        (None, None) => format!("{field}.rotate"),
+    };
+    if let Some(q) = targets.iter().find(|q| !q.iter().all(|c| c.is_finite())) {
+        return Err(ArapError::invalid(
+            &source,
+            format!("gives a target that is not finite: [{}, {}, {}]", Compact(q.x), Compact(q.y), Compact(q.z)),
+        ));
+    }
+    let reach = MAX_HANDLE_MOVE * diagonal;
+    if let Some((&i, q)) = ids.iter().zip(&targets).find(|(&i, q)| !(length(&(*q - x[i])) <= reach)) {
+        return Err(ArapError::invalid(
+            &source,
+            format!(
+                "is too large for the mesh's scale: it moves vertex {i} by {}, more than {} times the key \
+                 frame's bounding-box diagonal ({})",
+                Compact(length(&(q - x[i]))),
+                Compact(MAX_HANDLE_MOVE),
+                Compact(diagonal)
+            ),
+        ));
+    }
+    Ok((ids, targets))
 }
