@@ -46,9 +46,10 @@ pub fn run(args: Args) -> Result<()> {
     let second = compared.as_ref().zip(args.compare.as_deref());
     write_view(&args.out, (&first, &args.input.seq), second, colour)?;
     println!(
-        "wrote {} ({} frames of {} vertices{}); open it in a browser",
+        "wrote {} ({} frame{} of {} vertices{}); open it in a browser",
         args.out.display(),
         first.n_frames(),
+        if first.n_frames() == 1 { "" } else { "s" },
         first.n_vertices(),
         if compared.is_some() { ", two sequences" } else { "" }
     );
