@@ -21,7 +21,7 @@ impl<'a> BlockView<'a> {
     }
 
     /// `K`.
-    pub fn n_blocks(&self) -> usize {
+    pub fn num_blocks(&self) -> usize {
         self.pattern.n_frames
     }
 
@@ -42,7 +42,7 @@ impl<'a> BlockView<'a> {
     }
 
     /// `D^(k)_ii`, the coupling of `(i, k)` and `(i, k+1)`, `k < K - 1`.
-    pub fn off_diagonal(&self, k: usize, i: usize) -> f64 {
+    pub fn off_diagonal_entry(&self, k: usize, i: usize) -> f64 {
         let r = k * self.pattern.n_vertices + i;
         self.matrix.data()[self.pattern.indptr[r + 1] - 1]
     }
@@ -61,7 +61,7 @@ impl<'a> BlockView<'a> {
     }
 
     /// The diagonal of `D^(k)` (a copy).
-    pub fn off_diagonal_block(&self, k: usize) -> Vec<f64> {
-        (0..self.pattern.n_vertices).map(|i| self.off_diagonal(k, i)).collect()
+    pub fn off_diagonal(&self, k: usize) -> Vec<f64> {
+        (0..self.pattern.n_vertices).map(|i| self.off_diagonal_entry(k, i)).collect()
     }
 }

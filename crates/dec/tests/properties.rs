@@ -194,7 +194,7 @@ fn uniform_time_steps_give_the_kronecker_sum_spectrum() {
     let blocks = op.blocks().unwrap();
     let h0 = dt / 2.0;
     let ws = dense(&blocks.diagonal_block(0));
-    let t0: Vec<f64> = (0..v).map(|i| -blocks.off_diagonal(0, i)).collect();
+    let t0: Vec<f64> = (0..v).map(|i| -blocks.off_diagonal_entry(0, i)).collect();
     let area: Vec<f64> = (0..v).map(|i| op.mass()[i] / (alpha.sqrt() * h0)).collect();
     let mut ls = DMatrix::<f64>::zeros(v, v);
     for i in 0..v {
@@ -231,7 +231,7 @@ fn large_alpha_decouples_frames_like_one_over_alpha() {
         let op = SpacetimeOperator::new(&seq, Metric::new(alpha).unwrap()).unwrap();
         let l = op.laplacian().unwrap();
         let b = spacetime_dec::BlockView::new(&l, op.pattern()).unwrap();
-        let d: f64 = (0..p.len()).map(|i| b.off_diagonal(0, i).abs()).fold(0.0, f64::max);
+        let d: f64 = (0..p.len()).map(|i| b.off_diagonal_entry(0, i).abs()).fold(0.0, f64::max);
         (d, dense(&b.diagonal_block(1)))
     };
     let (d1, l1) = parts(1e6);
@@ -263,7 +263,7 @@ fn small_alpha_and_small_motion_make_time_dominate() {
             .fold(0.0, f64::max);
         for i in 0..p.len() {
             let d = (frames[1][i] - frames[0][i]).norm();
-            let dii = b.off_diagonal(0, i).abs();
+            let dii = b.off_diagonal_entry(0, i).abs();
             // Like 1 / |x^{k+1} - x^k|^2 ...
             assert!((0.3..3.0).contains(&(dii * d * d)), "D_ii |d|^2 = {}", dii * d * d);
             // ... and dominating the spatial coefficients.
@@ -360,7 +360,7 @@ fn comparison_weightings() {
     let alpha = 4.0;
     let u = SpacetimeOperator::with_weighting(&seq, Metric::new(alpha).unwrap(), Weighting::Uniform).unwrap();
     let b = u.blocks().unwrap();
-    assert_eq!(b.off_diagonal(2, 5), -1.0 / alpha);
+    assert_eq!(b.off_diagonal_entry(2, 5), -1.0 / alpha);
     let (cols, vals) = b.diagonal_block_row(1, 5);
     for (c, x) in cols.zip(vals) {
         if c != 5 {
