@@ -98,6 +98,16 @@ pub enum WeightsKind {
 }
 
 impl WeightsKind {
+    /// The name in edit files and reports (`dec`, `uniform`, `gaussian-temporal`, `per-frame`).
+    pub fn name(self) -> &'static str {
+        match self {
+            WeightsKind::Dec => "dec",
+            WeightsKind::Uniform => "uniform",
+            WeightsKind::GaussianTemporal => "gaussian-temporal",
+            WeightsKind::PerFrame => "per-frame",
+        }
+    }
+
     /// The operator's weighting (`beta` for Gaussian temporal weights); `None` for the
     /// per-frame baseline, which has no spacetime operator.
     pub fn weighting(self, beta: f64) -> Option<spacetime_dec::Weighting> {
@@ -120,6 +130,16 @@ pub enum ConstraintMode {
     Hard,
     /// The paper's penalty.
     Soft,
+}
+
+impl ConstraintMode {
+    /// The name in edit files and reports (`hard`, `soft`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ConstraintMode::Hard => "hard",
+            ConstraintMode::Soft => "soft",
+        }
+    }
 }
 
 /// Acceleration of the local-global iteration.

@@ -398,3 +398,14 @@ fn a_prepared_drag_reaches_what_cold_edits_reach() {
     // Along the equal steps the warm starts save work (151 against 192 iterations here).
     assert!(warm_iterations < cold_iterations, "{warm_iterations} warm iterations against {cold_iterations} cold");
 }
+
+#[test]
+fn the_names_printed_are_the_names_in_edit_files() {
+    for w in [WeightsKind::Dec, WeightsKind::Uniform, WeightsKind::GaussianTemporal, WeightsKind::PerFrame] {
+        assert_eq!(serde_json::to_value(w).unwrap(), w.name(), "{w:?}");
+        assert_eq!(serde_json::from_value::<WeightsKind>(w.name().into()).unwrap(), w);
+    }
+    for c in [ConstraintMode::Hard, ConstraintMode::Soft] {
+        assert_eq!(serde_json::to_value(c).unwrap(), c.name(), "{c:?}");
+    }
+}
