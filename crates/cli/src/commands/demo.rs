@@ -22,8 +22,9 @@ pub struct Args {
     out: PathBuf,
 }
 
-fn edit(seq: &Sequence, json: String) -> Result<(Sequence, EditReport)> {
-    let file = EditFile::from_json(&json)?;
+/// Runs the edit `file` (the edit file's JSON) on `seq`.
+fn edit(seq: &Sequence, file: serde_json::Value) -> Result<(Sequence, EditReport)> {
+    let file: EditFile = serde_json::from_value(file)?;
     let e = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())?;
     let out = run_edit(seq, &e, &mut |_, _| {})?;
     Ok((Sequence::new(seq.surface().clone(), out.frames)?.with_times(seq.times().to_vec())?, out.report))
@@ -107,10 +108,8 @@ pub fn run(args: Args) -> Result<()> {
     for alpha in [0.1, 10.0, 1000.0] {
         let (s, r) = edit(
             &still,
-            format!(
-                r#"{{"keyframe": 4, "alpha": {alpha}, "roi": {{"vertices": {roi:?}}}, "tolerance": 1e-4, "max_iterations": 3000,
-                    "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [3.0, 0.0, 0.0]}}]}}"#
-            ),
+            json!({"keyframe": 4, "alpha": alpha, "roi": {"vertices": roi}, "tolerance": 1e-4, "max_iterations": 3000,
+                "handles": [{"select": {"vertices": top}, "translate": [3.0, 0.0, 0.0]}]}),
         )?;
         save(out, &format!("still-bar/alpha-{alpha}"), &s)?;
         let mean: Vec<f64> = (0..5)
@@ -157,10 +156,8 @@ pub fn run(args: Args) -> Result<()> {
     {
         let (s, r) = edit(
             &bending,
-            format!(
-                r#"{{"keyframe": 4, "alpha": 1.0, "weights": "{weights}", "beta": 1.0, "roi": {{"vertices": {roi:?}}},
-                    "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [0.0, 0.0, 2.5]}}]}}"#
-            ),
+            json!({"keyframe": 4, "alpha": 1.0, "weights": weights, "beta": 1.0, "roi": {"vertices": roi},
+                "handles": [{"select": {"vertices": top}, "translate": [0.0, 0.0, 2.5]}]}),
         )?;
         save(out, &format!("bending-bar/{weights}"), &s)?;
         summary.push(json!({"experiment": "bending bar (Fig. 4)", "weights": weights, "iterations": r.iterations,
