@@ -200,6 +200,9 @@ impl FrameOutputArgs {
             if let Some(name) = names.iter().find(|n| spacetime_io::resolve_path(&self.out.join(n)) == r) {
                 anyhow::bail!("{}: is where frame '{name}' is written; give the report another path", report.display());
             }
+            if self.view && spacetime_io::resolve_path(&self.view_path()) == r {
+                anyhow::bail!("{}: is where --view writes the viewer; give the report another path", report.display());
+            }
         }
         Ok(())
     }

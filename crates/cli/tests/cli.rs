@@ -266,6 +266,26 @@ fn view_writes_one_page_and_refuses_what_it_cannot_show() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(std::fs::read_to_string(out.join("view.html")).unwrap().contains("smoothed"));
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 5, "four frames and view.html");
+    // The report may not be where the viewer goes.
+    let clash = dir.path().join("clash");
+    let report = clash.join("view.html");
+    fails_with(
+        &[
+            "smooth",
+            &bend,
+            "--alpha-relative",
+            "1",
+            "--strength",
+            "0.2",
+            "--view",
+            "--out",
+            clash.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+        ],
+        "is where --view writes the viewer",
+    );
+    assert!(!report.exists(), "nothing written");
 }
 
 #[test]
