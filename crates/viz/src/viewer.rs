@@ -165,7 +165,8 @@ pub fn viewer_html(
         .faces()
         .iter()
         .flatten()
-        .flat_map(|&i| u32::try_from(i).unwrap_or(u32::MAX).to_le_bytes())
+        // Below u32::MAX: check_viewer_size bounds the vertex count far under it.
+        .flat_map(|&i| (i as u32).to_le_bytes())
         .collect();
     let stats = DisplacementStats::new(a, second.map(|s| s.sequence));
     let data = json!({
@@ -196,7 +197,10 @@ pub fn check_viewer_size(frames: usize, vertices: usize, sequences: usize) -> Re
 fn normalised_f32(seq: &Sequence, centre: &Vector3<f64>, radius: f64) -> Vec<u8> {
     seq.positions()
         .iter()
-        .flat_map(|p| ((p - centre) / radius).iter().map(|&c| c as f32).collect::<Vec<_>>())
+        .flat_map(|p| {
+            let q = (p - centre) / radius;
+            [q.x as f32, q.y as f32, q.z as f32]
+        })
         .flat_map(f32::to_le_bytes)
         .collect()
 }

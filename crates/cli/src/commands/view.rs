@@ -4,7 +4,7 @@ use crate::input::{load_with_compare, SequenceArgs};
 use anyhow::Result;
 use spacetime_geometry::Sequence;
 use spacetime_io::{write_atomic, Inputs};
-use spacetime_viz::{viewer_html, ViewedSequence, ViewerColour};
+use spacetime_viz::{viewer_html, ViewedSequence, ViewerColour, ViewerError};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `spacetime view`.
@@ -68,8 +68,15 @@ pub fn write_view(
     let (a_name, b_name) = (name(first.1), second.map(|s| name(s.1)));
     let a = ViewedSequence { sequence: first.0, name: &a_name };
     let b = second.zip(b_name.as_deref()).map(|((sequence, _), name)| ViewedSequence { sequence, name });
-    let page = viewer_html(&a, b.as_ref(), colour, &a_name)
-        .map_err(|e| anyhow::anyhow!("{}: {e}", second.map_or(first.1, |s| s.1).display()))?;
+    let page = viewer_html(&a, b.as_ref(), colour, &a_name).map_err(|e| {
+        // A mismatch is the compared sequence's; anything else is the page's as a whole,
+        // named by its first sequence.
+        let at = match (&e, second) {
+            (ViewerError::Mismatch { .. } | ViewerError::OtherTriangles { .. }, Some((_, path))) => path,
+            _ => first.1,
+        };
+        anyhow::anyhow!("{}: {e}", at.display())
+    })?;
     write_atomic(out, page.as_bytes())?;
     Ok(())
 }
