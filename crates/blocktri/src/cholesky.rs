@@ -180,8 +180,9 @@ fn lower_parts(a: SymbolicSparseColMatRef<'_, usize>, val: Option<&[f64]>) -> (V
             .collect();
         entries.sort_unstable_by_key(|e| e.0);
         for (r, v) in entries {
-            if row_idx.len() > col_ptr[j] && *row_idx.last().expect("entry") == r {
-                *values.last_mut().expect("entry") += v;
+            let len = row_idx.len();
+            if len > col_ptr[j] && row_idx[len - 1] == r {
+                values[len - 1] += v; // a repeated entry: summed, as a CSC matrix means
             } else {
                 row_idx.push(r);
                 values.push(v);

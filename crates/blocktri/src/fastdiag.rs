@@ -201,8 +201,7 @@ impl FastDiagonalisation {
 
 /// Column `c` of a frame-major block vector as the `n x K` matrix of its frames.
 fn frames_of(r: &Mat<f64>, c: usize, n: usize, k: usize) -> MatRef<'_, f64> {
-    let column = r.col(c).try_as_col_major().expect("contiguous column").as_slice();
-    MatRef::from_column_major_slice(column, n, k)
+    MatRef::from_column_major_slice(r.col_as_slice(c), n, k)
 }
 
 use faer::reborrow::ReborrowMut;

@@ -197,7 +197,10 @@ impl BlockTridiagonal {
         let contiguous = |m: MatRef<'_, f64>| m.ncols() == 0 || m.row_stride() == 1;
         let x_copy = if contiguous(x) { None } else { Some(x.to_owned()) };
         let x = x_copy.as_ref().map_or(x, |m| m.as_ref());
-        let xs: Vec<&[f64]> = x.col_iter().map(|c| c.try_as_col_major().expect("contiguous").as_slice()).collect();
+        // Invariant: `x` and `target` have unit row stride (copied above where not), so
+        // every column is one slice.
+        let xs: Vec<&[f64]> =
+            x.col_iter().map(|c| c.try_as_col_major().expect("unit row stride, copied above").as_slice()).collect();
         let mut y_copy = if contiguous(y.as_ref()) { None } else { Some(Mat::<f64>::zeros(y.nrows(), y.ncols())) };
         {
             let target = match y_copy.as_mut() {
@@ -207,7 +210,7 @@ impl BlockTridiagonal {
             // blocks[k][c]: block row k of column c.
             let mut blocks: Vec<Vec<&mut [f64]>> = (0..k_count).map(|_| Vec::with_capacity(xs.len())).collect();
             for column in target.col_iter_mut() {
-                let slice = column.try_as_col_major_mut().expect("contiguous").as_slice_mut();
+                let slice = column.try_as_col_major_mut().expect("unit row stride, copied above").as_slice_mut();
                 for (k, chunk) in slice.chunks_mut(n).enumerate() {
                     blocks[k].push(chunk);
                 }

@@ -62,8 +62,9 @@ impl Meurant {
         let mut sigma_llt: Vec<Llt<f64>> = Vec::with_capacity(k_count);
         for k in (0..k_count).rev() {
             let mut block = a.dense_diagonal_block(k);
-            if k + 1 < k_count {
-                subtract_schur(&mut block, sigma_llt.last().expect("previous Sigma"), &off[k]);
+            // Sigma_{k+1} is the last factor pushed (none for the last block).
+            if let Some(next) = sigma_llt.last() {
+                subtract_schur(&mut block, next, &off[k]);
             }
             sigma_llt.push(factor(&block, k, "Sigma")?);
             sigma.push(block);

@@ -90,12 +90,219 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-fn col(m: &Mat<f64>, c: usize) -> &[f64] {
-    m.col(c).try_as_col_major().expect("contiguous column").as_slice()
+fn norm(m: &Mat<f64>, c: usize) -> f64 {
+    dot(m.col_as_slice(c), m.col_as_slice(c)).sqrt()
 }
 
-fn col_mut(m: &mut Mat<f64>, c: usize) -> &mut [f64] {
-    m.col_mut(c).try_as_col_major_mut().expect("contiguous column").as_slice_mut()
+/// `r = b - A x`, with `ax` as scratch.
+fn residual_into(a: &BlockTridiagonal, b: &Mat<f64>, x: &Mat<f64>, ax: &mut Mat<f64>, r: &mut Mat<f64>) {
+    a.apply(x.as_ref(), ax.as_mut());
+    for c in 0..b.ncols() {
+        for ((ri, bi), ai) in r.col_as_slice_mut(c).iter_mut().zip(b.col_as_slice(c)).zip(ax.col_as_slice(c)) {
+            *ri = bi - ai;
+        }
+    }
+}
+
+/// Whether `r^T M^-1 r` lets the recurrence go on: finite and positive.
+fn rz_breakdown(value: f64) -> Option<BreakdownCause> {
+    if !value.is_finite() {
+        Some(BreakdownCause::PreconditionerNotFinite)
+    } else if value <= 0.0 {
+        Some(BreakdownCause::PreconditionerIndefinite)
+    } else {
+        None
+    }
+}
+
+/// The state of one multi-column PCG solve: the iterates, their recurrences and which
+/// columns are still running.
+struct Run<'a> {
+    matrix: &'a BlockTridiagonal,
+    b: Mat<f64>,
+    x: Mat<f64>,
+    /// The recurrence residual.
+    r: Mat<f64>,
+    /// `M^-1 r`.
+    z: Mat<f64>,
+    /// The search directions.
+    p: Mat<f64>,
+    /// `A p`, and the scratch of true residuals `A x`.
+    ap: Mat<f64>,
+    ax: Mat<f64>,
+    /// The last true residual `b - A x`, and whether `x` has not moved since.
+    true_r: Mat<f64>,
+    true_r_current: bool,
+    rz: Vec<f64>,
+    b_norm: Vec<f64>,
+    /// Per column, the residual norm to reach: `max(tol |b|, reduction |r_0|)`.
+    target: Vec<f64>,
+    active: Vec<bool>,
+    /// The first breakdown, `(iteration, cause)`; its column stops with its last
+    /// finite iterate.
+    breakdown: Option<(usize, BreakdownCause)>,
+}
+
+impl<'a> Run<'a> {
+    /// Starts from the warm start `x`: its residual, the targets, and zero right-hand
+    /// sides solved at once (`x = 0`).
+    fn new(matrix: &'a BlockTridiagonal, b: MatRef<'_, f64>, x: MatRef<'_, f64>, options: &PcgOptions) -> Self {
+        let (n, cols) = (b.nrows(), b.ncols());
+        let zeros = || Mat::<f64>::zeros(n, cols);
+        let b = b.to_owned();
+        let b_norm: Vec<f64> = (0..cols).map(|c| norm(&b, c)).collect();
+        let mut run = Run {
+            matrix,
+            x: x.to_owned(),
+            r: zeros(),
+            z: zeros(),
+            p: zeros(),
+            ap: zeros(),
+            ax: zeros(),
+            true_r: zeros(),
+            true_r_current: false,
+            rz: vec![0.0; cols],
+            target: Vec::new(),
+            active: Vec::new(),
+            breakdown: None,
+            b,
+            b_norm,
+        };
+        run.r = run.true_residual();
+        let tol = options.tolerance;
+        run.target = (0..cols)
+            .map(|c| {
+                let by_rhs = if run.b_norm[c] == 0.0 { tol } else { tol * run.b_norm[c] };
+                by_rhs.max(options.reduction.map_or(0.0, |f| f * norm(&run.r, c)))
+            })
+            .collect();
+        run.active = (0..cols).map(|c| !run.done(&run.r, c)).collect();
+        for c in 0..cols {
+            if run.b_norm[c] == 0.0 {
+                run.x.col_as_slice_mut(c).fill(0.0);
+                run.r.col_as_slice_mut(c).fill(0.0);
+                run.active[c] = false;
+            }
+        }
+        run
+    }
+
+    fn cols(&self) -> usize {
+        self.b.ncols()
+    }
+
+    fn any_active(&self) -> bool {
+        self.active.iter().any(|&a| a)
+    }
+
+    fn done(&self, r: &Mat<f64>, c: usize) -> bool {
+        norm(r, c) <= self.target[c]
+    }
+
+    /// `b - A x`.
+    fn true_residual(&mut self) -> Mat<f64> {
+        let mut r = Mat::<f64>::zeros(self.b.nrows(), self.cols());
+        residual_into(self.matrix, &self.b, &self.x, &mut self.ax, &mut r);
+        r
+    }
+
+    /// Records a breakdown of column `c` (the first one is reported) and stops it.
+    fn stop(&mut self, c: usize, iteration: usize, cause: BreakdownCause) {
+        self.breakdown = self.breakdown.or(Some((iteration, cause)));
+        self.active[c] = false;
+    }
+
+    /// `z = M^-1 r` and the first directions `p = z`.
+    fn first_direction(&mut self, preconditioner: &impl Preconditioner) {
+        if self.any_active() {
+            preconditioner.apply(self.r.as_ref(), self.z.as_mut());
+        }
+        self.p = self.z.clone();
+        for c in 0..self.cols() {
+            self.rz[c] = dot(self.r.col_as_slice(c), self.z.col_as_slice(c));
+            if let Some(cause) = rz_breakdown(self.rz[c]).filter(|_| self.active[c]) {
+                self.stop(c, 0, cause);
+            }
+        }
+    }
+
+    /// `x += a p`, `r -= a A p` with `a = r^T z / p^T A p`, for every running column.
+    fn step(&mut self, iteration: usize) {
+        self.true_r_current = false;
+        self.matrix.apply(self.p.as_ref(), self.ap.as_mut());
+        for c in 0..self.cols() {
+            if !self.active[c] {
+                continue;
+            }
+            let pap = dot(self.p.col_as_slice(c), self.ap.col_as_slice(c));
+            let step = self.rz[c] / pap;
+            if !(pap > 0.0 && step.is_finite()) {
+                self.stop(c, iteration, BreakdownCause::MatrixIndefinite);
+                continue;
+            }
+            for (xi, pi) in self.x.col_as_slice_mut(c).iter_mut().zip(self.p.col_as_slice(c)) {
+                *xi += step * pi;
+            }
+            for (ri, ai) in self.r.col_as_slice_mut(c).iter_mut().zip(self.ap.col_as_slice(c)) {
+                *ri -= step * ai;
+            }
+        }
+    }
+
+    /// Stops the columns whose recurrence residual has converged, once the true
+    /// residual confirms it (guards against drift).
+    fn confirm(&mut self) {
+        if !(0..self.cols()).any(|c| self.active[c] && self.done(&self.r, c)) {
+            return;
+        }
+        residual_into(self.matrix, &self.b, &self.x, &mut self.ax, &mut self.true_r);
+        self.true_r_current = true;
+        for c in 0..self.cols() {
+            if self.active[c] && self.done(&self.r, c) && self.done(&self.true_r, c) {
+                self.active[c] = false;
+            }
+        }
+    }
+
+    /// `z = M^-1 r`, `p = z + (r^T z / r_old^T z_old) p` for the running columns.
+    fn next_direction(&mut self, preconditioner: &impl Preconditioner, iteration: usize) {
+        preconditioner.apply(self.r.as_ref(), self.z.as_mut());
+        for c in 0..self.cols() {
+            if !self.active[c] {
+                continue;
+            }
+            let rz_new = dot(self.r.col_as_slice(c), self.z.col_as_slice(c));
+            if let Some(cause) = rz_breakdown(rz_new) {
+                self.stop(c, iteration, cause);
+                continue;
+            }
+            let beta = rz_new / self.rz[c];
+            self.rz[c] = rz_new;
+            for (pi, zi) in self.p.col_as_slice_mut(c).iter_mut().zip(self.z.col_as_slice(c)) {
+                *pi = zi + beta * *pi;
+            }
+        }
+    }
+
+    /// The true residual of the final `x` (the last confirmation's, if `x` has not
+    /// moved since) and the largest relative residual over the columns. `x` is finite
+    /// (no non-finite step is taken), and so is its residual.
+    fn finish(&mut self) -> f64 {
+        if self.true_r_current {
+            std::mem::swap(&mut self.r, &mut self.true_r);
+        } else {
+            self.r = self.true_residual();
+        }
+        let rel = |c: usize| {
+            let r = norm(&self.r, c);
+            if self.b_norm[c] == 0.0 {
+                r
+            } else {
+                r / self.b_norm[c]
+            }
+        };
+        (0..self.cols()).map(rel).fold(0.0, f64::max)
+    }
 }
 
 impl<P: Preconditioner> Solver for Pcg<P> {
@@ -105,155 +312,29 @@ impl<P: Preconditioner> Solver for Pcg<P> {
 
     fn solve(&self, b: MatRef<'_, f64>, mut x_out: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
         check_solve_shapes(self.dim(), b, &x_out)?;
-        let n = self.dim();
-        let cols = b.ncols();
-        let b = b.to_owned();
-        let mut x = x_out.to_owned();
-        let norm = |m: &Mat<f64>, c: usize| dot(col(m, c), col(m, c)).sqrt();
-        let b_norm: Vec<f64> = (0..cols).map(|c| norm(&b, c)).collect();
-        let tol = self.options.tolerance;
-        let mut r = Mat::<f64>::zeros(n, cols);
-        let mut ax = Mat::<f64>::zeros(n, cols);
-        let residual = |x: &Mat<f64>, r: &mut Mat<f64>, ax: &mut Mat<f64>| {
-            self.matrix.apply(x.as_ref(), ax.as_mut());
-            for c in 0..cols {
-                for ((ri, bi), ai) in col_mut(r, c).iter_mut().zip(col(&b, c)).zip(col(ax, c)) {
-                    *ri = bi - ai;
-                }
-            }
-        };
-        residual(&x, &mut r, &mut ax);
-        // Per column: stop at |r| <= max(tol |b|, reduction |r_0|).
-        let target: Vec<f64> = (0..cols)
-            .map(|c| {
-                let by_rhs = if b_norm[c] == 0.0 { tol } else { tol * b_norm[c] };
-                by_rhs.max(self.options.reduction.map_or(0.0, |f| f * norm(&r, c)))
-            })
-            .collect();
-        let done = |r: &Mat<f64>, c: usize| norm(r, c) <= target[c];
-        let rel = |r: &Mat<f64>, c: usize| if b_norm[c] == 0.0 { norm(r, c) } else { norm(r, c) / b_norm[c] };
-        let mut active: Vec<bool> = (0..cols).map(|c| !done(&r, c)).collect();
-        for c in 0..cols {
-            if b_norm[c] == 0.0 {
-                col_mut(&mut x, c).fill(0.0);
-                col_mut(&mut r, c).fill(0.0);
-                active[c] = false;
-            }
-        }
-        let mut z = Mat::<f64>::zeros(n, cols);
-        if active.iter().any(|&a| a) {
-            self.preconditioner.apply(r.as_ref(), z.as_mut());
-        }
-        let mut p = z.clone();
-        let mut rz: Vec<f64> = (0..cols).map(|c| dot(col(&r, c), col(&z, c))).collect();
-        // A breakdown: the first (iteration, column, cause); x keeps its last finite iterate.
-        let mut breakdown: Option<(usize, BreakdownCause)> = None;
-        let check_rz = |value: f64| {
-            if !value.is_finite() {
-                Some(BreakdownCause::PreconditionerNotFinite)
-            } else if value <= 0.0 {
-                Some(BreakdownCause::PreconditionerIndefinite)
-            } else {
-                None
-            }
-        };
-        for c in 0..cols {
-            if let Some(cause) = check_rz(rz[c]).filter(|_| active[c]) {
-                breakdown = breakdown.or(Some((0, cause)));
-                active[c] = false;
-            }
-        }
-        let mut ap = Mat::<f64>::zeros(n, cols);
+        let mut run = Run::new(&self.matrix, b, x_out.as_ref(), &self.options);
+        run.first_direction(&self.preconditioner);
         let mut iterations = 0;
-        let mut true_r = Mat::<f64>::zeros(n, cols);
-        let mut true_r_current = false;
-        while active.iter().any(|&a| a) && iterations < self.options.max_iterations {
+        while run.any_active() && iterations < self.options.max_iterations {
             iterations += 1;
-            true_r_current = false;
-            self.matrix.apply(p.as_ref(), ap.as_mut());
-            for c in 0..cols {
-                if !active[c] {
-                    continue;
-                }
-                let pap = dot(col(&p, c), col(&ap, c));
-                let step = rz[c] / pap;
-                if !(pap > 0.0 && step.is_finite()) {
-                    breakdown = breakdown.or(Some((iterations, BreakdownCause::MatrixIndefinite)));
-                    active[c] = false;
-                    continue;
-                }
-                for (xi, pi) in col_mut(&mut x, c).iter_mut().zip(col(&p, c)) {
-                    *xi += step * pi;
-                }
-                for (ri, ai) in col_mut(&mut r, c).iter_mut().zip(col(&ap, c)) {
-                    *ri -= step * ai;
-                }
+            run.step(iterations);
+            run.confirm();
+            if !run.any_active() {
+                break; // no preconditioner application after the last step
             }
-            let mut confirm = false;
-            for c in (0..cols).filter(|&c| active[c]) {
-                if done(&r, c) {
-                    confirm = true;
-                }
-            }
-            if confirm {
-                // Confirm converged columns with the true residual (guards against drift).
-                residual(&x, &mut true_r, &mut ax);
-                true_r_current = true;
-                for c in 0..cols {
-                    if active[c] && done(&r, c) && done(&true_r, c) {
-                        active[c] = false;
-                    }
-                }
-            }
-            if !active.iter().any(|&a| a) {
-                break;
-            }
-            // The preconditioner only for a next step (not after the last one).
-            self.preconditioner.apply(r.as_ref(), z.as_mut());
-            for c in 0..cols {
-                if !active[c] {
-                    continue;
-                }
-                let rz_new = dot(col(&r, c), col(&z, c));
-                if let Some(cause) = check_rz(rz_new) {
-                    breakdown = breakdown.or(Some((iterations, cause)));
-                    active[c] = false;
-                    continue;
-                }
-                let beta = rz_new / rz[c];
-                rz[c] = rz_new;
-                for (pi, zi) in col_mut(&mut p, c).iter_mut().zip(col(&z, c)) {
-                    *pi = zi + beta * *pi;
-                }
-            }
+            run.next_direction(&self.preconditioner, iterations);
         }
-        // The final check uses the true residual, from the last confirmation if x has
-        // not moved since.
-        if true_r_current {
-            std::mem::swap(&mut r, &mut true_r);
-        } else {
-            residual(&x, &mut r, &mut ax);
+        let worst = run.finish();
+        x_out.copy_from(&run.x);
+        let (preconditioner, tolerance) = (self.preconditioner.name(), self.options.tolerance);
+        if (0..run.cols()).all(|c| run.done(&run.r, c)) {
+            return Ok(SolveInfo { iterations, relative_residual: Some(worst) });
         }
-        // x is finite (no non-finite step is taken), and so is its residual.
-        let worst = (0..cols).map(|c| rel(&r, c)).fold(0.0, f64::max);
-        x_out.copy_from(&x);
-        if !(0..cols).all(|c| done(&r, c)) {
-            if let Some((iteration, cause)) = breakdown {
-                return Err(BlockTriError::Breakdown {
-                    preconditioner: self.preconditioner.name(),
-                    iteration,
-                    cause,
-                    residual: worst,
-                    tolerance: tol,
-                });
+        Err(match run.breakdown {
+            Some((iteration, cause)) => {
+                BlockTriError::Breakdown { preconditioner, iteration, cause, residual: worst, tolerance }
             }
-            return Err(BlockTriError::NotConverged {
-                preconditioner: self.preconditioner.name(),
-                iterations,
-                residual: worst,
-                tolerance: tol,
-            });
-        }
-        Ok(SolveInfo { iterations, relative_residual: Some(worst) })
+            None => BlockTriError::NotConverged { preconditioner, iterations, residual: worst, tolerance },
+        })
     }
 }

@@ -73,13 +73,58 @@ struct Element {
     properties: Vec<Property>,
 }
 
+/// A parsed PLY header: the encoding, the elements in file order, and where the body
+/// starts (its byte offset and, for ascii files, its first line number).
+struct Header {
+    encoding: PlyEncoding,
+    elements: Vec<Element>,
+    body_start: usize,
+    first_body_line: usize,
+}
+
+/// Which properties of an element the mesh takes: the `x y z` positions of `vertex`,
+/// the index list of `face`.
+#[derive(Clone, Copy)]
+struct Roles {
+    xyz: Option<[usize; 3]>,
+    faces: Option<usize>,
+}
+
 /// Parses a PLY file's bytes; `path` only names the file in errors.
 pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
+    let header = parse_header(bytes, path)?;
+    let body = &bytes[header.body_start..];
+    // Bytes that are not UTF-8 make their token an error that names its line.
+    let ascii_text = String::from_utf8_lossy(body);
+    let mut reader: Box<dyn ValueReader> = match header.encoding {
+        PlyEncoding::Ascii => Box::new(AsciiReader { tokens: Tokens::new(&ascii_text, header.first_body_line, None) }),
+        PlyEncoding::BinaryLittleEndian => Box::new(BinaryReader { data: body, pos: 0, big_endian: false }),
+        PlyEncoding::BinaryBigEndian => Box::new(BinaryReader { data: body, pos: 0, big_endian: true }),
+    };
+    if !header.elements.iter().any(|e| e.name == "vertex") {
+        return Err(IoError::parse(path, Location::File, "no vertex element"));
+    }
+    let mut m = RawMesh::default();
+    for e in &header.elements {
+        let roles = e.roles(path)?;
+        if e.properties.is_empty() {
+            continue; // nothing to read, however large the count
+        }
+        for index in 0..e.count {
+            read_item(&mut *reader, path, e, index, roles, &mut m)?;
+        }
+    }
+    Ok(m)
+}
+
+/// Reads the header up to `end_header`: the `ply` magic, `format`, `element` and
+/// `property` lines (comments and `obj_info` skipped).
+fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, IoError> {
     let header_err = |line: usize, msg: String| IoError::parse(path, Location::Line(line), msg);
-    let end = find_end_header(bytes)
+    let (text_end, body_start) = find_end_header(bytes)
         .ok_or_else(|| header_err(1, "no 'end_header' line: not a PLY file, or a truncated header".into()))?;
-    let header = String::from_utf8_lossy(&bytes[..end.0]);
-    let mut lines = header.lines().enumerate();
+    let text = String::from_utf8_lossy(&bytes[..text_end]);
+    let mut lines = text.lines().enumerate();
     match lines.next() {
         Some((_, l)) if l.trim_end() == "ply" => {}
         _ => return Err(header_err(1, "the first line must be 'ply'".into())),
@@ -89,6 +134,11 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
     for (i, line) in lines {
         let n = i + 1;
         let t: Vec<&str> = line.split_whitespace().collect();
+        let mut add_property = |p: Property, name: &str| {
+            let e = elements.last_mut().ok_or_else(|| header_err(n, format!("property {name} before any element")))?;
+            e.properties.push(p);
+            Ok::<(), IoError>(())
+        };
         match t.as_slice() {
             ["format", f, _version] => {
                 encoding = Some(match *f {
@@ -108,116 +158,98 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
                 let (Some(c), Some(item)) = (Scalar::parse(c), Scalar::parse(item)) else {
                     return Err(header_err(n, format!("property {name}: unknown list types")));
                 };
-                let e = elements.last_mut().ok_or_else(|| header_err(n, "property before any element".into()))?;
-                e.properties.push(Property::List(name.to_string(), c, item));
+                add_property(Property::List(name.to_string(), c, item), name)?;
             }
             ["property", ty, name] => {
                 let ty =
                     Scalar::parse(ty).ok_or_else(|| header_err(n, format!("property {name}: unknown type '{ty}'")))?;
-                let e = elements.last_mut().ok_or_else(|| header_err(n, "property before any element".into()))?;
-                e.properties.push(Property::Scalar(name.to_string(), ty));
+                add_property(Property::Scalar(name.to_string(), ty), name)?;
             }
             _ => return Err(header_err(n, format!("unrecognised header line '{line}'"))),
         }
     }
     let encoding = encoding.ok_or_else(|| header_err(2, "no 'format' line".into()))?;
-    let body = &bytes[end.1..];
-    let first_body_line = header.lines().count() + 2;
-    // Bytes that are not UTF-8 make their token an error that names its line.
-    let ascii_text = String::from_utf8_lossy(body);
-    let mut reader: Box<dyn ValueReader> = match encoding {
-        PlyEncoding::Ascii => Box::new(AsciiReader { tokens: Tokens::new(&ascii_text, first_body_line, None) }),
-        PlyEncoding::BinaryLittleEndian => Box::new(BinaryReader { data: body, pos: 0, big_endian: false }),
-        PlyEncoding::BinaryBigEndian => Box::new(BinaryReader { data: body, pos: 0, big_endian: true }),
-    };
+    Ok(Header { encoding, elements, body_start, first_body_line: text.lines().count() + 2 })
+}
 
-    let mut m = RawMesh::default();
-    let mut saw_vertex = false;
-    for e in &elements {
-        let xyz = if e.name == "vertex" {
-            saw_vertex = true;
+impl Element {
+    /// The properties the mesh takes from this element; an error where `vertex` lacks
+    /// an axis or `face` its index list.
+    fn roles(&self, path: &Path) -> Result<Roles, IoError> {
+        let mut roles = Roles { xyz: None, faces: None };
+        if self.name == "vertex" {
             let find = |axis: &str| {
-                e.properties.iter().position(|p| matches!(p, Property::Scalar(n, _) if n == axis)).ok_or_else(|| {
+                self.properties.iter().position(|p| matches!(p, Property::Scalar(n, _) if n == axis)).ok_or_else(|| {
                     IoError::parse(path, Location::File, format!("the vertex element has no '{axis}' property"))
                 })
             };
-            Some([find("x")?, find("y")?, find("z")?])
-        } else {
-            None
-        };
-        let face_list = (e.name == "face").then(|| {
-            e.properties
+            roles.xyz = Some([find("x")?, find("y")?, find("z")?]);
+        }
+        if self.name == "face" {
+            let list = self
+                .properties
                 .iter()
-                .position(|p| matches!(p, Property::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"))
-        });
-        if let Some(None) = face_list {
-            return Err(IoError::parse(path, Location::File, "the face element has no 'vertex_indices' list"));
+                .position(|p| matches!(p, Property::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"));
+            roles.faces = Some(list.ok_or_else(|| {
+                IoError::parse(path, Location::File, "the face element has no 'vertex_indices' list")
+            })?);
         }
-        if e.properties.is_empty() {
-            continue; // nothing to read, however large the count
-        }
-        for index in 0..e.count {
-            let loc = |r: &dyn ValueReader| match r.line() {
-                Some(l) => Location::Line(l),
-                None => Location::Element { element: e.name.clone(), index },
-            };
-            let mut point = [0.0; 3];
-            for (pi, p) in e.properties.iter().enumerate() {
-                match p {
-                    Property::Scalar(name, ty) => {
-                        let v = reader
-                            .value(*ty)
-                            .map_err(|bad| truncated(path, loc(&*reader), &e.name, index, name, bad))?;
-                        if let Some(xyz) = xyz {
-                            if let Some(a) = xyz.iter().position(|&q| q == pi) {
-                                point[a] = v;
-                            }
-                        }
-                    }
-                    Property::List(name, cty, ity) => {
-                        let c = reader
-                            .value(*cty)
-                            .map_err(|bad| truncated(path, loc(&*reader), &e.name, index, name, bad))?;
-                        let c = as_index(c).ok_or_else(|| {
-                            IoError::parse(
-                                path,
-                                loc(&*reader),
-                                format!("{} {index}: list '{name}' has invalid length {c}", e.name),
-                            )
-                        })?;
-                        let is_faces = face_list == Some(Some(pi));
-                        let mut poly = Vec::with_capacity(c.min(16));
-                        for _ in 0..c {
-                            let v = reader
-                                .value(*ity)
-                                .map_err(|bad| truncated(path, loc(&*reader), &e.name, index, name, bad))?;
-                            if is_faces {
-                                poly.push(as_index(v).ok_or_else(|| {
-                                    IoError::parse(
-                                        path,
-                                        loc(&*reader),
-                                        format!("face {index}: {v} is not a vertex index"),
-                                    )
-                                })?);
-                            }
-                        }
-                        if is_faces {
-                            m.polygons.push(poly);
-                            m.polygon_locations.push(loc(&*reader));
-                        }
-                    }
-                }
+        Ok(roles)
+    }
+}
+
+/// Reads item `index` of element `e`, every property in order, into `m` where `roles`
+/// says the mesh takes it.
+fn read_item(
+    reader: &mut dyn ValueReader,
+    path: &Path,
+    e: &Element,
+    index: usize,
+    roles: Roles,
+    m: &mut RawMesh,
+) -> Result<(), IoError> {
+    let loc = |r: &dyn ValueReader| match r.line() {
+        Some(l) => Location::Line(l),
+        None => Location::Element { element: e.name.clone(), index },
+    };
+    let mut point = [0.0; 3];
+    for (pi, p) in e.properties.iter().enumerate() {
+        let (name, first_ty) = match p {
+            Property::Scalar(name, ty) | Property::List(name, ty, _) => (name, *ty),
+        };
+        let value =
+            |r: &mut dyn ValueReader, ty| r.value(ty).map_err(|bad| truncated(path, loc(r), &e.name, index, name, bad));
+        let v = value(reader, first_ty)?;
+        let Property::List(_, _, item_ty) = p else {
+            if let Some(a) = roles.xyz.and_then(|xyz| xyz.iter().position(|&q| q == pi)) {
+                point[a] = v;
             }
-            if xyz.is_some() {
-                m.positions.push(point);
-                m.position_locations.push(loc(&*reader));
+            continue;
+        };
+        let c = as_index(v).ok_or_else(|| {
+            IoError::parse(path, loc(reader), format!("{} {index}: list '{name}' has invalid length {v}", e.name))
+        })?;
+        let is_faces = roles.faces == Some(pi);
+        let mut poly = Vec::with_capacity(if is_faces { c.min(16) } else { 0 });
+        for _ in 0..c {
+            let v = value(reader, *item_ty)?;
+            if is_faces {
+                let i = as_index(v).ok_or_else(|| {
+                    IoError::parse(path, loc(reader), format!("face {index}: {v} is not a vertex index"))
+                })?;
+                poly.push(i);
             }
         }
+        if is_faces {
+            m.polygons.push(poly);
+            m.polygon_locations.push(loc(reader));
+        }
     }
-    if !saw_vertex {
-        return Err(IoError::parse(path, Location::File, "no vertex element"));
+    if roles.xyz.is_some() {
+        m.positions.push(point);
+        m.position_locations.push(loc(reader));
     }
-    Ok(m)
+    Ok(())
 }
 
 fn truncated(path: &Path, loc: Location, element: &str, index: usize, property: &str, bad: Option<String>) -> IoError {
