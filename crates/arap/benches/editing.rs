@@ -6,7 +6,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Matrix4, Vector4};
-use spacetime_arap::edit::{Acceleration, ConstraintMode, SolverKind};
+use spacetime_arap::edit::{Acceleration, ConstraintMode, SolverChoice};
 use spacetime_arap::{fit_rotation4, run_edit, EditFile, ResolvedEdit, SpacetimeOptions, SpacetimeProblem, Timings};
 use spacetime_dec::Weighting;
 use spacetime_geometry::fixtures;
@@ -40,7 +40,7 @@ fn benches(c: &mut Criterion) {
     let seq = fixtures::breathing_ellipsoid(19);
     // The edit of the paper_size_edit example.
     let mut file = EditFile::from_json(include_str!("../examples/paper_size_edit.json")).expect("valid edit file");
-    file.solver = SolverKind::Pcg;
+    file.solver = SolverChoice::Pcg;
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec()).expect("valid edit");
     // One local step (covariances, 4D fits, energy) of the paper-size problem, at the
     // input scaled by 1.01.
@@ -53,7 +53,7 @@ fn benches(c: &mut Criterion) {
         anderson_window: 6,
         tolerance: 1e-3,
         max_iterations: 1,
-        solver: SolverKind::Pcg,
+        solver: SolverChoice::Pcg,
         anchor_ends: true,
     };
     let (v, k) = (seq.n_vertices(), seq.n_frames());

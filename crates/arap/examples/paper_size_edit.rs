@@ -10,7 +10,7 @@
 //! the phase times of the report, the iterations, the mean time per iteration and the
 //! conjugate-gradient steps.
 
-use spacetime_arap::edit::SolverKind;
+use spacetime_arap::edit::SolverChoice;
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
 use spacetime_geometry::fixtures;
 use std::time::Instant;
@@ -23,7 +23,7 @@ const EDIT: &str = include_str!("paper_size_edit.json");
 fn main() {
     let seq = fixtures::breathing_ellipsoid(19);
     let only = std::env::args().nth(1);
-    let solvers = [("pcg", SolverKind::Pcg), ("direct", SolverKind::Direct)];
+    let solvers = [("pcg", SolverChoice::Pcg), ("direct", SolverChoice::Direct)];
     for (_, solver) in solvers.into_iter().filter(|s| only.as_deref().map_or(true, |o| o == s.0)) {
         let mut file = EditFile::from_json(EDIT).expect("valid edit file");
         file.solver = solver;

@@ -3,6 +3,8 @@
 use crate::ArapError;
 use nalgebra::{Rotation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
+pub use spacetime_blocktri::SolverChoice;
+use spacetime_dec::WeightingKind;
 use spacetime_geometry::Compact;
 
 /// A vertex selection, evaluated on the key frame's input positions.
@@ -82,42 +84,63 @@ pub enum KeyframeMethod {
     SrArap,
 }
 
-/// Space-time weights.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+/// Space-time weights of an edit: one of the operator's weightings, or the per-frame
+/// baseline (static ARAP of every frame, no propagation). Edit files and reports name
+/// them `dec`, `uniform`, `gaussian-temporal` (the operator's names) and `per-frame`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WeightsKind {
-    /// The 3D+t DEC stiffness.
-    #[default]
-    Dec,
-    /// Yang et al.
-    Uniform,
-    /// Le Naour et al.
-    GaussianTemporal,
+    /// The 3D+t stiffness with this weighting.
+    Spacetime(WeightingKind),
     /// Static ARAP of every frame, no propagation.
     PerFrame,
 }
 
+impl Default for WeightsKind {
+    fn default() -> Self {
+        WeightsKind::Spacetime(WeightingKind::Dec)
+    }
+}
+
 impl WeightsKind {
+    const PER_FRAME: &'static str = "per-frame";
+    const NAMES: &'static [&'static str] = &["dec", "uniform", "gaussian-temporal", Self::PER_FRAME];
+
     /// The name in edit files and reports (`dec`, `uniform`, `gaussian-temporal`, `per-frame`).
     pub fn name(self) -> &'static str {
         match self {
-            WeightsKind::Dec => "dec",
-            WeightsKind::Uniform => "uniform",
-            WeightsKind::GaussianTemporal => "gaussian-temporal",
-            WeightsKind::PerFrame => "per-frame",
+            WeightsKind::Spacetime(kind) => kind.name(),
+            WeightsKind::PerFrame => Self::PER_FRAME,
+        }
+    }
+
+    /// The kind named `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            Self::PER_FRAME => Some(WeightsKind::PerFrame),
+            _ => WeightingKind::from_name(name).map(WeightsKind::Spacetime),
         }
     }
 
     /// The operator's weighting (`beta` for Gaussian temporal weights); `None` for the
     /// per-frame baseline, which has no spacetime operator.
     pub fn weighting(self, beta: f64) -> Option<spacetime_dec::Weighting> {
-        use spacetime_dec::Weighting;
         match self {
-            Self::Dec => Some(Weighting::Dec),
-            Self::Uniform => Some(Weighting::Uniform),
-            Self::GaussianTemporal => Some(Weighting::GaussianTemporal { beta }),
-            Self::PerFrame => None,
+            WeightsKind::Spacetime(kind) => Some(kind.with_beta(beta)),
+            WeightsKind::PerFrame => None,
         }
+    }
+}
+
+impl Serialize for WeightsKind {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for WeightsKind {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        Self::from_name(&name).ok_or_else(|| serde::de::Error::unknown_variant(&name, Self::NAMES))
     }
 }
 
@@ -151,19 +174,6 @@ pub enum Acceleration {
     Anderson,
     /// Plain local-global iterations (the paper's).
     None,
-}
-
-/// The linear solver of the 4D global step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum SolverKind {
-    /// PCG with block Gauss-Seidel where the matrix is block tridiagonal, else direct.
-    #[default]
-    Auto,
-    /// Frame-parallel PCG (block-tridiagonal weights only).
-    Pcg,
-    /// Sparse Cholesky, nested dissection.
-    Direct,
 }
 
 fn yes() -> bool {
@@ -223,7 +233,7 @@ pub struct EditFile {
     pub max_iterations: usize,
     /// Linear solver of the 4D global step (an extension of the spec's schema).
     #[serde(default)]
-    pub solver: SolverKind,
+    pub solver: SolverChoice,
 }
 
 impl EditFile {
@@ -421,7 +431,9 @@ fn check_numbers(file: &EditFile) -> Result<(), ArapError> {
             format!("must be 1 to {MAX_ITERATIONS}, got {}", file.max_iterations),
         ));
     }
-    if file.weights == WeightsKind::GaussianTemporal && !(file.beta > 0.0 && file.beta.is_finite()) {
+    if file.weights == WeightsKind::Spacetime(WeightingKind::GaussianTemporal)
+        && !(file.beta > 0.0 && file.beta.is_finite())
+    {
         return Err(ArapError::invalid("beta", format!("must be positive and finite, got {}", Compact(file.beta))));
     }
     if let Some(l) = file.lambda {

@@ -7,6 +7,7 @@ use crate::ArapError;
 use crate::Timings;
 use nalgebra::Vector3;
 use serde::Serialize;
+use spacetime_blocktri::SolverMethod;
 use spacetime_geometry::{bounding_box, Metric, Sequence};
 use std::time::Instant;
 
@@ -36,7 +37,7 @@ pub struct EditReport {
     /// Soft penalty, if soft.
     pub lambda: Option<f64>,
     /// The linear solver of step 2.
-    pub solver: String,
+    pub solver: SolverMethod,
     /// Conjugate-gradient iterations per global step.
     pub linear_iterations: Vec<usize>,
     /// Step-1 editor.
@@ -354,7 +355,7 @@ impl Editor {
                 energy: key.energy.clone(),
                 max_displacement: vec![],
                 max_time_drift: 0.0,
-                solver: PER_FRAME_SOLVER.into(),
+                solver: SolverMethod::CholeskyPerFrame,
                 linear_iterations: vec![],
                 lambda: None,
                 timings,
@@ -376,7 +377,7 @@ impl Editor {
             energy: result.energy,
             max_displacement: result.max_displacement,
             max_time_drift: result.max_time_drift,
-            solver: result.solver.into(),
+            solver: result.solver,
             linear_iterations: result.linear_iterations,
             lambda: result.lambda,
             timings,
@@ -402,7 +403,7 @@ struct Step2 {
     energy: Vec<f64>,
     max_displacement: Vec<f64>,
     max_time_drift: f64,
-    solver: String,
+    solver: SolverMethod,
     linear_iterations: Vec<usize>,
     lambda: Option<f64>,
     timings: Timings,
@@ -446,7 +447,7 @@ fn scale_back(o: &mut EditOutcome, exponent: i32) {
     let r = &mut o.report;
     // The 4D energy has the stiffness's one length dimension and a squared length;
     // the per-frame baseline reports static ARAP energies (scale-free weights).
-    let energy_dimension = if r.solver == PER_FRAME_SOLVER { 2 } else { 3 };
+    let energy_dimension = if r.solver == SolverMethod::CholeskyPerFrame { 2 } else { 3 };
     back(&mut r.energy, energy_dimension);
     back(&mut r.keyframe_energy, 2);
     back(&mut r.max_displacement, 1);
@@ -483,9 +484,6 @@ fn window(seq: &Sequence, edit: &ResolvedEdit) -> Result<Sequence, spacetime_geo
 
 /// The absolute alpha of an edit file that gives none.
 const DEFAULT_ALPHA: f64 = 1.0;
-
-/// The solver name of the per-frame baseline.
-const PER_FRAME_SOLVER: &str = "cholesky-per-frame";
 
 fn check_finite(o: &EditOutcome) -> Result<(), ArapError> {
     let r = &o.report;

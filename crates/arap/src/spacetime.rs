@@ -2,7 +2,7 @@
 //! docs/conventions.md, "Editing").
 
 use crate::anderson::Anderson;
-use crate::edit::{Acceleration, ConstraintMode, SolverKind};
+use crate::edit::{Acceleration, ConstraintMode};
 use crate::rotation::fit_rotation4 as fit_rotation;
 use crate::{ArapError, Timings};
 use nalgebra::{Matrix4, Vector3, Vector4};
@@ -11,7 +11,7 @@ use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
     BlockGaussSeidel, BlockTridiagonal, CholeskySymbolic, DirectSolver, Factorisation, FrameFactors, Ordering, Pcg,
-    PcgOptions, Solver, SweepOrder,
+    PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder,
 };
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::{Metric, Sequence};
@@ -39,7 +39,7 @@ pub struct SpacetimeOptions {
     /// Iteration limit.
     pub max_iterations: usize,
     /// Linear solver.
-    pub solver: SolverKind,
+    pub solver: SolverChoice,
     /// Anchor the first and last window frames at their input positions.
     pub anchor_ends: bool,
 }
@@ -81,7 +81,7 @@ pub struct SpacetimeResult {
     /// Conjugate-gradient iterations of each global step (0 for direct solves).
     pub linear_iterations: Vec<usize>,
     /// Which linear solver ran.
-    pub solver: &'static str,
+    pub solver: SolverMethod,
     /// Soft penalty used (soft mode).
     pub lambda: Option<f64>,
     /// Phase times.
@@ -382,14 +382,11 @@ impl SpacetimeProblem {
             KeyConstraint { index: keyframe, time: sqrt_alpha * window.times()[keyframe], positions: key_positions };
         let fixed = constraints(&rest, kw, v, &key, in_roi, options.anchor_ends);
         let tridiagonal = options.weighting.bandwidth() == 1;
-        let use_pcg = match options.solver {
-            SolverKind::Auto => tridiagonal,
-            SolverKind::Pcg if !tridiagonal => {
-                return Err(ArapError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"));
-            }
-            SolverKind::Pcg => true,
-            SolverKind::Direct => false,
-        };
+        let method = options
+            .solver
+            .method(tridiagonal)
+            .ok_or_else(|| ArapError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"))?;
+        let use_pcg = method == SolverMethod::PcgBlockGaussSeidel;
         let (pcg_options, inner_floor_binds) = inner_pcg_options(options.tolerance, key_positions);
         let policy = SystemPolicy { use_pcg, tridiagonal, pcg: pcg_options };
         let (systems, penalty) = match options.constraints {
@@ -632,9 +629,9 @@ impl SpacetimeProblem {
             max_time_drift,
             linear_iterations,
             solver: if self.systems.iter().any(|s| s.iterative) {
-                "pcg-block-gauss-seidel"
+                SolverMethod::PcgBlockGaussSeidel
             } else {
-                "cholesky-nested-dissection"
+                SolverMethod::CholeskyNestedDissection
             },
             lambda: self.penalty,
             times: *times,

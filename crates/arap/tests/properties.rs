@@ -4,6 +4,8 @@
 use nalgebra::{Rotation3, Vector3};
 use spacetime_arap::edit::*;
 use spacetime_arap::*;
+use spacetime_blocktri::SolverMethod;
+use spacetime_dec::WeightingKind;
 use spacetime_geometry::fixtures;
 use spacetime_geometry::Sequence;
 
@@ -131,7 +133,7 @@ fn a_rigid_motion_of_input_and_targets_moves_the_output_rigidly() {
     // Exact global steps: every iterate moves rigidly, so 40 plain iterations (far from
     // converged) already agree.
     let (seq, mut edit) = bar_edit(1.0, Acceleration::None, 40, 1e-14);
-    edit.file.solver = SolverKind::Direct;
+    edit.file.solver = SolverChoice::Direct;
     let (out, out2) = with_rigid_motion(&seq, &edit, q, t);
     assert_eq!(out.report.iterations, out2.report.iterations);
     for k in 0..5 {
@@ -144,7 +146,7 @@ fn a_rigid_motion_of_input_and_targets_moves_the_output_rigidly() {
     let (seq, edit) = bar_edit(1.0, Acceleration::Anderson, 500, 1e-7);
     let (out, out2) = with_rigid_motion(&seq, &edit, q, t);
     assert!(out.report.converged && out2.report.converged);
-    assert!(out.report.solver.starts_with("pcg"), "{}", out.report.solver);
+    assert_eq!(out.report.solver, SolverMethod::PcgBlockGaussSeidel);
     for k in 0..5 {
         for (a, b) in out.frames[k].iter().zip(&out2.frames[k]) {
             assert!((q * a + t - b).norm() < 10.0 * out.report.tolerance, "pcg, frame {k}: {}", (q * a + t - b).norm());
@@ -197,8 +199,8 @@ fn every_weighting_and_mode_runs_and_agrees_where_it_must() {
     };
     let pcg = run(r#", "solver": "pcg", "acceleration": "none""#);
     let direct = run(r#", "solver": "direct", "acceleration": "none""#);
-    assert_eq!(pcg.report.solver, "pcg-block-gauss-seidel");
-    assert_eq!(direct.report.solver, "cholesky-nested-dissection");
+    assert_eq!(pcg.report.solver.name(), "pcg-block-gauss-seidel");
+    assert_eq!(direct.report.solver.name(), "cholesky-nested-dissection");
     for k in 0..5 {
         for (a, b) in pcg.frames[k].iter().zip(&direct.frames[k]) {
             assert!((a - b).norm() < 1e-5, "pcg and direct differ in frame {k}");
@@ -401,9 +403,22 @@ fn a_prepared_drag_reaches_what_cold_edits_reach() {
 
 #[test]
 fn the_names_printed_are_the_names_in_edit_files() {
-    for w in [WeightsKind::Dec, WeightsKind::Uniform, WeightsKind::GaussianTemporal, WeightsKind::PerFrame] {
+    let spacetime = WeightingKind::ALL.map(WeightsKind::Spacetime);
+    for w in spacetime.into_iter().chain([WeightsKind::PerFrame]) {
         assert_eq!(serde_json::to_value(w).unwrap(), w.name(), "{w:?}");
         assert_eq!(serde_json::from_value::<WeightsKind>(w.name().into()).unwrap(), w);
+    }
+    let names: Vec<&str> = spacetime.iter().map(|w| w.name()).collect();
+    assert_eq!(names, ["dec", "uniform", "gaussian-temporal"]);
+    let e = serde_json::from_value::<WeightsKind>("cotan".into()).unwrap_err().to_string();
+    assert_eq!(e, "unknown variant `cotan`, expected one of `dec`, `uniform`, `gaussian-temporal`, `per-frame`");
+    for k in WeightingKind::ALL {
+        assert_eq!(serde_json::to_value(k).unwrap(), k.name(), "{k:?}");
+        assert_eq!(k.with_beta(2.0).kind(), k);
+    }
+    for m in [SolverMethod::PcgBlockGaussSeidel, SolverMethod::CholeskyNestedDissection, SolverMethod::CholeskyPerFrame]
+    {
+        assert_eq!(serde_json::to_value(m).unwrap(), m.name(), "{m:?}");
     }
     for c in [ConstraintMode::Hard, ConstraintMode::Soft] {
         assert_eq!(serde_json::to_value(c).unwrap(), c.name(), "{c:?}");

@@ -53,6 +53,6 @@ pub use matrix::{BlockTridiagonal, SYMMETRY_TOLERANCE};
 pub use meurant::Meurant;
 pub use ordering::{nested_dissection, Ordering};
 pub use pcg::{IdentityPreconditioner, Pcg, PcgOptions, Preconditioner};
-pub use solver::{DirectSolver, SolveInfo, Solver};
+pub use solver::{DirectSolver, SolveInfo, Solver, SolverChoice, SolverMethod};
 
 pub use faer;

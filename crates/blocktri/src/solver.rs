@@ -16,6 +16,65 @@ pub struct SolveInfo {
     pub relative_residual: Option<f64>,
 }
 
+/// Which solver an application should use for a symmetric positive definite system:
+/// `auto`, `pcg` or `direct` in edit files and on the command line. Serde and clap
+/// derives behind the `serde` and `clap` features.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "lowercase"))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum SolverChoice {
+    /// PCG with block Gauss-Seidel where the matrix is block tridiagonal, else direct.
+    #[default]
+    Auto,
+    /// Frame-parallel PCG (block-tridiagonal matrices only).
+    Pcg,
+    /// Sparse Cholesky, nested dissection.
+    Direct,
+}
+
+impl SolverChoice {
+    /// The method this choice gives for a matrix that is, or is not, block tridiagonal;
+    /// `None` for [`SolverChoice::Pcg`] on a matrix that is not.
+    pub fn method(self, block_tridiagonal: bool) -> Option<SolverMethod> {
+        match self {
+            SolverChoice::Auto | SolverChoice::Pcg if block_tridiagonal => Some(SolverMethod::PcgBlockGaussSeidel),
+            SolverChoice::Pcg => None,
+            SolverChoice::Auto | SolverChoice::Direct => Some(SolverMethod::CholeskyNestedDissection),
+        }
+    }
+}
+
+/// The solve paths that applications choose between, by the names their reports give
+/// (`pcg-block-gauss-seidel`, `cholesky-nested-dissection`, `cholesky-per-frame`).
+/// Serde derives behind the `serde` feature.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "kebab-case"))]
+pub enum SolverMethod {
+    /// [`crate::Pcg`] preconditioned by red-black [`crate::BlockGaussSeidel`] over frames.
+    PcgBlockGaussSeidel,
+    /// One sparse Cholesky factorisation in a METIS nested-dissection order ([`DirectSolver`]).
+    CholeskyNestedDissection,
+    /// A sparse Cholesky factorisation of each frame's own system, frames uncoupled.
+    CholeskyPerFrame,
+}
+
+impl SolverMethod {
+    /// Its name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverMethod::PcgBlockGaussSeidel => "pcg-block-gauss-seidel",
+            SolverMethod::CholeskyNestedDissection => "cholesky-nested-dissection",
+            SolverMethod::CholeskyPerFrame => "cholesky-per-frame",
+        }
+    }
+}
+
+impl std::fmt::Display for SolverMethod {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// A linear solver for a fixed symmetric positive definite matrix `A`, set up once and
 /// applied to any number of right-hand sides.
 pub trait Solver: Send + Sync {

@@ -2,7 +2,7 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use spacetime_dec::Weighting;
+use spacetime_dec::{Weighting, WeightingKind};
 use spacetime_geometry::{Metric, Sequence};
 use spacetime_io::{
     read_sequence, Format, FrameFormat, FrameTimes, Inputs, LoadedSequence, PlyEncoding, Polygons, ReadOptions,
@@ -136,31 +136,16 @@ impl MetricArgs {
 pub struct WeightArgs {
     /// Stiffness weights: the DEC operator, or a comparison scheme.
     #[arg(long, value_enum, default_value = "dec")]
-    pub weights: WeightsKind,
+    pub weights: WeightingKind,
     /// Gaussian width in frames, for --weights gaussian-temporal.
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub beta: f64,
 }
 
-/// The names of the weightings on the command line.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum WeightsKind {
-    /// The 3D+t DEC operator.
-    Dec,
-    /// Uniform weights.
-    Uniform,
-    /// Gaussian temporal weights.
-    GaussianTemporal,
-}
-
 impl WeightArgs {
     /// The weighting asked for.
     pub fn weighting(&self) -> Weighting {
-        match self.weights {
-            WeightsKind::Dec => Weighting::Dec,
-            WeightsKind::Uniform => Weighting::Uniform,
-            WeightsKind::GaussianTemporal => Weighting::GaussianTemporal { beta: self.beta },
-        }
+        self.weights.with_beta(self.beta)
     }
 }
 

@@ -24,7 +24,7 @@ mod pattern;
 
 pub use block::BlockView;
 pub use laplacian::UnsymmetrisedLaplacian;
-pub use operator::{SpacetimeOperator, Weighting};
+pub use operator::{SpacetimeOperator, Weighting, WeightingKind};
 pub use pattern::Pattern;
 
 use spacetime_geometry::GeometryError;

@@ -22,14 +22,70 @@ pub enum Weighting {
     },
 }
 
+/// A [`Weighting`] by name, without its parameter: what a command line, an edit file
+/// or a report names (`dec`, `uniform`, `gaussian-temporal`). Serde and clap derives
+/// behind the `serde` and `clap` features.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "kebab-case"))]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum WeightingKind {
+    /// The 3D+t DEC weights `w = |*e| / |e|`.
+    #[default]
+    Dec,
+    /// Every spatial edge 1, every temporal edge `1 / alpha` (Yang et al.).
+    Uniform,
+    /// Gaussian temporal weights of width beta frames (Le Naour et al.).
+    GaussianTemporal,
+}
+
+impl WeightingKind {
+    /// Every kind, in the order of its names.
+    pub const ALL: [WeightingKind; 3] = [WeightingKind::Dec, WeightingKind::Uniform, WeightingKind::GaussianTemporal];
+
+    /// Its name: `dec`, `uniform`, `gaussian-temporal`.
+    pub fn name(self) -> &'static str {
+        match self {
+            WeightingKind::Dec => "dec",
+            WeightingKind::Uniform => "uniform",
+            WeightingKind::GaussianTemporal => "gaussian-temporal",
+        }
+    }
+
+    /// The kind named `name`, `None` for any other string.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// The weighting of this kind; `beta` (the Gaussian width in frames) is used by
+    /// [`WeightingKind::GaussianTemporal`] only.
+    pub fn with_beta(self, beta: f64) -> Weighting {
+        match self {
+            WeightingKind::Dec => Weighting::Dec,
+            WeightingKind::Uniform => Weighting::Uniform,
+            WeightingKind::GaussianTemporal => Weighting::GaussianTemporal { beta },
+        }
+    }
+}
+
+impl std::fmt::Display for WeightingKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 impl Weighting {
+    /// Its kind (the weighting without its parameter).
+    pub fn kind(&self) -> WeightingKind {
+        match self {
+            Weighting::Dec => WeightingKind::Dec,
+            Weighting::Uniform => WeightingKind::Uniform,
+            Weighting::GaussianTemporal { .. } => WeightingKind::GaussianTemporal,
+        }
+    }
+
     /// Its name on the command line and in reports: `dec`, `uniform`, `gaussian-temporal`.
     pub fn name(&self) -> &'static str {
-        match self {
-            Weighting::Dec => "dec",
-            Weighting::Uniform => "uniform",
-            Weighting::GaussianTemporal { .. } => "gaussian-temporal",
-        }
+        self.kind().name()
     }
 
     /// How many frames apart the temporal couplings reach.

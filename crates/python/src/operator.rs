@@ -5,7 +5,7 @@ use crate::error::{message, to_py};
 use crate::sequence::PySequence;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
-use spacetime_dec::{SpacetimeOperator, Weighting};
+use spacetime_dec::{SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Metric, Sequence};
 use sprs::CsMat;
 
@@ -31,14 +31,13 @@ pub fn csr_parts<'py>(py: Python<'py>, m: &CsMat<f64>) -> PyResult<Csr<'py>> {
 
 /// The weighting named `weights` (`beta`: the Gaussian width, default 1 frame).
 pub fn weighting(weights: &str, beta: Option<f64>) -> PyResult<Weighting> {
-    match (weights, beta) {
-        ("dec", None) => Ok(Weighting::Dec),
-        ("uniform", None) => Ok(Weighting::Uniform),
-        ("gaussian-temporal", b) => Ok(Weighting::GaussianTemporal { beta: b.unwrap_or(1.0) }),
-        ("dec" | "uniform", Some(_)) => Err(message("beta applies only to weights=\"gaussian-temporal\"")),
-        (other, _) => {
-            Err(message(format!("weights must be \"dec\", \"uniform\" or \"gaussian-temporal\", got {other:?}")))
-        }
+    let kind = WeightingKind::from_name(weights).ok_or_else(|| {
+        message(format!("weights must be \"dec\", \"uniform\" or \"gaussian-temporal\", got {weights:?}"))
+    })?;
+    match (kind, beta) {
+        (WeightingKind::GaussianTemporal, b) => Ok(kind.with_beta(b.unwrap_or(1.0))),
+        (_, Some(_)) => Err(message("beta applies only to weights=\"gaussian-temporal\"")),
+        (_, None) => Ok(kind.with_beta(1.0)),
     }
 }
 

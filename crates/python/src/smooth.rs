@@ -6,7 +6,7 @@ use crate::operator::weighting;
 use crate::sequence::{arrays, PySequence};
 use numpy::PyArray3;
 use pyo3::prelude::*;
-use spacetime_smooth::{add_noise, smooth as smooth_sequence, Alpha, SmoothOptions, SmoothSolver};
+use spacetime_smooth::{add_noise, smooth as smooth_sequence, Alpha, SmoothOptions, SolverChoice};
 
 /// `smooth(seq, ...) -> (frames, report_json)`: `steps` implicit steps
 /// `(M + h W) X' = M X`, `h = strength * mean_edge^2`.
@@ -34,9 +34,9 @@ pub fn smooth<'py>(
         _ => return Err(message("give exactly one of alpha and alpha_relative")),
     };
     let solver = match solver {
-        "auto" => SmoothSolver::Auto,
-        "pcg" => SmoothSolver::Pcg,
-        "direct" => SmoothSolver::Direct,
+        "auto" => SolverChoice::Auto,
+        "pcg" => SolverChoice::Pcg,
+        "direct" => SolverChoice::Direct,
         other => return Err(message(format!("solver must be \"auto\", \"pcg\" or \"direct\", got {other:?}"))),
     };
     let options = SmoothOptions {

@@ -7,9 +7,10 @@ use serde::Serialize;
 use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
-    BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions, Solver, SweepOrder,
+    BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions, Solver, SolverChoice,
+    SolverMethod, SweepOrder,
 };
-use spacetime_dec::{SpacetimeOperator, Weighting};
+use spacetime_dec::{SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Compact, Metric, Sequence, Vector3};
 use sprs::CsMat;
 use std::time::Instant;
@@ -21,19 +22,6 @@ pub enum Alpha {
     Absolute(f64),
     /// `a` in `alpha = a (mean edge length / mean time step)^2`, of the input.
     Relative(f64),
-}
-
-/// The linear solver of each step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum SmoothSolver {
-    /// Frame-parallel PCG where the weights are block tridiagonal, else direct.
-    #[default]
-    Auto,
-    /// PCG with block Gauss-Seidel over frames (block-tridiagonal weights only).
-    Pcg,
-    /// Sparse Cholesky with nested dissection.
-    Direct,
 }
 
 /// What to smooth, and how.
@@ -55,7 +43,7 @@ pub struct SmoothOptions {
     /// Stiffness weights: the DEC operator, or a comparison weighting.
     pub weighting: Weighting,
     /// The linear solver.
-    pub solver: SmoothSolver,
+    pub solver: SolverChoice,
 }
 
 impl SmoothOptions {
@@ -69,7 +57,7 @@ impl SmoothOptions {
             fixed_vertices: Vec::new(),
             preserve_volume: false,
             weighting: Weighting::Dec,
-            solver: SmoothSolver::Auto,
+            solver: SolverChoice::Auto,
         }
     }
 }
@@ -99,9 +87,9 @@ pub struct SmoothReport {
     /// Steps taken.
     pub steps: usize,
     /// `pcg-block-gauss-seidel` or `cholesky-nested-dissection`.
-    pub solver: String,
+    pub solver: SolverMethod,
     /// `dec`, `uniform` or `gaussian-temporal`.
-    pub weights: String,
+    pub weights: WeightingKind,
     /// Conjugate-gradient iterations of each step (summed over its systems; 0 direct).
     pub linear_iterations: Vec<usize>,
     /// The fixed frames, sorted.
@@ -283,14 +271,11 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         ));
     }
     let tridiagonal = options.weighting.bandwidth() == 1;
-    let use_pcg = match options.solver {
-        SmoothSolver::Auto => tridiagonal,
-        SmoothSolver::Pcg if !tridiagonal => {
-            return Err(SmoothError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"))
-        }
-        SmoothSolver::Pcg => true,
-        SmoothSolver::Direct => false,
-    };
+    let method = options
+        .solver
+        .method(tridiagonal)
+        .ok_or_else(|| SmoothError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"))?;
+    let use_pcg = method == SolverMethod::PcgBlockGaussSeidel;
     let keep: Vec<usize> = (0..v).filter(|&i| !fixed_vertex[i]).collect();
     let faces = seq.surface().faces();
     let volumes: Vec<f64> =
@@ -360,8 +345,8 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         strength: options.strength,
         mean_edge_length: mean_edge,
         steps: options.steps,
-        solver: if use_pcg { "pcg-block-gauss-seidel" } else { "cholesky-nested-dissection" }.into(),
-        weights: options.weighting.name().into(),
+        solver: method,
+        weights: options.weighting.kind(),
         linear_iterations,
         fixed_frames,
         fixed_vertices: fixed_vertex.iter().filter(|&&f| f).count(),

@@ -40,5 +40,6 @@ mod noise;
 
 pub use baselines::{smooth_per_frame, smooth_temporal, static_barycentric};
 pub use error::SmoothError;
-pub use implicit::{smooth, Alpha, SmoothOptions, SmoothReport, SmoothSolver, SmoothTimings};
+pub use implicit::{smooth, Alpha, SmoothOptions, SmoothReport, SmoothTimings};
 pub use noise::{add_noise, rms_error};
+pub use spacetime_blocktri::SolverChoice;

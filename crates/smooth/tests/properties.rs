@@ -67,11 +67,11 @@ fn options(alpha: Alpha, strength: f64) -> SmoothOptions {
 fn a_still_sequence_takes_the_static_step_in_every_frame_for_any_alpha() {
     let seq = still(5, vec![0.0, 0.4, 1.5, 1.7, 3.0]);
     for alpha in [1e-3, 0.3, 50.0, 1e4] {
-        for solver in [SmoothSolver::Direct, SmoothSolver::Pcg] {
+        for solver in [SolverChoice::Direct, SolverChoice::Pcg] {
             let o = SmoothOptions { solver, ..options(Alpha::Absolute(alpha), 0.8) };
             let (out, report) = smooth(&seq, &o).unwrap();
             let expected = static_step(&seq, report.h);
-            let tol = if solver == SmoothSolver::Direct { 1e-12 } else { 1e-9 };
+            let tol = if solver == SolverChoice::Direct { 1e-12 } else { 1e-9 };
             for k in 0..5 {
                 let d = max_diff(out.frame(k), &expected);
                 assert!(d <= tol, "alpha {alpha}, {solver:?}, frame {k}: {d:e}");
@@ -101,7 +101,7 @@ fn rigid_motions_commute_with_smoothing() {
         (0..4).map(|k| seq.frame(k).iter().map(|p| r * p + t).collect()).collect(),
     )
     .unwrap();
-    let o = SmoothOptions { steps: 2, solver: SmoothSolver::Direct, ..options(Alpha::Relative(1.0), 1.5) };
+    let o = SmoothOptions { steps: 2, solver: SolverChoice::Direct, ..options(Alpha::Relative(1.0), 1.5) };
     let (a, _) = smooth(&seq, &o).unwrap();
     let (b, _) = smooth(&moved, &o).unwrap();
     for k in 0..4 {
@@ -125,7 +125,7 @@ fn spill(seq: &Sequence, changed: &Sequence, alphas: &[f64]) -> Vec<f64> {
     alphas
         .iter()
         .map(|&alpha| {
-            let o = SmoothOptions { solver: SmoothSolver::Direct, ..options(Alpha::Absolute(alpha), 1.0) };
+            let o = SmoothOptions { solver: SolverChoice::Direct, ..options(Alpha::Absolute(alpha), 1.0) };
             let (a, _) = smooth(seq, &o).unwrap();
             let (b, _) = smooth(changed, &o).unwrap();
             max_diff(a.frame(1), b.frame(1))
@@ -172,7 +172,7 @@ fn a_frames_shape_reaches_its_neighbours_through_the_half_slab_measures_at_any_a
 fn every_option_does_what_it_says() {
     let seq = moving_sphere(6, 13);
     // Steps re-evaluate the operator: two steps are one step on one step's output.
-    let o = SmoothOptions { solver: SmoothSolver::Direct, ..options(Alpha::Relative(2.0), 0.7) };
+    let o = SmoothOptions { solver: SolverChoice::Direct, ..options(Alpha::Relative(2.0), 0.7) };
     let (two, report) = smooth(&seq, &SmoothOptions { steps: 2, ..o.clone() }).unwrap();
     assert_eq!(report.steps, 2);
     let (one, r1) = smooth(&seq, &o).unwrap();
@@ -208,8 +208,8 @@ fn every_option_does_what_it_says() {
         let (w, r) = smooth(&seq, &SmoothOptions { weighting, ..o.clone() }).unwrap();
         assert!(max_diff(w.positions(), seq.positions()) > 1e-4, "{}", r.weights);
     }
-    let (pcg, r) = smooth(&seq, &SmoothOptions { solver: SmoothSolver::Pcg, ..o.clone() }).unwrap();
-    assert_eq!(r.solver, "pcg-block-gauss-seidel");
+    let (pcg, r) = smooth(&seq, &SmoothOptions { solver: SolverChoice::Pcg, ..o.clone() }).unwrap();
+    assert_eq!(r.solver.name(), "pcg-block-gauss-seidel");
     assert!(r.linear_iterations[0] > 0);
     assert!(max_diff(pcg.positions(), one.positions()) <= 1e-9);
 }
@@ -220,7 +220,7 @@ fn h_strength_of(seq: &Sequence, one: &Sequence, strength: f64) -> SmoothOptions
     let (l0, l1) = (seq.mean_edge_length(), one.mean_edge_length());
     SmoothOptions {
         strength: strength * (l0 / l1).powi(2),
-        solver: SmoothSolver::Direct,
+        solver: SolverChoice::Direct,
         ..SmoothOptions::new(Alpha::Absolute(1.0))
     }
 }
@@ -243,7 +243,7 @@ fn bad_options_are_named() {
         (
             SmoothOptions {
                 weighting: Weighting::GaussianTemporal { beta: 1.0 },
-                solver: SmoothSolver::Pcg,
+                solver: SolverChoice::Pcg,
                 ..o.clone()
             },
             &seq,

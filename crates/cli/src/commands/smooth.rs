@@ -3,7 +3,7 @@
 use crate::input::{add_inputs, output_format, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_io::{write_atomic, Inputs};
-use spacetime_smooth::{smooth, Alpha, SmoothOptions, SmoothSolver};
+use spacetime_smooth::{smooth, Alpha, SmoothOptions, SolverChoice};
 
 /// Arguments of `spacetime smooth`.
 #[derive(clap::Args)]
@@ -34,16 +34,9 @@ pub struct Args {
     weights: WeightArgs,
     /// Linear solver.
     #[arg(long, value_enum, default_value = "auto")]
-    solver: SolverKind,
+    solver: SolverChoice,
     #[command(flatten)]
     output: FrameOutputArgs,
-}
-
-#[derive(clap::ValueEnum, Clone, Copy)]
-enum SolverKind {
-    Auto,
-    Pcg,
-    Direct,
 }
 
 /// Runs `spacetime smooth`.
@@ -66,11 +59,7 @@ pub fn run(args: Args) -> Result<()> {
         fixed_vertices: args.fixed_vertices.clone(),
         preserve_volume: args.preserve_volume,
         weighting: args.weights.weighting(),
-        solver: match args.solver {
-            SolverKind::Auto => SmoothSolver::Auto,
-            SolverKind::Pcg => SmoothSolver::Pcg,
-            SolverKind::Direct => SmoothSolver::Direct,
-        },
+        solver: args.solver,
     };
     let (out, report) = smooth(&loaded.sequence, &options).with_context(|| args.input.seq.display().to_string())?;
     let format = output_format(loaded.format);
