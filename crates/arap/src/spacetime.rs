@@ -7,11 +7,10 @@ use crate::rotation::fit_rotation4 as fit_rotation;
 use crate::{ArapError, Timings};
 use nalgebra::{Matrix4, Vector3, Vector4};
 use rayon::prelude::*;
-use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
-    BlockGaussSeidel, BlockTridiagonal, CholeskySymbolic, DirectSolver, Factorisation, FrameFactors, Ordering, Pcg,
-    PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder,
+    principal_submatrix, BlockGaussSeidel, BlockTridiagonal, CholeskySymbolic, DirectSolver, Factorisation,
+    FrameFactors, Ordering, Pcg, PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder,
 };
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::{Metric, Sequence};
@@ -144,28 +143,6 @@ fn covariance(spokes: &[Spoke]) -> Matrix4<f64> {
     s
 }
 
-fn principal_sparse(
-    w: &CsMat<f64>,
-    rows: &[usize],
-    index: &[usize],
-    shift: Option<&dyn Fn(usize) -> f64>,
-) -> SparseColMat<usize, f64> {
-    let m = rows.len();
-    let mut t = Vec::new();
-    for (c, &a) in rows.iter().enumerate() {
-        let row = row_of(w, a);
-        for (b, &v) in row.iter() {
-            if index[b] != usize::MAX {
-                t.push(Triplet::new(index[b], c, v));
-            }
-        }
-        if let Some(s) = shift {
-            t.push(Triplet::new(c, c, s(a)));
-        }
-    }
-    SparseColMat::try_new_from_triplets(m, m, &t).expect("valid principal submatrix")
-}
-
 /// The right-hand side's constant part: `sum_b w_ab t_b` over the eliminated neighbours
 /// `b` of each unknown `a` (hard mode), or `lambda t_a` (soft mode, `a` constrained).
 fn constant_rhs(w: &CsMat<f64>, fixed: &[Option<Vector4<f64>>], penalty: Option<f64>) -> Vec<Vector4<f64>> {
@@ -268,7 +245,7 @@ fn soft_system(
         let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
         Box::new(Pcg::new(a, pre, policy.pcg))
     } else {
-        let m = principal_sparse(w, &unknowns, &unknowns, Some(&shift));
+        let m = principal_submatrix(w.view(), &unknowns, Some(&shift))?;
         Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
     };
     Ok(System { unknowns, solver, iterative: policy.use_pcg })
@@ -332,11 +309,7 @@ fn hard_systems(
                     Box::new(Pcg::new(a, pre, policy.pcg))
                 }
                 _ => {
-                    let mut index = vec![usize::MAX; kw * v];
-                    for (j, &a) in unknowns.iter().enumerate() {
-                        index[a] = j;
-                    }
-                    let m = principal_sparse(w, &unknowns, &index, None);
+                    let m = principal_submatrix(w.view(), &unknowns, None)?;
                     Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
                 }
             };
@@ -520,121 +493,174 @@ impl SpacetimeProblem {
         times: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
-        let (mut local, mut global) = (0.0, 0.0);
-        let timed = |acc: &mut f64, t: Instant| *acc += t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let (mut x, first_linear) = match start {
-            Some(p) if p.len() == self.rest.len() => {
-                (p.iter().zip(&self.fixed).map(|(x, f)| f.unwrap_or(*x)).collect::<Vec<_>>(), 0)
-            }
-            _ => self.global(&vec![Matrix4::identity(); self.rest.len()], &self.rest)?,
-        };
-        timed(&mut global, t);
-        let mut linear_iterations = vec![first_linear];
-        let t = Instant::now();
-        let (mut r, mut e) = self.local_step(&x);
-        timed(&mut local, t);
-        let mut energy = vec![e];
-        let mut max_displacement = Vec::new();
-        let t = Instant::now();
-        let (mut g, li) = self.global(&r, &x)?;
-        timed(&mut global, t);
-        linear_iterations.push(li);
+        let mut clock = PhaseClock::default();
+        let (mut x, first_linear) = clock.global(|| self.first_guess(start))?;
+        let mut log = IterationLog { linear_iterations: vec![first_linear], ..Default::default() };
+        let (mut r, mut e) = clock.local(|| self.local_step(&x));
+        log.energy.push(e);
+        let (mut g, li) = clock.global(|| self.global(&r, &x))?;
+        log.linear_iterations.push(li);
         let iterative = self.systems.iter().any(|s| s.iterative);
         let mut stop_reason = StopReason::MaxIterations;
         let mut anderson = Anderson::new(options.anderson_window);
-        let mut converged = false;
+        let mut flat = FlatPair::default();
         let mut iterations = 0;
-        // Anderson works on flat coordinate vectors: two buffers, refilled in parallel.
-        let flatten = |p: &[Vector4<f64>], out: &mut Vec<f64>| {
-            out.resize(4 * p.len(), 0.0);
-            out.par_chunks_mut(4).zip(p.par_iter()).for_each(|(o, q)| o.copy_from_slice(q.as_slice()));
-        };
-        let unflat = |f: &[f64]| -> Vec<Vector4<f64>> { f.par_chunks(4).map(Vector4::from_column_slice).collect() };
-        let (mut flat_x, mut flat_g) = (Vec::new(), Vec::new());
         while iterations < options.max_iterations {
             iterations += 1;
             let mut candidate = match options.acceleration {
-                Acceleration::Anderson => {
-                    flatten(&x, &mut flat_x);
-                    flatten(&g, &mut flat_g);
-                    unflat(&anderson.step(&flat_x, &flat_g))
-                }
+                Acceleration::Anderson => flat.anderson_step(&mut anderson, &x, &g),
                 Acceleration::None => g.clone(),
             };
-            let t = Instant::now();
             // The rotations of x are used no more (the next global step takes the
             // candidate's): freed before the candidate's are computed.
             drop(std::mem::take(&mut r));
-            let (mut r_c, mut e_c) = self.local_step(&candidate);
-            if options.acceleration == Acceleration::Anderson && !(e_c <= e) {
-                // Safeguard: the plain step never raises the energy.
-                anderson.reset();
-                candidate = g.clone();
-                (r_c, e_c) = self.local_step(&candidate);
-            }
-            timed(&mut local, t);
-            let d = candidate.iter().zip(&x).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
-            x = candidate;
-            r = r_c;
-            e = e_c;
-            energy.push(e);
-            max_displacement.push(d);
-            let tail = match max_displacement.len() {
-                0 | 1 => f64::INFINITY,
-                n => {
-                    let rho = d / max_displacement[n - 2];
-                    if rho < 1.0 {
-                        d * rho / (1.0 - rho)
-                    } else {
-                        f64::INFINITY
-                    }
+            let (r_c, e_c) = clock.local(|| {
+                let (mut r_c, mut e_c) = self.local_step(&candidate);
+                if options.acceleration == Acceleration::Anderson && !(e_c <= e) {
+                    // Safeguard: the plain step never raises the energy.
+                    anderson.reset();
+                    candidate = g.clone();
+                    (r_c, e_c) = self.local_step(&candidate);
                 }
-            };
+                (r_c, e_c)
+            });
+            let d = candidate.iter().zip(&x).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+            (x, r, e) = (candidate, r_c, e_c);
+            log.energy.push(e);
+            log.max_displacement.push(d);
             // A step that moved nothing after an inexact solve that did no work is a
             // stall at the solver's floor, not convergence.
-            let last_linear = linear_iterations.last().copied().unwrap_or(0);
+            let last_linear = log.linear_iterations.last().copied().unwrap_or(0);
             if d == 0.0 && iterative && last_linear == 0 && self.inner_floor_binds {
                 stop_reason = StopReason::Stalled;
                 break;
             }
-            if d < options.tolerance && (tail < options.tolerance || d == 0.0) {
-                converged = true;
+            if d < options.tolerance && (geometric_tail(&log.max_displacement) < options.tolerance || d == 0.0) {
                 stop_reason = StopReason::Converged;
                 break;
             }
-            let t = Instant::now();
-            let (next, li) = self.global(&r, &x)?;
-            timed(&mut global, t);
-            linear_iterations.push(li);
+            let (next, li) = clock.global(|| self.global(&r, &x))?;
+            log.linear_iterations.push(li);
             g = next;
         }
+        times.iterate += t0.elapsed().as_secs_f64();
+        times.local += clock.local;
+        times.global += clock.global;
+        Ok(self.result(x, log, iterations, stop_reason, *times))
+    }
+
+    /// The first iterate: the warm start with the constrained vertices at their targets,
+    /// or the global step from the rest pose with identity rotations.
+    fn first_guess(&self, start: Option<&[Vector4<f64>]>) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
+        match start {
+            Some(p) if p.len() == self.rest.len() => {
+                Ok((p.iter().zip(&self.fixed).map(|(x, f)| f.unwrap_or(*x)).collect(), 0))
+            }
+            _ => self.global(&vec![Matrix4::identity(); self.rest.len()], &self.rest),
+        }
+    }
+
+    /// The result of the final iterate `x`.
+    fn result(
+        &self,
+        x: Vec<Vector4<f64>>,
+        log: IterationLog,
+        iterations: usize,
+        stop_reason: StopReason,
+        times: Timings,
+    ) -> SpacetimeResult {
         let v = self.v;
         let frames = (0..self.n_frames)
             .map(|k| (0..v).map(|i| x[k * v + i].fixed_rows::<3>(1).into_owned()).collect())
             .collect();
         let max_time_drift =
             (0..x.len()).map(|a| (x[a][0] / self.sqrt_alpha - self.times[a / v]).abs()).fold(0.0, f64::max);
-        times.iterate += t0.elapsed().as_secs_f64();
-        times.local += local;
-        times.global += global;
-        Ok(SpacetimeResult {
+        SpacetimeResult {
             frames,
             solution: x,
-            energy,
-            max_displacement,
+            energy: log.energy,
+            max_displacement: log.max_displacement,
             iterations,
-            converged,
+            converged: stop_reason == StopReason::Converged,
             stop_reason,
             max_time_drift,
-            linear_iterations,
+            linear_iterations: log.linear_iterations,
             solver: if self.systems.iter().any(|s| s.iterative) {
                 SolverMethod::PcgBlockGaussSeidel
             } else {
                 SolverMethod::CholeskyNestedDissection
             },
             lambda: self.penalty,
-            times: *times,
-        })
+            times,
+        }
+    }
+}
+
+/// Seconds spent in the local and the global steps of one run.
+#[derive(Default)]
+struct PhaseClock {
+    local: f64,
+    global: f64,
+}
+
+impl PhaseClock {
+    fn local<T>(&mut self, f: impl FnOnce() -> T) -> T {
+        let t = Instant::now();
+        let out = f();
+        self.local += t.elapsed().as_secs_f64();
+        out
+    }
+
+    fn global<T>(&mut self, f: impl FnOnce() -> T) -> T {
+        let t = Instant::now();
+        let out = f();
+        self.global += t.elapsed().as_secs_f64();
+        out
+    }
+}
+
+/// What each iteration of a run records.
+#[derive(Default)]
+struct IterationLog {
+    energy: Vec<f64>,
+    max_displacement: Vec<f64>,
+    linear_iterations: Vec<usize>,
+}
+
+/// The distance still to go estimated from the last two displacements, `d rho / (1 - rho)`
+/// with `rho = d_n / d_(n-1)` (a geometric tail); infinite before two steps or where
+/// they do not shrink.
+fn geometric_tail(displacements: &[f64]) -> f64 {
+    match displacements {
+        [.., before, d] => {
+            let rho = d / before;
+            if rho < 1.0 {
+                d * rho / (1.0 - rho)
+            } else {
+                f64::INFINITY
+            }
+        }
+        _ => f64::INFINITY,
+    }
+}
+
+/// Anderson acceleration works on flat coordinate vectors: two buffers, refilled in
+/// parallel.
+#[derive(Default)]
+struct FlatPair {
+    x: Vec<f64>,
+    g: Vec<f64>,
+}
+
+impl FlatPair {
+    /// The accelerated next iterate from the iterate `x` and its fixed-point image `g`.
+    fn anderson_step(&mut self, anderson: &mut Anderson, x: &[Vector4<f64>], g: &[Vector4<f64>]) -> Vec<Vector4<f64>> {
+        let flatten = |p: &[Vector4<f64>], out: &mut Vec<f64>| {
+            out.resize(4 * p.len(), 0.0);
+            out.par_chunks_mut(4).zip(p.par_iter()).for_each(|(o, q)| o.copy_from_slice(q.as_slice()));
+        };
+        flatten(x, &mut self.x);
+        flatten(g, &mut self.g);
+        anderson.step(&self.x, &self.g).par_chunks(4).map(Vector4::from_column_slice).collect()
     }
 }

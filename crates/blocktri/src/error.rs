@@ -199,6 +199,14 @@ pub enum ShapeError {
         /// The block size they index.
         block_size: usize,
     },
+    /// An unknown of a principal submatrix beyond the matrix, or given twice.
+    #[error("unknown {index} is beyond the matrix of dimension {dim} or given twice")]
+    Unknown {
+        /// The unknown.
+        index: usize,
+        /// The matrix dimension.
+        dim: usize,
+    },
     /// A right-hand side or solution of another shape than the matrix.
     #[error(
         "right-hand side {rhs_rows} x {rhs_cols} and solution {x_rows} x {x_cols} for a matrix of dimension {dim}"

@@ -43,6 +43,7 @@ pub mod model;
 mod ordering;
 mod pcg;
 mod solver;
+mod submatrix;
 
 pub use cholesky::{CholeskyFactor, CholeskySymbolic, Factorisation};
 pub use eigen::{lowest_eigenpairs, EigenOptions, EigenPairs};
@@ -54,5 +55,6 @@ pub use meurant::Meurant;
 pub use ordering::{nested_dissection, Ordering};
 pub use pcg::{IdentityPreconditioner, Pcg, PcgOptions, Preconditioner};
 pub use solver::{DirectSolver, SolveInfo, Solver, SolverChoice, SolverMethod};
+pub use submatrix::principal_submatrix;
 
 pub use faer;

@@ -4,11 +4,11 @@
 use crate::SmoothError;
 use rayon::prelude::*;
 use serde::Serialize;
-use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
+
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
-    BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions, Solver, SolverChoice,
-    SolverMethod, SweepOrder,
+    principal_submatrix, BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions,
+    Solver, SolverChoice, SolverMethod, SweepOrder,
 };
 use spacetime_dec::{SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Compact, Metric, Sequence, Vector3};
@@ -166,26 +166,6 @@ struct System {
     solver: Box<dyn Solver>,
 }
 
-/// The principal submatrix of `a` on `unknowns` (sorted global ids) as faer CSC.
-fn principal(a: &CsMat<f64>, unknowns: &[usize]) -> Result<SparseColMat<usize, f64>, SmoothError> {
-    let mut index = vec![usize::MAX; a.rows()];
-    for (j, &u) in unknowns.iter().enumerate() {
-        index[u] = j;
-    }
-    let mut t = Vec::new();
-    for (c, &u) in unknowns.iter().enumerate() {
-        if let Some(row) = a.outer_view(u) {
-            for (b, &x) in row.iter() {
-                if index[b] != usize::MAX {
-                    t.push(Triplet::new(index[b], c, x));
-                }
-            }
-        }
-    }
-    SparseColMat::try_new_from_triplets(unknowns.len(), unknowns.len(), &t)
-        .map_err(|e| SmoothError::invalid("system", format!("{e:?}")))
-}
-
 /// The systems of one step: runs of free frames (block-tridiagonal weights couple only
 /// neighbours, so fixed frames split them), or all free unknowns at once.
 fn systems(
@@ -224,7 +204,7 @@ fn systems(
                     Box::new(Pcg::new(sub, pre, PcgOptions { tolerance: 1e-12, max_iterations: 5000, reduction: None }))
                 }
                 None => Box::new(DirectSolver::new(
-                    &principal(a, &unknowns)?,
+                    &principal_submatrix(a.view(), &unknowns, None)?,
                     &Ordering::NestedDissection,
                     Factorisation::Supernodal,
                 )?),

@@ -33,82 +33,25 @@ pub(crate) fn solver_peer(
         eprintln!("peers: could not build the spacetime binary and the solver_timing example");
         return;
     }
-    let bin = root.join("target/release/spacetime");
     let timing = root.join("target/release/examples/solver_timing");
-    let mut cases: Vec<(String, std::path::PathBuf, usize)> = Vec::new();
-    let ell_mtx = out.join("W-ellipsoid-10242x19.mtx");
-    if succeeds(
-        Command::new(&bin)
-            .arg("operator")
-            .arg(ell)
-            .args(["--alpha", "1", "--matrix", "stiffness", "--out"])
-            .arg(&ell_mtx),
-    ) {
-        cases.push(("ellipsoid 19 x 10242".into(), ell_mtx, 19));
-    }
-    let mut frames: Vec<std::path::PathBuf> = std::fs::read_dir(horse)
-        .map(|d| {
-            d.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "obj")).collect()
-        })
-        .unwrap_or_default();
-    frames.sort();
-    if frames.len() >= 19 {
-        let horse_mtx = out.join("W-horse-gallop-1-19.mtx");
-        let mut cmd = Command::new(&bin);
-        cmd.arg("operator").arg(&frames[0]).arg("--then").args(&frames[1..19]);
-        cmd.args(["--alpha", "1", "--matrix", "stiffness", "--out"]).arg(&horse_mtx);
-        if succeeds(&mut cmd) {
-            cases.push(("horse-gallop 19 x 8431".into(), horse_mtx, 19));
-        }
-    }
+    let cases = write_cases(&root.join("target/release/spacetime"), out, ell, horse);
     println!();
     println!("| matrix | solver | threads | analyse | factorise | solve (4) | set-up + solve (spread) | nnz(L) | iterations | residual |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
     let mut json = Vec::new();
-    for (name, mtx, k) in &cases {
+    for case in &cases {
         // Three rounds, each running CHOLMOD and ours on one thread, then on two, each
         // run its own process: the machine's drift falls on both alike.
-        let mut runs: Vec<(String, usize, serde_json::Value)> = Vec::new();
+        let mut runs: Vec<Run> = Vec::new();
         for _round in 0..ROUNDS {
             for threads in [1usize, 2] {
-                runs.extend(
-                    cholmod_run(py, root, mtx, *k, threads, &mkl_path).into_iter().map(|r| (r.0, threads, r.1)),
-                );
-                runs.extend(ours_run(&timing, out, mtx, *k, threads).into_iter().map(|r| (r.0, threads, r.1)));
+                let rows = cholmod_run(py, root, &case.matrix, case.blocks, threads, &mkl_path)
+                    .into_iter()
+                    .chain(ours_run(&timing, out, &case.matrix, case.blocks, threads));
+                runs.extend(rows.map(|(solver, row)| Run { solver, threads, row }));
             }
         }
-        let mut keys: Vec<(String, usize)> = runs.iter().map(|r| (r.0.clone(), r.1)).collect();
-        keys.dedup();
-        keys.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.cmp(&b.0)));
-        keys.dedup();
-        for (solver, threads) in keys {
-            let rows: Vec<&serde_json::Value> =
-                runs.iter().filter(|r| r.0 == solver && r.1 == threads).map(|r| &r.2).collect();
-            let field = |key: &str| median(rows.iter().filter_map(|r| r.get(key).and_then(serde_json::Value::as_f64)));
-            let totals: Vec<f64> = rows.iter().filter_map(|r| total_seconds(r)).collect();
-            let total = median(totals.iter().copied());
-            let spread =
-                totals.iter().copied().fold(f64::INFINITY, f64::min)..=totals.iter().copied().fold(0.0, f64::max);
-            let error = rows.iter().find_map(|r| r.get("error").and_then(serde_json::Value::as_str));
-            let fmt = |v: Option<f64>, unit: &str| v.map_or(String::new(), |v| format!("{v:.3}{unit}"));
-            let total_text = match (total, error) {
-                (_, Some(e)) => format!("failed: {e}"),
-                (Some(t), None) => format!("{t:.3} s ({:.3}-{:.3})", spread.start(), spread.end()),
-                (None, None) => String::new(),
-            };
-            println!(
-                "| {name} | {solver} | {threads} | {} | {} | {} | {total_text} | {} | {} | {} |",
-                fmt(field("analyse_s"), " s"),
-                fmt(field("factorise_s"), " s"),
-                fmt(field("solve4_s"), " s"),
-                fmt(field("nnz_l").map(|v| v / 1e6), " M"),
-                fmt(field("iterations"), ""),
-                field("residual").map_or(String::new(), |v| format!("{v:.1e}")),
-            );
-            json.push(serde_json::json!({"matrix": name, "solver": solver, "threads": threads,
-                "runs": rows.len(), "median_total_s": total, "min_total_s": spread.start(),
-                "max_total_s": spread.end(), "rows": rows}));
-        }
+        json.extend(summarise(&case.name, &runs));
     }
     let text = serde_json::to_string_pretty(&json).unwrap_or_default();
     let path = out.join("solvers.json");
@@ -116,6 +59,89 @@ pub(crate) fn solver_peer(
         eprintln!("peers: could not write {}", path.display());
     }
     println!("(medians of {ROUNDS} interleaved runs, spread in brackets; written to {})", path.display());
+}
+
+/// One matrix of the comparison: its name, its Matrix Market file and its block count.
+struct Case {
+    name: String,
+    matrix: std::path::PathBuf,
+    blocks: usize,
+}
+
+/// One solver's row of one run.
+struct Run {
+    solver: String,
+    threads: usize,
+    row: serde_json::Value,
+}
+
+/// Writes the stiffness of the ellipsoid and of horse-gallop frames 1-19 (where there
+/// are 19 frames) with `spacetime operator`; the cases that could be written.
+fn write_cases(
+    bin: &std::path::Path,
+    out: &std::path::Path,
+    ell: &std::path::Path,
+    horse: &std::path::Path,
+) -> Vec<Case> {
+    let mut cases = Vec::new();
+    let operator = |inputs: &[std::path::PathBuf], name: &str, file: &str| {
+        let matrix = out.join(file);
+        let mut cmd = Command::new(bin);
+        cmd.arg("operator").arg(&inputs[0]);
+        if inputs.len() > 1 {
+            cmd.arg("--then").args(&inputs[1..]);
+        }
+        cmd.args(["--alpha", "1", "--matrix", "stiffness", "--out"]).arg(&matrix);
+        succeeds(&mut cmd).then(|| Case { name: name.into(), matrix, blocks: 19 })
+    };
+    cases.extend(operator(&[ell.to_path_buf()], "ellipsoid 19 x 10242", "W-ellipsoid-10242x19.mtx"));
+    let mut frames: Vec<std::path::PathBuf> = std::fs::read_dir(horse)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "obj")).collect()
+        })
+        .unwrap_or_default();
+    frames.sort();
+    if frames.len() >= 19 {
+        cases.extend(operator(&frames[..19], "horse-gallop 19 x 8431", "W-horse-gallop-1-19.mtx"));
+    }
+    cases
+}
+
+/// Prints one table row per (solver, threads) of `runs` on matrix `name`: medians of
+/// each phase, the total's spread, or the error a run reported; the rows as JSON.
+fn summarise(name: &str, runs: &[Run]) -> Vec<serde_json::Value> {
+    let mut keys: Vec<(&str, usize)> = runs.iter().map(|r| (r.solver.as_str(), r.threads)).collect();
+    keys.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.cmp(b.0)));
+    keys.dedup();
+    let mut json = Vec::new();
+    for (solver, threads) in keys {
+        let rows: Vec<&serde_json::Value> =
+            runs.iter().filter(|r| r.solver == solver && r.threads == threads).map(|r| &r.row).collect();
+        let field = |key: &str| median(rows.iter().filter_map(|r| r.get(key).and_then(serde_json::Value::as_f64)));
+        let totals: Vec<f64> = rows.iter().filter_map(|r| total_seconds(r)).collect();
+        let total = median(totals.iter().copied());
+        let spread = totals.iter().copied().fold(f64::INFINITY, f64::min)..=totals.iter().copied().fold(0.0, f64::max);
+        let error = rows.iter().find_map(|r| r.get("error").and_then(serde_json::Value::as_str));
+        let fmt = |v: Option<f64>, unit: &str| v.map_or(String::new(), |v| format!("{v:.3}{unit}"));
+        let total_text = match (total, error) {
+            (_, Some(e)) => format!("failed: {e}"),
+            (Some(t), None) => format!("{t:.3} s ({:.3}-{:.3})", spread.start(), spread.end()),
+            (None, None) => String::new(),
+        };
+        println!(
+            "| {name} | {solver} | {threads} | {} | {} | {} | {total_text} | {} | {} | {} |",
+            fmt(field("analyse_s"), " s"),
+            fmt(field("factorise_s"), " s"),
+            fmt(field("solve4_s"), " s"),
+            fmt(field("nnz_l").map(|v| v / 1e6), " M"),
+            fmt(field("iterations"), ""),
+            field("residual").map_or(String::new(), |v| format!("{v:.1e}")),
+        );
+        json.push(serde_json::json!({"matrix": name, "solver": solver, "threads": threads,
+            "runs": rows.len(), "median_total_s": total, "min_total_s": spread.start(),
+            "max_total_s": spread.end(), "rows": rows}));
+    }
+    json
 }
 
 /// Interleaved rounds of `peers solvers`.
