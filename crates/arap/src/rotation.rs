@@ -70,13 +70,15 @@ macro_rules! fit {
         /// `V U^T` from the SVD of `S`, with the sign fix.
         fn $svd(s: &$m) -> $m {
             let svd = s.svd(true, true);
-            let mut u = svd.u.expect("U requested");
-            let v = svd.v_t.expect("V^T requested").transpose();
+            // Invariant: both factors were asked for, so nalgebra computed both.
+            let (Some(mut u), Some(v_t)) = (svd.u, svd.v_t) else {
+                debug_assert!(false, "U and V^T were requested");
+                return <$m>::identity();
+            };
+            let v = v_t.transpose();
             let mut r = v * u.transpose();
             if r.determinant() < 0.0 {
-                let smallest = (0..$d)
-                    .min_by(|&a, &b| svd.singular_values[a].total_cmp(&svd.singular_values[b]))
-                    .expect("non-empty");
+                let smallest = svd.singular_values.imin();
                 for i in 0..$d {
                     u[(i, smallest)] = -u[(i, smallest)];
                 }

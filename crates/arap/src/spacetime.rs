@@ -83,8 +83,8 @@ pub struct SpacetimeResult {
     pub solver: SolverMethod,
     /// Soft penalty used (soft mode).
     pub lambda: Option<f64>,
-    /// Phase times.
-    pub times: Timings,
+    /// Seconds per phase.
+    pub timings: Timings,
 }
 
 /// One linear system of the global step: unknowns (4D vertex ids) and its solver.
@@ -110,7 +110,8 @@ pub struct SpacetimeProblem {
     /// The key frame, an index into the window.
     keyframe: usize,
     sqrt_alpha: f64,
-    times: Vec<f64>,
+    /// `t^k` of each window frame.
+    frame_times: Vec<f64>,
     v: usize,
     /// Whether the conjugate-gradient tolerance sits at its floor, above what the
     /// outer tolerance needs (a step that then moves nothing is a stall).
@@ -216,8 +217,6 @@ fn inner_pcg_options(tolerance: f64, key_positions: &[Vector3<f64>]) -> (PcgOpti
 
 /// How the global step's systems are solved.
 struct SystemPolicy {
-    /// Frame-parallel PCG (else sparse Cholesky).
-    use_pcg: bool,
     /// Whether the weights couple adjacent frames only.
     tridiagonal: bool,
     /// The PCG options.
@@ -228,6 +227,7 @@ struct SystemPolicy {
 /// the constrained vertices).
 fn soft_system(
     w: &CsMat<f64>,
+    blocks: Option<Blocks>,
     fixed: &[Option<Vector4<f64>>],
     lambda: f64,
     v: usize,
@@ -236,20 +236,29 @@ fn soft_system(
     let n = fixed.len();
     let shift = |a: usize| if fixed[a].is_some() { lambda } else { 0.0 };
     let unknowns: Vec<usize> = (0..n).collect();
-    let solver: Box<dyn Solver> = if policy.use_pcg {
-        let mut c = sprs::TriMat::new((w.rows(), w.cols()));
-        for a in 0..n {
-            c.add_triplet(a, a, shift(a));
+    let iterative = blocks.is_some();
+    let solver: Box<dyn Solver> = if let Some((mut diagonal, off)) = blocks {
+        for (k, block) in diagonal.iter_mut().enumerate() {
+            for i in 0..v {
+                // Every diagonal block stores its diagonal (the pattern's invariant).
+                if let Some(d) = block.get_mut(i, i) {
+                    *d += shift(k * v + i);
+                }
+            }
         }
-        let a = BlockTridiagonal::from_csr((w + &c.to_csr::<usize>()).view(), v)?;
+        let a = BlockTridiagonal::from_symmetric_blocks(diagonal, off)?;
         let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
         Box::new(Pcg::new(a, pre, policy.pcg))
     } else {
         let m = principal_submatrix(w.view(), &unknowns, Some(&shift))?;
         Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
     };
-    Ok(System { unknowns, solver, iterative: policy.use_pcg })
+    Ok(System { unknowns, solver, iterative })
 }
+
+/// The diagonal blocks (CSR) and off-diagonal diagonals of the stiffness
+/// ([`spacetime_dec::BlockView::to_blocks`]).
+type Blocks = (Vec<CsMat<f64>>, Vec<Vec<f64>>);
 
 /// The frame ranges whose unknowns couple: with tridiagonal weights, runs of frames
 /// between fully constrained frames; otherwise all frames at once (if any is free).
@@ -279,6 +288,7 @@ fn coupled_ranges(fixed: &[Option<Vector4<f64>>], kw: usize, v: usize, tridiagon
 /// graph's pattern: one symbolic analysis serves them all).
 fn hard_systems(
     w: &CsMat<f64>,
+    blocks: Option<Blocks>,
     fixed: &[Option<Vector4<f64>>],
     in_roi: &[bool],
     kw: usize,
@@ -287,7 +297,7 @@ fn hard_systems(
 ) -> Result<Vec<System>, ArapError> {
     let roi: Vec<usize> = (0..v).filter(|&i| in_roi[i]).collect();
     let ranges = coupled_ranges(fixed, kw, v, policy.tridiagonal);
-    let full = if policy.use_pcg { Some(BlockTridiagonal::from_csr(w.view(), v)?) } else { None };
+    let full = blocks.map(|(diagonal, off)| BlockTridiagonal::from_symmetric_blocks(diagonal, off)).transpose()?;
     let shared = match (&full, ranges.first()) {
         (Some(full), Some(range)) => {
             let block = full.principal(range.start..range.start + 1, &roi)?;
@@ -313,7 +323,7 @@ fn hard_systems(
                     Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
                 }
             };
-            Ok(System { unknowns, solver, iterative: policy.use_pcg })
+            Ok(System { unknowns, solver, iterative: full.is_some() })
         })
         .collect();
     built.into_iter().collect()
@@ -324,7 +334,7 @@ impl SpacetimeProblem {
     /// factorisations do not depend on where it is: only the right-hand side changes).
     pub fn set_key_positions(&mut self, key_positions: &[Vector3<f64>]) {
         let (v, k) = (self.v, self.keyframe);
-        let time = self.sqrt_alpha * self.times[k];
+        let time = self.sqrt_alpha * self.frame_times[k];
         for (i, x) in key_positions.iter().enumerate().take(v) {
             self.fixed[k * v + i] = Some(Vector4::new(time, x.x, x.y, x.z));
         }
@@ -341,37 +351,43 @@ impl SpacetimeProblem {
         key_positions: &[Vector3<f64>],
         in_roi: &[bool],
         options: &SpacetimeOptions,
-        times: &mut Timings,
+        timings: &mut Timings,
     ) -> Result<Self, ArapError> {
         let t0 = Instant::now();
         let (kw, v) = (window.n_frames(), window.n_vertices());
-        let w =
-            SpacetimeOperator::with_weighting(window, Metric::new(options.alpha)?, options.weighting)?.into_stiffness();
-        times.operator += t0.elapsed().as_secs_f64();
-        let t1 = Instant::now();
-        let sqrt_alpha = options.alpha.sqrt();
-        let rest = embedding(window, sqrt_alpha);
-        let key =
-            KeyConstraint { index: keyframe, time: sqrt_alpha * window.times()[keyframe], positions: key_positions };
-        let fixed = constraints(&rest, kw, v, &key, in_roi, options.anchor_ends);
         let tridiagonal = options.weighting.bandwidth() == 1;
         let method = options
             .solver
             .method(tridiagonal)
             .ok_or_else(|| ArapError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"))?;
         let use_pcg = method == SolverMethod::PcgBlockGaussSeidel;
+        let op = SpacetimeOperator::with_weighting(window, Metric::new(options.alpha)?, options.weighting)?;
+        // PCG's blocks straight from the operator's block view.
+        let blocks = match (use_pcg, op.blocks()) {
+            (true, Some(view)) => Some(view.to_blocks()),
+            (true, None) => return Err(ArapError::invalid("solver", "pcg needs a block-tridiagonal stiffness")),
+            (false, _) => None,
+        };
+        let w = op.into_stiffness();
+        timings.operator += t0.elapsed().as_secs_f64();
+        let t1 = Instant::now();
+        let sqrt_alpha = options.alpha.sqrt();
+        let rest = embedding(window, sqrt_alpha);
+        let key =
+            KeyConstraint { index: keyframe, time: sqrt_alpha * window.times()[keyframe], positions: key_positions };
+        let fixed = constraints(&rest, kw, v, &key, in_roi, options.anchor_ends);
         let (pcg_options, inner_floor_binds) = inner_pcg_options(options.tolerance, key_positions);
-        let policy = SystemPolicy { use_pcg, tridiagonal, pcg: pcg_options };
+        let policy = SystemPolicy { tridiagonal, pcg: pcg_options };
         let (systems, penalty) = match options.constraints {
             ConstraintMode::Soft => {
                 let mean_diag =
                     (0..w.rows()).map(|a| w.get(a, a).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
                 let lambda = options.lambda.unwrap_or(100.0 * mean_diag);
-                (vec![soft_system(&w, &fixed, lambda, v, &policy)?], Some(lambda))
+                (vec![soft_system(&w, blocks, &fixed, lambda, v, &policy)?], Some(lambda))
             }
-            ConstraintMode::Hard => (hard_systems(&w, &fixed, in_roi, kw, v, &policy)?, None),
+            ConstraintMode::Hard => (hard_systems(&w, blocks, &fixed, in_roi, kw, v, &policy)?, None),
         };
-        times.factorize += t1.elapsed().as_secs_f64();
+        timings.factorize += t1.elapsed().as_secs_f64();
         let rest_sum = (0..kw * v)
             .into_par_iter()
             .map(|a| weights_of(&w, a).map(|(b, w_ab)| w_ab * (rest[a] - rest[b])).sum())
@@ -388,7 +404,7 @@ impl SpacetimeProblem {
             n_frames: kw,
             keyframe,
             sqrt_alpha,
-            times: window.times().to_vec(),
+            frame_times: window.times().to_vec(),
             v,
             inner_floor_binds,
         })
@@ -479,8 +495,8 @@ impl SpacetimeProblem {
     /// local-global steps (Anderson-accelerated with an energy safeguard, or plain)
     /// until the largest displacement and its geometric-tail estimate
     /// `d_k rho / (1 - rho)`, `rho = d_k / d_(k-1)`, are both below the tolerance.
-    pub fn run(&self, options: &SpacetimeOptions, times: &mut Timings) -> Result<SpacetimeResult, ArapError> {
-        self.run_from(None, options, times)
+    pub fn run(&self, options: &SpacetimeOptions, timings: &mut Timings) -> Result<SpacetimeResult, ArapError> {
+        self.run_from(None, options, timings)
     }
 
     /// [`Self::run`] from `start` (a previous solution, 4D, one point per window vertex:
@@ -490,7 +506,7 @@ impl SpacetimeProblem {
         &self,
         start: Option<&[Vector4<f64>]>,
         options: &SpacetimeOptions,
-        times: &mut Timings,
+        timings: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
         let mut clock = PhaseClock::default();
@@ -543,10 +559,10 @@ impl SpacetimeProblem {
             log.linear_iterations.push(li);
             g = next;
         }
-        times.iterate += t0.elapsed().as_secs_f64();
-        times.local += clock.local;
-        times.global += clock.global;
-        Ok(self.result(x, log, iterations, stop_reason, *times))
+        timings.iterate += t0.elapsed().as_secs_f64();
+        timings.local += clock.local;
+        timings.global += clock.global;
+        Ok(self.result(x, log, iterations, stop_reason, *timings))
     }
 
     /// The first iterate: the warm start with the constrained vertices at their targets,
@@ -567,14 +583,14 @@ impl SpacetimeProblem {
         log: IterationLog,
         iterations: usize,
         stop_reason: StopReason,
-        times: Timings,
+        timings: Timings,
     ) -> SpacetimeResult {
         let v = self.v;
         let frames = (0..self.n_frames)
             .map(|k| (0..v).map(|i| x[k * v + i].fixed_rows::<3>(1).into_owned()).collect())
             .collect();
         let max_time_drift =
-            (0..x.len()).map(|a| (x[a][0] / self.sqrt_alpha - self.times[a / v]).abs()).fold(0.0, f64::max);
+            (0..x.len()).map(|a| (x[a][0] / self.sqrt_alpha - self.frame_times[a / v]).abs()).fold(0.0, f64::max);
         SpacetimeResult {
             frames,
             solution: x,
@@ -591,7 +607,7 @@ impl SpacetimeProblem {
                 SolverMethod::CholeskyNestedDissection
             },
             lambda: self.penalty,
-            times,
+            timings,
         }
     }
 }

@@ -63,6 +63,31 @@ impl BlockTridiagonal {
         Ok(Self { block_size: n, diagonal, off_diagonal })
     }
 
+    /// [`Self::new`] from symmetric diagonal blocks given as CSR matrices (sprs), whose
+    /// rows are then their columns: moved into CSC storage without a copy. The blocks
+    /// are checked as [`Self::new`] checks them (square, one size, finite, symmetric);
+    /// a CSC block is taken as it is stored.
+    pub fn from_symmetric_blocks(
+        diagonal: Vec<sprs::CsMat<f64>>,
+        off_diagonal: Vec<Vec<f64>>,
+    ) -> Result<Self, BlockTriError> {
+        let blocks = diagonal
+            .into_iter()
+            .map(|block| {
+                let (rows, cols) = block.shape();
+                if rows != cols {
+                    return Err(ShapeError::NotSquare { rows, cols }.into());
+                }
+                let (indptr, indices, data) = block.into_raw_storage();
+                // sprs has checked the structure (sorted, distinct, in range): faer's
+                // checks hold.
+                let symbolic = SymbolicSparseColMat::new_checked(rows, cols, indptr, None, indices);
+                Ok(SparseColMat::new(symbolic, data))
+            })
+            .collect::<Result<Vec<_>, BlockTriError>>()?;
+        Self::new(blocks, off_diagonal)
+    }
+
     /// Reads a symmetric sparse matrix (CSR or CSC) with diagonal blocks of size
     /// `block_size`, checking that every nonzero lies in a diagonal block or on the
     /// diagonal of a neighbouring off-diagonal block, and that the matrix is symmetric
@@ -333,7 +358,8 @@ pub(crate) fn to_faer_triplets(t: &[(usize, usize, f64)]) -> Vec<faer::sparse::T
 fn check_block(block: SparseColMatRef<'_, usize, f64>, offset: usize) -> Result<(), BlockTriError> {
     let dense_lookup = |r: usize, c: usize| -> f64 {
         let range = block.col_ptr()[c]..block.col_ptr()[c + 1];
-        range.into_iter().filter(|&p| block.row_idx()[p] == r).map(|p| block.val()[p]).sum()
+        // `+ 0.0`: an absent entry reads 0, not the empty sum's -0.
+        range.into_iter().filter(|&p| block.row_idx()[p] == r).map(|p| block.val()[p]).sum::<f64>() + 0.0
     };
     for j in 0..block.ncols() {
         for p in block.col_ptr()[j]..block.col_ptr()[j + 1] {

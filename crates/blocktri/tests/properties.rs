@@ -270,7 +270,39 @@ proptest! {
         let csr: sprs::CsMat<f64> = tri.to_csr();
         let back = BlockTridiagonal::from_csr(csr.view(), case.n).unwrap();
         prop_assert_eq!(back.to_dense(), a.to_dense());
+        // The same matrix from its blocks as sprs CSR (what dec's block view gives).
+        let blocks: Vec<sprs::CsMat<f64>> = (0..a.num_blocks())
+            .map(|k| {
+                let b = a.diagonal_block(k);
+                let mut t = sprs::TriMat::new((case.n, case.n));
+                for j in 0..case.n {
+                    for p in b.col_ptr()[j]..b.col_ptr()[j + 1] {
+                        t.add_triplet(b.row_idx()[p], j, b.val()[p]);
+                    }
+                }
+                t.to_csr()
+            })
+            .collect();
+        let off = (0..a.num_blocks() - 1).map(|k| a.off_diagonal(k).to_vec()).collect();
+        let from_blocks = BlockTridiagonal::from_symmetric_blocks(blocks, off).unwrap();
+        prop_assert_eq!(from_blocks.to_dense(), a.to_dense());
     }
+}
+
+#[test]
+fn blocks_that_are_not_symmetric_or_square_are_refused() {
+    let csr = |n: usize, m: usize, t: &[(usize, usize, f64)]| {
+        let mut tri = sprs::TriMat::new((n, m));
+        t.iter().for_each(|&(i, j, x)| tri.add_triplet(i, j, x));
+        tri.to_csr::<usize>()
+    };
+    let good = csr(2, 2, &[(0, 0, 2.0), (1, 1, 2.0)]);
+    let skew = csr(2, 2, &[(0, 0, 2.0), (0, 1, 1.0), (1, 1, 2.0)]);
+    let e = BlockTridiagonal::from_symmetric_blocks(vec![good.clone(), skew], vec![vec![0.5; 2]]).unwrap_err();
+    assert!(matches!(e, BlockTriError::NotSymmetric { row: 3, col: 2, .. }), "{e}");
+    assert!(e.to_string().ends_with("is 1e0 but (2, 3) is 0e0"), "{e}");
+    let e = BlockTridiagonal::from_symmetric_blocks(vec![csr(2, 3, &[(0, 0, 1.0)])], vec![]).unwrap_err();
+    assert!(matches!(e, BlockTriError::Shape(ShapeError::NotSquare { rows: 2, cols: 3 })), "{e}");
 }
 
 /// The graph Laplacian of a path in time times a path in space: singular (constants).

@@ -2,7 +2,8 @@
 //! diagonal off-blocks `D^(k)` coupling frames `k` and `k+1`, read in place.
 
 use crate::pattern::Pattern;
-use sprs::{CsMat, TriMat};
+use rayon::prelude::*;
+use sprs::CsMat;
 
 /// A `KV x KV` matrix with the 3D+t pattern seen as `K x K` blocks, without copying.
 #[derive(Debug, Clone, Copy)]
@@ -47,21 +48,33 @@ impl<'a> BlockView<'a> {
         self.matrix.data()[self.pattern.indptr[r + 1] - 1]
     }
 
-    /// `L^(k)` as a matrix of its own (a copy, for solvers that want one).
+    /// `L^(k)` as a CSR matrix of its own (a copy of its rows, for solvers that want
+    /// one; the rows are sorted, so no triplet sort is needed).
     pub fn diagonal_block(&self, k: usize) -> CsMat<f64> {
         let v = self.pattern.n_vertices;
-        let mut t = TriMat::new((v, v));
+        let mut indptr = Vec::with_capacity(v + 1);
+        let (mut indices, mut data) = (Vec::new(), Vec::new());
+        indptr.push(0);
         for i in 0..v {
             let (cols, vals) = self.diagonal_block_row(k, i);
-            for (c, &x) in cols.zip(vals) {
-                t.add_triplet(i, c, x);
-            }
+            indices.extend(cols);
+            data.extend_from_slice(vals);
+            indptr.push(indices.len());
         }
-        t.to_csr()
+        CsMat::new((v, v), indptr, indices, data)
     }
 
     /// The diagonal of `D^(k)` (a copy).
     pub fn off_diagonal(&self, k: usize) -> Vec<f64> {
         (0..self.pattern.n_vertices).map(|i| self.off_diagonal_entry(k, i)).collect()
+    }
+
+    /// Every `L^(k)` ([`Self::diagonal_block`]) and every diagonal of `D^(k)`, blocks
+    /// in parallel: the parts a block-tridiagonal solver is built from.
+    pub fn to_blocks(&self) -> (Vec<CsMat<f64>>, Vec<Vec<f64>>) {
+        let k = self.num_blocks();
+        let diagonal = (0..k).into_par_iter().map(|b| self.diagonal_block(b)).collect();
+        let off = (0..k.saturating_sub(1)).into_par_iter().map(|b| self.off_diagonal(b)).collect();
+        (diagonal, off)
     }
 }

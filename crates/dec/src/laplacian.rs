@@ -15,8 +15,8 @@ impl SpacetimeOperator {
     /// `(K-1) V` temporal), the DEC weights whatever [`Self::weighting`] is.
     pub fn star1(&self) -> Vec<f64> {
         let m = self.measures();
-        let spatial = m.spatial_edge_dual_area.iter().zip(&m.spatial_edge_length).map(|(a, l)| a / l);
-        let temporal = m.temporal_edge_dual_area.iter().zip(&m.temporal_edge_length).map(|(a, l)| a / l);
+        let spatial = (0..m.spatial_edge_length.len()).map(|j| m.spatial_star1(j));
+        let temporal = (0..m.temporal_edge_length.len()).map(|j| m.temporal_star1(j));
         spatial.chain(temporal).collect()
     }
 

@@ -184,11 +184,11 @@ impl SpacetimeOperator {
         let alpha = m.alpha();
         let weighting = self.weighting;
         let spatial = |k: usize, edge: usize| match weighting {
-            Weighting::Dec => m.spatial_edge_dual_area[k * e + edge] / m.spatial_edge_length[k * e + edge],
+            Weighting::Dec => m.spatial_star1(k * e + edge),
             _ => 1.0,
         };
         let temporal = |k: usize, i: usize, d: usize| match weighting {
-            Weighting::Dec => m.temporal_edge_dual_area[k * v + i] / m.temporal_edge_length[k * v + i],
+            Weighting::Dec => m.temporal_star1(k * v + i),
             Weighting::Uniform => 1.0 / alpha,
             Weighting::GaussianTemporal { beta } => (-((d * d) as f64) / (2.0 * beta * beta)).exp() / alpha,
         };

@@ -168,6 +168,18 @@ impl Measures {
     pub fn n_edges(&self) -> usize {
         self.n_edges
     }
+
+    /// The Hodge star `*1` of spatial edge `e` at frame `k`, `|*e| / |e|` (paper Eq. 20:
+    /// the DEC stiffness weight), at `index = k E + e`.
+    pub fn spatial_star1(&self, index: usize) -> f64 {
+        self.spatial_edge_dual_area[index] / self.spatial_edge_length[index]
+    }
+
+    /// The Hodge star `*1` of the temporal edge `(i,k)-(i,k+1)`, `|*e| / l_i`, at
+    /// `index = k V + i`.
+    pub fn temporal_star1(&self, index: usize) -> f64 {
+        self.temporal_edge_dual_area[index] / self.temporal_edge_length[index]
+    }
 }
 
 /// Coordinates up to this power of two (and down to its inverse) are computed as they

@@ -10,7 +10,7 @@ use spacetime_blocktri::{
     principal_submatrix, BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions,
     Solver, SolverChoice, SolverMethod, SweepOrder,
 };
-use spacetime_dec::{SpacetimeOperator, Weighting, WeightingKind};
+use spacetime_dec::{BlockView, Pattern, SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Compact, Metric, Sequence, Vector3};
 use sprs::CsMat;
 use std::time::Instant;
@@ -170,6 +170,7 @@ struct System {
 /// neighbours, so fixed frames split them), or all free unknowns at once.
 fn systems(
     a: &CsMat<f64>,
+    pattern: &Pattern,
     v: usize,
     fixed_frame: &[bool],
     keep: &[usize],
@@ -192,7 +193,15 @@ fn systems(
         }
         runs.push(start..f);
     }
-    let full = if use_pcg { Some(BlockTridiagonal::from_csr(a.view(), v)?) } else { None };
+    // PCG's blocks straight from the operator's block view of `a` (same pattern).
+    let full = match (use_pcg, BlockView::new(a, pattern)) {
+        (true, Some(view)) => {
+            let (diagonal, off) = view.to_blocks();
+            Some(BlockTridiagonal::from_symmetric_blocks(diagonal, off)?)
+        }
+        (true, None) => return Err(SmoothError::invalid("solver", "pcg needs a block-tridiagonal system")),
+        (false, _) => None,
+    };
     runs.into_par_iter()
         .map(|run| {
             let unknowns: Vec<usize> =
@@ -287,7 +296,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
                 s
             })
             .collect();
-        let systems = systems(&a, v, &fixed_frame, &keep, tridiagonal, use_pcg)?;
+        let systems = systems(&a, op.pattern(), v, &fixed_frame, &keep, tridiagonal, use_pcg)?;
         let solved: Vec<Result<(Mat<f64>, usize), SmoothError>> = systems
             .par_iter()
             .map(|s| {

@@ -43,7 +43,7 @@ pub fn run(args: Args) -> Result<()> {
     let bar = ProgressBar::new(edit.file.max_iterations as u64);
     bar.set_style(
         ProgressStyle::with_template("{spinner} editing [{elapsed}] iteration {pos} (limit {len})")
-            .expect("valid template"),
+            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
     );
     bar.enable_steady_tick(Duration::from_millis(200));
     let started = Instant::now();
