@@ -16,11 +16,7 @@ use spacetime_geometry::fixtures;
 /// `det S < 0`, which need the sign fix and take the SVD, are rare in ARAP: 363 of 2.4
 /// million fits in the paper-size edit.)
 fn covariances() -> Vec<Matrix4<f64>> {
-    let mut state = 3u64;
-    let mut next = move || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut next = fixtures::stream(3);
     (0..10_000)
         .map(|_| {
             let mut q = Matrix4::from_fn(|_, _| next() - 0.5).qr().q();

@@ -152,13 +152,10 @@ mod tests {
     use super::*;
     use nalgebra::Vector4;
 
-    /// A deterministic stream in [-1, 1).
+    /// A deterministic stream in [-1, 1) ([`spacetime_geometry::fixtures::stream`]).
     fn stream(seed: u64) -> impl FnMut() -> f64 {
-        let mut state = seed;
-        move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        }
+        let mut draw = spacetime_geometry::fixtures::stream(seed);
+        move || 2.0 * draw() - 1.0
     }
 
     /// Checks `r` against the characterisation of the answer, independent of how it was
@@ -212,7 +209,9 @@ mod tests {
             let s = q1 * sigma * q2 * 10f64.powf(3.0 * next());
             let newton = polar_newton4(&s).is_some();
             newton_used += newton as usize;
-            let symmetry = if newton { 1e-14 } else { 1e-10 };
+            // The SVD's polar factor is accurate to about eps x cond(S) = eps x spread
+            // (its singular vectors of the smallest values move by that much).
+            let symmetry = if newton { 1e-14 } else { (10.0 * f64::EPSILON * spread).max(1e-12) };
             check!(Matrix4<f64>, &s, fit_rotation4(&s), fit_by_svd4(&s), symmetry, case);
         }
         // Half the cases have det S > 0; those up to a spread of 1e4 take the Newton path.

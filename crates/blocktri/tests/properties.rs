@@ -45,7 +45,7 @@ impl Case {
 
 fn case_strategy() -> impl Strategy<Value = Case> {
     (2usize..6, 1usize..9, 0.0f64..2.0, any::<u64>()).prop_map(|(k, n, spread, seed)| {
-        let mut rng = Lcg(seed | 1);
+        let mut rng = Draws::new(seed);
         let dim = k * n;
         let mut a = vec![vec![0.0f64; dim]; dim];
         for b in 0..k {
@@ -84,11 +84,16 @@ fn case_strategy() -> impl Strategy<Value = Case> {
     })
 }
 
-struct Lcg(u64);
-impl Lcg {
+/// Numbers uniform in `[0, 1)` from a case's seed: proptest's ChaCha generator.
+struct Draws(proptest::test_runner::TestRng);
+impl Draws {
+    fn new(seed: u64) -> Self {
+        let mut bytes = [0u8; 32];
+        bytes[..8].copy_from_slice(&seed.to_le_bytes());
+        Self(proptest::test_runner::TestRng::from_seed(proptest::test_runner::RngAlgorithm::ChaCha, &bytes))
+    }
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        self.0.random()
     }
 }
 
@@ -218,7 +223,7 @@ proptest! {
 
     #[test]
     fn fast_diagonalisation_is_exact_on_separable_matrices(k in 1usize..7, n in 1usize..10, seed in any::<u64>()) {
-        let mut rng = Lcg(seed | 1);
+        let mut rng = Draws::new(seed);
         let h: Vec<f64> = (0..k).map(|_| 0.1 + rng.next()).collect();
         let mut p = Mat::<f64>::zeros(k, k);
         for i in 0..k.saturating_sub(1) {

@@ -215,13 +215,10 @@ fn integrate_rec(p: &VectorQuadratic, b0: f64, b1: f64, depth: u32) -> f64 {
 mod tests {
     use super::*;
 
-    /// A deterministic stream in [-1, 1) (a linear congruential generator).
+    /// A deterministic stream in [-1, 1) ([`crate::fixtures::stream`]).
     fn stream(seed: u64) -> impl FnMut() -> f64 {
-        let mut state = seed;
-        move || {
-            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-        }
+        let mut draw = crate::fixtures::stream(seed);
+        move || 2.0 * draw() - 1.0
     }
 
     /// The rule the module doc states, evaluated literally: the largest `sigma`, its
