@@ -126,132 +126,220 @@ pub fn lowest_eigenpairs(
     mass: &[f64],
     options: &EigenOptions,
 ) -> Result<EigenPairs, BlockTriError> {
+    check_pencil(w, mass, options.count)?;
     let n = w.nrows();
-    let k = options.count;
-    if w.ncols() != n || mass.len() != n {
-        return Err(ShapeError::Pencil { n, cols: w.ncols(), masses: mass.len() }.into());
-    }
-    if k == 0 || k >= n {
-        return Err(ShapeError::PairCount { count: k, n }.into());
-    }
-    if let Some(i) = mass.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
-        return Err(BlockTriError::NonFinite { row: i, col: i, value: mass[i] });
-    }
     let (col_ptr, row_idx, val) = (w.col_ptr(), w.row_idx(), w.val());
     let diag = |j: usize| (col_ptr[j]..col_ptr[j + 1]).find(|&p| row_idx[p] == j).map_or(0.0, |p| val[p]);
     let scale = (0..n).map(|j| diag(j).abs() / mass[j]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
     let sigma = options.shift.unwrap_or(-1e-8 * scale);
     let factor = DirectSolver::new(&shifted(w, mass, sigma)?, &Ordering::NestedDissection, Factorisation::Supernodal)?;
-    // W 1 = 0 (a Laplacian): the constant vector is the eigenvector of 0, known
-    // exactly. It is locked (every Krylov vector kept M-orthogonal to it) so that its
-    // theta = 1 / -sigma, by far the largest, does not set the round-off of the others.
-    let ones = vec![1.0; n];
-    let w_norm = one_norm(w);
-    let null_constant = product(w, &ones).iter().all(|x| x.abs() <= 1e-12 * w_norm);
-    let locked: Vec<f64> = if null_constant { vec![1.0 / mass.iter().sum::<f64>().sqrt(); n] } else { Vec::new() };
-    let locked_cols: Vec<&[f64]> = if null_constant { vec![&locked[..]] } else { Vec::new() };
-    let k = k - locked_cols.len();
-    let mut solves = 0;
+    let locked = locked_constant(w, mass);
+    let k = options.count - usize::from(!locked.is_empty());
     if k == 0 {
-        // Only the constant pair was asked for (k was 1 and it is locked).
+        // Only the constant pair was asked for (the count was 1 and it is locked).
         return polish(w, mass, &factor, Mat::from_fn(n, 1, |i, _| locked[i]), options.count, sigma, 0, 0);
     }
-    let space = n - locked_cols.len();
+    let space = n - usize::from(!locked.is_empty());
     let m = options.krylov_dimension.unwrap_or((2 * k + 20).max(k + 60)).max(k + 2).min(space);
     // Every residual block must fit in the space left (m + p <= space); where it would
     // not (a small pencil), one vector at a time, the last residual then ~0 with m = space.
     let p = if m + BLOCK.min(m - k) <= space { BLOCK.min(m - k) } else { 1 };
     let keep = ((k + m) / 2).min(m - p);
-    // A fixed pseudo-random start (xorshift).
-    let mut state = 0x9E37_79B9_7F4A_7C15u64;
-    let mut random = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
-    // The Krylov basis V, one column per vector (columns 0..len in use), with room for
-    // the residual block; H = V^T M T V from the Gram-Schmidt coefficients.
-    let mut basis = Mat::<f64>::zeros(n, m + p);
-    let start = Mat::<f64>::from_fn(n, p, |_, _| random());
-    let (_, _, q) = orthonormalise_block(basis.subcols(0, 0), &locked_cols, mass, start, &mut random);
-    basis.subcols_mut(0, p).copy_from(&q);
-    let mut len = p;
-    let mut h = Mat::<f64>::zeros(m, m);
-    for restart in 0..=options.max_restarts {
-        // Block Lanczos steps until the basis is full: T V_j = V C + Q R, the last Q
-        // (M-orthogonal to the whole basis) the residual block of T V = V H + Q R E^T.
-        let residual_coupling = loop {
-            let block = len - p;
-            let tv = apply_block(&factor, mass, basis.subcols(block, p))?;
-            solves += p;
-            let (c, r, q) = orthonormalise_block(basis.subcols(0, len), &locked_cols, mass, tv, &mut random);
-            h.submatrix_mut(0, block, len, p).copy_from(&c);
-            basis.subcols_mut(len, p).copy_from(&q);
-            if len + p > m {
-                break r;
+    let mut lanczos = Lanczos::new(&factor, mass, &locked, m, p);
+    let mut restart = 0;
+    loop {
+        let residual_coupling = lanczos.fill()?;
+        let ritz = lanczos.rayleigh_ritz(&residual_coupling)?;
+        // The residuals in T cannot go below round-off of its norm, theta_max (the
+        // null vector's theta is 1 / -sigma): accepted there too, the eigenvalues
+        // then refined by Rayleigh quotients in the pencil itself.
+        let floor = 4.0 * f64::EPSILON * ritz.theta.iter().map(|t| t.abs()).fold(0.0, f64::max);
+        let accepted = |c: usize| ritz.residual(c) <= (options.tolerance * ritz.theta[c].abs()).max(floor);
+        let converged = ritz.order[..k].iter().all(|&c| accepted(c));
+        if !converged && restart == options.max_restarts {
+            let worst = ritz.order[..k].iter().map(|&c| ritz.residual(c) / ritz.theta[c].abs()).fold(0.0, f64::max);
+            return Err(BlockTriError::EigenNotConverged {
+                tolerance: options.tolerance,
+                restarts: restart,
+                residual: worst,
+            });
+        }
+        if converged {
+            // Polished on a wider span than asked for, so that the highest wanted pair
+            // gains from the step too (its contamination shrinks by theta_(k+p+1) / theta_k).
+            let len = lanczos.len;
+            let wider = (k + (len - k).min(k).min(16)).min(len);
+            let (vectors, solves) = lanczos.into_ritz_vectors(&ritz, wider);
+            let polished = vectors.ncols();
+            return polish(w, mass, &factor, vectors, options.count, sigma, restart, solves + 2 * polished);
+        }
+        lanczos.thick_restart(&ritz, keep);
+        restart += 1;
+    }
+}
+
+/// Refuses a pencil whose matrix and masses disagree in size, a pair count outside
+/// `1..n`, and a mass that is not positive and finite.
+fn check_pencil(w: SparseColMatRef<'_, usize, f64>, mass: &[f64], count: usize) -> Result<(), BlockTriError> {
+    let n = w.nrows();
+    if w.ncols() != n || mass.len() != n {
+        return Err(ShapeError::Pencil { n, cols: w.ncols(), masses: mass.len() }.into());
+    }
+    if count == 0 || count >= n {
+        return Err(ShapeError::PairCount { count, n }.into());
+    }
+    if let Some(i) = mass.iter().position(|m| !(m.is_finite() && *m > 0.0)) {
+        return Err(BlockTriError::NonFinite { row: i, col: i, value: mass[i] });
+    }
+    Ok(())
+}
+
+/// Where `W 1 = 0` (a Laplacian), the constant vector is the eigenvector of 0, known
+/// exactly: returned M-normalised, to be locked (every Krylov vector kept M-orthogonal
+/// to it) so that its theta = 1 / -sigma, by far the largest, does not set the
+/// round-off of the others. Empty where `W 1 != 0`.
+fn locked_constant(w: SparseColMatRef<'_, usize, f64>, mass: &[f64]) -> Vec<f64> {
+    let n = w.nrows();
+    let w_norm = one_norm(w);
+    let null_constant = product(w, &vec![1.0; n]).iter().all(|x| x.abs() <= 1e-12 * w_norm);
+    if null_constant {
+        vec![1.0 / mass.iter().sum::<f64>().sqrt(); n]
+    } else {
+        Vec::new()
+    }
+}
+
+/// The block Lanczos process on `T = (W - sigma M)^-1 M`, M-orthogonal: the basis V
+/// (columns `0..len` in use, with room for the residual block) and `H = V^T M T V`
+/// from the Gram-Schmidt coefficients.
+struct Lanczos<'a> {
+    factor: &'a DirectSolver,
+    mass: &'a [f64],
+    locked: &'a [f64],
+    basis: Mat<f64>,
+    h: Mat<f64>,
+    len: usize,
+    /// The block size.
+    p: usize,
+    /// The basis size at which a cycle stops.
+    m: usize,
+    /// Solves with the factor so far.
+    solves: usize,
+    random: Box<dyn FnMut() -> f64>,
+}
+
+/// The Ritz pairs of one cycle: `theta` and `y` of the projection, the columns by
+/// decreasing theta (the lowest lambda first) and each pair's coupling to the residual
+/// block.
+struct Ritz {
+    theta: Vec<f64>,
+    y: Mat<f64>,
+    order: Vec<usize>,
+    coupling: Mat<f64>,
+}
+
+impl Ritz {
+    /// The residual in `T` of Ritz pair `c`, `|R E^T y_c|`.
+    fn residual(&self, c: usize) -> f64 {
+        (0..self.coupling.nrows()).map(|i| self.coupling[(i, c)].powi(2)).sum::<f64>().sqrt()
+    }
+}
+
+impl<'a> Lanczos<'a> {
+    /// The first block: a fixed pseudo-random start (xorshift), M-orthonormalised
+    /// against the locked vector.
+    fn new(factor: &'a DirectSolver, mass: &'a [f64], locked: &'a [f64], m: usize, p: usize) -> Self {
+        let n = mass.len();
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut random: Box<dyn FnMut() -> f64> = Box::new(move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        });
+        let mut basis = Mat::<f64>::zeros(n, m + p);
+        let start = Mat::<f64>::from_fn(n, p, |_, _| random());
+        let locked_cols: Vec<&[f64]> = if locked.is_empty() { Vec::new() } else { vec![locked] };
+        let (_, _, q) = orthonormalise_block(basis.subcols(0, 0), &locked_cols, mass, start, &mut random);
+        basis.subcols_mut(0, p).copy_from(&q);
+        Self { factor, mass, locked, basis, h: Mat::zeros(m, m), len: p, p, m, solves: 0, random }
+    }
+
+    fn locked_cols(&self) -> Vec<&'a [f64]> {
+        if self.locked.is_empty() {
+            Vec::new()
+        } else {
+            vec![self.locked]
+        }
+    }
+
+    /// Block Lanczos steps until the basis is full: `T V_j = V C + Q R`, the last Q
+    /// (M-orthogonal to the whole basis) the residual block of `T V = V H + Q R E^T`.
+    /// Returns that last `R`.
+    fn fill(&mut self) -> Result<Mat<f64>, BlockTriError> {
+        let (p, locked) = (self.p, self.locked_cols());
+        loop {
+            let block = self.len - p;
+            let tv = apply_block(self.factor, self.mass, self.basis.subcols(block, p))?;
+            self.solves += p;
+            let (c, r, q) =
+                orthonormalise_block(self.basis.subcols(0, self.len), &locked, self.mass, tv, &mut self.random);
+            self.h.submatrix_mut(0, block, self.len, p).copy_from(&c);
+            self.basis.subcols_mut(self.len, p).copy_from(&q);
+            if self.len + p > self.m {
+                return Ok(r);
             }
-            h.submatrix_mut(len, block, p, p).copy_from(&r);
-            len += p;
-        };
-        // Rayleigh-Ritz on the symmetrised projection.
+            self.h.submatrix_mut(self.len, block, p, p).copy_from(&r);
+            self.len += p;
+        }
+    }
+
+    /// Rayleigh-Ritz on the symmetrised projection; a Ritz pair's residual in T is
+    /// `|R E^T y|`, `E^T y` the last block's rows of y.
+    fn rayleigh_ritz(&self, residual_coupling: &Mat<f64>) -> Result<Ritz, BlockTriError> {
+        let (len, h) = (self.len, &self.h);
         let hs = Mat::<f64>::from_fn(len, len, |i, j| 0.5 * (h[(i, j)] + h[(j, i)]));
         let evd = hs.self_adjoint_eigen(Side::Lower).map_err(|e| BlockTriError::Kernel {
             step: "the Rayleigh-Ritz eigen decomposition",
             reason: format!("{e:?}"),
         })?;
-        let (theta, y) = (evd.S().column_vector(), evd.U());
-        // Largest theta first: the lowest lambda. A Ritz pair's residual in T is
-        // |R E^T y|, E^T y the last block's rows of y.
-        let order: Vec<usize> = (0..len).rev().collect();
-        let coupling = &residual_coupling * y.subrows(len - p, p);
-        let residual = |c: usize| (0..p).map(|i| coupling[(i, c)].powi(2)).sum::<f64>().sqrt();
-        // The residuals in T cannot go below round-off of its norm, theta_max (the
-        // null vector's theta is 1 / -sigma): accepted there too, the eigenvalues
-        // then refined by Rayleigh quotients in the pencil itself.
-        let floor = 4.0 * f64::EPSILON * (0..len).map(|c| theta[c].abs()).fold(0.0, f64::max);
-        let accepted = |c: usize| residual(c) <= (options.tolerance * theta[c].abs()).max(floor);
-        let converged = order[..k].iter().all(|&c| accepted(c));
-        if converged || restart == options.max_restarts {
-            if !converged {
-                let worst = order[..k].iter().map(|&c| residual(c) / theta[c].abs()).fold(0.0, f64::max);
-                return Err(BlockTriError::EigenNotConverged {
-                    tolerance: options.tolerance,
-                    restarts: restart,
-                    residual: worst,
-                });
-            }
-            // Polished on a wider span than asked for, so that the highest wanted pair
-            // gains from the step too (its contamination shrinks by theta_(k+p+1) / theta_k).
-            let wider = (k + (len - k).min(k).min(16)).min(len);
-            // The Ritz vectors in place of the basis, the locked vector after them.
-            let chosen = Mat::<f64>::from_fn(len, wider, |i, c| y[(i, order[c])]);
-            restart_in_place(&mut basis, chosen.as_ref());
-            if !locked.is_empty() {
-                basis.col_as_slice_mut(wider).copy_from_slice(&locked);
-            }
-            let mut ritz = basis;
-            ritz.truncate(n, wider + locked_cols.len());
-            let polished = ritz.ncols();
-            return polish(w, mass, &factor, ritz, options.count, sigma, restart, solves + 2 * polished);
-        }
-        // Thick restart: the best `keep` Ritz vectors, then the residual block, H an
-        // arrowhead: diag(theta) bordered by R E^T y.
-        h.fill(0.0);
-        for (i, &c) in order[..keep].iter().enumerate() {
-            h[(i, i)] = theta[c];
-            for r in 0..p {
-                h[(keep + r, i)] = coupling[(r, c)];
-                h[(i, keep + r)] = coupling[(r, c)];
-            }
-        }
-        let residual_block = basis.subcols(len, p).to_owned();
-        let chosen = Mat::<f64>::from_fn(len, keep, |i, c| y[(i, order[c])]);
-        restart_in_place(&mut basis, chosen.as_ref());
-        basis.subcols_mut(keep, p).copy_from(&residual_block);
-        len = keep + p;
+        let theta: Vec<f64> = (0..len).map(|c| evd.S().column_vector()[c]).collect();
+        let y = evd.U().to_owned();
+        let coupling = residual_coupling * y.subrows(len - self.p, self.p);
+        Ok(Ritz { theta, y, order: (0..len).rev().collect(), coupling })
     }
-    unreachable!("the loop returns at its last restart")
+
+    /// Thick restart: the best `keep` Ritz vectors, then the residual block, H an
+    /// arrowhead: `diag(theta)` bordered by `R E^T y`.
+    fn thick_restart(&mut self, ritz: &Ritz, keep: usize) {
+        let (p, len) = (self.p, self.len);
+        self.h.fill(0.0);
+        for (i, &c) in ritz.order[..keep].iter().enumerate() {
+            self.h[(i, i)] = ritz.theta[c];
+            for r in 0..p {
+                self.h[(keep + r, i)] = ritz.coupling[(r, c)];
+                self.h[(i, keep + r)] = ritz.coupling[(r, c)];
+            }
+        }
+        let residual_block = self.basis.subcols(len, p).to_owned();
+        let chosen = Mat::<f64>::from_fn(len, keep, |i, c| ritz.y[(i, ritz.order[c])]);
+        restart_in_place(&mut self.basis, chosen.as_ref());
+        self.basis.subcols_mut(keep, p).copy_from(&residual_block);
+        self.len = keep + p;
+    }
+
+    /// The best `wider` Ritz vectors in place of the basis, the locked vector after
+    /// them; and the solves made.
+    fn into_ritz_vectors(self, ritz: &Ritz, wider: usize) -> (Mat<f64>, usize) {
+        let chosen = Mat::<f64>::from_fn(self.len, wider, |i, c| ritz.y[(i, ritz.order[c])]);
+        let mut basis = self.basis;
+        restart_in_place(&mut basis, chosen.as_ref());
+        if !self.locked.is_empty() {
+            basis.col_as_slice_mut(wider).copy_from_slice(self.locked);
+        }
+        basis.truncate(basis.nrows(), wider + usize::from(!self.locked.is_empty()));
+        (basis, self.solves)
+    }
 }
 
 /// Vectors per Lanczos block: one sparse solve of 4 columns costs about 1.4 of one

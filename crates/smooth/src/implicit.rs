@@ -248,24 +248,14 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         Alpha::Relative(a) => Metric::relative(a, seq)?,
     };
     let mean_edge = seq.mean_edge_length();
-    let h = options.strength * mean_edge * mean_edge;
-    if !(h.is_finite() && h > 0.0) {
-        return Err(SmoothError::invalid(
-            "strength",
-            format!(
-                "{} x mean edge length {} squared is not a usable step",
-                Compact(options.strength),
-                Compact(mean_edge)
-            ),
-        ));
-    }
+    let h = step_size(options.strength, mean_edge)?;
     let tridiagonal = options.weighting.bandwidth() == 1;
     let method = options
         .solver
         .method(tridiagonal)
         .ok_or_else(|| SmoothError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"))?;
-    let use_pcg = method == SolverMethod::PcgBlockGaussSeidel;
-    let keep: Vec<usize> = (0..v).filter(|&i| !fixed_vertex[i]).collect();
+    let held =
+        Held { frame: &fixed_frame, vertex: &fixed_vertex, keep: (0..v).filter(|&i| !fixed_vertex[i]).collect() };
     let faces = seq.surface().faces();
     let volumes: Vec<f64> =
         if options.preserve_volume { (0..k).map(|f| volume(faces, seq.frame(f))).collect() } else { vec![] };
@@ -277,45 +267,8 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         let op = SpacetimeOperator::with_weighting(&current, metric, options.weighting)?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let a = system_matrix(&op, h);
-        let x = current.positions();
-        // b = M X - A Y, Y the positions at the fixed unknowns (zero elsewhere): the
-        // free rows' right-hand side once the fixed unknowns are eliminated.
-        let is_fixed = |g: usize| fixed_frame[g / v] || fixed_vertex[g % v];
-        let y: Vec<Vector3<f64>> = (0..k * v).map(|g| if is_fixed(g) { x[g] } else { Vector3::zeros() }).collect();
-        let mass = op.mass();
-        let b: Vec<Vector3<f64>> = (0..k * v)
-            .into_par_iter()
-            .map(|r| {
-                let mut s = x[r] * mass[r];
-                if let Some(row) = a.outer_view(r) {
-                    for (c, &w) in row.iter() {
-                        s -= y[c] * w;
-                    }
-                }
-                s
-            })
-            .collect();
-        let systems = systems(&a, op.pattern(), v, &fixed_frame, &keep, tridiagonal, use_pcg)?;
-        let solved: Vec<Result<(Mat<f64>, usize), SmoothError>> = systems
-            .par_iter()
-            .map(|s| {
-                let m = s.unknowns.len();
-                let rhs = Mat::<f64>::from_fn(m, 3, |j, c| b[s.unknowns[j]][c]);
-                let mut out = Mat::<f64>::from_fn(m, 3, |j, c| x[s.unknowns[j]][c]);
-                let info = s.solver.solve(rhs.as_ref(), out.as_mut())?;
-                Ok((out, info.iterations))
-            })
-            .collect();
-        let mut next = x.to_vec();
-        let mut iterations = 0;
-        for (s, r) in systems.iter().zip(solved) {
-            let (out, its) = r?;
-            iterations += its;
-            for (j, &g) in s.unknowns.iter().enumerate() {
-                next[g] = Vector3::new(out[(j, 0)], out[(j, 1)], out[(j, 2)]);
-            }
-        }
+        let use_pcg = method == SolverMethod::PcgBlockGaussSeidel;
+        let (mut next, iterations) = implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)?;
         linear_iterations.push(iterations);
         if let Some(g) = next.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(SmoothError::NonFinite { step, frame: g / v, vertex: g % v });
@@ -327,7 +280,6 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         timings.solve += t.elapsed().as_secs_f64();
     }
     timings.total = started.elapsed().as_secs_f64();
-    let fixed_frames: Vec<usize> = (0..k).filter(|&f| fixed_frame[f]).collect();
     let report = SmoothReport {
         alpha: metric.alpha(),
         h,
@@ -337,12 +289,84 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         solver: method,
         weights: options.weighting.kind(),
         linear_iterations,
-        fixed_frames,
+        fixed_frames: (0..k).filter(|&f| fixed_frame[f]).collect(),
         fixed_vertices: fixed_vertex.iter().filter(|&&f| f).count(),
         preserve_volume: options.preserve_volume,
         timings,
     };
     Ok((current, report))
+}
+
+/// `h = strength * mean_edge^2`, refused where it is not a positive finite number.
+fn step_size(strength: f64, mean_edge: f64) -> Result<f64, SmoothError> {
+    let h = strength * mean_edge * mean_edge;
+    if h.is_finite() && h > 0.0 {
+        return Ok(h);
+    }
+    let message =
+        format!("{} x mean edge length {} squared is not a usable step", Compact(strength), Compact(mean_edge));
+    Err(SmoothError::invalid("strength", message))
+}
+
+/// What a step holds: the fixed frames, the fixed vertices (of every frame), and the
+/// vertices kept free.
+struct Held<'a> {
+    frame: &'a [bool],
+    vertex: &'a [bool],
+    keep: Vec<usize>,
+}
+
+/// One implicit step `(M + h W) X' = M X` from positions `x` with the held unknowns
+/// kept: the new positions and the conjugate-gradient iterations (summed over the
+/// systems; 0 direct).
+fn implicit_step(
+    op: &SpacetimeOperator,
+    h: f64,
+    x: &[Vector3<f64>],
+    held: &Held<'_>,
+    tridiagonal: bool,
+    use_pcg: bool,
+) -> Result<(Vec<Vector3<f64>>, usize), SmoothError> {
+    let v = op.n_vertices();
+    let a = system_matrix(op, h);
+    // b = M X - A Y, Y the positions at the fixed unknowns (zero elsewhere): the free
+    // rows' right-hand side once the fixed unknowns are eliminated.
+    let is_fixed = |g: usize| held.frame[g / v] || held.vertex[g % v];
+    let y: Vec<Vector3<f64>> = (0..x.len()).map(|g| if is_fixed(g) { x[g] } else { Vector3::zeros() }).collect();
+    let mass = op.mass();
+    let b: Vec<Vector3<f64>> = (0..x.len())
+        .into_par_iter()
+        .map(|r| {
+            let mut s = x[r] * mass[r];
+            if let Some(row) = a.outer_view(r) {
+                for (c, &w) in row.iter() {
+                    s -= y[c] * w;
+                }
+            }
+            s
+        })
+        .collect();
+    let systems = systems(&a, op.pattern(), v, held.frame, &held.keep, tridiagonal, use_pcg)?;
+    let solved: Vec<Result<(Mat<f64>, usize), SmoothError>> = systems
+        .par_iter()
+        .map(|s| {
+            let m = s.unknowns.len();
+            let rhs = Mat::<f64>::from_fn(m, 3, |j, c| b[s.unknowns[j]][c]);
+            let mut out = Mat::<f64>::from_fn(m, 3, |j, c| x[s.unknowns[j]][c]);
+            let info = s.solver.solve(rhs.as_ref(), out.as_mut())?;
+            Ok((out, info.iterations))
+        })
+        .collect();
+    let mut next = x.to_vec();
+    let mut iterations = 0;
+    for (s, r) in systems.iter().zip(solved) {
+        let (out, its) = r?;
+        iterations += its;
+        for (j, &g) in s.unknowns.iter().enumerate() {
+            next[g] = Vector3::new(out[(j, 0)], out[(j, 1)], out[(j, 2)]);
+        }
+    }
+    Ok((next, iterations))
 }
 
 /// Scales each free frame of `next` about its centroid (over vertices of some face) to
