@@ -90,70 +90,35 @@ fn check(seq: &Sequence) -> Result<(), GltfError> {
 /// shows frame k exactly (to f32). Refused where a value does not fit ([`GltfError`]).
 pub fn glb_bytes(seq: &Sequence) -> Result<Vec<u8>, GltfError> {
     check(seq)?;
-    let surface = seq.surface();
     let (v, k) = (seq.n_vertices(), seq.n_frames());
-    let mut bin: Vec<u8> = Vec::new();
-    let mut views = Vec::new();
-    let mut push_view = |bin: &mut Vec<u8>, bytes: &[u8], target: Option<u32>| -> usize {
-        while bin.len() % 4 != 0 {
-            bin.push(0);
-        }
-        let mut view = json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": bytes.len()});
-        if let Some(t) = target {
-            view["target"] = json!(t);
-        }
-        bin.extend_from_slice(bytes);
-        views.push(view);
-        views.len() - 1
-    };
-    let indices: Vec<u8> = surface.faces().iter().flatten().flat_map(|&i| (i as u32).to_le_bytes()).collect();
-    let iv = push_view(&mut bin, &indices, Some(34963));
-    let f32s = |p: &[Vector3<f64>]| -> Vec<u8> {
-        p.iter().flat_map(|q| [q.x as f32, q.y as f32, q.z as f32]).flat_map(f32::to_le_bytes).collect()
-    };
-    let bounds = |p: &[[f32; 3]]| {
-        let mut lo = [f32::INFINITY; 3];
-        let mut hi = [f32::NEG_INFINITY; 3];
-        for q in p {
-            for d in 0..3 {
-                lo[d] = lo[d].min(q[d]);
-                hi[d] = hi[d].max(q[d]);
-            }
-        }
-        (lo, hi)
-    };
-    let base = seq.frame(0);
-    let pv = push_view(&mut bin, &f32s(base), Some(34962));
+    let mut buffer = Buffer::default();
+    let indices: Vec<u8> = seq.surface().faces().iter().flatten().flat_map(|&i| (i as u32).to_le_bytes()).collect();
+    let iv = buffer.push_view(&indices, Some(ELEMENT_ARRAY_BUFFER));
     let mut accessors =
-        vec![json!({"bufferView": iv, "componentType": 5125, "count": indices.len() / 4, "type": "SCALAR"})];
-    let base32: Vec<[f32; 3]> = base.iter().map(|q| [q.x as f32, q.y as f32, q.z as f32]).collect();
-    let (lo, hi) = bounds(&base32);
-    accessors.push(json!({"bufferView": pv, "componentType": 5126, "count": v, "type": "VEC3", "min": lo, "max": hi}));
+        vec![json!({"bufferView": iv, "componentType": UNSIGNED_INT, "count": indices.len() / 4, "type": "SCALAR"})];
+    // Frame 0 as the base positions, every frame as a morph target (its displacement).
+    let base = seq.frame(0);
+    accessors.push(buffer.vec3_accessor(base, v));
     let mut targets = Vec::new();
     for f in 0..k {
         let d: Vec<Vector3<f64>> = seq.frame(f).iter().zip(base).map(|(a, b)| a - b).collect();
-        let d32: Vec<[f32; 3]> = d.iter().map(|q| [q.x as f32, q.y as f32, q.z as f32]).collect();
-        let (lo, hi) = bounds(&d32);
-        let view = push_view(&mut bin, &f32s(&d), Some(34962));
-        accessors
-            .push(json!({"bufferView": view, "componentType": 5126, "count": v, "type": "VEC3", "min": lo, "max": hi}));
+        accessors.push(buffer.vec3_accessor(&d, v));
         targets.push(json!({"POSITION": accessors.len() - 1}));
     }
+    // The animation: at t^f, weight 1 on target f and 0 on the others (step).
     let times: Vec<f32> = seq.times().iter().map(|&t| t as f32).collect();
-    let tv = push_view(&mut bin, &times.iter().flat_map(|t| t.to_le_bytes()).collect::<Vec<u8>>(), None);
-    accessors.push(json!({"bufferView": tv, "componentType": 5126, "count": k, "type": "SCALAR",
+    let tv = buffer.push_view(&times.iter().flat_map(|t| t.to_le_bytes()).collect::<Vec<u8>>(), None);
+    accessors.push(json!({"bufferView": tv, "componentType": FLOAT, "count": k, "type": "SCALAR",
         "min": [times[0]], "max": [times[k - 1]]}));
     let time_accessor = accessors.len() - 1;
     let weights: Vec<u8> = (0..k)
         .flat_map(|f| (0..k).map(move |j| if j == f { 1.0f32 } else { 0.0 }))
         .flat_map(f32::to_le_bytes)
         .collect();
-    let wv = push_view(&mut bin, &weights, None);
-    accessors.push(json!({"bufferView": wv, "componentType": 5126, "count": k * k, "type": "SCALAR"}));
+    let wv = buffer.push_view(&weights, None);
+    accessors.push(json!({"bufferView": wv, "componentType": FLOAT, "count": k * k, "type": "SCALAR"}));
     let weight_accessor = accessors.len() - 1;
-    while bin.len() % 4 != 0 {
-        bin.push(0);
-    }
+    buffer.pad();
     let mut initial = vec![0.0; k];
     initial[0] = 1.0;
     let doc = json!({
@@ -166,12 +131,68 @@ pub fn glb_bytes(seq: &Sequence) -> Result<Vec<u8>, GltfError> {
         "animations": [{"name": "frames",
                         "samplers": [{"input": time_accessor, "output": weight_accessor, "interpolation": "STEP"}],
                         "channels": [{"sampler": 0, "target": {"node": 0, "path": "weights"}}]}],
-        "buffers": [{"byteLength": bin.len()}],
-        "bufferViews": views,
+        "buffers": [{"byteLength": buffer.bin.len()}],
+        "bufferViews": buffer.views,
         "accessors": accessors,
     });
+    Ok(glb_container(&doc, &buffer.bin))
+}
+
+/// glTF's `target` of index and vertex buffer views, and its component types.
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+const ARRAY_BUFFER: u32 = 34962;
+const UNSIGNED_INT: u32 = 5125;
+const FLOAT: u32 = 5126;
+
+/// The binary chunk and its buffer views, each view 4-byte aligned.
+#[derive(Default)]
+struct Buffer {
+    bin: Vec<u8>,
+    views: Vec<serde_json::Value>,
+}
+
+impl Buffer {
+    /// Pads the chunk to a multiple of 4 bytes (zeros).
+    fn pad(&mut self) {
+        while self.bin.len() % 4 != 0 {
+            self.bin.push(0);
+        }
+    }
+
+    /// Appends `bytes` as a new view (with `target` where given); its index.
+    fn push_view(&mut self, bytes: &[u8], target: Option<u32>) -> usize {
+        self.pad();
+        let mut view = json!({"buffer": 0, "byteOffset": self.bin.len(), "byteLength": bytes.len()});
+        if let Some(t) = target {
+            view["target"] = json!(t);
+        }
+        self.bin.extend_from_slice(bytes);
+        self.views.push(view);
+        self.views.len() - 1
+    }
+
+    /// Appends `points` as float32 and returns their VEC3 accessor, with the bounds
+    /// glTF requires of positions (of the float32 values).
+    fn vec3_accessor(&mut self, points: &[Vector3<f64>], count: usize) -> serde_json::Value {
+        let p32: Vec<[f32; 3]> = points.iter().map(|q| [q.x as f32, q.y as f32, q.z as f32]).collect();
+        let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+        for q in &p32 {
+            for d in 0..3 {
+                lo[d] = lo[d].min(q[d]);
+                hi[d] = hi[d].max(q[d]);
+            }
+        }
+        let bytes: Vec<u8> = p32.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
+        let view = self.push_view(&bytes, Some(ARRAY_BUFFER));
+        json!({"bufferView": view, "componentType": FLOAT, "count": count, "type": "VEC3", "min": lo, "max": hi})
+    }
+}
+
+/// The GLB container: the 12-byte header, the JSON chunk (space-padded) and the BIN
+/// chunk (already padded).
+fn glb_container(doc: &serde_json::Value, bin: &[u8]) -> Vec<u8> {
     // A `Value` of numbers and strings always serialises.
-    let mut text = serde_json::to_vec(&doc).unwrap_or_default();
+    let mut text = serde_json::to_vec(doc).unwrap_or_default();
     while text.len() % 4 != 0 {
         text.push(b' ');
     }
@@ -185,6 +206,6 @@ pub fn glb_bytes(seq: &Sequence) -> Result<Vec<u8>, GltfError> {
     out.extend_from_slice(&text);
     out.extend_from_slice(&(bin.len() as u32).to_le_bytes());
     out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&bin);
-    Ok(out)
+    out.extend_from_slice(bin);
+    out
 }
