@@ -103,6 +103,8 @@ impl FrameFactors {
                 read.push(Some(head.into_const()));
             }
         }
+        // Invariant: a phase writes frames whose coupled neighbours it only reads (red-black
+        // colours, or one frame at a time), so every neighbour asked for is a read one.
         let neighbour = |k: usize| read[k].expect("a coupled neighbour is not written in the same phase");
         targets.into_par_iter().for_each(|(k, mut zk)| {
             zk.copy_from(r.subrows(k * n, n));

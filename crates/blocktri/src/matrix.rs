@@ -122,6 +122,7 @@ impl BlockTridiagonal {
                 col_ptr.push(0);
                 let mut right = vec![0.0; n];
                 for r in kb * n..(kb + 1) * n {
+                    // Invariant: r < k n = the checked dimension, so the row exists.
                     let row = a.outer_view(r).expect("row in range");
                     for (c, &v) in row.iter() {
                         if !v.is_finite() {
