@@ -5,6 +5,7 @@
 use crate::read::LoadedSequence;
 use serde::Serialize;
 use spacetime_geometry::{Sequence, Summary};
+use spacetime_topology::CellCounts;
 
 /// Minimum, maximum and mean.
 #[derive(Debug, Clone, Serialize)]
@@ -31,23 +32,6 @@ pub struct SlabMotion {
     /// `|x^{k+1} - x^k|` over used vertices.
     #[serde(flatten)]
     pub displacement: Stats,
-}
-
-/// Cell counts of the 3D+t complex.
-#[derive(Debug, Clone, Serialize)]
-pub struct Cells {
-    /// `K V`.
-    pub vertices: usize,
-    /// `K E`.
-    pub spatial_edges: usize,
-    /// `(K-1) V`.
-    pub temporal_edges: usize,
-    /// `K F`.
-    pub triangles: usize,
-    /// `(K-1) E`.
-    pub temporal_quads: usize,
-    /// `(K-1) F`.
-    pub prisms: usize,
 }
 
 /// An axis-aligned box over every frame.
@@ -101,7 +85,7 @@ pub struct SequenceInfo {
     /// Every pair of adjacent faces agrees.
     pub consistently_oriented: bool,
     /// The 3D+t complex's cells.
-    pub complex: Cells,
+    pub complex: CellCounts,
     /// Over every frame.
     pub bounding_box: BoundingBox,
     /// Spatial edge lengths over every frame.
@@ -144,14 +128,7 @@ impl SequenceInfo {
             genus: topo.genus,
             orientable: topo.orientable,
             consistently_oriented: topo.consistently_oriented,
-            complex: Cells {
-                vertices: c.vertices,
-                spatial_edges: c.spatial_edges,
-                temporal_edges: c.temporal_edges,
-                triangles: c.triangles,
-                temporal_quads: c.temporal_quads,
-                prisms: c.prisms,
-            },
+            complex: c,
             bounding_box: BoundingBox { min: lo.into(), max: hi.into(), diagonal: (hi - lo).norm() },
             edge_length: seq.edge_length_summary().into(),
             motion: (0..seq.complex().n_slabs())

@@ -40,7 +40,7 @@ mod write;
 
 pub use error::{error_line, IoError, Location};
 pub use guard::{check_frame_targets, check_replaceable, resolve_path, Inputs};
-pub use info::{BoundingBox, Cells, SequenceInfo, SlabMotion, Stats};
+pub use info::{BoundingBox, SequenceInfo, SlabMotion, Stats};
 pub use natural::natural_cmp;
 pub use obj::{obj_string, parse_obj};
 pub use off::{off_string, parse_off};

@@ -3,8 +3,9 @@
 use crate::error::TopologyError;
 use crate::surface::SurfaceTopology;
 
-/// Cell counts of the 3D+t complex, by kind.
+/// Cell counts of the 3D+t complex, by kind. Serialize behind the `serde` feature.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct CellCounts {
     /// `K V` vertices.
     pub vertices: usize,
