@@ -24,15 +24,16 @@ prop_compose! {
                 -> (usize, Vec<[usize; 3]>, bool, bool) {
         let (v, mut f) = grid(n, m, wi, wj);
         // Deterministic shuffle of vertex ids, face order and face orientation.
-        let mut s = seed | 1;
-        let mut next = || { s ^= s << 13; s ^= s >> 7; s ^= s << 17; s };
+        let mut bytes = [0u8; 32];
+        bytes[..8].copy_from_slice(&seed.to_le_bytes());
+        let mut rng = proptest::test_runner::TestRng::from_seed(proptest::test_runner::RngAlgorithm::ChaCha, &bytes);
         let mut perm: Vec<usize> = (0..v).collect();
-        for i in (1..v).rev() { perm.swap(i, (next() % (i as u64 + 1)) as usize); }
+        for i in (1..v).rev() { perm.swap(i, rng.random_range(0..=i)); }
         for t in f.iter_mut() {
             *t = [perm[t[0]], perm[t[1]], perm[t[2]]];
-            if next() % 2 == 0 { t.swap(0, 1); }
+            if rng.random::<bool>() { t.swap(0, 1); }
         }
-        for i in (1..f.len()).rev() { f.swap(i, (next() % (i as u64 + 1)) as usize); }
+        for i in (1..f.len()).rev() { f.swap(i, rng.random_range(0..=i)); }
         (v, f, wi, wj)
     }
 }
