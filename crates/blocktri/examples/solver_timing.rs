@@ -9,6 +9,9 @@
 //! Prints, per path: set-up (analyse + factorise, or the preconditioner's
 //! factorisations), one 4-column solve to a relative residual of 1e-10, nnz(L), and the
 //! residual reached. `cargo xtask peers` runs it beside CHOLMOD on the same files.
+//! nnz(L) counts the lower trapezoid of each supernode, as CHOLMOD's `L` does
+//! (`CholeskySymbolic::factor_nnz`). `--perm FILE` also times faer with a given
+//! permutation (CHOLMOD's, say), separating the ordering from the numeric speed.
 
 use anyhow::{Context, Result};
 use faer::Mat;
@@ -22,7 +25,9 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let path = args.first().context("usage: solver_timing W.mtx --blocks K [--hard] [--json out.json] [--repeat R]")?;
+    let path = args
+        .first()
+        .context("usage: solver_timing W.mtx --blocks K [--hard] [--json out.json] [--repeat R] [--perm FILE]")?;
     let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
     let k: usize = value("--blocks").context("--blocks K")?.parse()?;
     let repeat: usize = value("--repeat").map_or(Ok(3), |s| s.parse())?;
@@ -50,7 +55,19 @@ fn main() -> Result<()> {
     let threads = rayon::current_num_threads();
     let mut rows = Vec::new();
     let sparse = a.to_sparse();
-    for (name, ordering) in [("faer-nd", Ordering::NestedDissection), ("faer-amd", Ordering::Amd)] {
+    let mut orderings = vec![("faer-nd", Ordering::NestedDissection), ("faer-amd", Ordering::Amd)];
+    // `--direct-only nd`: the nested-dissection factorisation alone (AMD's takes minutes).
+    if value("--direct-only").as_deref() == Some("nd") {
+        orderings.truncate(1);
+    }
+    // `--perm FILE`: a permutation (one index per line, `perm[new] = old`, as CHOLMOD's
+    // `P()`), to time faer's numeric factorisation apart from the ordering.
+    if let Some(file) = value("--perm") {
+        let text = std::fs::read_to_string(&file).with_context(|| file.clone())?;
+        let perm = text.split_whitespace().map(str::parse).collect::<Result<Vec<usize>, _>>()?;
+        orderings.push(("faer-given-perm", Ordering::Custom(perm)));
+    }
+    for (name, ordering) in orderings {
         let (mut an, mut fa, mut so) = (vec![], vec![], vec![]);
         let mut info = (0, 0.0);
         for _ in 0..repeat {
@@ -64,7 +81,7 @@ fn main() -> Result<()> {
             let mut x = b.clone();
             factor.solve_in_place(x.as_mut());
             so.push(t.elapsed().as_secs_f64());
-            info = (symbolic.factor_len(), residual(&x));
+            info = (symbolic.factor_nnz(), residual(&x));
         }
         println!(
             "{name:<14} analyse {:7.3} s  factorise {:7.3} s  solve(4) {:6.3} s  nnz(L) {:>11}  residual {:.1e}",

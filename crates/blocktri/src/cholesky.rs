@@ -93,6 +93,23 @@ impl CholeskySymbolic {
         self.inner.len_val()
     }
 
+    /// Entries of the factor's lower trapezoid: for a supernodal factor, each
+    /// supernode's `w (w + 1) / 2 + w r` (its `w` columns, `r` rows below them) without
+    /// the strict upper triangle of its dense diagonal block that [`Self::factor_len`]
+    /// stores; the count CHOLMOD's `L` reports (relaxation's explicit zeros included).
+    pub fn factor_nnz(&self) -> usize {
+        match self.inner.raw() {
+            SymbolicCholeskyRaw::Simplicial(s) => s.len_val(),
+            SymbolicCholeskyRaw::Supernodal(s) => (0..s.n_supernodes())
+                .map(|k| {
+                    let w = s.supernode_end()[k] - s.supernode_begin()[k];
+                    let r = s.col_ptr_for_row_idx()[k + 1] - s.col_ptr_for_row_idx()[k];
+                    w * (w + 1) / 2 + w * r
+                })
+                .sum(),
+        }
+    }
+
     /// Whether the analysis chose (or was told) the supernodal variant.
     pub fn is_supernodal(&self) -> bool {
         matches!(self.inner.raw(), SymbolicCholeskyRaw::Supernodal(_))
@@ -103,6 +120,16 @@ impl CholeskySymbolic {
         let mut factor = CholeskyFactor { symbolic: self.clone(), values: vec![0.0; self.factor_len()] };
         factor.refactorise(a)?;
         Ok(factor)
+    }
+}
+
+/// The parallelism of one numeric factorisation: every thread of the current rayon
+/// pool, unless the call already runs inside a rayon task (the frames of a block
+/// preconditioner, factorised side by side), where it is sequential.
+fn factorisation_parallelism() -> Par {
+    match (rayon::current_thread_index(), rayon::current_num_threads()) {
+        (None, threads) if threads > 1 => Par::rayon(threads),
+        _ => Par::Seq,
     }
 }
 
@@ -130,13 +157,14 @@ impl CholeskyFactor {
         let lower = lower_triangle(a);
         let a = lower.as_ref();
         let params = Default::default();
-        let mut mem = MemBuffer::new(sym.factorize_numeric_llt_scratch::<f64>(Par::Seq, params));
+        let par = factorisation_parallelism();
+        let mut mem = MemBuffer::new(sym.factorize_numeric_llt_scratch::<f64>(par, params));
         sym.factorize_numeric_llt(
             &mut self.values,
             a,
             Side::Lower,
             LltRegularization::default(),
-            Par::Seq,
+            par,
             MemStack::new(&mut mem),
             params,
         )
@@ -203,4 +231,36 @@ fn with_inverse(fwd: Vec<usize>) -> Result<(Vec<usize>, Vec<usize>), BlockTriErr
         inv[old] = new;
     }
     Ok((fwd, inv))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The supernodal count lies between the exact (simplicial) count of the same
+    /// ordering and the dense supernode storage, which it is once the strict upper
+    /// triangles are added back.
+    #[test]
+    fn factor_nnz_is_the_lower_trapezoid_of_the_supernodes() {
+        let a = crate::model::grid_in_time(12, 9, 0.3, 0.1).unwrap().to_sparse();
+        let order = Ordering::NestedDissection;
+        let simplicial = CholeskySymbolic::analyse(a.symbolic(), &order, Factorisation::Simplicial).unwrap();
+        let supernodal = CholeskySymbolic::analyse(a.symbolic(), &order, Factorisation::Supernodal).unwrap();
+        assert_eq!(simplicial.factor_nnz(), simplicial.factor_len());
+        assert!(
+            simplicial.factor_nnz() <= supernodal.factor_nnz(),
+            "{} {}",
+            simplicial.factor_nnz(),
+            supernodal.factor_nnz()
+        );
+        assert!(supernodal.factor_nnz() < supernodal.factor_len());
+        let SymbolicCholeskyRaw::Supernodal(s) = supernodal.inner.raw() else { panic!("supernodal") };
+        let upper: usize = (0..s.n_supernodes())
+            .map(|k| {
+                let w = s.supernode_end()[k] - s.supernode_begin()[k];
+                w * (w - 1) / 2
+            })
+            .sum();
+        assert_eq!(supernodal.factor_nnz() + upper, supernodal.factor_len());
+    }
 }
