@@ -8,6 +8,12 @@
 //! | sparse Cholesky, nested dissection (METIS) or AMD | [`DirectSolver`], [`CholeskyFactor`] | fill of a 3D grid |
 //! | conjugate gradients, frame-parallel preconditioners | [`Pcg`] with [`BlockJacobi`], [`BlockGaussSeidel`], [`FastDiagonalisation`] | K factorisations of n x n blocks |
 //!
+//! | what | item |
+//! |---|---|
+//! | fill-reducing orderings (METIS nested dissection, postordered by its elimination tree; AMD) | [`Ordering`], [`nested_dissection`] |
+//! | fixed unknowns eliminated: `A[u, u]` | [`BlockTridiagonal::principal`], [`principal_submatrix`] |
+//! | which solver an application uses, and the name of what ran | [`SolverChoice`], [`SolverMethod`] |
+//!
 //! The lowest eigenpairs of a pencil `W phi = lambda M phi` (`M` diagonal): shift-invert
 //! Lanczos with thick restarts on one sparse Cholesky factor, [`lowest_eigenpairs`].
 //!
