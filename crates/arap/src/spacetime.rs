@@ -509,14 +509,14 @@ impl SpacetimeProblem {
         timings: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
-        let mut clock = PhaseClock::default();
-        let (mut x, first_linear) = clock.global(|| self.first_guess(start))?;
+        let (mut local, mut global) = (0.0, 0.0);
+        let (mut x, first_linear) = timed(&mut global, || self.first_guess(start))?;
         let mut log = IterationLog { linear_iterations: vec![first_linear], ..Default::default() };
-        let (mut r, mut e) = clock.local(|| self.local_step(&x));
+        let (mut r, mut e) = timed(&mut local, || self.local_step(&x));
         log.energy.push(e);
-        let (mut g, li) = clock.global(|| self.global(&r, &x))?;
+        let (mut g, li) = timed(&mut global, || self.global(&r, &x))?;
         log.linear_iterations.push(li);
-        let iterative = self.systems.iter().any(|s| s.iterative);
+        let iterative = self.is_iterative();
         let mut stop_reason = StopReason::MaxIterations;
         let mut anderson = Anderson::new(options.anderson_window);
         let mut flat = FlatPair::default();
@@ -530,7 +530,7 @@ impl SpacetimeProblem {
             // The rotations of x are used no more (the next global step takes the
             // candidate's): freed before the candidate's are computed.
             drop(std::mem::take(&mut r));
-            let (r_c, e_c) = clock.local(|| {
+            let (r_c, e_c) = timed(&mut local, || {
                 let (mut r_c, mut e_c) = self.local_step(&candidate);
                 if options.acceleration == Acceleration::Anderson && !(e_c <= e) {
                     // Safeguard: the plain step never raises the energy.
@@ -555,14 +555,19 @@ impl SpacetimeProblem {
                 stop_reason = StopReason::Converged;
                 break;
             }
-            let (next, li) = clock.global(|| self.global(&r, &x))?;
+            let (next, li) = timed(&mut global, || self.global(&r, &x))?;
             log.linear_iterations.push(li);
             g = next;
         }
         timings.iterate += t0.elapsed().as_secs_f64();
-        timings.local += clock.local;
-        timings.global += clock.global;
+        timings.local += local;
+        timings.global += global;
         Ok(self.result(x, log, iterations, stop_reason, *timings))
+    }
+
+    /// Whether the global step runs PCG (else sparse Cholesky).
+    fn is_iterative(&self) -> bool {
+        self.systems.iter().any(|s| s.iterative)
     }
 
     /// The first iterate: the warm start with the constrained vertices at their targets,
@@ -601,7 +606,7 @@ impl SpacetimeProblem {
             stop_reason,
             max_time_drift,
             linear_iterations: log.linear_iterations,
-            solver: if self.systems.iter().any(|s| s.iterative) {
+            solver: if self.is_iterative() {
                 SolverMethod::PcgBlockGaussSeidel
             } else {
                 SolverMethod::CholeskyNestedDissection
@@ -612,27 +617,12 @@ impl SpacetimeProblem {
     }
 }
 
-/// Seconds spent in the local and the global steps of one run.
-#[derive(Default)]
-struct PhaseClock {
-    local: f64,
-    global: f64,
-}
-
-impl PhaseClock {
-    fn local<T>(&mut self, f: impl FnOnce() -> T) -> T {
-        let t = Instant::now();
-        let out = f();
-        self.local += t.elapsed().as_secs_f64();
-        out
-    }
-
-    fn global<T>(&mut self, f: impl FnOnce() -> T) -> T {
-        let t = Instant::now();
-        let out = f();
-        self.global += t.elapsed().as_secs_f64();
-        out
-    }
+/// `f()`, its seconds added to `seconds`.
+fn timed<T>(seconds: &mut f64, f: impl FnOnce() -> T) -> T {
+    let t = Instant::now();
+    let out = f();
+    *seconds += t.elapsed().as_secs_f64();
+    out
 }
 
 /// What each iteration of a run records.

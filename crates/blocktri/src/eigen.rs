@@ -215,7 +215,8 @@ fn locked_constant(w: SparseColMatRef<'_, usize, f64>, mass: &[f64]) -> Vec<f64>
 struct Lanczos<'a> {
     factor: &'a DirectSolver,
     mass: &'a [f64],
-    locked: &'a [f64],
+    /// The locked vectors: the M-normalised constant where `W 1 = 0`, else none.
+    locked: Vec<&'a [f64]>,
     basis: Mat<f64>,
     h: Mat<f64>,
     len: usize,
@@ -259,31 +260,23 @@ impl<'a> Lanczos<'a> {
         });
         let mut basis = Mat::<f64>::zeros(n, m + p);
         let start = Mat::<f64>::from_fn(n, p, |_, _| random());
-        let locked_cols: Vec<&[f64]> = if locked.is_empty() { Vec::new() } else { vec![locked] };
-        let (_, _, q) = orthonormalise_block(basis.subcols(0, 0), &locked_cols, mass, start, &mut random);
+        let locked: Vec<&[f64]> = if locked.is_empty() { Vec::new() } else { vec![locked] };
+        let (_, _, q) = orthonormalise_block(basis.subcols(0, 0), &locked, mass, start, &mut random);
         basis.subcols_mut(0, p).copy_from(&q);
         Self { factor, mass, locked, basis, h: Mat::zeros(m, m), len: p, p, m, solves: 0, random }
-    }
-
-    fn locked_cols(&self) -> Vec<&'a [f64]> {
-        if self.locked.is_empty() {
-            Vec::new()
-        } else {
-            vec![self.locked]
-        }
     }
 
     /// Block Lanczos steps until the basis is full: `T V_j = V C + Q R`, the last Q
     /// (M-orthogonal to the whole basis) the residual block of `T V = V H + Q R E^T`.
     /// Returns that last `R`.
     fn fill(&mut self) -> Result<Mat<f64>, BlockTriError> {
-        let (p, locked) = (self.p, self.locked_cols());
+        let p = self.p;
         loop {
             let block = self.len - p;
             let tv = apply_block(self.factor, self.mass, self.basis.subcols(block, p))?;
             self.solves += p;
             let (c, r, q) =
-                orthonormalise_block(self.basis.subcols(0, self.len), &locked, self.mass, tv, &mut self.random);
+                orthonormalise_block(self.basis.subcols(0, self.len), &self.locked, self.mass, tv, &mut self.random);
             self.h.submatrix_mut(0, block, self.len, p).copy_from(&c);
             self.basis.subcols_mut(self.len, p).copy_from(&q);
             if self.len + p > self.m {
@@ -334,10 +327,10 @@ impl<'a> Lanczos<'a> {
         let chosen = Mat::<f64>::from_fn(self.len, wider, |i, c| ritz.y[(i, ritz.order[c])]);
         let mut basis = self.basis;
         restart_in_place(&mut basis, chosen.as_ref());
-        if !self.locked.is_empty() {
-            basis.col_as_slice_mut(wider).copy_from_slice(self.locked);
+        if let Some(locked) = self.locked.first() {
+            basis.col_as_slice_mut(wider).copy_from_slice(locked);
         }
-        basis.truncate(basis.nrows(), wider + usize::from(!self.locked.is_empty()));
+        basis.truncate(basis.nrows(), wider + self.locked.len());
         (basis, self.solves)
     }
 }

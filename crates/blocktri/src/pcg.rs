@@ -168,7 +168,7 @@ impl<'a> Run<'a> {
             b,
             b_norm,
         };
-        run.r = run.true_residual();
+        residual_into(run.matrix, &run.b, &run.x, &mut run.ax, &mut run.r);
         let tol = options.tolerance;
         run.target = (0..cols)
             .map(|c| {
@@ -197,13 +197,6 @@ impl<'a> Run<'a> {
 
     fn done(&self, r: &Mat<f64>, c: usize) -> bool {
         norm(r, c) <= self.target[c]
-    }
-
-    /// `b - A x`.
-    fn true_residual(&mut self) -> Mat<f64> {
-        let mut r = Mat::<f64>::zeros(self.b.nrows(), self.cols());
-        residual_into(self.matrix, &self.b, &self.x, &mut self.ax, &mut r);
-        r
     }
 
     /// Records a breakdown of column `c` (the first one is reported) and stops it.
@@ -291,7 +284,7 @@ impl<'a> Run<'a> {
         if self.true_r_current {
             std::mem::swap(&mut self.r, &mut self.true_r);
         } else {
-            self.r = self.true_residual();
+            residual_into(self.matrix, &self.b, &self.x, &mut self.ax, &mut self.r);
         }
         let rel = |c: usize| {
             let r = norm(&self.r, c);

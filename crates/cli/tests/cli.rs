@@ -251,18 +251,9 @@ fn view_writes_one_page_and_refuses_what_it_cannot_show() {
     std::fs::write(broken.join("0.obj"), "v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n").unwrap();
     fails_with(&["view", broken.to_str().unwrap(), "--out", page.to_str().unwrap()], "0.obj");
     // --view on smooth: the viewer beside the frames.
+    let smooth_view = ["smooth", &bend, "--alpha-relative", "1", "--strength", "0.2", "--view", "--out"];
     let out = dir.path().join("smoothed");
-    let o = spacetime(&[
-        "smooth",
-        &bend,
-        "--alpha-relative",
-        "1",
-        "--strength",
-        "0.2",
-        "--view",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = spacetime(&[&smooth_view[..], &[out.to_str().unwrap()]].concat());
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(std::fs::read_to_string(out.join("view.html")).unwrap().contains("smoothed"));
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 5, "four frames and view.html");
@@ -270,19 +261,7 @@ fn view_writes_one_page_and_refuses_what_it_cannot_show() {
     let clash = dir.path().join("clash");
     let report = clash.join("view.html");
     fails_with(
-        &[
-            "smooth",
-            &bend,
-            "--alpha-relative",
-            "1",
-            "--strength",
-            "0.2",
-            "--view",
-            "--out",
-            clash.to_str().unwrap(),
-            "--report",
-            report.to_str().unwrap(),
-        ],
+        &[&smooth_view[..], &[clash.to_str().unwrap(), "--report", report.to_str().unwrap()]].concat(),
         "is where --view writes the viewer",
     );
     assert!(!report.exists(), "nothing written");

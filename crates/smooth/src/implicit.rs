@@ -254,6 +254,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         .solver
         .method(tridiagonal)
         .ok_or_else(|| SmoothError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"))?;
+    let use_pcg = method == SolverMethod::PcgBlockGaussSeidel;
     let held =
         Held { frame: &fixed_frame, vertex: &fixed_vertex, keep: (0..v).filter(|&i| !fixed_vertex[i]).collect() };
     let faces = seq.surface().faces();
@@ -267,7 +268,6 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         let op = SpacetimeOperator::with_weighting(&current, metric, options.weighting)?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let use_pcg = method == SolverMethod::PcgBlockGaussSeidel;
         let (mut next, iterations) = implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)?;
         linear_iterations.push(iterations);
         if let Some(g) = next.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
