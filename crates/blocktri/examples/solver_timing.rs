@@ -56,9 +56,12 @@ fn main() -> Result<()> {
     let mut rows = Vec::new();
     let sparse = a.to_sparse();
     let mut orderings = vec![("faer-nd", Ordering::NestedDissection), ("faer-amd", Ordering::Amd)];
-    // `--direct-only nd`: the nested-dissection factorisation alone (AMD's takes minutes).
-    if value("--direct-only").as_deref() == Some("nd") {
-        orderings.truncate(1);
+    // `--direct-only nd`: the nested-dissection factorisation alone (AMD's takes minutes);
+    // `--direct-only none`: the iterative paths alone.
+    match value("--direct-only").as_deref() {
+        Some("nd") => orderings.truncate(1),
+        Some("none") => orderings.clear(),
+        _ => {}
     }
     // `--perm FILE`: a permutation (one index per line, `perm[new] = old`, as CHOLMOD's
     // `P()`), to time faer's numeric factorisation apart from the ordering.
@@ -113,7 +116,12 @@ fn main() -> Result<()> {
             Box::new(|| Ok(Box::new(Pcg::new(a.clone(), FastDiagonalisation::approximating(&a)?, options)))),
         ),
     ];
+    // `--paths a,b`: only the named iterative paths.
+    let chosen = value("--paths");
     for (name, build) in paths {
+        if chosen.as_deref().is_some_and(|list| !list.split(',').any(|p| p == name)) {
+            continue;
+        }
         let (mut setup, mut solve) = (vec![], vec![]);
         let mut info = (0, 0.0);
         let mut failure = None;

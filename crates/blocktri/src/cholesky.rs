@@ -133,6 +133,15 @@ fn factorisation_parallelism() -> Par {
     }
 }
 
+/// A simplicial `P A P^T = L L^T` as stored: `L` by columns, the diagonal entry first
+/// in each column, and `perm[new] = old`.
+pub(crate) struct SimplicialParts<'a> {
+    pub col_ptr: &'a [usize],
+    pub row_idx: &'a [usize],
+    pub values: &'a [f64],
+    pub perm: &'a [usize],
+}
+
 /// A numeric sparse Cholesky factor `P A P^T = L L^T`.
 #[derive(Debug, Clone)]
 pub struct CholeskyFactor {
@@ -173,6 +182,15 @@ impl CholeskyFactor {
             return Err(BlockTriError::NotPositiveDefinite { block: None });
         }
         Ok(())
+    }
+
+    /// A simplicial factor's `L` and permutation; `None` for a supernodal one.
+    pub(crate) fn simplicial_parts(&self) -> Option<SimplicialParts<'_>> {
+        let SymbolicCholeskyRaw::Simplicial(s) = self.symbolic.inner.raw() else {
+            return None;
+        };
+        let perm = self.symbolic.inner.perm()?.arrays().0;
+        Some(SimplicialParts { col_ptr: s.col_ptr(), row_idx: s.row_idx(), values: &self.values, perm })
     }
 
     /// Solves `A X = B` in place (sequential: faer's parallel solve was slower here).

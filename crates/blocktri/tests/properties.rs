@@ -206,6 +206,8 @@ proptest! {
             ("pcg-jacobi", Box::new(Pcg::new(a.clone(), BlockJacobi::new(&a).unwrap(), options))),
             ("pcg-sgs-redblack", Box::new(Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), options))),
             ("pcg-sgs-natural", Box::new(Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::Natural).unwrap(), options))),
+            // Supernodal frame factors: faer's column-major solves instead of the interleaved ones.
+            ("pcg-sgs-supernodal-frames", Box::new(Pcg::new(a.clone(), BlockGaussSeidel::from_factors(supernodal_frames(&a), SweepOrder::RedBlack), options))),
             ("pcg-fastdiag", Box::new(Pcg::new(a.clone(), FastDiagonalisation::approximating(&a).unwrap(), options))),
         ];
         for (name, solver) in &solvers {
@@ -311,6 +313,17 @@ fn blocks_that_are_not_symmetric_or_square_are_refused() {
 }
 
 /// The graph Laplacian of a path in time times a path in space: singular (constants).
+/// Frame factors whose first block (and every block of its pattern) is supernodal.
+fn supernodal_frames(a: &BlockTridiagonal) -> FrameFactors {
+    let symbolic = CholeskySymbolic::analyse(
+        a.diagonal_block(0).symbolic(),
+        &Ordering::NestedDissection,
+        Factorisation::Supernodal,
+    )
+    .unwrap();
+    FrameFactors::with_symbolic(a, &symbolic, &Ordering::NestedDissection).unwrap()
+}
+
 fn singular_laplacian(k: usize, n: usize) -> BlockTridiagonal {
     shifted_laplacian(k, n, 0.0)
 }
