@@ -302,7 +302,7 @@ fn hard_systems(
         (Some(full), Some(range)) => {
             let block = full.principal(range.start..range.start + 1, &roi)?;
             let pattern = block.diagonal_block(0).symbolic();
-            Some(CholeskySymbolic::analyse(pattern, &Ordering::NestedDissection, Factorisation::Simplicial)?)
+            Some(CholeskySymbolic::analyse(pattern, &Ordering::LeastFill, Factorisation::Auto)?)
         }
         _ => None,
     };
@@ -314,7 +314,7 @@ fn hard_systems(
             let solver: Box<dyn Solver> = match (&full, &shared) {
                 (Some(full), Some(symbolic)) => {
                     let a = full.principal(range.clone(), &roi)?;
-                    let frames = FrameFactors::with_symbolic(&a, symbolic, &Ordering::NestedDissection)?;
+                    let frames = FrameFactors::with_symbolic(&a, symbolic, &Ordering::LeastFill)?;
                     let pre = BlockGaussSeidel::from_factors(frames, SweepOrder::RedBlack);
                     Box::new(Pcg::new(a, pre, policy.pcg))
                 }

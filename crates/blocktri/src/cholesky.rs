@@ -3,6 +3,7 @@
 use crate::{nested_dissection, BlockTriError, Ordering};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
+use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
     SymmetricOrdering,
@@ -41,6 +42,11 @@ impl CholeskySymbolic {
         ordering: &Ordering,
         method: Factorisation,
     ) -> Result<Self, BlockTriError> {
+        if *ordering == Ordering::LeastFill {
+            let nd = Self::analyse(pattern, &Ordering::NestedDissection, method)?;
+            let amd = Self::analyse(pattern, &Ordering::Amd, method)?;
+            return Ok(if amd.factor_nnz() < nd.factor_nnz() { amd } else { nd });
+        }
         let n = pattern.nrows();
         let perm: Option<(Vec<usize>, Vec<usize>)> = match ordering {
             Ordering::NestedDissection => Some(with_inverse(nested_dissection(pattern)?)?),
@@ -48,7 +54,7 @@ impl CholeskySymbolic {
             // faer's unpermuted simplicial path mishandles a lower-triangle input
             // (0.24.4): the identity goes through the permuted path instead.
             Ordering::Natural => Some(with_inverse((0..n).collect())?),
-            Ordering::Amd => None,
+            Ordering::Amd | Ordering::LeastFill => None,
         };
         if let Some((fwd, _)) = &perm {
             if fwd.len() != n {
@@ -133,13 +139,13 @@ fn factorisation_parallelism() -> Par {
     }
 }
 
-/// A simplicial `P A P^T = L L^T` as stored: `L` by columns, the diagonal entry first
-/// in each column, and `perm[new] = old`.
-pub(crate) struct SimplicialParts<'a> {
-    pub col_ptr: &'a [usize],
-    pub row_idx: &'a [usize],
-    pub values: &'a [f64],
-    pub perm: &'a [usize],
+/// The `L` of `P A P^T = L L^T` as faer stores it.
+pub(crate) enum FactorParts<'a> {
+    /// By columns, the diagonal entry first in each.
+    Simplicial { col_ptr: &'a [usize], row_idx: &'a [usize], values: &'a [f64] },
+    /// Dense supernodes: each a column-major block of its columns, the diagonal block
+    /// (lower triangle) on top of the rows of its pattern.
+    Supernodal(SupernodalLltRef<'a, usize, f64>),
 }
 
 /// A numeric sparse Cholesky factor `P A P^T = L L^T`.
@@ -184,13 +190,16 @@ impl CholeskyFactor {
         Ok(())
     }
 
-    /// A simplicial factor's `L` and permutation; `None` for a supernodal one.
-    pub(crate) fn simplicial_parts(&self) -> Option<SimplicialParts<'_>> {
-        let SymbolicCholeskyRaw::Simplicial(s) = self.symbolic.inner.raw() else {
-            return None;
-        };
+    /// The factor's `L` as stored, and `perm[new] = old`.
+    pub(crate) fn parts(&self) -> Option<(FactorParts<'_>, &[usize])> {
         let perm = self.symbolic.inner.perm()?.arrays().0;
-        Some(SimplicialParts { col_ptr: s.col_ptr(), row_idx: s.row_idx(), values: &self.values, perm })
+        let parts = match self.symbolic.inner.raw() {
+            SymbolicCholeskyRaw::Simplicial(s) => {
+                FactorParts::Simplicial { col_ptr: s.col_ptr(), row_idx: s.row_idx(), values: &self.values }
+            }
+            SymbolicCholeskyRaw::Supernodal(s) => FactorParts::Supernodal(SupernodalLltRef::new(s, &self.values)),
+        };
+        Some((parts, perm))
     }
 
     /// Solves `A X = B` in place (sequential: faer's parallel solve was slower here).

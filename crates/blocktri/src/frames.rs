@@ -11,8 +11,9 @@ use rayon::prelude::*;
 
 /// Sparse Cholesky factors of every diagonal block `L^(k)`, computed once, in
 /// parallel over blocks. Blocks with one pattern share one symbolic analysis.
-/// Simplicial factors are kept interleaved ([`InterleavedCholesky`]: four columns per
-/// pass over the factor, the same bits as faer's solve), supernodal ones as faer's.
+/// Each is factorised simplicial or supernodal as faer's flop-ratio rule chooses
+/// (supernodal halves the 10,242-vertex frames' factorisation) and kept interleaved
+/// for the solves ([`InterleavedCholesky`]: four columns per pass over the factor).
 #[derive(Debug, Clone)]
 pub struct FrameFactors {
     block_size: usize,
@@ -23,18 +24,20 @@ pub struct FrameFactors {
 #[derive(Debug, Clone)]
 enum FrameFactor {
     Interleaved(InterleavedCholesky),
+    /// A factor too large for 32-bit indices.
     Faer(CholeskyFactor),
 }
 
 impl FrameFactors {
-    /// Factorises every diagonal block (nested-dissection ordering).
+    /// Factorises every diagonal block, ordered by [`Ordering::LeastFill`]: a frame
+    /// solve streams its factor, so fewer entries are faster solves.
     pub fn new(a: &BlockTridiagonal) -> Result<Self, BlockTriError> {
-        Self::with_ordering(a, &Ordering::NestedDissection)
+        Self::with_ordering(a, &Ordering::LeastFill)
     }
 
     /// Factorises every diagonal block with the given ordering.
     pub fn with_ordering(a: &BlockTridiagonal, ordering: &Ordering) -> Result<Self, BlockTriError> {
-        let first = CholeskySymbolic::analyse(a.diagonal_block(0).symbolic(), ordering, Factorisation::Simplicial)?;
+        let first = CholeskySymbolic::analyse(a.diagonal_block(0).symbolic(), ordering, Factorisation::Auto)?;
         Self::with_symbolic(a, &first, ordering)
     }
 

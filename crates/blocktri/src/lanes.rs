@@ -11,7 +11,7 @@
 //! each division a product with `1 / l_jj`. That is the order of faer's simplicial
 //! solve, so the result is bit for bit faer's (tested).
 
-use crate::cholesky::SimplicialParts;
+use crate::cholesky::FactorParts;
 use crate::CholeskyFactor;
 
 /// Right-hand-side columns solved side by side.
@@ -34,35 +34,59 @@ pub struct InterleavedCholesky {
 }
 
 impl InterleavedCholesky {
-    /// The interleaved copy of a simplicial factor; `None` for a supernodal one, or one
-    /// whose size or entry count does not fit 32-bit indices.
+    /// The interleaved copy of a factor (simplicial or supernodal: a supernode's
+    /// columns become sparse columns, its explicit zeros left out, which changes no
+    /// bit of a solve with finite data); `None` where its size or entry count does not
+    /// fit 32-bit indices.
     pub fn from_factor(factor: &CholeskyFactor) -> Option<Self> {
-        let SimplicialParts { col_ptr, row_idx, values, perm } = factor.simplicial_parts()?;
-        let n = col_ptr.len() - 1;
-        let fits = u32::try_from(row_idx.len()).is_ok() && u32::try_from(n).is_ok();
-        if !fits {
-            return None;
-        }
-        let mut strict = Self {
+        let (parts, perm) = factor.parts()?;
+        let n = perm.len();
+        u32::try_from(n).ok()?;
+        let mut lanes = Self {
             perm: perm.iter().map(|&p| p as u32).collect(),
             col_ptr: Vec::with_capacity(n + 1),
-            row_idx: Vec::with_capacity(row_idx.len() - n),
-            values: Vec::with_capacity(row_idx.len() - n),
+            row_idx: Vec::new(),
+            values: Vec::new(),
             inv_diag: Vec::with_capacity(n),
         };
-        strict.col_ptr.push(0);
-        for j in 0..n {
-            let (start, end) = (col_ptr[j], col_ptr[j + 1]);
-            // faer stores each column's diagonal entry first.
-            if start == end || row_idx[start] != j {
-                return None;
+        lanes.col_ptr.push(0);
+        match parts {
+            FactorParts::Simplicial { col_ptr, row_idx, values } => {
+                for j in 0..n {
+                    let (start, end) = (col_ptr[j], col_ptr[j + 1]);
+                    // faer stores each column's diagonal entry first.
+                    if start == end || row_idx[start] != j {
+                        return None;
+                    }
+                    let below = (start + 1..end).map(|p| (row_idx[p], values[p]));
+                    lanes.push_column(values[start], below)?;
+                }
             }
-            strict.inv_diag.push(values[start].recip());
-            strict.row_idx.extend(row_idx[start + 1..end].iter().map(|&i| i as u32));
-            strict.values.extend_from_slice(&values[start + 1..end]);
-            strict.col_ptr.push(strict.row_idx.len() as u32);
+            FactorParts::Supernodal(llt) => {
+                for s in 0..llt.symbolic().n_supernodes() {
+                    let node = llt.supernode(s);
+                    let (block, start, pattern) = (node.val(), node.start(), node.pattern());
+                    let width = block.ncols();
+                    for jj in 0..width {
+                        let inside = (jj + 1..width).map(|ii| (start + ii, block[(ii, jj)]));
+                        let outside = pattern.iter().enumerate().map(|(q, &i)| (i, block[(width + q, jj)]));
+                        lanes.push_column(block[(jj, jj)], inside.chain(outside))?;
+                    }
+                }
+            }
         }
-        Some(strict)
+        (lanes.inv_diag.len() == n).then_some(lanes)
+    }
+
+    /// Appends column `j` of `L`: its diagonal entry and the entries below it.
+    fn push_column(&mut self, diagonal: f64, below: impl Iterator<Item = (usize, f64)>) -> Option<()> {
+        for (i, l) in below.filter(|&(_, l)| l != 0.0) {
+            self.row_idx.push(u32::try_from(i).ok()?);
+            self.values.push(l);
+        }
+        self.inv_diag.push(diagonal.recip());
+        self.col_ptr.push(u32::try_from(self.row_idx.len()).ok()?);
+        Some(())
     }
 
     /// Number of unknowns.
@@ -187,9 +211,27 @@ mod tests {
     }
 
     #[test]
-    fn supernodal_factors_have_no_interleaved_copy() {
-        let a = grid(5, 1.0);
-        let symbolic = CholeskySymbolic::analyse(a.symbolic(), &Ordering::Natural, Factorisation::Supernodal).unwrap();
-        assert!(InterleavedCholesky::from_factor(&symbolic.factorise(a.as_ref()).unwrap()).is_none());
+    fn interleaved_copies_of_supernodal_factors_solve_as_faers_do() {
+        let a = grid(31, 1e-3);
+        let n = a.nrows();
+        for ordering in [Ordering::NestedDissection, Ordering::Amd, Ordering::Natural] {
+            let symbolic = CholeskySymbolic::analyse(a.symbolic(), &ordering, Factorisation::Supernodal).unwrap();
+            assert!(symbolic.is_supernodal());
+            let factor = symbolic.factorise(a.as_ref()).unwrap();
+            let lanes = InterleavedCholesky::from_factor(&factor).unwrap();
+            let b = Mat::<f64>::from_fn(n, LANES, |i, c| ((i * 5 + c * 3) % 13) as f64 - 6.0);
+            let mut x = b.clone();
+            factor.solve_in_place(x.as_mut());
+            let perm: Vec<usize> = lanes.permutation().collect();
+            let mut y: Vec<Lane> = perm.iter().map(|&old| std::array::from_fn(|c| b[(old, c)])).collect();
+            lanes.solve_permuted(&mut y);
+            let scale = x.norm_max();
+            for (new, &old) in perm.iter().enumerate() {
+                for c in 0..LANES {
+                    let d = (y[new][c] - x[(old, c)]).abs();
+                    assert!(d <= 1e-12 * scale, "{ordering:?}: row {old}, column {c}: {d:e}");
+                }
+            }
+        }
     }
 }

@@ -12,6 +12,11 @@ pub enum Ordering {
     NestedDissection,
     /// faer's approximate minimum degree.
     Amd,
+    /// Both of the above, keeping the one whose factor has fewer entries (as CHOLMOD's
+    /// default tries several orderings and keeps the best). On a single frame of a
+    /// coarse capture AMD can win (horse-gallop: 155 k against 179 k entries); on
+    /// finer meshes and on whole sequences nested dissection does.
+    LeastFill,
     /// No reordering.
     Natural,
     /// A given permutation: `perm[new] = old`.
