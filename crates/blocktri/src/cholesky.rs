@@ -43,8 +43,12 @@ impl CholeskySymbolic {
         method: Factorisation,
     ) -> Result<Self, BlockTriError> {
         if *ordering == Ordering::LeastFill {
-            let nd = Self::analyse(pattern, &Ordering::NestedDissection, method)?;
-            let amd = Self::analyse(pattern, &Ordering::Amd, method)?;
+            // The two analyses side by side (AMD takes a fifth of METIS's time).
+            let (nd, amd) = rayon::join(
+                || Self::analyse(pattern, &Ordering::NestedDissection, method),
+                || Self::analyse(pattern, &Ordering::Amd, method),
+            );
+            let (nd, amd) = (nd?, amd?);
             return Ok(if amd.factor_nnz() < nd.factor_nnz() { amd } else { nd });
         }
         let n = pattern.nrows();

@@ -3,7 +3,7 @@
 
 use crate::{
     BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, InterleavedCholesky, Lane,
-    Ordering, Preconditioner, LANES,
+    Ordering, Precision, Preconditioner, LANES,
 };
 use faer::reborrow::{IntoConst, ReborrowMut};
 use faer::{MatMut, MatRef};
@@ -13,7 +13,12 @@ use rayon::prelude::*;
 /// parallel over blocks. Blocks with one pattern share one symbolic analysis.
 /// Each is factorised simplicial or supernodal as faer's flop-ratio rule chooses
 /// (supernodal halves the 10,242-vertex frames' factorisation) and kept interleaved
-/// for the solves ([`InterleavedCholesky`]: four columns per pass over the factor).
+/// for the solves ([`InterleavedCholesky`]: four columns per pass over the factor), in
+/// [`Precision::Single`]: the frame solves stream the factors from memory, and a
+/// third fewer bytes made them a tenth faster with the same PCG iterations (each
+/// frame solve is then the exact inverse of a symmetric positive definite matrix
+/// within single precision's rounding of the frame block, so the preconditioners
+/// stay symmetric positive definite; docs/solvers.md).
 #[derive(Debug, Clone)]
 pub struct FrameFactors {
     block_size: usize,
@@ -65,7 +70,7 @@ impl FrameFactors {
                     BlockTriError::NotPositiveDefinite { .. } => BlockTriError::NotPositiveDefinite { block: Some(k) },
                     other => other,
                 })?;
-                Ok::<_, BlockTriError>(match InterleavedCholesky::from_factor(&factor) {
+                Ok::<_, BlockTriError>(match InterleavedCholesky::with_precision(&factor, Precision::Single) {
                     Some(lanes) => FrameFactor::Interleaved(lanes),
                     None => FrameFactor::Faer(factor),
                 })

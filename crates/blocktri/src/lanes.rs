@@ -10,6 +10,14 @@
 //!
 //! each division a product with `1 / l_jj`. That is the order of faer's simplicial
 //! solve, so the result is bit for bit faer's (tested).
+//!
+//! [`Precision::Single`] keeps instead the unit lower factor `Λ` of `L = Λ diag(l_jj)`
+//! (`λ_ij = l_ij / l_jj`, unchanged when the matrix is scaled) in single precision,
+//! for preconditioners: solves stream `L`, and 8 bytes per entry instead of 12 are
+//! faster solves. The arithmetic stays double: `Λ w = b` forward, then
+//! `x_j = w_j / l_jj^2 - sum_i λ_ij x_i` backward. That is exactly `(L~ L~^T)^-1` for
+//! the rounded factor `L~ = Λ~ diag(l_jj)`: symmetric positive definite whatever the
+//! rounding, so conjugate gradients stay valid.
 
 use crate::cholesky::FactorParts;
 use crate::CholeskyFactor;
@@ -20,25 +28,56 @@ pub const LANES: usize = 4;
 /// One row of [`LANES`] interleaved right-hand sides.
 pub type Lane = [f64; LANES];
 
+/// How [`InterleavedCholesky`] keeps the strictly lower entries of `L`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Precision {
+    /// `l_ij` in double precision: faer's solve, bit for bit.
+    Double,
+    /// `λ_ij = l_ij / l_jj` in single precision: the exact inverse of a nearby
+    /// symmetric positive definite matrix (for preconditioners). A factor with an entry
+    /// outside single precision's range is kept double.
+    Single,
+}
+
+/// The strictly lower entries, by column.
+#[derive(Debug, Clone)]
+enum Entries {
+    Double(Vec<f64>),
+    Single(Vec<f32>),
+}
+
 /// A simplicial factor `P A P^T = L L^T` stored for interleaved solves: `L`'s strictly
-/// lower entries by column (32-bit row indices), the reciprocals of its diagonal, and
-/// `P`.
+/// lower entries by column (32-bit row indices, values as [`Precision`] says), the
+/// reciprocals of its diagonal, and `P`.
 #[derive(Debug, Clone)]
 pub struct InterleavedCholesky {
     /// `perm[new] = old`.
     perm: Vec<u32>,
     col_ptr: Vec<u32>,
     row_idx: Vec<u32>,
-    values: Vec<f64>,
+    entries: Entries,
     inv_diag: Vec<f64>,
 }
 
 impl InterleavedCholesky {
     /// The interleaved copy of a factor (simplicial or supernodal: a supernode's
     /// columns become sparse columns, its explicit zeros left out, which changes no
-    /// bit of a solve with finite data); `None` where its size or entry count does not
-    /// fit 32-bit indices.
+    /// bit of a solve with finite data), in double precision; `None` where its size or
+    /// entry count does not fit 32-bit indices.
     pub fn from_factor(factor: &CholeskyFactor) -> Option<Self> {
+        Self::with_precision(factor, Precision::Double)
+    }
+
+    /// [`Self::from_factor`] with the entries kept as `precision` says.
+    pub fn with_precision(factor: &CholeskyFactor, precision: Precision) -> Option<Self> {
+        let mut lanes = Self::double(factor)?;
+        if precision == Precision::Single {
+            lanes.round_to_single();
+        }
+        Some(lanes)
+    }
+
+    fn double(factor: &CholeskyFactor) -> Option<Self> {
         let (parts, perm) = factor.parts()?;
         let n = perm.len();
         u32::try_from(n).ok()?;
@@ -46,7 +85,7 @@ impl InterleavedCholesky {
             perm: perm.iter().map(|&p| p as u32).collect(),
             col_ptr: Vec::with_capacity(n + 1),
             row_idx: Vec::new(),
-            values: Vec::new(),
+            entries: Entries::Double(Vec::new()),
             inv_diag: Vec::with_capacity(n),
         };
         lanes.col_ptr.push(0);
@@ -80,13 +119,43 @@ impl InterleavedCholesky {
 
     /// Appends column `j` of `L`: its diagonal entry and the entries below it.
     fn push_column(&mut self, diagonal: f64, below: impl Iterator<Item = (usize, f64)>) -> Option<()> {
+        let Entries::Double(values) = &mut self.entries else {
+            unreachable!("columns are pushed before any conversion")
+        };
         for (i, l) in below.filter(|&(_, l)| l != 0.0) {
             self.row_idx.push(u32::try_from(i).ok()?);
-            self.values.push(l);
+            values.push(l);
         }
         self.inv_diag.push(diagonal.recip());
         self.col_ptr.push(u32::try_from(self.row_idx.len()).ok()?);
         Some(())
+    }
+
+    /// `l_ij -> λ_ij = l_ij / l_jj` in single precision, unless an entry is out of its
+    /// range.
+    fn round_to_single(&mut self) {
+        let Entries::Double(values) = &self.entries else { return };
+        let mut single = Vec::with_capacity(values.len());
+        for (j, &d) in self.inv_diag.iter().enumerate() {
+            let range = self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize;
+            for &l in &values[range] {
+                let lambda = (l * d) as f32;
+                if !lambda.is_finite() {
+                    return;
+                }
+                single.push(lambda);
+            }
+        }
+        self.entries = Entries::Single(single);
+    }
+
+    /// How the entries are kept ([`Precision::Single`] only where asked for and in
+    /// range).
+    pub fn precision(&self) -> Precision {
+        match self.entries {
+            Entries::Double(_) => Precision::Double,
+            Entries::Single(_) => Precision::Single,
+        }
     }
 
     /// Number of unknowns.
@@ -107,27 +176,22 @@ impl InterleavedCholesky {
     /// If `y.len()` is not [`Self::dim`].
     pub fn solve_permuted(&self, y: &mut [Lane]) {
         assert_eq!(y.len(), self.dim(), "one lane row per unknown");
-        // Compiled again for the widest vector unit the CPU has; without fused
-        // multiply-adds (Rust never contracts), so the bits are the same on every CPU.
-        pulp::Arch::new().dispatch(|| {
-            self.forward(y);
-            self.backward(y);
-        });
+        pulp::Arch::new().dispatch(Solve { factor: self, y });
     }
 
     #[inline(always)]
-    fn column(&self, j: usize) -> (&[u32], &[f64]) {
+    fn column<'a, T>(&'a self, values: &'a [T], j: usize) -> (&'a [u32], &'a [T]) {
         let range = self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize;
-        (&self.row_idx[range.clone()], &self.values[range])
+        (&self.row_idx[range.clone()], &values[range])
     }
 
     #[inline(always)]
-    fn forward(&self, y: &mut [Lane]) {
+    fn forward(&self, values: &[f64], y: &mut [Lane]) {
         for j in 0..self.dim() {
             let d = self.inv_diag[j];
             let yj = y[j].map(|v| v * d);
             y[j] = yj;
-            let (rows, values) = self.column(j);
+            let (rows, values) = self.column(values, j);
             for (&i, &l) in rows.iter().zip(values) {
                 let yi = &mut y[i as usize];
                 for c in 0..LANES {
@@ -138,9 +202,9 @@ impl InterleavedCholesky {
     }
 
     #[inline(always)]
-    fn backward(&self, y: &mut [Lane]) {
+    fn backward(&self, values: &[f64], y: &mut [Lane]) {
         for j in (0..self.dim()).rev() {
-            let (rows, values) = self.column(j);
+            let (rows, values) = self.column(values, j);
             let mut acc = [0.0; LANES];
             for (&i, &l) in rows.iter().zip(values).rev() {
                 let yi = &y[i as usize];
@@ -152,6 +216,73 @@ impl InterleavedCholesky {
             let yj = &mut y[j];
             for c in 0..LANES {
                 yj[c] = (yj[c] - acc[c]) * d;
+            }
+        }
+    }
+
+    /// `Λ w = y` in place (`Λ` unit lower, single precision).
+    #[inline(always)]
+    fn forward_unit(&self, values: &[f32], y: &mut [Lane]) {
+        for j in 0..self.dim() {
+            let yj = y[j];
+            let (rows, values) = self.column(values, j);
+            for (&i, &l) in rows.iter().zip(values) {
+                let l = f64::from(l);
+                let yi = &mut y[i as usize];
+                for c in 0..LANES {
+                    yi[c] -= l * yj[c];
+                }
+            }
+        }
+    }
+
+    /// `x_j = w_j / l_jj^2 - sum_i λ_ij x_i`, `j = n-1, ..., 0`, in place.
+    #[inline(always)]
+    fn backward_unit(&self, values: &[f32], y: &mut [Lane]) {
+        for j in (0..self.dim()).rev() {
+            let (rows, values) = self.column(values, j);
+            let mut acc = [0.0; LANES];
+            for (&i, &l) in rows.iter().zip(values).rev() {
+                let l = f64::from(l);
+                let yi = &y[i as usize];
+                for c in 0..LANES {
+                    acc[c] += l * yi[c];
+                }
+            }
+            let d = self.inv_diag[j];
+            let d2 = d * d;
+            let yj = &mut y[j];
+            for c in 0..LANES {
+                yj[c] = yj[c] * d2 - acc[c];
+            }
+        }
+    }
+}
+
+/// One solve, compiled again for the widest vector unit the CPU has (AVX2 on x86-64
+/// where present): pulp calls [`pulp::WithSimd::with_simd`] inside a function with
+/// those target features, and everything below it is `#[inline(always)]` so that it
+/// is compiled there (a closure is not inlined, and stays at the baseline SSE2). No
+/// fused multiply-adds (Rust never contracts), so the bits are the same on every CPU.
+struct Solve<'a> {
+    factor: &'a InterleavedCholesky,
+    y: &'a mut [Lane],
+}
+
+impl pulp::WithSimd for Solve<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let (factor, y) = (self.factor, self.y);
+        match &factor.entries {
+            Entries::Double(values) => {
+                factor.forward(values, y);
+                factor.backward(values, y);
+            }
+            Entries::Single(values) => {
+                factor.forward_unit(values, y);
+                factor.backward_unit(values, y);
             }
         }
     }
@@ -231,6 +362,71 @@ mod tests {
                     let d = (y[new][c] - x[(old, c)]).abs();
                     assert!(d <= 1e-12 * scale, "{ordering:?}: row {old}, column {c}: {d:e}");
                 }
+            }
+        }
+    }
+
+    /// `x = S b` for the interleaved solve `S` of `lanes`, in the original order.
+    fn apply(lanes: &InterleavedCholesky, b: &Mat<f64>) -> Mat<f64> {
+        let perm: Vec<usize> = lanes.permutation().collect();
+        let mut y: Vec<Lane> = perm.iter().map(|&old| std::array::from_fn(|c| b[(old, c)])).collect();
+        lanes.solve_permuted(&mut y);
+        let mut x = Mat::zeros(b.nrows(), LANES);
+        for (new, &old) in perm.iter().enumerate() {
+            for c in 0..LANES {
+                x[(old, c)] = y[new][c];
+            }
+        }
+        x
+    }
+
+    #[test]
+    fn single_precision_solves_are_a_symmetric_positive_definite_inverse_near_the_exact_one() {
+        // Condition about 8 / 0.01 = 800.
+        let a = grid(23, 0.01);
+        let n = a.nrows();
+        for method in [Factorisation::Simplicial, Factorisation::Supernodal] {
+            let symbolic = CholeskySymbolic::analyse(a.symbolic(), &Ordering::NestedDissection, method).unwrap();
+            let factor = symbolic.factorise(a.as_ref()).unwrap();
+            let lanes = InterleavedCholesky::with_precision(&factor, Precision::Single).unwrap();
+            assert_eq!(lanes.precision(), Precision::Single);
+            let b = Mat::<f64>::from_fn(n, LANES, |i, c| ((i * 7 + c * 13) % 11) as f64 - 5.0);
+            let x = apply(&lanes, &b);
+            // Near A^-1: single precision's rounding (6e-8) times a modest factor (3.8e-8
+            // measured), far from double's 1e-15.
+            let ax = &a * &x;
+            for c in 0..LANES {
+                let r = (ax.col(c) - b.col(c)).norm_l2() / b.col(c).norm_l2();
+                assert!(r < 1e-6 && r > 0.0, "{method:?}, column {c}: relative residual {r:e}");
+            }
+            // Symmetric to double rounding, and positive: u^T S v = v^T S u, u^T S u > 0.
+            let u = Mat::<f64>::from_fn(n, LANES, |i, c| ((i * 3 + c * 5) % 7) as f64 - 3.0);
+            let su = apply(&lanes, &u);
+            for c in 0..LANES {
+                let (usb, bsu) = (u.col(c).transpose() * x.col(c), b.col(c).transpose() * su.col(c));
+                assert!((usb - bsu).abs() <= 1e-12 * usb.abs().max(bsu.abs()), "{method:?}: {usb} against {bsu}");
+                assert!(u.col(c).transpose() * su.col(c) > 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn entries_out_of_single_range_keep_the_factor_double() {
+        // l_11 = 1e-30, l_21 = 1e-20 / 1e-30 = 1e10, so λ_21 = 1e40 > f32::MAX.
+        let t =
+            [Triplet::new(0, 0, 1e-60), Triplet::new(1, 0, 1e-20), Triplet::new(0, 1, 1e-20), Triplet::new(1, 1, 2e20)];
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(2, 2, &t).unwrap();
+        let symbolic = CholeskySymbolic::analyse(a.symbolic(), &Ordering::Natural, Factorisation::Simplicial).unwrap();
+        let factor = symbolic.factorise(a.as_ref()).unwrap();
+        let lanes = InterleavedCholesky::with_precision(&factor, Precision::Single).unwrap();
+        assert_eq!(lanes.precision(), Precision::Double);
+        let b = Mat::<f64>::from_fn(2, LANES, |i, c| (i + c) as f64 + 1.0);
+        let x = apply(&lanes, &b);
+        let mut exact = b.clone();
+        factor.solve_in_place(exact.as_mut());
+        for c in 0..LANES {
+            for i in 0..2 {
+                assert_eq!(x[(i, c)].to_bits(), exact[(i, c)].to_bits());
             }
         }
     }

@@ -57,7 +57,7 @@ pub use eigen::{lowest_eigenpairs, EigenOptions, EigenPairs};
 pub use error::{BlockTriError, BreakdownCause, ShapeError};
 pub use fastdiag::{separable_matrix, FastDiagonalisation};
 pub use frames::{BlockGaussSeidel, BlockJacobi, FrameFactors, SweepOrder};
-pub use lanes::{InterleavedCholesky, Lane, LANES};
+pub use lanes::{InterleavedCholesky, Lane, Precision, LANES};
 pub use matrix::{BlockTridiagonal, SYMMETRY_TOLERANCE};
 pub use meurant::Meurant;
 pub use ordering::{nested_dissection, Ordering};

@@ -4,6 +4,7 @@
 use crate::solver::check_solve_shapes;
 use crate::{BlockTriError, BlockTridiagonal, BreakdownCause, SolveInfo, Solver};
 use faer::{Mat, MatMut, MatRef};
+use rayon::prelude::*;
 
 /// `z = M^-1 r` for a symmetric positive definite preconditioner `M`.
 pub trait Preconditioner: Send + Sync {
@@ -86,21 +87,62 @@ impl<P: Preconditioner> Pcg<P> {
     }
 }
 
+/// Rows per task of the vector operations, which run in parallel: sums are taken over
+/// these fixed chunks and the partial sums added in order, so every result is the same
+/// on any number of threads.
+const CHUNK: usize = 4096;
+
+/// The per-chunk partial sums, added in chunk order.
+fn ordered_sum(partials: Vec<f64>) -> f64 {
+    partials.into_iter().sum()
+}
+
+/// `a^T b`.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    ordered_sum(
+        a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)).map(|(a, b)| a.iter().zip(b).map(|(x, y)| x * y).sum()).collect(),
+    )
+}
+
+/// The squared norm of column `c`.
+fn norm2(m: &Mat<f64>, c: usize) -> f64 {
+    dot(m.col_as_slice(c), m.col_as_slice(c))
 }
 
 fn norm(m: &Mat<f64>, c: usize) -> f64 {
-    dot(m.col_as_slice(c), m.col_as_slice(c)).sqrt()
+    norm2(m, c).sqrt()
+}
+
+/// `x += s p` and `r -= s q`; returns the new `|r|^2` (one pass over the four vectors).
+fn update(x: &mut [f64], r: &mut [f64], p: &[f64], q: &[f64], s: f64) -> f64 {
+    let chunks = x.par_chunks_mut(CHUNK).zip(r.par_chunks_mut(CHUNK)).zip(p.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)));
+    ordered_sum(
+        chunks
+            .map(|((x, r), (p, q))| {
+                let mut rr = 0.0;
+                for (((xi, ri), pi), qi) in x.iter_mut().zip(r.iter_mut()).zip(p).zip(q) {
+                    *xi += s * pi;
+                    *ri -= s * qi;
+                    rr += *ri * *ri;
+                }
+                rr
+            })
+            .collect(),
+    )
 }
 
 /// `r = b - A x`, with `ax` as scratch.
 fn residual_into(a: &BlockTridiagonal, b: &Mat<f64>, x: &Mat<f64>, ax: &mut Mat<f64>, r: &mut Mat<f64>) {
     a.apply(x.as_ref(), ax.as_mut());
     for c in 0..b.ncols() {
-        for ((ri, bi), ai) in r.col_as_slice_mut(c).iter_mut().zip(b.col_as_slice(c)).zip(ax.col_as_slice(c)) {
-            *ri = bi - ai;
-        }
+        let (b, ax) = (b.col_as_slice(c), ax.col_as_slice(c));
+        r.col_as_slice_mut(c).par_chunks_mut(CHUNK).zip(b.par_chunks(CHUNK).zip(ax.par_chunks(CHUNK))).for_each(
+            |(r, (b, ax))| {
+                for ((ri, bi), ai) in r.iter_mut().zip(b).zip(ax) {
+                    *ri = bi - ai;
+                }
+            },
+        );
     }
 }
 
@@ -121,8 +163,9 @@ struct Run<'a> {
     matrix: &'a BlockTridiagonal,
     b: Mat<f64>,
     x: Mat<f64>,
-    /// The recurrence residual.
+    /// The recurrence residual, and its squared column norms.
     r: Mat<f64>,
+    rr: Vec<f64>,
     /// `M^-1 r`.
     z: Mat<f64>,
     /// The search directions.
@@ -155,6 +198,7 @@ impl<'a> Run<'a> {
             matrix,
             x: x.to_owned(),
             r: zeros(),
+            rr: vec![0.0; cols],
             z: zeros(),
             p: zeros(),
             ap: zeros(),
@@ -169,18 +213,20 @@ impl<'a> Run<'a> {
             b_norm,
         };
         residual_into(run.matrix, &run.b, &run.x, &mut run.ax, &mut run.r);
+        run.rr = (0..cols).map(|c| norm2(&run.r, c)).collect();
         let tol = options.tolerance;
         run.target = (0..cols)
             .map(|c| {
                 let by_rhs = if run.b_norm[c] == 0.0 { tol } else { tol * run.b_norm[c] };
-                by_rhs.max(options.reduction.map_or(0.0, |f| f * norm(&run.r, c)))
+                by_rhs.max(options.reduction.map_or(0.0, |f| f * run.rr[c].sqrt()))
             })
             .collect();
-        run.active = (0..cols).map(|c| !run.done(&run.r, c)).collect();
+        run.active = (0..cols).map(|c| !run.recurrence_done(c)).collect();
         for c in 0..cols {
             if run.b_norm[c] == 0.0 {
                 run.x.col_as_slice_mut(c).fill(0.0);
                 run.r.col_as_slice_mut(c).fill(0.0);
+                run.rr[c] = 0.0;
                 run.active[c] = false;
             }
         }
@@ -197,6 +243,11 @@ impl<'a> Run<'a> {
 
     fn done(&self, r: &Mat<f64>, c: usize) -> bool {
         norm(r, c) <= self.target[c]
+    }
+
+    /// Whether column `c`'s recurrence residual has reached its target.
+    fn recurrence_done(&self, c: usize) -> bool {
+        self.rr[c].sqrt() <= self.target[c]
     }
 
     /// Records a breakdown of column `c` (the first one is reported) and stops it.
@@ -233,25 +284,21 @@ impl<'a> Run<'a> {
                 self.stop(c, iteration, BreakdownCause::MatrixIndefinite);
                 continue;
             }
-            for (xi, pi) in self.x.col_as_slice_mut(c).iter_mut().zip(self.p.col_as_slice(c)) {
-                *xi += step * pi;
-            }
-            for (ri, ai) in self.r.col_as_slice_mut(c).iter_mut().zip(self.ap.col_as_slice(c)) {
-                *ri -= step * ai;
-            }
+            let (x, r) = (self.x.col_as_slice_mut(c), self.r.col_as_slice_mut(c));
+            self.rr[c] = update(x, r, self.p.col_as_slice(c), self.ap.col_as_slice(c), step);
         }
     }
 
     /// Stops the columns whose recurrence residual has converged, once the true
     /// residual confirms it (guards against drift).
     fn confirm(&mut self) {
-        if !(0..self.cols()).any(|c| self.active[c] && self.done(&self.r, c)) {
+        if !(0..self.cols()).any(|c| self.active[c] && self.recurrence_done(c)) {
             return;
         }
         residual_into(self.matrix, &self.b, &self.x, &mut self.ax, &mut self.true_r);
         self.true_r_current = true;
         for c in 0..self.cols() {
-            if self.active[c] && self.done(&self.r, c) && self.done(&self.true_r, c) {
+            if self.active[c] && self.recurrence_done(c) && self.done(&self.true_r, c) {
                 self.active[c] = false;
             }
         }
@@ -271,9 +318,12 @@ impl<'a> Run<'a> {
             }
             let beta = rz_new / self.rz[c];
             self.rz[c] = rz_new;
-            for (pi, zi) in self.p.col_as_slice_mut(c).iter_mut().zip(self.z.col_as_slice(c)) {
-                *pi = zi + beta * *pi;
-            }
+            let z = self.z.col_as_slice(c);
+            self.p.col_as_slice_mut(c).par_chunks_mut(CHUNK).zip(z.par_chunks(CHUNK)).for_each(|(p, z)| {
+                for (pi, zi) in p.iter_mut().zip(z) {
+                    *pi = zi + beta * *pi;
+                }
+            });
         }
     }
 

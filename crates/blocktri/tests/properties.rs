@@ -453,6 +453,32 @@ fn pcg_warm_start_from_the_solution_takes_no_iteration() {
     assert!(e.to_string().contains("with the identity preconditioner"), "{e}");
 }
 
+#[test]
+fn pcg_gives_the_same_bits_on_any_number_of_threads() {
+    // 18,000 unknowns: the vector operations' sums span several parallel chunks.
+    let a = shifted_laplacian(6, 3000, 1e-3);
+    let b = Mat::<f64>::from_fn(a.dim(), 3, |i, c| ((i * 31 + c * 17) % 23) as f64 / 23.0 - 0.5);
+    let solve = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let pcg =
+                Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), PcgOptions::default());
+            pcg.solve_new(b.as_ref()).unwrap()
+        })
+    };
+    let (x1, info1) = solve(1);
+    assert!(info1.iterations > 1);
+    for threads in [2, 3] {
+        let (x, info) = solve(threads);
+        assert_eq!(info.iterations, info1.iterations, "{threads} threads");
+        for c in 0..x.ncols() {
+            for i in 0..x.nrows() {
+                assert_eq!(x[(i, c)].to_bits(), x1[(i, c)].to_bits(), "row {i}, column {c}, {threads} threads");
+            }
+        }
+    }
+}
+
 /// A preconditioner that returns `factor * r`, or NaN from the second call on.
 struct Scaled {
     factor: f64,
