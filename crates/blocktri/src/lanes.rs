@@ -46,15 +46,42 @@ enum Entries {
     Single(Vec<f32>),
 }
 
+/// Their row indices: 16 bits where the factor has at most 65,536 rows (every frame
+/// of the meshes here: two bytes less per entry streamed), else 32.
+#[derive(Debug, Clone)]
+enum RowIndices {
+    Narrow(Vec<u16>),
+    Wide(Vec<u32>),
+}
+
+/// A stored row index.
+trait RowIndex: Copy {
+    fn get(self) -> usize;
+}
+
+impl RowIndex for u16 {
+    #[inline(always)]
+    fn get(self) -> usize {
+        usize::from(self)
+    }
+}
+
+impl RowIndex for u32 {
+    #[inline(always)]
+    fn get(self) -> usize {
+        self as usize
+    }
+}
+
 /// A simplicial factor `P A P^T = L L^T` stored for interleaved solves: `L`'s strictly
-/// lower entries by column (32-bit row indices, values as [`Precision`] says), the
-/// reciprocals of its diagonal, and `P`.
+/// lower entries by column (16- or 32-bit row indices, values as [`Precision`] says),
+/// the reciprocals of its diagonal, and `P`.
 #[derive(Debug, Clone)]
 pub struct InterleavedCholesky {
     /// `perm[new] = old`.
     perm: Vec<u32>,
     col_ptr: Vec<u32>,
-    row_idx: Vec<u32>,
+    rows: RowIndices,
     entries: Entries,
     inv_diag: Vec<f64>,
 }
@@ -84,7 +111,7 @@ impl InterleavedCholesky {
         let mut lanes = Self {
             perm: perm.iter().map(|&p| p as u32).collect(),
             col_ptr: Vec::with_capacity(n + 1),
-            row_idx: Vec::new(),
+            rows: RowIndices::Wide(Vec::new()),
             entries: Entries::Double(Vec::new()),
             inv_diag: Vec::with_capacity(n),
         };
@@ -114,20 +141,29 @@ impl InterleavedCholesky {
                 }
             }
         }
-        (lanes.inv_diag.len() == n).then_some(lanes)
+        if lanes.inv_diag.len() != n {
+            return None;
+        }
+        if let RowIndices::Wide(wide) = &lanes.rows {
+            if n <= 1 << 16 {
+                // Every index is below n.
+                lanes.rows = RowIndices::Narrow(wide.iter().map(|&i| i as u16).collect());
+            }
+        }
+        Some(lanes)
     }
 
     /// Appends column `j` of `L`: its diagonal entry and the entries below it.
     fn push_column(&mut self, diagonal: f64, below: impl Iterator<Item = (usize, f64)>) -> Option<()> {
-        let Entries::Double(values) = &mut self.entries else {
+        let (RowIndices::Wide(rows), Entries::Double(values)) = (&mut self.rows, &mut self.entries) else {
             unreachable!("columns are pushed before any conversion")
         };
         for (i, l) in below.filter(|&(_, l)| l != 0.0) {
-            self.row_idx.push(u32::try_from(i).ok()?);
+            rows.push(u32::try_from(i).ok()?);
             values.push(l);
         }
         self.inv_diag.push(diagonal.recip());
-        self.col_ptr.push(u32::try_from(self.row_idx.len()).ok()?);
+        self.col_ptr.push(u32::try_from(rows.len()).ok()?);
         Some(())
     }
 
@@ -178,36 +214,43 @@ impl InterleavedCholesky {
         assert_eq!(y.len(), self.dim(), "one lane row per unknown");
         pulp::Arch::new().dispatch(Solve { factor: self, y });
     }
+}
 
+/// The columns of a factor as the kernels read them.
+struct Columns<'a, I, T> {
+    col_ptr: &'a [u32],
+    rows: &'a [I],
+    values: &'a [T],
+    inv_diag: &'a [f64],
+}
+
+impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
     #[inline(always)]
-    fn column<'a, T>(&'a self, values: &'a [T], j: usize) -> (&'a [u32], &'a [T]) {
+    fn column(&self, j: usize) -> (&[I], &[T]) {
         let range = self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize;
-        (&self.row_idx[range.clone()], &values[range])
+        (&self.rows[range.clone()], &self.values[range])
     }
 
+    /// `L y = y` then `L^T y = y` in faer's order, `values` the `l_ij`.
     #[inline(always)]
-    fn forward(&self, values: &[f64], y: &mut [Lane]) {
-        for j in 0..self.dim() {
+    fn solve(&self, y: &mut [Lane]) {
+        for j in 0..y.len() {
             let d = self.inv_diag[j];
             let yj = y[j].map(|v| v * d);
             y[j] = yj;
-            let (rows, values) = self.column(values, j);
+            let (rows, values) = self.column(j);
             for (&i, &l) in rows.iter().zip(values) {
-                let yi = &mut y[i as usize];
+                let (l, yi) = (l.into(), &mut y[i.get()]);
                 for c in 0..LANES {
                     yi[c] -= l * yj[c];
                 }
             }
         }
-    }
-
-    #[inline(always)]
-    fn backward(&self, values: &[f64], y: &mut [Lane]) {
-        for j in (0..self.dim()).rev() {
-            let (rows, values) = self.column(values, j);
+        for j in (0..y.len()).rev() {
+            let (rows, values) = self.column(j);
             let mut acc = [0.0; LANES];
             for (&i, &l) in rows.iter().zip(values).rev() {
-                let yi = &y[i as usize];
+                let (l, yi): (f64, _) = (l.into(), &y[i.get()]);
                 for c in 0..LANES {
                     acc[c] += l * yi[c];
                 }
@@ -220,31 +263,25 @@ impl InterleavedCholesky {
         }
     }
 
-    /// `Λ w = y` in place (`Λ` unit lower, single precision).
+    /// `Λ w = y`, then `x_j = w_j / l_jj^2 - sum_i λ_ij x_i` for `j = n-1, ..., 0`, in
+    /// place, `values` the `λ_ij`.
     #[inline(always)]
-    fn forward_unit(&self, values: &[f32], y: &mut [Lane]) {
-        for j in 0..self.dim() {
+    fn solve_unit(&self, y: &mut [Lane]) {
+        for j in 0..y.len() {
             let yj = y[j];
-            let (rows, values) = self.column(values, j);
+            let (rows, values) = self.column(j);
             for (&i, &l) in rows.iter().zip(values) {
-                let l = f64::from(l);
-                let yi = &mut y[i as usize];
+                let (l, yi) = (l.into(), &mut y[i.get()]);
                 for c in 0..LANES {
                     yi[c] -= l * yj[c];
                 }
             }
         }
-    }
-
-    /// `x_j = w_j / l_jj^2 - sum_i λ_ij x_i`, `j = n-1, ..., 0`, in place.
-    #[inline(always)]
-    fn backward_unit(&self, values: &[f32], y: &mut [Lane]) {
-        for j in (0..self.dim()).rev() {
-            let (rows, values) = self.column(values, j);
+        for j in (0..y.len()).rev() {
+            let (rows, values) = self.column(j);
             let mut acc = [0.0; LANES];
             for (&i, &l) in rows.iter().zip(values).rev() {
-                let l = f64::from(l);
-                let yi = &y[i as usize];
+                let (l, yi): (f64, _) = (l.into(), &y[i.get()]);
                 for c in 0..LANES {
                     acc[c] += l * yi[c];
                 }
@@ -274,15 +311,16 @@ impl pulp::WithSimd for Solve<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
-        let (factor, y) = (self.factor, self.y);
-        match &factor.entries {
-            Entries::Double(values) => {
-                factor.forward(values, y);
-                factor.backward(values, y);
+        let (f, y) = (self.factor, self.y);
+        let (col_ptr, inv_diag) = (f.col_ptr.as_slice(), f.inv_diag.as_slice());
+        match (&f.rows, &f.entries) {
+            (RowIndices::Narrow(rows), Entries::Double(values)) => Columns { col_ptr, rows, values, inv_diag }.solve(y),
+            (RowIndices::Wide(rows), Entries::Double(values)) => Columns { col_ptr, rows, values, inv_diag }.solve(y),
+            (RowIndices::Narrow(rows), Entries::Single(values)) => {
+                Columns { col_ptr, rows, values, inv_diag }.solve_unit(y)
             }
-            Entries::Single(values) => {
-                factor.forward_unit(values, y);
-                factor.backward_unit(values, y);
+            (RowIndices::Wide(rows), Entries::Single(values)) => {
+                Columns { col_ptr, rows, values, inv_diag }.solve_unit(y)
             }
         }
     }
@@ -322,6 +360,7 @@ mod tests {
             CholeskySymbolic::analyse(a.symbolic(), &Ordering::NestedDissection, Factorisation::Simplicial).unwrap();
         let factor = symbolic.factorise(a.as_ref()).unwrap();
         let lanes = InterleavedCholesky::from_factor(&factor).unwrap();
+        assert!(matches!(lanes.rows, RowIndices::Narrow(_)));
         let b = Mat::<f64>::from_fn(n, LANES, |i, c| ((i * 7 + c * 13) % 11) as f64 - 5.0);
         let mut x = b.clone();
         factor.solve_in_place(x.as_mut());
@@ -427,6 +466,44 @@ mod tests {
         for c in 0..LANES {
             for i in 0..2 {
                 assert_eq!(x[(i, c)].to_bits(), exact[(i, c)].to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn factors_of_more_than_65536_rows_keep_32_bit_indices_and_solve_alike() {
+        // A path of 70,000 unknowns (eliminated from the far end): row indices up to
+        // 69,999, beyond 16 bits.
+        let n = 70_000;
+        let mut t = Vec::new();
+        for i in 0..n {
+            t.push(Triplet::new(i, i, 2.5));
+            if i + 1 < n {
+                t.push(Triplet::new(i, i + 1, -1.0));
+                t.push(Triplet::new(i + 1, i, -1.0));
+            }
+        }
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(n, n, &t).unwrap();
+        let reversed = Ordering::Custom((0..n).rev().collect());
+        let symbolic = CholeskySymbolic::analyse(a.symbolic(), &reversed, Factorisation::Simplicial).unwrap();
+        let factor = symbolic.factorise(a.as_ref()).unwrap();
+        let b = Mat::<f64>::from_fn(n, LANES, |i, c| ((i * 7 + c * 13) % 11) as f64 - 5.0);
+        let mut exact = b.clone();
+        factor.solve_in_place(exact.as_mut());
+        let lanes = InterleavedCholesky::from_factor(&factor).unwrap();
+        assert!(matches!(lanes.rows, RowIndices::Wide(_)));
+        let x = apply(&lanes, &b);
+        for c in 0..LANES {
+            for i in 0..n {
+                assert_eq!(x[(i, c)].to_bits(), exact[(i, c)].to_bits(), "row {i}, column {c}");
+            }
+        }
+        let single = InterleavedCholesky::with_precision(&factor, Precision::Single).unwrap();
+        let xs = apply(&single, &b);
+        let scale = exact.norm_max();
+        for c in 0..LANES {
+            for i in 0..n {
+                assert!((xs[(i, c)] - exact[(i, c)]).abs() <= 1e-6 * scale, "row {i}, column {c}");
             }
         }
     }
