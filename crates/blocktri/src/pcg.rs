@@ -131,18 +131,16 @@ fn update(x: &mut [f64], r: &mut [f64], p: &[f64], q: &[f64], s: f64) -> f64 {
     )
 }
 
-/// `r = b - A x`, with `ax` as scratch.
-fn residual_into(a: &BlockTridiagonal, b: &Mat<f64>, x: &Mat<f64>, ax: &mut Mat<f64>, r: &mut Mat<f64>) {
-    a.apply(x.as_ref(), ax.as_mut());
+/// `r = b - A x`, `A x` formed in `r`.
+fn residual_into(a: &BlockTridiagonal, b: &Mat<f64>, x: &Mat<f64>, r: &mut Mat<f64>) {
+    a.apply(x.as_ref(), r.as_mut());
     for c in 0..b.ncols() {
-        let (b, ax) = (b.col_as_slice(c), ax.col_as_slice(c));
-        r.col_as_slice_mut(c).par_chunks_mut(CHUNK).zip(b.par_chunks(CHUNK).zip(ax.par_chunks(CHUNK))).for_each(
-            |(r, (b, ax))| {
-                for ((ri, bi), ai) in r.iter_mut().zip(b).zip(ax) {
-                    *ri = bi - ai;
-                }
-            },
-        );
+        let b = b.col_as_slice(c);
+        r.col_as_slice_mut(c).par_chunks_mut(CHUNK).zip(b.par_chunks(CHUNK)).for_each(|(r, b)| {
+            for (ri, bi) in r.iter_mut().zip(b) {
+                *ri = bi - *ri;
+            }
+        });
     }
 }
 
@@ -170,9 +168,8 @@ struct Run<'a> {
     z: Mat<f64>,
     /// The search directions.
     p: Mat<f64>,
-    /// `A p`, and the scratch of true residuals `A x`.
+    /// `A p`.
     ap: Mat<f64>,
-    ax: Mat<f64>,
     /// The last true residual `b - A x`, and whether `x` has not moved since.
     true_r: Mat<f64>,
     true_r_current: bool,
@@ -202,7 +199,6 @@ impl<'a> Run<'a> {
             z: zeros(),
             p: zeros(),
             ap: zeros(),
-            ax: zeros(),
             true_r: zeros(),
             true_r_current: false,
             rz: vec![0.0; cols],
@@ -212,7 +208,11 @@ impl<'a> Run<'a> {
             b,
             b_norm,
         };
-        residual_into(run.matrix, &run.b, &run.x, &mut run.ax, &mut run.r);
+        if (0..cols).all(|c| run.x.col_as_slice(c).iter().all(|&v| v == 0.0)) {
+            run.r.copy_from(&run.b); // a cold start: A 0 = 0, no product
+        } else {
+            residual_into(run.matrix, &run.b, &run.x, &mut run.r);
+        }
         run.rr = (0..cols).map(|c| norm2(&run.r, c)).collect();
         let tol = options.tolerance;
         run.target = (0..cols)
@@ -261,7 +261,7 @@ impl<'a> Run<'a> {
         if self.any_active() {
             preconditioner.apply(self.r.as_ref(), self.z.as_mut());
         }
-        self.p = self.z.clone();
+        self.p.copy_from(&self.z);
         for c in 0..self.cols() {
             self.rz[c] = dot(self.r.col_as_slice(c), self.z.col_as_slice(c));
             if let Some(cause) = rz_breakdown(self.rz[c]).filter(|_| self.active[c]) {
@@ -295,7 +295,7 @@ impl<'a> Run<'a> {
         if !(0..self.cols()).any(|c| self.active[c] && self.recurrence_done(c)) {
             return;
         }
-        residual_into(self.matrix, &self.b, &self.x, &mut self.ax, &mut self.true_r);
+        residual_into(self.matrix, &self.b, &self.x, &mut self.true_r);
         self.true_r_current = true;
         for c in 0..self.cols() {
             if self.active[c] && self.recurrence_done(c) && self.done(&self.true_r, c) {
@@ -334,7 +334,7 @@ impl<'a> Run<'a> {
         if self.true_r_current {
             std::mem::swap(&mut self.r, &mut self.true_r);
         } else {
-            residual_into(self.matrix, &self.b, &self.x, &mut self.ax, &mut self.r);
+            residual_into(self.matrix, &self.b, &self.x, &mut self.r);
         }
         let rel = |c: usize| {
             let r = norm(&self.r, c);
