@@ -13,11 +13,11 @@
 //!
 //! [`Precision::Single`] keeps instead the unit lower factor `Λ` of `L = Λ diag(l_jj)`
 //! (`λ_ij = l_ij / l_jj`, unchanged when the matrix is scaled) in single precision,
-//! for preconditioners: solves stream `L`, and 8 bytes per entry instead of 12 are
-//! faster solves. The arithmetic stays double: `Λ w = b` forward, then
-//! `x_j = w_j / l_jj^2 - sum_i λ_ij x_i` backward. That is exactly `(L~ L~^T)^-1` for
-//! the rounded factor `L~ = Λ~ diag(l_jj)`: symmetric positive definite whatever the
-//! rounding, so conjugate gradients stay valid.
+//! for preconditioners: solves stream `L` from memory, and 4-byte values instead of 8
+//! are faster solves. The arithmetic stays double: `Λ w = b` forward, then
+//! `x_j = (w_j / l_jj) / l_jj - sum_i λ_ij x_i` backward. That is exactly
+//! `(L~ L~^T)^-1` for the rounded factor `L~ = Λ~ diag(l_jj)`: symmetric positive
+//! definite whatever the rounding, so conjugate gradients stay valid.
 
 use crate::cholesky::FactorParts;
 use crate::CholeskyFactor;
@@ -35,7 +35,8 @@ pub enum Precision {
     Double,
     /// `λ_ij = l_ij / l_jj` in single precision: the exact inverse of a nearby
     /// symmetric positive definite matrix (for preconditioners). A factor with an entry
-    /// outside single precision's range is kept double.
+    /// above single precision's range is kept double; entries below its normal range
+    /// become zero (still a unit lower factor).
     Single,
 }
 
@@ -179,7 +180,9 @@ impl InterleavedCholesky {
                 if !lambda.is_finite() {
                     return;
                 }
-                single.push(lambda);
+                // Below f32's normal range (1.2e-38) an entry is flushed to zero: it
+                // changes nothing that matters, and subnormal operands are slow.
+                single.push(if lambda.is_normal() { lambda } else { 0.0 });
             }
         }
         self.entries = Entries::Single(single);
@@ -263,7 +266,7 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
         }
     }
 
-    /// `Λ w = y`, then `x_j = w_j / l_jj^2 - sum_i λ_ij x_i` for `j = n-1, ..., 0`, in
+    /// `Λ w = y`, then `x_j = (w_j / l_jj) / l_jj - sum_i λ_ij x_i` for `j = n-1, ..., 0`, in
     /// place, `values` the `λ_ij`.
     #[inline(always)]
     fn solve_unit(&self, y: &mut [Lane]) {
@@ -286,11 +289,11 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
                     acc[c] += l * yi[c];
                 }
             }
+            // Two products, not one with d^2, which could overflow where x does not.
             let d = self.inv_diag[j];
-            let d2 = d * d;
             let yj = &mut y[j];
             for c in 0..LANES {
-                yj[c] = yj[c] * d2 - acc[c];
+                yj[c] = yj[c] * d * d - acc[c];
             }
         }
     }
@@ -467,6 +470,27 @@ mod tests {
             for i in 0..2 {
                 assert_eq!(x[(i, c)].to_bits(), exact[(i, c)].to_bits());
             }
+        }
+    }
+
+    #[test]
+    fn entries_below_single_range_become_zero() {
+        // λ_21 = 1e-40, subnormal in f32.
+        let t =
+            [Triplet::new(0, 0, 1.0), Triplet::new(1, 0, 1e-40), Triplet::new(0, 1, 1e-40), Triplet::new(1, 1, 3.0)];
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(2, 2, &t).unwrap();
+        let symbolic = CholeskySymbolic::analyse(a.symbolic(), &Ordering::Natural, Factorisation::Simplicial).unwrap();
+        let lanes =
+            InterleavedCholesky::with_precision(&symbolic.factorise(a.as_ref()).unwrap(), Precision::Single).unwrap();
+        assert_eq!(lanes.precision(), Precision::Single);
+        let Entries::Single(values) = &lanes.entries else { unreachable!() };
+        assert_eq!(values, &[0.0]);
+        // Then M = diag(1, 3 - 1e-80) = diag(1, 3): x = (b_1, b_2 / 3).
+        let b = Mat::<f64>::from_fn(2, LANES, |i, c| (i + c) as f64 + 1.0);
+        let x = apply(&lanes, &b);
+        for c in 0..LANES {
+            assert_eq!(x[(0, c)], b[(0, c)]);
+            assert!((x[(1, c)] - b[(1, c)] / 3.0).abs() <= 1e-15 * b[(1, c)]);
         }
     }
 
