@@ -164,14 +164,13 @@ struct Run<'a> {
     /// The recurrence residual, and its squared column norms.
     r: Mat<f64>,
     rr: Vec<f64>,
-    /// `M^-1 r`.
-    z: Mat<f64>,
     /// The search directions.
     p: Mat<f64>,
-    /// `A p`.
-    ap: Mat<f64>,
-    /// The last true residual `b - A x`, and whether `x` has not moved since.
-    true_r: Mat<f64>,
+    /// One buffer for three vectors, each dead before the next is written: `A p` in
+    /// [`Run::step`], the true residual `b - A x` in [`Run::confirm`], `z = M^-1 r` in
+    /// [`Run::next_direction`].
+    work: Mat<f64>,
+    /// Whether `work` holds the true residual of the current `x`.
     true_r_current: bool,
     rz: Vec<f64>,
     b_norm: Vec<f64>,
@@ -196,10 +195,8 @@ impl<'a> Run<'a> {
             x: x.to_owned(),
             r: zeros(),
             rr: vec![0.0; cols],
-            z: zeros(),
             p: zeros(),
-            ap: zeros(),
-            true_r: zeros(),
+            work: zeros(),
             true_r_current: false,
             rz: vec![0.0; cols],
             target: Vec::new(),
@@ -259,11 +256,12 @@ impl<'a> Run<'a> {
     /// `z = M^-1 r` and the first directions `p = z`.
     fn first_direction(&mut self, preconditioner: &impl Preconditioner) {
         if self.any_active() {
-            preconditioner.apply(self.r.as_ref(), self.z.as_mut());
+            preconditioner.apply(self.r.as_ref(), self.work.as_mut());
         }
-        self.p.copy_from(&self.z);
+        self.true_r_current = false;
+        self.p.copy_from(&self.work);
         for c in 0..self.cols() {
-            self.rz[c] = dot(self.r.col_as_slice(c), self.z.col_as_slice(c));
+            self.rz[c] = dot(self.r.col_as_slice(c), self.work.col_as_slice(c));
             if let Some(cause) = rz_breakdown(self.rz[c]).filter(|_| self.active[c]) {
                 self.stop(c, 0, cause);
             }
@@ -273,19 +271,19 @@ impl<'a> Run<'a> {
     /// `x += a p`, `r -= a A p` with `a = r^T z / p^T A p`, for every running column.
     fn step(&mut self, iteration: usize) {
         self.true_r_current = false;
-        self.matrix.apply(self.p.as_ref(), self.ap.as_mut());
+        self.matrix.apply(self.p.as_ref(), self.work.as_mut());
         for c in 0..self.cols() {
             if !self.active[c] {
                 continue;
             }
-            let pap = dot(self.p.col_as_slice(c), self.ap.col_as_slice(c));
+            let pap = dot(self.p.col_as_slice(c), self.work.col_as_slice(c));
             let step = self.rz[c] / pap;
             if !(pap > 0.0 && step.is_finite()) {
                 self.stop(c, iteration, BreakdownCause::MatrixIndefinite);
                 continue;
             }
             let (x, r) = (self.x.col_as_slice_mut(c), self.r.col_as_slice_mut(c));
-            self.rr[c] = update(x, r, self.p.col_as_slice(c), self.ap.col_as_slice(c), step);
+            self.rr[c] = update(x, r, self.p.col_as_slice(c), self.work.col_as_slice(c), step);
         }
     }
 
@@ -295,10 +293,10 @@ impl<'a> Run<'a> {
         if !(0..self.cols()).any(|c| self.active[c] && self.recurrence_done(c)) {
             return;
         }
-        residual_into(self.matrix, &self.b, &self.x, &mut self.true_r);
+        residual_into(self.matrix, &self.b, &self.x, &mut self.work);
         self.true_r_current = true;
         for c in 0..self.cols() {
-            if self.active[c] && self.recurrence_done(c) && self.done(&self.true_r, c) {
+            if self.active[c] && self.recurrence_done(c) && self.done(&self.work, c) {
                 self.active[c] = false;
             }
         }
@@ -306,19 +304,20 @@ impl<'a> Run<'a> {
 
     /// `z = M^-1 r`, `p = z + (r^T z / r_old^T z_old) p` for the running columns.
     fn next_direction(&mut self, preconditioner: &impl Preconditioner, iteration: usize) {
-        preconditioner.apply(self.r.as_ref(), self.z.as_mut());
+        preconditioner.apply(self.r.as_ref(), self.work.as_mut());
+        self.true_r_current = false;
         for c in 0..self.cols() {
             if !self.active[c] {
                 continue;
             }
-            let rz_new = dot(self.r.col_as_slice(c), self.z.col_as_slice(c));
+            let rz_new = dot(self.r.col_as_slice(c), self.work.col_as_slice(c));
             if let Some(cause) = rz_breakdown(rz_new) {
                 self.stop(c, iteration, cause);
                 continue;
             }
             let beta = rz_new / self.rz[c];
             self.rz[c] = rz_new;
-            let z = self.z.col_as_slice(c);
+            let z = self.work.col_as_slice(c);
             self.p.col_as_slice_mut(c).par_chunks_mut(CHUNK).zip(z.par_chunks(CHUNK)).for_each(|(p, z)| {
                 for (pi, zi) in p.iter_mut().zip(z) {
                     *pi = zi + beta * *pi;
@@ -332,7 +331,7 @@ impl<'a> Run<'a> {
     /// (no non-finite step is taken), and so is its residual.
     fn finish(&mut self) -> f64 {
         if self.true_r_current {
-            std::mem::swap(&mut self.r, &mut self.true_r);
+            std::mem::swap(&mut self.r, &mut self.work);
         } else {
             residual_into(self.matrix, &self.b, &self.x, &mut self.r);
         }

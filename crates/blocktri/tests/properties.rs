@@ -451,6 +451,14 @@ fn pcg_warm_start_from_the_solution_takes_no_iteration() {
     let e = tight.solve_new(b.as_ref()).unwrap_err();
     assert!(matches!(e, BlockTriError::NotConverged { iterations: 2, preconditioner: "identity", .. }), "{e}");
     assert!(e.to_string().contains("with the identity preconditioner"), "{e}");
+    // The residual it reports is that of the iterate it leaves, against a dense product.
+    let mut last = Mat::<f64>::zeros(20, 2);
+    let Err(BlockTriError::NotConverged { residual, .. }) = tight.solve(b.as_ref(), last.as_mut()) else {
+        panic!("two iterations cannot reach 1e-14")
+    };
+    let r = &b - a.to_dense() * &last;
+    let worst = (0..2).map(|c| r.col(c).norm_l2() / b.col(c).norm_l2()).fold(0.0, f64::max);
+    assert!((residual - worst).abs() <= 1e-12 * worst, "reported {residual:e}, actual {worst:e}");
 }
 
 #[test]
