@@ -131,11 +131,16 @@ fn update(x: &mut [f64], r: &mut [f64], p: &[f64], q: &[f64], s: f64) -> f64 {
     )
 }
 
+/// Column `c` of `m`, whose rows are contiguous ([`Run::new`] sees to it).
+fn column<'m>(m: MatRef<'m, f64>, c: usize) -> &'m [f64] {
+    m.col(c).try_as_col_major().expect("contiguous rows").as_slice()
+}
+
 /// `r = b - A x`, `A x` formed in `r`.
-fn residual_into(a: &BlockTridiagonal, b: &Mat<f64>, x: &Mat<f64>, r: &mut Mat<f64>) {
+fn residual_into(a: &BlockTridiagonal, b: MatRef<'_, f64>, x: &Mat<f64>, r: &mut Mat<f64>) {
     a.apply(x.as_ref(), r.as_mut());
     for c in 0..b.ncols() {
-        let b = b.col_as_slice(c);
+        let b = column(b, c);
         r.col_as_slice_mut(c).par_chunks_mut(CHUNK).zip(b.par_chunks(CHUNK)).for_each(|(r, b)| {
             for (ri, bi) in r.iter_mut().zip(b) {
                 *ri = bi - *ri;
@@ -159,7 +164,8 @@ fn rz_breakdown(value: f64) -> Option<BreakdownCause> {
 /// columns are still running.
 struct Run<'a> {
     matrix: &'a BlockTridiagonal,
-    b: Mat<f64>,
+    /// The right-hand sides, each column one slice.
+    b: MatRef<'a, f64>,
     x: Mat<f64>,
     /// The recurrence residual, and its squared column norms.
     r: Mat<f64>,
@@ -185,11 +191,10 @@ struct Run<'a> {
 impl<'a> Run<'a> {
     /// Starts from the warm start `x`: its residual, the targets, and zero right-hand
     /// sides solved at once (`x = 0`).
-    fn new(matrix: &'a BlockTridiagonal, b: MatRef<'_, f64>, x: MatRef<'_, f64>, options: &PcgOptions) -> Self {
+    fn new(matrix: &'a BlockTridiagonal, b: MatRef<'a, f64>, x: MatRef<'_, f64>, options: &PcgOptions) -> Self {
         let (n, cols) = (b.nrows(), b.ncols());
         let zeros = || Mat::<f64>::zeros(n, cols);
-        let b = b.to_owned();
-        let b_norm: Vec<f64> = (0..cols).map(|c| norm(&b, c)).collect();
+        let b_norm: Vec<f64> = (0..cols).map(|c| dot(column(b, c), column(b, c)).sqrt()).collect();
         let mut run = Run {
             matrix,
             x: x.to_owned(),
@@ -206,9 +211,9 @@ impl<'a> Run<'a> {
             b_norm,
         };
         if (0..cols).all(|c| run.x.col_as_slice(c).iter().all(|&v| v == 0.0)) {
-            run.r.copy_from(&run.b); // a cold start: A 0 = 0, no product
+            run.r.copy_from(run.b); // a cold start: A 0 = 0, no product
         } else {
-            residual_into(run.matrix, &run.b, &run.x, &mut run.r);
+            residual_into(run.matrix, run.b, &run.x, &mut run.r);
         }
         run.rr = (0..cols).map(|c| norm2(&run.r, c)).collect();
         let tol = options.tolerance;
@@ -293,7 +298,7 @@ impl<'a> Run<'a> {
         if !(0..self.cols()).any(|c| self.active[c] && self.recurrence_done(c)) {
             return;
         }
-        residual_into(self.matrix, &self.b, &self.x, &mut self.work);
+        residual_into(self.matrix, self.b, &self.x, &mut self.work);
         self.true_r_current = true;
         for c in 0..self.cols() {
             if self.active[c] && self.recurrence_done(c) && self.done(&self.work, c) {
@@ -333,7 +338,7 @@ impl<'a> Run<'a> {
         if self.true_r_current {
             std::mem::swap(&mut self.r, &mut self.work);
         } else {
-            residual_into(self.matrix, &self.b, &self.x, &mut self.r);
+            residual_into(self.matrix, self.b, &self.x, &mut self.r);
         }
         let rel = |c: usize| {
             let r = norm(&self.r, c);
@@ -354,6 +359,9 @@ impl<P: Preconditioner> Solver for Pcg<P> {
 
     fn solve(&self, b: MatRef<'_, f64>, mut x_out: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
         check_solve_shapes(self.dim(), b, &x_out)?;
+        // Read in place where its columns are slices, else copied.
+        let copy = (0..b.ncols()).any(|c| b.col(c).try_as_col_major().is_none()).then(|| b.to_owned());
+        let b = copy.as_ref().map_or(b, |m| m.as_ref());
         let mut run = Run::new(&self.matrix, b, x_out.as_ref(), &self.options);
         run.first_direction(&self.preconditioner);
         let mut iterations = 0;

@@ -462,6 +462,20 @@ fn pcg_warm_start_from_the_solution_takes_no_iteration() {
 }
 
 #[test]
+fn pcg_reads_right_hand_sides_of_any_layout() {
+    let a = shifted_laplacian(5, 7, 0.5);
+    let b = Mat::<f64>::from_fn(a.dim(), 3, |i, c| ((i * 5 + c * 3) % 7) as f64 - 3.0);
+    let pcg = Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), PcgOptions::default());
+    let (x, _) = pcg.solve_new(b.as_ref()).unwrap();
+    // The same columns with a row stride of 3 (a transposed copy): solved alike.
+    let bt = b.transpose().to_owned();
+    let (xt, _) = pcg.solve_new(bt.transpose()).unwrap();
+    assert_eq!(x, xt);
+    let r = &b - a.to_dense() * &x;
+    assert!((0..3).all(|c| r.col(c).norm_l2() <= 1e-9 * b.col(c).norm_l2()));
+}
+
+#[test]
 fn pcg_gives_the_same_bits_on_any_number_of_threads() {
     // 18,000 unknowns: the vector operations' sums span several parallel chunks.
     let a = shifted_laplacian(6, 3000, 1e-3);
