@@ -234,6 +234,32 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
         (&self.rows[range.clone()], &self.values[range])
     }
 
+    /// `y_i <- y_i - l_ij y_j` below the diagonal of column `j`.
+    #[inline(always)]
+    fn eliminate(&self, j: usize, yj: Lane, y: &mut [Lane]) {
+        let (rows, values) = self.column(j);
+        for (&i, &l) in rows.iter().zip(values) {
+            let (l, yi) = (l.into(), &mut y[i.get()]);
+            for c in 0..LANES {
+                yi[c] -= l * yj[c];
+            }
+        }
+    }
+
+    /// `sum_i l_ij y_i` over column `j`, from its last stored entry up.
+    #[inline(always)]
+    fn column_dot(&self, j: usize, y: &[Lane]) -> Lane {
+        let (rows, values) = self.column(j);
+        let mut acc = [0.0; LANES];
+        for (&i, &l) in rows.iter().zip(values).rev() {
+            let (l, yi): (f64, _) = (l.into(), &y[i.get()]);
+            for c in 0..LANES {
+                acc[c] += l * yi[c];
+            }
+        }
+        acc
+    }
+
     /// `L y = y` then `L^T y = y` in faer's order, `values` the `l_ij`.
     #[inline(always)]
     fn solve(&self, y: &mut [Lane]) {
@@ -241,23 +267,10 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
             let d = self.inv_diag[j];
             let yj = y[j].map(|v| v * d);
             y[j] = yj;
-            let (rows, values) = self.column(j);
-            for (&i, &l) in rows.iter().zip(values) {
-                let (l, yi) = (l.into(), &mut y[i.get()]);
-                for c in 0..LANES {
-                    yi[c] -= l * yj[c];
-                }
-            }
+            self.eliminate(j, yj, y);
         }
         for j in (0..y.len()).rev() {
-            let (rows, values) = self.column(j);
-            let mut acc = [0.0; LANES];
-            for (&i, &l) in rows.iter().zip(values).rev() {
-                let (l, yi): (f64, _) = (l.into(), &y[i.get()]);
-                for c in 0..LANES {
-                    acc[c] += l * yi[c];
-                }
-            }
+            let acc = self.column_dot(j, y);
             let d = self.inv_diag[j];
             let yj = &mut y[j];
             for c in 0..LANES {
@@ -266,29 +279,15 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
         }
     }
 
-    /// `Λ w = y`, then `x_j = (w_j / l_jj) / l_jj - sum_i λ_ij x_i` for `j = n-1, ..., 0`, in
-    /// place, `values` the `λ_ij`.
+    /// `Λ w = y`, then `x_j = (w_j / l_jj) / l_jj - sum_i λ_ij x_i` for `j = n-1, ..., 0`,
+    /// in place, `values` the `λ_ij`.
     #[inline(always)]
     fn solve_unit(&self, y: &mut [Lane]) {
         for j in 0..y.len() {
-            let yj = y[j];
-            let (rows, values) = self.column(j);
-            for (&i, &l) in rows.iter().zip(values) {
-                let (l, yi) = (l.into(), &mut y[i.get()]);
-                for c in 0..LANES {
-                    yi[c] -= l * yj[c];
-                }
-            }
+            self.eliminate(j, y[j], y);
         }
         for j in (0..y.len()).rev() {
-            let (rows, values) = self.column(j);
-            let mut acc = [0.0; LANES];
-            for (&i, &l) in rows.iter().zip(values).rev() {
-                let (l, yi): (f64, _) = (l.into(), &y[i.get()]);
-                for c in 0..LANES {
-                    acc[c] += l * yi[c];
-                }
-            }
+            let acc = self.column_dot(j, y);
             // Two products, not one with d^2, which could overflow where x does not.
             let d = self.inv_diag[j];
             let yj = &mut y[j];
