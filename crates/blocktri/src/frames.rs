@@ -14,11 +14,12 @@ use rayon::prelude::*;
 /// Each is factorised simplicial or supernodal as faer's flop-ratio rule chooses
 /// (supernodal halves the 10,242-vertex frames' factorisation) and kept interleaved
 /// for the solves ([`InterleavedCholesky`]: four columns per pass over the factor), in
-/// [`Precision::Single`]: the frame solves stream the factors from memory, and a
-/// third fewer bytes made them a tenth faster with the same PCG iterations (each
-/// frame solve is then the exact inverse of a symmetric positive definite matrix
-/// within single precision's rounding of the frame block, so the preconditioners
-/// stay symmetric positive definite; docs/solvers.md).
+/// [`Precision::Single`] (with 16-bit row indices where a frame allows): the frame
+/// solves stream the factors from memory, and half the bytes per entry made the PCG
+/// solves about a fifth faster with the same iterations. Each frame solve is then the
+/// exact inverse of a symmetric positive definite matrix within single precision's
+/// rounding of the frame block, so the preconditioners stay symmetric positive
+/// definite (docs/solvers.md).
 #[derive(Debug, Clone)]
 pub struct FrameFactors {
     block_size: usize,
