@@ -2,8 +2,8 @@
 //! block symmetric Gauss-Seidel over frames.
 
 use crate::{
-    BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, InterleavedCholesky, Lane,
-    Ordering, Precision, Preconditioner, LANES,
+    BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, InterleavedCholesky, Ordering,
+    Precision, Preconditioner,
 };
 use faer::reborrow::{IntoConst, ReborrowMut};
 use faer::{MatMut, MatRef};
@@ -123,65 +123,31 @@ impl FrameFactors {
         // Invariant: a phase writes frames whose coupled neighbours it only reads (red-black
         // colours, or one frame at a time), so every neighbour asked for is a read one.
         let neighbour = |k: usize| read[k].expect("a coupled neighbour is not written in the same phase");
-        targets.into_par_iter().for_each(|(k, zk)| {
-            let prev = (couple_prev && k > 0).then(|| (neighbour(k - 1), self.off_diagonal[k - 1].as_slice()));
-            let next = (couple_next && k + 1 < k_count).then(|| (neighbour(k + 1), self.off_diagonal[k].as_slice()));
-            let coupled: Vec<(MatRef<'_, f64>, &[f64])> = prev.into_iter().chain(next).collect();
-            let rk = r.subrows(k * n, n);
-            match &self.factors[k] {
-                FrameFactor::Interleaved(lanes) => solve_interleaved(lanes, rk, &coupled, zk),
-                FrameFactor::Faer(factor) => solve_columns(factor, rk, &coupled, zk),
+        targets.into_par_iter().for_each(|(k, mut zk)| {
+            zk.copy_from(r.subrows(k * n, n));
+            let prev = (couple_prev && k > 0).then(|| (neighbour(k - 1), &self.off_diagonal[k - 1]));
+            let next = (couple_next && k + 1 < k_count).then(|| (neighbour(k + 1), &self.off_diagonal[k]));
+            for (zn, d) in prev.into_iter().chain(next) {
+                for c in 0..zk.ncols() {
+                    let (mut dst, src) = (zk.rb_mut().col_mut(c), zn.col(c));
+                    for i in 0..n {
+                        dst[i] -= d[i] * src[i];
+                    }
+                }
             }
+            self.factors[k].solve_in_place(zk);
         });
     }
 }
 
-/// `z = L^-1 (r - sum D z_n)` (`coupled`: each neighbour's `z_n` and diagonal `D`),
-/// the right-hand side gathered in the factor's order four columns at a time.
-fn solve_interleaved(
-    lanes: &InterleavedCholesky,
-    r: MatRef<'_, f64>,
-    coupled: &[(MatRef<'_, f64>, &[f64])],
-    mut z: MatMut<'_, f64>,
-) {
-    let mut y: Vec<Lane> = vec![[0.0; LANES]; lanes.dim()];
-    for first in (0..z.ncols()).step_by(LANES) {
-        let width = LANES.min(z.ncols() - first);
-        for (yi, old) in y.iter_mut().zip(lanes.permutation()) {
-            for c in 0..width {
-                let mut v = r[(old, first + c)];
-                for (zn, d) in coupled {
-                    v -= d[old] * zn[(old, first + c)];
-                }
-                yi[c] = v;
-            }
-        }
-        lanes.solve_permuted(&mut y);
-        for (yi, old) in y.iter().zip(lanes.permutation()) {
-            for c in 0..width {
-                z[(old, first + c)] = yi[c];
-            }
+impl FrameFactor {
+    /// Solves the frame's system in place.
+    fn solve_in_place(&self, z: MatMut<'_, f64>) {
+        match self {
+            FrameFactor::Interleaved(lanes) => lanes.solve_in_place(z),
+            FrameFactor::Faer(factor) => factor.solve_in_place(z),
         }
     }
-}
-
-/// [`solve_interleaved`] through faer's column-major solve.
-fn solve_columns(
-    factor: &CholeskyFactor,
-    r: MatRef<'_, f64>,
-    coupled: &[(MatRef<'_, f64>, &[f64])],
-    mut z: MatMut<'_, f64>,
-) {
-    z.copy_from(r);
-    for (zn, d) in coupled {
-        for c in 0..z.ncols() {
-            let (mut dst, src) = (z.rb_mut().col_mut(c), zn.col(c));
-            for i in 0..d.len() {
-                dst[i] -= d[i] * src[i];
-            }
-        }
-    }
-    factor.solve_in_place(z);
 }
 
 /// Block-Jacobi over frames: `M = diag(L^(1), ..., L^(K))`, all blocks solved in

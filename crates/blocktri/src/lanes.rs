@@ -21,6 +21,7 @@
 
 use crate::cholesky::FactorParts;
 use crate::CholeskyFactor;
+use faer::MatMut;
 
 /// Right-hand-side columns solved side by side.
 pub const LANES: usize = 4;
@@ -207,6 +208,31 @@ impl InterleavedCholesky {
         self.perm.iter().map(|&p| p as usize)
     }
 
+    /// Solves `A X = B` in place (`x` holds `B` on entry), any number of columns: each
+    /// four gathered into the factor's order, solved together, and scattered back.
+    ///
+    /// # Panics
+    ///
+    /// If `x` does not have [`Self::dim`] rows.
+    pub fn solve_in_place(&self, mut x: MatMut<'_, f64>) {
+        assert_eq!(x.nrows(), self.dim(), "one row per unknown");
+        let mut y: Vec<Lane> = vec![[0.0; LANES]; self.dim()];
+        for first in (0..x.ncols()).step_by(LANES) {
+            let width = LANES.min(x.ncols() - first);
+            for (yi, old) in y.iter_mut().zip(self.permutation()) {
+                for c in 0..width {
+                    yi[c] = x[(old, first + c)];
+                }
+            }
+            self.solve_permuted(&mut y);
+            for (yi, old) in y.iter().zip(self.permutation()) {
+                for c in 0..width {
+                    x[(old, first + c)] = yi[c];
+                }
+            }
+        }
+    }
+
     /// Solves `L L^T y = y` in place, `y` in the permuted order (`y[new]`), every lane
     /// an independent right-hand side.
     ///
@@ -354,6 +380,13 @@ mod tests {
         SparseColMat::try_new_from_triplets(m * m, m * m, &t).unwrap()
     }
 
+    /// `x = S b` for the interleaved solve `S` of `lanes`.
+    fn apply(lanes: &InterleavedCholesky, b: &Mat<f64>) -> Mat<f64> {
+        let mut x = b.clone();
+        lanes.solve_in_place(x.as_mut());
+        x
+    }
+
     #[test]
     fn interleaved_solves_are_faers_bit_for_bit_and_solve_the_system() {
         let a = grid(23, 0.01);
@@ -366,12 +399,10 @@ mod tests {
         let b = Mat::<f64>::from_fn(n, LANES, |i, c| ((i * 7 + c * 13) % 11) as f64 - 5.0);
         let mut x = b.clone();
         factor.solve_in_place(x.as_mut());
-        let perm: Vec<usize> = lanes.permutation().collect();
-        let mut y: Vec<Lane> = perm.iter().map(|&old| std::array::from_fn(|c| b[(old, c)])).collect();
-        lanes.solve_permuted(&mut y);
-        for (new, &old) in perm.iter().enumerate() {
+        let y = apply(&lanes, &b);
+        for i in 0..n {
             for c in 0..LANES {
-                assert_eq!(y[new][c].to_bits(), x[(old, c)].to_bits(), "row {old}, column {c}");
+                assert_eq!(y[(i, c)].to_bits(), x[(i, c)].to_bits(), "row {i}, column {c}");
             }
         }
         // Independently of faer's solve: A x = b to round-off.
@@ -394,31 +425,15 @@ mod tests {
             let b = Mat::<f64>::from_fn(n, LANES, |i, c| ((i * 5 + c * 3) % 13) as f64 - 6.0);
             let mut x = b.clone();
             factor.solve_in_place(x.as_mut());
-            let perm: Vec<usize> = lanes.permutation().collect();
-            let mut y: Vec<Lane> = perm.iter().map(|&old| std::array::from_fn(|c| b[(old, c)])).collect();
-            lanes.solve_permuted(&mut y);
+            let y = apply(&lanes, &b);
             let scale = x.norm_max();
-            for (new, &old) in perm.iter().enumerate() {
+            for i in 0..n {
                 for c in 0..LANES {
-                    let d = (y[new][c] - x[(old, c)]).abs();
-                    assert!(d <= 1e-12 * scale, "{ordering:?}: row {old}, column {c}: {d:e}");
+                    let d = (y[(i, c)] - x[(i, c)]).abs();
+                    assert!(d <= 1e-12 * scale, "{ordering:?}: row {i}, column {c}: {d:e}");
                 }
             }
         }
-    }
-
-    /// `x = S b` for the interleaved solve `S` of `lanes`, in the original order.
-    fn apply(lanes: &InterleavedCholesky, b: &Mat<f64>) -> Mat<f64> {
-        let perm: Vec<usize> = lanes.permutation().collect();
-        let mut y: Vec<Lane> = perm.iter().map(|&old| std::array::from_fn(|c| b[(old, c)])).collect();
-        lanes.solve_permuted(&mut y);
-        let mut x = Mat::zeros(b.nrows(), LANES);
-        for (new, &old) in perm.iter().enumerate() {
-            for c in 0..LANES {
-                x[(old, c)] = y[new][c];
-            }
-        }
-        x
     }
 
     #[test]
