@@ -110,6 +110,13 @@ fn main() -> Result<()> {
             "pcg-sgs",
             Box::new(|| Ok(Box::new(Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?, options)))),
         ),
+        (
+            "pcg-sgs-2level",
+            Box::new(|| {
+                let sgs = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
+                Ok(Box::new(Pcg::new(a.clone(), TwoLevel::new(&a, sgs), options)))
+            }),
+        ),
         ("pcg-jacobi", Box::new(|| Ok(Box::new(Pcg::new(a.clone(), BlockJacobi::new(&a)?, options))))),
         (
             "pcg-fastdiag",

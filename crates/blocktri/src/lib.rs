@@ -7,6 +7,7 @@
 //! | Meurant's block LDL^T, inverse blocks `U_i V_j` (Def. 4.2, Prop. 4.3, 4.4) | [`Meurant`] | `O(K n^3)` time, `O(K n^2)` memory |
 //! | sparse Cholesky, nested dissection (METIS) or AMD | [`DirectSolver`], [`CholeskyFactor`] | fill of a 3D grid |
 //! | conjugate gradients, frame-parallel preconditioners | [`Pcg`] with [`BlockJacobi`], [`BlockGaussSeidel`], [`FastDiagonalisation`] | K factorisations of n x n blocks |
+//! | the same, with a coarse correction on the block-wise constants | [`TwoLevel`] around any of them | one K x K tridiagonal solve more |
 //!
 //! | what | item |
 //! |---|---|
@@ -39,6 +40,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
 mod cholesky;
+mod coarse;
 mod eigen;
 mod error;
 mod fastdiag;
@@ -53,6 +55,7 @@ mod solver;
 mod submatrix;
 
 pub use cholesky::{CholeskyFactor, CholeskySymbolic, Factorisation};
+pub use coarse::{BlockConstants, TwoLevel};
 pub use eigen::{lowest_eigenpairs, EigenOptions, EigenPairs};
 pub use error::{BlockTriError, BreakdownCause, ShapeError};
 pub use fastdiag::{separable_matrix, FastDiagonalisation};

@@ -206,6 +206,7 @@ proptest! {
             ("pcg-jacobi", Box::new(Pcg::new(a.clone(), BlockJacobi::new(&a).unwrap(), options))),
             ("pcg-sgs-redblack", Box::new(Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), options))),
             ("pcg-sgs-natural", Box::new(Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::Natural).unwrap(), options))),
+            ("pcg-sgs-two-level", Box::new(Pcg::new(a.clone(), TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap()), options))),
             // Supernodal frame factors: faer's column-major solves instead of the interleaved ones.
             ("pcg-sgs-supernodal-frames", Box::new(Pcg::new(a.clone(), BlockGaussSeidel::from_factors(supernodal_frames(&a), SweepOrder::RedBlack), options))),
             ("pcg-fastdiag", Box::new(Pcg::new(a.clone(), FastDiagonalisation::approximating(&a).unwrap(), options))),
@@ -262,6 +263,38 @@ proptest! {
         let (y, _) = approx.solve_new(rhs.as_ref()).unwrap();
         let err = norm((&y - &reference).as_ref()) / norm(reference.as_ref());
         prop_assert!(err <= 1e-11 * condition(&dense).max(1.0), "approximation: relative error {err:e}");
+    }
+
+    #[test]
+    fn two_level_is_the_balancing_formula_and_exact_on_the_coarse_space(case in case_strategy()) {
+        // P = Q + (I - Q A) M^-1 (I - A Q), Q = Z (Z^T A Z)^-1 Z^T, Z the block indicators,
+        // formed densely; M^-1 is the smoother applied to the identity.
+        let a = case.matrix();
+        let (dim, k, n) = (a.dim(), a.num_blocks(), a.block_size());
+        let dense = a.to_dense();
+        let smoother = BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap();
+        let two = TwoLevel::new(&a, smoother.clone());
+        prop_assert!(two.has_coarse());
+        let eye = Mat::<f64>::identity(dim, dim);
+        let mut m_inv = Mat::<f64>::zeros(dim, dim);
+        smoother.apply(eye.as_ref(), m_inv.as_mut());
+        let z = Mat::<f64>::from_fn(dim, k, |i, c| if i / n == c { 1.0 } else { 0.0 });
+        let e = z.transpose() * &dense * &z;
+        let q = &z * dense_inverse(&e) * z.transpose();
+        let expected = &q + (&eye - &q * &dense) * &m_inv * (&eye - &dense * &q);
+        let mut got = Mat::<f64>::zeros(dim, dim);
+        two.apply(eye.as_ref(), got.as_mut());
+        let scale = norm(expected.as_ref());
+        let cond = condition(&dense);
+        prop_assert!(norm((&got - &expected).as_ref()) <= 1e-12 * cond * scale, "{:e}", norm((&got - &expected).as_ref()) / scale);
+        // P A z = z on the coarse space, and P is symmetric positive definite.
+        let az = &dense * &z;
+        let mut paz = Mat::<f64>::zeros(dim, k);
+        two.apply(az.as_ref(), paz.as_mut());
+        prop_assert!(norm((&paz - &z).as_ref()) <= 1e-10 * cond * norm(z.as_ref()), "{:e}", norm((&paz - &z).as_ref()));
+        prop_assert!(norm((&got - got.transpose()).as_ref()) <= 1e-12 * cond * scale);
+        let sym = Mat::<f64>::from_fn(dim, dim, |i, j| 0.5 * (got[(i, j)] + got[(j, i)]));
+        prop_assert!(sym.self_adjoint_eigenvalues(Side::Lower).unwrap()[0] > 0.0);
     }
 
     #[test]
@@ -483,22 +516,89 @@ fn pcg_gives_the_same_bits_on_any_number_of_threads() {
     let solve = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let pcg =
-                Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), PcgOptions::default());
-            pcg.solve_new(b.as_ref()).unwrap()
+            let sgs = BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap();
+            let plain = Pcg::new(a.clone(), sgs.clone(), PcgOptions::default()).solve_new(b.as_ref()).unwrap();
+            let two = Pcg::new(a.clone(), TwoLevel::new(&a, sgs), PcgOptions::default()).solve_new(b.as_ref()).unwrap();
+            [plain, two]
         })
     };
-    let (x1, info1) = solve(1);
-    assert!(info1.iterations > 1);
-    for threads in [2, 3] {
-        let (x, info) = solve(threads);
-        assert_eq!(info.iterations, info1.iterations, "{threads} threads");
-        for c in 0..x.ncols() {
-            for i in 0..x.nrows() {
-                assert_eq!(x[(i, c)].to_bits(), x1[(i, c)].to_bits(), "row {i}, column {c}, {threads} threads");
+    for which in 0..2 {
+        let solve = |threads: usize| solve(threads)[which].clone();
+        let (x1, info1) = solve(1);
+        assert!(info1.iterations > 1);
+        for threads in [2, 3] {
+            let (x, info) = solve(threads);
+            assert_eq!(info.iterations, info1.iterations, "{threads} threads");
+            for c in 0..x.ncols() {
+                for i in 0..x.nrows() {
+                    assert_eq!(x[(i, c)].to_bits(), x1[(i, c)].to_bits(), "row {i}, column {c}, {threads} threads");
+                }
             }
         }
     }
+}
+
+#[test]
+fn the_coarse_correction_removes_the_slow_temporal_modes() {
+    // 32 frames, each the Laplacian of a complete graph of 6 vertices (every other
+    // spatial eigenvalue 6) plus the temporal path's diagonal and 1e-4, coupled by -1:
+    // nearly singular only on the frame-constant vectors, which block Gauss-Seidel
+    // converges on slowly along the chain and the coarse level solves exactly.
+    let (k, n) = (32, 6);
+    let blocks = (0..k)
+        .map(|b| {
+            let temporal = if b == 0 || b + 1 == k { 1.0 } else { 2.0 };
+            let t: Vec<_> = (0..n)
+                .flat_map(|i| (0..n).map(move |j| (i, j)))
+                .map(|(i, j)| Triplet::new(i, j, if i == j { (n - 1) as f64 + temporal + 1e-4 } else { -1.0 }))
+                .collect();
+            SparseColMat::try_new_from_triplets(n, n, &t).unwrap()
+        })
+        .collect();
+    let a = BlockTridiagonal::new(blocks, vec![vec![-1.0; n]; k - 1]).unwrap();
+    let b = Mat::<f64>::from_fn(a.dim(), 2, |i, c| ((i * 13 + c * 5) % 17) as f64 / 17.0 - 0.5);
+    let reference = a.to_dense().llt(Side::Lower).unwrap().solve(&b);
+    let sgs = BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap();
+    let two = TwoLevel::new(&a, sgs.clone());
+    let (x1, plain) = Pcg::new(a.clone(), sgs, PcgOptions::default()).solve_new(b.as_ref()).unwrap();
+    let (x2, coarse) = Pcg::new(a.clone(), two, PcgOptions::default()).solve_new(b.as_ref()).unwrap();
+    for x in [&x1, &x2] {
+        assert!(norm((x - &reference).as_ref()) <= 1e-6 * norm(reference.as_ref()));
+    }
+    assert!(3 * coarse.iterations <= plain.iterations, "{} against {}", coarse.iterations, plain.iterations);
+}
+
+#[test]
+fn two_level_reads_and_writes_any_layout() {
+    let a = shifted_laplacian(5, 7, 0.1);
+    let two = TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap());
+    let r = Mat::<f64>::from_fn(a.dim(), 3, |i, c| ((i * 7 + c * 3) % 11) as f64 - 5.0);
+    let mut z = Mat::<f64>::zeros(a.dim(), 3);
+    two.apply(r.as_ref(), z.as_mut());
+    // Row-major copies: neither operand has contiguous columns.
+    let r_rows = Mat::<f64>::from_fn(3, a.dim(), |c, i| r[(i, c)]);
+    let mut z_rows = Mat::<f64>::zeros(3, a.dim());
+    two.apply(r_rows.transpose(), z_rows.as_mut().transpose_mut());
+    for c in 0..3 {
+        for i in 0..a.dim() {
+            assert_eq!(z_rows[(c, i)].to_bits(), z[(i, c)].to_bits());
+        }
+    }
+}
+
+#[test]
+fn two_level_leaves_out_a_coarse_matrix_that_is_not_positive_definite() {
+    // Blocks summing to a negative number: E is not positive definite, so the
+    // preconditioner is the smoother alone.
+    let block =
+        SparseColMat::try_new_from_triplets(2, 2, &[Triplet::new(0, 0, -1.0), Triplet::new(1, 1, -1.0)]).unwrap();
+    let a = BlockTridiagonal::new(vec![block.clone(), block], vec![vec![0.0; 2]]).unwrap();
+    let two = TwoLevel::new(&a, IdentityPreconditioner);
+    assert!(!two.has_coarse());
+    let r = Mat::<f64>::from_fn(4, 1, |i, _| i as f64 + 1.0);
+    let mut z = Mat::<f64>::zeros(4, 1);
+    two.apply(r.as_ref(), z.as_mut());
+    assert_eq!(z, r);
 }
 
 /// A preconditioner that returns `factor * r`, or NaN from the second call on.

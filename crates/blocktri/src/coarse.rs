@@ -1,0 +1,336 @@
+//! A two-level preconditioner: any smoother (block Gauss-Seidel over frames, say),
+//! balanced by an exact solve on the block-wise constant vectors.
+//!
+//! A frame smoother leaves slowest the error that is nearly constant within each block
+//! and smooth across blocks: the diagonal blocks of the 3D+t operator are Laplacians
+//! plus a small temporal term, nearly singular on the constant vector, and the chain of
+//! K blocks couples those. K unknowns capture it (docs/solvers.md, "Two-level
+//! preconditioner").
+
+use crate::{BlockTridiagonal, Preconditioner};
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::{Mat, MatMut, MatRef};
+use rayon::prelude::*;
+use std::sync::Mutex;
+
+/// `sum_i a_i b_i` in four interleaved partial sums, added in a fixed order: the same
+/// result on any thread count, and four independent chains for the processor.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4.remainder().iter().zip(b4.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in a4.zip(b4) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// `sum_i a_i`, as [`dot`] sums.
+fn sum(a: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let a4 = a.chunks_exact(4);
+    let tail: f64 = a4.remainder().iter().sum();
+    for x in a4 {
+        for l in 0..4 {
+            acc[l] += x[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
+/// The coarse space of block-wise constant vectors, `Z = [z_0, ..., z_(K-1)]` with
+/// `z_k` one on the rows of block `k` and zero elsewhere, and its Galerkin matrix
+/// `E = Z^T A Z`: tridiagonal, `E_kk = 1^T L^(k) 1` and `E_(k,k+1) = 1^T d_k`, kept as
+/// its Cholesky factor. `A Z` is kept as the block row sums `s_k = L^(k) 1` and the
+/// couplings `d_k`: column `k` of `A Z` is `s_k` on block `k` and `d_(k-1)`, `d_k` on its
+/// neighbours.
+#[derive(Debug, Clone)]
+pub struct BlockConstants {
+    block_size: usize,
+    /// `s_k = L^(k) 1`, per block.
+    row_sums: Vec<Vec<f64>>,
+    /// `d_k`, the diagonal of `D^(k)`.
+    couplings: Vec<Vec<f64>>,
+    /// `E = C C^T`, `C` lower bidiagonal: its diagonal and its subdiagonal.
+    diagonal: Vec<f64>,
+    subdiagonal: Vec<f64>,
+}
+
+impl BlockConstants {
+    /// The coarse space of `a`, or `None` where `E` is not numerically positive
+    /// definite (a pivot of its Cholesky factorisation not positive and finite), which
+    /// for a positive definite `a` only rounding can cause.
+    pub fn new(a: &BlockTridiagonal) -> Option<Self> {
+        let (k_count, n) = (a.num_blocks(), a.block_size());
+        // `L^(k)` is symmetric, so its column sums are its row sums.
+        let row_sums: Vec<Vec<f64>> = (0..k_count)
+            .into_par_iter()
+            .map(|k| {
+                let block = a.diagonal_block(k);
+                (0..n).map(|j| block.val_of_col(j).iter().sum()).collect()
+            })
+            .collect();
+        let couplings: Vec<Vec<f64>> = (0..k_count.saturating_sub(1)).map(|k| a.off_diagonal(k).to_vec()).collect();
+        let e_diagonal: Vec<f64> = row_sums.iter().map(|s| s.iter().sum()).collect();
+        let e_off: Vec<f64> = couplings.iter().map(|d| d.iter().sum()).collect();
+        let (mut diagonal, mut subdiagonal) = (Vec::with_capacity(k_count), Vec::with_capacity(k_count));
+        for k in 0..k_count {
+            let below: f64 = if k == 0 { 0.0 } else { subdiagonal[k - 1] };
+            let pivot = e_diagonal[k] - below * below;
+            if !(pivot > 0.0 && pivot.is_finite()) {
+                return None;
+            }
+            let c = pivot.sqrt();
+            diagonal.push(c);
+            if k + 1 < k_count {
+                subdiagonal.push(e_off[k] / c);
+            }
+        }
+        if subdiagonal.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(Self { block_size: n, row_sums, couplings, diagonal, subdiagonal })
+    }
+
+    /// Number of blocks, the coarse dimension K.
+    pub fn num_blocks(&self) -> usize {
+        self.diagonal.len()
+    }
+
+    /// `y = E^-1 g` in place: a forward and a backward bidiagonal substitution.
+    fn solve_coarse(&self, g: &mut [f64]) {
+        let k_count = self.num_blocks();
+        for k in 0..k_count {
+            let carry = if k == 0 { 0.0 } else { self.subdiagonal[k - 1] * g[k - 1] };
+            g[k] = (g[k] - carry) / self.diagonal[k];
+        }
+        for k in (0..k_count).rev() {
+            let carry = if k + 1 == k_count { 0.0 } else { self.subdiagonal[k] * g[k + 1] };
+            g[k] = (g[k] - carry) / self.diagonal[k];
+        }
+    }
+
+    /// Per block `k` and column `c`, `g[k][c] = sum_i x[k n + i, c]`: `Z^T x`.
+    fn restrict(&self, x: &[&[f64]]) -> Vec<Vec<f64>> {
+        let n = self.block_size;
+        (0..self.num_blocks())
+            .into_par_iter()
+            .map(|k| x.iter().map(|xc| sum(&xc[k * n..(k + 1) * n])).collect())
+            .collect()
+    }
+
+    /// Per block `k` and column `c`, `((A Z)^T x)[k][c] = s_k . x_k + d_(k-1) . x_(k-1) + d_k . x_(k+1)`,
+    /// reading each block of `x` once: block `j` gives `s_j . x_j` to itself and
+    /// `d_(j-1) . x_j`, `d_j . x_j` to its neighbours.
+    fn restrict_az(&self, x: &[&[f64]]) -> Vec<Vec<f64>> {
+        let n = self.block_size;
+        let k_count = self.num_blocks();
+        // Per block j and column c: (s_j . x_j, d_(j-1) . x_j, d_j . x_j).
+        let parts: Vec<Vec<[f64; 3]>> = (0..k_count)
+            .into_par_iter()
+            .map(|j| {
+                x.iter()
+                    .map(|xc| {
+                        let xj = &xc[j * n..(j + 1) * n];
+                        let mut t = [dot(&self.row_sums[j], xj), 0.0, 0.0];
+                        if j > 0 {
+                            t[1] = dot(&self.couplings[j - 1], xj);
+                        }
+                        if j + 1 < k_count {
+                            t[2] = dot(&self.couplings[j], xj);
+                        }
+                        t
+                    })
+                    .collect()
+            })
+            .collect();
+        (0..k_count)
+            .map(|k| {
+                (0..x.len())
+                    .map(|c| {
+                        let mut v = parts[k][c][0];
+                        if k > 0 {
+                            v += parts[k - 1][c][2];
+                        }
+                        if k + 1 < k_count {
+                            v += parts[k + 1][c][1];
+                        }
+                        v
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// `y = E^-1 g` for every column of `g` (indexed `[k][c]`), in place.
+    fn solve_columns(&self, g: &mut [Vec<f64>]) {
+        let cols = g.first().map_or(0, Vec::len);
+        let mut column = vec![0.0; g.len()];
+        for c in 0..cols {
+            for (v, gk) in column.iter_mut().zip(g.iter()) {
+                *v = gk[c];
+            }
+            self.solve_coarse(&mut column);
+            for (v, gk) in column.iter().zip(g.iter_mut()) {
+                gk[c] = *v;
+            }
+        }
+    }
+}
+
+/// The balancing two-level preconditioner (Mandel's balancing Neumann-Neumann form;
+/// Tang, Nabben, Vuik and Erlangga 2009 call it BNN):
+///
+/// ```text
+/// P = Q + (I - Q A) M^-1 (I - A Q),    Q = Z E^-1 Z^T,    E = Z^T A Z,
+/// ```
+///
+/// with `M^-1` the smoother and `Z` the block-wise constants ([`BlockConstants`]). `P`
+/// is symmetric positive definite for any symmetric positive definite `M` and `E`, and
+/// `P A z = z` on the coarse space. One application costs the smoother's plus a few
+/// passes over the vectors and two tridiagonal K x K solves. On the 3D+t operator it
+/// takes PCG with red-black block Gauss-Seidel from 14-15 iterations to 6-8
+/// (docs/solvers.md). Where `E` is not numerically positive definite the coarse level
+/// is left out and `P = M^-1` ([`TwoLevel::has_coarse`]).
+///
+/// ```
+/// use faer::Mat;
+/// use faer::sparse::{SparseColMat, Triplet};
+/// use spacetime_blocktri::{BlockGaussSeidel, BlockTridiagonal, Pcg, PcgOptions, Solver, SweepOrder, TwoLevel};
+/// // Four frames of two unknowns, each block nearly singular on (1, 1).
+/// let block = || SparseColMat::try_new_from_triplets(2, 2, &[
+///     Triplet::new(0, 0, 2.001), Triplet::new(1, 1, 2.001), Triplet::new(0, 1, -1.0), Triplet::new(1, 0, -1.0),
+/// ]).unwrap();
+/// let a = BlockTridiagonal::new(vec![block(), block(), block(), block()], vec![vec![-0.5; 2]; 3]).unwrap();
+/// let pre = TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap());
+/// assert!(pre.has_coarse());
+/// let (_x, info) = Pcg::new(a.clone(), pre, PcgOptions::default()).solve_new(Mat::ones(8, 1).as_ref()).unwrap();
+/// assert!(info.relative_residual.unwrap() < 1e-10);
+/// ```
+#[derive(Debug)]
+pub struct TwoLevel<P> {
+    smoother: P,
+    coarse: Option<BlockConstants>,
+    /// The smoother's right-hand side `r - A Q r`, kept between applications.
+    scratch: Mutex<Mat<f64>>,
+}
+
+impl<P: Clone> Clone for TwoLevel<P> {
+    fn clone(&self) -> Self {
+        Self { smoother: self.smoother.clone(), coarse: self.coarse.clone(), scratch: Mutex::new(Mat::zeros(0, 0)) }
+    }
+}
+
+impl<P: Preconditioner> TwoLevel<P> {
+    /// The two-level preconditioner of `a` around `smoother`.
+    pub fn new(a: &BlockTridiagonal, smoother: P) -> Self {
+        Self { smoother, coarse: BlockConstants::new(a), scratch: Mutex::new(Mat::zeros(0, 0)) }
+    }
+
+    /// Whether the coarse correction is applied.
+    pub fn has_coarse(&self) -> bool {
+        self.coarse.is_some()
+    }
+
+    /// The smoother.
+    pub fn smoother(&self) -> &P {
+        &self.smoother
+    }
+}
+
+impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
+    fn name(&self) -> &'static str {
+        self.smoother.name()
+    }
+
+    fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
+        let Some(coarse) = &self.coarse else {
+            return self.smoother.apply(r, z);
+        };
+        let (n, k_count, cols) = (coarse.block_size, coarse.num_blocks(), r.ncols());
+        let r_copy = (0..cols).any(|c| r.col(c).try_as_col_major().is_none()).then(|| r.to_owned());
+        let r = r_copy.as_ref().map_or(r, |m| m.as_ref());
+        // Invariant: `r`'s columns are slices (copied above where not).
+        let rs: Vec<&[f64]> = (0..cols).map(|c| r.col(c).try_as_col_major().expect("contiguous").as_slice()).collect();
+        // y = E^-1 Z^T r, then r1 = r - A Z y block by block, in the scratch buffer.
+        let mut y = coarse.restrict(&rs);
+        coarse.solve_columns(&mut y);
+        let mut scratch = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        if scratch.nrows() != n * k_count || scratch.ncols() != cols {
+            *scratch = Mat::zeros(n * k_count, cols);
+        }
+        let mut r1_blocks: Vec<Vec<&mut [f64]>> = (0..k_count).map(|_| Vec::with_capacity(cols)).collect();
+        for column in scratch.as_mut().col_iter_mut() {
+            let slice = column.try_as_col_major_mut().expect("a fresh matrix").as_slice_mut();
+            for (k, chunk) in slice.chunks_mut(n).enumerate() {
+                r1_blocks[k].push(chunk);
+            }
+        }
+        r1_blocks.into_par_iter().enumerate().for_each(|(k, mut r1k)| {
+            let s = &coarse.row_sums[k];
+            let prev = (k > 0).then(|| &coarse.couplings[k - 1]);
+            let next = (k + 1 < k_count).then(|| &coarse.couplings[k]);
+            for (c, dst) in r1k.iter_mut().enumerate() {
+                let src = &rs[c][k * n..(k + 1) * n];
+                let yk = y[k][c];
+                match (prev, next) {
+                    (Some(dp), Some(dn)) => {
+                        let (yp, yn) = (y[k - 1][c], y[k + 1][c]);
+                        for i in 0..n {
+                            dst[i] = src[i] - s[i] * yk - dp[i] * yp - dn[i] * yn;
+                        }
+                    }
+                    (Some(d), None) | (None, Some(d)) => {
+                        let yd = if prev.is_some() { y[k - 1][c] } else { y[k + 1][c] };
+                        for i in 0..n {
+                            dst[i] = src[i] - s[i] * yk - d[i] * yd;
+                        }
+                    }
+                    (None, None) => {
+                        for i in 0..n {
+                            dst[i] = src[i] - s[i] * yk;
+                        }
+                    }
+                }
+            }
+        });
+        // w = M^-1 r1, in `z` where its columns are slices.
+        let mut z_copy =
+            (0..cols).any(|c| z.rb().col(c).try_as_col_major().is_none()).then(|| Mat::<f64>::zeros(n * k_count, cols));
+        let mut w = match z_copy.as_mut() {
+            Some(m) => m.as_mut(),
+            None => z.rb_mut(),
+        };
+        self.smoother.apply(scratch.as_ref(), w.rb_mut());
+        drop(scratch);
+        // z = Q r + w + Q (r - A (Q r + w)) = w + Z (y - E^-1 (A Z)^T w), as E y = Z^T r.
+        let mut ws: Vec<&mut [f64]> = w
+            .col_iter_mut()
+            .map(|col| col.try_as_col_major_mut().expect("contiguous, or a fresh matrix").as_slice_mut())
+            .collect();
+        let mut y2 = {
+            let wr: Vec<&[f64]> = ws.iter().map(|c| &**c).collect();
+            coarse.restrict_az(&wr)
+        };
+        coarse.solve_columns(&mut y2);
+        let mut w_blocks: Vec<Vec<&mut [f64]>> = (0..k_count).map(|_| Vec::with_capacity(cols)).collect();
+        for wc in ws.iter_mut() {
+            for (k, chunk) in wc.chunks_mut(n).enumerate() {
+                w_blocks[k].push(chunk);
+            }
+        }
+        w_blocks.into_par_iter().enumerate().for_each(|(k, mut wk)| {
+            for (c, b) in wk.iter_mut().enumerate() {
+                let shift = y[k][c] - y2[k][c];
+                for v in b.iter_mut() {
+                    *v += shift;
+                }
+            }
+        });
+        if let Some(m) = z_copy {
+            z.copy_from(&m);
+        }
+    }
+}
