@@ -10,7 +10,7 @@ use rayon::prelude::*;
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
     principal_submatrix, BlockGaussSeidel, BlockTridiagonal, CholeskySymbolic, DirectSolver, Factorisation,
-    FrameFactors, Ordering, Pcg, PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder,
+    FrameFactors, Ordering, Pcg, PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
 };
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::{Metric, Sequence};
@@ -212,7 +212,7 @@ fn inner_pcg_options(tolerance: f64, key_positions: &[Vector3<f64>]) -> (PcgOpti
     let inner = (1e-2 * relative_tolerance).clamp(1e-14, 1e-7);
     let inner = if inner.is_finite() { inner } else { 1e-7 };
     let floor_binds = !(inner <= 1e-2 * relative_tolerance);
-    (PcgOptions { tolerance: inner, max_iterations: 2000, reduction: Some(1e-1) }, floor_binds)
+    (PcgOptions { tolerance: inner, max_iterations: 2000, reduction: Some(1e-2) }, floor_binds)
 }
 
 /// How the global step's systems are solved.
@@ -247,7 +247,7 @@ fn soft_system(
             }
         }
         let a = BlockTridiagonal::from_symmetric_blocks(diagonal, off)?;
-        let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
+        let pre = TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?);
         Box::new(Pcg::new(a, pre, policy.pcg))
     } else {
         let m = principal_submatrix(w.view(), &unknowns, Some(&shift))?;
@@ -315,7 +315,7 @@ fn hard_systems(
                 (Some(full), Some(symbolic)) => {
                     let a = full.principal(range.clone(), &roi)?;
                     let frames = FrameFactors::with_symbolic(&a, symbolic, &Ordering::LeastFill)?;
-                    let pre = BlockGaussSeidel::from_factors(frames, SweepOrder::RedBlack);
+                    let pre = TwoLevel::new(&a, BlockGaussSeidel::from_factors(frames, SweepOrder::RedBlack));
                     Box::new(Pcg::new(a, pre, policy.pcg))
                 }
                 _ => {

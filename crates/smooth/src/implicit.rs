@@ -8,7 +8,7 @@ use serde::Serialize;
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
     principal_submatrix, BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions,
-    Solver, SolverChoice, SolverMethod, SweepOrder,
+    Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
 };
 use spacetime_dec::{BlockView, Pattern, SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Compact, Metric, Sequence, Vector3};
@@ -209,7 +209,7 @@ fn systems(
             let solver: Box<dyn Solver> = match &full {
                 Some(full) => {
                     let sub = full.principal(run, keep)?;
-                    let pre = BlockGaussSeidel::new(&sub, SweepOrder::RedBlack)?;
+                    let pre = TwoLevel::new(&sub, BlockGaussSeidel::new(&sub, SweepOrder::RedBlack)?);
                     Box::new(Pcg::new(sub, pre, PcgOptions { tolerance: 1e-12, max_iterations: 5000, reduction: None }))
                 }
                 None => Box::new(DirectSolver::new(
