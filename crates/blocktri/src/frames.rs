@@ -8,6 +8,7 @@ use crate::{
 use faer::reborrow::{IntoConst, ReborrowMut};
 use faer::{MatMut, MatRef};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 
 /// Sparse Cholesky factors of every diagonal block `L^(k)`, computed once, in
 /// parallel over blocks. Blocks with one pattern share one symbolic analysis.
@@ -43,8 +44,55 @@ impl FrameFactors {
 
     /// Factorises every diagonal block with the given ordering.
     pub fn with_ordering(a: &BlockTridiagonal, ordering: &Ordering) -> Result<Self, BlockTriError> {
+        if *ordering == Ordering::LeastFill {
+            return Self::least_fill(a);
+        }
         let first = CholeskySymbolic::analyse(a.diagonal_block(0).symbolic(), ordering, Factorisation::Auto)?;
         Self::with_symbolic(a, &first, ordering)
+    }
+
+    /// [`Ordering::LeastFill`] with the wait for METIS put to use: AMD's analysis takes a
+    /// fifth of METIS's time, so while METIS runs, the frames are factorised in AMD's
+    /// order one after another. If AMD fills less they are kept and the rest follow in
+    /// parallel; if not, they are dropped. On 2 threads: horse-gallop's frames keep AMD
+    /// with 4-5 of 19 done by then (set-up 13-15 ms sooner); the ellipsoid's keep nested
+    /// dissection, 2-3 dropped.
+    fn least_fill(a: &BlockTridiagonal) -> Result<Self, BlockTriError> {
+        let pattern = a.diagonal_block(0).symbolic();
+        let nd_done = AtomicBool::new(false);
+        let (nd, amd) = rayon::join(
+            || {
+                let nd = CholeskySymbolic::analyse(pattern, &Ordering::NestedDissection, Factorisation::Auto);
+                nd_done.store(true, AtomicOrdering::Release);
+                nd
+            },
+            || {
+                let amd = CholeskySymbolic::analyse(pattern, &Ordering::Amd, Factorisation::Auto)?;
+                let mut early = Vec::new();
+                while early.len() < a.num_blocks() && !nd_done.load(AtomicOrdering::Acquire) {
+                    // A frame that fails ends the early run; its error is the one to report
+                    // if AMD is kept (the lowest failing frame, as the frames run in order).
+                    let factor = factor_frame(a, early.len(), &amd, &Ordering::LeastFill);
+                    let failed = factor.is_err();
+                    early.push(factor);
+                    if failed {
+                        break;
+                    }
+                }
+                Ok::<_, BlockTriError>((amd, early))
+            },
+        );
+        let (nd, (amd, early)) = (nd?, amd?);
+        if amd.factor_nnz() >= nd.factor_nnz() {
+            return Self::with_symbolic(a, &nd, &Ordering::LeastFill);
+        }
+        let mut factors = early.into_iter().collect::<Result<Vec<_>, _>>()?;
+        let rest = (factors.len()..a.num_blocks())
+            .into_par_iter()
+            .map(|k| factor_frame(a, k, &amd, &Ordering::LeastFill))
+            .collect::<Result<Vec<_>, _>>()?;
+        factors.extend(rest);
+        Ok(Self::from_parts(a, factors))
     }
 
     /// Factorises every diagonal block, reusing `symbolic` (an analysis of a block
@@ -55,30 +103,16 @@ impl FrameFactors {
         symbolic: &CholeskySymbolic,
         ordering: &Ordering,
     ) -> Result<Self, BlockTriError> {
-        let k_count = a.num_blocks();
-        let factors = (0..k_count)
+        let factors = (0..a.num_blocks())
             .into_par_iter()
-            .map(|k| {
-                let block = a.diagonal_block(k);
-                let own;
-                let analysis = if symbolic.matches(block.symbolic()) {
-                    symbolic
-                } else {
-                    own = CholeskySymbolic::analyse(block.symbolic(), ordering, Factorisation::Auto)?;
-                    &own
-                };
-                let factor = analysis.factorise(block).map_err(|e| match e {
-                    BlockTriError::NotPositiveDefinite { .. } => BlockTriError::NotPositiveDefinite { block: Some(k) },
-                    other => other,
-                })?;
-                Ok::<_, BlockTriError>(match InterleavedCholesky::with_precision(&factor, Precision::Single) {
-                    Some(lanes) => FrameFactor::Interleaved(lanes),
-                    None => FrameFactor::Faer(factor),
-                })
-            })
+            .map(|k| factor_frame(a, k, symbolic, ordering))
             .collect::<Result<Vec<_>, _>>()?;
-        let off_diagonal = (0..k_count - 1).map(|k| a.off_diagonal(k).to_vec()).collect();
-        Ok(Self { block_size: a.block_size(), off_diagonal, factors })
+        Ok(Self::from_parts(a, factors))
+    }
+
+    fn from_parts(a: &BlockTridiagonal, factors: Vec<FrameFactor>) -> Self {
+        let off_diagonal = (0..a.num_blocks() - 1).map(|k| a.off_diagonal(k).to_vec()).collect();
+        Self { block_size: a.block_size(), off_diagonal, factors }
     }
 
     /// Number of blocks.
@@ -138,6 +172,33 @@ impl FrameFactors {
             self.factors[k].solve_in_place(zk);
         });
     }
+}
+
+/// The factor of diagonal block `k`: with `symbolic` where the block has its pattern,
+/// else with its own analysis in `ordering`; interleaved in single precision where it
+/// can be.
+fn factor_frame(
+    a: &BlockTridiagonal,
+    k: usize,
+    symbolic: &CholeskySymbolic,
+    ordering: &Ordering,
+) -> Result<FrameFactor, BlockTriError> {
+    let block = a.diagonal_block(k);
+    let own;
+    let analysis = if symbolic.matches(block.symbolic()) {
+        symbolic
+    } else {
+        own = CholeskySymbolic::analyse(block.symbolic(), ordering, Factorisation::Auto)?;
+        &own
+    };
+    let factor = analysis.factorise(block).map_err(|e| match e {
+        BlockTriError::NotPositiveDefinite { .. } => BlockTriError::NotPositiveDefinite { block: Some(k) },
+        other => other,
+    })?;
+    Ok(match InterleavedCholesky::with_precision(&factor, Precision::Single) {
+        Some(lanes) => FrameFactor::Interleaved(lanes),
+        None => FrameFactor::Faer(factor),
+    })
 }
 
 impl FrameFactor {

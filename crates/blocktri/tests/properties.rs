@@ -647,3 +647,68 @@ fn a_preconditioner_that_breaks_down_is_an_error_naming_it_never_a_nan() {
         assert!((0..24).all(|i| x[(i, 0)].is_finite() && x[(i, 1)].is_finite()), "a non-finite iterate returned");
     }
 }
+
+/// A grid Laplacian of `w x h x d` points in every one of `k` frames (plus 2 on the
+/// diagonal), the frames coupled by -0.5.
+fn grid_frames(k: usize, w: usize, h: usize, d: usize) -> BlockTridiagonal {
+    let n = w * h * d;
+    let mut t = Vec::new();
+    let mut degree = vec![0.0; n];
+    let mut edge = |a: usize, b: usize| {
+        t.push(Triplet::new(a, b, -1.0));
+        t.push(Triplet::new(b, a, -1.0));
+        degree[a] += 1.0;
+        degree[b] += 1.0;
+    };
+    for z in 0..d {
+        for y in 0..h {
+            for x in 0..w {
+                let p = (z * h + y) * w + x;
+                if x + 1 < w {
+                    edge(p, p + 1);
+                }
+                if y + 1 < h {
+                    edge(p, p + w);
+                }
+                if z + 1 < d {
+                    edge(p, p + w * h);
+                }
+            }
+        }
+    }
+    for (i, deg) in degree.iter().enumerate() {
+        t.push(Triplet::new(i, i, deg + 2.0));
+    }
+    let block = SparseColMat::try_new_from_triplets(n, n, &t).unwrap();
+    BlockTridiagonal::new(vec![block; k], vec![vec![-0.5; n]; k - 1]).unwrap()
+}
+
+#[test]
+fn least_fill_frame_factors_are_those_of_the_chosen_ordering() {
+    // FrameFactors::new factorises frames in AMD's order while METIS runs; whichever
+    // ordering fills less, the preconditioner must be bit for bit the one built from
+    // that ordering's analysis alone. Patterns where each ordering wins.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    let mut winners = Vec::new();
+    for (w, h, d) in [(70, 70, 1), (16, 16, 16)] {
+        let a = grid_frames(7, w, h, d);
+        let pattern = a.diagonal_block(0).symbolic();
+        let nnz = |o: &Ordering| CholeskySymbolic::analyse(pattern, o, Factorisation::Auto).unwrap().factor_nnz();
+        winners.push(nnz(&Ordering::Amd) < nnz(&Ordering::NestedDissection));
+        let chosen = CholeskySymbolic::analyse(pattern, &Ordering::LeastFill, Factorisation::Auto).unwrap();
+        let r = Mat::<f64>::from_fn(a.dim(), 4, |i, c| ((i * 31 + c * 17) % 23) as f64 / 23.0 - 0.5);
+        let apply = |frames: FrameFactors| {
+            let mut z = Mat::<f64>::zeros(a.dim(), 4);
+            BlockJacobi::from_factors(frames).apply(r.as_ref(), z.as_mut());
+            z
+        };
+        let got = apply(pool.install(|| FrameFactors::new(&a).unwrap()));
+        let expected = apply(FrameFactors::with_symbolic(&a, &chosen, &Ordering::LeastFill).unwrap());
+        for c in 0..4 {
+            for i in 0..a.dim() {
+                assert_eq!(got[(i, c)].to_bits(), expected[(i, c)].to_bits(), "{w} x {h} x {d}: row {i}, column {c}");
+            }
+        }
+    }
+    assert!(winners.contains(&true) && winners.contains(&false), "AMD wins: {winners:?}");
+}
