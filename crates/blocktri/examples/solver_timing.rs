@@ -104,23 +104,38 @@ fn main() -> Result<()> {
         ));
     }
     let options = PcgOptions { tolerance: 1e-10, max_iterations: 1000, reduction: None };
-    type Build<'a> = Box<dyn Fn() -> Result<Box<dyn Solver>> + 'a>;
+    // Each path is handed its own copy of the matrix (made before the clock starts):
+    // set-up is what an application that owns the matrix pays.
+    type Build = Box<dyn Fn(BlockTridiagonal) -> Result<Box<dyn Solver>>>;
     let paths: Vec<(&str, Build)> = vec![
         (
             "pcg-sgs",
-            Box::new(|| Ok(Box::new(Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?, options)))),
+            Box::new(move |m| {
+                let sgs = BlockGaussSeidel::new(&m, SweepOrder::RedBlack)?;
+                Ok(Box::new(Pcg::new(m, sgs, options)))
+            }),
         ),
         (
             "pcg-sgs-2level",
-            Box::new(|| {
-                let sgs = BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?;
-                Ok(Box::new(Pcg::new(a.clone(), TwoLevel::new(&a, sgs), options)))
+            Box::new(move |m| {
+                let sgs = BlockGaussSeidel::new(&m, SweepOrder::RedBlack)?;
+                let two = TwoLevel::new(&m, sgs);
+                Ok(Box::new(Pcg::new(m, two, options)))
             }),
         ),
-        ("pcg-jacobi", Box::new(|| Ok(Box::new(Pcg::new(a.clone(), BlockJacobi::new(&a)?, options))))),
+        (
+            "pcg-jacobi",
+            Box::new(move |m| {
+                let jacobi = BlockJacobi::new(&m)?;
+                Ok(Box::new(Pcg::new(m, jacobi, options)))
+            }),
+        ),
         (
             "pcg-fastdiag",
-            Box::new(|| Ok(Box::new(Pcg::new(a.clone(), FastDiagonalisation::approximating(&a)?, options)))),
+            Box::new(move |m| {
+                let fd = FastDiagonalisation::approximating(&m)?;
+                Ok(Box::new(Pcg::new(m, fd, options)))
+            }),
         ),
     ];
     // `--paths a,b`: only the named iterative paths.
@@ -133,8 +148,9 @@ fn main() -> Result<()> {
         let mut info = (0, 0.0);
         let mut failure = None;
         for _ in 0..repeat {
+            let owned = a.clone();
             let t = Instant::now();
-            let s = build()?;
+            let s = build(owned)?;
             setup.push(t.elapsed().as_secs_f64());
             let t = Instant::now();
             match s.solve_new(b.as_ref()) {
