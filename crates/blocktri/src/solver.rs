@@ -50,7 +50,8 @@ impl SolverChoice {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize), serde(rename_all = "kebab-case"))]
 pub enum SolverMethod {
-    /// [`crate::Pcg`] preconditioned by red-black [`crate::BlockGaussSeidel`] over frames.
+    /// [`crate::Pcg`] preconditioned by red-black [`crate::BlockGaussSeidel`] over frames,
+    /// with the coarse correction of [`crate::TwoLevel`] in the applications.
     PcgBlockGaussSeidel,
     /// One sparse Cholesky factorisation in a METIS nested-dissection order ([`DirectSolver`]).
     CholeskyNestedDissection,
