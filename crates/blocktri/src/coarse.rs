@@ -241,8 +241,15 @@ impl<P: Preconditioner> TwoLevel<P> {
 }
 
 impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
+    /// "two-level block Gauss-Seidel", "two-level block Jacobi"; "two-level" around
+    /// another smoother.
     fn name(&self) -> &'static str {
-        self.smoother.name()
+        match (self.coarse.is_some(), self.smoother.name()) {
+            (false, name) => name,
+            (true, "block Gauss-Seidel") => "two-level block Gauss-Seidel",
+            (true, "block Jacobi") => "two-level block Jacobi",
+            (true, _) => "two-level",
+        }
     }
 
     fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {

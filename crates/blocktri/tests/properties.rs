@@ -560,6 +560,7 @@ fn the_coarse_correction_removes_the_slow_temporal_modes() {
     let reference = a.to_dense().llt(Side::Lower).unwrap().solve(&b);
     let sgs = BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap();
     let two = TwoLevel::new(&a, sgs.clone());
+    assert_eq!(two.name(), "two-level block Gauss-Seidel");
     let (x1, plain) = Pcg::new(a.clone(), sgs, PcgOptions::default()).solve_new(b.as_ref()).unwrap();
     let (x2, coarse) = Pcg::new(a.clone(), two, PcgOptions::default()).solve_new(b.as_ref()).unwrap();
     for x in [&x1, &x2] {
@@ -595,6 +596,7 @@ fn two_level_leaves_out_a_coarse_matrix_that_is_not_positive_definite() {
     let a = BlockTridiagonal::new(vec![block.clone(), block], vec![vec![0.0; 2]]).unwrap();
     let two = TwoLevel::new(&a, IdentityPreconditioner);
     assert!(!two.has_coarse());
+    assert_eq!(two.name(), "identity");
     let r = Mat::<f64>::from_fn(4, 1, |i, _| i as f64 + 1.0);
     let mut z = Mat::<f64>::zeros(4, 1);
     two.apply(r.as_ref(), z.as_mut());
