@@ -1,7 +1,8 @@
 //! Criterion benches of the hot paths on the model problem (a 32 x 32 grid in space,
-#![allow(missing_docs)] // criterion_group! generates undocumented items.
 //! 19 frames): Meurant's recursions on a small grid, per-frame factorisations, the
-//! direct factorisation, and PCG solves with 4 right-hand sides.
+//! direct factorisation, PCG solves with 4 right-hand sides, and one application of the
+//! block Gauss-Seidel and two-level preconditioners.
+#![allow(missing_docs)] // criterion_group! generates undocumented items.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use faer::Mat;
@@ -22,6 +23,12 @@ fn benches(c: &mut Criterion) {
     let options = PcgOptions { tolerance: 1e-10, max_iterations: 500, reduction: None };
     let sgs = Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), options);
     c.bench_function("pcg_sgs_solve4_1024x19", |b| b.iter(|| sgs.solve_new(rhs.as_ref()).unwrap()));
+    let two = TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap());
+    let mut z = Mat::<f64>::zeros(a.dim(), 4);
+    c.bench_function("sgs_apply4_1024x19", |b| b.iter(|| two.smoother().apply(rhs.as_ref(), z.as_mut())));
+    c.bench_function("two_level_sgs_apply4_1024x19", |b| b.iter(|| two.apply(rhs.as_ref(), z.as_mut())));
+    let two_level = Pcg::new(a.clone(), two, options);
+    c.bench_function("pcg_two_level_sgs_solve4_1024x19", |b| b.iter(|| two_level.solve_new(rhs.as_ref()).unwrap()));
     let jacobi = Pcg::new(a.clone(), BlockJacobi::new(&a).unwrap(), options);
     c.bench_function("pcg_jacobi_solve4_1024x19", |b| b.iter(|| jacobi.solve_new(rhs.as_ref()).unwrap()));
     let fd = Pcg::new(a.clone(), FastDiagonalisation::approximating(&a).unwrap(), options);
