@@ -193,12 +193,19 @@ pub(crate) fn integrate_norm_linear_unsplit(c: &Vector3<f64>, bb: &Vector3<f64>,
 /// NaN, at once, where a coefficient or its square is not finite: no rule could be
 /// certified there, and the halving would otherwise run to [`MAX_DEPTH`] everywhere
 /// (`2^48` intervals). Callers check their results for finiteness.
+/// The first level of [`integrate_rec`] is inlined: most intervals need no halving.
+#[inline]
 pub fn integrate_norm(p: &VectorQuadratic, b0: f64, b1: f64) -> f64 {
     let squares = p.c.norm_squared() + p.b.norm_squared() + p.a.norm_squared();
     if !(squares.is_finite() && b0.is_finite() && b1.is_finite()) {
         return f64::NAN;
     }
-    integrate_rec(p, b0, b1, 0)
+    let (m, h) = ((b0 + b1) / 2.0, (b1 - b0) / 2.0);
+    match choose_rule(p, m, h) {
+        Some(CONSTANT) => p.c.norm() * (b1 - b0),
+        Some(i) => apply(p, m, h, &rules()[i]),
+        None => integrate_rec(p, b0, b1, 0),
+    }
 }
 
 fn integrate_rec(p: &VectorQuadratic, b0: f64, b1: f64, depth: u32) -> f64 {

@@ -19,14 +19,26 @@ use nalgebra::Vector3;
 /// Else the segment nearly passes through zero length near the interval, and the closed
 /// form is evaluated, with its limit `G(u) = u |u| / 2` at `c = 0`; there `|u|` and `c` are
 /// at most a few interval widths, so at most a digit or two cancels.
+///
+/// Always inlined, as [`swept_triangle_area`] is: called with vectors just computed, a
+/// call stores them and reloads them with wider loads than the stores, which stalls
+/// store-to-load forwarding (a quarter of this function's time, seen in `perf annotate`).
+#[inline(always)]
 pub fn swept_segment_length(e0: &Vector3<f64>, de: &Vector3<f64>, b0: f64, b1: f64) -> f64 {
     let dd = de.norm_squared();
     if dd == 0.0 {
         return e0.norm() * (b1 - b0);
     }
-    if let Some(integral) = integrate_norm_linear_unsplit(e0, de, b0, b1) {
-        return integral;
+    match integrate_norm_linear_unsplit(e0, de, b0, b1) {
+        Some(integral) => integral,
+        None => swept_segment_closed_form(e0, de, dd, b0, b1),
     }
+}
+
+/// The closed form of [`swept_segment_length`], where no rule is certified (rare: kept
+/// out of line, so that the common path inlines small).
+#[inline(never)]
+fn swept_segment_closed_form(e0: &Vector3<f64>, de: &Vector3<f64>, dd: f64, b0: f64, b1: f64) -> f64 {
     let a = e0.dot(de) / dd;
     let c = e0.cross(de).norm() / dd;
     dd.sqrt() * (g(a + b1, c) - g(a + b0, c))
@@ -44,6 +56,7 @@ fn g(u: f64, c: f64) -> f64 {
 /// `(d0, d1, d2)`: `Area(b) = |b^2 A + b B + C| / 2` with the cross products of paper
 /// Eq. (27), integrated by the Gauss-Legendre rule with adaptive subdivision of
 /// [`crate::quadrature`].
+#[inline(always)]
 pub fn swept_triangle_area(p: [&Vector3<f64>; 3], d: [&Vector3<f64>; 3], b0: f64, b1: f64) -> f64 {
     let (u0, v0) = (p[1] - p[0], p[2] - p[0]);
     let (du, dv) = (d[1] - d[0], d[2] - d[0]);
