@@ -193,7 +193,9 @@ pub(crate) fn integrate_norm_linear_unsplit(c: &Vector3<f64>, bb: &Vector3<f64>,
 /// NaN, at once, where a coefficient or its square is not finite: no rule could be
 /// certified there, and the halving would otherwise run to [`MAX_DEPTH`] everywhere
 /// (`2^48` intervals). Callers check their results for finiteness.
-/// The first level of [`integrate_rec`] is inlined: most intervals need no halving.
+///
+/// The whole interval's rule is tried inline (most intervals need no halving); the
+/// halving runs out of line.
 #[inline]
 pub fn integrate_norm(p: &VectorQuadratic, b0: f64, b1: f64) -> f64 {
     let squares = p.c.norm_squared() + p.b.norm_squared() + p.a.norm_squared();
