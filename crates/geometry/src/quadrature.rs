@@ -194,7 +194,7 @@ pub(crate) fn integrate_norm_linear_unsplit(c: &Vector3<f64>, bb: &Vector3<f64>,
 /// certified there, and the halving would otherwise run to [`MAX_DEPTH`] everywhere
 /// (`2^48` intervals). Callers check their results for finiteness.
 ///
-/// The whole interval's rule is tried inline (most intervals need no halving); the
+/// The first interval's rule is tried inline (most intervals need no halving); the
 /// halving runs out of line.
 #[inline]
 pub fn integrate_norm(p: &VectorQuadratic, b0: f64, b1: f64) -> f64 {
@@ -202,22 +202,25 @@ pub fn integrate_norm(p: &VectorQuadratic, b0: f64, b1: f64) -> f64 {
     if !(squares.is_finite() && b0.is_finite() && b1.is_finite()) {
         return f64::NAN;
     }
-    let (m, h) = ((b0 + b1) / 2.0, (b1 - b0) / 2.0);
-    match choose_rule(p, m, h) {
-        Some(CONSTANT) => p.c.norm() * (b1 - b0),
-        Some(i) => apply(p, m, h, &rules()[i]),
-        None => integrate_rec(p, b0, b1, 0),
-    }
+    integrate_rec(p, b0, b1, 0)
 }
 
+/// One interval: its rule, or its two halves ([`halves`]).
+#[inline]
 fn integrate_rec(p: &VectorQuadratic, b0: f64, b1: f64, depth: u32) -> f64 {
     let (m, h) = ((b0 + b1) / 2.0, (b1 - b0) / 2.0);
     match choose_rule(p, m, h) {
         Some(CONSTANT) => p.c.norm() * (b1 - b0),
         Some(i) => apply(p, m, h, &rules()[i]),
         None if depth >= MAX_DEPTH => apply(p, m, h, &rules()[NODES.len() - 1]),
-        None => integrate_rec(p, b0, m, depth + 1) + integrate_rec(p, m, b1, depth + 1),
+        None => halves(p, b0, m, b1, depth + 1),
     }
+}
+
+/// The halves `[b0, m]` and `[m, b1]` at `depth`, out of line (rare).
+#[inline(never)]
+fn halves(p: &VectorQuadratic, b0: f64, m: f64, b1: f64, depth: u32) -> f64 {
+    integrate_rec(p, b0, m, depth) + integrate_rec(p, m, b1, depth)
 }
 
 #[cfg(test)]
