@@ -49,7 +49,7 @@ impl CholeskySymbolic {
                 || Self::analyse(pattern, &Ordering::Amd, method),
             );
             let (nd, amd) = (nd?, amd?);
-            return Ok(if amd.factor_nnz() < nd.factor_nnz() { amd } else { nd });
+            return Ok(if amd.fills_less_than(&nd) { amd } else { nd });
         }
         let n = pattern.nrows();
         let perm: Option<(Vec<usize>, Vec<usize>)> = match ordering {
@@ -118,6 +118,12 @@ impl CholeskySymbolic {
                 })
                 .sum(),
         }
+    }
+
+    /// [`Ordering::LeastFill`]'s rule: whether this factor has fewer entries than
+    /// `other`'s (a tie keeps `other`, nested dissection).
+    pub(crate) fn fills_less_than(&self, other: &Self) -> bool {
+        self.factor_nnz() < other.factor_nnz()
     }
 
     /// Whether the analysis chose (or was told) the supernodal variant.

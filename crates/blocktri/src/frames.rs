@@ -83,7 +83,7 @@ impl FrameFactors {
             },
         );
         let (nd, (amd, early)) = (nd?, amd?);
-        if amd.factor_nnz() >= nd.factor_nnz() {
+        if !amd.fills_less_than(&nd) {
             return Self::with_symbolic(a, &nd, &Ordering::LeastFill);
         }
         let mut factors = early.into_iter().collect::<Result<Vec<_>, _>>()?;
