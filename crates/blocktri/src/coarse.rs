@@ -7,6 +7,7 @@
 //! K blocks couples those. K unknowns capture it (docs/solvers.md, "Two-level
 //! preconditioner").
 
+use crate::matrix::{block_rows, column_slices, column_slices_mut, copy_unless_sliced, has_sliced_columns};
 use crate::{BlockTridiagonal, Preconditioner};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut, MatRef};
@@ -257,10 +258,9 @@ impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
             return self.smoother.apply(r, z);
         };
         let (n, k_count, cols) = (coarse.block_size, coarse.num_blocks(), r.ncols());
-        let r_copy = (0..cols).any(|c| r.col(c).try_as_col_major().is_none()).then(|| r.to_owned());
+        let r_copy = copy_unless_sliced(r);
         let r = r_copy.as_ref().map_or(r, |m| m.as_ref());
-        // Invariant: `r`'s columns are slices (copied above where not).
-        let rs: Vec<&[f64]> = (0..cols).map(|c| r.col(c).try_as_col_major().expect("contiguous").as_slice()).collect();
+        let rs = column_slices(r);
         // y = E^-1 Z^T r, then r1 = r - A Z y block by block, in the scratch buffer.
         let mut y = coarse.restrict(&rs);
         coarse.solve_columns(&mut y);
@@ -268,13 +268,7 @@ impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
         if scratch.nrows() != n * k_count || scratch.ncols() != cols {
             *scratch = Mat::zeros(n * k_count, cols);
         }
-        let mut r1_blocks: Vec<Vec<&mut [f64]>> = (0..k_count).map(|_| Vec::with_capacity(cols)).collect();
-        for column in scratch.as_mut().col_iter_mut() {
-            let slice = column.try_as_col_major_mut().expect("a fresh matrix").as_slice_mut();
-            for (k, chunk) in slice.chunks_mut(n).enumerate() {
-                r1_blocks[k].push(chunk);
-            }
-        }
+        let r1_blocks = block_rows(column_slices_mut(scratch.as_mut()), n, k_count);
         r1_blocks.into_par_iter().enumerate().for_each(|(k, mut r1k)| {
             let s = &coarse.row_sums[k];
             let prev = (k > 0).then(|| &coarse.couplings[k - 1]);
@@ -304,8 +298,7 @@ impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
             }
         });
         // w = M^-1 r1, in `z` where its columns are slices.
-        let mut z_copy =
-            (0..cols).any(|c| z.rb().col(c).try_as_col_major().is_none()).then(|| Mat::<f64>::zeros(n * k_count, cols));
+        let mut z_copy = (!has_sliced_columns(z.rb())).then(|| Mat::<f64>::zeros(n * k_count, cols));
         let mut w = match z_copy.as_mut() {
             Some(m) => m.as_mut(),
             None => z.rb_mut(),
@@ -313,22 +306,9 @@ impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
         self.smoother.apply(scratch.as_ref(), w.rb_mut());
         drop(scratch);
         // z = Q r + w + Q (r - A (Q r + w)) = w + Z (y - E^-1 (A Z)^T w), as E y = Z^T r.
-        let mut ws: Vec<&mut [f64]> = w
-            .col_iter_mut()
-            .map(|col| col.try_as_col_major_mut().expect("contiguous, or a fresh matrix").as_slice_mut())
-            .collect();
-        let mut y2 = {
-            let wr: Vec<&[f64]> = ws.iter().map(|c| &**c).collect();
-            coarse.restrict_az(&wr)
-        };
+        let mut y2 = coarse.restrict_az(&column_slices(w.rb()));
         coarse.solve_columns(&mut y2);
-        let mut w_blocks: Vec<Vec<&mut [f64]>> = (0..k_count).map(|_| Vec::with_capacity(cols)).collect();
-        for wc in ws.iter_mut() {
-            for (k, chunk) in wc.chunks_mut(n).enumerate() {
-                w_blocks[k].push(chunk);
-            }
-        }
-        w_blocks.into_par_iter().enumerate().for_each(|(k, mut wk)| {
+        block_rows(column_slices_mut(w), n, k_count).into_par_iter().enumerate().for_each(|(k, mut wk)| {
             for (c, b) in wk.iter_mut().enumerate() {
                 let shift = y[k][c] - y2[k][c];
                 for v in b.iter_mut() {

@@ -220,27 +220,16 @@ impl BlockTridiagonal {
         assert_eq!(x.ncols(), y.ncols());
         let n = self.block_size;
         let k_count = self.num_blocks();
-        let contiguous = |m: MatRef<'_, f64>| m.ncols() == 0 || m.row_stride() == 1;
-        let x_copy = if contiguous(x) { None } else { Some(x.to_owned()) };
+        let x_copy = copy_unless_sliced(x);
         let x = x_copy.as_ref().map_or(x, |m| m.as_ref());
-        // Invariant: `x` and `target` have unit row stride (copied above where not), so
-        // every column is one slice.
-        let xs: Vec<&[f64]> =
-            x.col_iter().map(|c| c.try_as_col_major().expect("unit row stride, copied above").as_slice()).collect();
-        let mut y_copy = if contiguous(y.as_ref()) { None } else { Some(Mat::<f64>::zeros(y.nrows(), y.ncols())) };
+        let xs = column_slices(x);
+        let mut y_copy = (!has_sliced_columns(y.as_ref())).then(|| Mat::<f64>::zeros(y.nrows(), y.ncols()));
         {
             let target = match y_copy.as_mut() {
                 Some(m) => m.as_mut(),
                 None => y.as_mut(),
             };
-            // blocks[k][c]: block row k of column c.
-            let mut blocks: Vec<Vec<&mut [f64]>> = (0..k_count).map(|_| Vec::with_capacity(xs.len())).collect();
-            for column in target.col_iter_mut() {
-                let slice = column.try_as_col_major_mut().expect("unit row stride, copied above").as_slice_mut();
-                for (k, chunk) in slice.chunks_mut(n).enumerate() {
-                    blocks[k].push(chunk);
-                }
-            }
+            let blocks = block_rows(column_slices_mut(target), n, k_count);
             blocks.into_par_iter().enumerate().for_each(|(k, mut ys)| {
                 let block = self.diagonal[k].as_ref();
                 let (col_ptr, row_idx, val) = (block.col_ptr(), block.row_idx(), block.val());
@@ -382,4 +371,41 @@ fn check_block(block: SparseColMatRef<'_, usize, f64>, offset: usize) -> Result<
         }
     }
     Ok(())
+}
+
+/// Whether every column of `m` is one slice (unit row stride).
+pub(crate) fn has_sliced_columns(m: MatRef<'_, f64>) -> bool {
+    (0..m.ncols()).all(|c| m.col(c).try_as_col_major().is_some())
+}
+
+/// A copy of `m` with sliced columns where its own are not, `None` where they are.
+pub(crate) fn copy_unless_sliced(m: MatRef<'_, f64>) -> Option<Mat<f64>> {
+    (!has_sliced_columns(m)).then(|| m.to_owned())
+}
+
+/// The columns of `m` as slices.
+///
+/// # Panics
+///
+/// Where a column is not one ([`has_sliced_columns`]; [`copy_unless_sliced`] gives one
+/// that is).
+pub(crate) fn column_slices(m: MatRef<'_, f64>) -> Vec<&[f64]> {
+    m.col_iter().map(|c| c.try_as_col_major().expect("sliced columns").as_slice()).collect()
+}
+
+/// [`column_slices`], mutable.
+pub(crate) fn column_slices_mut(m: MatMut<'_, f64>) -> Vec<&mut [f64]> {
+    m.col_iter_mut().map(|c| c.try_as_col_major_mut().expect("sliced columns").as_slice_mut()).collect()
+}
+
+/// `columns` cut into `k_count` blocks of `n` rows: `[k][c]` is block row `k` of column
+/// `c`, so that block rows can be written in parallel.
+pub(crate) fn block_rows(columns: Vec<&mut [f64]>, n: usize, k_count: usize) -> Vec<Vec<&mut [f64]>> {
+    let mut blocks: Vec<Vec<&mut [f64]>> = (0..k_count).map(|_| Vec::with_capacity(columns.len())).collect();
+    for column in columns {
+        for (k, chunk) in column.chunks_mut(n).enumerate() {
+            blocks[k].push(chunk);
+        }
+    }
+    blocks
 }

@@ -1,6 +1,7 @@
 //! Preconditioned conjugate gradients on a block-tridiagonal matrix, several
 //! right-hand sides at once.
 
+use crate::matrix::copy_unless_sliced;
 use crate::solver::check_solve_shapes;
 use crate::{BlockTriError, BlockTridiagonal, BreakdownCause, SolveInfo, Solver};
 use faer::{Mat, MatMut, MatRef};
@@ -360,7 +361,7 @@ impl<P: Preconditioner> Solver for Pcg<P> {
     fn solve(&self, b: MatRef<'_, f64>, mut x_out: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
         check_solve_shapes(self.dim(), b, &x_out)?;
         // Read in place where its columns are slices, else copied.
-        let copy = (0..b.ncols()).any(|c| b.col(c).try_as_col_major().is_none()).then(|| b.to_owned());
+        let copy = copy_unless_sliced(b);
         let b = copy.as_ref().map_or(b, |m| m.as_ref());
         let mut run = Run::new(&self.matrix, b, x_out.as_ref(), &self.options);
         run.first_direction(&self.preconditioner);
