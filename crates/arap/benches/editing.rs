@@ -1,5 +1,6 @@
 //! Criterion benches of the editing hot paths: the 4D local step's rotation fit
-//! (scaled Newton polar iteration, beside nalgebra's SVD it replaces), and the whole
+//! (scaled Newton polar iteration, one at a time and four lanes at a time, beside
+//! nalgebra's SVD it replaces), and the whole
 //! paper-size edit (`fixtures::breathing_ellipsoid(19)`, 19 x 10,242, PCG solver; the
 //! `paper_size_edit` example prints its phases beside the direct solver).
 #![allow(missing_docs)] // criterion_group! generates undocumented items.
@@ -7,7 +8,9 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Matrix4, Vector4};
 use spacetime_arap::edit::{Acceleration, ConstraintMode, SolverChoice};
-use spacetime_arap::{fit_rotation4, run_edit, EditFile, ResolvedEdit, SpacetimeOptions, SpacetimeProblem, Timings};
+use spacetime_arap::{
+    fit_rotation4, fit_rotations4, run_edit, EditFile, ResolvedEdit, SpacetimeOptions, SpacetimeProblem, Timings,
+};
 use spacetime_dec::Weighting;
 use spacetime_geometry::fixtures;
 
@@ -32,6 +35,8 @@ fn covariances() -> Vec<Matrix4<f64>> {
 fn benches(c: &mut Criterion) {
     let s = covariances();
     c.bench_function("fit_rotation4_10k", |b| b.iter(|| s.iter().map(fit_rotation4).fold(0.0, |a, r| a + r[(0, 0)])));
+    let mut r = vec![Matrix4::zeros(); s.len()];
+    c.bench_function("fit_rotations4_10k", |b| b.iter(|| fit_rotations4(&s, &mut r)));
     c.bench_function("svd4_10k", |b| b.iter(|| s.iter().map(|m| m.svd(true, true).singular_values[0]).sum::<f64>()));
     let seq = fixtures::breathing_ellipsoid(19);
     // The edit of the paper_size_edit example.

@@ -41,7 +41,7 @@ pub use error::ArapError;
 pub use keyframe::{
     cotangent_weights, Arap, KeyframeEditor, SrArap, StaticOptions, StaticProblem, StaticResult, Targets,
 };
-pub use rotation::{fit_rotation3, fit_rotation4};
+pub use rotation::{fit_rotation3, fit_rotation4, fit_rotations4};
 pub use runner::{run_edit, EditOutcome, EditReport, Editor};
 pub use spacetime::{SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason};
 pub use timings::Timings;

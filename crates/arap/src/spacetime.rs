@@ -3,7 +3,7 @@
 
 use crate::anderson::Anderson;
 use crate::edit::{Acceleration, ConstraintMode};
-use crate::rotation::fit_rotation4 as fit_rotation;
+use crate::rotation::fit_rotations4;
 use crate::{ArapError, Timings};
 use nalgebra::{Matrix4, Vector3, Vector4};
 use rayon::prelude::*;
@@ -131,6 +131,9 @@ fn weights_of(w: &CsMat<f64>, a: usize) -> impl Iterator<Item = (usize, f64)> + 
     let (columns, entries) = row_of(w, a).into_raw_storage();
     columns.iter().zip(entries).filter(move |&(&b, _)| b != a).map(|(&b, &entry)| (b, -entry))
 }
+
+/// Rows per task of the local step (a multiple of the four lanes of its rotation fits).
+const LOCAL_CHUNK: usize = 256;
 
 /// One spoke of a vertex `a`: `(w_ab, p_a - p_b at rest, p'_a - p'_b)`.
 type Spoke = (f64, Vector4<f64>, Vector4<f64>);
@@ -410,9 +413,8 @@ impl SpacetimeProblem {
         })
     }
 
-    /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, into `spokes`.
+    /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, appended to `spokes`.
     fn gather_spokes(&self, p: &[Vector4<f64>], a: usize, spokes: &mut Vec<Spoke>) {
-        spokes.clear();
         spokes.extend(weights_of(&self.w, a).map(|(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b])));
     }
 
@@ -432,17 +434,32 @@ impl SpacetimeProblem {
     /// `2 lambda |p' - t|^2` over the constrained vertices in soft mode (the factor 2
     /// makes the spec's system `(W + lambda C) P' = B + lambda C T` the exact minimiser).
     pub fn local_step(&self, p: &[Vector4<f64>]) -> (Vec<Matrix4<f64>>, f64) {
-        let (rotations, energies): (Vec<Matrix4<f64>>, Vec<f64>) = (0..p.len())
-            .into_par_iter()
-            .map_init(
-                || Vec::with_capacity(32),
-                |spokes, a| {
+        let mut rotations = vec![Matrix4::zeros(); p.len()];
+        let mut energies = vec![0.0; p.len()];
+        // Chunks of rows: their covariances are fitted together (`fit_rotations4`, four
+        // lanes at a time), their spokes kept for the energy.
+        rotations.par_chunks_mut(LOCAL_CHUNK).zip(energies.par_chunks_mut(LOCAL_CHUNK)).enumerate().for_each_init(
+            || (Vec::with_capacity(32 * LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK + 1), Vec::new()),
+            |(spokes, ends, covariances), (c, (rotations, energies))| {
+                let rows = c * LOCAL_CHUNK..c * LOCAL_CHUNK + rotations.len();
+                spokes.clear();
+                ends.clear();
+                covariances.clear();
+                for a in rows.clone() {
+                    let start = spokes.len();
                     self.gather_spokes(p, a, spokes);
-                    let ra = fit_rotation(&covariance(spokes));
-                    (ra, self.vertex_energy(p, a, spokes, &ra))
-                },
-            )
-            .unzip();
+                    covariances.push(covariance(&spokes[start..]));
+                    ends.push(spokes.len());
+                }
+                fit_rotations4(covariances, rotations);
+                let mut start = 0;
+                for (((a, ra), e), &end) in rows.zip(rotations.iter()).zip(energies.iter_mut()).zip(ends.iter()) {
+                    *e = self.vertex_energy(p, a, &spokes[start..end], ra);
+                    start = end;
+                }
+            },
+        );
+        // In row order, on any number of threads.
         (rotations, energies.iter().sum())
     }
 
