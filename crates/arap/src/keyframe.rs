@@ -46,7 +46,17 @@ pub trait KeyframeEditor: Send + Sync {
     /// A short name (`arap`, `sr-arap`), for reports.
     fn name(&self) -> &'static str;
 
-    /// Deforms `rest`, starting from `initial`.
+    /// Sets up the edit of `rest` once (libigl's `arap_precomputation`): what depends
+    /// on which vertices `targets` constrains, not on where it puts them.
+    fn prepare(
+        &self,
+        surface: &SurfaceTopology,
+        rest: &[Vector3<f64>],
+        targets: &Targets,
+    ) -> Result<Box<dyn PreparedKeyframe>, ArapError>;
+
+    /// Deforms `rest`, starting from `initial`: [`Self::prepare`], then one
+    /// [`PreparedKeyframe::deform`].
     fn deform(
         &self,
         surface: &SurfaceTopology,
@@ -54,7 +64,20 @@ pub trait KeyframeEditor: Send + Sync {
         targets: &Targets,
         initial: &[Vector3<f64>],
         options: &StaticOptions,
-    ) -> Result<StaticResult, ArapError>;
+    ) -> Result<StaticResult, ArapError> {
+        self.prepare(surface, rest, targets)?.deform(initial, options)
+    }
+}
+
+/// A key-frame edit set up once ([`KeyframeEditor::prepare`]): it deforms again for
+/// targets moved, the same vertices constrained (libigl's `arap_solve`).
+pub trait PreparedKeyframe: Send + Sync {
+    /// Moves the targets. `targets` must constrain the vertices the edit was prepared
+    /// with (an error otherwise, naming the first vertex that differs).
+    fn set_targets(&mut self, targets: &Targets) -> Result<(), ArapError>;
+
+    /// Deforms the rest pose, starting from `initial`.
+    fn deform(&self, initial: &[Vector3<f64>], options: &StaticOptions) -> Result<StaticResult, ArapError>;
 }
 
 /// Cotangent weights per edge, `w_ij = (cot a_ij + cot b_ij) / 2` over the one or two
@@ -103,15 +126,13 @@ impl KeyframeEditor for Arap {
         "arap"
     }
 
-    fn deform(
+    fn prepare(
         &self,
         surface: &SurfaceTopology,
         rest: &[Vector3<f64>],
         targets: &Targets,
-        initial: &[Vector3<f64>],
-        options: &StaticOptions,
-    ) -> Result<StaticResult, ArapError> {
-        StaticProblem::new(surface, rest, targets, 0.0)?.run(initial, options)
+    ) -> Result<Box<dyn PreparedKeyframe>, ArapError> {
+        Ok(Box::new(StaticProblem::new(surface, rest, targets, 0.0)?))
     }
 }
 
@@ -120,23 +141,22 @@ impl KeyframeEditor for SrArap {
         "sr-arap"
     }
 
-    fn deform(
+    fn prepare(
         &self,
         surface: &SurfaceTopology,
         rest: &[Vector3<f64>],
         targets: &Targets,
-        initial: &[Vector3<f64>],
-        options: &StaticOptions,
-    ) -> Result<StaticResult, ArapError> {
-        StaticProblem::new(surface, rest, targets, self.beta)?.run(initial, options)
+    ) -> Result<Box<dyn PreparedKeyframe>, ArapError> {
+        Ok(Box::new(StaticProblem::new(surface, rest, targets, self.beta)?))
     }
 }
 
-/// A static edit set up once: weights, the free/fixed split and the factorised system.
-pub struct StaticProblem<'a> {
-    surface: &'a SurfaceTopology,
-    rest: &'a [Vector3<f64>],
-    targets: &'a Targets,
+/// A static edit set up once: weights, the free/fixed split and the factorised system,
+/// with its own copies of the mesh, the rest pose and the targets.
+pub struct StaticProblem {
+    surface: SurfaceTopology,
+    rest: Vec<Vector3<f64>>,
+    targets: Vec<Option<Vector3<f64>>>,
     weights: Vec<f64>,
     smoothness: f64,
     free_index: Vec<usize>,
@@ -144,12 +164,12 @@ pub struct StaticProblem<'a> {
     solver: Option<DirectSolver>,
 }
 
-impl<'a> StaticProblem<'a> {
+impl StaticProblem {
     /// Weights and the factorised `L_ff`; `beta > 0` adds the SR-ARAP term.
     pub fn new(
-        surface: &'a SurfaceTopology,
-        rest: &'a [Vector3<f64>],
-        targets: &'a Targets,
+        surface: &SurfaceTopology,
+        rest: &[Vector3<f64>],
+        targets: &Targets,
         beta: f64,
     ) -> Result<Self, ArapError> {
         let n = surface.n_vertices();
@@ -195,7 +215,36 @@ impl<'a> StaticProblem<'a> {
                 .map_err(|e| ArapError::invalid("mesh", format!("{e:?}")))?;
             Some(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Auto)?)
         };
-        Ok(Self { surface, rest, targets, weights, smoothness: beta * area, free_index, free, solver })
+        Ok(Self {
+            surface: surface.clone(),
+            rest: rest.to_vec(),
+            targets: targets.to_vec(),
+            weights,
+            smoothness: beta * area,
+            free_index,
+            free,
+            solver,
+        })
+    }
+
+    /// Moves the targets; `targets` must constrain the same vertices as before (the
+    /// factorisation depends on which are constrained, not on where they go).
+    pub fn set_targets(&mut self, targets: &Targets) -> Result<(), ArapError> {
+        if targets.len() != self.targets.len() {
+            return Err(ArapError::invalid(
+                "targets",
+                format!("{} targets for {} vertices", targets.len(), self.targets.len()),
+            ));
+        }
+        if let Some(i) = (0..targets.len()).find(|&i| targets[i].is_some() != self.targets[i].is_some()) {
+            let now = if targets[i].is_some() { "constrained" } else { "free" };
+            return Err(ArapError::invalid(
+                "targets",
+                format!("vertex {i} is {now} now but was not when the edit was prepared"),
+            ));
+        }
+        self.targets.copy_from_slice(targets);
+        Ok(())
     }
 
     /// Best rotations for `x` (Gauss-Seidel over vertices with the SR-ARAP term, from
@@ -297,5 +346,15 @@ impl<'a> StaticProblem<'a> {
             }
         }
         Ok(StaticResult { positions: x, energy, iterations })
+    }
+}
+
+impl PreparedKeyframe for StaticProblem {
+    fn set_targets(&mut self, targets: &Targets) -> Result<(), ArapError> {
+        StaticProblem::set_targets(self, targets)
+    }
+
+    fn deform(&self, initial: &[Vector3<f64>], options: &StaticOptions) -> Result<StaticResult, ArapError> {
+        self.run(initial, options)
     }
 }

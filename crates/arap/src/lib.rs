@@ -16,9 +16,9 @@
 //! |---|---|
 //! | the edit file's schema, its checks | [`EditFile`], [`ResolvedEdit::resolve`] |
 //! | prepare once, re-solve for new targets (libigl's precomputation / solve) | [`Editor`] |
-//! | best rotation of a covariance, `R = V U^T` with the sign fix | [`fit_rotation3`], [`fit_rotation4`] |
+//! | best rotation of a covariance, `R = V U^T` with the sign fix | [`fit_rotation3`], [`fit_rotation4`], [`fit_rotations4`] (four lanes at a time) |
 //! | cotangent weights of the key frame | [`cotangent_weights`] |
-//! | static ARAP / SR-ARAP on the key frame | [`Arap`], [`SrArap`], [`StaticProblem`] |
+//! | static ARAP / SR-ARAP on the key frame, prepared once for moving targets | [`Arap`], [`SrArap`], [`StaticProblem`], [`PreparedKeyframe`] |
 //! | 4D embedding `(sqrt(alpha) t, x, y, z)`, local and global steps | [`SpacetimeProblem`] |
 //! | Anderson acceleration with the energy safeguard | [`Anderson`] |
 //! | the report: energies, displacements, stop reason, phase times | [`EditReport`], [`StopReason`], [`Timings`] |
@@ -39,7 +39,8 @@ pub use anderson::Anderson;
 pub use edit::{EditFile, ResolvedEdit};
 pub use error::ArapError;
 pub use keyframe::{
-    cotangent_weights, Arap, KeyframeEditor, SrArap, StaticOptions, StaticProblem, StaticResult, Targets,
+    cotangent_weights, Arap, KeyframeEditor, PreparedKeyframe, SrArap, StaticOptions, StaticProblem, StaticResult,
+    Targets,
 };
 pub use rotation::{fit_rotation3, fit_rotation4, fit_rotations4};
 pub use runner::{run_edit, EditOutcome, EditReport, Editor};

@@ -1,7 +1,7 @@
 //! A whole edit: step 1 on the key frame, step 2 over the window, and the report.
 
 use crate::edit::{Acceleration, KeyframeMethod, ResolvedEdit, WeightsKind};
-use crate::keyframe::{Arap, KeyframeEditor, SrArap, StaticOptions};
+use crate::keyframe::{Arap, KeyframeEditor, PreparedKeyframe, SrArap, StaticOptions};
 use crate::spacetime::{SpacetimeOptions, SpacetimeProblem, StopReason};
 use crate::ArapError;
 use crate::Timings;
@@ -118,6 +118,8 @@ pub struct Editor {
     alpha: f64,
     tolerance: f64,
     spacetime: Option<(SpacetimeProblem, SpacetimeOptions)>,
+    /// Step 1, set up for the key frame with the handles at their input positions.
+    key: Box<dyn PreparedKeyframe>,
     /// The set-up's seconds (operator, factorisations), reported with every solve.
     setup: Timings,
     /// The last solves, from which the next one starts.
@@ -234,6 +236,10 @@ impl Editor {
         let tolerance = edit.file.tolerance * (hi - lo).norm();
         let file = &edit.file;
         let mut setup = Timings::default();
+        let t_key = Instant::now();
+        let key_in = seq.frame(kf);
+        let key = editor(file.keyframe_method).prepare(seq.surface(), key_in, &key_targets(&edit, key_in, key_in))?;
+        setup.factorize += t_key.elapsed().as_secs_f64();
         let spacetime = if let (Some(weighting), false) = (file.weights.weighting(file.beta), k0 == k1) {
             let options = SpacetimeOptions {
                 alpha,
@@ -253,7 +259,7 @@ impl Editor {
         } else {
             None
         };
-        Ok(Self { seq, edit, exponent, alpha, tolerance, spacetime, setup, history: History::default() })
+        Ok(Self { seq, edit, exponent, alpha, tolerance, spacetime, key, setup, history: History::default() })
     }
 
     /// The handle vertices, in the order [`Editor::solve`] takes their targets.
@@ -310,21 +316,15 @@ impl Editor {
         let (k0, k1, kf) = (edit.k0, edit.k1, edit.keyframe);
         let surface = seq.surface();
         let key_in = seq.frame(kf);
-        let targets_for = |frame: &[Vector3<f64>]| -> Vec<Option<Vector3<f64>>> {
-            let mut t: Vec<Option<Vector3<f64>>> =
-                (0..frame.len()).map(|i| if edit.in_roi[i] { None } else { Some(frame[i]) }).collect();
-            for &(h, target) in &edit.handles {
-                t[h] = Some(frame[h] + (target - key_in[h]));
-            }
-            t
-        };
+        let targets_for = |frame: &[Vector3<f64>]| key_targets(edit, key_in, frame);
         let static_options = StaticOptions { max_iterations: file.max_iterations, tolerance: self.tolerance };
         let mut timings = self.setup;
         let t_key = Instant::now();
         let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|h| h.1).collect();
         let (warm_key, warm) = self.history.start(&targets);
         let start = warm_key.as_deref().unwrap_or(key_in);
-        let key = editor(file.keyframe_method).deform(surface, key_in, &targets_for(key_in), start, &static_options)?;
+        self.key.set_targets(&targets_for(key_in))?;
+        let key = self.key.deform(start, &static_options)?;
         timings.keyframe = t_key.elapsed().as_secs_f64();
         timings.iterate += timings.keyframe;
         let mut frames: Vec<Vec<Vector3<f64>>> = (0..seq.n_frames()).map(|k| seq.frame(k).to_vec()).collect();
@@ -385,6 +385,18 @@ impl Editor {
         self.history.push(Solved { targets, key: key.positions, solution: Some(result.solution) });
         Ok(EditOutcome { frames, report })
     }
+}
+
+/// The targets of a static edit of `frame` (the key frame, or a frame of the
+/// no-propagation baseline), `key_in` the key frame's input: vertices outside the region of interest stay where they
+/// are, the handles move by their key-frame translation.
+fn key_targets(edit: &ResolvedEdit, key_in: &[Vector3<f64>], frame: &[Vector3<f64>]) -> Vec<Option<Vector3<f64>>> {
+    let mut t: Vec<Option<Vector3<f64>>> =
+        (0..frame.len()).map(|i| if edit.in_roi[i] { None } else { Some(frame[i]) }).collect();
+    for &(h, target) in &edit.handles {
+        t[h] = Some(frame[h] + (target - key_in[h]));
+    }
+    t
 }
 
 /// The report's fields that step 1 and the edit fix.

@@ -9,7 +9,7 @@ pub struct Timings {
     pub load: f64,
     /// Building the operator.
     pub operator: f64,
-    /// Factorisations and preconditioner set-up.
+    /// Factorisations and preconditioner set-up (the key frame's included).
     pub factorize: f64,
     /// Iterations (step 1 included).
     pub iterate: f64,

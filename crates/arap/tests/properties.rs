@@ -174,6 +174,40 @@ fn the_4d_system_is_non_singular_with_only_the_key_frame_constrained() {
 }
 
 #[test]
+fn a_prepared_key_frame_edit_moved_to_new_targets_is_the_fresh_edit_with_them() {
+    let seq = fixtures::wobbling_sphere(3);
+    let (surface, rest) = (seq.surface(), seq.frame(1));
+    let targets_at = |shift: f64| -> Vec<Option<Vector3<f64>>> {
+        (0..rest.len())
+            .map(|i| match i % 17 {
+                0 => Some(rest[i] + Vector3::new(shift, 0.5 * shift, 0.0)),
+                1 => Some(rest[i]),
+                _ => None,
+            })
+            .collect()
+    };
+    let options = StaticOptions { max_iterations: 30, tolerance: 1e-9 };
+    for editor in [&Arap as &dyn KeyframeEditor, &SrArap::default()] {
+        let mut prepared = editor.prepare(surface, rest, &targets_at(0.0)).unwrap();
+        for shift in [0.1, 0.25, -0.05] {
+            prepared.set_targets(&targets_at(shift)).unwrap();
+            let again = prepared.deform(rest, &options).unwrap();
+            let fresh = editor.deform(surface, rest, &targets_at(shift), rest, &options).unwrap();
+            assert_eq!(again, fresh, "{} at {shift}", editor.name());
+            let moved = (again.positions[0] - rest[0] - Vector3::new(shift, 0.5 * shift, 0.0)).norm();
+            assert!(moved < 1e-12, "{} at {shift}: the handle is {moved} off its target", editor.name());
+        }
+        // Another constrained set is another factorisation: an error, not a wrong answer.
+        let mut other = targets_at(0.1);
+        other[5] = Some(rest[5]);
+        let err = prepared.set_targets(&other).unwrap_err().to_string();
+        assert!(err.contains("vertex 5 is constrained now"), "{err}");
+        let err = prepared.set_targets(&other[1..]).unwrap_err().to_string();
+        assert!(err.contains(&format!("{} targets for {} vertices", rest.len() - 1, rest.len())), "{err}");
+    }
+}
+
+#[test]
 fn frames_outside_the_window_are_returned_bit_for_bit() {
     let seq = fixtures::wobbling_sphere(7);
     let file = EditFile::from_json(
