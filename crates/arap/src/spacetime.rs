@@ -434,33 +434,47 @@ impl SpacetimeProblem {
     /// `2 lambda |p' - t|^2` over the constrained vertices in soft mode (the factor 2
     /// makes the spec's system `(W + lambda C) P' = B + lambda C T` the exact minimiser).
     pub fn local_step(&self, p: &[Vector4<f64>]) -> (Vec<Matrix4<f64>>, f64) {
-        let mut rotations = vec![Matrix4::zeros(); p.len()];
-        let mut energies = vec![0.0; p.len()];
+        let mut rotations = Vec::new();
+        let energy = self.local_step_into(p, &mut rotations);
+        (rotations, energy)
+    }
+
+    /// [`Self::local_step`] into `rotations` (resized to one per row; its memory is
+    /// reused from one iteration to the next), returning the energy. The energy is
+    /// summed per chunk of rows and then over the chunks in order: the same bits on
+    /// any number of threads.
+    pub fn local_step_into(&self, p: &[Vector4<f64>], rotations: &mut Vec<Matrix4<f64>>) -> f64 {
+        rotations.resize(p.len(), Matrix4::zeros());
         // Chunks of rows: their covariances are fitted together (`fit_rotations4`, four
         // lanes at a time), their spokes kept for the energy.
-        rotations.par_chunks_mut(LOCAL_CHUNK).zip(energies.par_chunks_mut(LOCAL_CHUNK)).enumerate().for_each_init(
-            || (Vec::with_capacity(32 * LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK + 1), Vec::new()),
-            |(spokes, ends, covariances), (c, (rotations, energies))| {
-                let rows = c * LOCAL_CHUNK..c * LOCAL_CHUNK + rotations.len();
-                spokes.clear();
-                ends.clear();
-                covariances.clear();
-                for a in rows.clone() {
-                    let start = spokes.len();
-                    self.gather_spokes(p, a, spokes);
-                    covariances.push(covariance(&spokes[start..]));
-                    ends.push(spokes.len());
-                }
-                fit_rotations4(covariances, rotations);
-                let mut start = 0;
-                for (((a, ra), e), &end) in rows.zip(rotations.iter()).zip(energies.iter_mut()).zip(ends.iter()) {
-                    *e = self.vertex_energy(p, a, &spokes[start..end], ra);
-                    start = end;
-                }
-            },
-        );
-        // In row order, on any number of threads.
-        (rotations, energies.iter().sum())
+        let energies: Vec<f64> = rotations
+            .par_chunks_mut(LOCAL_CHUNK)
+            .enumerate()
+            .map_init(
+                || (Vec::with_capacity(32 * LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK), Vec::new()),
+                |(spokes, ends, covariances), (c, rotations)| {
+                    let rows = c * LOCAL_CHUNK..c * LOCAL_CHUNK + rotations.len();
+                    spokes.clear();
+                    ends.clear();
+                    covariances.clear();
+                    for a in rows.clone() {
+                        let start = spokes.len();
+                        self.gather_spokes(p, a, spokes);
+                        covariances.push(covariance(&spokes[start..]));
+                        ends.push(spokes.len());
+                    }
+                    fit_rotations4(covariances, rotations);
+                    let mut start = 0;
+                    let mut energy = 0.0;
+                    for ((a, ra), &end) in rows.zip(rotations.iter()).zip(ends.iter()) {
+                        energy += self.vertex_energy(p, a, &spokes[start..end], ra);
+                        start = end;
+                    }
+                    energy
+                },
+            )
+            .collect();
+        energies.iter().sum()
     }
 
     /// The global step from rotations `r`, warm-started from `p`: for every unknown
@@ -529,7 +543,10 @@ impl SpacetimeProblem {
         let (mut local, mut global) = (0.0, 0.0);
         let (mut x, first_linear) = timed(&mut global, || self.first_guess(start))?;
         let mut log = IterationLog { linear_iterations: vec![first_linear], ..Default::default() };
-        let (mut r, mut e) = timed(&mut local, || self.local_step(&x));
+        // One buffer of rotations, overwritten by every local step (on the 2 M
+        // vertex-frame case it is 250 MB).
+        let mut r = Vec::new();
+        let mut e = timed(&mut local, || self.local_step_into(&x, &mut r));
         log.energy.push(e);
         let (mut g, li) = timed(&mut global, || self.global(&r, &x))?;
         log.linear_iterations.push(li);
@@ -545,20 +562,19 @@ impl SpacetimeProblem {
                 Acceleration::None => g.clone(),
             };
             // The rotations of x are used no more (the next global step takes the
-            // candidate's): freed before the candidate's are computed.
-            drop(std::mem::take(&mut r));
-            let (r_c, e_c) = timed(&mut local, || {
-                let (mut r_c, mut e_c) = self.local_step(&candidate);
+            // candidate's): the candidate's overwrite them.
+            let e_c = timed(&mut local, || {
+                let e_c = self.local_step_into(&candidate, &mut r);
                 if options.acceleration == Acceleration::Anderson && !(e_c <= e) {
                     // Safeguard: the plain step never raises the energy.
                     anderson.reset();
                     candidate = g.clone();
-                    (r_c, e_c) = self.local_step(&candidate);
+                    return self.local_step_into(&candidate, &mut r);
                 }
-                (r_c, e_c)
+                e_c
             });
             let d = candidate.iter().zip(&x).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
-            (x, r, e) = (candidate, r_c, e_c);
+            (x, e) = (candidate, e_c);
             log.energy.push(e);
             log.max_displacement.push(d);
             // A step that moved nothing after an inexact solve that did no work is a
