@@ -12,6 +12,10 @@
 //! Where `det S` is not clearly positive (`det S <= 1e-8 |S|_F^d`: the sign fix may be
 //! needed, or `S` is nearly singular), or the iteration has not converged in
 //! [`NEWTON_STEPS`] steps, the SVD gives the answer. A zero or non-finite `S` gives the identity.
+//!
+//! The iteration is written once, over a lane type: `f64` for one covariance, or four
+//! covariances side by side ([`fit_rotations4`]), each lane taking the steps it would
+//! take alone.
 
 use nalgebra::{Matrix3, Matrix4, SMatrix};
 use simba::simd::{AutoF64x4, SimdBool, SimdRealField, SimdValue};
@@ -38,8 +42,8 @@ pub fn fit_rotation4(s: &Matrix4<f64>) -> Matrix4<f64> {
 }
 
 /// [`fit_rotation4`] of every covariance of `covariances`, into `rotations` (of the
-/// same length), bit for bit: four at a time, one per lane of nalgebra's
-/// [`AutoF64x4`], compiled for the widest vector unit the CPU has (AVX2 on x86-64
+/// same length), bit for bit: four at a time, one per lane of simba's [`AutoF64x4`]
+/// (nalgebra's scalar types), compiled for the widest vector unit the CPU has (AVX2 on x86-64
 /// where present). Lanes that leave the Newton path (see the module documentation)
 /// are finished one by one.
 ///
