@@ -20,9 +20,9 @@
 use nalgebra::{Matrix3, Matrix4, SMatrix};
 use simba::simd::{AutoF64x4, SimdBool, SimdRealField, SimdValue};
 
-/// The covariances [`fit_rotations4`] fits at once, one per lane.
-const LANES: usize = 4;
+/// The lanes of [`fit_rotations4`]: one covariance each.
 type Lanes = AutoF64x4;
+const LANES: usize = Lanes::LANES;
 
 /// The most Newton steps before the SVD takes over (a condition number of about
 /// `1e12` needs 10 with the scaling).

@@ -388,8 +388,8 @@ impl Editor {
 }
 
 /// The targets of a static edit of `frame` (the key frame, or a frame of the
-/// no-propagation baseline), `key_in` the key frame's input: vertices outside the region of interest stay where they
-/// are, the handles move by their key-frame translation.
+/// no-propagation baseline), `key_in` the key frame's input: vertices outside the region
+/// of interest stay where they are, the handles move by their key-frame translation.
 fn key_targets(edit: &ResolvedEdit, key_in: &[Vector3<f64>], frame: &[Vector3<f64>]) -> Vec<Option<Vector3<f64>>> {
     let mut t: Vec<Option<Vector3<f64>>> =
         (0..frame.len()).map(|i| if edit.in_roi[i] { None } else { Some(frame[i]) }).collect();
