@@ -1,5 +1,5 @@
 //! Criterion benches of the hot paths on the model problem (a 32 x 32 grid in space,
-//! 19 frames): Meurant's recursions on a small grid, per-frame factorisations, the
+//! 19 frames): Meurant's recursions on a small grid, the product with 4 columns, per-frame factorisations, the
 //! direct factorisation, PCG solves with 4 right-hand sides, and one application of the
 //! block Gauss-Seidel and two-level preconditioners.
 #![allow(missing_docs)] // criterion_group! generates undocumented items.
@@ -14,6 +14,8 @@ fn benches(c: &mut Criterion) {
     c.bench_function("meurant_setup_64x19", |b| b.iter(|| Meurant::new(&small).unwrap()));
     let a = grid_in_time(32, 19, 1.0, 1e-3).unwrap();
     let rhs = Mat::<f64>::from_fn(a.dim(), 4, |i, j| ((i * 13 + j * 7) % 17) as f64 - 8.0);
+    let mut y = Mat::<f64>::zeros(a.dim(), 4);
+    c.bench_function("apply4_1024x19", |b| b.iter(|| a.apply(rhs.as_ref(), y.as_mut())));
     c.bench_function("frame_factors_1024x19", |b| b.iter(|| FrameFactors::new(&a).unwrap()));
     c.bench_function("direct_factorise_nd_1024x19", |b| {
         b.iter(|| DirectSolver::from_block_tridiagonal(&a, &Ordering::NestedDissection).unwrap())

@@ -50,8 +50,12 @@ impl BlockTridiagonal {
                 }
                 .into());
             }
-            check_block(block.as_ref(), b * n)?;
         }
+        // The symmetry checks, blocks in parallel; the first failure in block order is
+        // reported.
+        let checks: Vec<Result<(), BlockTriError>> =
+            diagonal.par_iter().enumerate().map(|(b, block)| check_block(block.as_ref(), b * n)).collect();
+        checks.into_iter().collect::<Result<Vec<()>, _>>()?;
         for (b, d) in off_diagonal.iter().enumerate() {
             if d.len() != n {
                 return Err(ShapeError::OffDiagonalBlock { block: b, len: d.len(), expected: n }.into());
@@ -212,9 +216,25 @@ impl BlockTridiagonal {
     }
 
     /// `y = A x` for a block of right-hand sides, block rows in parallel. Each row of a
-    /// diagonal block is read once for all columns (the blocks are symmetric, so their
-    /// CSC columns are its rows: a gather, no scatter).
-    pub fn apply(&self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
+    /// diagonal block is read once for up to four columns at a time (the blocks are
+    /// symmetric, so their CSC columns are its rows: a gather, no scatter); every
+    /// column's terms are added in the order one column alone would add them.
+    pub fn apply(&self, x: MatRef<'_, f64>, y: MatMut<'_, f64>) {
+        self.product(x, y, None);
+    }
+
+    /// `r = b - A x`, in one pass (the same bits as [`Self::apply`] and a subtraction).
+    ///
+    /// # Panics
+    ///
+    /// Where the shapes of `b`, `x` and `r` differ or their rows are not [`Self::dim`].
+    pub fn residual(&self, b: MatRef<'_, f64>, x: MatRef<'_, f64>, r: MatMut<'_, f64>) {
+        assert_eq!((b.nrows(), b.ncols()), (x.nrows(), x.ncols()));
+        self.product(x, r, Some(b));
+    }
+
+    /// `y = A x`, or `y = b - A x` where `b` is given.
+    fn product(&self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>, b: Option<MatRef<'_, f64>>) {
         assert_eq!(x.nrows(), self.dim());
         assert_eq!(y.nrows(), self.dim());
         assert_eq!(x.ncols(), y.ncols());
@@ -223,6 +243,8 @@ impl BlockTridiagonal {
         let x_copy = copy_unless_sliced(x);
         let x = x_copy.as_ref().map_or(x, |m| m.as_ref());
         let xs = column_slices(x);
+        let b_copy = b.and_then(copy_unless_sliced);
+        let bs = b.map(|b| column_slices(b_copy.as_ref().map_or(b, |m| m.as_ref())));
         let mut y_copy = (!has_sliced_columns(y.as_ref())).then(|| Mat::<f64>::zeros(y.nrows(), y.ncols()));
         {
             let target = match y_copy.as_mut() {
@@ -230,25 +252,28 @@ impl BlockTridiagonal {
                 None => y.as_mut(),
             };
             let blocks = block_rows(column_slices_mut(target), n, k_count);
-            blocks.into_par_iter().enumerate().for_each(|(k, mut ys)| {
-                let block = self.diagonal[k].as_ref();
-                let (col_ptr, row_idx, val) = (block.col_ptr(), block.row_idx(), block.val());
-                let prev = (k > 0).then(|| &self.off_diagonal[k - 1]);
-                let next = (k + 1 < k_count).then(|| &self.off_diagonal[k]);
-                for i in 0..n {
-                    let range = col_ptr[i]..col_ptr[i + 1];
-                    for (yc, xc) in ys.iter_mut().zip(&xs) {
-                        let local = &xc[k * n..(k + 1) * n];
-                        let mut sum: f64 =
-                            row_idx[range.clone()].iter().zip(&val[range.clone()]).map(|(&j, &a)| a * local[j]).sum();
-                        if let Some(d) = prev {
-                            sum += d[i] * xc[(k - 1) * n + i];
-                        }
-                        if let Some(d) = next {
-                            sum += d[i] * xc[(k + 1) * n + i];
-                        }
-                        yc[i] = sum;
+            let scratch = || (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+            blocks.into_par_iter().enumerate().for_each_init(scratch, |(l4, l3, l2, l1), (k, mut ys)| {
+                let rows = k * n..(k + 1) * n;
+                let block = BlockRows {
+                    block: self.diagonal[k].as_ref(),
+                    prev: (k > 0).then(|| (self.off_diagonal[k - 1].as_slice(), (k - 1) * n)),
+                    next: (k + 1 < k_count).then(|| (self.off_diagonal[k].as_slice(), (k + 1) * n)),
+                    start: k * n,
+                };
+                let mut c = 0;
+                while c < ys.len() {
+                    let lanes = (ys.len() - c).min(4);
+                    let (x, y) = (&xs[c..c + lanes], &mut ys[c..c + lanes]);
+                    let b: Option<Vec<&[f64]>> =
+                        bs.as_ref().map(|bs| bs[c..c + lanes].iter().map(|b| &b[rows.clone()]).collect());
+                    match lanes {
+                        4 => block.product::<4>(x, y, b.as_deref(), l4),
+                        3 => block.product::<3>(x, y, b.as_deref(), l3),
+                        2 => block.product::<2>(x, y, b.as_deref(), l2),
+                        _ => block.product::<1>(x, y, b.as_deref(), l1),
                     }
+                    c += lanes;
                 }
             });
         }
@@ -275,26 +300,35 @@ impl BlockTridiagonal {
             new_index[old] = new;
         }
         let m = keep.len();
+        // Kept rows keep their order, so each kept column comes out sorted (where the
+        // block's are), frames in parallel; a principal submatrix of a checked matrix is
+        // symmetric and finite, so it is not checked again.
         let diagonal = frames
             .clone()
+            .into_par_iter()
             .map(|k| {
                 let block = self.diagonal[k].as_ref();
-                let mut t = Vec::new();
-                for (jn, &j) in keep.iter().enumerate() {
-                    for p in block.col_ptr()[j]..block.col_ptr()[j + 1] {
-                        let i = new_index[block.row_idx()[p]];
-                        if i != usize::MAX {
-                            t.push((i, jn, block.val()[p]));
-                        }
-                    }
+                let (col_ptr, row_idx, val) = (block.col_ptr(), block.row_idx(), block.val());
+                let mut ptr = Vec::with_capacity(m + 1);
+                let mut entries: Vec<(usize, f64)> = Vec::with_capacity(val.len());
+                ptr.push(0);
+                for &j in keep {
+                    let start = entries.len();
+                    entries.extend(
+                        (col_ptr[j]..col_ptr[j + 1])
+                            .map(|p| (new_index[row_idx[p]], val[p]))
+                            .filter(|&(i, _)| i != usize::MAX),
+                    );
+                    sort_and_merge(&mut entries, start);
+                    ptr.push(entries.len());
                 }
-                SparseColMat::try_new_from_triplets(m, m, &to_faer_triplets(&t))
-                    .map_err(|e| BlockTriError::Kernel { step: "a principal block", reason: format!("{e:?}") })
+                let (rows, values): (Vec<usize>, Vec<f64>) = entries.into_iter().unzip();
+                SparseColMat::new(SymbolicSparseColMat::new_checked(m, m, ptr, None, rows), values)
             })
-            .collect::<Result<Vec<_>, _>>()?;
+            .collect();
         let off = frames.start..frames.end - 1;
         let off_diagonal = off.map(|k| keep.iter().map(|&i| self.off_diagonal[k][i]).collect()).collect();
-        Self::new(diagonal, off_diagonal)
+        Ok(Self { block_size: m, diagonal, off_diagonal })
     }
 
     /// The whole matrix as one sparse matrix (both triangles), for direct solvers.
@@ -344,6 +378,25 @@ pub(crate) fn to_faer_triplets(t: &[(usize, usize, f64)]) -> Vec<faer::sparse::T
     t.iter().map(|&(r, c, v)| faer::sparse::Triplet::new(r, c, v)).collect()
 }
 
+/// Sorts the entries of one column, `entries[start..]`, by row and sums those of one row
+/// (in the order given), as a matrix built from triplets would.
+fn sort_and_merge(entries: &mut Vec<(usize, f64)>, start: usize) {
+    if entries[start..].windows(2).all(|w| w[0].0 < w[1].0) {
+        return;
+    }
+    entries[start..].sort_by_key(|e| e.0);
+    let mut out = start;
+    for q in start..entries.len() {
+        if out > start && entries[out - 1].0 == entries[q].0 {
+            entries[out - 1].1 += entries[q].1;
+        } else {
+            entries[out] = entries[q];
+            out += 1;
+        }
+    }
+    entries.truncate(out);
+}
+
 /// Checks a diagonal block for finite values and exact symmetry of its pattern and values.
 fn check_block(block: SparseColMatRef<'_, usize, f64>, offset: usize) -> Result<(), BlockTriError> {
     let dense_lookup = |r: usize, c: usize| -> f64 {
@@ -371,6 +424,56 @@ fn check_block(block: SparseColMatRef<'_, usize, f64>, offset: usize) -> Result<
         }
     }
     Ok(())
+}
+
+/// Block row `k` of a [`BlockTridiagonal`]: its diagonal block, its couplings to the
+/// neighbouring blocks (the diagonal and the first row of that block) and its first row.
+struct BlockRows<'a> {
+    block: SparseColMatRef<'a, usize, f64>,
+    prev: Option<(&'a [f64], usize)>,
+    next: Option<(&'a [f64], usize)>,
+    start: usize,
+}
+
+impl<'a> BlockRows<'a> {
+    /// `y_i = sum_j L_ij x_j + d_prev,i x_prev,i + d_next,i x_next,i` (or `b_i` minus
+    /// it) over the block's rows, for `C` columns at once: `x` whole columns, `y` and
+    /// `b` this block's rows of theirs. The terms of each column are added in this order
+    /// from `-0.0` (as `Iterator::sum` adds), so the lanes give one column's bits.
+    fn product<'x, const C: usize>(
+        &self,
+        x: &[&'x [f64]],
+        y: &mut [&mut [f64]],
+        b: Option<&[&[f64]]>,
+        local: &mut Vec<[f64; C]>,
+    ) {
+        let n = self.block.nrows();
+        let (col_ptr, row_idx, val) = (self.block.col_ptr(), self.block.row_idx(), self.block.val());
+        // This block's rows of x, interleaved: one load per stored entry for all lanes.
+        local.clear();
+        local.extend((self.start..self.start + n).map(|i| std::array::from_fn(|c| x[c][i])));
+        let neighbour = |(d, start): (&'a [f64], usize)| -> (&'a [f64], [&'x [f64]; C]) {
+            (d, std::array::from_fn(|c| &x[c][start..start + n]))
+        };
+        let (prev, next) = (self.prev.map(neighbour), self.next.map(neighbour));
+        for i in 0..n {
+            let mut acc = [-0.0; C];
+            for (&j, &a) in row_idx[col_ptr[i]..col_ptr[i + 1]].iter().zip(&val[col_ptr[i]..col_ptr[i + 1]]) {
+                let xj = local[j];
+                for c in 0..C {
+                    acc[c] += a * xj[c];
+                }
+            }
+            for (d, xs) in prev.iter().chain(&next) {
+                for c in 0..C {
+                    acc[c] += d[i] * xs[c][i];
+                }
+            }
+            for c in 0..C {
+                y[c][i] = b.map_or(acc[c], |b| b[c][i] - acc[c]);
+            }
+        }
+    }
 }
 
 /// Whether every column of `m` is one slice (unit row stride).
@@ -408,4 +511,21 @@ pub(crate) fn block_rows(columns: Vec<&mut [f64]>, n: usize, k_count: usize) -> 
         }
     }
     blocks
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A column given out of order and with a repeated row comes out sorted, the
+    /// repeats summed; the entries before it are left alone.
+    #[test]
+    fn a_column_is_sorted_and_its_repeated_rows_summed() {
+        let mut entries = vec![(0, 9.0), (4, 1.0), (1, 2.0), (4, 0.5), (2, 3.0)];
+        sort_and_merge(&mut entries, 1);
+        assert_eq!(entries, vec![(0, 9.0), (1, 2.0), (2, 3.0), (4, 1.5)]);
+        let mut sorted = vec![(1, 1.0), (3, 2.0)];
+        sort_and_merge(&mut sorted, 0);
+        assert_eq!(sorted, vec![(1, 1.0), (3, 2.0)]);
+    }
 }

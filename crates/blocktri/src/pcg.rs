@@ -137,17 +137,9 @@ fn column<'m>(m: MatRef<'m, f64>, c: usize) -> &'m [f64] {
     m.col(c).try_as_col_major().expect("contiguous rows").as_slice()
 }
 
-/// `r = b - A x`, `A x` formed in `r`.
+/// `r = b - A x`.
 fn residual_into(a: &BlockTridiagonal, b: MatRef<'_, f64>, x: &Mat<f64>, r: &mut Mat<f64>) {
-    a.apply(x.as_ref(), r.as_mut());
-    for c in 0..b.ncols() {
-        let b = column(b, c);
-        r.col_as_slice_mut(c).par_chunks_mut(CHUNK).zip(b.par_chunks(CHUNK)).for_each(|(r, b)| {
-            for (ri, bi) in r.iter_mut().zip(b) {
-                *ri = bi - *ri;
-            }
-        });
-    }
+    a.residual(b, x.as_ref(), r.as_mut());
 }
 
 /// Whether `r^T M^-1 r` lets the recurrence go on: finite and positive.

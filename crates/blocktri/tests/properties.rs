@@ -169,7 +169,7 @@ proptest! {
     }
 
     #[test]
-    fn apply_is_the_dense_product_for_any_layout(case in case_strategy(), cols in 1usize..5) {
+    fn apply_is_the_dense_product_for_any_layout(case in case_strategy(), cols in 1usize..8) {
         let a = case.matrix();
         let dim = a.dim();
         let dense = a.to_dense();
@@ -184,6 +184,44 @@ proptest! {
         let mut yt = Mat::<f64>::zeros(cols, dim);
         a.apply(xt.as_ref().transpose(), yt.as_mut().transpose_mut());
         prop_assert!(norm((yt.transpose() - &expected).as_ref()) <= 1e-13 * scale);
+    }
+
+    /// `residual` is `b - A x` with `A x` as `apply` forms it, bit for bit, whatever the
+    /// number of columns (the product runs four at a time), and the dense residual.
+    #[test]
+    fn the_fused_residual_is_b_minus_the_product(case in case_strategy(), cols in 1usize..8) {
+        let a = case.matrix();
+        let dim = a.dim();
+        let x = Mat::<f64>::from_fn(dim, cols, |i, c| ((i * 5 + c * 11) % 13) as f64 - 6.0);
+        let b = Mat::<f64>::from_fn(dim, cols, |i, c| ((i * 3 + c * 7) % 5) as f64 - 2.0);
+        let mut ax = Mat::<f64>::zeros(dim, cols);
+        a.apply(x.as_ref(), ax.as_mut());
+        let mut r = Mat::<f64>::zeros(dim, cols);
+        a.residual(b.as_ref(), x.as_ref(), r.as_mut());
+        for c in 0..cols {
+            for i in 0..dim {
+                prop_assert_eq!(r[(i, c)].to_bits(), (b[(i, c)] - ax[(i, c)]).to_bits(), "row {} column {}", i, c);
+            }
+        }
+        let expected = &b - &a.to_dense() * &x;
+        prop_assert!(norm((&r - &expected).as_ref()) <= 1e-13 * norm(expected.as_ref()).max(1.0));
+    }
+
+    /// A principal submatrix is the dense matrix's rows and columns of the kept
+    /// unknowns in the kept blocks, entry for entry.
+    #[test]
+    fn principal_submatrices_are_the_dense_ones(case in case_strategy(), first in 0usize..5, len in 1usize..5, mask in any::<u64>()) {
+        let a = case.matrix();
+        let (k, n) = (a.num_blocks(), a.block_size());
+        let start = first % k;
+        let end = (start + len).min(k);
+        let keep: Vec<usize> = (0..n).filter(|&i| mask >> i & 1 == 1).collect();
+        prop_assume!(!keep.is_empty());
+        let sub = a.principal(start..end, &keep).unwrap();
+        let dense = a.to_dense();
+        let rows: Vec<usize> = (start..end).flat_map(|b| keep.iter().map(move |&i| b * n + i)).collect();
+        let expected = Mat::<f64>::from_fn(rows.len(), rows.len(), |i, j| dense[(rows[i], rows[j])]);
+        prop_assert_eq!(sub.to_dense(), expected);
     }
 
     #[test]
