@@ -10,31 +10,6 @@ use std::collections::VecDeque;
 /// depend on the number of threads.
 const PIECE: usize = 1 << 14;
 
-/// `a . b`, in parallel.
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let partial: Vec<f64> =
-        a.par_chunks(PIECE).zip(b.par_chunks(PIECE)).map(|(x, y)| x.iter().zip(y).map(|(p, q)| p * q).sum()).collect();
-    partial.iter().sum()
-}
-
-/// `out = a - b`, in parallel.
-fn difference_into(out: &mut [f64], a: &[f64], b: &[f64]) {
-    out.par_chunks_mut(PIECE).zip(a.par_chunks(PIECE).zip(b.par_chunks(PIECE))).for_each(|(o, (x, y))| {
-        for ((o, x), y) in o.iter_mut().zip(x).zip(y) {
-            *o = x - y;
-        }
-    });
-}
-
-/// `prev = now - prev`, in parallel (a difference in the buffer of the older value).
-fn subtract_from(prev: &mut [f64], now: &[f64]) {
-    prev.par_chunks_mut(PIECE).zip(now.par_chunks(PIECE)).for_each(|(p, n)| {
-        for (p, n) in p.iter_mut().zip(n) {
-            *p = n - *p;
-        }
-    });
-}
-
 /// Type-II Anderson mixing over the last `m` iterates:
 /// `x_next = g_k - sum_j theta_j (g_(j+1) - g_j)` with `theta` minimising
 /// `|f_k - sum_j theta_j (f_(j+1) - f_j)|`, `f = g - x`. The Gram matrix of the `f`
@@ -75,52 +50,149 @@ impl Anderson {
 
     /// Records the pair `(x, g = G(x))` and returns the accelerated next iterate.
     pub fn step(&mut self, x: &[f64], g: &[f64]) -> Vec<f64> {
-        let mut f = self.buffer(x.len());
-        difference_into(&mut f, g, x);
-        if let Some((mut dg, mut df)) = self.last.take() {
-            // The previous g and f become the differences g - g_prev, f - f_prev.
-            subtract_from(&mut dg, g);
-            subtract_from(&mut df, &f);
-            if self.df.len() == self.m {
-                self.pool.extend(self.dg.pop_front().into_iter().chain(self.df.pop_front()));
-                self.gram.pop_front();
-                for row in &mut self.gram {
-                    row.remove(0);
-                }
+        let mut next = vec![0.0; g.len()];
+        self.step_into(x, g, &mut next);
+        next
+    }
+
+    /// [`Self::step`] into `next` (of the length of `x` and `g`). Two passes over the
+    /// long vectors: one forms `f = g - x`, the new differences and every dot product
+    /// the small least-squares problem needs, the other the mixed iterate.
+    ///
+    /// # Panics
+    ///
+    /// Where `x`, `g` and `next` differ in length.
+    pub fn step_into(&mut self, x: &[f64], g: &[f64], next: &mut [f64]) {
+        assert!(x.len() == g.len() && g.len() == next.len(), "Anderson step on vectors of different lengths");
+        let (mut f, mut g_copy) = (self.buffer(x.len()), self.buffer(g.len()));
+        let mut last = self.last.take();
+        if last.is_some() && self.df.len() == self.m {
+            self.pool.extend(self.dg.pop_front().into_iter().chain(self.df.pop_front()));
+            self.gram.pop_front();
+            for row in &mut self.gram {
+                row.remove(0);
             }
-            let mut row: Vec<f64> = self.df.iter().map(|d| dot(d, &df)).collect();
-            row.push(dot(&df, &df));
-            self.gram.push_back(row);
-            self.dg.push_back(dg);
-            self.df.push_back(df);
         }
-        let rhs: Vec<f64> = self.df.iter().map(|d| dot(d, &f)).collect();
-        let mut g_copy = self.buffer(g.len());
-        g_copy.par_chunks_mut(PIECE).zip(g.par_chunks(PIECE)).for_each(|(c, g)| c.copy_from_slice(g));
+        let sums = self.first_pass(x, g, &mut f, &mut g_copy, last.as_mut());
+        let old = self.df.len();
+        // `df_i . f` over the window (the new difference's last).
+        let rhs = match last {
+            Some((dg, df)) => {
+                // The new Gram row: `df_i . df_new` over the window, then `df_new . df_new`.
+                self.gram.push_back(sums[..=old].to_vec());
+                self.dg.push_back(dg);
+                self.df.push_back(df);
+                sums[old + 1..].to_vec()
+            }
+            None => sums,
+        };
         self.last = Some((g_copy, f));
         let k = self.df.len();
-        if k == 0 {
-            return g.to_vec();
+        let theta = if k == 0 { None } else { self.coefficients(rhs) };
+        let dg: Vec<&[f64]> = self.dg.iter().map(Vec::as_slice).collect();
+        let theta = theta.unwrap_or_default();
+        next.par_chunks_mut(PIECE).zip(g.par_chunks(PIECE)).enumerate().for_each(|(piece, (out, g))| {
+            let start = piece * PIECE;
+            for (i, (n, g)) in out.iter_mut().zip(g).enumerate() {
+                let mut v = *g;
+                for (t, d) in theta.iter().zip(&dg) {
+                    v -= t * d[start + i];
+                }
+                *n = v;
+            }
+        });
+    }
+
+    /// `f = g - x` and `g_copy = g`; where there is a previous pair `(g_prev, f_prev)`,
+    /// it becomes the differences `(g - g_prev, f - f_prev)` in place. Returns the dot
+    /// products of the differences in the window and the new one, `df_i . df_new`
+    /// then `df_new . df_new` (none without a new difference), then `df_i . f` for
+    /// each difference in the window and the new one last. Every dot product is summed
+    /// per piece in order and then over the pieces in order (the same bits on any
+    /// number of threads).
+    fn first_pass(
+        &self,
+        x: &[f64],
+        g: &[f64],
+        f: &mut [f64],
+        g_copy: &mut [f64],
+        last: Option<&mut (Vec<f64>, Vec<f64>)>,
+    ) -> Vec<f64> {
+        let window: Vec<&[f64]> = self.df.iter().map(Vec::as_slice).collect();
+        let sums_len = if last.is_some() { 2 * window.len() + 2 } else { window.len() };
+        let pieces =
+            f.par_chunks_mut(PIECE).zip(g_copy.par_chunks_mut(PIECE)).zip(x.par_chunks(PIECE).zip(g.par_chunks(PIECE)));
+        let piece = |index: usize, ((f, g_copy), (x, g)), new| Piece { start: index * PIECE, x, g, f, g_copy, new };
+        let partials: Vec<Vec<f64>> = match last {
+            Some((dg, df)) => pieces
+                .zip(dg.par_chunks_mut(PIECE).zip(df.par_chunks_mut(PIECE)))
+                .enumerate()
+                .map(|(i, (p, new))| piece(i, p, Some(new)).sums(&window, sums_len))
+                .collect(),
+            None => pieces.enumerate().map(|(i, p)| piece(i, p, None).sums(&window, sums_len)).collect(),
+        };
+        let mut sums = vec![-0.0; sums_len];
+        for p in &partials {
+            for (s, v) in sums.iter_mut().zip(p) {
+                *s += v;
+            }
         }
-        // Normal equations of the small least-squares problem, solved by SVD.
+        sums
+    }
+
+    /// `theta` of the least-squares problem from the Gram matrix and `rhs = df_i . f`
+    /// (its normal equations, solved by SVD); `None` where it has no finite solution.
+    fn coefficients(&self, rhs: Vec<f64>) -> Option<DVector<f64>> {
+        let k = rhs.len();
         let a = DMatrix::<f64>::from_fn(k, k, |i, j| if j <= i { self.gram[i][j] } else { self.gram[j][i] });
         let rhs = DVector::<f64>::from_vec(rhs);
         let scale = (0..k).map(|i| a[(i, i)]).fold(0.0, f64::max);
-        let theta = match a.svd(true, true).solve(&rhs, 1e-12 * scale) {
-            Ok(t) if t.iter().all(|v| v.is_finite()) => t,
-            _ => return g.to_vec(),
-        };
-        let mut next = g.to_vec();
-        let dg: Vec<&[f64]> = self.dg.iter().map(Vec::as_slice).collect();
-        next.par_chunks_mut(PIECE).enumerate().for_each(|(piece, out)| {
-            let (start, len) = (piece * PIECE, out.len());
-            for (t, d) in theta.iter().zip(&dg) {
-                for (n, d) in out.iter_mut().zip(&d[start..start + len]) {
-                    *n -= t * d;
+        match a.svd(true, true).solve(&rhs, 1e-12 * scale) {
+            Ok(t) if t.iter().all(|v| v.is_finite()) => Some(t),
+            _ => None,
+        }
+    }
+}
+
+/// One piece of the vectors of [`Anderson::step_into`]'s first pass, from row `start`.
+struct Piece<'a> {
+    start: usize,
+    x: &'a [f64],
+    g: &'a [f64],
+    f: &'a mut [f64],
+    g_copy: &'a mut [f64],
+    /// The previous `(g, f)`, to become the new differences.
+    new: Option<(&'a mut [f64], &'a mut [f64])>,
+}
+
+impl Piece<'_> {
+    /// Fills the piece (`f = g - x`, `g_copy = g`, the new differences) and returns
+    /// its partial dot products, laid out as [`Anderson::first_pass`] returns them,
+    /// each summed from `-0.0` in row order (as `Iterator::sum` adds).
+    fn sums(mut self, window: &[&[f64]], len: usize) -> Vec<f64> {
+        let old = window.len();
+        let mut acc = vec![-0.0; len];
+        let (sum_df, sum_f) = acc.split_at_mut(if self.new.is_some() { old + 1 } else { 0 });
+        for i in 0..self.f.len() {
+            let (gi, row) = (self.g[i], self.start + i);
+            let fi = gi - self.x[i];
+            self.f[i] = fi;
+            self.g_copy[i] = gi;
+            if let Some((dg, df)) = self.new.as_mut() {
+                dg[i] = gi - dg[i];
+                let d = fi - df[i];
+                df[i] = d;
+                for (s, w) in sum_df.iter_mut().zip(window) {
+                    *s += w[row] * d;
                 }
+                sum_df[old] += d * d;
+                sum_f[old] += d * fi;
             }
-        });
-        next
+            for (s, w) in sum_f.iter_mut().zip(window) {
+                *s += w[row] * fi;
+            }
+        }
+        acc
     }
 }
 

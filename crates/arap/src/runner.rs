@@ -235,30 +235,37 @@ impl Editor {
         let (lo, hi) = bounding_box(seq.frame(kf));
         let tolerance = edit.file.tolerance * (hi - lo).norm();
         let file = &edit.file;
-        let mut setup = Timings::default();
-        let t_key = Instant::now();
         let key_in = seq.frame(kf);
-        let key = editor(file.keyframe_method).prepare(seq.surface(), key_in, &key_targets(&edit, key_in, key_in))?;
-        setup.factorize += t_key.elapsed().as_secs_f64();
-        let spacetime = if let (Some(weighting), false) = (file.weights.weighting(file.beta), k0 == k1) {
-            let options = SpacetimeOptions {
-                alpha,
-                weighting,
-                constraints: file.constraints,
-                lambda: file.lambda,
-                acceleration: file.acceleration,
-                anderson_window: 6,
-                tolerance,
-                max_iterations: file.max_iterations,
-                solver: file.solver,
-                anchor_ends: file.anchor_window_ends,
-            };
-            // The key frame's constraint starts at its input; each solve moves it.
-            let problem = SpacetimeProblem::new(&window, kf - k0, seq.frame(kf), &edit.in_roi, &options, &mut setup)?;
-            Some((problem, options))
-        } else {
-            None
-        };
+        let options = file.weights.weighting(file.beta).filter(|_| k0 != k1).map(|weighting| SpacetimeOptions {
+            alpha,
+            weighting,
+            constraints: file.constraints,
+            lambda: file.lambda,
+            acceleration: file.acceleration,
+            anderson_window: 6,
+            tolerance,
+            max_iterations: file.max_iterations,
+            solver: file.solver,
+            anchor_ends: file.anchor_window_ends,
+        });
+        // The key frame and the 4D systems are set up side by side (they share nothing);
+        // `factorize` counts the wall time of both, less the operator's assembly.
+        let t_setup = Instant::now();
+        let mut setup = Timings::default();
+        let (key, spacetime) = rayon::join(
+            || editor(file.keyframe_method).prepare(seq.surface(), key_in, &key_targets(&edit, key_in, key_in)),
+            || {
+                options
+                    .map(|options| {
+                        // The key frame's constraint starts at its input; each solve moves it.
+                        SpacetimeProblem::new(&window, kf - k0, key_in, &edit.in_roi, &options, &mut setup)
+                            .map(|problem| (problem, options))
+                    })
+                    .transpose()
+            },
+        );
+        let (key, spacetime) = (key?, spacetime?);
+        setup.factorize = t_setup.elapsed().as_secs_f64() - setup.operator;
         Ok(Self { seq, edit, exponent, alpha, tolerance, spacetime, key, setup, history: History::default() })
     }
 

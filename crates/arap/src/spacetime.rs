@@ -139,10 +139,10 @@ const LOCAL_CHUNK: usize = 256;
 type Spoke = (f64, Vector4<f64>, Vector4<f64>);
 
 /// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` from vertex `a`'s spokes.
-fn covariance(spokes: &[Spoke]) -> Matrix4<f64> {
+fn covariance(spokes: impl Iterator<Item = Spoke>) -> Matrix4<f64> {
     let mut s = Matrix4::zeros();
     for (w, dr, dp) in spokes {
-        s += (*w * dr) * dp.transpose();
+        s += (w * dr) * dp.transpose();
     }
     s
 }
@@ -413,14 +413,16 @@ impl SpacetimeProblem {
         })
     }
 
-    /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, appended to `spokes`.
-    fn gather_spokes(&self, p: &[Vector4<f64>], a: usize, spokes: &mut Vec<Spoke>) {
-        spokes.extend(weights_of(&self.w, a).map(|(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b])));
+    /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, formed
+    /// as they are read (one pass for the covariance, one for the energy, the rows of a
+    /// chunk still in cache: nothing is stored).
+    fn spokes<'s>(&'s self, p: &'s [Vector4<f64>], a: usize) -> impl Iterator<Item = Spoke> + 's {
+        weights_of(&self.w, a).map(move |(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b]))
     }
 
-    /// Vertex `a`'s term of the energy of [`Self::local_step`] at rotation `ra`, from its spokes.
-    fn vertex_energy(&self, p: &[Vector4<f64>], a: usize, spokes: &[Spoke], ra: &Matrix4<f64>) -> f64 {
-        let mut e: f64 = spokes.iter().map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
+    /// Vertex `a`'s term of the energy of [`Self::local_step`] at rotation `ra`.
+    fn vertex_energy(&self, p: &[Vector4<f64>], a: usize, ra: &Matrix4<f64>) -> f64 {
+        let mut e: f64 = self.spokes(p, a).map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
         if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
             e += 2.0 * l * (p[a] - t).norm_squared();
         }
@@ -446,31 +448,18 @@ impl SpacetimeProblem {
     pub fn local_step_into(&self, p: &[Vector4<f64>], rotations: &mut Vec<Matrix4<f64>>) -> f64 {
         rotations.resize(p.len(), Matrix4::zeros());
         // Chunks of rows: their covariances are fitted together (`fit_rotations4`, four
-        // lanes at a time), their spokes kept for the energy.
+        // lanes at a time), then their energies summed.
         let energies: Vec<f64> = rotations
             .par_chunks_mut(LOCAL_CHUNK)
             .enumerate()
             .map_init(
-                || (Vec::with_capacity(32 * LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK), Vec::new()),
-                |(spokes, ends, covariances), (c, rotations)| {
+                || Vec::with_capacity(LOCAL_CHUNK),
+                |covariances, (c, rotations)| {
                     let rows = c * LOCAL_CHUNK..c * LOCAL_CHUNK + rotations.len();
-                    spokes.clear();
-                    ends.clear();
                     covariances.clear();
-                    for a in rows.clone() {
-                        let start = spokes.len();
-                        self.gather_spokes(p, a, spokes);
-                        covariances.push(covariance(&spokes[start..]));
-                        ends.push(spokes.len());
-                    }
+                    covariances.extend(rows.clone().map(|a| covariance(self.spokes(p, a))));
                     fit_rotations4(covariances, rotations);
-                    let mut start = 0;
-                    let mut energy = 0.0;
-                    for ((a, ra), &end) in rows.zip(rotations.iter()).zip(ends.iter()) {
-                        energy += self.vertex_energy(p, a, &spokes[start..end], ra);
-                        start = end;
-                    }
-                    energy
+                    rows.zip(rotations.iter()).map(|(a, ra)| self.vertex_energy(p, a, ra)).fold(0.0, |e, v| e + v)
                 },
             )
             .collect();
@@ -553,12 +542,11 @@ impl SpacetimeProblem {
         let iterative = self.is_iterative();
         let mut stop_reason = StopReason::MaxIterations;
         let mut anderson = Anderson::new(options.anderson_window);
-        let mut flat = FlatPair::default();
         let mut iterations = 0;
         while iterations < options.max_iterations {
             iterations += 1;
             let mut candidate = match options.acceleration {
-                Acceleration::Anderson => flat.anderson_step(&mut anderson, &x, &g),
+                Acceleration::Anderson => anderson_step(&mut anderson, &x, &g),
                 Acceleration::None => g.clone(),
             };
             // The rotations of x are used no more (the next global step takes the
@@ -683,23 +671,9 @@ fn geometric_tail(displacements: &[f64]) -> f64 {
     }
 }
 
-/// Anderson acceleration works on flat coordinate vectors: two buffers, refilled in
-/// parallel.
-#[derive(Default)]
-struct FlatPair {
-    x: Vec<f64>,
-    g: Vec<f64>,
-}
-
-impl FlatPair {
-    /// The accelerated next iterate from the iterate `x` and its fixed-point image `g`.
-    fn anderson_step(&mut self, anderson: &mut Anderson, x: &[Vector4<f64>], g: &[Vector4<f64>]) -> Vec<Vector4<f64>> {
-        let flatten = |p: &[Vector4<f64>], out: &mut Vec<f64>| {
-            out.resize(4 * p.len(), 0.0);
-            out.par_chunks_mut(4).zip(p.par_iter()).for_each(|(o, q)| o.copy_from_slice(q.as_slice()));
-        };
-        flatten(x, &mut self.x);
-        flatten(g, &mut self.g);
-        anderson.step(&self.x, &self.g).par_chunks(4).map(Vector4::from_column_slice).collect()
-    }
+/// Anderson acceleration on the flat coordinates of the iterates (read in place).
+fn anderson_step(anderson: &mut Anderson, x: &[Vector4<f64>], g: &[Vector4<f64>]) -> Vec<Vector4<f64>> {
+    let mut next = vec![Vector4::zeros(); g.len()];
+    anderson.step_into(bytemuck::cast_slice(x), bytemuck::cast_slice(g), bytemuck::cast_slice_mut(&mut next));
+    next
 }
