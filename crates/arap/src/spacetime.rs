@@ -16,6 +16,7 @@ use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::{Metric, Sequence};
 use sprs::CsMat;
 use std::ops::Range;
+use std::sync::Mutex;
 use std::time::Instant;
 
 /// Options of the 4D iteration.
@@ -106,6 +107,11 @@ pub struct SpacetimeProblem {
     fixed: Vec<Option<Vector4<f64>>>,
     penalty: Option<f64>,
     systems: Vec<System>,
+    /// Where each window vertex is solved for: `(system, row)`, or [`NOT_SOLVED`].
+    slots: Vec<(u32, u32)>,
+    /// Each system's right-hand sides and iterate, kept from one global step to the
+    /// next (a step that finds them taken, by another at the same time, makes its own).
+    buffers: Mutex<Vec<(Mat<f64>, Mat<f64>)>>,
     n_frames: usize,
     /// The key frame, an index into the window.
     keyframe: usize,
@@ -117,6 +123,12 @@ pub struct SpacetimeProblem {
     /// outer tolerance needs (a step that then moves nothing is a stall).
     inner_floor_binds: bool,
 }
+
+/// The slot of a vertex that no system solves for (held, or outside every system).
+const NOT_SOLVED: (u32, u32) = (u32::MAX, u32::MAX);
+
+/// Rows per task where a system's right-hand side and iterate are filled.
+const GLOBAL_ROWS: usize = 4096;
 
 /// Row `a` of the stiffness. Every caller's `a` is a vertex of the window, below
 /// `w.rows()` (the matrix is built on the window), so the row exists.
@@ -396,6 +408,14 @@ impl SpacetimeProblem {
             .map(|a| weights_of(&w, a).map(|(b, w_ab)| w_ab * (rest[a] - rest[b])).sum())
             .collect();
         let constant_rhs = constant_rhs(&w, &fixed, penalty);
+        let mut slots = vec![NOT_SOLVED; kw * v];
+        for (s, system) in systems.iter().enumerate() {
+            for (j, &a) in system.unknowns.iter().enumerate() {
+                // Below 2^32: a system's unknowns are indices of the window's vertices,
+                // whose 4D coordinates are all in memory.
+                slots[a] = (s as u32, j as u32);
+            }
+        }
         Ok(Self {
             w,
             rest,
@@ -404,6 +424,8 @@ impl SpacetimeProblem {
             fixed,
             penalty,
             systems,
+            slots,
+            buffers: Mutex::new(Vec::new()),
             n_frames: kw,
             keyframe,
             sqrt_alpha,
@@ -472,43 +494,83 @@ impl SpacetimeProblem {
     /// the precomputed constants `s_a = sum_b w_ab e_ab` and `constant_rhs` (rows in
     /// parallel); the independent systems are solved in parallel.
     pub fn global(&self, r: &[Matrix4<f64>], p: &[Vector4<f64>]) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
-        let mut out: Vec<Vector4<f64>> = (0..p.len())
-            .map(|a| match (self.penalty, self.fixed[a]) {
-                (None, Some(t)) => t,
-                _ => p[a],
-            })
-            .collect();
-        let solved: Vec<Result<(Mat<f64>, usize), ArapError>> = self
+        let mut out = Vec::new();
+        let linear = self.global_into(r, p, &mut out)?;
+        Ok((out, linear))
+    }
+
+    /// [`Self::global`] into `out` (resized to one point per window vertex, its memory
+    /// reused), returning the conjugate-gradient steps. The systems' right-hand sides
+    /// and iterates are kept from one call to the next: on the 2 M vertex-frame case
+    /// they are 250 MB, which allocated afresh at every step cost page faults.
+    pub fn global_into(
+        &self,
+        r: &[Matrix4<f64>],
+        p: &[Vector4<f64>],
+        out: &mut Vec<Vector4<f64>>,
+    ) -> Result<usize, ArapError> {
+        let mut buffers = self.buffers.try_lock().map(|mut b| std::mem::take(&mut *b)).unwrap_or_default();
+        buffers.resize_with(self.systems.len(), || (Mat::zeros(0, 0), Mat::zeros(0, 0)));
+        let solved: Vec<Result<usize, ArapError>> = self
             .systems
             .par_iter()
-            .map(|system| {
+            .zip(buffers.par_iter_mut())
+            .map(|(system, (rhs, x))| {
                 let m = system.unknowns.len();
-                let rows: Vec<Vector4<f64>> = system
-                    .unknowns
-                    .par_iter()
-                    .map(|&a| {
-                        let mut ba = 0.5 * (r[a] * self.rest_sum[a]) + self.constant_rhs[a];
-                        for (b, w_ab) in weights_of(&self.w, a) {
-                            ba += (0.5 * w_ab) * (r[b] * (self.rest[a] - self.rest[b]));
-                        }
-                        ba
-                    })
-                    .collect();
-                let rhs = Mat::<f64>::from_fn(m, 4, |j, c| rows[j][c]);
-                let mut x = Mat::<f64>::from_fn(m, 4, |j, c| p[system.unknowns[j]][c]);
+                for buffer in [&mut *rhs, &mut *x] {
+                    if (buffer.nrows(), buffer.ncols()) != (m, 4) {
+                        *buffer = Mat::zeros(m, 4);
+                    }
+                }
+                let fill = |target: &mut Mat<f64>, row: &(dyn Fn(usize) -> Vector4<f64> + Sync)| {
+                    target
+                        .as_mut()
+                        .par_row_chunks_mut(GLOBAL_ROWS)
+                        .zip(system.unknowns.par_chunks(GLOBAL_ROWS))
+                        .for_each(|(mut rows, unknowns)| {
+                            for (j, &a) in unknowns.iter().enumerate() {
+                                let value = row(a);
+                                for c in 0..4 {
+                                    rows[(j, c)] = value[c];
+                                }
+                            }
+                        });
+                };
+                fill(rhs, &|a| self.rhs_row(r, a));
+                fill(x, &|a| p[a]);
                 let info = system.solver.solve(rhs.as_ref(), x.as_mut())?;
-                Ok((x, if system.iterative { info.iterations } else { 0 }))
+                Ok(if system.iterative { info.iterations } else { 0 })
             })
             .collect();
-        let mut linear = 0;
-        for (system, result) in self.systems.iter().zip(solved) {
-            let (x, iterations) = result?;
-            linear += iterations;
-            for (j, &a) in system.unknowns.iter().enumerate() {
-                out[a] = Vector4::new(x[(j, 0)], x[(j, 1)], x[(j, 2)], x[(j, 3)]);
-            }
+        let linear = solved.into_iter().sum::<Result<usize, ArapError>>();
+        if linear.is_ok() {
+            out.resize(p.len(), Vector4::zeros());
+            out.par_iter_mut().enumerate().for_each(|(a, o)| {
+                *o = match self.slots[a] {
+                    NOT_SOLVED => match (self.penalty, self.fixed[a]) {
+                        (None, Some(t)) => t,
+                        _ => p[a],
+                    },
+                    (s, j) => {
+                        let (x, j) = (&buffers[s as usize].1, j as usize);
+                        Vector4::new(x[(j, 0)], x[(j, 1)], x[(j, 2)], x[(j, 3)])
+                    }
+                };
+            });
         }
-        Ok((out, linear))
+        if let Ok(mut kept) = self.buffers.try_lock() {
+            *kept = buffers;
+        }
+        linear
+    }
+
+    /// Row `a` of the global step's right-hand side (see [`Self::global`]).
+    fn rhs_row(&self, r: &[Matrix4<f64>], a: usize) -> Vector4<f64> {
+        let mut ba = 0.5 * (r[a] * self.rest_sum[a]) + self.constant_rhs[a];
+        for (b, w_ab) in weights_of(&self.w, a) {
+            ba += (0.5 * w_ab) * (r[b] * (self.rest[a] - self.rest[b]));
+        }
+        ba
     }
 
     /// Runs the iteration: initial guess by one global step with `R = I`, then
@@ -530,14 +592,17 @@ impl SpacetimeProblem {
     ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
         let (mut local, mut global) = (0.0, 0.0);
-        let (mut x, first_linear) = timed(&mut global, || self.first_guess(start))?;
-        let mut log = IterationLog { linear_iterations: vec![first_linear], ..Default::default() };
         // One buffer of rotations, overwritten by every local step (on the 2 M
-        // vertex-frame case it is 250 MB).
+        // vertex-frame case it is 250 MB): identities for the first guess.
         let mut r = Vec::new();
+        let (mut x, first_linear) = timed(&mut global, || self.first_guess(start, &mut r))?;
+        let mut log = IterationLog { linear_iterations: vec![first_linear], ..Default::default() };
         let mut e = timed(&mut local, || self.local_step_into(&x, &mut r));
         log.energy.push(e);
-        let (mut g, li) = timed(&mut global, || self.global(&r, &x))?;
+        // `g = G(x)`, and a spare iterate's buffer: every step writes into buffers
+        // it reuses (each is 63 MB on the 2 M case).
+        let (mut g, mut spare) = (Vec::new(), Vec::new());
+        let li = timed(&mut global, || self.global_into(&r, &x, &mut g))?;
         log.linear_iterations.push(li);
         let iterative = self.is_iterative();
         let mut stop_reason = StopReason::MaxIterations;
@@ -545,24 +610,27 @@ impl SpacetimeProblem {
         let mut iterations = 0;
         while iterations < options.max_iterations {
             iterations += 1;
-            let mut candidate = match options.acceleration {
-                Acceleration::Anderson => anderson_step(&mut anderson, &x, &g),
-                Acceleration::None => g.clone(),
-            };
+            // The candidate, in the spare buffer.
+            match options.acceleration {
+                Acceleration::Anderson => anderson_step(&mut anderson, &x, &g, &mut spare),
+                Acceleration::None => spare.clone_from(&g),
+            }
             // The rotations of x are used no more (the next global step takes the
             // candidate's): the candidate's overwrite them.
             let e_c = timed(&mut local, || {
-                let e_c = self.local_step_into(&candidate, &mut r);
+                let e_c = self.local_step_into(&spare, &mut r);
                 if options.acceleration == Acceleration::Anderson && !(e_c <= e) {
                     // Safeguard: the plain step never raises the energy.
                     anderson.reset();
-                    candidate = g.clone();
-                    return self.local_step_into(&candidate, &mut r);
+                    spare.clone_from(&g);
+                    return self.local_step_into(&spare, &mut r);
                 }
                 e_c
             });
-            let d = candidate.iter().zip(&x).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
-            (x, e) = (candidate, e_c);
+            let d = spare.par_iter().zip(&x).map(|(a, b)| (a - b).norm()).reduce(|| 0.0, f64::max);
+            // The candidate becomes x; the old x's buffer is the next spare.
+            std::mem::swap(&mut x, &mut spare);
+            e = e_c;
             log.energy.push(e);
             log.max_displacement.push(d);
             // A step that moved nothing after an inexact solve that did no work is a
@@ -576,9 +644,8 @@ impl SpacetimeProblem {
                 stop_reason = StopReason::Converged;
                 break;
             }
-            let (next, li) = timed(&mut global, || self.global(&r, &x))?;
+            let li = timed(&mut global, || self.global_into(&r, &x, &mut g))?;
             log.linear_iterations.push(li);
-            g = next;
         }
         timings.iterate += t0.elapsed().as_secs_f64();
         timings.local += local;
@@ -592,13 +659,22 @@ impl SpacetimeProblem {
     }
 
     /// The first iterate: the warm start with the constrained vertices at their targets,
-    /// or the global step from the rest pose with identity rotations.
-    fn first_guess(&self, start: Option<&[Vector4<f64>]>) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
+    /// or the global step from the rest pose with identity rotations (in `r`, which
+    /// then holds them).
+    fn first_guess(
+        &self,
+        start: Option<&[Vector4<f64>]>,
+        r: &mut Vec<Matrix4<f64>>,
+    ) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
         match start {
             Some(p) if p.len() == self.rest.len() => {
-                Ok((p.iter().zip(&self.fixed).map(|(x, f)| f.unwrap_or(*x)).collect(), 0))
+                Ok((p.par_iter().zip(&self.fixed).map(|(x, f)| f.unwrap_or(*x)).collect(), 0))
             }
-            _ => self.global(&vec![Matrix4::identity(); self.rest.len()], &self.rest),
+            _ => {
+                r.clear();
+                r.resize(self.rest.len(), Matrix4::identity());
+                self.global(r, &self.rest)
+            }
         }
     }
 
@@ -671,9 +747,9 @@ fn geometric_tail(displacements: &[f64]) -> f64 {
     }
 }
 
-/// Anderson acceleration on the flat coordinates of the iterates (read in place).
-fn anderson_step(anderson: &mut Anderson, x: &[Vector4<f64>], g: &[Vector4<f64>]) -> Vec<Vector4<f64>> {
-    let mut next = vec![Vector4::zeros(); g.len()];
-    anderson.step_into(bytemuck::cast_slice(x), bytemuck::cast_slice(g), bytemuck::cast_slice_mut(&mut next));
-    next
+/// Anderson acceleration on the flat coordinates of the iterates (read in place), the
+/// next iterate written into `next` (resized).
+fn anderson_step(anderson: &mut Anderson, x: &[Vector4<f64>], g: &[Vector4<f64>], next: &mut Vec<Vector4<f64>>) {
+    next.resize(g.len(), Vector4::zeros());
+    anderson.step_into(bytemuck::cast_slice(x), bytemuck::cast_slice(g), bytemuck::cast_slice_mut(next));
 }

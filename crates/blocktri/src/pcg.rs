@@ -6,6 +6,7 @@ use crate::solver::check_solve_shapes;
 use crate::{BlockTriError, BlockTridiagonal, BreakdownCause, SolveInfo, Solver};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
+use std::sync::Mutex;
 
 /// `z = M^-1 r` for a symmetric positive definite preconditioner `M`.
 pub trait Preconditioner: Send + Sync {
@@ -59,12 +60,41 @@ pub struct Pcg<P> {
     matrix: BlockTridiagonal,
     preconditioner: P,
     options: PcgOptions,
+    /// The iterates' buffers, kept from one solve to the next (a solve that finds them
+    /// taken, by another solve at the same time, makes its own).
+    workspace: Mutex<Workspace>,
+}
+
+/// The four `n x cols` buffers of a solve: `x`, `r`, `p` and the work vector.
+struct Workspace {
+    x: Mat<f64>,
+    r: Mat<f64>,
+    p: Mat<f64>,
+    work: Mat<f64>,
+}
+
+impl Default for Workspace {
+    fn default() -> Self {
+        let empty = || Mat::zeros(0, 0);
+        Self { x: empty(), r: empty(), p: empty(), work: empty() }
+    }
+}
+
+impl Workspace {
+    /// Every buffer `n x cols` (contents unspecified).
+    fn fit(&mut self, n: usize, cols: usize) {
+        for m in [&mut self.x, &mut self.r, &mut self.p, &mut self.work] {
+            if (m.nrows(), m.ncols()) != (n, cols) {
+                *m = Mat::zeros(n, cols);
+            }
+        }
+    }
 }
 
 impl<P: Preconditioner> Pcg<P> {
     /// A solver for `matrix` with the given preconditioner.
     pub fn new(matrix: BlockTridiagonal, preconditioner: P, options: PcgOptions) -> Self {
-        Self { matrix, preconditioner, options }
+        Self { matrix, preconditioner, options, workspace: Mutex::new(Workspace::default()) }
     }
 
     /// The matrix.
@@ -159,16 +189,16 @@ struct Run<'a> {
     matrix: &'a BlockTridiagonal,
     /// The right-hand sides, each column one slice.
     b: MatRef<'a, f64>,
-    x: Mat<f64>,
+    x: &'a mut Mat<f64>,
     /// The recurrence residual, and its squared column norms.
-    r: Mat<f64>,
+    r: &'a mut Mat<f64>,
     rr: Vec<f64>,
     /// The search directions.
-    p: Mat<f64>,
+    p: &'a mut Mat<f64>,
     /// One buffer for three vectors, each dead before the next is written: `A p` in
     /// [`Run::step`], the true residual `b - A x` in [`Run::confirm`], `z = M^-1 r` in
     /// [`Run::next_direction`].
-    work: Mat<f64>,
+    work: &'a mut Mat<f64>,
     /// Whether `work` holds the true residual of the current `x`.
     true_r_current: bool,
     rz: Vec<f64>,
@@ -182,19 +212,27 @@ struct Run<'a> {
 }
 
 impl<'a> Run<'a> {
-    /// Starts from the warm start `x`: its residual, the targets, and zero right-hand
-    /// sides solved at once (`x = 0`).
-    fn new(matrix: &'a BlockTridiagonal, b: MatRef<'a, f64>, x: MatRef<'_, f64>, options: &PcgOptions) -> Self {
+    /// Starts from the warm start `x`, in the buffers of `ws`: its residual, the
+    /// targets, and zero right-hand sides solved at once (`x = 0`).
+    fn new(
+        matrix: &'a BlockTridiagonal,
+        b: MatRef<'a, f64>,
+        x: MatRef<'_, f64>,
+        options: &PcgOptions,
+        ws: &'a mut Workspace,
+    ) -> Self {
         let (n, cols) = (b.nrows(), b.ncols());
-        let zeros = || Mat::<f64>::zeros(n, cols);
+        ws.fit(n, cols);
+        ws.x.copy_from(x);
         let b_norm: Vec<f64> = (0..cols).map(|c| dot(column(b, c), column(b, c)).sqrt()).collect();
+        let Workspace { x, r, p, work } = ws;
         let mut run = Run {
             matrix,
-            x: x.to_owned(),
-            r: zeros(),
+            x,
+            r,
             rr: vec![0.0; cols],
-            p: zeros(),
-            work: zeros(),
+            p,
+            work,
             true_r_current: false,
             rz: vec![0.0; cols],
             target: Vec::new(),
@@ -206,9 +244,9 @@ impl<'a> Run<'a> {
         if (0..cols).all(|c| run.x.col_as_slice(c).iter().all(|&v| v == 0.0)) {
             run.r.copy_from(run.b); // a cold start: A 0 = 0, no product
         } else {
-            residual_into(run.matrix, run.b, &run.x, &mut run.r);
+            residual_into(run.matrix, run.b, run.x, run.r);
         }
-        run.rr = (0..cols).map(|c| norm2(&run.r, c)).collect();
+        run.rr = (0..cols).map(|c| norm2(run.r, c)).collect();
         let tol = options.tolerance;
         run.target = (0..cols)
             .map(|c| {
@@ -255,9 +293,11 @@ impl<'a> Run<'a> {
     fn first_direction(&mut self, preconditioner: &impl Preconditioner) {
         if self.any_active() {
             preconditioner.apply(self.r.as_ref(), self.work.as_mut());
+        } else {
+            self.work.fill(0.0); // a reused buffer: no earlier solve's values
         }
         self.true_r_current = false;
-        self.p.copy_from(&self.work);
+        self.p.copy_from(&*self.work);
         for c in 0..self.cols() {
             self.rz[c] = dot(self.r.col_as_slice(c), self.work.col_as_slice(c));
             if let Some(cause) = rz_breakdown(self.rz[c]).filter(|_| self.active[c]) {
@@ -291,10 +331,10 @@ impl<'a> Run<'a> {
         if !(0..self.cols()).any(|c| self.active[c] && self.recurrence_done(c)) {
             return;
         }
-        residual_into(self.matrix, self.b, &self.x, &mut self.work);
+        residual_into(self.matrix, self.b, self.x, self.work);
         self.true_r_current = true;
         for c in 0..self.cols() {
-            if self.active[c] && self.recurrence_done(c) && self.done(&self.work, c) {
+            if self.active[c] && self.recurrence_done(c) && self.done(self.work, c) {
                 self.active[c] = false;
             }
         }
@@ -329,12 +369,12 @@ impl<'a> Run<'a> {
     /// (no non-finite step is taken), and so is its residual.
     fn finish(&mut self) -> f64 {
         if self.true_r_current {
-            std::mem::swap(&mut self.r, &mut self.work);
+            std::mem::swap(self.r, self.work);
         } else {
-            residual_into(self.matrix, self.b, &self.x, &mut self.r);
+            residual_into(self.matrix, self.b, self.x, self.r);
         }
         let rel = |c: usize| {
-            let r = norm(&self.r, c);
+            let r = norm(self.r, c);
             if self.b_norm[c] == 0.0 {
                 r
             } else {
@@ -355,7 +395,9 @@ impl<P: Preconditioner> Solver for Pcg<P> {
         // Read in place where its columns are slices, else copied.
         let copy = copy_unless_sliced(b);
         let b = copy.as_ref().map_or(b, |m| m.as_ref());
-        let mut run = Run::new(&self.matrix, b, x_out.as_ref(), &self.options);
+        // The kept buffers, or new ones where another solve holds them.
+        let mut ws = self.workspace.try_lock().map(|mut w| std::mem::take(&mut *w)).unwrap_or_default();
+        let mut run = Run::new(&self.matrix, b, x_out.as_ref(), &self.options, &mut ws);
         run.first_direction(&self.preconditioner);
         let mut iterations = 0;
         while run.any_active() && iterations < self.options.max_iterations {
@@ -368,16 +410,61 @@ impl<P: Preconditioner> Solver for Pcg<P> {
             run.next_direction(&self.preconditioner, iterations);
         }
         let worst = run.finish();
-        x_out.copy_from(&run.x);
+        x_out.copy_from(&*run.x);
         let (preconditioner, tolerance) = (self.preconditioner.name(), self.options.tolerance);
-        if (0..run.cols()).all(|c| run.done(&run.r, c)) {
+        let converged = (0..run.cols()).all(|c| run.done(run.r, c));
+        let breakdown = run.breakdown;
+        if let Ok(mut kept) = self.workspace.try_lock() {
+            *kept = ws;
+        }
+        if converged {
             return Ok(SolveInfo { iterations, relative_residual: Some(worst) });
         }
-        Err(match run.breakdown {
+        Err(match breakdown {
             Some((iteration, cause)) => {
                 BlockTriError::Breakdown { preconditioner, iteration, cause, residual: worst, tolerance }
             }
             None => BlockTriError::NotConverged { preconditioner, iterations, residual: worst, tolerance },
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::grid_in_time;
+    use crate::{BlockGaussSeidel, SweepOrder};
+
+    /// A solver whose buffers were left by earlier solves of other shapes and values
+    /// (4 columns, then 1, then 3 from a warm start, then a zero right-hand side) gives
+    /// each solve the bits a solver fresh from `new` gives it.
+    #[test]
+    fn kept_buffers_change_no_solve() {
+        let a = grid_in_time(6, 5, 1.0, 1e-3).unwrap();
+        let n = a.dim();
+        let pcg = || {
+            let pre = BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap();
+            Pcg::new(a.clone(), pre, PcgOptions { tolerance: 1e-9, max_iterations: 500, reduction: None })
+        };
+        let reused = pcg();
+        let rhs =
+            |cols: usize, seed: usize| Mat::<f64>::from_fn(n, cols, |i, c| ((i * 7 + c * 5 + seed) % 11) as f64 - 5.0);
+        let cases = [
+            (rhs(4, 0), Mat::<f64>::zeros(n, 4)),
+            (rhs(1, 3), Mat::<f64>::zeros(n, 1)),
+            (rhs(3, 1), Mat::<f64>::from_fn(n, 3, |i, c| 0.1 * ((i + c) % 3) as f64)),
+            (Mat::<f64>::zeros(n, 2), Mat::<f64>::from_fn(n, 2, |i, _| i as f64)),
+        ];
+        for (b, start) in &cases {
+            let (mut kept, mut fresh) = (start.clone(), start.clone());
+            let info = reused.solve(b.as_ref(), kept.as_mut()).unwrap();
+            let fresh_info = pcg().solve(b.as_ref(), fresh.as_mut()).unwrap();
+            assert_eq!(info, fresh_info);
+            for c in 0..b.ncols() {
+                for i in 0..n {
+                    assert_eq!(kept[(i, c)].to_bits(), fresh[(i, c)].to_bits(), "row {i} column {c}");
+                }
+            }
+        }
     }
 }
