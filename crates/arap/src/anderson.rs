@@ -14,22 +14,44 @@ const PIECE: usize = 1 << 14;
 /// `x_next = g_k - sum_j theta_j (g_(j+1) - g_j)` with `theta` minimising
 /// `|f_k - sum_j theta_j (f_(j+1) - f_j)|`, `f = g - x`. The Gram matrix of the `f`
 /// differences is kept up to date (one new row per step, not the whole matrix).
+///
+/// The differences are kept in single precision: the least-squares problem and the
+/// mixing both use the rounded vectors (relative error `2^-24` in each difference, far
+/// below what the mixing needs), which halves the history's memory (12 vectors of the
+/// window's size: 750 MB at 2 M vertex-frames in double precision) and the traffic of
+/// both passes over it. The last `g` and `f`, whose differences are taken, stay double.
 #[derive(Debug, Clone)]
 pub struct Anderson {
     m: usize,
     last: Option<(Vec<f64>, Vec<f64>)>,
-    dg: VecDeque<Vec<f64>>,
-    df: VecDeque<Vec<f64>>,
+    dg: VecDeque<Vec<f32>>,
+    df: VecDeque<Vec<f32>>,
     /// `gram[i][j] = df_i . df_j`, `j <= i`.
     gram: VecDeque<Vec<f64>>,
-    /// Buffers of vectors that left the window, reused (no allocation per step).
+    /// Buffers that left the window or the last pair, reused (no allocation per step).
     pool: Vec<Vec<f64>>,
+    single_pool: Vec<Vec<f32>>,
+}
+
+/// A buffer of length `n` (contents unspecified) from `pool`.
+fn buffer<T: Copy + Default>(pool: &mut Vec<Vec<T>>, n: usize) -> Vec<T> {
+    let mut v = pool.pop().unwrap_or_default();
+    v.resize(n, T::default());
+    v
 }
 
 impl Anderson {
     /// A window of `m` differences.
     pub fn new(m: usize) -> Self {
-        Self { m, last: None, dg: VecDeque::new(), df: VecDeque::new(), gram: VecDeque::new(), pool: Vec::new() }
+        Self {
+            m,
+            last: None,
+            dg: VecDeque::new(),
+            df: VecDeque::new(),
+            gram: VecDeque::new(),
+            pool: Vec::new(),
+            single_pool: Vec::new(),
+        }
     }
 
     /// Forgets the history (after a rejected step).
@@ -37,15 +59,8 @@ impl Anderson {
         if let Some((g, f)) = self.last.take() {
             self.pool.extend([g, f]);
         }
-        self.pool.extend(self.dg.drain(..).chain(self.df.drain(..)));
+        self.single_pool.extend(self.dg.drain(..).chain(self.df.drain(..)));
         self.gram.clear();
-    }
-
-    /// A buffer of length `n` (contents unspecified) from the pool.
-    fn buffer(&mut self, n: usize) -> Vec<f64> {
-        let mut v = self.pool.pop().unwrap_or_default();
-        v.resize(n, 0.0);
-        v
     }
 
     /// Records the pair `(x, g = G(x))` and returns the accelerated next iterate.
@@ -64,20 +79,25 @@ impl Anderson {
     /// Where `x`, `g` and `next` differ in length.
     pub fn step_into(&mut self, x: &[f64], g: &[f64], next: &mut [f64]) {
         assert!(x.len() == g.len() && g.len() == next.len(), "Anderson step on vectors of different lengths");
-        let (mut f, mut g_copy) = (self.buffer(x.len()), self.buffer(g.len()));
-        let mut last = self.last.take();
+        let n = x.len();
+        let last = self.last.take();
         if last.is_some() && self.df.len() == self.m {
-            self.pool.extend(self.dg.pop_front().into_iter().chain(self.df.pop_front()));
+            self.single_pool.extend(self.dg.pop_front().into_iter().chain(self.df.pop_front()));
             self.gram.pop_front();
             for row in &mut self.gram {
                 row.remove(0);
             }
         }
-        let sums = self.first_pass(x, g, &mut f, &mut g_copy, last.as_mut());
+        let mut pair = Pair { f: buffer(&mut self.pool, n), g_copy: buffer(&mut self.pool, n), new: None };
+        if let Some(last) = &last {
+            pair.new = Some((last, buffer(&mut self.single_pool, n), buffer(&mut self.single_pool, n)));
+        }
+        let sums = self.first_pass(x, g, &mut pair);
+        let Pair { f, g_copy, new } = pair;
         let old = self.df.len();
         // `df_i . f` over the window (the new difference's last).
-        let rhs = match last {
-            Some((dg, df)) => {
+        let rhs = match new {
+            Some((_, dg, df)) => {
                 // The new Gram row: `df_i . df_new` over the window, then `df_new . df_new`.
                 self.gram.push_back(sums[..=old].to_vec());
                 self.dg.push_back(dg);
@@ -86,48 +106,48 @@ impl Anderson {
             }
             None => sums,
         };
+        if let Some((g_prev, f_prev)) = last {
+            self.pool.extend([g_prev, f_prev]);
+        }
         self.last = Some((g_copy, f));
         let k = self.df.len();
         let theta = if k == 0 { None } else { self.coefficients(rhs) };
-        let dg: Vec<&[f64]> = self.dg.iter().map(Vec::as_slice).collect();
+        let dg: Vec<&[f32]> = self.dg.iter().map(Vec::as_slice).collect();
         let theta = theta.unwrap_or_default();
         next.par_chunks_mut(PIECE).zip(g.par_chunks(PIECE)).enumerate().for_each(|(piece, (out, g))| {
             let start = piece * PIECE;
             for (i, (n, g)) in out.iter_mut().zip(g).enumerate() {
                 let mut v = *g;
                 for (t, d) in theta.iter().zip(&dg) {
-                    v -= t * d[start + i];
+                    v -= t * f64::from(d[start + i]);
                 }
                 *n = v;
             }
         });
     }
 
-    /// `f = g - x` and `g_copy = g`; where there is a previous pair `(g_prev, f_prev)`,
-    /// it becomes the differences `(g - g_prev, f - f_prev)` in place. Returns the dot
-    /// products of the differences in the window and the new one, `df_i . df_new`
-    /// then `df_new . df_new` (none without a new difference), then `df_i . f` for
-    /// each difference in the window and the new one last. Every dot product is summed
-    /// per piece in order and then over the pieces in order (the same bits on any
-    /// number of threads).
-    fn first_pass(
-        &self,
-        x: &[f64],
-        g: &[f64],
-        f: &mut [f64],
-        g_copy: &mut [f64],
-        last: Option<&mut (Vec<f64>, Vec<f64>)>,
-    ) -> Vec<f64> {
-        let window: Vec<&[f64]> = self.df.iter().map(Vec::as_slice).collect();
-        let sums_len = if last.is_some() { 2 * window.len() + 2 } else { window.len() };
-        let pieces =
-            f.par_chunks_mut(PIECE).zip(g_copy.par_chunks_mut(PIECE)).zip(x.par_chunks(PIECE).zip(g.par_chunks(PIECE)));
+    /// Fills `pair`: `f = g - x`, `g_copy = g` and, where there is a previous pair
+    /// `(g_prev, f_prev)`, the new differences `g - g_prev` and `f - f_prev` rounded to
+    /// single precision. Returns the dot products of the (rounded) differences in the
+    /// window and the new one, `df_i . df_new` then `df_new . df_new` (none without a
+    /// new difference), then `df_i . f` for each difference in the window and the new
+    /// one last. Every dot product is summed per piece in order and then over the
+    /// pieces in order (the same bits on any number of threads).
+    fn first_pass(&self, x: &[f64], g: &[f64], pair: &mut Pair<'_>) -> Vec<f64> {
+        let window: Vec<&[f32]> = self.df.iter().map(Vec::as_slice).collect();
+        let sums_len = if pair.new.is_some() { 2 * window.len() + 2 } else { window.len() };
+        let pieces = pair
+            .f
+            .par_chunks_mut(PIECE)
+            .zip(pair.g_copy.par_chunks_mut(PIECE))
+            .zip(x.par_chunks(PIECE).zip(g.par_chunks(PIECE)));
         let piece = |index: usize, ((f, g_copy), (x, g)), new| Piece { start: index * PIECE, x, g, f, g_copy, new };
-        let partials: Vec<Vec<f64>> = match last {
-            Some((dg, df)) => pieces
+        let partials: Vec<Vec<f64>> = match &mut pair.new {
+            Some((last, dg, df)) => pieces
+                .zip(last.0.par_chunks(PIECE).zip(last.1.par_chunks(PIECE)))
                 .zip(dg.par_chunks_mut(PIECE).zip(df.par_chunks_mut(PIECE)))
                 .enumerate()
-                .map(|(i, (p, new))| piece(i, p, Some(new)).sums(&window, sums_len))
+                .map(|(i, ((p, prev), new))| piece(i, p, Some((prev, new))).sums(&window, sums_len))
                 .collect(),
             None => pieces.enumerate().map(|(i, p)| piece(i, p, None).sums(&window, sums_len)).collect(),
         };
@@ -154,6 +174,20 @@ impl Anderson {
     }
 }
 
+/// The previous `(g, f)`, and the buffers of the new differences `(dg, df)`.
+type NewDifferences<'a> = (&'a (Vec<f64>, Vec<f64>), Vec<f32>, Vec<f32>);
+
+/// The vectors [`Anderson::first_pass`] writes: `f`, the copy of `g` and, after a first
+/// step, the new differences.
+struct Pair<'a> {
+    f: Vec<f64>,
+    g_copy: Vec<f64>,
+    new: Option<NewDifferences<'a>>,
+}
+
+/// The previous `(g, f)` of one piece and its new differences `(dg, df)`.
+type NewPiece<'a> = ((&'a [f64], &'a [f64]), (&'a mut [f32], &'a mut [f32]));
+
 /// One piece of the vectors of [`Anderson::step_into`]'s first pass, from row `start`.
 struct Piece<'a> {
     start: usize,
@@ -161,15 +195,14 @@ struct Piece<'a> {
     g: &'a [f64],
     f: &'a mut [f64],
     g_copy: &'a mut [f64],
-    /// The previous `(g, f)`, to become the new differences.
-    new: Option<(&'a mut [f64], &'a mut [f64])>,
+    new: Option<NewPiece<'a>>,
 }
 
 impl Piece<'_> {
-    /// Fills the piece (`f = g - x`, `g_copy = g`, the new differences) and returns
-    /// its partial dot products, laid out as [`Anderson::first_pass`] returns them,
-    /// each summed from `-0.0` in row order (as `Iterator::sum` adds).
-    fn sums(mut self, window: &[&[f64]], len: usize) -> Vec<f64> {
+    /// Fills the piece (`f = g - x`, `g_copy = g`, the new differences rounded to
+    /// single precision) and returns its partial dot products, laid out as
+    /// [`Anderson::first_pass`] returns them, each summed from `-0.0` in row order.
+    fn sums(mut self, window: &[&[f32]], len: usize) -> Vec<f64> {
         let old = window.len();
         let mut acc = vec![-0.0; len];
         let (sum_df, sum_f) = acc.split_at_mut(if self.new.is_some() { old + 1 } else { 0 });
@@ -178,18 +211,19 @@ impl Piece<'_> {
             let fi = gi - self.x[i];
             self.f[i] = fi;
             self.g_copy[i] = gi;
-            if let Some((dg, df)) = self.new.as_mut() {
-                dg[i] = gi - dg[i];
-                let d = fi - df[i];
-                df[i] = d;
+            if let Some(((g_prev, f_prev), (dg, df))) = self.new.as_mut() {
+                dg[i] = (gi - g_prev[i]) as f32;
+                let rounded = (fi - f_prev[i]) as f32;
+                df[i] = rounded;
+                let d = f64::from(rounded);
                 for (s, w) in sum_df.iter_mut().zip(window) {
-                    *s += w[row] * d;
+                    *s += f64::from(w[row]) * d;
                 }
                 sum_df[old] += d * d;
                 sum_f[old] += d * fi;
             }
             for (s, w) in sum_f.iter_mut().zip(window) {
-                *s += w[row] * fi;
+                *s += f64::from(w[row]) * fi;
             }
         }
         acc
@@ -235,7 +269,7 @@ mod tests {
         assert_eq!(acc.df.len(), 3);
         for i in 0..3 {
             for j in 0..=i {
-                let fresh: f64 = acc.df[i].iter().zip(&acc.df[j]).map(|(a, b)| a * b).sum();
+                let fresh: f64 = acc.df[i].iter().zip(&acc.df[j]).map(|(&a, &b)| f64::from(a) * f64::from(b)).sum();
                 assert!((acc.gram[i][j] - fresh).abs() <= 1e-10 * fresh.abs().max(1.0), "{i} {j}");
             }
         }
