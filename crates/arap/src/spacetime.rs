@@ -321,14 +321,24 @@ fn hard_systems(
         }
         _ => None,
     };
+    // Each range's matrix: the blocks themselves where the ROI is the whole mesh (no
+    // copy: on the 2 M vertex-frame case they are 230 MB), else a principal submatrix.
+    let matrices: Vec<Option<BlockTridiagonal>> = match full {
+        Some(full) if roi.len() == v => full.split(&ranges)?.into_iter().map(Some).collect(),
+        Some(full) => {
+            ranges.iter().map(|range| full.principal(range.clone(), &roi).map(Some)).collect::<Result<_, _>>()?
+        }
+        None => ranges.iter().map(|_| None).collect(),
+    };
     let built: Vec<Result<System, ArapError>> = ranges
         .into_par_iter()
-        .map(|range| {
+        .zip(matrices)
+        .map(|(range, matrix)| {
             let unknowns: Vec<usize> =
                 range.clone().flat_map(|k| (0..v).map(move |i| k * v + i)).filter(|&a| fixed[a].is_none()).collect();
-            let solver: Box<dyn Solver> = match (&full, &shared) {
-                (Some(full), Some(symbolic)) => {
-                    let a = full.principal(range.clone(), &roi)?;
+            let iterative = matrix.is_some();
+            let solver: Box<dyn Solver> = match (matrix, &shared) {
+                (Some(a), Some(symbolic)) => {
                     let frames = FrameFactors::with_symbolic(&a, symbolic, &Ordering::LeastFill)?;
                     let pre = TwoLevel::new(&a, BlockGaussSeidel::from_factors(frames, SweepOrder::RedBlack));
                     Box::new(Pcg::new(a, pre, policy.pcg))
@@ -338,7 +348,7 @@ fn hard_systems(
                     Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
                 }
             };
-            Ok(System { unknowns, solver, iterative: full.is_some() })
+            Ok(System { unknowns, solver, iterative })
         })
         .collect();
     built.into_iter().collect()

@@ -331,6 +331,32 @@ impl BlockTridiagonal {
         Ok(Self { block_size: m, diagonal, off_diagonal })
     }
 
+    /// The matrix cut into the diagonal block ranges `ranges` (in increasing order, not
+    /// overlapping), each the principal submatrix on its blocks with every unknown
+    /// kept: [`Self::principal`] without a copy, the blocks moved (those outside every
+    /// range, and the couplings between ranges, dropped).
+    pub fn split(self, ranges: &[std::ops::Range<usize>]) -> Result<Vec<Self>, BlockTriError> {
+        let blocks = self.num_blocks();
+        let mut end = 0;
+        for range in ranges {
+            if range.is_empty() || range.start < end || range.end > blocks {
+                return Err(ShapeError::BlockRange { start: range.start, end: range.end, blocks }.into());
+            }
+            end = range.end;
+        }
+        let n = self.block_size;
+        let mut diagonal: Vec<Option<SparseColMat<usize, f64>>> = self.diagonal.into_iter().map(Some).collect();
+        let mut off_diagonal: Vec<Option<Vec<f64>>> = self.off_diagonal.into_iter().map(Some).collect();
+        Ok(ranges
+            .iter()
+            .map(|range| Self {
+                block_size: n,
+                diagonal: range.clone().filter_map(|k| diagonal[k].take()).collect(),
+                off_diagonal: (range.start..range.end - 1).filter_map(|k| off_diagonal[k].take()).collect(),
+            })
+            .collect())
+    }
+
     /// The whole matrix as one sparse matrix (both triangles), for direct solvers.
     pub fn to_sparse(&self) -> SparseColMat<usize, f64> {
         let n = self.block_size;

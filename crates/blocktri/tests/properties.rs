@@ -224,6 +224,34 @@ proptest! {
         prop_assert_eq!(sub.to_dense(), expected);
     }
 
+    /// Splitting into block ranges gives each range's principal submatrix with every
+    /// unknown kept; ranges out of order, overlapping or out of bounds are refused.
+    #[test]
+    fn a_split_is_the_principal_submatrices_of_its_ranges(case in case_strategy(), cuts in any::<u8>()) {
+        let a = case.matrix();
+        let (k, n) = (a.num_blocks(), a.block_size());
+        let all: Vec<usize> = (0..n).collect();
+        // Ranges between cut points, every other one skipped where bit 7 says so.
+        let mut ranges = Vec::new();
+        let mut start = 0;
+        for b in 1..=k {
+            if b == k || cuts >> (b - 1) & 1 == 1 {
+                if !(cuts >> 7 == 1 && ranges.len() % 2 == 1) {
+                    ranges.push(start..b);
+                }
+                start = b;
+            }
+        }
+        let expected: Vec<Mat<f64>> = ranges.iter().map(|r| a.principal(r.clone(), &all).unwrap().to_dense()).collect();
+        let parts = a.clone().split(&ranges).unwrap();
+        prop_assert_eq!(parts.len(), ranges.len());
+        for (part, expected) in parts.iter().zip(&expected) {
+            prop_assert_eq!(&part.to_dense(), expected);
+        }
+        prop_assert!(a.clone().split(&[0..1, 0..1]).is_err());
+        prop_assert!(a.clone().split(std::slice::from_ref(&(0..k + 1))).is_err());
+    }
+
     #[test]
     fn every_solver_agrees_with_a_dense_solve(case in case_strategy(), cols in 1usize..5) {
         let a = case.matrix();
