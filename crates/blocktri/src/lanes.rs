@@ -286,6 +286,33 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
         acc
     }
 
+    /// [`Self::column_dot`] in four partial sums, entries taken in turn from the last
+    /// up and added `(s0 + s1) + (s2 + s3)`: four independent chains of additions
+    /// instead of one (the latency of one addition per entry bounds a single chain).
+    #[inline(always)]
+    fn column_dot4(&self, j: usize, y: &[Lane]) -> Lane {
+        let (rows, values) = self.column(j);
+        let mut acc = [[0.0; LANES]; 4];
+        let (rows4, values4) = (rows.rchunks_exact(4), values.rchunks_exact(4));
+        let (rest_rows, rest_values) = (rows4.remainder(), values4.remainder());
+        for (r, v) in rows4.zip(values4) {
+            for q in 0..4 {
+                // `rchunks` keep their own order: entry 3 of a chunk is the last.
+                let (l, yi): (f64, _) = (v[3 - q].into(), &y[r[3 - q].get()]);
+                for c in 0..LANES {
+                    acc[q][c] += l * yi[c];
+                }
+            }
+        }
+        for (q, (&i, &l)) in rest_rows.iter().zip(rest_values).rev().enumerate() {
+            let (l, yi): (f64, _) = (l.into(), &y[i.get()]);
+            for c in 0..LANES {
+                acc[q][c] += l * yi[c];
+            }
+        }
+        std::array::from_fn(|c| (acc[0][c] + acc[1][c]) + (acc[2][c] + acc[3][c]))
+    }
+
     /// `L y = y` then `L^T y = y` in faer's order, `values` the `l_ij`.
     #[inline(always)]
     fn solve(&self, y: &mut [Lane]) {
@@ -313,7 +340,7 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
             self.eliminate(j, y[j], y);
         }
         for j in (0..y.len()).rev() {
-            let acc = self.column_dot(j, y);
+            let acc = self.column_dot4(j, y);
             // Two products, not one with d^2, which could overflow where x does not.
             let d = self.inv_diag[j];
             let yj = &mut y[j];
