@@ -99,8 +99,6 @@ struct System {
 pub struct SpacetimeProblem {
     w: CsMat<f64>,
     rest: Vec<Vector4<f64>>,
-    /// `s_a = sum_(b != a) w_ab (p_a - p_b)` at rest (`w_ab = -W_ab`).
-    rest_sum: Vec<Vector4<f64>>,
     /// The right-hand side's constant part: `sum_b w_ab t_b` over the eliminated
     /// neighbours `b` (hard mode), or `lambda t_a` (soft mode, `a` constrained).
     constant_rhs: Vec<Vector4<f64>>,
@@ -413,10 +411,6 @@ impl SpacetimeProblem {
             ConstraintMode::Hard => (hard_systems(&w, blocks, &fixed, in_roi, kw, v, &policy)?, None),
         };
         timings.factorize += t1.elapsed().as_secs_f64();
-        let rest_sum = (0..kw * v)
-            .into_par_iter()
-            .map(|a| weights_of(&w, a).map(|(b, w_ab)| w_ab * (rest[a] - rest[b])).sum())
-            .collect();
         let constant_rhs = constant_rhs(&w, &fixed, penalty);
         let mut slots = vec![NOT_SOLVED; kw * v];
         for (s, system) in systems.iter().enumerate() {
@@ -429,7 +423,6 @@ impl SpacetimeProblem {
         Ok(Self {
             w,
             rest,
-            rest_sum,
             constant_rhs,
             fixed,
             penalty,
@@ -500,8 +493,8 @@ impl SpacetimeProblem {
 
     /// The global step from rotations `r`, warm-started from `p`: for every unknown
     /// `a`, `b_a = sum_b w_ab (R_a + R_b) e_ab / 2` (`e_ab = p_a - p_b` at rest) plus the
-    /// fixed neighbours' `w_ab p'_b`, as `R_a s_a / 2 + sum_b w_ab R_b e_ab / 2` plus
-    /// the precomputed constants `s_a = sum_b w_ab e_ab` and `constant_rhs` (rows in
+    /// fixed neighbours' `w_ab p'_b`, as `R_a s_a / 2 + sum_b w_ab R_b e_ab / 2` with
+    /// `s_a = sum_b w_ab e_ab`, plus the precomputed `constant_rhs` (rows in
     /// parallel); the independent systems are solved in parallel.
     pub fn global(&self, r: &[Matrix4<f64>], p: &[Vector4<f64>]) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
         let mut out = Vec::new();
@@ -574,13 +567,16 @@ impl SpacetimeProblem {
         linear
     }
 
-    /// Row `a` of the global step's right-hand side (see [`Self::global`]).
+    /// Row `a` of the global step's right-hand side (see [`Self::global`]), in one
+    /// pass over the row: `s_a` and the neighbours' terms side by side.
     fn rhs_row(&self, r: &[Matrix4<f64>], a: usize) -> Vector4<f64> {
-        let mut ba = 0.5 * (r[a] * self.rest_sum[a]) + self.constant_rhs[a];
+        let (mut s_a, mut neighbours) = (Vector4::zeros(), Vector4::zeros());
         for (b, w_ab) in weights_of(&self.w, a) {
-            ba += (0.5 * w_ab) * (r[b] * (self.rest[a] - self.rest[b]));
+            let e_ab = self.rest[a] - self.rest[b];
+            s_a += w_ab * e_ab;
+            neighbours += (0.5 * w_ab) * (r[b] * e_ab);
         }
-        ba
+        0.5 * (r[a] * s_a) + self.constant_rhs[a] + neighbours
     }
 
     /// Runs the iteration: initial guess by one global step with `R = I`, then

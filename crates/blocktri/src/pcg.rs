@@ -1,9 +1,10 @@
 //! Preconditioned conjugate gradients on a block-tridiagonal matrix, several
 //! right-hand sides at once.
 
-use crate::matrix::copy_unless_sliced;
+use crate::matrix::{copy_unless_sliced, has_sliced_columns};
 use crate::solver::check_solve_shapes;
 use crate::{BlockTriError, BlockTridiagonal, BreakdownCause, SolveInfo, Solver};
+use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
 use std::sync::Mutex;
@@ -65,7 +66,8 @@ pub struct Pcg<P> {
     workspace: Mutex<Workspace>,
 }
 
-/// The four `n x cols` buffers of a solve: `x`, `r`, `p` and the work vector.
+/// The `n x cols` buffers of a solve: `r`, `p`, the work vector, and `x` where the
+/// caller's iterate does not have sliced columns (it is iterated in place otherwise).
 struct Workspace {
     x: Mat<f64>,
     r: Mat<f64>,
@@ -81,9 +83,10 @@ impl Default for Workspace {
 }
 
 impl Workspace {
-    /// Every buffer `n x cols` (contents unspecified).
-    fn fit(&mut self, n: usize, cols: usize) {
-        for m in [&mut self.x, &mut self.r, &mut self.p, &mut self.work] {
+    /// Every buffer `n x cols` (contents unspecified), `x` only if `with_x`.
+    fn fit(&mut self, n: usize, cols: usize, with_x: bool) {
+        let x = with_x.then_some(&mut self.x);
+        for m in [&mut self.r, &mut self.p, &mut self.work].into_iter().chain(x) {
             if (m.nrows(), m.ncols()) != (n, cols) {
                 *m = Mat::zeros(n, cols);
             }
@@ -167,9 +170,14 @@ fn column<'m>(m: MatRef<'m, f64>, c: usize) -> &'m [f64] {
     m.col(c).try_as_col_major().expect("contiguous rows").as_slice()
 }
 
+/// Column `c` of `m`, whose rows are contiguous, mutable.
+fn column_mut(m: MatMut<'_, f64>, c: usize) -> &mut [f64] {
+    m.col_mut(c).try_as_col_major_mut().expect("contiguous rows").as_slice_mut()
+}
+
 /// `r = b - A x`.
-fn residual_into(a: &BlockTridiagonal, b: MatRef<'_, f64>, x: &Mat<f64>, r: &mut Mat<f64>) {
-    a.residual(b, x.as_ref(), r.as_mut());
+fn residual_into(a: &BlockTridiagonal, b: MatRef<'_, f64>, x: MatRef<'_, f64>, r: &mut Mat<f64>) {
+    a.residual(b, x, r.as_mut());
 }
 
 /// Whether `r^T M^-1 r` lets the recurrence go on: finite and positive.
@@ -189,7 +197,8 @@ struct Run<'a> {
     matrix: &'a BlockTridiagonal,
     /// The right-hand sides, each column one slice.
     b: MatRef<'a, f64>,
-    x: &'a mut Mat<f64>,
+    /// The iterate, its columns slices (the caller's, or the workspace's copy).
+    x: MatMut<'a, f64>,
     /// The recurrence residual, and its squared column norms.
     r: &'a mut Mat<f64>,
     rr: Vec<f64>,
@@ -212,20 +221,18 @@ struct Run<'a> {
 }
 
 impl<'a> Run<'a> {
-    /// Starts from the warm start `x`, in the buffers of `ws`: its residual, the
-    /// targets, and zero right-hand sides solved at once (`x = 0`).
+    /// Starts from the warm start in `x` (whose columns are slices), `r`, `p` and
+    /// `work` buffers of its shape: its residual, the targets, and zero right-hand sides
+    /// solved at once (`x = 0`).
     fn new(
         matrix: &'a BlockTridiagonal,
         b: MatRef<'a, f64>,
-        x: MatRef<'_, f64>,
+        x: MatMut<'a, f64>,
         options: &PcgOptions,
-        ws: &'a mut Workspace,
+        [r, p, work]: [&'a mut Mat<f64>; 3],
     ) -> Self {
-        let (n, cols) = (b.nrows(), b.ncols());
-        ws.fit(n, cols);
-        ws.x.copy_from(x);
+        let cols = b.ncols();
         let b_norm: Vec<f64> = (0..cols).map(|c| dot(column(b, c), column(b, c)).sqrt()).collect();
-        let Workspace { x, r, p, work } = ws;
         let mut run = Run {
             matrix,
             x,
@@ -241,10 +248,10 @@ impl<'a> Run<'a> {
             b,
             b_norm,
         };
-        if (0..cols).all(|c| run.x.col_as_slice(c).iter().all(|&v| v == 0.0)) {
+        if (0..cols).all(|c| column(run.x.rb(), c).iter().all(|&v| v == 0.0)) {
             run.r.copy_from(run.b); // a cold start: A 0 = 0, no product
         } else {
-            residual_into(run.matrix, run.b, run.x, run.r);
+            residual_into(run.matrix, run.b, run.x.rb(), run.r);
         }
         run.rr = (0..cols).map(|c| norm2(run.r, c)).collect();
         let tol = options.tolerance;
@@ -257,7 +264,7 @@ impl<'a> Run<'a> {
         run.active = (0..cols).map(|c| !run.recurrence_done(c)).collect();
         for c in 0..cols {
             if run.b_norm[c] == 0.0 {
-                run.x.col_as_slice_mut(c).fill(0.0);
+                column_mut(run.x.rb_mut(), c).fill(0.0);
                 run.r.col_as_slice_mut(c).fill(0.0);
                 run.rr[c] = 0.0;
                 run.active[c] = false;
@@ -320,7 +327,7 @@ impl<'a> Run<'a> {
                 self.stop(c, iteration, BreakdownCause::MatrixIndefinite);
                 continue;
             }
-            let (x, r) = (self.x.col_as_slice_mut(c), self.r.col_as_slice_mut(c));
+            let (x, r) = (column_mut(self.x.rb_mut(), c), self.r.col_as_slice_mut(c));
             self.rr[c] = update(x, r, self.p.col_as_slice(c), self.work.col_as_slice(c), step);
         }
     }
@@ -331,7 +338,7 @@ impl<'a> Run<'a> {
         if !(0..self.cols()).any(|c| self.active[c] && self.recurrence_done(c)) {
             return;
         }
-        residual_into(self.matrix, self.b, self.x, self.work);
+        residual_into(self.matrix, self.b, self.x.rb(), self.work);
         self.true_r_current = true;
         for c in 0..self.cols() {
             if self.active[c] && self.recurrence_done(c) && self.done(self.work, c) {
@@ -371,7 +378,7 @@ impl<'a> Run<'a> {
         if self.true_r_current {
             std::mem::swap(self.r, self.work);
         } else {
-            residual_into(self.matrix, self.b, self.x, self.r);
+            residual_into(self.matrix, self.b, self.x.rb(), self.r);
         }
         let rel = |c: usize| {
             let r = norm(self.r, c);
@@ -395,9 +402,19 @@ impl<P: Preconditioner> Solver for Pcg<P> {
         // Read in place where its columns are slices, else copied.
         let copy = copy_unless_sliced(b);
         let b = copy.as_ref().map_or(b, |m| m.as_ref());
-        // The kept buffers, or new ones where another solve holds them.
+        // The kept buffers, or new ones where another solve holds them; `x_out` is
+        // iterated in place where its columns are slices.
         let mut ws = self.workspace.try_lock().map(|mut w| std::mem::take(&mut *w)).unwrap_or_default();
-        let mut run = Run::new(&self.matrix, b, x_out.as_ref(), &self.options, &mut ws);
+        let in_place = has_sliced_columns(x_out.rb());
+        ws.fit(b.nrows(), b.ncols(), !in_place);
+        let Workspace { x: x_copy, r, p, work } = &mut ws;
+        let x = if in_place {
+            x_out.rb_mut()
+        } else {
+            x_copy.copy_from(x_out.rb());
+            x_copy.as_mut()
+        };
+        let mut run = Run::new(&self.matrix, b, x, &self.options, [r, p, work]);
         run.first_direction(&self.preconditioner);
         let mut iterations = 0;
         while run.any_active() && iterations < self.options.max_iterations {
@@ -410,10 +427,13 @@ impl<P: Preconditioner> Solver for Pcg<P> {
             run.next_direction(&self.preconditioner, iterations);
         }
         let worst = run.finish();
-        x_out.copy_from(&*run.x);
         let (preconditioner, tolerance) = (self.preconditioner.name(), self.options.tolerance);
         let converged = (0..run.cols()).all(|c| run.done(run.r, c));
         let breakdown = run.breakdown;
+        drop(run);
+        if !in_place {
+            x_out.copy_from(&ws.x);
+        }
         if let Ok(mut kept) = self.workspace.try_lock() {
             *kept = ws;
         }

@@ -561,7 +561,7 @@ fn pcg_warm_start_from_the_solution_takes_no_iteration() {
 }
 
 #[test]
-fn pcg_reads_right_hand_sides_of_any_layout() {
+fn pcg_reads_right_hand_sides_and_iterates_of_any_layout() {
     let a = shifted_laplacian(5, 7, 0.5);
     let b = Mat::<f64>::from_fn(a.dim(), 3, |i, c| ((i * 5 + c * 3) % 7) as f64 - 3.0);
     let pcg = Pcg::new(a.clone(), BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap(), PcgOptions::default());
@@ -570,6 +570,14 @@ fn pcg_reads_right_hand_sides_of_any_layout() {
     let bt = b.transpose().to_owned();
     let (xt, _) = pcg.solve_new(bt.transpose()).unwrap();
     assert_eq!(x, xt);
+    // And into an iterate with a row stride (solved in a copy), from a warm start: the
+    // bits of a solve in place.
+    let start = Mat::<f64>::from_fn(a.dim(), 3, |i, c| 0.01 * ((i + c) % 5) as f64);
+    let mut in_place = start.clone();
+    pcg.solve(b.as_ref(), in_place.as_mut()).unwrap();
+    let mut rows = start.transpose().to_owned();
+    pcg.solve(b.as_ref(), rows.as_mut().transpose_mut()).unwrap();
+    assert_eq!(in_place, rows.transpose().to_owned());
     let r = &b - a.to_dense() * &x;
     assert!((0..3).all(|c| r.col(c).norm_l2() <= 1e-9 * b.col(c).norm_l2()));
 }
