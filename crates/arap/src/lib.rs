@@ -34,6 +34,7 @@ mod rotation;
 mod runner;
 mod spacetime;
 mod timings;
+mod weights;
 
 pub use anderson::Anderson;
 pub use edit::{EditFile, ResolvedEdit};

@@ -4,6 +4,7 @@
 use crate::anderson::Anderson;
 use crate::edit::{Acceleration, ConstraintMode};
 use crate::rotation::fit_rotations4;
+use crate::weights::SpokeWeights;
 use crate::{ArapError, Timings};
 use nalgebra::{Matrix4, Vector3, Vector4};
 use rayon::prelude::*;
@@ -97,7 +98,8 @@ struct System {
 
 /// The 4D problem on a window, set up once.
 pub struct SpacetimeProblem {
-    w: CsMat<f64>,
+    /// The spokes' weights, from the stiffness `W` (which is not kept).
+    w: SpokeWeights,
     rest: Vec<Vector4<f64>>,
     /// The right-hand side's constant part: `sum_b w_ab t_b` over the eliminated
     /// neighbours `b` (hard mode), or `lambda t_a` (soft mode, `a` constrained).
@@ -128,20 +130,6 @@ const NOT_SOLVED: (u32, u32) = (u32::MAX, u32::MAX);
 /// Rows per task where a system's right-hand side and iterate are filled.
 const GLOBAL_ROWS: usize = 4096;
 
-/// Row `a` of the stiffness. Every caller's `a` is a vertex of the window, below
-/// `w.rows()` (the matrix is built on the window), so the row exists.
-fn row_of(w: &CsMat<f64>, a: usize) -> sprs::CsVecView<'_, f64> {
-    debug_assert!(a < w.rows(), "row {a} of a {}-row stiffness", w.rows());
-    w.outer_view(a).unwrap_or_else(|| sprs::CsVecView::new(w.cols(), &[], &[]))
-}
-
-/// The ARAP weights of vertex `a`'s spokes: `(b, w_ab)` with `w_ab = -W_ab`, `b != a`
-/// (docs/conventions.md, "Editing": the weights are the negated off-diagonal stiffness).
-fn weights_of(w: &CsMat<f64>, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
-    let (columns, entries) = row_of(w, a).into_raw_storage();
-    columns.iter().zip(entries).filter(move |&(&b, _)| b != a).map(|(&b, &entry)| (b, -entry))
-}
-
 /// Rows per task of the local step (a multiple of the four lanes of its rotation fits).
 const LOCAL_CHUNK: usize = 256;
 
@@ -159,12 +147,12 @@ fn covariance(spokes: impl Iterator<Item = Spoke>) -> Matrix4<f64> {
 
 /// The right-hand side's constant part: `sum_b w_ab t_b` over the eliminated neighbours
 /// `b` of each unknown `a` (hard mode), or `lambda t_a` (soft mode, `a` constrained).
-fn constant_rhs(w: &CsMat<f64>, fixed: &[Option<Vector4<f64>>], penalty: Option<f64>) -> Vec<Vector4<f64>> {
+fn constant_rhs(w: &SpokeWeights, fixed: &[Option<Vector4<f64>>], penalty: Option<f64>) -> Vec<Vector4<f64>> {
     (0..fixed.len())
         .into_par_iter()
         .map(|a| match penalty {
             Some(l) => fixed[a].map_or(Vector4::zeros(), |t| l * t),
-            None => weights_of(w, a).filter_map(|(b, w_ab)| fixed[b].map(|t| w_ab * t)).sum(),
+            None => w.row(a).filter_map(|(b, w_ab)| fixed[b].map(|t| w_ab * t)).sum(),
         })
         .collect()
 }
@@ -410,6 +398,7 @@ impl SpacetimeProblem {
             }
             ConstraintMode::Hard => (hard_systems(&w, blocks, &fixed, in_roi, kw, v, &policy)?, None),
         };
+        let w = SpokeWeights::new(&w).ok_or_else(|| ArapError::invalid("window", "more than 2^32 vertex-frames"))?;
         timings.factorize += t1.elapsed().as_secs_f64();
         let constant_rhs = constant_rhs(&w, &fixed, penalty);
         let mut slots = vec![NOT_SOLVED; kw * v];
@@ -442,7 +431,7 @@ impl SpacetimeProblem {
     /// as they are read (one pass for the covariance, one for the energy, the rows of a
     /// chunk still in cache: nothing is stored).
     fn spokes<'s>(&'s self, p: &'s [Vector4<f64>], a: usize) -> impl Iterator<Item = Spoke> + 's {
-        weights_of(&self.w, a).map(move |(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b]))
+        self.w.row(a).map(move |(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b]))
     }
 
     /// Vertex `a`'s term of the energy of [`Self::local_step`] at rotation `ra`.
@@ -571,7 +560,7 @@ impl SpacetimeProblem {
     /// pass over the row: `s_a` and the neighbours' terms side by side.
     fn rhs_row(&self, r: &[Matrix4<f64>], a: usize) -> Vector4<f64> {
         let (mut s_a, mut neighbours) = (Vector4::zeros(), Vector4::zeros());
-        for (b, w_ab) in weights_of(&self.w, a) {
+        for (b, w_ab) in self.w.row(a) {
             let e_ab = self.rest[a] - self.rest[b];
             s_a += w_ab * e_ab;
             neighbours += (0.5 * w_ab) * (r[b] * e_ab);
