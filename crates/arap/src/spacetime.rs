@@ -3,6 +3,7 @@
 
 use crate::anderson::Anderson;
 use crate::edit::{Acceleration, ConstraintMode};
+use crate::held::HeldVertices;
 use crate::rotation::fit_rotations4;
 use crate::weights::SpokeWeights;
 use crate::{ArapError, Timings};
@@ -101,10 +102,8 @@ pub struct SpacetimeProblem {
     /// The spokes' weights, from the stiffness `W` (which is not kept).
     w: SpokeWeights,
     rest: Vec<Vector4<f64>>,
-    /// The right-hand side's constant part: `sum_b w_ab t_b` over the eliminated
-    /// neighbours `b` (hard mode), or `lambda t_a` (soft mode, `a` constrained).
-    constant_rhs: Vec<Vector4<f64>>,
-    fixed: Vec<Option<Vector4<f64>>>,
+    /// The held vertices and their targets `t`.
+    held: HeldVertices,
     penalty: Option<f64>,
     systems: Vec<System>,
     /// Where each window vertex is solved for: `(system, row)`, or [`NOT_SOLVED`].
@@ -113,8 +112,6 @@ pub struct SpacetimeProblem {
     /// next (a step that finds them taken, by another at the same time, makes its own).
     buffers: Mutex<Vec<(Mat<f64>, Mat<f64>)>>,
     n_frames: usize,
-    /// The key frame, an index into the window.
-    keyframe: usize,
     sqrt_alpha: f64,
     /// `t^k` of each window frame.
     frame_times: Vec<f64>,
@@ -145,18 +142,6 @@ fn covariance(spokes: impl Iterator<Item = Spoke>) -> Matrix4<f64> {
     s
 }
 
-/// The right-hand side's constant part: `sum_b w_ab t_b` over the eliminated neighbours
-/// `b` of each unknown `a` (hard mode), or `lambda t_a` (soft mode, `a` constrained).
-fn constant_rhs(w: &SpokeWeights, fixed: &[Option<Vector4<f64>>], penalty: Option<f64>) -> Vec<Vector4<f64>> {
-    (0..fixed.len())
-        .into_par_iter()
-        .map(|a| match penalty {
-            Some(l) => fixed[a].map_or(Vector4::zeros(), |t| l * t),
-            None => w.row(a).filter_map(|(b, w_ab)| fixed[b].map(|t| w_ab * t)).sum(),
-        })
-        .collect()
-}
-
 /// Every window vertex as `(sqrt(alpha) t^k, x, y, z)`, frame-major.
 fn embedding(window: &Sequence, sqrt_alpha: f64) -> Vec<Vector4<f64>> {
     let v = window.n_vertices();
@@ -167,40 +152,6 @@ fn embedding(window: &Sequence, sqrt_alpha: f64) -> Vec<Vector4<f64>> {
             Vector4::new(sqrt_alpha * window.times()[k], x.x, x.y, x.z)
         })
         .collect()
-}
-
-/// The constrained frame of an edit: its index in the window, its embedded time
-/// `sqrt(alpha) t^k`, and where its vertices go.
-struct KeyConstraint<'a> {
-    index: usize,
-    time: f64,
-    positions: &'a [Vector3<f64>],
-}
-
-/// Where each window vertex is held (`None`: free): the key frame at its positions,
-/// vertices outside the ROI and (anchored) the end frames at rest.
-fn constraints(
-    rest: &[Vector4<f64>],
-    kw: usize,
-    v: usize,
-    key: &KeyConstraint,
-    in_roi: &[bool],
-    anchor_ends: bool,
-) -> Vec<Option<Vector4<f64>>> {
-    let mut fixed: Vec<Option<Vector4<f64>>> = vec![None; kw * v];
-    for k in 0..kw {
-        let end = anchor_ends && kw > 1 && (k == 0 || k == kw - 1);
-        for i in 0..v {
-            let a = k * v + i;
-            if k == key.index {
-                let x = key.positions[i];
-                fixed[a] = Some(Vector4::new(key.time, x.x, x.y, x.z));
-            } else if end || !in_roi[i] {
-                fixed[a] = Some(rest[a]);
-            }
-        }
-    }
-    fixed
 }
 
 /// The conjugate-gradient options of the global step, and whether their tolerance sits
@@ -229,13 +180,13 @@ struct SystemPolicy {
 fn soft_system(
     w: &CsMat<f64>,
     blocks: Option<Blocks>,
-    fixed: &[Option<Vector4<f64>>],
+    held: &HeldVertices,
     lambda: f64,
     v: usize,
     policy: &SystemPolicy,
 ) -> Result<System, ArapError> {
-    let n = fixed.len();
-    let shift = |a: usize| if fixed[a].is_some() { lambda } else { 0.0 };
+    let n = w.rows();
+    let shift = |a: usize| if held.is_held(a) { lambda } else { 0.0 };
     let unknowns: Vec<usize> = (0..n).collect();
     let iterative = blocks.is_some();
     let solver: Box<dyn Solver> = if let Some((mut diagonal, off)) = blocks {
@@ -263,8 +214,8 @@ type Blocks = (Vec<CsMat<f64>>, Vec<Vec<f64>>);
 
 /// The frame ranges whose unknowns couple: with tridiagonal weights, runs of frames
 /// between fully constrained frames; otherwise all frames at once (if any is free).
-fn coupled_ranges(fixed: &[Option<Vector4<f64>>], kw: usize, v: usize, tridiagonal: bool) -> Vec<Range<usize>> {
-    let frame_free = |k: usize| (0..v).any(|i| fixed[k * v + i].is_none());
+fn coupled_ranges(held: &HeldVertices, kw: usize, v: usize, tridiagonal: bool) -> Vec<Range<usize>> {
+    let frame_free = |k: usize| (0..v).any(|i| !held.is_held(k * v + i));
     if !tridiagonal {
         return if (0..kw).any(frame_free) { std::iter::once(0..kw).collect() } else { Vec::new() };
     }
@@ -290,14 +241,14 @@ fn coupled_ranges(fixed: &[Option<Vector4<f64>>], kw: usize, v: usize, tridiagon
 fn hard_systems(
     w: &CsMat<f64>,
     blocks: Option<Blocks>,
-    fixed: &[Option<Vector4<f64>>],
+    held: &HeldVertices,
     in_roi: &[bool],
     kw: usize,
     v: usize,
     policy: &SystemPolicy,
 ) -> Result<Vec<System>, ArapError> {
     let roi: Vec<usize> = (0..v).filter(|&i| in_roi[i]).collect();
-    let ranges = coupled_ranges(fixed, kw, v, policy.tridiagonal);
+    let ranges = coupled_ranges(held, kw, v, policy.tridiagonal);
     let full = blocks.map(|(diagonal, off)| BlockTridiagonal::from_symmetric_blocks(diagonal, off)).transpose()?;
     let shared = match (&full, ranges.first()) {
         (Some(full), Some(range)) => {
@@ -321,7 +272,7 @@ fn hard_systems(
         .zip(matrices)
         .map(|(range, matrix)| {
             let unknowns: Vec<usize> =
-                range.clone().flat_map(|k| (0..v).map(move |i| k * v + i)).filter(|&a| fixed[a].is_none()).collect();
+                range.clone().flat_map(|k| (0..v).map(move |i| k * v + i)).filter(|&a| !held.is_held(a)).collect();
             let iterative = matrix.is_some();
             let solver: Box<dyn Solver> = match (matrix, &shared) {
                 (Some(a), Some(symbolic)) => {
@@ -344,12 +295,7 @@ impl SpacetimeProblem {
     /// Moves the key frame's constraint to `key_positions` (the matrices and their
     /// factorisations do not depend on where it is: only the right-hand side changes).
     pub fn set_key_positions(&mut self, key_positions: &[Vector3<f64>]) {
-        let (v, k) = (self.v, self.keyframe);
-        let time = self.sqrt_alpha * self.frame_times[k];
-        for (i, x) in key_positions.iter().enumerate().take(v) {
-            self.fixed[k * v + i] = Some(Vector4::new(time, x.x, x.y, x.z));
-        }
-        self.constant_rhs = constant_rhs(&self.w, &self.fixed, self.penalty);
+        self.held.move_key(key_positions);
     }
 
     /// Builds `W` on `window` and the constraint set: the key frame (`keyframe`, an
@@ -384,9 +330,8 @@ impl SpacetimeProblem {
         let t1 = Instant::now();
         let sqrt_alpha = options.alpha.sqrt();
         let rest = embedding(window, sqrt_alpha);
-        let key =
-            KeyConstraint { index: keyframe, time: sqrt_alpha * window.times()[keyframe], positions: key_positions };
-        let fixed = constraints(&rest, kw, v, &key, in_roi, options.anchor_ends);
+        let key = (keyframe, sqrt_alpha * window.times()[keyframe], key_positions);
+        let held = HeldVertices::new(kw, v, key, in_roi, options.anchor_ends);
         let (pcg_options, inner_floor_binds) = inner_pcg_options(options.tolerance, key_positions);
         let policy = SystemPolicy { tridiagonal, pcg: pcg_options };
         let (systems, penalty) = match options.constraints {
@@ -394,13 +339,12 @@ impl SpacetimeProblem {
                 let mean_diag =
                     (0..w.rows()).map(|a| w.get(a, a).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
                 let lambda = options.lambda.unwrap_or(100.0 * mean_diag);
-                (vec![soft_system(&w, blocks, &fixed, lambda, v, &policy)?], Some(lambda))
+                (vec![soft_system(&w, blocks, &held, lambda, v, &policy)?], Some(lambda))
             }
-            ConstraintMode::Hard => (hard_systems(&w, blocks, &fixed, in_roi, kw, v, &policy)?, None),
+            ConstraintMode::Hard => (hard_systems(&w, blocks, &held, in_roi, kw, v, &policy)?, None),
         };
         let w = SpokeWeights::new(&w).ok_or_else(|| ArapError::invalid("window", "more than 2^32 vertex-frames"))?;
         timings.factorize += t1.elapsed().as_secs_f64();
-        let constant_rhs = constant_rhs(&w, &fixed, penalty);
         let mut slots = vec![NOT_SOLVED; kw * v];
         for (s, system) in systems.iter().enumerate() {
             for (j, &a) in system.unknowns.iter().enumerate() {
@@ -412,14 +356,12 @@ impl SpacetimeProblem {
         Ok(Self {
             w,
             rest,
-            constant_rhs,
-            fixed,
+            held,
             penalty,
             systems,
             slots,
             buffers: Mutex::new(Vec::new()),
             n_frames: kw,
-            keyframe,
             sqrt_alpha,
             frame_times: window.times().to_vec(),
             v,
@@ -437,7 +379,7 @@ impl SpacetimeProblem {
     /// Vertex `a`'s term of the energy of [`Self::local_step`] at rotation `ra`.
     fn vertex_energy(&self, p: &[Vector4<f64>], a: usize, ra: &Matrix4<f64>) -> f64 {
         let mut e: f64 = self.spokes(p, a).map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
-        if let (Some(l), Some(t)) = (self.penalty, self.fixed[a]) {
+        if let (Some(l), Some(t)) = (self.penalty, self.held.target(a, &self.rest)) {
             e += 2.0 * l * (p[a] - t).norm_squared();
         }
         e
@@ -539,7 +481,7 @@ impl SpacetimeProblem {
             out.resize(p.len(), Vector4::zeros());
             out.par_iter_mut().enumerate().for_each(|(a, o)| {
                 *o = match self.slots[a] {
-                    NOT_SOLVED => match (self.penalty, self.fixed[a]) {
+                    NOT_SOLVED => match (self.penalty, self.held.target(a, &self.rest)) {
                         (None, Some(t)) => t,
                         _ => p[a],
                     },
@@ -557,15 +499,22 @@ impl SpacetimeProblem {
     }
 
     /// Row `a` of the global step's right-hand side (see [`Self::global`]), in one
-    /// pass over the row: `s_a` and the neighbours' terms side by side.
+    /// pass over the row: `s_a`, the neighbours' terms and the held neighbours' `w_ab
+    /// t_b` (hard mode; `lambda t_a` for a held `a` in soft mode) side by side.
     fn rhs_row(&self, r: &[Matrix4<f64>], a: usize) -> Vector4<f64> {
-        let (mut s_a, mut neighbours) = (Vector4::zeros(), Vector4::zeros());
+        let (mut s_a, mut neighbours, mut held) = (Vector4::zeros(), Vector4::zeros(), Vector4::zeros());
         for (b, w_ab) in self.w.row(a) {
             let e_ab = self.rest[a] - self.rest[b];
             s_a += w_ab * e_ab;
             neighbours += (0.5 * w_ab) * (r[b] * e_ab);
+            if self.penalty.is_none() && self.held.is_held(b) {
+                held += w_ab * self.held.target(b, &self.rest).unwrap_or_default();
+            }
         }
-        0.5 * (r[a] * s_a) + self.constant_rhs[a] + neighbours
+        if let Some(l) = self.penalty {
+            held = self.held.target(a, &self.rest).map_or(Vector4::zeros(), |t| l * t);
+        }
+        0.5 * (r[a] * s_a) + held + neighbours
     }
 
     /// Runs the iteration: initial guess by one global step with `R = I`, then
@@ -663,7 +612,7 @@ impl SpacetimeProblem {
     ) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
         match start {
             Some(p) if p.len() == self.rest.len() => {
-                Ok((p.par_iter().zip(&self.fixed).map(|(x, f)| f.unwrap_or(*x)).collect(), 0))
+                Ok((p.par_iter().enumerate().map(|(a, x)| self.held.target(a, &self.rest).unwrap_or(*x)).collect(), 0))
             }
             _ => {
                 r.clear();
