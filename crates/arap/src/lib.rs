@@ -46,5 +46,5 @@ pub use keyframe::{
 };
 pub use rotation::{fit_rotation3, fit_rotation4, fit_rotations4};
 pub use runner::{run_edit, EditOutcome, EditReport, Editor};
-pub use spacetime::{SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason};
+pub use spacetime::{SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason, StoredRotation};
 pub use timings::Timings;

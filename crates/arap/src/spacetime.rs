@@ -119,6 +119,8 @@ pub struct SpacetimeProblem {
     /// Whether the conjugate-gradient tolerance sits at its floor, above what the
     /// outer tolerance needs (a step that then moves nothing is a stall).
     inner_floor_binds: bool,
+    /// Whether [`Self::run`] keeps its rotations in single precision.
+    single_rotations: bool,
 }
 
 /// The slot of a vertex that no system solves for (held, or outside every system).
@@ -154,17 +156,34 @@ fn embedding(window: &Sequence, sqrt_alpha: f64) -> Vec<Vector4<f64>> {
         .collect()
 }
 
-/// The conjugate-gradient options of the global step, and whether their tolerance sits
-/// at its floor. The inner tolerance follows the outer one (relative to the key frame's
-/// size), so that a tight edit is not stopped by the linear solver's floor: `1e-7` at
-/// ordinary tolerances, down to `1e-14`.
-fn inner_pcg_options(tolerance: f64, key_positions: &[Vector3<f64>]) -> (PcgOptions, bool) {
+/// How exactly the iteration works for an outer tolerance (relative to the key frame's
+/// size).
+struct IterationPrecision {
+    /// The conjugate-gradient options of the global step. The inner tolerance follows
+    /// the outer one, so that a tight edit is not stopped by the linear solver's
+    /// floor: `1e-7` at ordinary tolerances, down to `1e-14`.
+    pcg: PcgOptions,
+    /// Whether that tolerance sits at its floor, above what the outer tolerance needs.
+    floor_binds: bool,
+    /// Whether the rotations are kept in single precision between the steps: where the
+    /// relative tolerance is at least [`SINGLE_ROTATIONS_TOLERANCE`] (their rounding moves
+    /// the fixed point by about `1e-7` relative).
+    single_rotations: bool,
+}
+
+/// The loosest relative tolerance at which the rotations are kept in double precision.
+const SINGLE_ROTATIONS_TOLERANCE: f64 = 1e-5;
+
+fn iteration_precision(tolerance: f64, key_positions: &[Vector3<f64>]) -> IterationPrecision {
     let (lo, hi) = spacetime_geometry::bounding_box(key_positions);
     let relative_tolerance = tolerance / (hi - lo).norm();
     let inner = (1e-2 * relative_tolerance).clamp(1e-14, 1e-7);
     let inner = if inner.is_finite() { inner } else { 1e-7 };
-    let floor_binds = !(inner <= 1e-2 * relative_tolerance);
-    (PcgOptions { tolerance: inner, max_iterations: 2000, reduction: Some(1e-2) }, floor_binds)
+    IterationPrecision {
+        pcg: PcgOptions { tolerance: inner, max_iterations: 2000, reduction: Some(1e-2) },
+        floor_binds: !(inner <= 1e-2 * relative_tolerance),
+        single_rotations: relative_tolerance >= SINGLE_ROTATIONS_TOLERANCE,
+    }
 }
 
 /// How the global step's systems are solved.
@@ -291,6 +310,47 @@ fn hard_systems(
     built.into_iter().collect()
 }
 
+/// A rotation as a buffer of them keeps it between the local and the global step:
+/// `Matrix4<f64>`, or `Matrix4<f32>` (half the memory; the fit rounded).
+pub trait StoredRotation: Copy + Send + Sync {
+    /// The fitted rotation, stored.
+    fn from_fit(r: &Matrix4<f64>) -> Self;
+    /// The identity.
+    fn identity() -> Self;
+    /// `R v`, in double precision.
+    fn times(&self, v: &Vector4<f64>) -> Vector4<f64>;
+}
+
+impl StoredRotation for Matrix4<f64> {
+    fn from_fit(r: &Matrix4<f64>) -> Self {
+        *r
+    }
+
+    fn identity() -> Self {
+        Matrix4::identity()
+    }
+
+    #[inline]
+    fn times(&self, v: &Vector4<f64>) -> Vector4<f64> {
+        self * v
+    }
+}
+
+impl StoredRotation for Matrix4<f32> {
+    fn from_fit(r: &Matrix4<f64>) -> Self {
+        r.cast()
+    }
+
+    fn identity() -> Self {
+        Matrix4::identity()
+    }
+
+    #[inline]
+    fn times(&self, v: &Vector4<f64>) -> Vector4<f64> {
+        self.cast::<f64>() * v
+    }
+}
+
 impl SpacetimeProblem {
     /// Moves the key frame's constraint to `key_positions` (the matrices and their
     /// factorisations do not depend on where it is: only the right-hand side changes).
@@ -332,8 +392,8 @@ impl SpacetimeProblem {
         let rest = embedding(window, sqrt_alpha);
         let key = (keyframe, sqrt_alpha * window.times()[keyframe], key_positions);
         let held = HeldVertices::new(kw, v, key, in_roi, options.anchor_ends);
-        let (pcg_options, inner_floor_binds) = inner_pcg_options(options.tolerance, key_positions);
-        let policy = SystemPolicy { tridiagonal, pcg: pcg_options };
+        let precision = iteration_precision(options.tolerance, key_positions);
+        let policy = SystemPolicy { tridiagonal, pcg: precision.pcg };
         let (systems, penalty) = match options.constraints {
             ConstraintMode::Soft => {
                 let mean_diag =
@@ -365,7 +425,8 @@ impl SpacetimeProblem {
             sqrt_alpha,
             frame_times: window.times().to_vec(),
             v,
-            inner_floor_binds,
+            inner_floor_binds: precision.floor_binds,
+            single_rotations: precision.single_rotations,
         })
     }
 
@@ -400,22 +461,28 @@ impl SpacetimeProblem {
     /// [`Self::local_step`] into `rotations` (resized to one per row; its memory is
     /// reused from one iteration to the next), returning the energy. The energy is
     /// summed per chunk of rows and then over the chunks in order: the same bits on
-    /// any number of threads.
-    pub fn local_step_into(&self, p: &[Vector4<f64>], rotations: &mut Vec<Matrix4<f64>>) -> f64 {
-        rotations.resize(p.len(), Matrix4::zeros());
+    /// any number of threads. With `Matrix4<f32>`, the rotations are kept rounded to
+    /// single precision (what [`Self::run`] keeps between its steps); the energy is that
+    /// of the fitted rotations either way.
+    pub fn local_step_into<R: StoredRotation>(&self, p: &[Vector4<f64>], rotations: &mut Vec<R>) -> f64 {
+        rotations.resize(p.len(), R::identity());
         // Chunks of rows: their covariances are fitted together (`fit_rotations4`, four
         // lanes at a time), then their energies summed.
         let energies: Vec<f64> = rotations
             .par_chunks_mut(LOCAL_CHUNK)
             .enumerate()
             .map_init(
-                || Vec::with_capacity(LOCAL_CHUNK),
-                |covariances, (c, rotations)| {
+                || (Vec::with_capacity(LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK)),
+                |(covariances, fitted), (c, rotations)| {
                     let rows = c * LOCAL_CHUNK..c * LOCAL_CHUNK + rotations.len();
                     covariances.clear();
                     covariances.extend(rows.clone().map(|a| covariance(self.spokes(p, a))));
-                    fit_rotations4(covariances, rotations);
-                    rows.zip(rotations.iter()).map(|(a, ra)| self.vertex_energy(p, a, ra)).fold(0.0, |e, v| e + v)
+                    fitted.resize(rows.len(), Matrix4::zeros());
+                    fit_rotations4(covariances, fitted);
+                    for (stored, r) in rotations.iter_mut().zip(fitted.iter()) {
+                        *stored = R::from_fit(r);
+                    }
+                    rows.zip(fitted.iter()).map(|(a, ra)| self.vertex_energy(p, a, ra)).fold(0.0, |e, v| e + v)
                 },
             )
             .collect();
@@ -437,9 +504,9 @@ impl SpacetimeProblem {
     /// reused), returning the conjugate-gradient steps. The systems' right-hand sides
     /// and iterates are kept from one call to the next: on the 2 M vertex-frame case
     /// they are 250 MB, which allocated afresh at every step cost page faults.
-    pub fn global_into(
+    pub fn global_into<R: StoredRotation>(
         &self,
-        r: &[Matrix4<f64>],
+        r: &[R],
         p: &[Vector4<f64>],
         out: &mut Vec<Vector4<f64>>,
     ) -> Result<usize, ArapError> {
@@ -501,12 +568,12 @@ impl SpacetimeProblem {
     /// Row `a` of the global step's right-hand side (see [`Self::global`]), in one
     /// pass over the row: `s_a`, the neighbours' terms and the held neighbours' `w_ab
     /// t_b` (hard mode; `lambda t_a` for a held `a` in soft mode) side by side.
-    fn rhs_row(&self, r: &[Matrix4<f64>], a: usize) -> Vector4<f64> {
+    fn rhs_row<R: StoredRotation>(&self, r: &[R], a: usize) -> Vector4<f64> {
         let (mut s_a, mut neighbours, mut held) = (Vector4::zeros(), Vector4::zeros(), Vector4::zeros());
         for (b, w_ab) in self.w.row(a) {
             let e_ab = self.rest[a] - self.rest[b];
             s_a += w_ab * e_ab;
-            neighbours += (0.5 * w_ab) * (r[b] * e_ab);
+            neighbours += (0.5 * w_ab) * r[b].times(&e_ab);
             if self.penalty.is_none() && self.held.is_held(b) {
                 held += w_ab * self.held.target(b, &self.rest).unwrap_or_default();
             }
@@ -514,13 +581,16 @@ impl SpacetimeProblem {
         if let Some(l) = self.penalty {
             held = self.held.target(a, &self.rest).map_or(Vector4::zeros(), |t| l * t);
         }
-        0.5 * (r[a] * s_a) + held + neighbours
+        0.5 * r[a].times(&s_a) + held + neighbours
     }
 
     /// Runs the iteration: initial guess by one global step with `R = I`, then
     /// local-global steps (Anderson-accelerated with an energy safeguard, or plain)
     /// until the largest displacement and its geometric-tail estimate
-    /// `d_k rho / (1 - rho)`, `rho = d_k / d_(k-1)`, are both below the tolerance.
+    /// `d_k rho / (1 - rho)`, `rho = d_k / d_(k-1)`, are both below the tolerance. At
+    /// a relative tolerance of `1e-5` or looser the rotations are kept in single
+    /// precision between the steps (half their memory and traffic; the fixed point moves
+    /// by about `1e-7` relative, far inside the tolerance), else in double.
     pub fn run(&self, options: &SpacetimeOptions, timings: &mut Timings) -> Result<SpacetimeResult, ArapError> {
         self.run_from(None, options, timings)
     }
@@ -534,11 +604,26 @@ impl SpacetimeProblem {
         options: &SpacetimeOptions,
         timings: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
+        if self.single_rotations {
+            self.iterate::<Matrix4<f32>>(start, options, timings)
+        } else {
+            self.iterate::<Matrix4<f64>>(start, options, timings)
+        }
+    }
+
+    /// [`Self::run_from`] with the rotations kept as `R` between the steps.
+    fn iterate<R: StoredRotation>(
+        &self,
+        start: Option<&[Vector4<f64>]>,
+        options: &SpacetimeOptions,
+        timings: &mut Timings,
+    ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
         let (mut local, mut global) = (0.0, 0.0);
         // One buffer of rotations, overwritten by every local step (on the 2 M
-        // vertex-frame case it is 250 MB): identities for the first guess.
-        let mut r = Vec::new();
+        // vertex-frame case 250 MB in double precision, 125 MB in single): identities
+        // for the first guess.
+        let mut r: Vec<R> = Vec::new();
         let (mut x, first_linear) = timed(&mut global, || self.first_guess(start, &mut r))?;
         let mut log = IterationLog { linear_iterations: vec![first_linear], ..Default::default() };
         let mut e = timed(&mut local, || self.local_step_into(&x, &mut r));
@@ -605,10 +690,10 @@ impl SpacetimeProblem {
     /// The first iterate: the warm start with the constrained vertices at their targets,
     /// or the global step from the rest pose with identity rotations (in `r`, which
     /// then holds them).
-    fn first_guess(
+    fn first_guess<R: StoredRotation>(
         &self,
         start: Option<&[Vector4<f64>]>,
-        r: &mut Vec<Matrix4<f64>>,
+        r: &mut Vec<R>,
     ) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
         match start {
             Some(p) if p.len() == self.rest.len() => {
@@ -616,8 +701,10 @@ impl SpacetimeProblem {
             }
             _ => {
                 r.clear();
-                r.resize(self.rest.len(), Matrix4::identity());
-                self.global(r, &self.rest)
+                r.resize(self.rest.len(), R::identity());
+                let mut out = Vec::new();
+                let linear = self.global_into(r, &self.rest, &mut out)?;
+                Ok((out, linear))
             }
         }
     }
@@ -696,4 +783,46 @@ fn geometric_tail(displacements: &[f64]) -> f64 {
 fn anderson_step(anderson: &mut Anderson, x: &[Vector4<f64>], g: &[Vector4<f64>], next: &mut Vec<Vector4<f64>>) {
     next.resize(g.len(), Vector4::zeros());
     anderson.step_into(bytemuck::cast_slice(x), bytemuck::cast_slice(g), bytemuck::cast_slice_mut(next));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::edit::SolverChoice;
+    use spacetime_geometry::fixtures;
+
+    /// The rotations kept in single precision move the result far less than the
+    /// tolerance: the same edit run with single and double rotations ends within
+    /// `1e-6` of the key frame's size and with energies `1e-8` apart (relative).
+    #[test]
+    fn single_precision_rotations_move_the_result_far_inside_the_tolerance() {
+        let seq = fixtures::wobbling_sphere(6);
+        let v = seq.n_vertices();
+        let mut key: Vec<Vector3<f64>> = seq.frame(3).to_vec();
+        for x in key.iter_mut().take(40) {
+            *x += Vector3::new(0.1, 0.05, 0.0);
+        }
+        let options = SpacetimeOptions {
+            alpha: 0.5,
+            weighting: Weighting::Dec,
+            constraints: ConstraintMode::Hard,
+            lambda: None,
+            acceleration: Acceleration::Anderson,
+            anderson_window: 6,
+            tolerance: 1e-4,
+            max_iterations: 500,
+            solver: SolverChoice::Pcg,
+            anchor_ends: true,
+        };
+        let problem = SpacetimeProblem::new(&seq, 3, &key, &vec![true; v], &options, &mut Timings::default()).unwrap();
+        assert!(problem.single_rotations);
+        let single = problem.iterate::<Matrix4<f32>>(None, &options, &mut Timings::default()).unwrap();
+        let double = problem.iterate::<Matrix4<f64>>(None, &options, &mut Timings::default()).unwrap();
+        assert!(single.converged && double.converged);
+        let (lo, hi) = spacetime_geometry::bounding_box(&key);
+        let gap = single.solution.iter().zip(&double.solution).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+        assert!(gap < 1e-6 * (hi - lo).norm(), "results {gap:e} apart");
+        let (es, ed) = (single.energy.last().unwrap(), double.energy.last().unwrap());
+        assert!((es - ed).abs() <= 1e-8 * ed, "energies {es} and {ed}");
+    }
 }
