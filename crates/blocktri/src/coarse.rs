@@ -12,7 +12,6 @@ use crate::{BlockTridiagonal, Preconditioner};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
-use std::sync::Mutex;
 
 /// `sum_i a_i b_i` in four interleaved partial sums, added in a fixed order: the same
 /// result on any thread count, and four independent chains for the processor.
@@ -210,24 +209,16 @@ impl BlockConstants {
 /// let (_x, info) = Pcg::new(a.clone(), pre, PcgOptions::default()).solve_new(Mat::ones(8, 1).as_ref()).unwrap();
 /// assert!(info.relative_residual.unwrap() < 1e-10);
 /// ```
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct TwoLevel<P> {
     smoother: P,
     coarse: Option<BlockConstants>,
-    /// The smoother's right-hand side `r - A Q r`, kept between applications.
-    scratch: Mutex<Mat<f64>>,
-}
-
-impl<P: Clone> Clone for TwoLevel<P> {
-    fn clone(&self) -> Self {
-        Self { smoother: self.smoother.clone(), coarse: self.coarse.clone(), scratch: Mutex::new(Mat::zeros(0, 0)) }
-    }
 }
 
 impl<P: Preconditioner> TwoLevel<P> {
     /// The two-level preconditioner of `a` around `smoother`.
     pub fn new(a: &BlockTridiagonal, smoother: P) -> Self {
-        Self { smoother, coarse: BlockConstants::new(a), scratch: Mutex::new(Mat::zeros(0, 0)) }
+        Self { smoother, coarse: BlockConstants::new(a) }
     }
 
     /// Whether the coarse correction is applied.
@@ -261,51 +252,41 @@ impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
         let r_copy = copy_unless_sliced(r);
         let r = r_copy.as_ref().map_or(r, |m| m.as_ref());
         let rs = column_slices(r);
-        // y = E^-1 Z^T r, then r1 = r - A Z y block by block, in the scratch buffer.
+        // y = E^-1 Z^T r.
         let mut y = coarse.restrict(&rs);
         coarse.solve_columns(&mut y);
-        let mut scratch = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
-        if scratch.nrows() != n * k_count || scratch.ncols() != cols {
-            *scratch = Mat::zeros(n * k_count, cols);
-        }
-        let r1_blocks = block_rows(column_slices_mut(scratch.as_mut()), n, k_count);
-        r1_blocks.into_par_iter().enumerate().for_each(|(k, mut r1k)| {
+        // The smoother of r1 = r - (A Z) y, each block of r corrected as it is read
+        // (no copy of r): block k of column c of (A Z) y is
+        // s_k y_k + d_(k-1) y_(k-1) + d_k y_(k+1).
+        let correction = |k: usize, c: usize, rows: &mut [f64]| {
             let s = &coarse.row_sums[k];
-            let prev = (k > 0).then(|| &coarse.couplings[k - 1]);
-            let next = (k + 1 < k_count).then(|| &coarse.couplings[k]);
-            for (c, dst) in r1k.iter_mut().enumerate() {
-                let src = &rs[c][k * n..(k + 1) * n];
-                let yk = y[k][c];
-                match (prev, next) {
-                    (Some(dp), Some(dn)) => {
-                        let (yp, yn) = (y[k - 1][c], y[k + 1][c]);
-                        for i in 0..n {
-                            dst[i] = src[i] - s[i] * yk - dp[i] * yp - dn[i] * yn;
-                        }
+            let yk = y[k][c];
+            let prev = (k > 0).then(|| (&coarse.couplings[k - 1], y[k - 1][c]));
+            let next = (k + 1 < k_count).then(|| (&coarse.couplings[k], y[k + 1][c]));
+            match (prev, next) {
+                (Some((dp, yp)), Some((dn, yn))) => {
+                    for i in 0..n {
+                        rows[i] = rows[i] - s[i] * yk - dp[i] * yp - dn[i] * yn;
                     }
-                    (Some(d), None) | (None, Some(d)) => {
-                        let yd = if prev.is_some() { y[k - 1][c] } else { y[k + 1][c] };
-                        for i in 0..n {
-                            dst[i] = src[i] - s[i] * yk - d[i] * yd;
-                        }
+                }
+                (Some((d, yd)), None) | (None, Some((d, yd))) => {
+                    for i in 0..n {
+                        rows[i] = rows[i] - s[i] * yk - d[i] * yd;
                     }
-                    (None, None) => {
-                        for i in 0..n {
-                            dst[i] = src[i] - s[i] * yk;
-                        }
+                }
+                (None, None) => {
+                    for i in 0..n {
+                        rows[i] -= s[i] * yk;
                     }
                 }
             }
-        });
-        // w = M^-1 r1, in `z` where its columns are slices.
+        };
         let mut z_copy = (!has_sliced_columns(z.rb())).then(|| Mat::<f64>::zeros(n * k_count, cols));
         let mut w = match z_copy.as_mut() {
             Some(m) => m.as_mut(),
             None => z.rb_mut(),
         };
-        self.smoother.apply(scratch.as_ref(), w.rb_mut());
-        drop(scratch);
-        // z = Q r + w + Q (r - A (Q r + w)) = w + Z (y - E^-1 (A Z)^T w), as E y = Z^T r.
+        self.smoother.apply_corrected(r, n, &correction, w.rb_mut());
         let mut y2 = coarse.restrict_az(&column_slices(w.rb()));
         coarse.solve_columns(&mut y2);
         block_rows(column_slices_mut(w), n, k_count).into_par_iter().enumerate().for_each(|(k, mut wk)| {

@@ -1,11 +1,12 @@
 //! Preconditioners from exact per-frame (per-block) factorisations: block-Jacobi and
 //! block symmetric Gauss-Seidel over frames.
 
+use crate::pcg::{corrected_copy, Correction};
 use crate::{
     BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, InterleavedCholesky, Ordering,
     Precision, Preconditioner,
 };
-use faer::reborrow::{IntoConst, ReborrowMut};
+use faer::reborrow::{IntoConst, Reborrow, ReborrowMut};
 use faer::{MatMut, MatRef};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
@@ -132,6 +133,7 @@ impl FrameFactors {
         z: MatMut<'_, f64>,
         couple_prev: bool,
         couple_next: bool,
+        correction: Option<&Correction<'_>>,
     ) {
         let n = self.block_size;
         let k_count = self.num_blocks();
@@ -159,6 +161,19 @@ impl FrameFactors {
         let neighbour = |k: usize| read[k].expect("a coupled neighbour is not written in the same phase");
         targets.into_par_iter().for_each(|(k, mut zk)| {
             zk.copy_from(r.subrows(k * n, n));
+            if let Some(correct) = correction {
+                for c in 0..zk.ncols() {
+                    let column = zk.rb_mut().col_mut(c);
+                    if column.row_stride() == 1 {
+                        let rows = column.try_as_col_major_mut().expect("unit row stride");
+                        correct(k, c, rows.as_slice_mut());
+                    } else {
+                        let mut rows: Vec<f64> = column.rb().iter().copied().collect();
+                        correct(k, c, &mut rows);
+                        column.iter_mut().zip(rows).for_each(|(z, v)| *z = v);
+                    }
+                }
+            }
             let prev = (couple_prev && k > 0).then(|| (neighbour(k - 1), &self.off_diagonal[k - 1]));
             let next = (couple_next && k + 1 < k_count).then(|| (neighbour(k + 1), &self.off_diagonal[k]));
             for (zn, d) in prev.into_iter().chain(next) {
@@ -230,15 +245,39 @@ impl BlockJacobi {
     }
 }
 
-impl Preconditioner for BlockJacobi {
-    fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
+impl BlockJacobi {
+    fn solve(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>, correction: Option<&Correction<'_>>) {
         let all: Vec<usize> = (0..self.frames.num_blocks()).collect();
-        self.frames.solve_blocks(&all, r, z.as_mut(), false, false);
+        self.frames.solve_blocks(&all, r, z.as_mut(), false, false, correction);
+    }
+}
+
+impl Preconditioner for BlockJacobi {
+    fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) {
+        self.solve(r, z, None);
+    }
+
+    fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
+        if block_size != self.frames.block_size {
+            return corrected_in_a_copy(self, r, block_size, correction, z);
+        }
+        self.solve(r, z, Some(correction));
     }
 
     fn name(&self) -> &'static str {
         "block Jacobi"
     }
+}
+
+/// [`Preconditioner::apply_corrected`]'s default: `r - c` formed in a copy.
+fn corrected_in_a_copy(
+    m: &impl Preconditioner,
+    r: MatRef<'_, f64>,
+    block_size: usize,
+    correction: &Correction<'_>,
+    z: MatMut<'_, f64>,
+) {
+    m.apply(corrected_copy(r, block_size, correction).as_ref(), z);
 }
 
 /// The order of the block Gauss-Seidel sweeps.
@@ -277,7 +316,21 @@ impl Preconditioner for BlockGaussSeidel {
         "block Gauss-Seidel"
     }
 
-    fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
+    fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) {
+        self.sweep(r, z, None);
+    }
+
+    fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
+        if block_size != self.frames.block_size {
+            return corrected_in_a_copy(self, r, block_size, correction, z);
+        }
+        self.sweep(r, z, Some(correction));
+    }
+}
+
+impl BlockGaussSeidel {
+    /// The sweeps of [`Preconditioner::apply`], `r`'s blocks corrected as they are read.
+    fn sweep(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>, correction: Option<&Correction<'_>>) {
         let k_count = self.frames.num_blocks();
         // Every block is written before any block reads it as a neighbour, except the
         // neighbours of the first phase, which are not coupled; so `z` needs no clearing.
@@ -285,19 +338,19 @@ impl Preconditioner for BlockGaussSeidel {
             SweepOrder::RedBlack => {
                 let red: Vec<usize> = (0..k_count).step_by(2).collect();
                 let black: Vec<usize> = (1..k_count).step_by(2).collect();
-                self.frames.solve_blocks(&red, r, z.as_mut(), false, false);
-                self.frames.solve_blocks(&black, r, z.as_mut(), true, true);
-                self.frames.solve_blocks(&red, r, z.as_mut(), true, true);
+                self.frames.solve_blocks(&red, r, z.as_mut(), false, false, correction);
+                self.frames.solve_blocks(&black, r, z.as_mut(), true, true, correction);
+                self.frames.solve_blocks(&red, r, z.as_mut(), true, true, correction);
             }
             SweepOrder::Natural => {
                 // Forward: y_k = L_k^-1 (r_k - D_(k-1) y_(k-1)).
                 for k in 0..k_count {
-                    self.frames.solve_blocks(&[k], r, z.as_mut(), true, false);
+                    self.frames.solve_blocks(&[k], r, z.as_mut(), true, false, correction);
                 }
                 // Backward: x_k = L_k^-1 (r_k - D_(k-1) y_(k-1) - D_k x_(k+1)); block k-1
                 // still holds y, block k+1 already holds x.
                 for k in (0..k_count.saturating_sub(1)).rev() {
-                    self.frames.solve_blocks(&[k], r, z.as_mut(), true, true);
+                    self.frames.solve_blocks(&[k], r, z.as_mut(), true, true, correction);
                 }
             }
         }

@@ -64,7 +64,7 @@ pub use lanes::{InterleavedCholesky, Lane, Precision, LANES};
 pub use matrix::{BlockTridiagonal, SYMMETRY_TOLERANCE};
 pub use meurant::Meurant;
 pub use ordering::{nested_dissection, Ordering};
-pub use pcg::{IdentityPreconditioner, Pcg, PcgOptions, Preconditioner};
+pub use pcg::{Correction, IdentityPreconditioner, Pcg, PcgOptions, Preconditioner};
 pub use solver::{DirectSolver, SolveInfo, Solver, SolverChoice, SolverMethod};
 pub use submatrix::principal_submatrix;
 

@@ -18,7 +18,32 @@ pub trait Preconditioner: Send + Sync {
     fn name(&self) -> &'static str {
         "custom"
     }
+
+    /// `z = M^-1 (r - c)`, with `c` given by block rows of `block_size`:
+    /// `correction(k, column, rows)` subtracts rows `k block_size..(k + 1) block_size`
+    /// of `c`'s column `column` from `rows` (which hold those of `r`). The default forms
+    /// `r - c` in a copy; a preconditioner that reads `r` block by block (the frame
+    /// smoothers) subtracts as it reads, and needs no copy.
+    fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
+        let corrected = corrected_copy(r, block_size, correction);
+        self.apply(corrected.as_ref(), z);
+    }
 }
+
+/// `r - c` in a copy, `c` by block rows ([`Preconditioner::apply_corrected`]).
+pub(crate) fn corrected_copy(r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>) -> Mat<f64> {
+    let mut corrected = r.to_owned();
+    for c in 0..corrected.ncols() {
+        for (k, rows) in corrected.col_as_slice_mut(c).chunks_mut(block_size.max(1)).enumerate() {
+            correction(k, c, rows);
+        }
+    }
+    corrected
+}
+
+/// A correction of a preconditioner's input by block rows ([`Preconditioner::apply_corrected`]):
+/// `(block, column, rows)`.
+pub type Correction<'a> = dyn Fn(usize, usize, &mut [f64]) + Sync + 'a;
 
 /// No preconditioning (plain conjugate gradients).
 #[derive(Debug, Clone, Copy, Default)]

@@ -788,3 +788,40 @@ fn least_fill_frame_factors_are_those_of_the_chosen_ordering() {
     }
     assert!(winners.contains(&true) && winners.contains(&false), "AMD wins: {winners:?}");
 }
+
+/// A frame smoother corrects its input block by block as it reads it: the same bits as
+/// the default, which applies it to `r - c` formed in a copy (and so does a correction
+/// by blocks of another size).
+#[test]
+fn frame_smoothers_correct_their_input_as_the_default_does() {
+    let a = shifted_laplacian(5, 7, 0.5);
+    let n = a.block_size();
+    let r = Mat::<f64>::from_fn(a.dim(), 3, |i, c| ((i * 5 + c * 3) % 7) as f64 - 3.0);
+    let correction = |k: usize, c: usize, rows: &mut [f64]| {
+        for (i, v) in rows.iter_mut().enumerate() {
+            *v -= 0.25 * (k + 1) as f64 + 0.125 * c as f64 - 0.01 * i as f64;
+        }
+    };
+    /// The preconditioner's default, whatever it overrides.
+    struct Default<'a, P: ?Sized>(&'a P);
+    impl<P: Preconditioner + ?Sized> Preconditioner for Default<'_, P> {
+        fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) {
+            self.0.apply(r, z)
+        }
+    }
+    let smoothers: Vec<(&str, Box<dyn Preconditioner>)> = vec![
+        ("red-black", Box::new(BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap())),
+        ("natural", Box::new(BlockGaussSeidel::new(&a, SweepOrder::Natural).unwrap())),
+        ("jacobi", Box::new(BlockJacobi::new(&a).unwrap())),
+    ];
+    for (name, m) in &smoothers {
+        for block_size in [n, 2 * n] {
+            let mut fused = Mat::<f64>::zeros(a.dim(), 3);
+            m.apply_corrected(r.as_ref(), block_size, &correction, fused.as_mut());
+            let mut copied = Mat::<f64>::zeros(a.dim(), 3);
+            Default(m.as_ref()).apply_corrected(r.as_ref(), block_size, &correction, copied.as_mut());
+            assert_eq!(fused, copied, "{name}, blocks of {block_size}");
+            assert!(fused.col(0).norm_l2() > 0.0);
+        }
+    }
+}
