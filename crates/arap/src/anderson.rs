@@ -19,11 +19,12 @@ const PIECE: usize = 1 << 14;
 /// mixing both use the rounded vectors (relative error `2^-24` in each difference, far
 /// below what the mixing needs), which halves the history's memory (12 vectors of the
 /// window's size: 750 MB at 2 M vertex-frames in double precision) and the traffic of
-/// both passes over it. The last `g` and `f`, whose differences are taken, stay double.
+/// both passes over it. So is the last `f`, a difference itself (`g - x`, of the size
+/// of the steps); the last `g`, of the size of the iterates, stays double.
 #[derive(Debug, Clone)]
 pub struct Anderson {
     m: usize,
-    last: Option<(Vec<f64>, Vec<f64>)>,
+    last: Option<(Vec<f64>, Vec<f32>)>,
     dg: VecDeque<Vec<f32>>,
     df: VecDeque<Vec<f32>>,
     /// `gram[i][j] = df_i . df_j`, `j <= i`.
@@ -57,7 +58,8 @@ impl Anderson {
     /// Forgets the history (after a rejected step).
     pub fn reset(&mut self) {
         if let Some((g, f)) = self.last.take() {
-            self.pool.extend([g, f]);
+            self.pool.push(g);
+            self.single_pool.push(f);
         }
         self.single_pool.extend(self.dg.drain(..).chain(self.df.drain(..)));
         self.gram.clear();
@@ -88,7 +90,7 @@ impl Anderson {
                 row.remove(0);
             }
         }
-        let mut pair = Pair { f: buffer(&mut self.pool, n), g_copy: buffer(&mut self.pool, n), new: None };
+        let mut pair = Pair { f: buffer(&mut self.single_pool, n), g_copy: buffer(&mut self.pool, n), new: None };
         if let Some(last) = &last {
             pair.new = Some((last, buffer(&mut self.single_pool, n), buffer(&mut self.single_pool, n)));
         }
@@ -107,7 +109,8 @@ impl Anderson {
             None => sums,
         };
         if let Some((g_prev, f_prev)) = last {
-            self.pool.extend([g_prev, f_prev]);
+            self.pool.push(g_prev);
+            self.single_pool.push(f_prev);
         }
         self.last = Some((g_copy, f));
         let k = self.df.len();
@@ -126,9 +129,9 @@ impl Anderson {
         });
     }
 
-    /// Fills `pair`: `f = g - x`, `g_copy = g` and, where there is a previous pair
-    /// `(g_prev, f_prev)`, the new differences `g - g_prev` and `f - f_prev` rounded to
-    /// single precision. Returns the dot products of the (rounded) differences in the
+    /// Fills `pair`: `f = g - x` (rounded to single precision), `g_copy = g` and, where
+    /// there is a previous pair `(g_prev, f_prev)`, the new differences `g - g_prev` and
+    /// `f - f_prev` rounded to single precision (`f` exact in the latter). Returns the dot products of the (rounded) differences in the
     /// window and the new one, `df_i . df_new` then `df_new . df_new` (none without a
     /// new difference), then `df_i . f` for each difference in the window and the new
     /// one last. Every dot product is summed per piece in order and then over the
@@ -175,25 +178,25 @@ impl Anderson {
 }
 
 /// The previous `(g, f)`, and the buffers of the new differences `(dg, df)`.
-type NewDifferences<'a> = (&'a (Vec<f64>, Vec<f64>), Vec<f32>, Vec<f32>);
+type NewDifferences<'a> = (&'a (Vec<f64>, Vec<f32>), Vec<f32>, Vec<f32>);
 
 /// The vectors [`Anderson::first_pass`] writes: `f`, the copy of `g` and, after a first
 /// step, the new differences.
 struct Pair<'a> {
-    f: Vec<f64>,
+    f: Vec<f32>,
     g_copy: Vec<f64>,
     new: Option<NewDifferences<'a>>,
 }
 
 /// The previous `(g, f)` of one piece and its new differences `(dg, df)`.
-type NewPiece<'a> = ((&'a [f64], &'a [f64]), (&'a mut [f32], &'a mut [f32]));
+type NewPiece<'a> = ((&'a [f64], &'a [f32]), (&'a mut [f32], &'a mut [f32]));
 
 /// One piece of the vectors of [`Anderson::step_into`]'s first pass, from row `start`.
 struct Piece<'a> {
     start: usize,
     x: &'a [f64],
     g: &'a [f64],
-    f: &'a mut [f64],
+    f: &'a mut [f32],
     g_copy: &'a mut [f64],
     new: Option<NewPiece<'a>>,
 }
@@ -209,11 +212,11 @@ impl Piece<'_> {
         for i in 0..self.f.len() {
             let (gi, row) = (self.g[i], self.start + i);
             let fi = gi - self.x[i];
-            self.f[i] = fi;
+            self.f[i] = fi as f32;
             self.g_copy[i] = gi;
             if let Some(((g_prev, f_prev), (dg, df))) = self.new.as_mut() {
                 dg[i] = (gi - g_prev[i]) as f32;
-                let rounded = (fi - f_prev[i]) as f32;
+                let rounded = (fi - f64::from(f_prev[i])) as f32;
                 df[i] = rounded;
                 let d = f64::from(rounded);
                 for (s, w) in sum_df.iter_mut().zip(window) {

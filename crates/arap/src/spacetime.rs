@@ -679,6 +679,9 @@ impl SpacetimeProblem {
         timings.iterate += t0.elapsed().as_secs_f64();
         timings.local += local;
         timings.global += global;
+        // The run's buffers go before the result's frames are formed (on the 2 M case
+        // they are 600 MB, which would otherwise set the peak).
+        drop((anderson, r, g, spare));
         Ok(self.result(x, log, iterations, stop_reason, *timings))
     }
 

@@ -12,6 +12,7 @@ use crate::{BlockTridiagonal, Preconditioner};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// `sum_i a_i b_i` in four interleaved partial sums, added in a fixed order: the same
 /// result on any thread count, and four independent chains for the processor.
@@ -52,7 +53,7 @@ pub struct BlockConstants {
     /// `s_k = L^(k) 1`, per block.
     row_sums: Vec<Vec<f64>>,
     /// `d_k`, the diagonal of `D^(k)`.
-    couplings: Vec<Vec<f64>>,
+    couplings: Vec<Arc<[f64]>>,
     /// `E = C C^T`, `C` lower bidiagonal: its diagonal and its subdiagonal.
     diagonal: Vec<f64>,
     subdiagonal: Vec<f64>,
@@ -72,7 +73,7 @@ impl BlockConstants {
                 (0..n).map(|j| block.val_of_col(j).iter().sum()).collect()
             })
             .collect();
-        let couplings: Vec<Vec<f64>> = (0..k_count.saturating_sub(1)).map(|k| a.off_diagonal(k).to_vec()).collect();
+        let couplings: Vec<Arc<[f64]>> = (0..k_count.saturating_sub(1)).map(|k| a.shared_off_diagonal(k)).collect();
         let e_diagonal: Vec<f64> = row_sums.iter().map(|s| s.iter().sum()).collect();
         let e_off: Vec<f64> = couplings.iter().map(|d| d.iter().sum()).collect();
         let (mut diagonal, mut subdiagonal) = (Vec::with_capacity(k_count), Vec::with_capacity(k_count));

@@ -10,6 +10,7 @@ use faer::reborrow::{IntoConst, Reborrow, ReborrowMut};
 use faer::{MatMut, MatRef};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
+use std::sync::Arc;
 
 /// Sparse Cholesky factors of every diagonal block `L^(k)`, computed once, in
 /// parallel over blocks. Blocks with one pattern share one symbolic analysis.
@@ -25,7 +26,7 @@ use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 #[derive(Debug, Clone)]
 pub struct FrameFactors {
     block_size: usize,
-    off_diagonal: Vec<Vec<f64>>,
+    off_diagonal: Vec<Arc<[f64]>>,
     factors: Vec<FrameFactor>,
 }
 
@@ -112,7 +113,7 @@ impl FrameFactors {
     }
 
     fn from_parts(a: &BlockTridiagonal, factors: Vec<FrameFactor>) -> Self {
-        let off_diagonal = (0..a.num_blocks() - 1).map(|k| a.off_diagonal(k).to_vec()).collect();
+        let off_diagonal = (0..a.num_blocks() - 1).map(|k| a.shared_off_diagonal(k)).collect();
         Self { block_size: a.block_size(), off_diagonal, factors }
     }
 

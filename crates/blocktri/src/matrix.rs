@@ -4,6 +4,7 @@ use crate::{BlockTriError, ShapeError};
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
+use std::sync::Arc;
 
 /// Relative tolerance of the symmetry check in [`BlockTridiagonal::from_csr`].
 pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
@@ -25,7 +26,8 @@ pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
 pub struct BlockTridiagonal {
     block_size: usize,
     diagonal: Vec<SparseColMat<usize, f64>>,
-    off_diagonal: Vec<Vec<f64>>,
+    /// Shared with the preconditioners that read them (no copies).
+    off_diagonal: Vec<Arc<[f64]>>,
 }
 
 impl BlockTridiagonal {
@@ -64,7 +66,7 @@ impl BlockTridiagonal {
                 return Err(BlockTriError::NonFinite { row: (b + 1) * n + i, col: b * n + i, value });
             }
         }
-        Ok(Self { block_size: n, diagonal, off_diagonal })
+        Ok(Self { block_size: n, diagonal, off_diagonal: off_diagonal.into_iter().map(Arc::from).collect() })
     }
 
     /// [`Self::new`] from symmetric diagonal blocks given as CSR matrices (sprs), whose
@@ -210,6 +212,11 @@ impl BlockTridiagonal {
         &self.off_diagonal[k]
     }
 
+    /// [`Self::off_diagonal`], shared (for a preconditioner that keeps it).
+    pub(crate) fn shared_off_diagonal(&self, k: usize) -> Arc<[f64]> {
+        Arc::clone(&self.off_diagonal[k])
+    }
+
     /// Diagonal block `k` as a dense matrix.
     pub fn dense_diagonal_block(&self, k: usize) -> Mat<f64> {
         self.diagonal[k].to_dense()
@@ -257,8 +264,8 @@ impl BlockTridiagonal {
                 let rows = k * n..(k + 1) * n;
                 let block = BlockRows {
                     block: self.diagonal[k].as_ref(),
-                    prev: (k > 0).then(|| (self.off_diagonal[k - 1].as_slice(), (k - 1) * n)),
-                    next: (k + 1 < k_count).then(|| (self.off_diagonal[k].as_slice(), (k + 1) * n)),
+                    prev: (k > 0).then(|| (&*self.off_diagonal[k - 1], (k - 1) * n)),
+                    next: (k + 1 < k_count).then(|| (&*self.off_diagonal[k], (k + 1) * n)),
                     start: k * n,
                 };
                 let mut c = 0;
@@ -346,7 +353,7 @@ impl BlockTridiagonal {
         }
         let n = self.block_size;
         let mut diagonal: Vec<Option<SparseColMat<usize, f64>>> = self.diagonal.into_iter().map(Some).collect();
-        let mut off_diagonal: Vec<Option<Vec<f64>>> = self.off_diagonal.into_iter().map(Some).collect();
+        let mut off_diagonal: Vec<Option<Arc<[f64]>>> = self.off_diagonal.into_iter().map(Some).collect();
         Ok(ranges
             .iter()
             .map(|range| Self {
