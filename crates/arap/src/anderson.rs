@@ -20,24 +20,28 @@ const PIECE: usize = 1 << 14;
 /// below what the mixing needs), which halves the history's memory (12 vectors of the
 /// window's size: 750 MB at 2 M vertex-frames in double precision) and the traffic of
 /// both passes over it. So is the last `f`, a difference itself (`g - x`, of the size
-/// of the steps); the last `g`, of the size of the iterates, stays double.
+/// of the steps). The `g` differences are formed as `(f - f_prev) + (x - x_prev)`, so
+/// no copy of `g` is kept: [`Self::step_into`] reads the previous iterate from the
+/// buffer it then writes the next one into.
 #[derive(Debug, Clone)]
 pub struct Anderson {
     m: usize,
-    last: Option<(Vec<f64>, Vec<f32>)>,
+    /// The last `f`, while there is a history to extend.
+    last: Option<Vec<f32>>,
     dg: VecDeque<Vec<f32>>,
     df: VecDeque<Vec<f32>>,
     /// `gram[i][j] = df_i . df_j`, `j <= i`.
     gram: VecDeque<Vec<f64>>,
-    /// Buffers that left the window or the last pair, reused (no allocation per step).
-    pool: Vec<Vec<f64>>,
-    single_pool: Vec<Vec<f32>>,
+    /// Buffers that left the window or the last `f`, reused (no allocation per step).
+    pool: Vec<Vec<f32>>,
+    /// [`Self::step`]'s copy of the last iterate.
+    x_copy: Vec<f64>,
 }
 
 /// A buffer of length `n` (contents unspecified) from `pool`.
-fn buffer<T: Copy + Default>(pool: &mut Vec<Vec<T>>, n: usize) -> Vec<T> {
+fn buffer(pool: &mut Vec<Vec<f32>>, n: usize) -> Vec<f32> {
     let mut v = pool.pop().unwrap_or_default();
-    v.resize(n, T::default());
+    v.resize(n, 0.0);
     v
 }
 
@@ -51,51 +55,51 @@ impl Anderson {
             df: VecDeque::new(),
             gram: VecDeque::new(),
             pool: Vec::new(),
-            single_pool: Vec::new(),
+            x_copy: Vec::new(),
         }
     }
 
     /// Forgets the history (after a rejected step).
     pub fn reset(&mut self) {
-        if let Some((g, f)) = self.last.take() {
-            self.pool.push(g);
-            self.single_pool.push(f);
-        }
-        self.single_pool.extend(self.dg.drain(..).chain(self.df.drain(..)));
+        self.pool.extend(self.last.take());
+        self.pool.extend(self.dg.drain(..).chain(self.df.drain(..)));
         self.gram.clear();
     }
 
-    /// Records the pair `(x, g = G(x))` and returns the accelerated next iterate.
+    /// Records the pair `(x, g = G(x))` and returns the accelerated next iterate
+    /// (keeping a copy of `x` for the next step's differences).
     pub fn step(&mut self, x: &[f64], g: &[f64]) -> Vec<f64> {
-        let mut next = vec![0.0; g.len()];
+        let mut next = std::mem::take(&mut self.x_copy);
+        next.resize(x.len(), 0.0);
         self.step_into(x, g, &mut next);
+        self.x_copy = x.to_vec();
         next
     }
 
-    /// [`Self::step`] into `next` (of the length of `x` and `g`). Two passes over the
+    /// [`Self::step`] without the copy: `previous_then_next` holds, on entry, the `x`
+    /// of the previous step (read only where there is a history: not at the first step
+    /// nor after [`Self::reset`]), and on return the next iterate. Two passes over the
     /// long vectors: one forms `f = g - x`, the new differences and every dot product
     /// the small least-squares problem needs, the other the mixed iterate.
     ///
     /// # Panics
     ///
-    /// Where `x`, `g` and `next` differ in length.
-    pub fn step_into(&mut self, x: &[f64], g: &[f64], next: &mut [f64]) {
+    /// Where `x`, `g` and `previous_then_next` differ in length.
+    pub fn step_into(&mut self, x: &[f64], g: &[f64], previous_then_next: &mut [f64]) {
+        let next = previous_then_next;
         assert!(x.len() == g.len() && g.len() == next.len(), "Anderson step on vectors of different lengths");
         let n = x.len();
         let last = self.last.take();
         if last.is_some() && self.df.len() == self.m {
-            self.single_pool.extend(self.dg.pop_front().into_iter().chain(self.df.pop_front()));
+            self.pool.extend(self.dg.pop_front().into_iter().chain(self.df.pop_front()));
             self.gram.pop_front();
             for row in &mut self.gram {
                 row.remove(0);
             }
         }
-        let mut pair = Pair { f: buffer(&mut self.single_pool, n), g_copy: buffer(&mut self.pool, n), new: None };
-        if let Some(last) = &last {
-            pair.new = Some((last, buffer(&mut self.single_pool, n), buffer(&mut self.single_pool, n)));
-        }
-        let sums = self.first_pass(x, g, &mut pair);
-        let Pair { f, g_copy, new } = pair;
+        let mut f = buffer(&mut self.pool, n);
+        let mut new = last.as_ref().map(|f_prev| (f_prev, buffer(&mut self.pool, n), buffer(&mut self.pool, n)));
+        let sums = self.first_pass(x, g, &*next, &mut f, new.as_mut());
         let old = self.df.len();
         // `df_i . f` over the window (the new difference's last).
         let rhs = match new {
@@ -108,11 +112,8 @@ impl Anderson {
             }
             None => sums,
         };
-        if let Some((g_prev, f_prev)) = last {
-            self.pool.push(g_prev);
-            self.single_pool.push(f_prev);
-        }
-        self.last = Some((g_copy, f));
+        self.pool.extend(last);
+        self.last = Some(f);
         let k = self.df.len();
         let theta = if k == 0 { None } else { self.coefficients(rhs) };
         let dg: Vec<&[f32]> = self.dg.iter().map(Vec::as_slice).collect();
@@ -129,25 +130,29 @@ impl Anderson {
         });
     }
 
-    /// Fills `pair`: `f = g - x` (rounded to single precision), `g_copy = g` and, where
-    /// there is a previous pair `(g_prev, f_prev)`, the new differences `g - g_prev` and
-    /// `f - f_prev` rounded to single precision (`f` exact in the latter). Returns the dot products of the (rounded) differences in the
-    /// window and the new one, `df_i . df_new` then `df_new . df_new` (none without a
-    /// new difference), then `df_i . f` for each difference in the window and the new
-    /// one last. Every dot product is summed per piece in order and then over the
-    /// pieces in order (the same bits on any number of threads).
-    fn first_pass(&self, x: &[f64], g: &[f64], pair: &mut Pair<'_>) -> Vec<f64> {
+    /// Forms `f = g - x` (rounded to single precision) and, where there is a previous
+    /// `f_prev` (in `new`, with the buffers of the new differences), `df = f - f_prev`
+    /// and `dg = df + (x - x_prev)`, both rounded to single precision after. Returns
+    /// the dot products of the (rounded) differences in the window and the new one,
+    /// `df_i . df_new` then `df_new . df_new` (none without a new difference), then
+    /// `df_i . f` for each difference in the window and the new one last. Every dot
+    /// product is summed per piece in order and then over the pieces in order (the
+    /// same bits on any number of threads).
+    fn first_pass(
+        &self,
+        x: &[f64],
+        g: &[f64],
+        x_prev: &[f64],
+        f: &mut [f32],
+        new: Option<&mut NewDifferences<'_>>,
+    ) -> Vec<f64> {
         let window: Vec<&[f32]> = self.df.iter().map(Vec::as_slice).collect();
-        let sums_len = if pair.new.is_some() { 2 * window.len() + 2 } else { window.len() };
-        let pieces = pair
-            .f
-            .par_chunks_mut(PIECE)
-            .zip(pair.g_copy.par_chunks_mut(PIECE))
-            .zip(x.par_chunks(PIECE).zip(g.par_chunks(PIECE)));
-        let piece = |index: usize, ((f, g_copy), (x, g)), new| Piece { start: index * PIECE, x, g, f, g_copy, new };
-        let partials: Vec<Vec<f64>> = match &mut pair.new {
-            Some((last, dg, df)) => pieces
-                .zip(last.0.par_chunks(PIECE).zip(last.1.par_chunks(PIECE)))
+        let sums_len = if new.is_some() { 2 * window.len() + 2 } else { window.len() };
+        let pieces = f.par_chunks_mut(PIECE).zip(x.par_chunks(PIECE).zip(g.par_chunks(PIECE)));
+        let piece = |index: usize, (f, (x, g)), new| Piece { start: index * PIECE, x, g, f, new };
+        let partials: Vec<Vec<f64>> = match new {
+            Some((f_prev, dg, df)) => pieces
+                .zip(x_prev.par_chunks(PIECE).zip(f_prev.par_chunks(PIECE)))
                 .zip(dg.par_chunks_mut(PIECE).zip(df.par_chunks_mut(PIECE)))
                 .enumerate()
                 .map(|(i, ((p, prev), new))| piece(i, p, Some((prev, new))).sums(&window, sums_len))
@@ -177,18 +182,10 @@ impl Anderson {
     }
 }
 
-/// The previous `(g, f)`, and the buffers of the new differences `(dg, df)`.
-type NewDifferences<'a> = (&'a (Vec<f64>, Vec<f32>), Vec<f32>, Vec<f32>);
+/// The previous `f`, and the buffers of the new differences `(dg, df)`.
+type NewDifferences<'a> = (&'a Vec<f32>, Vec<f32>, Vec<f32>);
 
-/// The vectors [`Anderson::first_pass`] writes: `f`, the copy of `g` and, after a first
-/// step, the new differences.
-struct Pair<'a> {
-    f: Vec<f32>,
-    g_copy: Vec<f64>,
-    new: Option<NewDifferences<'a>>,
-}
-
-/// The previous `(g, f)` of one piece and its new differences `(dg, df)`.
+/// The previous `x` and `f` of one piece and its new differences `(dg, df)`.
 type NewPiece<'a> = ((&'a [f64], &'a [f32]), (&'a mut [f32], &'a mut [f32]));
 
 /// One piece of the vectors of [`Anderson::step_into`]'s first pass, from row `start`.
@@ -197,26 +194,25 @@ struct Piece<'a> {
     x: &'a [f64],
     g: &'a [f64],
     f: &'a mut [f32],
-    g_copy: &'a mut [f64],
     new: Option<NewPiece<'a>>,
 }
 
 impl Piece<'_> {
-    /// Fills the piece (`f = g - x`, `g_copy = g`, the new differences rounded to
-    /// single precision) and returns its partial dot products, laid out as
+    /// Fills the piece (`f = g - x` and the new differences, rounded to single
+    /// precision) and returns its partial dot products, laid out as
     /// [`Anderson::first_pass`] returns them, each summed from `-0.0` in row order.
     fn sums(mut self, window: &[&[f32]], len: usize) -> Vec<f64> {
         let old = window.len();
         let mut acc = vec![-0.0; len];
         let (sum_df, sum_f) = acc.split_at_mut(if self.new.is_some() { old + 1 } else { 0 });
         for i in 0..self.f.len() {
-            let (gi, row) = (self.g[i], self.start + i);
-            let fi = gi - self.x[i];
+            let (xi, row) = (self.x[i], self.start + i);
+            let fi = self.g[i] - xi;
             self.f[i] = fi as f32;
-            self.g_copy[i] = gi;
-            if let Some(((g_prev, f_prev), (dg, df))) = self.new.as_mut() {
-                dg[i] = (gi - g_prev[i]) as f32;
-                let rounded = (fi - f64::from(f_prev[i])) as f32;
+            if let Some(((x_prev, f_prev), (dg, df))) = self.new.as_mut() {
+                let change = fi - f64::from(f_prev[i]);
+                dg[i] = (change + (xi - x_prev[i])) as f32;
+                let rounded = change as f32;
                 df[i] = rounded;
                 let d = f64::from(rounded);
                 for (s, w) in sum_df.iter_mut().zip(window) {

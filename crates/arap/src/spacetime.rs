@@ -639,7 +639,8 @@ impl SpacetimeProblem {
         let mut iterations = 0;
         while iterations < options.max_iterations {
             iterations += 1;
-            // The candidate, in the spare buffer.
+            // The candidate, in the spare buffer (which holds the previous iterate: the
+            // swap below puts it there).
             match options.acceleration {
                 Acceleration::Anderson => anderson_step(&mut anderson, &x, &g, &mut spare),
                 Acceleration::None => spare.clone_from(&g),
@@ -781,11 +782,17 @@ fn geometric_tail(displacements: &[f64]) -> f64 {
     }
 }
 
-/// Anderson acceleration on the flat coordinates of the iterates (read in place), the
-/// next iterate written into `next` (resized).
-fn anderson_step(anderson: &mut Anderson, x: &[Vector4<f64>], g: &[Vector4<f64>], next: &mut Vec<Vector4<f64>>) {
-    next.resize(g.len(), Vector4::zeros());
-    anderson.step_into(bytemuck::cast_slice(x), bytemuck::cast_slice(g), bytemuck::cast_slice_mut(next));
+/// Anderson acceleration on the flat coordinates of the iterates (read in place):
+/// `previous_then_next` (resized) holds the previous iterate on entry, as
+/// [`Anderson::step_into`] asks, and the next one on return.
+fn anderson_step(
+    anderson: &mut Anderson,
+    x: &[Vector4<f64>],
+    g: &[Vector4<f64>],
+    previous_then_next: &mut Vec<Vector4<f64>>,
+) {
+    previous_then_next.resize(g.len(), Vector4::zeros());
+    anderson.step_into(bytemuck::cast_slice(x), bytemuck::cast_slice(g), bytemuck::cast_slice_mut(previous_then_next));
 }
 
 #[cfg(test)]
