@@ -197,32 +197,61 @@ struct Piece<'a> {
     new: Option<NewPiece<'a>>,
 }
 
+/// Rows of a piece handled together: their `f` and new `df` formed first (kept in two
+/// small arrays), then each dot product over them.
+const BLOCK: usize = 256;
+
+/// `sum_i a_i b_i` in four partial sums (`i mod 4`), added `(s0 + s1) + (s2 + s3)` and
+/// then the tail: independent chains of additions, in a fixed order.
+fn dot<T: Copy + Into<f64>>(a: &[T], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
+    let tail: f64 = a4.remainder().iter().zip(b4.remainder()).map(|(&x, y)| x.into() * y).sum();
+    for (x, y) in a4.zip(b4) {
+        for l in 0..4 {
+            acc[l] += x[l].into() * y[l];
+        }
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
+
 impl Piece<'_> {
     /// Fills the piece (`f = g - x` and the new differences, rounded to single
     /// precision) and returns its partial dot products, laid out as
-    /// [`Anderson::first_pass`] returns them, each summed from `-0.0` in row order.
+    /// [`Anderson::first_pass`] returns them: block by block of [`BLOCK`] rows, each
+    /// block's sums ([`dot`]) added in order.
     fn sums(mut self, window: &[&[f32]], len: usize) -> Vec<f64> {
-        let old = window.len();
-        let mut acc = vec![-0.0; len];
+        let (n, old) = (self.f.len(), window.len());
+        let window: Vec<&[f32]> = window.iter().map(|w| &w[self.start..self.start + n]).collect();
+        let mut acc = vec![0.0; len];
         let (sum_df, sum_f) = acc.split_at_mut(if self.new.is_some() { old + 1 } else { 0 });
-        for i in 0..self.f.len() {
-            let (xi, row) = (self.x[i], self.start + i);
-            let fi = self.g[i] - xi;
-            self.f[i] = fi as f32;
-            if let Some(((x_prev, f_prev), (dg, df))) = self.new.as_mut() {
-                let change = fi - f64::from(f_prev[i]);
-                dg[i] = (change + (xi - x_prev[i])) as f32;
-                let rounded = change as f32;
-                df[i] = rounded;
-                let d = f64::from(rounded);
-                for (s, w) in sum_df.iter_mut().zip(window) {
-                    *s += f64::from(w[row]) * d;
+        let (mut f_block, mut df_block) = ([0.0; BLOCK], [0.0; BLOCK]);
+        for first in (0..n).step_by(BLOCK) {
+            let rows = first..(first + BLOCK).min(n);
+            let (fb, db) = (&mut f_block[..rows.len()], &mut df_block[..rows.len()]);
+            for (j, i) in rows.clone().enumerate() {
+                let xi = self.x[i];
+                let fi = self.g[i] - xi;
+                self.f[i] = fi as f32;
+                fb[j] = fi;
+                if let Some(((x_prev, f_prev), (dg, df))) = self.new.as_mut() {
+                    let change = fi - f64::from(f_prev[i]);
+                    dg[i] = (change + (xi - x_prev[i])) as f32;
+                    let rounded = change as f32;
+                    df[i] = rounded;
+                    db[j] = f64::from(rounded);
                 }
-                sum_df[old] += d * d;
-                sum_f[old] += d * fi;
             }
-            for (s, w) in sum_f.iter_mut().zip(window) {
-                *s += f64::from(w[row]) * fi;
+            let (fb, db) = (&*fb, &*db);
+            if self.new.is_some() {
+                for (s, w) in sum_df.iter_mut().zip(&window) {
+                    *s += dot(&w[rows.clone()], db);
+                }
+                sum_df[old] += dot(db, db);
+                sum_f[old] += dot(db, fb);
+            }
+            for (s, w) in sum_f.iter_mut().zip(&window) {
+                *s += dot(&w[rows.clone()], fb);
             }
         }
         acc
