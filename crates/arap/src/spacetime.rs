@@ -136,6 +136,7 @@ const LOCAL_CHUNK: usize = 256;
 type Spoke = (f64, Vector4<f64>, Vector4<f64>);
 
 /// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` from vertex `a`'s spokes.
+#[inline]
 fn covariance(spokes: impl Iterator<Item = Spoke>) -> Matrix4<f64> {
     let mut s = Matrix4::zeros();
     for (w, dr, dp) in spokes {
@@ -322,6 +323,7 @@ pub trait StoredRotation: Copy + Send + Sync {
 }
 
 impl StoredRotation for Matrix4<f64> {
+    #[inline]
     fn from_fit(r: &Matrix4<f64>) -> Self {
         *r
     }
@@ -337,17 +339,23 @@ impl StoredRotation for Matrix4<f64> {
 }
 
 impl StoredRotation for Matrix4<f32> {
+    #[inline]
     fn from_fit(r: &Matrix4<f64>) -> Self {
-        r.cast()
+        Matrix4::from_fn(|i, j| r[(i, j)] as f32)
     }
 
     fn identity() -> Self {
         Matrix4::identity()
     }
 
+    /// Column by column, as nalgebra's product adds: `((r0 v0 + r1 v1) + r2 v2) + r3 v3`.
     #[inline]
     fn times(&self, v: &Vector4<f64>) -> Vector4<f64> {
-        self.cast::<f64>() * v
+        let column = |j: usize| {
+            let c = self.column(j);
+            Vector4::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]), f64::from(c[3])) * v[j]
+        };
+        column(0) + column(1) + column(2) + column(3)
     }
 }
 
@@ -433,15 +441,19 @@ impl SpacetimeProblem {
     /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, formed
     /// as they are read (one pass for the covariance, one for the energy, the rows of a
     /// chunk still in cache: nothing is stored).
+    #[inline]
     fn spokes<'s>(&'s self, p: &'s [Vector4<f64>], a: usize) -> impl Iterator<Item = Spoke> + 's {
         self.w.row(a).map(move |(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b]))
     }
 
     /// Vertex `a`'s term of the energy of [`Self::local_step`] at rotation `ra`.
+    #[inline]
     fn vertex_energy(&self, p: &[Vector4<f64>], a: usize, ra: &Matrix4<f64>) -> f64 {
         let mut e: f64 = self.spokes(p, a).map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
-        if let (Some(l), Some(t)) = (self.penalty, self.held.target(a, &self.rest)) {
-            e += 2.0 * l * (p[a] - t).norm_squared();
+        if let Some(l) = self.penalty {
+            if let Some(t) = self.held.target(a, &self.rest) {
+                e += 2.0 * l * (p[a] - t).norm_squared();
+            }
         }
         e
     }

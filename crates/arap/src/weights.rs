@@ -59,6 +59,7 @@ impl SpokeWeights {
     }
 
     /// Vertex `a`'s spokes `(b, w_ab)`, in the stiffness's order.
+    #[inline]
     pub(crate) fn row(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         let range = self.start[a]..self.start[a + 1];
         self.neighbours[range.clone()].iter().zip(&self.weights[range]).map(|(&b, &w)| (b as usize, w))
