@@ -15,37 +15,61 @@ const PIECE: usize = 1 << 14;
 /// `|f_k - sum_j theta_j (f_(j+1) - f_j)|`, `f = g - x`. The Gram matrix of the `f`
 /// differences is kept up to date (one new row per step, not the whole matrix).
 ///
-/// The differences are kept in single precision: the least-squares problem and the
-/// mixing both use the rounded vectors (relative error `2^-24` in each difference, far
+/// The differences are kept in single precision by default: the least-squares problem
+/// and the mixing both use the rounded vectors (relative error `2^-24` in each difference, far
 /// below what the mixing needs), which halves the history's memory (12 vectors of the
 /// window's size: 750 MB at 2 M vertex-frames in double precision) and the traffic of
 /// both passes over it. So is the last `f`, a difference itself (`g - x`, of the size
 /// of the steps). The `g` differences are formed as `(f - f_prev) + (x - x_prev)`, so
 /// no copy of `g` is kept: [`Self::step_into`] reads the previous iterate from the
 /// buffer it then writes the next one into.
+///
+/// `T` is the precision the differences are kept in: `f32` by default, `f64` where
+/// the iteration must get closer to its fixed point than single-precision differences
+/// let Anderson's extrapolation see (the 4D edit at relative tolerances below `1e-5`).
 #[derive(Debug, Clone)]
-pub struct Anderson {
+pub struct Anderson<T = f32> {
     m: usize,
     /// The last `f`, while there is a history to extend.
-    last: Option<Vec<f32>>,
-    dg: VecDeque<Vec<f32>>,
-    df: VecDeque<Vec<f32>>,
+    last: Option<Vec<T>>,
+    dg: VecDeque<Vec<T>>,
+    df: VecDeque<Vec<T>>,
     /// `gram[i][j] = df_i . df_j`, `j <= i`.
     gram: VecDeque<Vec<f64>>,
     /// Buffers that left the window or the last `f`, reused (no allocation per step).
-    pool: Vec<Vec<f32>>,
+    pool: Vec<Vec<T>>,
     /// [`Self::step`]'s copy of the last iterate.
     x_copy: Vec<f64>,
 }
 
+/// A precision Anderson's differences are kept in: `f32` or `f64`.
+pub trait Difference: Copy + Default + Into<f64> + Send + Sync {
+    /// `v` rounded to this precision.
+    fn round(v: f64) -> Self;
+}
+
+impl Difference for f32 {
+    #[inline]
+    fn round(v: f64) -> Self {
+        v as f32
+    }
+}
+
+impl Difference for f64 {
+    #[inline]
+    fn round(v: f64) -> Self {
+        v
+    }
+}
+
 /// A buffer of length `n` (contents unspecified) from `pool`.
-fn buffer(pool: &mut Vec<Vec<f32>>, n: usize) -> Vec<f32> {
+fn buffer<T: Difference>(pool: &mut Vec<Vec<T>>, n: usize) -> Vec<T> {
     let mut v = pool.pop().unwrap_or_default();
-    v.resize(n, 0.0);
+    v.resize(n, T::default());
     v
 }
 
-impl Anderson {
+impl<T: Difference> Anderson<T> {
     /// A window of `m` differences.
     pub fn new(m: usize) -> Self {
         Self {
@@ -116,14 +140,14 @@ impl Anderson {
         self.last = Some(f);
         let k = self.df.len();
         let theta = if k == 0 { None } else { self.coefficients(rhs) };
-        let dg: Vec<&[f32]> = self.dg.iter().map(Vec::as_slice).collect();
+        let dg: Vec<&[T]> = self.dg.iter().map(Vec::as_slice).collect();
         let theta = theta.unwrap_or_default();
         next.par_chunks_mut(PIECE).zip(g.par_chunks(PIECE)).enumerate().for_each(|(piece, (out, g))| {
             let start = piece * PIECE;
             for (i, (n, g)) in out.iter_mut().zip(g).enumerate() {
                 let mut v = *g;
                 for (t, d) in theta.iter().zip(&dg) {
-                    v -= t * f64::from(d[start + i]);
+                    v -= t * d[start + i].into();
                 }
                 *n = v;
             }
@@ -143,10 +167,10 @@ impl Anderson {
         x: &[f64],
         g: &[f64],
         x_prev: &[f64],
-        f: &mut [f32],
-        new: Option<&mut NewDifferences<'_>>,
+        f: &mut [T],
+        new: Option<&mut NewDifferences<'_, T>>,
     ) -> Vec<f64> {
-        let window: Vec<&[f32]> = self.df.iter().map(Vec::as_slice).collect();
+        let window: Vec<&[T]> = self.df.iter().map(Vec::as_slice).collect();
         let sums_len = if new.is_some() { 2 * window.len() + 2 } else { window.len() };
         let pieces = f.par_chunks_mut(PIECE).zip(x.par_chunks(PIECE).zip(g.par_chunks(PIECE)));
         let piece = |index: usize, (f, (x, g)), new| Piece { start: index * PIECE, x, g, f, new };
@@ -183,18 +207,18 @@ impl Anderson {
 }
 
 /// The previous `f`, and the buffers of the new differences `(dg, df)`.
-type NewDifferences<'a> = (&'a Vec<f32>, Vec<f32>, Vec<f32>);
+type NewDifferences<'a, T> = (&'a Vec<T>, Vec<T>, Vec<T>);
 
 /// The previous `x` and `f` of one piece and its new differences `(dg, df)`.
-type NewPiece<'a> = ((&'a [f64], &'a [f32]), (&'a mut [f32], &'a mut [f32]));
+type NewPiece<'a, T> = ((&'a [f64], &'a [T]), (&'a mut [T], &'a mut [T]));
 
 /// One piece of the vectors of [`Anderson::step_into`]'s first pass, from row `start`.
-struct Piece<'a> {
+struct Piece<'a, T> {
     start: usize,
     x: &'a [f64],
     g: &'a [f64],
-    f: &'a mut [f32],
-    new: Option<NewPiece<'a>>,
+    f: &'a mut [T],
+    new: Option<NewPiece<'a, T>>,
 }
 
 /// Rows of a piece handled together: their `f` and new `df` formed first (kept in two
@@ -215,14 +239,14 @@ fn dot<T: Copy + Into<f64>>(a: &[T], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
-impl Piece<'_> {
+impl<T: Difference> Piece<'_, T> {
     /// Fills the piece (`f = g - x` and the new differences, rounded to single
     /// precision) and returns its partial dot products, laid out as
     /// [`Anderson::first_pass`] returns them: block by block of [`BLOCK`] rows, each
     /// block's sums ([`dot`]) added in order.
-    fn sums(mut self, window: &[&[f32]], len: usize) -> Vec<f64> {
+    fn sums(mut self, window: &[&[T]], len: usize) -> Vec<f64> {
         let (n, old) = (self.f.len(), window.len());
-        let window: Vec<&[f32]> = window.iter().map(|w| &w[self.start..self.start + n]).collect();
+        let window: Vec<&[T]> = window.iter().map(|w| &w[self.start..self.start + n]).collect();
         let mut acc = vec![0.0; len];
         let (sum_df, sum_f) = acc.split_at_mut(if self.new.is_some() { old + 1 } else { 0 });
         let (mut f_block, mut df_block) = ([0.0; BLOCK], [0.0; BLOCK]);
@@ -232,14 +256,14 @@ impl Piece<'_> {
             for (j, i) in rows.clone().enumerate() {
                 let xi = self.x[i];
                 let fi = self.g[i] - xi;
-                self.f[i] = fi as f32;
+                self.f[i] = T::round(fi);
                 fb[j] = fi;
                 if let Some(((x_prev, f_prev), (dg, df))) = self.new.as_mut() {
-                    let change = fi - f64::from(f_prev[i]);
-                    dg[i] = (change + (xi - x_prev[i])) as f32;
-                    let rounded = change as f32;
+                    let change = fi - f_prev[i].into();
+                    dg[i] = T::round(change + (xi - x_prev[i]));
+                    let rounded = T::round(change);
                     df[i] = rounded;
-                    db[j] = f64::from(rounded);
+                    db[j] = rounded.into();
                 }
             }
             let (fb, db) = (&*fb, &*db);
@@ -274,7 +298,7 @@ mod tests {
             let y = m * nalgebra::Vector3::from_column_slice(x) + c;
             y.as_slice().to_vec()
         };
-        let mut acc = Anderson::new(6);
+        let mut acc = Anderson::<f64>::new(6);
         let mut x = vec![0.0; 3];
         for _ in 0..6 {
             let gx = g(&x);
@@ -288,7 +312,7 @@ mod tests {
     /// window has slid.
     #[test]
     fn the_gram_matrix_follows_the_window() {
-        let mut acc = Anderson::new(3);
+        let mut acc = Anderson::<f32>::new(3);
         let mut x: Vec<f64> = (0..40_000).map(|i| (i as f64 * 0.37).sin()).collect();
         for s in 0..7 {
             let g: Vec<f64> = x.iter().enumerate().map(|(i, v)| 0.8 * v + ((i + s) as f64 * 0.11).cos()).collect();

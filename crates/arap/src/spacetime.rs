@@ -314,6 +314,8 @@ fn hard_systems(
 /// A rotation as a buffer of them keeps it between the local and the global step:
 /// `Matrix4<f64>`, or `Matrix4<f32>` (half the memory; the fit rounded).
 pub trait StoredRotation: Copy + Send + Sync {
+    /// The precision of the run's other kept state (Anderson's differences).
+    type Scalar: crate::anderson::Difference;
     /// The fitted rotation, stored.
     fn from_fit(r: &Matrix4<f64>) -> Self;
     /// The identity.
@@ -323,6 +325,8 @@ pub trait StoredRotation: Copy + Send + Sync {
 }
 
 impl StoredRotation for Matrix4<f64> {
+    type Scalar = f64;
+
     #[inline]
     fn from_fit(r: &Matrix4<f64>) -> Self {
         *r
@@ -339,6 +343,8 @@ impl StoredRotation for Matrix4<f64> {
 }
 
 impl StoredRotation for Matrix4<f32> {
+    type Scalar = f32;
+
     #[inline]
     fn from_fit(r: &Matrix4<f64>) -> Self {
         Matrix4::from_fn(|i, j| r[(i, j)] as f32)
@@ -600,9 +606,10 @@ impl SpacetimeProblem {
     /// local-global steps (Anderson-accelerated with an energy safeguard, or plain)
     /// until the largest displacement and its geometric-tail estimate
     /// `d_k rho / (1 - rho)`, `rho = d_k / d_(k-1)`, are both below the tolerance. At
-    /// a relative tolerance of `1e-5` or looser the rotations are kept in single
-    /// precision between the steps (half their memory and traffic; the fixed point moves
-    /// by about `1e-7` relative, far inside the tolerance), else in double.
+    /// a relative tolerance of `1e-5` or looser the rotations and Anderson's differences
+    /// are kept in single precision between the steps (half their memory and traffic;
+    /// the fixed point moves by about `1e-7` relative, far inside the tolerance), else
+    /// in double.
     pub fn run(&self, options: &SpacetimeOptions, timings: &mut Timings) -> Result<SpacetimeResult, ArapError> {
         self.run_from(None, options, timings)
     }
@@ -647,7 +654,8 @@ impl SpacetimeProblem {
         log.linear_iterations.push(li);
         let iterative = self.is_iterative();
         let mut stop_reason = StopReason::MaxIterations;
-        let mut anderson = Anderson::new(options.anderson_window);
+        // Differences as precise as the rotations kept (single at loose tolerances).
+        let mut anderson = Anderson::<R::Scalar>::new(options.anderson_window);
         let mut iterations = 0;
         while iterations < options.max_iterations {
             iterations += 1;
@@ -797,8 +805,8 @@ fn geometric_tail(displacements: &[f64]) -> f64 {
 /// Anderson acceleration on the flat coordinates of the iterates (read in place):
 /// `previous_then_next` (resized) holds the previous iterate on entry, as
 /// [`Anderson::step_into`] asks, and the next one on return.
-fn anderson_step(
-    anderson: &mut Anderson,
+fn anderson_step<T: crate::anderson::Difference>(
+    anderson: &mut Anderson<T>,
     x: &[Vector4<f64>],
     g: &[Vector4<f64>],
     previous_then_next: &mut Vec<Vector4<f64>>,
