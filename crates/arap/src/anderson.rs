@@ -3,6 +3,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
+use spacetime_blocktri::dot4 as dot;
 use std::collections::VecDeque;
 
 /// Length of the pieces the long vector operations are split into (in parallel). The
@@ -154,9 +155,9 @@ impl<T: Difference> Anderson<T> {
         });
     }
 
-    /// Forms `f = g - x` (rounded to single precision) and, where there is a previous
+    /// Forms `f = g - x` (rounded to `T`) and, where there is a previous
     /// `f_prev` (in `new`, with the buffers of the new differences), `df = f - f_prev`
-    /// and `dg = df + (x - x_prev)`, both rounded to single precision after. Returns
+    /// and `dg = df + (x - x_prev)`, both rounded to `T` after. Returns
     /// the dot products of the (rounded) differences in the window and the new one,
     /// `df_i . df_new` then `df_new . df_new` (none without a new difference), then
     /// `df_i . f` for each difference in the window and the new one last. Every dot
@@ -225,25 +226,11 @@ struct Piece<'a, T> {
 /// small arrays), then each dot product over them.
 const BLOCK: usize = 256;
 
-/// `sum_i a_i b_i` in four partial sums (`i mod 4`), added `(s0 + s1) + (s2 + s3)` and
-/// then the tail: independent chains of additions, in a fixed order.
-fn dot<T: Copy + Into<f64>>(a: &[T], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = a4.remainder().iter().zip(b4.remainder()).map(|(&x, y)| x.into() * y).sum();
-    for (x, y) in a4.zip(b4) {
-        for l in 0..4 {
-            acc[l] += x[l].into() * y[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
 impl<T: Difference> Piece<'_, T> {
-    /// Fills the piece (`f = g - x` and the new differences, rounded to single
-    /// precision) and returns its partial dot products, laid out as
+    /// Fills the piece (`f = g - x` and the new differences, rounded to `T`) and
+    /// returns its partial dot products, laid out as
     /// [`Anderson::first_pass`] returns them: block by block of [`BLOCK`] rows, each
-    /// block's sums ([`dot`]) added in order.
+    /// block's sums ([`dot4`](spacetime_blocktri::dot4)) added in order.
     fn sums(mut self, window: &[&[T]], len: usize) -> Vec<f64> {
         let (n, old) = (self.f.len(), window.len());
         let window: Vec<&[T]> = window.iter().map(|w| &w[self.start..self.start + n]).collect();

@@ -510,8 +510,8 @@ impl SpacetimeProblem {
     /// The global step from rotations `r`, warm-started from `p`: for every unknown
     /// `a`, `b_a = sum_b w_ab (R_a + R_b) e_ab / 2` (`e_ab = p_a - p_b` at rest) plus the
     /// fixed neighbours' `w_ab p'_b`, as `R_a s_a / 2 + sum_b w_ab R_b e_ab / 2` with
-    /// `s_a = sum_b w_ab e_ab`, plus the precomputed `constant_rhs` (rows in
-    /// parallel); the independent systems are solved in parallel.
+    /// `s_a = sum_b w_ab e_ab` (rows in parallel); the independent
+    /// systems are solved in parallel.
     pub fn global(&self, r: &[Matrix4<f64>], p: &[Vector4<f64>]) -> Result<(Vec<Vector4<f64>>, usize), ArapError> {
         let mut out = Vec::new();
         let linear = self.global_into(r, p, &mut out)?;
@@ -592,8 +592,10 @@ impl SpacetimeProblem {
             let e_ab = self.rest[a] - self.rest[b];
             s_a += w_ab * e_ab;
             neighbours += (0.5 * w_ab) * r[b].times(&e_ab);
-            if self.penalty.is_none() && self.held.is_held(b) {
-                held += w_ab * self.held.target(b, &self.rest).unwrap_or_default();
+            if self.penalty.is_none() {
+                if let Some(t) = self.held.target(b, &self.rest) {
+                    held += w_ab * t;
+                }
             }
         }
         if let Some(l) = self.penalty {

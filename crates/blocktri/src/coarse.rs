@@ -8,27 +8,13 @@
 //! preconditioner").
 
 use crate::matrix::{block_rows, column_slices, column_slices_mut, copy_unless_sliced, has_sliced_columns};
-use crate::{BlockTridiagonal, Preconditioner};
+use crate::{dot4 as dot, BlockTridiagonal, Preconditioner};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
 use std::sync::Arc;
 
-/// `sum_i a_i b_i` in four interleaved partial sums, added in a fixed order: the same
-/// result on any thread count, and four independent chains for the processor.
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (a4, b4) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = a4.remainder().iter().zip(b4.remainder()).map(|(x, y)| x * y).sum();
-    for (x, y) in a4.zip(b4) {
-        for l in 0..4 {
-            acc[l] += x[l] * y[l];
-        }
-    }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// `sum_i a_i`, as [`dot`] sums.
+/// `sum_i a_i`, as [`dot4`] sums.
 fn sum(a: &[f64]) -> f64 {
     let mut acc = [0.0; 4];
     let a4 = a.chunks_exact(4);

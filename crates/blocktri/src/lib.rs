@@ -53,6 +53,7 @@ mod ordering;
 mod pcg;
 mod solver;
 mod submatrix;
+mod sums;
 
 pub use cholesky::{CholeskyFactor, CholeskySymbolic, Factorisation};
 pub use coarse::{BlockConstants, TwoLevel};
@@ -67,5 +68,6 @@ pub use ordering::{nested_dissection, Ordering};
 pub use pcg::{Correction, IdentityPreconditioner, Pcg, PcgOptions, Preconditioner};
 pub use solver::{DirectSolver, SolveInfo, Solver, SolverChoice, SolverMethod};
 pub use submatrix::principal_submatrix;
+pub use sums::dot4;
 
 pub use faer;
