@@ -170,8 +170,7 @@ pub fn lowest_eigenpairs(
             let len = lanczos.len;
             let wider = (k + (len - k).min(k).min(16)).min(len);
             let (vectors, solves) = lanczos.into_ritz_vectors(&ritz, wider);
-            let polished = vectors.ncols();
-            return polish(w, mass, &factor, vectors, options.count, sigma, restart, solves + 2 * polished);
+            return polish(w, mass, &factor, vectors, options.count, sigma, restart, solves);
         }
         lanczos.thick_restart(&ritz, keep);
         restart += 1;
@@ -518,6 +517,7 @@ fn m_orthonormalise(y: &mut Mat<f64>, mass: &[f64]) -> Result<(), BlockTriError>
 /// vectors' round-off relative to the largest `theta` (a second step changed no
 /// residual on horse-gallop's 100 pairs). Then the pairs, ascending, with
 /// their residuals and the constant one flagged. Dense products throughout (BLAS 3).
+/// `solves` counts the applications of `T` before it.
 #[allow(clippy::too_many_arguments)]
 fn polish(
     w: SparseColMatRef<'_, usize, f64>,
@@ -569,7 +569,8 @@ fn polish(
         let along: f64 = x.col_as_slice(j).iter().zip(mass).map(|(a, m)| a * m).sum();
         (along.abs() / total_mass.sqrt() - 1.0).abs() < 1e-8
     });
-    Ok(EigenPairs { values, vectors: x, residuals, constant, shift: sigma, restarts, solves })
+    // The polish applied T once to each of its `k` columns.
+    Ok(EigenPairs { values, vectors: x, residuals, constant, shift: sigma, restarts, solves: solves + k })
 }
 
 /// `W Y`, column by column (each product parallel over rows).

@@ -134,3 +134,15 @@ fn small_pencils_up_to_every_pair() {
         }
     }
 }
+
+#[test]
+fn solves_count_every_application() {
+    // Only the constant pair: no Lanczos cycle, the polish's one application.
+    let p = lowest_eigenpairs(path(10, 0.0).as_ref(), &[1.0; 10], &EigenOptions { count: 1, ..Default::default() })
+        .unwrap();
+    assert_eq!((p.constant, p.solves, p.restarts), (Some(0), 1, 0));
+    // Otherwise the Lanczos blocks plus one per polished column: more than the pairs.
+    let p = lowest_eigenpairs(path(40, 0.0).as_ref(), &[1.0; 40], &EigenOptions { count: 3, ..Default::default() })
+        .unwrap();
+    assert!(p.solves > 3, "{}", p.solves);
+}
