@@ -47,12 +47,27 @@ pub struct Anderson<T = f32> {
 pub trait Difference: Copy + Default + Into<f64> + Send + Sync {
     /// `v` rounded to this precision.
     fn round(v: f64) -> Self;
+    /// The window of `w`, if it is of this precision.
+    fn unwrap(w: Window) -> Option<Anderson<Self>>;
+    /// `a` as a window of either precision.
+    fn wrap(a: Anderson<Self>) -> Window;
 }
 
 impl Difference for f32 {
     #[inline]
     fn round(v: f64) -> Self {
         v as f32
+    }
+
+    fn unwrap(w: Window) -> Option<Anderson<Self>> {
+        match w {
+            Window::Single(a) => Some(a),
+            Window::Double(_) => None,
+        }
+    }
+
+    fn wrap(a: Anderson<Self>) -> Window {
+        Window::Single(a)
     }
 }
 
@@ -61,6 +76,27 @@ impl Difference for f64 {
     fn round(v: f64) -> Self {
         v
     }
+
+    fn unwrap(w: Window) -> Option<Anderson<Self>> {
+        match w {
+            Window::Double(a) => Some(a),
+            Window::Single(_) => None,
+        }
+    }
+
+    fn wrap(a: Anderson<Self>) -> Window {
+        Window::Double(a)
+    }
+}
+
+/// An [`Anderson`] of either precision, kept from one run of an iteration to the next
+/// (see [`Anderson::new_map`]).
+#[derive(Debug, Clone)]
+pub enum Window {
+    /// Single-precision differences.
+    Single(Anderson<f32>),
+    /// Double-precision differences.
+    Double(Anderson<f64>),
 }
 
 /// A buffer of length `n` (contents unspecified) from `pool`.
@@ -82,6 +118,25 @@ impl<T: Difference> Anderson<T> {
             pool: Vec::new(),
             x_copy: Vec::new(),
         }
+    }
+
+    /// Keeps the window of differences and forgets the last `f`: the next step is the
+    /// first on a new map `G'(x) = G(x) + c`, `c` constant (the same system with new
+    /// targets for its held vertices), whose differences `G'(x) - G'(y) = G(x) - G(y)`
+    /// the window still describes; the last `f` belongs to the old map. The first step
+    /// then mixes with the old window instead of being a plain step.
+    pub fn new_map(&mut self) {
+        self.pool.extend(self.last.take());
+    }
+
+    /// The length of the vectors in the window (`None` while it is empty).
+    pub fn vector_len(&self) -> Option<usize> {
+        self.df.front().map(Vec::len)
+    }
+
+    /// The number of differences the window holds at most.
+    pub fn window_size(&self) -> usize {
+        self.m
     }
 
     /// Forgets the history (after a rejected step).
@@ -293,6 +348,37 @@ mod tests {
         }
         let err = (nalgebra::Vector3::from_column_slice(&x) - fixed).norm();
         assert!(err < 1e-10 * fixed.norm(), "{err:e}");
+    }
+
+    /// After a full window on `G(x) = M x + c`, the map `M x + c'` (new targets) is
+    /// solved in one step by the kept window: its differences span the space, so the
+    /// mixing is the exact secant (Newton) step, `x* = (I - M)^-1 c'`. A fresh window
+    /// (or one whose last `f` still belonged to the old map) does not get there.
+    #[test]
+    fn a_kept_window_solves_a_shifted_map_in_one_step() {
+        let m = nalgebra::Matrix3::new(0.9, 0.05, 0.0, 0.0, 0.5, 0.1, 0.02, 0.0, 0.3);
+        let map = |c: nalgebra::Vector3<f64>| {
+            move |x: &[f64]| (m * nalgebra::Vector3::from_column_slice(x) + c).as_slice().to_vec()
+        };
+        let (c, shifted) = (nalgebra::Vector3::new(1.0, -2.0, 0.5), nalgebra::Vector3::new(1.5, -1.0, 0.0));
+        let fixed = (nalgebra::Matrix3::identity() - m).try_inverse().unwrap() * shifted;
+        let error = |x: &[f64]| (nalgebra::Vector3::from_column_slice(x) - fixed).norm() / fixed.norm();
+        let mut kept = Anderson::<f64>::new(6);
+        let mut x = vec![0.0; 3];
+        for _ in 0..6 {
+            let gx = map(c)(&x);
+            x = kept.step(&x, &gx);
+        }
+        let (g, g_shifted) = (map(c), map(shifted));
+        let mut stale = kept.clone();
+        kept.new_map();
+        let continued = kept.step(&x, &g_shifted(&x));
+        assert!(error(&continued) < 1e-10, "{:e}", error(&continued));
+        let fresh = Anderson::<f64>::new(6).step(&x, &g_shifted(&x));
+        assert!(error(&fresh) > 1e-2, "{:e}", error(&fresh));
+        let mixed = stale.step(&x, &g_shifted(&x));
+        assert!(error(&mixed) > 1e-6, "{:e}", error(&mixed));
+        assert!(error(&g(&x)) > 1e-2);
     }
 
     /// The incrementally kept Gram matrix equals the one computed afresh after the

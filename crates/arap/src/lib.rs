@@ -37,7 +37,7 @@ mod spacetime;
 mod timings;
 mod weights;
 
-pub use anderson::{Anderson, Difference};
+pub use anderson::{Anderson, Difference, Window};
 pub use edit::{EditFile, ResolvedEdit};
 pub use error::ArapError;
 pub use keyframe::{

@@ -1,5 +1,6 @@
 //! A whole edit: step 1 on the key frame, step 2 over the window, and the report.
 
+use crate::anderson::Window;
 use crate::edit::{Acceleration, KeyframeMethod, ResolvedEdit, WeightsKind};
 use crate::keyframe::{Arap, KeyframeEditor, PreparedKeyframe, SrArap, StaticOptions};
 use crate::spacetime::{SpacetimeOptions, SpacetimeProblem, StopReason};
@@ -83,14 +84,19 @@ pub fn run_edit(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<EditOutcome, ArapError> {
     let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|h| h.1).collect();
-    Editor::prepare(seq, edit)?.solve_with_progress(&targets, progress)
+    let mut editor = Editor::prepare(seq, edit)?;
+    // One solve: nothing to continue, so Anderson's window is not kept past it (on the
+    // 2 M vertex-frame case it would stay while the result is formed, at the peak).
+    editor.keep_window = false;
+    editor.solve_with_progress(&targets, progress)
 }
 
 /// A prepared edit: libigl's `arap_precomputation` / `arap_solve` split, in 4D.
 /// [`Editor::prepare`] does once what does not depend on where the handles go (the
 /// window's operator, the constraint split, the factorisations and preconditioners);
 /// [`Editor::solve`] runs steps 1 and 2 for new handle targets, each warm-started from
-/// the previous results (extrapolated along the handles' last move, see `History`).
+/// the previous results (extrapolated along the handles' last move, see `History`),
+/// Anderson continuing from the previous solve's window of differences.
 ///
 /// ```
 /// use nalgebra::Vector3;
@@ -124,6 +130,12 @@ pub struct Editor {
     setup: Timings,
     /// The last solves, from which the next one starts.
     history: History,
+    /// The last 4D solve's Anderson window, which the next one continues from
+    /// ([`SpacetimeProblem::run_continued`]).
+    window: Option<Window>,
+    /// Whether to keep `window` from one solve to the next (false for [`run_edit`]'s
+    /// single solve).
+    keep_window: bool,
 }
 
 /// One solve of an [`Editor`]: its (scaled) handle targets, key frame and 4D solution.
@@ -266,7 +278,19 @@ impl Editor {
         );
         let (key, spacetime) = (key?, spacetime?);
         setup.factorize = t_setup.elapsed().as_secs_f64() - setup.operator;
-        Ok(Self { seq, edit, exponent, alpha, tolerance, spacetime, key, setup, history: History::default() })
+        Ok(Self {
+            seq,
+            edit,
+            exponent,
+            alpha,
+            tolerance,
+            spacetime,
+            key,
+            setup,
+            history: History::default(),
+            window: None,
+            keep_window: true,
+        })
     }
 
     /// The handle vertices, in the order [`Editor::solve`] takes their targets.
@@ -372,7 +396,11 @@ impl Editor {
         };
         problem.set_key_positions(&key.positions);
         progress(0, file.max_iterations);
-        let result = problem.run_from(warm.as_deref(), options, &mut timings)?;
+        let result = if self.keep_window {
+            problem.run_continued(warm.as_deref(), &mut self.window, options, &mut timings)?
+        } else {
+            problem.run_from(warm.as_deref(), options, &mut timings)?
+        };
         progress(result.iterations, file.max_iterations);
         for (j, k) in (k0..=k1).enumerate() {
             frames[k] = if k == kf { key.positions.clone() } else { result.frames[j].clone() };

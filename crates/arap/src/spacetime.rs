@@ -1,7 +1,7 @@
 //! Step 2 of an edit: spacetime ARAP in 4D on the 3D+t stiffness (paper section 5.3,
 //! docs/conventions.md, "Editing").
 
-use crate::anderson::Anderson;
+use crate::anderson::{Anderson, Difference, Window};
 use crate::edit::{Acceleration, ConstraintMode};
 use crate::held::HeldVertices;
 use crate::rotation::fit_rotations4;
@@ -626,16 +626,39 @@ impl SpacetimeProblem {
         timings: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
         if self.single_rotations {
-            self.iterate::<Matrix4<f32>>(start, options, timings)
+            self.iterate::<Matrix4<f32>>(start, None, options, timings)
         } else {
-            self.iterate::<Matrix4<f64>>(start, options, timings)
+            self.iterate::<Matrix4<f64>>(start, None, options, timings)
         }
     }
 
-    /// [`Self::run_from`] with the rotations kept as `R` between the steps.
+    /// [`Self::run_from`] continuing a previous run of this problem (with other key-frame
+    /// positions or targets): Anderson starts from `window`, the previous run's window
+    /// of differences ([`Anderson::new_map`]: the targets enter the map as a constant,
+    /// so its differences still hold), and leaves its own there. The first step is then
+    /// a mixed one, not a plain one; the energy safeguard still applies. A window of
+    /// another precision or size, or `None`, starts afresh. Unlike [`Self::run_from`],
+    /// which drops it before forming the result, the window is kept (its memory with it).
+    pub fn run_continued(
+        &self,
+        start: Option<&[Vector4<f64>]>,
+        window: &mut Option<Window>,
+        options: &SpacetimeOptions,
+        timings: &mut Timings,
+    ) -> Result<SpacetimeResult, ArapError> {
+        if self.single_rotations {
+            self.iterate::<Matrix4<f32>>(start, Some(window), options, timings)
+        } else {
+            self.iterate::<Matrix4<f64>>(start, Some(window), options, timings)
+        }
+    }
+
+    /// [`Self::run_from`] with the rotations kept as `R` between the steps, and
+    /// Anderson's window taken from and left in `kept` where given.
     fn iterate<R: StoredRotation>(
         &self,
         start: Option<&[Vector4<f64>]>,
+        mut kept: Option<&mut Option<Window>>,
         options: &SpacetimeOptions,
         timings: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
@@ -657,7 +680,14 @@ impl SpacetimeProblem {
         let iterative = self.is_iterative();
         let mut stop_reason = StopReason::MaxIterations;
         // Differences as precise as the rotations kept (single at loose tolerances).
-        let mut anderson = Anderson::<R::Scalar>::new(options.anderson_window);
+        let n = 4 * self.rest.len();
+        let continued = kept
+            .as_mut()
+            .and_then(|w| w.take())
+            .and_then(R::Scalar::unwrap)
+            .filter(|a| a.window_size() == options.anderson_window && a.vector_len().map_or(true, |len| len == n));
+        let mut anderson = continued.unwrap_or_else(|| Anderson::<R::Scalar>::new(options.anderson_window));
+        anderson.new_map();
         let mut iterations = 0;
         while iterations < options.max_iterations {
             iterations += 1;
@@ -704,7 +734,11 @@ impl SpacetimeProblem {
         timings.global += global;
         // The run's buffers go before the result's frames are formed (on the 2 M case
         // they are 600 MB, which would otherwise set the peak).
-        drop((anderson, r, g, spare));
+        match kept {
+            Some(window) => *window = Some(R::Scalar::wrap(anderson)),
+            None => drop(anderson),
+        }
+        drop((r, g, spare));
         Ok(self.result(x, log, iterations, stop_reason, *timings))
     }
 
@@ -848,8 +882,8 @@ mod tests {
         };
         let problem = SpacetimeProblem::new(&seq, 3, &key, &vec![true; v], &options, &mut Timings::default()).unwrap();
         assert!(problem.single_rotations);
-        let single = problem.iterate::<Matrix4<f32>>(None, &options, &mut Timings::default()).unwrap();
-        let double = problem.iterate::<Matrix4<f64>>(None, &options, &mut Timings::default()).unwrap();
+        let single = problem.iterate::<Matrix4<f32>>(None, None, &options, &mut Timings::default()).unwrap();
+        let double = problem.iterate::<Matrix4<f64>>(None, None, &options, &mut Timings::default()).unwrap();
         assert!(single.converged && double.converged);
         let (lo, hi) = spacetime_geometry::bounding_box(&key);
         let gap = single.solution.iter().zip(&double.solution).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);

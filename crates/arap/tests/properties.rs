@@ -431,7 +431,8 @@ fn a_prepared_drag_reaches_what_cold_edits_reach() {
                 (warm_iterations + warm.report.iterations, cold_iterations + cold.report.iterations);
         }
     }
-    // Along the equal steps the warm starts save work (151 against 192 iterations here).
+    // Along the equal steps the warm starts save work (145 against 203 iterations here;
+    // 156 before Anderson continued from the previous solve's window).
     assert!(warm_iterations < cold_iterations, "{warm_iterations} warm iterations against {cold_iterations} cold");
 }
 
