@@ -891,4 +891,49 @@ mod tests {
         let (es, ed) = (single.energy.last().unwrap(), double.energy.last().unwrap());
         assert!((es - ed).abs() <= 1e-8 * ed, "energies {es} and {ed}");
     }
+
+    /// A run continued after a move of the key frame (the previous run's Anderson
+    /// window kept, its first step a mixed one) ends where a fresh run from the same
+    /// start ends, to the tolerance: the window changes the path, not the fixed point.
+    #[test]
+    fn a_continued_run_ends_where_a_fresh_run_ends() {
+        let seq = fixtures::wobbling_sphere(6);
+        let v = seq.n_vertices();
+        let moved = |shift: f64| -> Vec<Vector3<f64>> {
+            let mut key = seq.frame(3).to_vec();
+            for x in key.iter_mut().take(40) {
+                *x += Vector3::new(0.1, 0.05, 0.0) * shift;
+            }
+            key
+        };
+        let options = SpacetimeOptions {
+            alpha: 0.5,
+            weighting: Weighting::Dec,
+            constraints: ConstraintMode::Hard,
+            lambda: None,
+            acceleration: Acceleration::Anderson,
+            anderson_window: 6,
+            tolerance: 1e-7,
+            max_iterations: 500,
+            solver: SolverChoice::Pcg,
+            anchor_ends: true,
+        };
+        let timings = &mut Timings::default();
+        let mut problem = SpacetimeProblem::new(&seq, 3, &moved(1.0), &vec![true; v], &options, timings).unwrap();
+        let mut window = None;
+        let first = problem.run_continued(None, &mut window, &options, timings).unwrap();
+        assert!(first.converged && window.is_some());
+        for shift in [1.1, 1.3, 0.8] {
+            problem.set_key_positions(&moved(shift));
+            let fresh = problem.run_from(Some(&first.solution), &options, timings).unwrap();
+            let continued = problem.run_continued(Some(&first.solution), &mut window, &options, timings).unwrap();
+            assert!(fresh.converged && continued.converged, "shift {shift}");
+            let gap = fresh.solution.iter().zip(&continued.solution).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
+            assert!(gap < 10.0 * options.tolerance, "shift {shift}: results {gap:e} apart");
+            // Both moved the key frame's first vertex to its new target.
+            let target = moved(shift)[0];
+            let k = 3 * v;
+            assert!((continued.solution[k].fixed_rows::<3>(1) - target).norm() < 1e-12, "shift {shift}");
+        }
+    }
 }
