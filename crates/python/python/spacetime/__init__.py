@@ -377,7 +377,8 @@ class Editor:
     ``arap_precomputation`` / ``arap_solve`` split, in 4D): the constructor does once
     what does not depend on where the handles go (the window's operator, the
     constraint split, the factorisations); ``solve(targets)`` re-solves for new handle
-    positions, warm-started from the previous solve.
+    positions, warm-started from the previous solves (their results extrapolated along
+    the handles' last move, and the accelerator's window of differences kept).
 
     ``edit`` is a dict or a path, as for :func:`edit`; its handle targets are the
     default of nothing: ``solve`` gives them.
