@@ -75,6 +75,71 @@ impl RowIndex for u32 {
     }
 }
 
+/// A row index type of the copy being built: `u16` or `u32`.
+trait Narrowed: Sized {
+    /// `i`, where it fits.
+    fn narrowed(i: usize) -> Option<Self>;
+    /// The indices, stored.
+    fn indices(rows: Vec<Self>) -> RowIndices;
+}
+
+impl Narrowed for u16 {
+    #[inline(always)]
+    fn narrowed(i: usize) -> Option<Self> {
+        u16::try_from(i).ok()
+    }
+
+    fn indices(rows: Vec<Self>) -> RowIndices {
+        RowIndices::Narrow(rows)
+    }
+}
+
+impl Narrowed for u32 {
+    #[inline(always)]
+    fn narrowed(i: usize) -> Option<Self> {
+        u32::try_from(i).ok()
+    }
+
+    fn indices(rows: Vec<Self>) -> RowIndices {
+        RowIndices::Wide(rows)
+    }
+}
+
+/// An entry type of the copy being built: `l_ij` as `f64`, or `λ_ij = l_ij / l_jj` as
+/// `f32` (see [`Precision`]).
+trait Stored: Sized {
+    /// The stored form of `l` in a column whose diagonal's reciprocal is `d`; `None`
+    /// where it is out of range.
+    fn store(l: f64, d: f64) -> Option<Self>;
+    /// The entries, stored.
+    fn entries(values: Vec<Self>) -> Entries;
+}
+
+impl Stored for f64 {
+    #[inline(always)]
+    fn store(l: f64, _: f64) -> Option<Self> {
+        Some(l)
+    }
+
+    fn entries(values: Vec<Self>) -> Entries {
+        Entries::Double(values)
+    }
+}
+
+impl Stored for f32 {
+    #[inline(always)]
+    fn store(l: f64, d: f64) -> Option<Self> {
+        let lambda = (l * d) as f32;
+        // Below f32's normal range (1.2e-38) an entry is flushed to zero: it changes
+        // nothing that matters, and subnormal operands are slow.
+        lambda.is_finite().then_some(if lambda.is_normal() { lambda } else { 0.0 })
+    }
+
+    fn entries(values: Vec<Self>) -> Entries {
+        Entries::Single(values)
+    }
+}
+
 /// A simplicial factor `P A P^T = L L^T` stored for interleaved solves: `L`'s strictly
 /// lower entries by column (16- or 32-bit row indices, values as [`Precision`] says),
 /// the reciprocals of its diagonal, and `P`.
@@ -99,25 +164,48 @@ impl InterleavedCholesky {
 
     /// [`Self::from_factor`] with the entries kept as `precision` says.
     pub fn with_precision(factor: &CholeskyFactor, precision: Precision) -> Option<Self> {
-        let mut lanes = Self::double(factor)?;
-        if precision == Precision::Single {
-            lanes.round_to_single();
+        let (parts, perm) = factor.parts()?;
+        u32::try_from(perm.len()).ok()?;
+        // In one pass, in the final index and value types; a single-precision copy with
+        // an entry out of range gives way to a double one.
+        let narrow = perm.len() <= 1 << 16;
+        let single = || match narrow {
+            true => Self::build::<u16, f32>(&parts, perm),
+            false => Self::build::<u32, f32>(&parts, perm),
+        };
+        let double = || match narrow {
+            true => Self::build::<u16, f64>(&parts, perm),
+            false => Self::build::<u32, f64>(&parts, perm),
+        };
+        match precision {
+            Precision::Single => single().or_else(double),
+            Precision::Double => double(),
         }
-        Some(lanes)
     }
 
-    fn double(factor: &CholeskyFactor) -> Option<Self> {
-        let (parts, perm) = factor.parts()?;
+    /// The copy with row indices `I` and entries `V`; `None` where an index or the
+    /// entry count does not fit, or an entry does not ([`Stored::store`]).
+    fn build<I: Narrowed, V: Stored>(parts: &FactorParts<'_>, perm: &[usize]) -> Option<Self> {
         let n = perm.len();
-        u32::try_from(n).ok()?;
-        let mut lanes = Self {
-            perm: perm.iter().map(|&p| p as u32).collect(),
-            col_ptr: Vec::with_capacity(n + 1),
-            rows: RowIndices::Wide(Vec::new()),
-            entries: Entries::Double(Vec::new()),
-            inv_diag: Vec::with_capacity(n),
+        let bound = match parts {
+            FactorParts::Simplicial { values, .. } => values.len(),
+            FactorParts::Supernodal(llt) => llt.values().len(),
         };
-        lanes.col_ptr.push(0);
+        let (mut rows, mut values) = (Vec::<I>::with_capacity(bound), Vec::<V>::with_capacity(bound));
+        let (mut col_ptr, mut inv_diag) = (Vec::with_capacity(n + 1), Vec::with_capacity(n));
+        col_ptr.push(0u32);
+        // Column `j` of `L`: its diagonal entry and the entries below it, explicit
+        // zeros left out.
+        let mut push_column = |diagonal: f64, below: &mut dyn Iterator<Item = (usize, f64)>| -> Option<()> {
+            let d = diagonal.recip();
+            for (i, l) in below.filter(|&(_, l)| l != 0.0) {
+                rows.push(I::narrowed(i)?);
+                values.push(V::store(l, d)?);
+            }
+            inv_diag.push(d);
+            col_ptr.push(u32::try_from(rows.len()).ok()?);
+            Some(())
+        };
         match parts {
             FactorParts::Simplicial { col_ptr, row_idx, values } => {
                 for j in 0..n {
@@ -126,8 +214,7 @@ impl InterleavedCholesky {
                     if start == end || row_idx[start] != j {
                         return None;
                     }
-                    let below = (start + 1..end).map(|p| (row_idx[p], values[p]));
-                    lanes.push_column(values[start], below)?;
+                    push_column(values[start], &mut (start + 1..end).map(|p| (row_idx[p], values[p])))?;
                 }
             }
             FactorParts::Supernodal(llt) => {
@@ -138,55 +225,21 @@ impl InterleavedCholesky {
                     for jj in 0..width {
                         let inside = (jj + 1..width).map(|ii| (start + ii, block[(ii, jj)]));
                         let outside = pattern.iter().enumerate().map(|(q, &i)| (i, block[(width + q, jj)]));
-                        lanes.push_column(block[(jj, jj)], inside.chain(outside))?;
+                        push_column(block[(jj, jj)], &mut inside.chain(outside))?;
                     }
                 }
             }
         }
-        if lanes.inv_diag.len() != n {
+        if inv_diag.len() != n {
             return None;
         }
-        if let RowIndices::Wide(wide) = &lanes.rows {
-            if n <= 1 << 16 {
-                // Every index is below n.
-                lanes.rows = RowIndices::Narrow(wide.iter().map(|&i| i as u16).collect());
-            }
-        }
-        Some(lanes)
-    }
-
-    /// Appends column `j` of `L`: its diagonal entry and the entries below it.
-    fn push_column(&mut self, diagonal: f64, below: impl Iterator<Item = (usize, f64)>) -> Option<()> {
-        let (RowIndices::Wide(rows), Entries::Double(values)) = (&mut self.rows, &mut self.entries) else {
-            unreachable!("columns are pushed before any conversion")
-        };
-        for (i, l) in below.filter(|&(_, l)| l != 0.0) {
-            rows.push(u32::try_from(i).ok()?);
-            values.push(l);
-        }
-        self.inv_diag.push(diagonal.recip());
-        self.col_ptr.push(u32::try_from(rows.len()).ok()?);
-        Some(())
-    }
-
-    /// `l_ij -> λ_ij = l_ij / l_jj` in single precision, unless an entry is out of its
-    /// range.
-    fn round_to_single(&mut self) {
-        let Entries::Double(values) = &self.entries else { return };
-        let mut single = Vec::with_capacity(values.len());
-        for (j, &d) in self.inv_diag.iter().enumerate() {
-            let range = self.col_ptr[j] as usize..self.col_ptr[j + 1] as usize;
-            for &l in &values[range] {
-                let lambda = (l * d) as f32;
-                if !lambda.is_finite() {
-                    return;
-                }
-                // Below f32's normal range (1.2e-38) an entry is flushed to zero: it
-                // changes nothing that matters, and subnormal operands are slow.
-                single.push(if lambda.is_normal() { lambda } else { 0.0 });
-            }
-        }
-        self.entries = Entries::Single(single);
+        Some(Self {
+            perm: perm.iter().map(|&p| p as u32).collect(),
+            col_ptr,
+            rows: I::indices(rows),
+            entries: V::entries(values),
+            inv_diag,
+        })
     }
 
     /// How the entries are kept ([`Precision::Single`] only where asked for and in
