@@ -9,6 +9,7 @@ use crate::weights::SpokeWeights;
 use crate::{ArapError, Timings};
 use nalgebra::{Matrix4, Vector3, Vector4};
 use rayon::prelude::*;
+use spacetime_blocktri::faer::sparse::SymbolicSparseColMat;
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
     principal_submatrix, BlockGaussSeidel, BlockTridiagonal, CholeskySymbolic, DirectSolver, Factorisation,
@@ -258,9 +259,11 @@ fn coupled_ranges(held: &HeldVertices, kw: usize, v: usize, tridiagonal: bool) -
 /// Hard constraints: one system per coupled frame range, the constrained vertices
 /// eliminated, set up in parallel (with PCG, every frame block shares the ROI mesh
 /// graph's pattern: one symbolic analysis serves them all).
+#[allow(clippy::too_many_arguments)]
 fn hard_systems(
     w: &CsMat<f64>,
     blocks: Option<Blocks>,
+    shared: Option<CholeskySymbolic>,
     held: &HeldVertices,
     in_roi: &[bool],
     kw: usize,
@@ -270,11 +273,16 @@ fn hard_systems(
     let roi: Vec<usize> = (0..v).filter(|&i| in_roi[i]).collect();
     let ranges = coupled_ranges(held, kw, v, policy.tridiagonal);
     let full = blocks.map(|(diagonal, off)| BlockTridiagonal::from_symmetric_blocks(diagonal, off)).transpose()?;
+    // The analysis of the frames' pattern, made beside the operator's assembly where it
+    // is that of the first frame's block (it always is: `frame_pattern`), else here.
     let shared = match (&full, ranges.first()) {
         (Some(full), Some(range)) => {
             let block = full.principal(range.start..range.start + 1, &roi)?;
             let pattern = block.diagonal_block(0).symbolic();
-            Some(CholeskySymbolic::analyse(pattern, &Ordering::LeastFill, Factorisation::Auto)?)
+            match shared.filter(|s| s.matches(pattern)) {
+                Some(shared) => Some(shared),
+                None => Some(CholeskySymbolic::analyse(pattern, &Ordering::LeastFill, Factorisation::Auto)?),
+            }
         }
         _ => None,
     };
@@ -309,6 +317,29 @@ fn hard_systems(
         })
         .collect();
     built.into_iter().collect()
+}
+
+/// The pattern of a frame's diagonal block of the hard systems, from the topology: the
+/// operator's frame block (each vertex and its neighbours, `spacetime_dec::Pattern`)
+/// restricted to the region of interest and renumbered in its order, as
+/// [`BlockTridiagonal::principal`] restricts it. Rows are sorted; symmetric, so its
+/// rows are its columns.
+fn frame_pattern(surface: &spacetime_topology::SurfaceTopology, in_roi: &[bool]) -> SymbolicSparseColMat<usize> {
+    let mut new_index = vec![usize::MAX; in_roi.len()];
+    let roi: Vec<usize> = (0..in_roi.len()).filter(|&i| in_roi[i]).collect();
+    for (new, &old) in roi.iter().enumerate() {
+        new_index[old] = new;
+    }
+    let (mut col_ptr, mut row_idx) = (Vec::with_capacity(roi.len() + 1), Vec::new());
+    col_ptr.push(0);
+    for (j, &old) in roi.iter().enumerate() {
+        let start = row_idx.len();
+        row_idx.push(j);
+        row_idx.extend(surface.neighbours(old).map(|b| new_index[b]).filter(|&i| i != usize::MAX));
+        row_idx[start..].sort_unstable();
+        col_ptr.push(row_idx.len());
+    }
+    SymbolicSparseColMat::new_checked(roi.len(), roi.len(), col_ptr, None, row_idx)
 }
 
 /// A rotation as a buffer of them keeps it between the local and the global step:
@@ -392,7 +423,18 @@ impl SpacetimeProblem {
             .method(tridiagonal)
             .ok_or_else(|| ArapError::invalid("solver", "pcg needs block-tridiagonal weights (dec or uniform)"))?;
         let use_pcg = method == SolverMethod::PcgBlockGaussSeidel;
-        let op = SpacetimeOperator::with_weighting(window, Metric::new(options.alpha)?, options.weighting)?;
+        // The hard systems' frames share one analysis, of a pattern that the topology
+        // fixes: it runs beside the operator's assembly (METIS's ordering is sequential).
+        let frame_analysis = || {
+            let analyse = use_pcg && options.constraints == ConstraintMode::Hard;
+            analyse
+                .then(|| frame_pattern(window.surface(), in_roi))
+                .map(|pattern| CholeskySymbolic::analyse(pattern.as_ref(), &Ordering::LeastFill, Factorisation::Auto))
+        };
+        let metric = Metric::new(options.alpha)?;
+        let (op, shared) =
+            rayon::join(|| SpacetimeOperator::with_weighting(window, metric, options.weighting), frame_analysis);
+        let (op, shared) = (op?, shared.transpose()?);
         // PCG's blocks straight from the operator's block view.
         let blocks = match (use_pcg, op.blocks()) {
             (true, Some(view)) => Some(view.to_blocks()),
@@ -415,7 +457,7 @@ impl SpacetimeProblem {
                 let lambda = options.lambda.unwrap_or(100.0 * mean_diag);
                 (vec![soft_system(&w, blocks, &held, lambda, v, &policy)?], Some(lambda))
             }
-            ConstraintMode::Hard => (hard_systems(&w, blocks, &held, in_roi, kw, v, &policy)?, None),
+            ConstraintMode::Hard => (hard_systems(&w, blocks, shared, &held, in_roi, kw, v, &policy)?, None),
         };
         let w = SpokeWeights::new(&w).ok_or_else(|| ArapError::invalid("window", "more than 2^32 vertex-frames"))?;
         timings.factorize += t1.elapsed().as_secs_f64();
@@ -856,6 +898,28 @@ mod tests {
     use super::*;
     use crate::edit::SolverChoice;
     use spacetime_geometry::fixtures;
+
+    /// The frames' pattern that the topology gives is the pattern of the operator's
+    /// frame blocks restricted to the region of interest, entry for entry (so the
+    /// analysis made beside the assembly is the one used), here with a third of the
+    /// vertices outside it.
+    #[test]
+    fn the_topologys_frame_pattern_is_the_operators() {
+        let seq = fixtures::wobbling_sphere(4);
+        let v = seq.n_vertices();
+        let in_roi: Vec<bool> = (0..v).map(|i| i % 3 != 1).collect();
+        let roi: Vec<usize> = (0..v).filter(|&i| in_roi[i]).collect();
+        let op = SpacetimeOperator::new(&seq, Metric::new(0.5).unwrap()).unwrap();
+        let (diagonal, off) = op.blocks().unwrap().to_blocks();
+        let full = BlockTridiagonal::from_symmetric_blocks(diagonal, off).unwrap();
+        for k in 0..seq.n_frames() {
+            let block = full.principal(k..k + 1, &roi).unwrap();
+            let from_operator = block.diagonal_block(0).symbolic();
+            let from_topology = frame_pattern(seq.surface(), &in_roi);
+            assert_eq!(from_topology.col_ptr(), from_operator.col_ptr(), "frame {k}");
+            assert_eq!(from_topology.row_idx(), from_operator.row_idx(), "frame {k}");
+        }
+    }
 
     /// The rotations kept in single precision move the result far less than the
     /// tolerance: the same edit run with single and double rotations ends within
