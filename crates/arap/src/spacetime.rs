@@ -273,19 +273,6 @@ fn hard_systems(
     let roi: Vec<usize> = (0..v).filter(|&i| in_roi[i]).collect();
     let ranges = coupled_ranges(held, kw, v, policy.tridiagonal);
     let full = blocks.map(|(diagonal, off)| BlockTridiagonal::from_symmetric_blocks(diagonal, off)).transpose()?;
-    // The analysis of the frames' pattern, made beside the operator's assembly where it
-    // is that of the first frame's block (it always is: `frame_pattern`), else here.
-    let shared = match (&full, ranges.first()) {
-        (Some(full), Some(range)) => {
-            let block = full.principal(range.start..range.start + 1, &roi)?;
-            let pattern = block.diagonal_block(0).symbolic();
-            match shared.filter(|s| s.matches(pattern)) {
-                Some(shared) => Some(shared),
-                None => Some(CholeskySymbolic::analyse(pattern, &Ordering::LeastFill, Factorisation::Auto)?),
-            }
-        }
-        _ => None,
-    };
     // Each range's matrix: the blocks themselves where the ROI is the whole mesh (no
     // copy: on the 2 M vertex-frame case they are 230 MB), else a principal submatrix.
     let matrices: Vec<Option<BlockTridiagonal>> = match full {
@@ -294,6 +281,18 @@ fn hard_systems(
             ranges.iter().map(|range| full.principal(range.clone(), &roi).map(Some)).collect::<Result<_, _>>()?
         }
         None => ranges.iter().map(|_| None).collect(),
+    };
+    // The analysis of the frames' pattern, made beside the operator's assembly where it
+    // is that of the first frame's block (it always is: `frame_pattern`), else here.
+    let shared = match matrices.first() {
+        Some(Some(first)) => {
+            let pattern = first.diagonal_block(0).symbolic();
+            match shared.filter(|s| s.matches(pattern)) {
+                Some(shared) => Some(shared),
+                None => Some(CholeskySymbolic::analyse(pattern, &Ordering::LeastFill, Factorisation::Auto)?),
+            }
+        }
+        _ => None,
     };
     let built: Vec<Result<System, ArapError>> = ranges
         .into_par_iter()
@@ -921,6 +920,32 @@ mod tests {
         }
     }
 
+    /// The key frame (frame 3) of `seq` with its first 40 vertices moved by
+    /// `shift (0.1, 0.05, 0)`.
+    fn moved_key(seq: &Sequence, shift: f64) -> Vec<Vector3<f64>> {
+        let mut key = seq.frame(3).to_vec();
+        for x in key.iter_mut().take(40) {
+            *x += Vector3::new(0.1, 0.05, 0.0) * shift;
+        }
+        key
+    }
+
+    /// Hard constraints, PCG, Anderson, the ends anchored, alpha 0.5, at `tolerance`.
+    fn hard_pcg_options(tolerance: f64) -> SpacetimeOptions {
+        SpacetimeOptions {
+            alpha: 0.5,
+            weighting: Weighting::Dec,
+            constraints: ConstraintMode::Hard,
+            lambda: None,
+            acceleration: Acceleration::Anderson,
+            anderson_window: 6,
+            tolerance,
+            max_iterations: 500,
+            solver: SolverChoice::Pcg,
+            anchor_ends: true,
+        }
+    }
+
     /// The rotations kept in single precision move the result far less than the
     /// tolerance: the same edit run with single and double rotations ends within
     /// `1e-6` of the key frame's size and with energies `1e-8` apart (relative).
@@ -928,22 +953,8 @@ mod tests {
     fn single_precision_rotations_move_the_result_far_inside_the_tolerance() {
         let seq = fixtures::wobbling_sphere(6);
         let v = seq.n_vertices();
-        let mut key: Vec<Vector3<f64>> = seq.frame(3).to_vec();
-        for x in key.iter_mut().take(40) {
-            *x += Vector3::new(0.1, 0.05, 0.0);
-        }
-        let options = SpacetimeOptions {
-            alpha: 0.5,
-            weighting: Weighting::Dec,
-            constraints: ConstraintMode::Hard,
-            lambda: None,
-            acceleration: Acceleration::Anderson,
-            anderson_window: 6,
-            tolerance: 1e-4,
-            max_iterations: 500,
-            solver: SolverChoice::Pcg,
-            anchor_ends: true,
-        };
+        let key = moved_key(&seq, 1.0);
+        let options = hard_pcg_options(1e-4);
         let problem = SpacetimeProblem::new(&seq, 3, &key, &vec![true; v], &options, &mut Timings::default()).unwrap();
         assert!(problem.single_rotations);
         let single = problem.iterate::<Matrix4<f32>>(None, None, &options, &mut Timings::default()).unwrap();
@@ -963,25 +974,8 @@ mod tests {
     fn a_continued_run_ends_where_a_fresh_run_ends() {
         let seq = fixtures::wobbling_sphere(6);
         let v = seq.n_vertices();
-        let moved = |shift: f64| -> Vec<Vector3<f64>> {
-            let mut key = seq.frame(3).to_vec();
-            for x in key.iter_mut().take(40) {
-                *x += Vector3::new(0.1, 0.05, 0.0) * shift;
-            }
-            key
-        };
-        let options = SpacetimeOptions {
-            alpha: 0.5,
-            weighting: Weighting::Dec,
-            constraints: ConstraintMode::Hard,
-            lambda: None,
-            acceleration: Acceleration::Anderson,
-            anderson_window: 6,
-            tolerance: 1e-7,
-            max_iterations: 500,
-            solver: SolverChoice::Pcg,
-            anchor_ends: true,
-        };
+        let moved = |shift: f64| moved_key(&seq, shift);
+        let options = hard_pcg_options(1e-7);
         let timings = &mut Timings::default();
         let mut problem = SpacetimeProblem::new(&seq, 3, &moved(1.0), &vec![true; v], &options, timings).unwrap();
         let mut window = None;
