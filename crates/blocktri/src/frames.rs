@@ -1,7 +1,7 @@
 //! Preconditioners from exact per-frame (per-block) factorisations: block-Jacobi and
 //! block symmetric Gauss-Seidel over frames.
 
-use crate::pcg::{corrected_copy, Correction};
+use crate::pcg::{apply_corrected_in_a_copy, Correction};
 use crate::{
     BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, InterleavedCholesky, Ordering,
     Precision, Preconditioner,
@@ -260,7 +260,7 @@ impl Preconditioner for BlockJacobi {
 
     fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
         if block_size != self.frames.block_size {
-            return corrected_in_a_copy(self, r, block_size, correction, z);
+            return apply_corrected_in_a_copy(self, r, block_size, correction, z);
         }
         self.solve(r, z, Some(correction));
     }
@@ -268,17 +268,6 @@ impl Preconditioner for BlockJacobi {
     fn name(&self) -> &'static str {
         "block Jacobi"
     }
-}
-
-/// [`Preconditioner::apply_corrected`]'s default: `r - c` formed in a copy.
-fn corrected_in_a_copy(
-    m: &impl Preconditioner,
-    r: MatRef<'_, f64>,
-    block_size: usize,
-    correction: &Correction<'_>,
-    z: MatMut<'_, f64>,
-) {
-    m.apply(corrected_copy(r, block_size, correction).as_ref(), z);
 }
 
 /// The order of the block Gauss-Seidel sweeps.
@@ -323,7 +312,7 @@ impl Preconditioner for BlockGaussSeidel {
 
     fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
         if block_size != self.frames.block_size {
-            return corrected_in_a_copy(self, r, block_size, correction, z);
+            return apply_corrected_in_a_copy(self, r, block_size, correction, z);
         }
         self.sweep(r, z, Some(correction));
     }

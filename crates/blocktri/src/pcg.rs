@@ -25,20 +25,26 @@ pub trait Preconditioner: Send + Sync {
     /// `r - c` in a copy; a preconditioner that reads `r` block by block (the frame
     /// smoothers) subtracts as it reads, and needs no copy.
     fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
-        let corrected = corrected_copy(r, block_size, correction);
-        self.apply(corrected.as_ref(), z);
+        apply_corrected_in_a_copy(self, r, block_size, correction, z);
     }
 }
 
-/// `r - c` in a copy, `c` by block rows ([`Preconditioner::apply_corrected`]).
-pub(crate) fn corrected_copy(r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>) -> Mat<f64> {
+/// [`Preconditioner::apply_corrected`]'s default, for the overrides to fall back on:
+/// `r - c` formed in a copy, `c` by block rows, then `M^-1` applied to it.
+pub(crate) fn apply_corrected_in_a_copy<M: Preconditioner + ?Sized>(
+    m: &M,
+    r: MatRef<'_, f64>,
+    block_size: usize,
+    correction: &Correction<'_>,
+    z: MatMut<'_, f64>,
+) {
     let mut corrected = r.to_owned();
     for c in 0..corrected.ncols() {
         for (k, rows) in corrected.col_as_slice_mut(c).chunks_mut(block_size.max(1)).enumerate() {
             correction(k, c, rows);
         }
     }
-    corrected
+    m.apply(corrected.as_ref(), z);
 }
 
 /// A correction of a preconditioner's input by block rows ([`Preconditioner::apply_corrected`]):
@@ -200,11 +206,6 @@ fn column_mut(m: MatMut<'_, f64>, c: usize) -> &mut [f64] {
     m.col_mut(c).try_as_col_major_mut().expect("contiguous rows").as_slice_mut()
 }
 
-/// `r = b - A x`.
-fn residual_into(a: &BlockTridiagonal, b: MatRef<'_, f64>, x: MatRef<'_, f64>, r: &mut Mat<f64>) {
-    a.residual(b, x, r.as_mut());
-}
-
 /// Whether `r^T M^-1 r` lets the recurrence go on: finite and positive.
 fn rz_breakdown(value: f64) -> Option<BreakdownCause> {
     if !value.is_finite() {
@@ -276,7 +277,7 @@ impl<'a> Run<'a> {
         if (0..cols).all(|c| column(run.x.rb(), c).iter().all(|&v| v == 0.0)) {
             run.r.copy_from(run.b); // a cold start: A 0 = 0, no product
         } else {
-            residual_into(run.matrix, run.b, run.x.rb(), run.r);
+            run.matrix.residual(run.b, run.x.rb(), run.r.as_mut());
         }
         run.rr = (0..cols).map(|c| norm2(run.r, c)).collect();
         let tol = options.tolerance;
@@ -363,7 +364,7 @@ impl<'a> Run<'a> {
         if !(0..self.cols()).any(|c| self.active[c] && self.recurrence_done(c)) {
             return;
         }
-        residual_into(self.matrix, self.b, self.x.rb(), self.work);
+        self.matrix.residual(self.b, self.x.rb(), self.work.as_mut());
         self.true_r_current = true;
         for c in 0..self.cols() {
             if self.active[c] && self.recurrence_done(c) && self.done(self.work, c) {
@@ -403,7 +404,7 @@ impl<'a> Run<'a> {
         if self.true_r_current {
             std::mem::swap(self.r, self.work);
         } else {
-            residual_into(self.matrix, self.b, self.x.rb(), self.r);
+            self.matrix.residual(self.b, self.x.rb(), self.r.as_mut());
         }
         let rel = |c: usize| {
             let r = norm(self.r, c);
