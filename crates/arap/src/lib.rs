@@ -35,6 +35,7 @@ mod rotation;
 mod runner;
 mod spacetime;
 mod timings;
+mod vector_unit;
 mod weights;
 
 pub use anderson::{Anderson, Difference, Window};

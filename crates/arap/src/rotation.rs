@@ -311,20 +311,29 @@ macro_rules! svd_fit {
 svd_fit!(fit_by_svd3, Matrix3<f64>, 3);
 svd_fit!(fit_by_svd4, Matrix4<f64>, 4);
 
-/// `v[0] + v[1] + ...`, adding neighbours pairwise: `(v0 + v1) + (v2 + v3)` for four.
+/// `v[0] + v[1] + ...`, adding neighbours pairwise: `(v0 + v1) + (v2 + v3)` for four,
+/// `(v0 + v1) + v2` for three. Written out for those two (a loop over the halvings
+/// stayed a loop through memory in the compiled code, a chain of stores and loads in
+/// every Newton step).
 #[inline(always)]
 fn pairwise_sum<T: SimdRealField + Copy, const D: usize>(mut v: [T; D]) -> T {
-    let mut n = D;
-    while n > 1 {
-        for i in 0..n / 2 {
-            v[i] = v[2 * i] + v[2 * i + 1];
+    match D {
+        3 => (v[0] + v[1]) + v[2],
+        4 => (v[0] + v[1]) + (v[2] + v[3]),
+        _ => {
+            let mut n = D;
+            while n > 1 {
+                for i in 0..n / 2 {
+                    v[i] = v[2 * i] + v[2 * i + 1];
+                }
+                if n % 2 == 1 {
+                    v[n / 2] = v[n - 1];
+                }
+                n = n.div_ceil(2);
+            }
+            v[0]
         }
-        if n % 2 == 1 {
-            v[n / 2] = v[n - 1];
-        }
-        n = n.div_ceil(2);
     }
-    v[0]
 }
 
 /// The cofactor matrix `C` and the determinant, `M C^T = det(M) I` (so `M^-T = C / det M`).

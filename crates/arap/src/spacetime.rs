@@ -5,6 +5,7 @@ use crate::anderson::{Anderson, Difference, Window};
 use crate::edit::{Acceleration, ConstraintMode};
 use crate::held::HeldVertices;
 use crate::rotation::fit_rotations4;
+use crate::vector_unit::vector_unit;
 use crate::weights::SpokeWeights;
 use crate::{ArapError, Timings};
 use nalgebra::{Matrix4, Vector3, Vector4};
@@ -535,13 +536,15 @@ impl SpacetimeProblem {
                 |(covariances, fitted), (c, rotations)| {
                     let rows = c * LOCAL_CHUNK..c * LOCAL_CHUNK + rotations.len();
                     covariances.clear();
-                    covariances.extend(rows.clone().map(|a| covariance(self.spokes(p, a))));
+                    vector_unit(|| covariances.extend(rows.clone().map(|a| covariance(self.spokes(p, a)))));
                     fitted.resize(rows.len(), Matrix4::zeros());
                     fit_rotations4(covariances, fitted);
                     for (stored, r) in rotations.iter_mut().zip(fitted.iter()) {
                         *stored = R::from_fit(r);
                     }
-                    rows.zip(fitted.iter()).map(|(a, ra)| self.vertex_energy(p, a, ra)).fold(0.0, |e, v| e + v)
+                    vector_unit(|| {
+                        rows.zip(fitted.iter()).map(|(a, ra)| self.vertex_energy(p, a, ra)).fold(0.0, |e, v| e + v)
+                    })
                 },
             )
             .collect();
@@ -582,22 +585,8 @@ impl SpacetimeProblem {
                         *buffer = Mat::zeros(m, 4);
                     }
                 }
-                let fill = |target: &mut Mat<f64>, row: &(dyn Fn(usize) -> Vector4<f64> + Sync)| {
-                    target
-                        .as_mut()
-                        .par_row_chunks_mut(GLOBAL_ROWS)
-                        .zip(system.unknowns.par_chunks(GLOBAL_ROWS))
-                        .for_each(|(mut rows, unknowns)| {
-                            for (j, &a) in unknowns.iter().enumerate() {
-                                let value = row(a);
-                                for c in 0..4 {
-                                    rows[(j, c)] = value[c];
-                                }
-                            }
-                        });
-                };
-                fill(rhs, &|a| self.rhs_row(r, a));
-                fill(x, &|a| p[a]);
+                fill_rows(rhs, &system.unknowns, |a| self.rhs_row(r, a));
+                fill_rows(x, &system.unknowns, |a| p[a]);
                 let info = system.solver.solve(rhs.as_ref(), x.as_mut())?;
                 Ok(if system.iterative { info.iterations } else { 0 })
             })
@@ -844,6 +833,23 @@ impl SpacetimeProblem {
             timings,
         }
     }
+}
+
+/// Row `j` of `target` (`unknowns.len() x 4`) set to `row(unknowns[j])`, rows in
+/// parallel.
+fn fill_rows(target: &mut Mat<f64>, unknowns: &[usize], row: impl Fn(usize) -> Vector4<f64> + Sync) {
+    target.as_mut().par_row_chunks_mut(GLOBAL_ROWS).zip(unknowns.par_chunks(GLOBAL_ROWS)).for_each(
+        |(mut rows, unknowns)| {
+            vector_unit(|| {
+                for (j, &a) in unknowns.iter().enumerate() {
+                    let value = row(a);
+                    for c in 0..4 {
+                        rows[(j, c)] = value[c];
+                    }
+                }
+            })
+        },
+    );
 }
 
 /// `f()`, its seconds added to `seconds`.
