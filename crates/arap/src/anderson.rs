@@ -99,11 +99,18 @@ pub enum Window {
     Double(Anderson<f64>),
 }
 
-/// A buffer of length `n` (contents unspecified) from `pool`.
+/// A buffer of length `n` (contents unspecified) from `pool`, or a new one. A new one
+/// is `vec![0; n]`, which the allocator takes from pages that are already zero (at
+/// 2 M vertex-frames each buffer is 31 MB, and growing an empty one wrote its zeros
+/// first, for the first pass to overwrite them all).
 fn buffer<T: Difference>(pool: &mut Vec<Vec<T>>, n: usize) -> Vec<T> {
-    let mut v = pool.pop().unwrap_or_default();
-    v.resize(n, T::default());
-    v
+    match pool.pop() {
+        Some(mut v) => {
+            v.resize(n, T::default());
+            v
+        }
+        None => vec![T::default(); n],
+    }
 }
 
 impl<T: Difference> Anderson<T> {
@@ -198,15 +205,19 @@ impl<T: Difference> Anderson<T> {
         let theta = if k == 0 { None } else { self.coefficients(rhs) };
         let dg: Vec<&[T]> = self.dg.iter().map(Vec::as_slice).collect();
         let theta = theta.unwrap_or_default();
+        // `next_i = g_i - theta_0 dg_0,i - theta_1 dg_1,i - ...`, each piece one
+        // difference after another (the same operations on each entry in the same
+        // order as entry by entry, but a loop along the rows, which vectorises).
         next.par_chunks_mut(PIECE).zip(g.par_chunks(PIECE)).enumerate().for_each(|(piece, (out, g))| {
             let start = piece * PIECE;
-            for (i, (n, g)) in out.iter_mut().zip(g).enumerate() {
-                let mut v = *g;
-                for (t, d) in theta.iter().zip(&dg) {
-                    v -= t * d[start + i].into();
+            crate::vector_unit::vector_unit(|| {
+                out.copy_from_slice(g);
+                for (&t, d) in theta.iter().zip(&dg) {
+                    for (n, &d) in out.iter_mut().zip(&d[start..start + g.len()]) {
+                        *n -= t * d.into();
+                    }
                 }
-                *n = v;
-            }
+            })
         });
     }
 
@@ -295,19 +306,24 @@ impl<T: Difference> Piece<'_, T> {
         for first in (0..n).step_by(BLOCK) {
             let rows = first..(first + BLOCK).min(n);
             let (fb, db) = (&mut f_block[..rows.len()], &mut df_block[..rows.len()]);
-            for (j, i) in rows.clone().enumerate() {
-                let xi = self.x[i];
-                let fi = self.g[i] - xi;
-                self.f[i] = T::round(fi);
-                fb[j] = fi;
-                if let Some(((x_prev, f_prev), (dg, df))) = self.new.as_mut() {
-                    let change = fi - f_prev[i].into();
-                    dg[i] = T::round(change + (xi - x_prev[i]));
-                    let rounded = T::round(change);
-                    df[i] = rounded;
-                    db[j] = rounded.into();
+            let (x, g) = (&self.x[rows.clone()], &self.g[rows.clone()]);
+            crate::vector_unit::vector_unit(|| {
+                for (j, (&xi, &gi)) in x.iter().zip(g).enumerate() {
+                    fb[j] = gi - xi;
                 }
-            }
+                for (f, &fi) in self.f[rows.clone()].iter_mut().zip(&*fb) {
+                    *f = T::round(fi);
+                }
+                if let Some(((x_prev, f_prev), (dg, df))) = self.new.as_mut() {
+                    for (j, i) in rows.clone().enumerate() {
+                        let change = fb[j] - f_prev[i].into();
+                        dg[i] = T::round(change + (x[j] - x_prev[i]));
+                        let rounded = T::round(change);
+                        df[i] = rounded;
+                        db[j] = rounded.into();
+                    }
+                }
+            });
             let (fb, db) = (&*fb, &*db);
             if self.new.is_some() {
                 for (s, w) in sum_df.iter_mut().zip(&window) {

@@ -6,10 +6,6 @@
 /// loops over small vectors; built for the baseline (SSE2) they use half-width
 /// vectors. Multiplies and adds are not fused by the compiler either way, so the bits
 /// are the baseline build's.
-///
-/// ```ignore
-/// let s = vector_unit(|| rows.iter().map(|&a| covariance(a)).collect::<Vec<_>>());
-/// ```
 #[inline(always)]
 pub(crate) fn vector_unit<T>(f: impl FnOnce() -> T) -> T {
     pulp::Arch::new().dispatch(Run(f))
