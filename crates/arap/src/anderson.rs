@@ -210,14 +210,12 @@ impl<T: Difference> Anderson<T> {
         // order as entry by entry, but a loop along the rows, which vectorises).
         next.par_chunks_mut(PIECE).zip(g.par_chunks(PIECE)).enumerate().for_each(|(piece, (out, g))| {
             let start = piece * PIECE;
-            crate::vector_unit::vector_unit(|| {
-                out.copy_from_slice(g);
-                for (&t, d) in theta.iter().zip(&dg) {
-                    for (n, &d) in out.iter_mut().zip(&d[start..start + g.len()]) {
-                        *n -= t * d.into();
-                    }
+            out.copy_from_slice(g);
+            for (&t, d) in theta.iter().zip(&dg) {
+                for (n, &d) in out.iter_mut().zip(&d[start..start + g.len()]) {
+                    *n -= t * d.into();
                 }
-            })
+            }
         });
     }
 
@@ -307,23 +305,21 @@ impl<T: Difference> Piece<'_, T> {
             let rows = first..(first + BLOCK).min(n);
             let (fb, db) = (&mut f_block[..rows.len()], &mut df_block[..rows.len()]);
             let (x, g) = (&self.x[rows.clone()], &self.g[rows.clone()]);
-            crate::vector_unit::vector_unit(|| {
-                for (j, (&xi, &gi)) in x.iter().zip(g).enumerate() {
-                    fb[j] = gi - xi;
+            for (j, (&xi, &gi)) in x.iter().zip(g).enumerate() {
+                fb[j] = gi - xi;
+            }
+            for (f, &fi) in self.f[rows.clone()].iter_mut().zip(&*fb) {
+                *f = T::round(fi);
+            }
+            if let Some(((x_prev, f_prev), (dg, df))) = self.new.as_mut() {
+                for (j, i) in rows.clone().enumerate() {
+                    let change = fb[j] - f_prev[i].into();
+                    dg[i] = T::round(change + (x[j] - x_prev[i]));
+                    let rounded = T::round(change);
+                    df[i] = rounded;
+                    db[j] = rounded.into();
                 }
-                for (f, &fi) in self.f[rows.clone()].iter_mut().zip(&*fb) {
-                    *f = T::round(fi);
-                }
-                if let Some(((x_prev, f_prev), (dg, df))) = self.new.as_mut() {
-                    for (j, i) in rows.clone().enumerate() {
-                        let change = fb[j] - f_prev[i].into();
-                        dg[i] = T::round(change + (x[j] - x_prev[i]));
-                        let rounded = T::round(change);
-                        df[i] = rounded;
-                        db[j] = rounded.into();
-                    }
-                }
-            });
+            }
             let (fb, db) = (&*fb, &*db);
             if self.new.is_some() {
                 for (s, w) in sum_df.iter_mut().zip(&window) {

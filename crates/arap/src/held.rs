@@ -53,6 +53,7 @@ impl HeldVertices {
     }
 
     /// Where vertex `a` is held (`rest` the window's 4D rest pose), `None` if it is free.
+    #[inline(always)]
     pub(crate) fn target(&self, a: usize, rest: &[Vector4<f64>]) -> Option<Vector4<f64>> {
         if !self.held[a] {
             return None;

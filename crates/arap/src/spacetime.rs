@@ -5,13 +5,13 @@ use crate::anderson::{Anderson, Difference, Window};
 use crate::edit::{Acceleration, ConstraintMode};
 use crate::held::HeldVertices;
 use crate::rotation::fit_rotations4;
-use crate::vector_unit::vector_unit;
+use crate::vector_unit::{vector_unit, Kernel};
 use crate::weights::SpokeWeights;
 use crate::{ArapError, Timings};
 use nalgebra::{Matrix4, Vector3, Vector4};
 use rayon::prelude::*;
 use spacetime_blocktri::faer::sparse::SymbolicSparseColMat;
-use spacetime_blocktri::faer::Mat;
+use spacetime_blocktri::faer::{Mat, MatMut};
 use spacetime_blocktri::{
     principal_submatrix, BlockGaussSeidel, BlockTridiagonal, CholeskySymbolic, DirectSolver, Factorisation,
     FrameFactors, Ordering, Pcg, PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
@@ -138,7 +138,7 @@ const LOCAL_CHUNK: usize = 256;
 type Spoke = (f64, Vector4<f64>, Vector4<f64>);
 
 /// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` from vertex `a`'s spokes.
-#[inline]
+#[inline(always)]
 fn covariance(spokes: impl Iterator<Item = Spoke>) -> Matrix4<f64> {
     let mut s = Matrix4::zeros();
     for (w, dr, dp) in spokes {
@@ -367,7 +367,7 @@ impl StoredRotation for Matrix4<f64> {
         Matrix4::identity()
     }
 
-    #[inline]
+    #[inline(always)]
     fn times(&self, v: &Vector4<f64>) -> Vector4<f64> {
         self * v
     }
@@ -386,7 +386,7 @@ impl StoredRotation for Matrix4<f32> {
     }
 
     /// Column by column, as nalgebra's product adds: `((r0 v0 + r1 v1) + r2 v2) + r3 v3`.
-    #[inline]
+    #[inline(always)]
     fn times(&self, v: &Vector4<f64>) -> Vector4<f64> {
         let column = |j: usize| {
             let c = self.column(j);
@@ -489,13 +489,13 @@ impl SpacetimeProblem {
     /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, formed
     /// as they are read (one pass for the covariance, one for the energy, the rows of a
     /// chunk still in cache: nothing is stored).
-    #[inline]
+    #[inline(always)]
     fn spokes<'s>(&'s self, p: &'s [Vector4<f64>], a: usize) -> impl Iterator<Item = Spoke> + 's {
         self.w.row(a).map(move |(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b]))
     }
 
     /// Vertex `a`'s term of the energy of [`Self::local_step`] at rotation `ra`.
-    #[inline]
+    #[inline(always)]
     fn vertex_energy(&self, p: &[Vector4<f64>], a: usize, ra: &Matrix4<f64>) -> f64 {
         let mut e: f64 = self.spokes(p, a).map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
         if let Some(l) = self.penalty {
@@ -535,16 +535,13 @@ impl SpacetimeProblem {
                 || (Vec::with_capacity(LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK)),
                 |(covariances, fitted), (c, rotations)| {
                     let rows = c * LOCAL_CHUNK..c * LOCAL_CHUNK + rotations.len();
-                    covariances.clear();
-                    vector_unit(|| covariances.extend(rows.clone().map(|a| covariance(self.spokes(p, a)))));
+                    vector_unit(Covariances { problem: self, p, rows: rows.clone(), out: covariances });
                     fitted.resize(rows.len(), Matrix4::zeros());
                     fit_rotations4(covariances, fitted);
                     for (stored, r) in rotations.iter_mut().zip(fitted.iter()) {
                         *stored = R::from_fit(r);
                     }
-                    vector_unit(|| {
-                        rows.zip(fitted.iter()).map(|(a, ra)| self.vertex_energy(p, a, ra)).fold(0.0, |e, v| e + v)
-                    })
+                    vector_unit(Energies { problem: self, p, rows, fitted })
                 },
             )
             .collect();
@@ -585,8 +582,18 @@ impl SpacetimeProblem {
                         *buffer = Mat::zeros(m, 4);
                     }
                 }
-                fill_rows(rhs, &system.unknowns, |a| self.rhs_row(r, a));
-                fill_rows(x, &system.unknowns, |a| p[a]);
+                let (problem, chunks) = (self, || system.unknowns.par_chunks(GLOBAL_ROWS));
+                rhs.as_mut()
+                    .par_row_chunks_mut(GLOBAL_ROWS)
+                    .zip(chunks())
+                    .for_each(|(target, unknowns)| vector_unit(RhsRows { problem, r, unknowns, target }));
+                x.as_mut().par_row_chunks_mut(GLOBAL_ROWS).zip(chunks()).for_each(|(mut target, unknowns)| {
+                    for (j, &a) in unknowns.iter().enumerate() {
+                        for c in 0..4 {
+                            target[(j, c)] = p[a][c];
+                        }
+                    }
+                });
                 let info = system.solver.solve(rhs.as_ref(), x.as_mut())?;
                 Ok(if system.iterative { info.iterations } else { 0 })
             })
@@ -616,6 +623,7 @@ impl SpacetimeProblem {
     /// Row `a` of the global step's right-hand side (see [`Self::global`]), in one
     /// pass over the row: `s_a`, the neighbours' terms and the held neighbours' `w_ab
     /// t_b` (hard mode; `lambda t_a` for a held `a` in soft mode) side by side.
+    #[inline(always)]
     fn rhs_row<R: StoredRotation>(&self, r: &[R], a: usize) -> Vector4<f64> {
         let (mut s_a, mut neighbours, mut held) = (Vector4::zeros(), Vector4::zeros(), Vector4::zeros());
         for (b, w_ab) in self.w.row(a) {
@@ -835,21 +843,68 @@ impl SpacetimeProblem {
     }
 }
 
-/// Row `j` of `target` (`unknowns.len() x 4`) set to `row(unknowns[j])`, rows in
-/// parallel.
-fn fill_rows(target: &mut Mat<f64>, unknowns: &[usize], row: impl Fn(usize) -> Vector4<f64> + Sync) {
-    target.as_mut().par_row_chunks_mut(GLOBAL_ROWS).zip(unknowns.par_chunks(GLOBAL_ROWS)).for_each(
-        |(mut rows, unknowns)| {
-            vector_unit(|| {
-                for (j, &a) in unknowns.iter().enumerate() {
-                    let value = row(a);
-                    for c in 0..4 {
-                        rows[(j, c)] = value[c];
-                    }
-                }
-            })
-        },
-    );
+/// The covariances `S_a` of `rows` into `out` (cleared first).
+struct Covariances<'a> {
+    problem: &'a SpacetimeProblem,
+    p: &'a [Vector4<f64>],
+    rows: Range<usize>,
+    out: &'a mut Vec<Matrix4<f64>>,
+}
+
+impl Kernel for Covariances<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(self) {
+        self.out.clear();
+        for a in self.rows {
+            self.out.push(covariance(self.problem.spokes(self.p, a)));
+        }
+    }
+}
+
+/// The energy of `rows` at their fitted rotations, summed in row order.
+struct Energies<'a> {
+    problem: &'a SpacetimeProblem,
+    p: &'a [Vector4<f64>],
+    rows: Range<usize>,
+    fitted: &'a [Matrix4<f64>],
+}
+
+impl Kernel for Energies<'_> {
+    type Output = f64;
+
+    #[inline(always)]
+    fn run(self) -> f64 {
+        let mut e = 0.0;
+        for (a, ra) in self.rows.zip(self.fitted) {
+            e += self.problem.vertex_energy(self.p, a, ra);
+        }
+        e
+    }
+}
+
+/// Rows of a system's right-hand side: row `j` of `target` is
+/// [`SpacetimeProblem::rhs_row`] of `unknowns[j]`.
+struct RhsRows<'a, R> {
+    problem: &'a SpacetimeProblem,
+    r: &'a [R],
+    unknowns: &'a [usize],
+    target: MatMut<'a, f64>,
+}
+
+impl<R: StoredRotation> Kernel for RhsRows<'_, R> {
+    type Output = ();
+
+    #[inline(always)]
+    fn run(mut self) {
+        for (j, &a) in self.unknowns.iter().enumerate() {
+            let value = self.problem.rhs_row(self.r, a);
+            for c in 0..4 {
+                self.target[(j, c)] = value[c];
+            }
+        }
+    }
 }
 
 /// `f()`, its seconds added to `seconds`.
@@ -924,6 +979,44 @@ mod tests {
             assert_eq!(from_topology.col_ptr(), from_operator.col_ptr(), "frame {k}");
             assert_eq!(from_topology.row_idx(), from_operator.row_idx(), "frame {k}");
         }
+    }
+
+    /// The local step's and the global step's loops give the same bits on the widest
+    /// vector unit (AVX2 here) as compiled for the baseline: covariances, energies
+    /// and right-hand-side rows of every vertex of a moved sphere.
+    #[test]
+    fn the_vector_unit_gives_the_baselines_bits() {
+        use crate::vector_unit::baseline;
+        let seq = fixtures::wobbling_sphere(6);
+        let v = seq.n_vertices();
+        let options = hard_pcg_options(1e-3);
+        let problem =
+            SpacetimeProblem::new(&seq, 3, &moved_key(&seq, 1.0), &vec![true; v], &options, &mut Timings::default())
+                .unwrap();
+        let mut next = fixtures::stream(11);
+        let p: Vec<Vector4<f64>> = problem.rest.iter().map(|x| x + Vector4::from_fn(|_, _| 0.05 * next())).collect();
+        let rows = 0..p.len();
+        let (mut wide, mut narrow) = (Vec::new(), Vec::new());
+        vector_unit(Covariances { problem: &problem, p: &p, rows: rows.clone(), out: &mut wide });
+        baseline(Covariances { problem: &problem, p: &p, rows: rows.clone(), out: &mut narrow });
+        assert_eq!(wide, narrow);
+        let fitted: Vec<Matrix4<f64>> = wide.iter().map(crate::fit_rotation4).collect();
+        let energy = |wide: bool| {
+            let kernel = Energies { problem: &problem, p: &p, rows: rows.clone(), fitted: &fitted };
+            if wide {
+                vector_unit(kernel)
+            } else {
+                baseline(kernel)
+            }
+        };
+        assert_eq!(energy(true).to_bits(), energy(false).to_bits());
+        let stored: Vec<Matrix4<f32>> = fitted.iter().map(Matrix4::<f32>::from_fit).collect();
+        let unknowns: Vec<usize> = problem.systems.iter().flat_map(|s| s.unknowns.iter().copied()).collect();
+        let (mut wide, mut narrow) = (Mat::<f64>::zeros(unknowns.len(), 4), Mat::<f64>::zeros(unknowns.len(), 4));
+        vector_unit(RhsRows { problem: &problem, r: &stored, unknowns: &unknowns, target: wide.as_mut() });
+        baseline(RhsRows { problem: &problem, r: &stored, unknowns: &unknowns, target: narrow.as_mut() });
+        assert!(wide.norm_l2() > 0.0);
+        assert_eq!(wide, narrow);
     }
 
     /// The key frame (frame 3) of `seq` with its first 40 vertices moved by

@@ -59,7 +59,7 @@ impl SpokeWeights {
     }
 
     /// Vertex `a`'s spokes `(b, w_ab)`, in the stiffness's order.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn row(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         let range = self.start[a]..self.start[a + 1];
         self.neighbours[range.clone()].iter().zip(&self.weights[range]).map(|(&b, &w)| (b as usize, w))
@@ -67,6 +67,7 @@ impl SpokeWeights {
 }
 
 /// Row `a` of `w`: its column indices and entries (none past its last row).
+#[inline(always)]
 fn row(w: &CsMat<f64>, a: usize) -> (&[usize], &[f64]) {
     w.outer_view(a).map_or((&[], &[]), |r| r.into_raw_storage())
 }
