@@ -20,6 +20,7 @@
 //! definite whatever the rounding, so conjugate gradients stay valid.
 
 use crate::cholesky::FactorParts;
+use crate::matrix::{column_slices_mut, has_sliced_columns};
 use crate::CholeskyFactor;
 use faer::MatMut;
 
@@ -269,18 +270,27 @@ impl InterleavedCholesky {
     /// If `x` does not have [`Self::dim`] rows.
     pub fn solve_in_place(&self, mut x: MatMut<'_, f64>) {
         assert_eq!(x.nrows(), self.dim(), "one row per unknown");
-        let mut y: Vec<Lane> = vec![[0.0; LANES]; self.dim()];
-        for first in (0..x.ncols()).step_by(LANES) {
-            let width = LANES.min(x.ncols() - first);
-            for (yi, old) in y.iter_mut().zip(self.permutation()) {
-                for c in 0..width {
-                    yi[c] = x[(old, first + c)];
-                }
-            }
+        if !has_sliced_columns(x.as_ref()) {
+            let mut copy = x.to_owned();
+            self.solve_in_place(copy.as_mut());
+            x.copy_from(&copy);
+            return;
+        }
+        // Filled by the gather, not zeroed first (a frame's is hundreds of kilobytes).
+        let mut y: Vec<Lane> = Vec::with_capacity(self.dim());
+        let mut all = column_slices_mut(x);
+        for columns in all.chunks_mut(LANES) {
+            let width = columns.len();
+            y.clear();
+            y.extend(
+                self.perm
+                    .iter()
+                    .map(|&old| std::array::from_fn(|c| if c < width { columns[c][old as usize] } else { 0.0 })),
+            );
             self.solve_permuted(&mut y);
-            for (yi, old) in y.iter().zip(self.permutation()) {
-                for c in 0..width {
-                    x[(old, first + c)] = yi[c];
+            for (yi, &old) in y.iter().zip(&self.perm) {
+                for (c, column) in columns.iter_mut().enumerate() {
+                    column[old as usize] = yi[c];
                 }
             }
         }
@@ -490,6 +500,31 @@ mod tests {
         for c in 0..LANES {
             let r = (ax.col(c) - b.col(c)).norm_l2() / b.col(c).norm_l2();
             assert!(r < 1e-10, "column {c}: relative residual {r:e}");
+        }
+    }
+
+    /// Six columns (a group of four and one of two), stored by columns and as the
+    /// transpose of a row-major matrix (no column a slice): faer's bits either way.
+    #[test]
+    fn any_column_count_and_layout_gives_faers_bits() {
+        let a = grid(17, 0.01);
+        let n = a.nrows();
+        let symbolic =
+            CholeskySymbolic::analyse(a.symbolic(), &Ordering::NestedDissection, Factorisation::Simplicial).unwrap();
+        let factor = symbolic.factorise(a.as_ref()).unwrap();
+        let lanes = InterleavedCholesky::from_factor(&factor).unwrap();
+        let b = Mat::<f64>::from_fn(n, 6, |i, c| ((i * 3 + c * 7) % 17) as f64 - 8.0);
+        let mut x = b.clone();
+        factor.solve_in_place(x.as_mut());
+        let by_columns = apply(&lanes, &b);
+        let mut rows_first = b.transpose().to_owned();
+        lanes.solve_in_place(rows_first.as_mut().transpose_mut());
+        assert!(rows_first.as_ref().transpose().col(0).try_as_col_major().is_none());
+        for i in 0..n {
+            for c in 0..6 {
+                assert_eq!(by_columns[(i, c)].to_bits(), x[(i, c)].to_bits(), "row {i}, column {c}");
+                assert_eq!(rows_first[(c, i)].to_bits(), x[(i, c)].to_bits(), "row {i}, column {c}, transposed");
+            }
         }
     }
 
