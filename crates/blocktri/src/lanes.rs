@@ -477,14 +477,21 @@ mod tests {
         x
     }
 
-    #[test]
-    fn interleaved_solves_are_faers_bit_for_bit_and_solve_the_system() {
-        let a = grid(23, 0.01);
-        let n = a.nrows();
+    /// `grid(m, 0.01)`, its simplicial factor in nested-dissection order, and the
+    /// factor's interleaved double-precision copy.
+    fn simplicial(m: usize) -> (SparseColMat<usize, f64>, CholeskyFactor, InterleavedCholesky) {
+        let a = grid(m, 0.01);
         let symbolic =
             CholeskySymbolic::analyse(a.symbolic(), &Ordering::NestedDissection, Factorisation::Simplicial).unwrap();
         let factor = symbolic.factorise(a.as_ref()).unwrap();
         let lanes = InterleavedCholesky::from_factor(&factor).unwrap();
+        (a, factor, lanes)
+    }
+
+    #[test]
+    fn interleaved_solves_are_faers_bit_for_bit_and_solve_the_system() {
+        let (a, factor, lanes) = simplicial(23);
+        let n = a.nrows();
         assert!(matches!(lanes.rows, RowIndices::Narrow(_)));
         let b = Mat::<f64>::from_fn(n, LANES, |i, c| ((i * 7 + c * 13) % 11) as f64 - 5.0);
         let mut x = b.clone();
@@ -507,12 +514,8 @@ mod tests {
     /// transpose of a row-major matrix (no column a slice): faer's bits either way.
     #[test]
     fn any_column_count_and_layout_gives_faers_bits() {
-        let a = grid(17, 0.01);
+        let (a, factor, lanes) = simplicial(17);
         let n = a.nrows();
-        let symbolic =
-            CholeskySymbolic::analyse(a.symbolic(), &Ordering::NestedDissection, Factorisation::Simplicial).unwrap();
-        let factor = symbolic.factorise(a.as_ref()).unwrap();
-        let lanes = InterleavedCholesky::from_factor(&factor).unwrap();
         let b = Mat::<f64>::from_fn(n, 6, |i, c| ((i * 3 + c * 7) % 17) as f64 - 8.0);
         let mut x = b.clone();
         factor.solve_in_place(x.as_mut());
