@@ -663,11 +663,7 @@ impl SpacetimeProblem {
         options: &SpacetimeOptions,
         timings: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
-        if self.single_rotations {
-            self.iterate::<Matrix4<f32>>(start, None, options, timings)
-        } else {
-            self.iterate::<Matrix4<f64>>(start, None, options, timings)
-        }
+        self.iterate_kept(start, None, options, timings)
     }
 
     /// [`Self::run_from`] continuing a previous run of this problem (with other key-frame
@@ -684,10 +680,22 @@ impl SpacetimeProblem {
         options: &SpacetimeOptions,
         timings: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
+        self.iterate_kept(start, Some(window), options, timings)
+    }
+
+    /// [`Self::iterate`] with the rotations kept in the precision the tolerance asks for
+    /// (single at `1e-5` relative and looser, see [`Self::run`]).
+    fn iterate_kept(
+        &self,
+        start: Option<&[Vector4<f64>]>,
+        kept: Option<&mut Option<Window>>,
+        options: &SpacetimeOptions,
+        timings: &mut Timings,
+    ) -> Result<SpacetimeResult, ArapError> {
         if self.single_rotations {
-            self.iterate::<Matrix4<f32>>(start, Some(window), options, timings)
+            self.iterate::<Matrix4<f32>>(start, kept, options, timings)
         } else {
-            self.iterate::<Matrix4<f64>>(start, Some(window), options, timings)
+            self.iterate::<Matrix4<f64>>(start, kept, options, timings)
         }
     }
 
