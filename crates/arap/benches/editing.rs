@@ -1,6 +1,6 @@
 //! Criterion benches of the editing hot paths: the 4D local step's rotation fit
-//! (scaled Newton polar iteration, one at a time and four lanes at a time, beside
-//! nalgebra's SVD it replaces), and the whole
+//! (the quaternion pair by repeated squaring, one at a time and four lanes at a time,
+//! beside nalgebra's SVD it replaces), and the whole
 //! paper-size edit (`fixtures::breathing_ellipsoid(19)`, 19 x 10,242, PCG solver; the
 //! `paper_size_edit` example prints its phases beside the direct solver).
 #![allow(missing_docs)] // criterion_group! generates undocumented items.

@@ -3,19 +3,42 @@
 //! With the covariance `S = sum_j w_j e_j e'_j^T = U Sigma V^T`, the rotation
 //! `R = V U^T` minimises `sum_j w_j |e'_j - R e_j|^2`; where `det(V U^T) < 0` the column
 //! of `U` of the smallest singular value changes sign (the sign fix of Sorkine & Alexa
-//! 2007). `R` is then the orthogonal polar factor of `S^T` whenever `det S > 0`
-//! (`S^T = (V U^T)(U Sigma U^T)`), and that factor is what the fast path computes:
-//! Newton's iteration `X <- (g X + (g X)^-T) / 2` from `X = S^T`, with Higham's scaling
+//! 2007). Equivalently, `R` maximises `tr(R S) = <R, S^T>_F` over the rotations.
+//!
+//! **3D** ([`fit_rotation3`]): `R` is the orthogonal polar factor of `S^T` whenever
+//! `det S > 0` (`S^T = (V U^T)(U Sigma U^T)`), computed by Newton's iteration
+//! `X <- (g X + (g X)^-T) / 2` from `X = S^T`, with Higham's scaling
 //! `g = sqrt(|X^-1|_F / |X|_F)` while far from convergence (Higham, *Functions of
 //! Matrices*, 2008, Alg. 8.20). It converges quadratically, so it stops once a step
 //! changes `X` by less than `1e-8` (Frobenius), the next error being of order `1e-16`.
 //! Where `det S` is not clearly positive (`det S <= 1e-8 |S|_F^d`: the sign fix may be
 //! needed, or `S` is nearly singular), or the iteration has not converged in
-//! [`NEWTON_STEPS`] steps, the SVD gives the answer. A zero or non-finite `S` gives the identity.
+//! [`NEWTON_STEPS`] steps, the SVD gives the answer.
 //!
-//! The iteration is written once, over a lane type: `f64` for one covariance, or four
-//! covariances side by side ([`fit_rotations4`]), each lane taking the steps it would
-//! take alone.
+//! **4D** ([`fit_rotation4`], [`fit_rotations4`]): every rotation of `R^4 = H` is
+//! `x -> p x conj(q)` for unit quaternions `p`, `q` (unique up to a common sign). Its
+//! matrix `R(p, q)` is bilinear in them, so `<R(p, q), M>_F = p^T K q` for `M = S^T`,
+//! with `K` (the *associate matrix* of `M`) a signed rearrangement of `M`'s entries.
+//! The best rotation is `R(p, q)` for the top singular pair of `K`: `q` the top
+//! eigenvector of `A = K^T K`, `p = K q / |K q|`.
+//! - `q` comes from repeated squaring, `C <- C^2 / tr(C^2)` from `C = A / tr A`. `C`'s
+//!   eigenvalues `c_i` sum to one, so `1 - tr(C^2) = 2 sum_(i<j) c_i c_j` bounds the
+//!   second one; once it is below `1e-10`, one more squaring leaves `C = q q^T` to
+//!   rounding, and `q` is `C`'s column of largest diagonal entry, normalised.
+//! - With `S`'s singular values `s_1 >= .. >= s_4`, the sign of `det S` on `s_4`, `K`'s
+//!   are `s_1 + s_2 + s_3 + s_4`, `s_1 + s_2 - s_3 - s_4`, `s_1 - s_2 + s_3 - s_4` and
+//!   `s_1 - s_2 - s_3 + s_4` (in absolute value). The squarings need a gap between the
+//!   top two, `2 (s_3 + s_4)`, and nothing else: the tiny `s_4` of spacetime covariances
+//!   (their spokes span the 3-manifold's tangent space) does not slow them, and
+//!   `det S <= 0` needs no separate sign fix (the answer is the sign-fixed SVD's).
+//! - Where the gap is too small for [`SQUARINGS`] squarings (the best rotation then
+//!   nearly or exactly not unique), the 3D path's Newton iteration, or failing that
+//!   the SVD, gives the answer. The paper-size edit's covariances take 5 or 6
+//!   squarings (docs/editing.md).
+//!
+//! A zero or non-finite `S` gives the identity, in both dimensions. The iterations are
+//! written once, over a lane type: `f64` for one covariance, or four covariances side
+//! by side ([`fit_rotations4`]), each lane taking the steps it would take alone.
 
 use nalgebra::{Matrix3, Matrix4, SMatrix};
 use simba::simd::{AutoF64x4, SimdBool, SimdRealField, SimdValue};
@@ -24,28 +47,38 @@ use simba::simd::{AutoF64x4, SimdBool, SimdRealField, SimdValue};
 type Lanes = AutoF64x4;
 const LANES: usize = Lanes::LANES;
 
-/// The most Newton steps before the SVD takes over (a condition number of about
-/// `1e12` needs 10 with the scaling).
+/// The most Newton steps of a 3D fit before the SVD takes over (a condition number of
+/// about `1e12` needs 10 with the scaling).
 pub const NEWTON_STEPS: usize = 30;
+
+/// The most squarings of a 4D fit before the SVD takes over: enough while `K`'s second
+/// singular value is below about 0.99 of its first (`0.98^(2^12) < 1e-35`).
+pub const SQUARINGS: usize = 12;
 
 /// The rotation `R` minimising `sum_j w_j |e'_j - R e_j|^2` for the 3 x 3 covariance
 /// `S = sum_j w_j e_j e'_j^T`, sign fix included (see the module documentation).
 pub fn fit_rotation3(s: &Matrix3<f64>) -> Matrix3<f64> {
-    fit_one(s, fit_by_svd3)
+    newton_or_svd(s, fit_by_svd3)
 }
 
 /// The rotation `R` minimising `sum_j w_j |e'_j - R e_j|^2` for the 4 x 4 covariance
 /// `S = sum_j w_j e_j e'_j^T`, sign fix included (see the module documentation).
 /// [`fit_rotations4`] gives the same bits for many covariances, faster.
 pub fn fit_rotation4(s: &Matrix4<f64>) -> Matrix4<f64> {
-    fit_one(s, fit_by_svd4)
+    if is_trivial(s) {
+        return Matrix4::identity();
+    }
+    match best_rotation4(&Square::<f64, 4>::from_matrix(s)) {
+        (r, true) => Matrix4::from_fn(|i, j| r.0[j][i]),
+        _ => newton_or_svd(s, fit_by_svd4),
+    }
 }
 
 /// [`fit_rotation4`] of every covariance of `covariances`, into `rotations` (of the
 /// same length), bit for bit: four at a time, one per lane of simba's [`AutoF64x4`]
 /// (nalgebra's scalar types), compiled for the widest vector unit the CPU has (AVX2 on x86-64
-/// where present). Lanes that leave the Newton path (see the module documentation)
-/// are finished one by one.
+/// where present). Lanes whose squarings do not converge (see the module documentation)
+/// are finished one by one, as [`fit_rotation4`] finishes them.
 ///
 /// ```
 /// use nalgebra::Matrix4;
@@ -72,8 +105,9 @@ fn is_trivial<const D: usize>(s: &SMatrix<f64, D, D>) -> bool {
     !s.iter().all(|x| x.is_finite()) || s.iter().all(|&x| x == 0.0)
 }
 
-/// The fit of one covariance: Newton where it applies, else `svd(s)`.
-fn fit_one<const D: usize>(
+/// The fit of one covariance by Newton's polar iteration where it applies, else by
+/// `svd(s)`: the 3D fit, and the 4D one where the squarings do not converge.
+fn newton_or_svd<const D: usize>(
     s: &SMatrix<f64, D, D>,
     svd: fn(&SMatrix<f64, D, D>) -> SMatrix<f64, D, D>,
 ) -> SMatrix<f64, D, D>
@@ -102,7 +136,7 @@ impl pulp::WithSimd for FitLanes<'_> {
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
         for (s, r) in self.covariances.chunks(LANES).zip(self.rotations.chunks_mut(LANES)) {
             // Lane l holds s[l]; trivial lanes and those past the end hold the identity
-            // (Newton's fixed point), so that no lane computes on a non-finite value.
+            // (its own fit), so that no lane computes on a non-finite value.
             let trivial: [bool; LANES] = std::array::from_fn(|l| s.get(l).map_or(true, is_trivial));
             let mut lanes = Square::<Lanes, 4>::identity();
             for (l, s) in s.iter().enumerate().filter(|&(l, _)| !trivial[l]) {
@@ -112,14 +146,14 @@ impl pulp::WithSimd for FitLanes<'_> {
                     }
                 }
             }
-            let (x, ok) = polar_newton(&lanes);
+            let (x, ok) = best_rotation4(&lanes);
             for (l, r) in r.iter_mut().enumerate() {
                 *r = if trivial[l] {
                     Matrix4::identity()
                 } else if ok.extract(l) {
                     Matrix4::from_fn(|i, j| x.0[j][i].extract(l))
                 } else {
-                    fit_by_svd4(&s[l])
+                    newton_or_svd(&s[l], fit_by_svd4)
                 };
             }
         }
@@ -172,6 +206,147 @@ where
     let x_tx = x.transpose().product(&x);
     let finished = x.product(&Square::identity().combine(c(1.5), &x_tx, c(-0.5)));
     (finished, done & !failed)
+}
+
+/// The rotation maximising `<R, S^T>_F` by the quaternion pair of the module
+/// documentation, lane by lane (`T` as for [`polar_newton`]), and the lanes where the
+/// squarings converged within [`SQUARINGS`]; the other lanes' values are meaningless.
+/// Every lane takes exactly the squarings it would take alone.
+#[inline(always)]
+fn best_rotation4<T>(s: &Square<T, 4>) -> (Square<T, 4>, T::SimdBool)
+where
+    T: SimdRealField<Element = f64> + Copy,
+    T::SimdBool: SimdValue<Element = bool>,
+{
+    let c = T::splat;
+    let k = associate(s);
+    // K's scale is immaterial; |K|_F = 1 keeps every product below one.
+    let k = k.scaled(c(1.0) / k.norm_squared().simd_sqrt());
+    // A = K^T K, then C = A / tr A.
+    let a = Symmetric4::from_fn(|i, j| pairwise_sum::<T, 4>(std::array::from_fn(|r| k.0[i][r] * k.0[j][r])));
+    let mut m = a.scaled(c(1.0) / a.trace());
+    let mut done = T::SimdBool::splat(false);
+    for _ in 0..SQUARINGS {
+        let square = m.square();
+        let t = square.trace();
+        // 1 - tr(C^2) bounds C's second eigenvalue (module documentation): this squaring
+        // is the one more that leaves C = q q^T.
+        let converged = (c(1.0) - t).simd_lt(c(1e-10));
+        m = square.scaled(c(1.0) / t).select(!done, &m);
+        done = done | converged;
+        if done.all() {
+            break;
+        }
+    }
+    // q: the column of largest diagonal entry (at least 1/4 of the trace), normalised.
+    let (mut q, mut largest) = (m.column(0), m.get(0, 0));
+    for j in 1..4 {
+        let larger = m.get(j, j).simd_gt(largest);
+        let column = m.column(j);
+        for (q, v) in q.iter_mut().zip(column) {
+            *q = v.select(larger, *q);
+        }
+        largest = m.get(j, j).select(larger, largest);
+    }
+    let q = normalised(q);
+    let p = normalised(std::array::from_fn(|a| pairwise_sum::<T, 4>(std::array::from_fn(|b| k.0[b][a] * q[b]))));
+    (quaternion_pair_rotation(&p, &q), done)
+}
+
+/// `v / |v|`.
+#[inline(always)]
+fn normalised<T: SimdRealField + Copy>(v: [T; 4]) -> [T; 4] {
+    let inv = T::one() / pairwise_sum(v.map(|x| x * x)).simd_sqrt();
+    v.map(|x| x * inv)
+}
+
+/// The associate matrix `K` of `M = S^T` (`s` holds `S`): `p^T K q = <R(p, q), M>_F` for
+/// the rotation matrix [`quaternion_pair_rotation`]. Entry `(a, b)` is
+/// `K.0[b][a]`; each is `<R(e_a, e_b), M>_F`, four signed entries of `M`.
+#[inline(always)]
+fn associate<T: SimdRealField + Copy>(s: &Square<T, 4>) -> Square<T, 4> {
+    // m(r, i) = M_ri = S_ir.
+    let m = |r: usize, i: usize| s.0[r][i];
+    #[rustfmt::skip]
+    let rows = [
+        [(m(0, 0) + m(1, 1)) + (m(2, 2) + m(3, 3)), (m(0, 1) - m(1, 0)) + (m(3, 2) - m(2, 3)),
+         (m(0, 2) - m(2, 0)) + (m(1, 3) - m(3, 1)), (m(0, 3) - m(3, 0)) + (m(2, 1) - m(1, 2))],
+        [(m(1, 0) - m(0, 1)) + (m(3, 2) - m(2, 3)), (m(0, 0) + m(1, 1)) - (m(2, 2) + m(3, 3)),
+         (m(2, 1) - m(3, 0)) + (m(1, 2) - m(0, 3)), (m(2, 0) + m(3, 1)) + (m(0, 2) + m(1, 3))],
+        [(m(2, 0) - m(3, 1)) + (m(1, 3) - m(0, 2)), (m(3, 0) + m(2, 1)) + (m(1, 2) + m(0, 3)),
+         (m(0, 0) - m(1, 1)) + (m(2, 2) - m(3, 3)), (m(3, 2) - m(1, 0)) + (m(2, 3) - m(0, 1))],
+        [(m(3, 0) + m(2, 1)) - (m(1, 2) + m(0, 3)), (m(3, 1) - m(2, 0)) + (m(1, 3) - m(0, 2)),
+         (m(1, 0) + m(0, 1)) + (m(3, 2) + m(2, 3)), (m(0, 0) - m(1, 1)) + (m(3, 3) - m(2, 2))],
+    ];
+    Square(std::array::from_fn(|b| std::array::from_fn(|a| rows[a][b])))
+}
+
+/// The matrix of the rotation `x -> p x conj(q)` of `R^4 = H` (`x = x_0 + x_1 i + x_2 j +
+/// x_3 k`), for unit quaternions `p` and `q`: bilinear in them, `R = sum_ab p_a q_b R(e_a, e_b)`.
+/// Each `R(e_a, e_b)` is a signed permutation matrix, and `R(e_a, e_b)_ri = R(e_r, e_i)_ab`,
+/// so `R(p, q)` is [`associate`] of the matrix `p q^T`: the same signed sums.
+#[inline(always)]
+fn quaternion_pair_rotation<T: SimdRealField + Copy>(p: &[T; 4], q: &[T; 4]) -> Square<T, 4> {
+    // `associate` reads entry (a, b) of its argument's transpose at `.0[a][b]`.
+    associate(&Square(std::array::from_fn(|a| std::array::from_fn(|b| p[a] * q[b]))))
+}
+
+/// A symmetric 4 x 4 matrix of `T` by its upper triangle, row by row.
+#[derive(Clone, Copy)]
+struct Symmetric4<T>([T; 10]);
+
+/// The position of entry `(i, j)` of a [`Symmetric4`].
+#[inline(always)]
+const fn upper(i: usize, j: usize) -> usize {
+    let (i, j) = if i <= j { (i, j) } else { (j, i) };
+    // Rows 0, 1, 2, 3 start at 0, 4, 7, 9.
+    i * 4 - i * (i + 1) / 2 + j
+}
+
+impl<T: SimdRealField + Copy> Symmetric4<T> {
+    /// The matrix of `f(i, j)`, `i <= j`.
+    #[inline(always)]
+    fn from_fn(mut f: impl FnMut(usize, usize) -> T) -> Self {
+        let mut m = [T::zero(); 10];
+        for i in 0..4 {
+            for j in i..4 {
+                m[upper(i, j)] = f(i, j);
+            }
+        }
+        Symmetric4(m)
+    }
+
+    #[inline(always)]
+    fn get(&self, i: usize, j: usize) -> T {
+        self.0[upper(i, j)]
+    }
+
+    #[inline(always)]
+    fn column(&self, j: usize) -> [T; 4] {
+        std::array::from_fn(|i| self.get(i, j))
+    }
+
+    #[inline(always)]
+    fn trace(&self) -> T {
+        pairwise_sum([self.get(0, 0), self.get(1, 1), self.get(2, 2), self.get(3, 3)])
+    }
+
+    #[inline(always)]
+    fn scaled(&self, a: T) -> Self {
+        Symmetric4(self.0.map(|x| x * a))
+    }
+
+    /// `self^2`, symmetric: entry `(i, j)` and `(j, i)` are the same sum.
+    #[inline(always)]
+    fn square(&self) -> Self {
+        Self::from_fn(|i, j| pairwise_sum::<T, 4>(std::array::from_fn(|k| self.get(i, k) * self.get(k, j))))
+    }
+
+    /// `self` in the lanes of `mask`, `other` in the others.
+    #[inline(always)]
+    fn select(&self, mask: T::SimdBool, other: &Self) -> Self {
+        Symmetric4(std::array::from_fn(|e| self.0[e].select(mask, other.0[e])))
+    }
 }
 
 /// A `D x D` matrix of `T` (`f64`, or a vector of lanes, each lane its own matrix) with
@@ -464,7 +639,7 @@ mod tests {
     #[test]
     fn four_dimensional_fits_over_ten_decades_of_conditioning() {
         let mut next = stream(7);
-        let mut newton_used = 0;
+        let mut quaternions_used = 0;
         for case in 0..4000 {
             // S = Q1 diag(sigma) Q2 with singular values spread over up to 10 decades.
             let spread = 10f64.powf((case % 11) as f64);
@@ -472,15 +647,88 @@ mod tests {
             let q2 = Matrix4::from_fn(|_, _| next()).qr().q();
             let sigma = Matrix4::from_diagonal(&Vector4::from_fn(|i, _| spread.powf(-(i as f64) / 3.0)));
             let s = q1 * sigma * q2 * 10f64.powf(3.0 * next());
-            let newton = polar_newton(&Square::<f64, 4>::from_matrix(&s)).1;
-            newton_used += newton as usize;
+            let quaternions = best_rotation4(&Square::<f64, 4>::from_matrix(&s)).1;
+            let newton = !quaternions && polar_newton(&Square::<f64, 4>::from_matrix(&s)).1;
+            quaternions_used += quaternions as usize;
             // The SVD's polar factor is accurate to about eps x cond(S) = eps x spread
             // (its singular vectors of the smallest values move by that much).
-            let symmetry = if newton { 1e-14 } else { (10.0 * f64::EPSILON * spread).max(1e-12) };
+            let symmetry = if quaternions || newton { 1e-14 } else { (10.0 * f64::EPSILON * spread).max(1e-12) };
             check!(Matrix4<f64>, &s, fit_rotation4(&s), fit_by_svd4(&s), symmetry, case);
         }
-        // Half the cases have det S > 0; those up to a spread of 1e4 take the Newton path.
-        assert!(newton_used > 600, "{newton_used}");
+        // The squarings converge while s_3 + s_4 is not too small against s_1 + s_2:
+        // spreads up to 1e3, either sign of det S (Newton took those with det S > 0).
+        assert!(quaternions_used > 1200, "{quaternions_used}");
+    }
+
+    #[test]
+    fn newton_finishes_the_fits_whose_squarings_do_not_converge() {
+        // s = (1, 1, 1e-3, 1e-3 x [0.5, 2]): K's top two singular values within 0.2%,
+        // too close for the squarings, and det S clearly positive for Newton.
+        let mut next = stream(23);
+        for case in 0..200 {
+            let mut q1 = Matrix4::from_fn(|_, _| next()).qr().q();
+            let q2 = Matrix4::from_fn(|_, _| next()).qr().q();
+            if (q1 * q2).determinant() < 0.0 {
+                q1.column_mut(0).neg_mut();
+            }
+            let s = q1 * Matrix4::from_diagonal(&Vector4::new(1.0, 1.0, 1e-3, 1e-3 * (1.25 + 0.75 * next()))) * q2;
+            let square = Square::<f64, 4>::from_matrix(&s);
+            assert!(!best_rotation4(&square).1 && polar_newton(&square).1, "case {case}");
+            check!(Matrix4<f64>, &s, fit_rotation4(&s), fit_by_svd4(&s), 1e-13, case);
+            let mut lanes = [Matrix4::zeros()];
+            fit_rotations4(&[s], &mut lanes);
+            assert_eq!(lanes[0], fit_rotation4(&s));
+        }
+    }
+
+    /// The quaternion product `a b` (Hamilton's rules, `i^2 = j^2 = k^2 = ijk = -1`).
+    fn hamilton(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+        [
+            a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+        ]
+    }
+
+    #[test]
+    fn the_quaternion_pair_matrices_are_those_of_quaternion_products() {
+        let mut next = stream(17);
+        let unit = |v: [f64; 4]| Vector4::from(v).normalize();
+        for _ in 0..200 {
+            let (p, q) = (unit(std::array::from_fn(|_| next())), unit(std::array::from_fn(|_| next())));
+            let x: [f64; 4] = std::array::from_fn(|_| next());
+            let r = quaternion_pair_rotation(&[p[0], p[1], p[2], p[3]], &[q[0], q[1], q[2], q[3]]);
+            let r = Matrix4::from_fn(|i, j| r.0[j][i]);
+            let expected = hamilton(hamilton([p[0], p[1], p[2], p[3]], x), [q[0], -q[1], -q[2], -q[3]]);
+            assert!((r * Vector4::from(x) - Vector4::from(expected)).norm() < 1e-15);
+            // K_ab = <R(e_a, e_b), M>_F, M = S^T.
+            let s = Matrix4::from_fn(|_, _| next());
+            let k = associate(&Square::<f64, 4>::from_matrix(&s));
+            for (a, b) in (0..4).flat_map(|a| (0..4).map(move |b| (a, b))) {
+                let e = |c: usize| std::array::from_fn(|i| if i == c { 1.0 } else { 0.0 });
+                let basis = quaternion_pair_rotation(&e(a), &e(b));
+                let basis = Matrix4::from_fn(|i, j| basis.0[j][i]);
+                assert!((k.0[b][a] - basis.component_mul(&s.transpose()).sum()).abs() < 1e-15);
+            }
+        }
+    }
+
+    #[test]
+    fn spacetime_like_covariances_take_the_squarings_either_sign_of_det() {
+        // Three healthy singular values and a fourth tiny, zero or of either sign: the
+        // covariances of spokes spanning a 3D tangent space. Newton would leave those
+        // with det S <= 1e-8 |S|^4 to the SVD.
+        let mut next = stream(19);
+        for case in 0..2000 {
+            let q1 = Matrix4::from_fn(|_, _| next()).qr().q();
+            let q2 = Matrix4::from_fn(|_, _| next()).qr().q();
+            let fourth = [0.0, 1e-4, -1e-4, 1e-12, -1e-12][case % 5];
+            let sigma = Vector4::new(1.0, 0.5 + 0.4 * next(), 0.3 + 0.2 * next(), fourth);
+            let s = q1 * Matrix4::from_diagonal(&sigma) * q2;
+            assert!(best_rotation4(&Square::<f64, 4>::from_matrix(&s)).1, "case {case}: did not converge");
+            check!(Matrix4<f64>, &s, fit_rotation4(&s), fit_by_svd4(&s), 1e-14, case);
+        }
     }
 
     #[test]
