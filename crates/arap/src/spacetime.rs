@@ -137,14 +137,25 @@ const LOCAL_CHUNK: usize = 256;
 /// One spoke of a vertex `a`: `(w_ab, p_a - p_b at rest, p'_a - p'_b)`.
 type Spoke = (f64, Vector4<f64>, Vector4<f64>);
 
-/// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` from vertex `a`'s spokes.
+/// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` from vertex `a`'s spokes, and
+/// `Q_a = sum_b w_ab (|p_a - p_b|^2 + |p'_a - p'_b|^2)`: with them vertex `a`'s energy at
+/// any rotation is `Q_a - 2 tr(R_a S_a)` ([`vertex_energy`]).
 #[inline(always)]
-fn covariance(spokes: impl Iterator<Item = Spoke>) -> Matrix4<f64> {
-    let mut s = Matrix4::zeros();
+fn covariance(spokes: impl Iterator<Item = Spoke>) -> (Matrix4<f64>, f64) {
+    let (mut s, mut q) = (Matrix4::zeros(), 0.0);
     for (w, dr, dp) in spokes {
         s += (w * dr) * dp.transpose();
+        q += w * (dr.norm_squared() + dp.norm_squared());
     }
-    s
+    (s, q)
+}
+
+/// `sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2` from [`covariance`]'s `S_a` and `Q_a`:
+/// `|dp|^2 - 2 dp . R dr + |R dr|^2` per spoke, `|R dr| = |dr|` and
+/// `sum_b w_ab dp . R dr = tr(R_a S_a)`.
+#[inline(always)]
+fn vertex_energy(s: &Matrix4<f64>, q: f64, r: &Matrix4<f64>) -> f64 {
+    q - 2.0 * r.component_mul(&s.transpose()).sum()
 }
 
 /// Every window vertex as `(sqrt(alpha) t^k, x, y, z)`, frame-major.
@@ -487,27 +498,23 @@ impl SpacetimeProblem {
     }
 
     /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, formed
-    /// as they are read (one pass for the covariance, one for the energy, the rows of a
-    /// chunk still in cache: nothing is stored).
+    /// as they are read by [`covariance`]: nothing is stored.
     #[inline(always)]
     fn spokes<'s>(&'s self, p: &'s [Vector4<f64>], a: usize) -> impl Iterator<Item = Spoke> + 's {
         self.w.row(a).map(move |(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b]))
     }
 
-    /// Vertex `a`'s term of the energy of [`Self::local_step`] at rotation `ra`.
+    /// Vertex `a`'s penalty term, `2 lambda |p'_a - t_a|^2` where `a` is constrained in
+    /// soft mode, else zero.
     #[inline(always)]
-    fn vertex_energy(&self, p: &[Vector4<f64>], a: usize, ra: &Matrix4<f64>) -> f64 {
-        let mut e: f64 = self.spokes(p, a).map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
-        if let Some(l) = self.penalty {
-            if let Some(t) = self.held.target(a, &self.rest) {
-                e += 2.0 * l * (p[a] - t).norm_squared();
-            }
-        }
-        e
+    fn penalty_energy(&self, p: &[Vector4<f64>], a: usize) -> f64 {
+        let Some(l) = self.penalty else { return 0.0 };
+        self.held.target(a, &self.rest).map_or(0.0, |t| 2.0 * l * (p[a] - t).norm_squared())
     }
 
     /// The local step and the energy at its rotations, in one pass over the rows (each
-    /// row's spokes gathered once). `R_a` is fitted to
+    /// row's spokes gathered once: the energy comes from the covariance,
+    /// `Q_a - 2 tr(R_a S_a)`, see [`vertex_energy`]). `R_a` is fitted to
     /// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` ([`fit_rotation4`](crate::fit_rotation4));
     /// the energy is `sum_a sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2`, plus
     /// `2 lambda |p' - t|^2` over the constrained vertices in soft mode (the factor 2
@@ -527,21 +534,25 @@ impl SpacetimeProblem {
     pub fn local_step_into<R: StoredRotation>(&self, p: &[Vector4<f64>], rotations: &mut Vec<R>) -> f64 {
         rotations.resize(p.len(), R::identity());
         // Chunks of rows: their covariances are fitted together (`fit_rotations4`, four
-        // lanes at a time), then their energies summed.
+        // lanes at a time), then their energies summed in row order.
         let energies: Vec<f64> = rotations
             .par_chunks_mut(LOCAL_CHUNK)
             .enumerate()
             .map_init(
-                || (Vec::with_capacity(LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK)),
-                |(covariances, fitted), (c, rotations)| {
+                || (Vec::with_capacity(LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK)),
+                |(covariances, squares, fitted), (c, rotations)| {
                     let rows = c * LOCAL_CHUNK..c * LOCAL_CHUNK + rotations.len();
-                    vector_unit(Covariances { problem: self, p, rows: rows.clone(), out: covariances });
+                    vector_unit(Covariances { problem: self, p, rows: rows.clone(), out: covariances, squares });
                     fitted.resize(rows.len(), Matrix4::zeros());
                     fit_rotations4(covariances, fitted);
                     for (stored, r) in rotations.iter_mut().zip(fitted.iter()) {
                         *stored = R::from_fit(r);
                     }
-                    vector_unit(Energies { problem: self, p, rows, fitted })
+                    let mut e = 0.0;
+                    for (a, ((s, &q), r)) in rows.zip(covariances.iter().zip(squares.iter()).zip(fitted.iter())) {
+                        e += vertex_energy(s, q, r) + self.penalty_energy(p, a);
+                    }
+                    e
                 },
             )
             .collect();
@@ -857,6 +868,8 @@ struct Covariances<'a> {
     p: &'a [Vector4<f64>],
     rows: Range<usize>,
     out: &'a mut Vec<Matrix4<f64>>,
+    /// [`covariance`]'s `Q_a` of each row.
+    squares: &'a mut Vec<f64>,
 }
 
 impl Kernel for Covariances<'_> {
@@ -865,30 +878,12 @@ impl Kernel for Covariances<'_> {
     #[inline(always)]
     fn run(self) {
         self.out.clear();
+        self.squares.clear();
         for a in self.rows {
-            self.out.push(covariance(self.problem.spokes(self.p, a)));
+            let (s, q) = covariance(self.problem.spokes(self.p, a));
+            self.out.push(s);
+            self.squares.push(q);
         }
-    }
-}
-
-/// The energy of `rows` at their fitted rotations, summed in row order.
-struct Energies<'a> {
-    problem: &'a SpacetimeProblem,
-    p: &'a [Vector4<f64>],
-    rows: Range<usize>,
-    fitted: &'a [Matrix4<f64>],
-}
-
-impl Kernel for Energies<'_> {
-    type Output = f64;
-
-    #[inline(always)]
-    fn run(self) -> f64 {
-        let mut e = 0.0;
-        for (a, ra) in self.rows.zip(self.fitted) {
-            e += self.problem.vertex_energy(self.p, a, ra);
-        }
-        e
     }
 }
 
@@ -990,7 +985,7 @@ mod tests {
     }
 
     /// The local step's and the global step's loops give the same bits on the widest
-    /// vector unit (AVX2 here) as compiled for the baseline: covariances, energies
+    /// vector unit (AVX2 here) as compiled for the baseline: covariances, their `Q_a`
     /// and right-hand-side rows of every vertex of a moved sphere.
     #[test]
     fn the_vector_unit_gives_the_baselines_bits() {
@@ -1005,19 +1000,18 @@ mod tests {
         let p: Vec<Vector4<f64>> = problem.rest.iter().map(|x| x + Vector4::from_fn(|_, _| 0.05 * next())).collect();
         let rows = 0..p.len();
         let (mut wide, mut narrow) = (Vec::new(), Vec::new());
-        vector_unit(Covariances { problem: &problem, p: &p, rows: rows.clone(), out: &mut wide });
-        baseline(Covariances { problem: &problem, p: &p, rows: rows.clone(), out: &mut narrow });
+        let (mut wide_q, mut narrow_q) = (Vec::new(), Vec::new());
+        vector_unit(Covariances { problem: &problem, p: &p, rows: rows.clone(), out: &mut wide, squares: &mut wide_q });
+        baseline(Covariances {
+            problem: &problem,
+            p: &p,
+            rows: rows.clone(),
+            out: &mut narrow,
+            squares: &mut narrow_q,
+        });
         assert_eq!(wide, narrow);
+        assert!(wide_q.iter().zip(&narrow_q).all(|(a, b)| a.to_bits() == b.to_bits()));
         let fitted: Vec<Matrix4<f64>> = wide.iter().map(crate::fit_rotation4).collect();
-        let energy = |wide: bool| {
-            let kernel = Energies { problem: &problem, p: &p, rows: rows.clone(), fitted: &fitted };
-            if wide {
-                vector_unit(kernel)
-            } else {
-                baseline(kernel)
-            }
-        };
-        assert_eq!(energy(true).to_bits(), energy(false).to_bits());
         let stored: Vec<Matrix4<f32>> = fitted.iter().map(Matrix4::<f32>::from_fit).collect();
         let unknowns: Vec<usize> = problem.systems.iter().flat_map(|s| s.unknowns.iter().copied()).collect();
         let (mut wide, mut narrow) = (Mat::<f64>::zeros(unknowns.len(), 4), Mat::<f64>::zeros(unknowns.len(), 4));
@@ -1025,6 +1019,60 @@ mod tests {
         baseline(RhsRows { problem: &problem, r: &stored, unknowns: &unknowns, target: narrow.as_mut() });
         assert!(wide.norm_l2() > 0.0);
         assert_eq!(wide, narrow);
+    }
+
+    /// The local step's energy, from the covariances (`Q_a - 2 tr(R_a S_a)`), is the
+    /// spokes' energy summed directly, `sum_a sum_b w_ab |dp - R_a dr|^2`, plus the
+    /// soft penalty: at the rest positions (where it vanishes), at moved ones, and at
+    /// rotations other than the fitted ones.
+    #[test]
+    fn the_energy_from_the_covariances_is_the_spokes_energy() {
+        let seq = fixtures::wobbling_sphere(6);
+        let v = seq.n_vertices();
+        for constraints in [ConstraintMode::Hard, ConstraintMode::Soft] {
+            let options = SpacetimeOptions { constraints, ..hard_pcg_options(1e-3) };
+            let problem = SpacetimeProblem::new(
+                &seq,
+                3,
+                &moved_key(&seq, 1.0),
+                &vec![true; v],
+                &options,
+                &mut Timings::default(),
+            )
+            .unwrap();
+            let mut next = fixtures::stream(5);
+            let moved: Vec<Vector4<f64>> =
+                problem.rest.iter().map(|x| x + Vector4::from_fn(|_, _| 0.05 * next())).collect();
+            let direct = |p: &[Vector4<f64>], r: &[Matrix4<f64>]| -> f64 {
+                (0..p.len())
+                    .map(|a| {
+                        let spokes: f64 =
+                            problem.spokes(p, a).map(|(w, dr, dp)| w * (dp - r[a] * dr).norm_squared()).sum();
+                        spokes + problem.penalty_energy(p, a)
+                    })
+                    .sum()
+            };
+            let (r, e) = problem.local_step(&problem.rest);
+            let scale: f64 = (0..v)
+                .map(|a| problem.spokes(&problem.rest, a).map(|(w, dr, _)| w * dr.norm_squared()).sum::<f64>())
+                .sum();
+            // The spokes' part vanishes at rest; the soft penalty does not (the key moved).
+            let penalty: f64 = (0..problem.rest.len()).map(|a| problem.penalty_energy(&problem.rest, a)).sum();
+            assert_eq!(penalty > 0.0, constraints == ConstraintMode::Soft);
+            assert!((e - penalty).abs() < 1e-12 * scale && (direct(&problem.rest, &r) - penalty).abs() < 1e-12 * scale);
+            let (r, e) = problem.local_step(&moved);
+            let d = direct(&moved, &r);
+            assert!(d > 1e-3 * scale && (e - d).abs() < 1e-12 * d, "{constraints:?}: {e} against {d}");
+            // Any rotation: Q_a - 2 tr(R S_a) is the energy of that R, not only the best.
+            let other: Vec<Matrix4<f64>> = r.iter().map(|r| r.transpose()).collect();
+            let rows = 0..moved.len();
+            let (mut s, mut q) = (Vec::new(), Vec::new());
+            Covariances { problem: &problem, p: &moved, rows: rows.clone(), out: &mut s, squares: &mut q }.run();
+            let from_covariances: f64 =
+                rows.map(|a| vertex_energy(&s[a], q[a], &other[a]) + problem.penalty_energy(&moved, a)).sum();
+            let d = direct(&moved, &other);
+            assert!((from_covariances - d).abs() < 1e-12 * d, "{from_covariances} against {d}");
+        }
     }
 
     /// The key frame (frame 3) of `seq` with its first 40 vertices moved by
