@@ -108,6 +108,30 @@ impl Narrowed for u32 {
 
 /// An entry type of the copy being built: `l_ij` as `f64`, or `λ_ij = l_ij / l_jj` as
 /// `f32` (see [`Precision`]).
+/// The interleaved copy of a factor as it is built, column after column.
+struct Building<I, V> {
+    rows: Vec<I>,
+    values: Vec<V>,
+    col_ptr: Vec<u32>,
+    inv_diag: Vec<f64>,
+}
+
+impl<I: Narrowed, V: Stored> Building<I, V> {
+    /// Column `j` of `L`: its diagonal entry and the entries below it, explicit zeros
+    /// left out; `None` where an index, entry or count does not fit.
+    #[inline(always)]
+    fn push_column(&mut self, diagonal: f64, below: impl Iterator<Item = (usize, f64)>) -> Option<()> {
+        let d = diagonal.recip();
+        for (i, l) in below.filter(|&(_, l)| l != 0.0) {
+            self.rows.push(I::narrowed(i)?);
+            self.values.push(V::store(l, d)?);
+        }
+        self.inv_diag.push(d);
+        self.col_ptr.push(u32::try_from(self.rows.len()).ok()?);
+        Some(())
+    }
+}
+
 trait Stored: Sized {
     /// The stored form of `l` in a column whose diagonal's reciprocal is `d`; `None`
     /// where it is out of range.
@@ -192,21 +216,13 @@ impl InterleavedCholesky {
             FactorParts::Simplicial { values, .. } => values.len(),
             FactorParts::Supernodal(llt) => llt.values().len(),
         };
-        let (mut rows, mut values) = (Vec::<I>::with_capacity(bound), Vec::<V>::with_capacity(bound));
-        let (mut col_ptr, mut inv_diag) = (Vec::with_capacity(n + 1), Vec::with_capacity(n));
-        col_ptr.push(0u32);
-        // Column `j` of `L`: its diagonal entry and the entries below it, explicit
-        // zeros left out.
-        let mut push_column = |diagonal: f64, below: &mut dyn Iterator<Item = (usize, f64)>| -> Option<()> {
-            let d = diagonal.recip();
-            for (i, l) in below.filter(|&(_, l)| l != 0.0) {
-                rows.push(I::narrowed(i)?);
-                values.push(V::store(l, d)?);
-            }
-            inv_diag.push(d);
-            col_ptr.push(u32::try_from(rows.len()).ok()?);
-            Some(())
+        let mut copy = Building::<I, V> {
+            rows: Vec::with_capacity(bound),
+            values: Vec::with_capacity(bound),
+            col_ptr: Vec::with_capacity(n + 1),
+            inv_diag: Vec::with_capacity(n),
         };
+        copy.col_ptr.push(0u32);
         match parts {
             FactorParts::Simplicial { col_ptr, row_idx, values } => {
                 for j in 0..n {
@@ -215,7 +231,10 @@ impl InterleavedCholesky {
                     if start == end || row_idx[start] != j {
                         return None;
                     }
-                    push_column(values[start], &mut (start + 1..end).map(|p| (row_idx[p], values[p])))?;
+                    copy.push_column(
+                        values[start],
+                        row_idx[start + 1..end].iter().copied().zip(values[start + 1..end].iter().copied()),
+                    )?;
                 }
             }
             FactorParts::Supernodal(llt) => {
@@ -224,13 +243,18 @@ impl InterleavedCholesky {
                     let (block, start, pattern) = (node.val(), node.start(), node.pattern());
                     let width = block.ncols();
                     for jj in 0..width {
-                        let inside = (jj + 1..width).map(|ii| (start + ii, block[(ii, jj)]));
-                        let outside = pattern.iter().enumerate().map(|(q, &i)| (i, block[(width + q, jj)]));
-                        push_column(block[(jj, jj)], &mut inside.chain(outside))?;
+                        // Column jj of the supernode: its diagonal block's part below the
+                        // diagonal, then its rows in the supernode's pattern.
+                        let column = block.col(jj);
+                        let entry = |ii: usize| column[ii];
+                        let inside = (jj + 1..width).map(|ii| (start + ii, entry(ii)));
+                        let outside = pattern.iter().enumerate().map(|(q, &i)| (i, entry(width + q)));
+                        copy.push_column(entry(jj), inside.chain(outside))?;
                     }
                 }
             }
         }
+        let Building { rows, values, col_ptr, inv_diag } = copy;
         if inv_diag.len() != n {
             return None;
         }
