@@ -514,7 +514,7 @@ impl SpacetimeProblem {
 
     /// The local step and the energy at its rotations, in one pass over the rows (each
     /// row's spokes gathered once: the energy comes from the covariance,
-    /// `Q_a - 2 tr(R_a S_a)`, see [`vertex_energy`]). `R_a` is fitted to
+    /// `Q_a - 2 tr(R_a S_a)` with `Q_a = sum_b w_ab (|p_a - p_b|^2 + |p'_a - p'_b|^2)`). `R_a` is fitted to
     /// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` ([`fit_rotation4`](crate::fit_rotation4));
     /// the energy is `sum_a sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2`, plus
     /// `2 lambda |p' - t|^2` over the constrained vertices in soft mode (the factor 2
