@@ -2,7 +2,7 @@
 
 use crate::anderson::Window;
 use crate::edit::{Acceleration, KeyframeMethod, ResolvedEdit, WeightsKind};
-use crate::keyframe::{Arap, KeyframeEditor, PreparedKeyframe, SrArap, StaticOptions};
+use crate::keyframe::{Arap, KeyframeEditor, PreparedKeyframe, SrArap, StaticOptions, StaticResult};
 use crate::spacetime::{SpacetimeOptions, SpacetimeProblem, StopReason};
 use crate::ArapError;
 use crate::Timings;
@@ -84,7 +84,8 @@ pub fn run_edit(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<EditOutcome, ArapError> {
     let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|h| h.1).collect();
-    let mut editor = Editor::prepare(seq, edit)?;
+    // The targets are known before the set-up: step 1 runs beside it.
+    let mut editor = Editor::prepare_unexplained(seq, edit, true).map_err(|e| explain_solve(e, seq, edit))?;
     // One solve: nothing to continue, so Anderson's window is not kept past it (on the
     // 2 M vertex-frame case it would stay while the result is formed, at the peak).
     editor.keep_window = false;
@@ -126,6 +127,9 @@ pub struct Editor {
     spacetime: Option<(SpacetimeProblem, SpacetimeOptions)>,
     /// Step 1, set up for the key frame with the handles at their input positions.
     key: Box<dyn PreparedKeyframe>,
+    /// Step 1 already solved beside the set-up (for [`run_edit`], whose targets are the
+    /// edit's own), for the first solve to take if its targets are the same.
+    presolved: Option<Presolved>,
     /// The set-up's seconds (operator, factorisations), reported with every solve.
     setup: Timings,
     /// The last solves, from which the next one starts.
@@ -136,6 +140,14 @@ pub struct Editor {
     /// Whether to keep `window` from one solve to the next (false for [`run_edit`]'s
     /// single solve).
     keep_window: bool,
+}
+
+/// Step 1 solved at [`Editor`]'s set-up: the (scaled) handle targets, the result and its
+/// seconds.
+struct Presolved {
+    targets: Vec<Vector3<f64>>,
+    key: StaticResult,
+    seconds: f64,
 }
 
 /// One solve of an [`Editor`]: its (scaled) handle targets, key frame and 4D solution.
@@ -207,10 +219,13 @@ impl Editor {
     /// two, exactly, and the results are scaled back, so that no product of coordinates
     /// underflows or overflows.
     pub fn prepare(seq: &Sequence, edit: &ResolvedEdit) -> Result<Self, ArapError> {
-        Self::prepare_unexplained(seq, edit).map_err(|e| explain_solve(e, seq, edit))
+        Self::prepare_unexplained(seq, edit, false).map_err(|e| explain_solve(e, seq, edit))
     }
 
-    fn prepare_unexplained(input: &Sequence, edit: &ResolvedEdit) -> Result<Self, ArapError> {
+    /// [`Editor::prepare`]; with `solve_key`, step 1 is also solved at the edit's own
+    /// targets, beside the 4D set-up (its sequential triangular solves fill the set-up's
+    /// idle moments).
+    fn prepare_unexplained(input: &Sequence, edit: &ResolvedEdit, solve_key: bool) -> Result<Self, ArapError> {
         let exponent = spacetime_geometry::unit_scale_exponent(input.max_abs_coordinate());
         let f = 2f64.powi(-exponent);
         let mut edit = edit.clone();
@@ -264,8 +279,21 @@ impl Editor {
         // `factorize` counts the wall time of both, less the operator's assembly.
         let t_setup = Instant::now();
         let mut setup = Timings::default();
+        let static_options = StaticOptions { max_iterations: file.max_iterations, tolerance };
         let (key, spacetime) = rayon::join(
-            || editor(file.keyframe_method).prepare(seq.surface(), key_in, &key_targets(&edit, key_in, key_in)),
+            || -> Result<_, ArapError> {
+                let key =
+                    editor(file.keyframe_method).prepare(seq.surface(), key_in, &key_targets(&edit, key_in, key_in))?;
+                let presolved = solve_key
+                    .then(|| {
+                        let t = Instant::now();
+                        let result = key.deform(key_in, &static_options)?;
+                        let targets = edit.handles.iter().map(|h| h.1).collect();
+                        Ok::<_, ArapError>(Presolved { targets, key: result, seconds: t.elapsed().as_secs_f64() })
+                    })
+                    .transpose()?;
+                Ok((key, presolved))
+            },
             || {
                 options
                     .map(|options| {
@@ -276,7 +304,7 @@ impl Editor {
                     .transpose()
             },
         );
-        let (key, spacetime) = (key?, spacetime?);
+        let ((key, presolved), spacetime) = (key?, spacetime?);
         setup.factorize = t_setup.elapsed().as_secs_f64() - setup.operator;
         Ok(Self {
             seq,
@@ -286,6 +314,7 @@ impl Editor {
             tolerance,
             spacetime,
             key,
+            presolved,
             setup,
             history: History::default(),
             window: None,
@@ -353,11 +382,22 @@ impl Editor {
         let t_key = Instant::now();
         let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|h| h.1).collect();
         let (warm_key, warm) = self.history.start(&targets);
-        let start = warm_key.as_deref().unwrap_or(key_in);
-        self.key.set_targets(&targets_for(key_in))?;
-        let key = self.key.deform(start, &static_options)?;
-        timings.keyframe = t_key.elapsed().as_secs_f64();
-        timings.iterate += timings.keyframe;
+        let key = match self.presolved.take().filter(|p| p.targets == targets && warm_key.is_none()) {
+            // Solved at the set-up, from the same start (the input) to the same targets:
+            // its seconds are within the set-up's.
+            Some(presolved) => {
+                timings.keyframe = presolved.seconds;
+                presolved.key
+            }
+            None => {
+                let start = warm_key.as_deref().unwrap_or(key_in);
+                self.key.set_targets(&targets_for(key_in))?;
+                let key = self.key.deform(start, &static_options)?;
+                timings.keyframe = t_key.elapsed().as_secs_f64();
+                timings.iterate += timings.keyframe;
+                key
+            }
+        };
         let mut frames: Vec<Vec<Vector3<f64>>> = (0..seq.n_frames()).map(|k| seq.frame(k).to_vec()).collect();
         let base = ReportBase { edit, alpha: self.alpha, tolerance: self.tolerance, key: &key };
         let Some((problem, options)) = &mut self.spacetime else {

@@ -9,11 +9,13 @@ pub struct Timings {
     pub load: f64,
     /// Building the operator.
     pub operator: f64,
-    /// Factorisations and preconditioner set-up (the key frame's included).
+    /// Factorisations and preconditioner set-up (the key frame's included; and step 1
+    /// itself where [`crate::run_edit`] solved it beside the set-up).
     pub factorize: f64,
-    /// Iterations (step 1 included).
+    /// Iterations (step 1 included, unless it was solved beside the set-up).
     pub iterate: f64,
-    /// Of `iterate`: step 1, the key-frame edit.
+    /// Step 1, the key-frame edit: of `iterate`, or of `factorize` where
+    /// [`crate::run_edit`] solved it beside the set-up.
     pub keyframe: f64,
     /// Of `iterate`: step 2's local steps (4D rotations) and energy evaluations.
     pub local: f64,

@@ -398,6 +398,20 @@ fn a_vertex_of_no_face_keeps_its_place() {
 }
 
 #[test]
+fn run_edit_solving_step_1_beside_the_set_up_gives_a_prepared_editors_bits() {
+    // run_edit solves the key frame while the 4D systems are set up; a prepared
+    // editor's first solve at the same targets solves it afterwards, from the same start.
+    let (seq, edit) = bar_edit(1.0, Acceleration::Anderson, 3000, 1e-6);
+    let one = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|h| h.1).collect();
+    let two = Editor::prepare(&seq, &edit).unwrap().solve(&targets).unwrap();
+    assert_eq!(one.frames, two.frames);
+    assert_eq!(one.report.keyframe_energy, two.report.keyframe_energy);
+    assert_eq!(one.report.energy, two.report.energy);
+    assert!(one.report.keyframe_energy.len() > 2 && one.report.timings.keyframe > 0.0);
+}
+
+#[test]
 fn a_prepared_drag_reaches_what_cold_edits_reach() {
     // The bar's top ring dragged in four equal steps, then back across: each warm
     // (extrapolated) solve of the prepared editor ends where a cold edit to the same
