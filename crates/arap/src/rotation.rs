@@ -661,6 +661,28 @@ mod tests {
     }
 
     #[test]
+    fn covariances_at_extreme_scales_are_fitted_as_at_unit_scale() {
+        // |K|_F^2 overflows above about 1e154 and underflows below about 1e-154: those
+        // lanes do not converge and the SVD (which scales) fits them, to the unit-scale
+        // answer, lanes or not.
+        let mut next = stream(29);
+        for case in 0..60 {
+            let q1 = Matrix4::from_fn(|_, _| next()).qr().q();
+            let q2 = Matrix4::from_fn(|_, _| next()).qr().q();
+            let s = q1 * Matrix4::from_diagonal(&Vector4::new(1.0, 0.7, 0.4, 1e-3)) * q2;
+            let unit = fit_rotation4(&s);
+            for scale in [1e-300, 1e-160, 1e160, 1e300] {
+                let scaled = s * scale;
+                let fitted = fit_rotation4(&scaled);
+                assert!((fitted - unit).norm() < 1e-12, "case {case}, scale {scale:e}");
+                let mut lanes = [Matrix4::zeros(), Matrix4::zeros()];
+                fit_rotations4(&[s, scaled], &mut lanes);
+                assert_eq!(lanes, [unit, fitted]);
+            }
+        }
+    }
+
+    #[test]
     fn newton_finishes_the_fits_whose_squarings_do_not_converge() {
         // s = (1, 1, 1e-3, 1e-3 x [0.5, 2]): K's top two singular values within 0.2%,
         // too close for the squarings, and det S clearly positive for Newton.
