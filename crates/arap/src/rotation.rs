@@ -667,9 +667,7 @@ mod tests {
         // answer, lanes or not.
         let mut next = stream(29);
         for case in 0..60 {
-            let q1 = Matrix4::from_fn(|_, _| next()).qr().q();
-            let q2 = Matrix4::from_fn(|_, _| next()).qr().q();
-            let s = q1 * Matrix4::from_diagonal(&Vector4::new(1.0, 0.7, 0.4, 1e-3)) * q2;
+            let s = with_singular_values(&mut next, Vector4::new(1.0, 0.7, 0.4, 1e-3));
             let unit = fit_rotation4(&s);
             for scale in [1e-300, 1e-160, 1e160, 1e300] {
                 let scaled = s * scale;
@@ -701,6 +699,13 @@ mod tests {
             fit_rotations4(&[s], &mut lanes);
             assert_eq!(lanes[0], fit_rotation4(&s));
         }
+    }
+
+    /// `Q1 diag(sigma) Q2` for random orthogonal `Q1`, `Q2` (either determinant).
+    fn with_singular_values(next: &mut impl FnMut() -> f64, sigma: Vector4<f64>) -> Matrix4<f64> {
+        let q1 = Matrix4::from_fn(|_, _| next()).qr().q();
+        let q2 = Matrix4::from_fn(|_, _| next()).qr().q();
+        q1 * Matrix4::from_diagonal(&sigma) * q2
     }
 
     /// The quaternion product `a b` (Hamilton's rules, `i^2 = j^2 = k^2 = ijk = -1`).
@@ -743,11 +748,9 @@ mod tests {
         // with det S <= 1e-8 |S|^4 to the SVD.
         let mut next = stream(19);
         for case in 0..2000 {
-            let q1 = Matrix4::from_fn(|_, _| next()).qr().q();
-            let q2 = Matrix4::from_fn(|_, _| next()).qr().q();
             let fourth = [0.0, 1e-4, -1e-4, 1e-12, -1e-12][case % 5];
             let sigma = Vector4::new(1.0, 0.5 + 0.4 * next(), 0.3 + 0.2 * next(), fourth);
-            let s = q1 * Matrix4::from_diagonal(&sigma) * q2;
+            let s = with_singular_values(&mut next, sigma);
             assert!(best_rotation4(&Square::<f64, 4>::from_matrix(&s)).1, "case {case}: did not converge");
             check!(Matrix4<f64>, &s, fit_rotation4(&s), fit_by_svd4(&s), 1e-14, case);
         }
