@@ -358,6 +358,9 @@ fn frame_pattern(surface: &spacetime_topology::SurfaceTopology, in_roi: &[bool])
 pub trait StoredRotation: Copy + Send + Sync {
     /// The precision of the run's other kept state (Anderson's differences).
     type Scalar: crate::anderson::Difference;
+    /// Whether the local step's energy comes from the covariance pass (single precision:
+    /// see [`SpacetimeProblem::local_step_into`]) rather than from the spokes.
+    const ENERGY_FROM_COVARIANCE: bool;
     /// The fitted rotation, stored.
     fn from_fit(r: &Matrix4<f64>) -> Self;
     /// The identity.
@@ -368,6 +371,7 @@ pub trait StoredRotation: Copy + Send + Sync {
 
 impl StoredRotation for Matrix4<f64> {
     type Scalar = f64;
+    const ENERGY_FROM_COVARIANCE: bool = false;
 
     #[inline]
     fn from_fit(r: &Matrix4<f64>) -> Self {
@@ -386,6 +390,7 @@ impl StoredRotation for Matrix4<f64> {
 
 impl StoredRotation for Matrix4<f32> {
     type Scalar = f32;
+    const ENERGY_FROM_COVARIANCE: bool = true;
 
     #[inline]
     fn from_fit(r: &Matrix4<f64>) -> Self {
@@ -498,10 +503,18 @@ impl SpacetimeProblem {
     }
 
     /// Vertex `a`'s spokes `(w_ab, p_a - p_b at rest, p'_a - p'_b)`, `b != a`, formed
-    /// as they are read by [`covariance`]: nothing is stored.
+    /// as they are read (by [`covariance`], and by the energy's pass where it has one):
+    /// nothing is stored.
     #[inline(always)]
     fn spokes<'s>(&'s self, p: &'s [Vector4<f64>], a: usize) -> impl Iterator<Item = Spoke> + 's {
         self.w.row(a).map(move |(b, w_ab)| (w_ab, self.rest[a] - self.rest[b], p[a] - p[b]))
+    }
+
+    /// Vertex `a`'s term of the energy at rotation `ra`, summed over its spokes.
+    #[inline(always)]
+    fn spokes_energy(&self, p: &[Vector4<f64>], a: usize, ra: &Matrix4<f64>) -> f64 {
+        let e: f64 = self.spokes(p, a).map(|(w, dr, dp)| w * (dp - ra * dr).norm_squared()).sum();
+        e + self.penalty_energy(p, a)
     }
 
     /// Vertex `a`'s penalty term, `2 lambda |p'_a - t_a|^2` where `a` is constrained in
@@ -512,13 +525,12 @@ impl SpacetimeProblem {
         self.held.target(a, &self.rest).map_or(0.0, |t| 2.0 * l * (p[a] - t).norm_squared())
     }
 
-    /// The local step and the energy at its rotations, in one pass over the rows (each
-    /// row's spokes gathered once: the energy comes from the covariance,
-    /// `Q_a - 2 tr(R_a S_a)` with `Q_a = sum_b w_ab (|p_a - p_b|^2 + |p'_a - p'_b|^2)`). `R_a` is fitted to
+    /// The local step and the energy at its rotations. `R_a` is fitted to
     /// `S_a = sum_b w_ab (p_a - p_b)(p'_a - p'_b)^T` ([`fit_rotation4`](crate::fit_rotation4));
     /// the energy is `sum_a sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2`, plus
     /// `2 lambda |p' - t|^2` over the constrained vertices in soft mode (the factor 2
-    /// makes the spec's system `(W + lambda C) P' = B + lambda C T` the exact minimiser).
+    /// makes the spec's system `(W + lambda C) P' = B + lambda C T` the exact minimiser),
+    /// summed over the spokes (a second pass over each chunk of rows, still in cache).
     pub fn local_step(&self, p: &[Vector4<f64>]) -> (Vec<Matrix4<f64>>, f64) {
         let mut rotations = Vec::new();
         let energy = self.local_step_into(p, &mut rotations);
@@ -530,7 +542,12 @@ impl SpacetimeProblem {
     /// summed per chunk of rows and then over the chunks in order: the same bits on
     /// any number of threads. With `Matrix4<f32>`, the rotations are kept rounded to
     /// single precision (what [`Self::run`] keeps between its steps); the energy is that
-    /// of the fitted rotations either way.
+    /// of the fitted rotations either way, and then comes from the covariance pass,
+    /// `Q_a - 2 tr(R_a S_a)` with `Q_a = sum_b w_ab (|p_a - p_b|^2 + |p'_a - p'_b|^2)`
+    /// (one pass over the rows instead of two). That form's rounding is about `1e-16` of
+    /// `sum_b w_ab |p_a - p_b|^2`, not of the energy: far below what single-precision
+    /// rotations move, but near a tight tolerance's fixed point it would swamp the energy
+    /// decreases that Anderson's safeguard compares.
     pub fn local_step_into<R: StoredRotation>(&self, p: &[Vector4<f64>], rotations: &mut Vec<R>) -> f64 {
         rotations.resize(p.len(), R::identity());
         // Chunks of rows: their covariances are fitted together (`fit_rotations4`, four
@@ -547,6 +564,9 @@ impl SpacetimeProblem {
                     fit_rotations4(covariances, fitted);
                     for (stored, r) in rotations.iter_mut().zip(fitted.iter()) {
                         *stored = R::from_fit(r);
+                    }
+                    if !R::ENERGY_FROM_COVARIANCE {
+                        return vector_unit(Energies { problem: self, p, rows, fitted });
                     }
                     let mut e = 0.0;
                     for (a, ((s, &q), r)) in rows.zip(covariances.iter().zip(squares.iter()).zip(fitted.iter())) {
@@ -887,6 +907,27 @@ impl Kernel for Covariances<'_> {
     }
 }
 
+/// The energy of `rows` at their fitted rotations, summed over the spokes in row order.
+struct Energies<'a> {
+    problem: &'a SpacetimeProblem,
+    p: &'a [Vector4<f64>],
+    rows: Range<usize>,
+    fitted: &'a [Matrix4<f64>],
+}
+
+impl Kernel for Energies<'_> {
+    type Output = f64;
+
+    #[inline(always)]
+    fn run(self) -> f64 {
+        let mut e = 0.0;
+        for (a, ra) in self.rows.zip(self.fitted) {
+            e += self.problem.spokes_energy(self.p, a, ra);
+        }
+        e
+    }
+}
+
 /// Rows of a system's right-hand side: row `j` of `target` is
 /// [`SpacetimeProblem::rhs_row`] of `unknowns[j]`.
 struct RhsRows<'a, R> {
@@ -985,8 +1026,8 @@ mod tests {
     }
 
     /// The local step's and the global step's loops give the same bits on the widest
-    /// vector unit (AVX2 here) as compiled for the baseline: covariances, their `Q_a`
-    /// and right-hand-side rows of every vertex of a moved sphere.
+    /// vector unit (AVX2 here) as compiled for the baseline: covariances, their `Q_a`,
+    /// energies and right-hand-side rows of every vertex of a moved sphere.
     #[test]
     fn the_vector_unit_gives_the_baselines_bits() {
         use crate::vector_unit::baseline;
@@ -1012,6 +1053,15 @@ mod tests {
         assert_eq!(wide, narrow);
         assert!(wide_q.iter().zip(&narrow_q).all(|(a, b)| a.to_bits() == b.to_bits()));
         let fitted: Vec<Matrix4<f64>> = wide.iter().map(crate::fit_rotation4).collect();
+        let energy = |wide: bool| {
+            let kernel = Energies { problem: &problem, p: &p, rows: rows.clone(), fitted: &fitted };
+            if wide {
+                vector_unit(kernel)
+            } else {
+                baseline(kernel)
+            }
+        };
+        assert_eq!(energy(true).to_bits(), energy(false).to_bits());
         let stored: Vec<Matrix4<f32>> = fitted.iter().map(Matrix4::<f32>::from_fit).collect();
         let unknowns: Vec<usize> = problem.systems.iter().flat_map(|s| s.unknowns.iter().copied()).collect();
         let (mut wide, mut narrow) = (Mat::<f64>::zeros(unknowns.len(), 4), Mat::<f64>::zeros(unknowns.len(), 4));
@@ -1021,9 +1071,10 @@ mod tests {
         assert_eq!(wide, narrow);
     }
 
-    /// The local step's energy, from the covariances (`Q_a - 2 tr(R_a S_a)`), is the
-    /// spokes' energy summed directly, `sum_a sum_b w_ab |dp - R_a dr|^2`, plus the
-    /// soft penalty: at the rest positions (where it vanishes), at moved ones, and at
+    /// The local step's energy from the covariances (`Q_a - 2 tr(R_a S_a)`, kept
+    /// single-precision rotations) and from the spokes (double) are the spokes' energy
+    /// summed directly here, `sum_a sum_b w_ab |dp - R_a dr|^2`, plus the soft penalty:
+    /// at the rest positions (where the spokes' part vanishes), at moved ones, and at
     /// rotations other than the fitted ones.
     #[test]
     fn the_energy_from_the_covariances_is_the_spokes_energy() {
@@ -1052,17 +1103,25 @@ mod tests {
                     })
                     .sum()
             };
-            let (r, e) = problem.local_step(&problem.rest);
+            // Both forms, at the same fitted rotations (the fit is double either way).
+            let energies = |p: &[Vector4<f64>]| {
+                let (r, from_spokes) = problem.local_step(p);
+                let from_covariances = problem.local_step_into(p, &mut Vec::<Matrix4<f32>>::new());
+                (r, from_spokes, from_covariances)
+            };
             let scale: f64 = (0..v)
                 .map(|a| problem.spokes(&problem.rest, a).map(|(w, dr, _)| w * dr.norm_squared()).sum::<f64>())
                 .sum();
             // The spokes' part vanishes at rest; the soft penalty does not (the key moved).
+            let (r, e, f) = energies(&problem.rest);
             let penalty: f64 = (0..problem.rest.len()).map(|a| problem.penalty_energy(&problem.rest, a)).sum();
             assert_eq!(penalty > 0.0, constraints == ConstraintMode::Soft);
-            assert!((e - penalty).abs() < 1e-12 * scale && (direct(&problem.rest, &r) - penalty).abs() < 1e-12 * scale);
-            let (r, e) = problem.local_step(&moved);
+            let d = direct(&problem.rest, &r);
+            assert!([e, f, d].iter().all(|x| (x - penalty).abs() < 1e-12 * scale), "{e} {f} {d} {penalty}");
+            let (r, e, f) = energies(&moved);
             let d = direct(&moved, &r);
-            assert!(d > 1e-3 * scale && (e - d).abs() < 1e-12 * d, "{constraints:?}: {e} against {d}");
+            assert!(d > 1e-3 * scale && (e - d).abs() < 1e-14 * d, "{constraints:?}: {e} against {d}");
+            assert!((f - d).abs() < 1e-12 * d, "{constraints:?}: {f} against {d}");
             // Any rotation: Q_a - 2 tr(R S_a) is the energy of that R, not only the best.
             let other: Vec<Matrix4<f64>> = r.iter().map(|r| r.transpose()).collect();
             let rows = 0..moved.len();
