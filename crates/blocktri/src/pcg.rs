@@ -3,7 +3,7 @@
 
 use crate::matrix::{copy_unless_sliced, has_sliced_columns};
 use crate::solver::check_solve_shapes;
-use crate::{BlockTriError, BlockTridiagonal, BreakdownCause, SolveInfo, Solver};
+use crate::{dot4, BlockTriError, BlockTridiagonal, BreakdownCause, SolveInfo, Solver};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
@@ -162,11 +162,10 @@ fn ordered_sum(partials: Vec<f64>) -> f64 {
     partials.into_iter().sum()
 }
 
-/// `a^T b`.
+/// `a^T b`: per chunk in [`dot4`]'s four interleaved partial sums (four independent
+/// chains of additions, where one chain was bound by the latency of each addition).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    ordered_sum(
-        a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)).map(|(a, b)| a.iter().zip(b).map(|(x, y)| x * y).sum()).collect(),
-    )
+    ordered_sum(a.par_chunks(CHUNK).zip(b.par_chunks(CHUNK)).map(|(a, b)| dot4(a, b)).collect())
 }
 
 /// The squared norm of column `c`.
@@ -178,19 +177,31 @@ fn norm(m: &Mat<f64>, c: usize) -> f64 {
     norm2(m, c).sqrt()
 }
 
-/// `x += s p` and `r -= s q`; returns the new `|r|^2` (one pass over the four vectors).
+/// `x += s p` and `r -= s q`; returns the new `|r|^2` (one pass over the four vectors,
+/// the squares summed per chunk as [`dot4`] sums them).
 fn update(x: &mut [f64], r: &mut [f64], p: &[f64], q: &[f64], s: f64) -> f64 {
     let chunks = x.par_chunks_mut(CHUNK).zip(r.par_chunks_mut(CHUNK)).zip(p.par_chunks(CHUNK).zip(q.par_chunks(CHUNK)));
     ordered_sum(
         chunks
             .map(|((x, r), (p, q))| {
-                let mut rr = 0.0;
-                for (((xi, ri), pi), qi) in x.iter_mut().zip(r.iter_mut()).zip(p).zip(q) {
-                    *xi += s * pi;
-                    *ri -= s * qi;
-                    rr += *ri * *ri;
+                // Four partial sums by `i mod 4`, then the tail: `dot4(r, r)` of the new `r`.
+                let mut acc = [0.0; 4];
+                let whole = r.len() / 4 * 4;
+                let (x4, r4) = (x[..whole].chunks_exact_mut(4), r[..whole].chunks_exact_mut(4));
+                for ((x4, r4), (p4, q4)) in x4.zip(r4).zip(p[..whole].chunks_exact(4).zip(q[..whole].chunks_exact(4))) {
+                    for l in 0..4 {
+                        x4[l] += s * p4[l];
+                        r4[l] -= s * q4[l];
+                        acc[l] += r4[l] * r4[l];
+                    }
                 }
-                rr
+                let mut tail = 0.0;
+                for i in whole..r.len() {
+                    x[i] += s * p[i];
+                    r[i] -= s * q[i];
+                    tail += r[i] * r[i];
+                }
+                (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
             })
             .collect(),
     )
@@ -480,6 +491,27 @@ mod tests {
     use super::*;
     use crate::model::grid_in_time;
     use crate::{BlockGaussSeidel, SweepOrder};
+
+    /// `update` moves `x` and `r` entry by entry and returns the new `|r|^2` summed as
+    /// `dot` sums it (chunk by chunk in `dot4`'s order), on lengths around the chunks'
+    /// and the partial sums' boundaries.
+    #[test]
+    fn the_fused_update_is_the_update_then_dot() {
+        for n in [0, 3, 4, 9, CHUNK, 2 * CHUNK + 7] {
+            let v = |seed: usize| -> Vec<f64> { (0..n).map(|i| ((i * 7 + seed) % 13) as f64 / 3.0 - 2.0).collect() };
+            let (mut x, mut r, p, q, s) = (v(1), v(2), v(3), v(4), 0.37);
+            let (mut x_ref, mut r_ref) = (x.clone(), r.clone());
+            for i in 0..n {
+                x_ref[i] += s * p[i];
+                r_ref[i] -= s * q[i];
+            }
+            let rr = update(&mut x, &mut r, &p, &q, s);
+            assert_eq!((x, r.clone()), (x_ref, r_ref));
+            assert_eq!(rr.to_bits(), dot(&r, &r).to_bits(), "n = {n}");
+            let by_chunks: f64 = r.chunks(CHUNK).map(|c| dot4(c, c)).sum();
+            assert_eq!(rr.to_bits(), by_chunks.to_bits());
+        }
+    }
 
     /// A solver whose buffers were left by earlier solves of other shapes and values
     /// (4 columns, then 1, then 3 from a warm start, then a zero right-hand side) gives
