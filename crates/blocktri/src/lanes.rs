@@ -106,8 +106,6 @@ impl Narrowed for u32 {
     }
 }
 
-/// An entry type of the copy being built: `l_ij` as `f64`, or `λ_ij = l_ij / l_jj` as
-/// `f32` (see [`Precision`]).
 /// The interleaved copy of a factor as it is built, column after column.
 struct Building<I, V> {
     rows: Vec<I>,
@@ -132,6 +130,8 @@ impl<I: Narrowed, V: Stored> Building<I, V> {
     }
 }
 
+/// An entry type of the copy being built: `l_ij` as `f64`, or `λ_ij = l_ij / l_jj` as
+/// `f32` (see [`Precision`]).
 trait Stored: Sized {
     /// The stored form of `l` in a column whose diagonal's reciprocal is `d`; `None`
     /// where it is out of range.
@@ -243,13 +243,13 @@ impl InterleavedCholesky {
                     let (block, start, pattern) = (node.val(), node.start(), node.pattern());
                     let width = block.ncols();
                     for jj in 0..width {
-                        // Column jj of the supernode: its diagonal block's part below the
-                        // diagonal, then its rows in the supernode's pattern.
-                        let column = block.col(jj);
-                        let entry = |ii: usize| column[ii];
-                        let inside = (jj + 1..width).map(|ii| (start + ii, entry(ii)));
-                        let outside = pattern.iter().enumerate().map(|(q, &i)| (i, entry(width + q)));
-                        copy.push_column(entry(jj), inside.chain(outside))?;
+                        // Column jj of the supernode, a slice (faer stores supernodes by
+                        // columns): its diagonal block's part below the diagonal, then its
+                        // rows in the supernode's pattern.
+                        let column = block.col(jj).try_as_col_major()?.as_slice();
+                        let inside = (start + jj + 1..start + width).zip(column[jj + 1..width].iter().copied());
+                        let outside = pattern.iter().copied().zip(column[width..].iter().copied());
+                        copy.push_column(column[jj], inside.chain(outside))?;
                     }
                 }
             }
