@@ -559,7 +559,11 @@ impl SpacetimeProblem {
                 || (Vec::with_capacity(LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK), Vec::with_capacity(LOCAL_CHUNK)),
                 |(covariances, squares, fitted), (c, rotations)| {
                     let rows = c * LOCAL_CHUNK..c * LOCAL_CHUNK + rotations.len();
-                    vector_unit(Covariances { problem: self, p, rows: rows.clone(), out: covariances, squares });
+                    // `Q_a` only where the energy is taken from it.
+                    let squares_wanted = R::ENERGY_FROM_COVARIANCE.then_some(&mut *squares);
+                    let kernel =
+                        Covariances { problem: self, p, rows: rows.clone(), out: covariances, squares: squares_wanted };
+                    vector_unit(kernel);
                     fitted.resize(rows.len(), Matrix4::zeros());
                     fit_rotations4(covariances, fitted);
                     for (stored, r) in rotations.iter_mut().zip(fitted.iter()) {
@@ -888,8 +892,9 @@ struct Covariances<'a> {
     p: &'a [Vector4<f64>],
     rows: Range<usize>,
     out: &'a mut Vec<Matrix4<f64>>,
-    /// [`covariance`]'s `Q_a` of each row.
-    squares: &'a mut Vec<f64>,
+    /// [`covariance`]'s `Q_a` of each row, where the energy is taken from them (else
+    /// they are not formed).
+    squares: Option<&'a mut Vec<f64>>,
 }
 
 impl Kernel for Covariances<'_> {
@@ -898,11 +903,17 @@ impl Kernel for Covariances<'_> {
     #[inline(always)]
     fn run(self) {
         self.out.clear();
-        self.squares.clear();
-        for a in self.rows {
-            let (s, q) = covariance(self.problem.spokes(self.p, a));
-            self.out.push(s);
-            self.squares.push(q);
+        match self.squares {
+            Some(squares) => {
+                squares.clear();
+                for a in self.rows {
+                    let (s, q) = covariance(self.problem.spokes(self.p, a));
+                    self.out.push(s);
+                    squares.push(q);
+                }
+            }
+            // `Q_a` unused: inlined, its sums are dropped as dead code.
+            None => self.out.extend(self.rows.map(|a| covariance(self.problem.spokes(self.p, a)).0)),
         }
     }
 }
@@ -1026,8 +1037,9 @@ mod tests {
     }
 
     /// The local step's and the global step's loops give the same bits on the widest
-    /// vector unit (AVX2 here) as compiled for the baseline: covariances, their `Q_a`,
-    /// energies and right-hand-side rows of every vertex of a moved sphere.
+    /// vector unit (AVX2 here) as compiled for the baseline: covariances (with and
+    /// without their `Q_a`), energies and right-hand-side rows of every vertex of a
+    /// moved sphere.
     #[test]
     fn the_vector_unit_gives_the_baselines_bits() {
         use crate::vector_unit::baseline;
@@ -1042,16 +1054,26 @@ mod tests {
         let rows = 0..p.len();
         let (mut wide, mut narrow) = (Vec::new(), Vec::new());
         let (mut wide_q, mut narrow_q) = (Vec::new(), Vec::new());
-        vector_unit(Covariances { problem: &problem, p: &p, rows: rows.clone(), out: &mut wide, squares: &mut wide_q });
+        vector_unit(Covariances {
+            problem: &problem,
+            p: &p,
+            rows: rows.clone(),
+            out: &mut wide,
+            squares: Some(&mut wide_q),
+        });
         baseline(Covariances {
             problem: &problem,
             p: &p,
             rows: rows.clone(),
             out: &mut narrow,
-            squares: &mut narrow_q,
+            squares: Some(&mut narrow_q),
         });
         assert_eq!(wide, narrow);
         assert!(wide_q.iter().zip(&narrow_q).all(|(a, b)| a.to_bits() == b.to_bits()));
+        // Without the `Q_a` (double precision), the same covariances.
+        let mut alone = Vec::new();
+        vector_unit(Covariances { problem: &problem, p: &p, rows: rows.clone(), out: &mut alone, squares: None });
+        assert_eq!(alone, wide);
         let fitted: Vec<Matrix4<f64>> = wide.iter().map(crate::fit_rotation4).collect();
         let energy = |wide: bool| {
             let kernel = Energies { problem: &problem, p: &p, rows: rows.clone(), fitted: &fitted };
@@ -1126,7 +1148,7 @@ mod tests {
             let other: Vec<Matrix4<f64>> = r.iter().map(|r| r.transpose()).collect();
             let rows = 0..moved.len();
             let (mut s, mut q) = (Vec::new(), Vec::new());
-            Covariances { problem: &problem, p: &moved, rows: rows.clone(), out: &mut s, squares: &mut q }.run();
+            Covariances { problem: &problem, p: &moved, rows: rows.clone(), out: &mut s, squares: Some(&mut q) }.run();
             let from_covariances: f64 =
                 rows.map(|a| vertex_energy(&s[a], q[a], &other[a]) + problem.penalty_energy(&moved, a)).sum();
             let d = direct(&moved, &other);
