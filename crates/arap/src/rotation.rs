@@ -51,8 +51,9 @@ const LANES: usize = Lanes::LANES;
 /// about `1e12` needs 10 with the scaling).
 pub const NEWTON_STEPS: usize = 30;
 
-/// The most squarings of a 4D fit before the SVD takes over: enough while `K`'s second
-/// singular value is below about 0.99 of its first (`0.98^(2^12) < 1e-35`).
+/// The most squarings of a 4D fit before Newton's iteration, then the SVD, take over:
+/// enough while `K`'s second singular value is below about 0.99 of its first
+/// (`0.98^(2^12) < 1e-35`).
 pub const SQUARINGS: usize = 12;
 
 /// The rotation `R` minimising `sum_j w_j |e'_j - R e_j|^2` for the 3 x 3 covariance
