@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 pub use spacetime_blocktri::SolverChoice;
 use spacetime_dec::WeightingKind;
 use spacetime_geometry::Compact;
+use spacetime_topology::Renumbering;
 
 /// A vertex selection, evaluated on the key frame's input positions.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -375,6 +376,18 @@ impl ResolvedEdit {
         }
         let handles = target.iter().enumerate().filter_map(|(i, t)| t.map(|t| (i, t))).collect();
         Ok(Self { keyframe: kf, k0, k1, alpha: file.alpha, alpha_relative: file.alpha_relative, in_roi, handles, file })
+    }
+
+    /// The same edit on the sequence renumbered by `order`
+    /// ([`spacetime_geometry::Sequence::renumbered`]): the region of interest permuted,
+    /// each handle vertex renamed, the handles in their order (so no longer by
+    /// increasing id).
+    pub(crate) fn renumbered(&self, order: &Renumbering) -> Self {
+        Self {
+            in_roi: order.forward(&self.in_roi),
+            handles: self.handles.iter().map(|&(i, t)| (order.new_id(i), t)).collect(),
+            ..self.clone()
+        }
     }
 }
 

@@ -10,6 +10,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 use spacetime_blocktri::SolverMethod;
 use spacetime_geometry::{bounding_box, Metric, Sequence};
+use spacetime_topology::Renumbering;
 use std::time::Instant;
 
 /// The report of an edit (the fields of docs/editing.md).
@@ -116,10 +117,16 @@ pub fn run_edit(
 /// }
 /// ```
 pub struct Editor {
-    /// The input, scaled by `2^-exponent` (exactly) where it is far from unit size.
+    /// The input, scaled by `2^-exponent` (exactly) where it is far from unit size, and
+    /// renumbered by `order` where there is one.
     seq: Sequence,
-    /// The edit on `seq` (scaled), vertices of no face out of the region of interest.
+    /// The edit on `seq` (scaled, renumbered), vertices of no face out of the region of
+    /// interest.
     edit: ResolvedEdit,
+    /// The vertex order the 4D edit works in, where the input's is not local
+    /// ([`Renumbering::locality`], docs/editing.md "Vertex order"): results are
+    /// given back in the input's.
+    order: Option<Renumbering>,
     /// The input's scale exponent: `seq` is the input times `2^-exponent` ([`Editor::prepare`]).
     exponent: i32,
     alpha: f64,
@@ -225,13 +232,34 @@ impl Editor {
     /// [`Editor::prepare`]; with `solve_key`, step 1 is also solved at the edit's own
     /// targets, beside the 4D set-up (its sequential triangular solves fill the set-up's
     /// idle moments).
+    ///
+    /// A 4D edit runs in the vertex order of [`Renumbering::locality`] where that is
+    /// closer than the input's. If the set-up fails in that order, it is run again in the
+    /// input's, whose error (naming the input's vertices, edges and faces) is the one
+    /// reported.
     fn prepare_unexplained(input: &Sequence, edit: &ResolvedEdit, solve_key: bool) -> Result<Self, ArapError> {
+        let spacetime = edit.k0 != edit.k1 && edit.file.weights.weighting(edit.file.beta).is_some();
+        match spacetime.then(|| Renumbering::locality(input.surface())).flatten() {
+            Some(order) => Self::prepare_in(input, edit, solve_key, Some(order))
+                .or_else(|_| Self::prepare_in(input, edit, solve_key, None)),
+            None => Self::prepare_in(input, edit, solve_key, None),
+        }
+    }
+
+    /// [`Self::prepare_unexplained`] in the vertex order `order` (the input's if `None`).
+    fn prepare_in(
+        input: &Sequence,
+        edit: &ResolvedEdit,
+        solve_key: bool,
+        order: Option<Renumbering>,
+    ) -> Result<Self, ArapError> {
         let exponent = spacetime_geometry::unit_scale_exponent(input.max_abs_coordinate());
         let f = 2f64.powi(-exponent);
-        let mut edit = edit.clone();
-        let seq = if exponent == 0 {
-            input.clone()
-        } else {
+        let mut edit = match &order {
+            Some(order) => edit.renumbered(order),
+            None => edit.clone(),
+        };
+        let scaled = (exponent != 0).then(|| {
             for (_, t) in &mut edit.handles {
                 *t *= f;
             }
@@ -244,6 +272,11 @@ impl Editor {
             edit.file.alpha = edit.alpha;
             edit.file.lambda = edit.file.lambda.map(|l| l * f);
             input.scaled_by_power_of_two(-exponent)
+        });
+        let seq = match (&order, scaled) {
+            (Some(order), scaled) => scaled.as_ref().unwrap_or(input).renumbered(order)?,
+            (None, Some(scaled)) => scaled,
+            (None, None) => input.clone(),
         };
         // A vertex of no face has no edges and no mass: nothing determines where it
         // goes, so it keeps its input position (or its handle's target) in every frame.
@@ -309,6 +342,7 @@ impl Editor {
         Ok(Self {
             seq,
             edit,
+            order,
             exponent,
             alpha,
             tolerance,
@@ -324,7 +358,7 @@ impl Editor {
 
     /// The handle vertices, in the order [`Editor::solve`] takes their targets.
     pub fn handle_vertices(&self) -> Vec<usize> {
-        self.edit.handles.iter().map(|h| h.0).collect()
+        self.edit.handles.iter().map(|&(i, _)| self.order.as_ref().map_or(i, |order| order.old_id(i))).collect()
     }
 
     /// Steps 1 and 2 with the handles at `targets` (one key-frame position per handle,
@@ -353,6 +387,11 @@ impl Editor {
             h.1 = t * f;
         }
         let mut o = self.solve_scaled(progress).map_err(|e| self.explain(e))?;
+        if let Some(order) = &self.order {
+            for frame in &mut o.frames {
+                *frame = order.back(frame);
+            }
+        }
         if self.exponent != 0 {
             scale_back(&mut o, self.exponent);
         }

@@ -473,3 +473,88 @@ fn the_names_printed_are_the_names_in_edit_files() {
         assert_eq!(serde_json::to_value(c).unwrap(), c.name(), "{c:?}");
     }
 }
+
+/// A 4D edit of the wobbling sphere: the vertices near `+x` at the key frame moved by
+/// `(0.2, 0.1, 0)`, those near `-x` held.
+fn sphere_edit(seq: &Sequence) -> ResolvedEdit {
+    let file = EditFile::from_json(
+        r#"{"keyframe": 3, "alpha": 0.5, "tolerance": 1e-7, "max_iterations": 400,
+            "handles": [{"select": {"sphere": {"center": [1, 0, 0], "radius": 0.5}}, "translate": [0.2, 0.1, 0]},
+                        {"select": {"sphere": {"center": [-1, 0, 0], "radius": 0.5}}, "translate": [0, 0, 0]}]}"#,
+    )
+    .unwrap();
+    ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec()).unwrap()
+}
+
+/// `seq` with vertex `old` numbered `(old * stride) mod V` (`stride` coprime to `V`).
+fn scrambled(seq: &Sequence, stride: usize) -> (Sequence, spacetime_topology::Renumbering) {
+    let v = seq.n_vertices();
+    let mut old_of_new = vec![0; v];
+    for old in 0..v {
+        old_of_new[old * stride % v] = old;
+    }
+    let order = spacetime_topology::Renumbering::from_old_of_new(old_of_new).unwrap();
+    (seq.renumbered(&order).unwrap(), order)
+}
+
+#[test]
+fn an_edit_does_not_depend_on_how_the_input_numbers_its_vertices() {
+    use spacetime_topology::Renumbering;
+    // The sphere's subdivision numbering is far from local: the editor works in
+    // reverse Cuthill-McKee order. Given the sequence already in that order (which it
+    // keeps), it computes the same bits, vertex for vertex.
+    let seq = fixtures::wobbling_sphere(7);
+    let order = Renumbering::locality(seq.surface()).expect("the subdivision numbering is not local");
+    let local = seq.renumbered(&order).unwrap();
+    assert_eq!(Renumbering::locality(local.surface()), None, "kept as it is");
+    let (edit, edit_local) = (sphere_edit(&seq), sphere_edit(&local));
+    let a = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let b = run_edit(&local, &edit_local, &mut |_, _| {}).unwrap();
+    assert_eq!(a.report.energy, b.report.energy);
+    for k in 0..seq.n_frames() {
+        for i in 0..seq.n_vertices() {
+            assert_eq!(a.frames[k][i], b.frames[k][order.new_id(i)], "frame {k}, vertex {i}");
+        }
+    }
+    let editor = Editor::prepare(&seq, &edit).unwrap();
+    assert_eq!(editor.handle_vertices(), edit.handles.iter().map(|h| h.0).collect::<Vec<_>>(), "the input's ids");
+    // Any other numbering (here each gives its own working order) gives the same
+    // edit to rounding: positions within 1e-9 of the sphere's size, energy to 1e-10.
+    assert!(a.report.converged && a.report.iterations > 3);
+    for stride in [5, 37, 161] {
+        let (other, relabel) = scrambled(&seq, stride);
+        let c = run_edit(&other, &sphere_edit(&other), &mut |_, _| {}).unwrap();
+        let (ea, ec) = (a.report.energy.last().unwrap(), c.report.energy.last().unwrap());
+        assert!((ea - ec).abs() <= 1e-10 * ea, "stride {stride}: energy {ea} against {ec}");
+        for k in 0..seq.n_frames() {
+            for i in 0..seq.n_vertices() {
+                let d = (a.frames[k][i] - c.frames[k][relabel.new_id(i)]).norm();
+                assert!(d < 1e-9, "stride {stride}, frame {k}, vertex {i}: {d:e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_set_up_error_names_the_inputs_own_vertices_and_edges() {
+    // One face of frame 2 collapsed to a point: its three edges have zero length. The
+    // error names the first of them in the input's edge order, as the operator's own
+    // check on the input does, although the edit runs in another vertex order.
+    let seq = fixtures::wobbling_sphere(7);
+    assert!(spacetime_topology::Renumbering::locality(seq.surface()).is_some());
+    let surface = seq.surface();
+    let face = surface.faces()[100];
+    let mut frames: Vec<Vec<Vector3<f64>>> = (0..seq.n_frames()).map(|k| seq.frame(k).to_vec()).collect();
+    frames[2][face[1]] = frames[2][face[0]];
+    frames[2][face[2]] = frames[2][face[0]];
+    let bad = Sequence::new(surface.clone(), frames).unwrap();
+    let mut pairs: Vec<[usize; 2]> = [(face[0], face[1]), (face[1], face[2]), (face[0], face[2])]
+        .iter()
+        .map(|&(a, b)| [a.min(b), a.max(b)])
+        .collect();
+    pairs.sort_unstable();
+    let [a, b] = pairs[0];
+    let edge = surface.edge_id(a, b).unwrap();
+    let err = run_edit(&bad, &sphere_edit(&bad), &mut |_, _| {}).unwrap_err().to_string();
+    assert!(err.contains(&format!("frame 2: edge {edge} (vertices {a}, {b}) has zero length")), "{err}");
+}

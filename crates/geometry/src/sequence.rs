@@ -2,7 +2,7 @@
 
 use crate::error::GeometryError;
 use nalgebra::Vector3;
-use spacetime_topology::{SequenceComplex, SurfaceTopology};
+use spacetime_topology::{Renumbering, SequenceComplex, SurfaceTopology};
 
 /// `K` frames of one triangle mesh: the complex, `K V` positions (frame-major, vertex
 /// `i` of frame `k` at `k V + i`) and strictly increasing frame times (default `t^k = k`).
@@ -117,6 +117,15 @@ impl Sequence {
         }
     }
 
+    /// This sequence with its vertices renumbered by `order`
+    /// ([`SurfaceTopology::renumbered`]): every frame's positions permuted, the times
+    /// the same. Positions are moved, not recomputed, so every bit is kept.
+    pub fn renumbered(&self, order: &Renumbering) -> Result<Self, GeometryError> {
+        let surface = self.surface().renumbered(order)?;
+        let positions = (0..self.n_frames()).flat_map(|k| order.forward(self.frame(k))).collect();
+        Ok(Self { complex: SequenceComplex::new(surface, self.n_frames())?, positions, times: self.times.clone() })
+    }
+
     /// The largest coordinate magnitude over every frame.
     pub fn max_abs_coordinate(&self) -> f64 {
         self.positions.iter().map(|p| p.amax()).fold(0.0, f64::max)
@@ -176,6 +185,23 @@ fn check_times(times: &[f64], frames: usize) -> Result<(), GeometryError> {
 mod tests {
     use super::*;
     use crate::fixtures;
+
+    /// Renumbering moves each vertex's positions bit for bit, keeps the times, and the
+    /// inverse renumbering gives the original sequence back.
+    #[test]
+    fn a_renumbered_sequence_is_the_same_motion_relabelled() {
+        let s = fixtures::wobbling_sphere(4).with_frame_rate(30.0).unwrap();
+        let order = Renumbering::reverse_cuthill_mckee(s.surface());
+        let r = s.renumbered(&order).unwrap();
+        assert_eq!(r.times(), s.times());
+        for k in 0..s.n_frames() {
+            for i in 0..s.n_vertices() {
+                assert_eq!(r.frame(k)[order.new_id(i)], s.frame(k)[i], "frame {k}, vertex {i}");
+            }
+        }
+        let inverse = Renumbering::from_old_of_new((0..s.n_vertices()).map(|old| order.new_id(old)).collect()).unwrap();
+        assert_eq!(r.renumbered(&inverse).unwrap(), s);
+    }
 
     #[test]
     fn times_are_validated() {

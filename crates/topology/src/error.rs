@@ -62,4 +62,12 @@ pub enum TopologyError {
         /// Frames given.
         got: usize,
     },
+    /// A renumbering of another vertex count than the mesh's.
+    #[error("a renumbering of {got} vertices for a mesh of {n_vertices}")]
+    RenumberingSize {
+        /// The renumbering's vertex count.
+        got: usize,
+        /// The mesh's.
+        n_vertices: usize,
+    },
 }

@@ -28,11 +28,13 @@
 
 mod error;
 mod incidence;
+mod renumbering;
 mod sequence;
 mod summary;
 mod surface;
 
 pub use error::TopologyError;
+pub use renumbering::Renumbering;
 pub use sequence::{CellCounts, SequenceComplex};
 pub use summary::TopologySummary;
 pub use surface::{Edge, SurfaceTopology, Triangle};
