@@ -485,26 +485,46 @@ impl<'a> BlockRows<'a> {
         // This block's rows of x, interleaved: one load per stored entry for all lanes.
         local.clear();
         local.extend((self.start..self.start + n).map(|i| std::array::from_fn(|c| x[c][i])));
+        // The neighbours' rows of x, the outputs and `b`, as arrays of `n`-row slices
+        // (their bounds known, the couplings two explicit terms).
         let neighbour = |(d, start): (&'a [f64], usize)| -> (&'a [f64], [&'x [f64]; C]) {
-            (d, std::array::from_fn(|c| &x[c][start..start + n]))
+            (&d[..n], std::array::from_fn(|c| &x[c][start..start + n]))
         };
         let (prev, next) = (self.prev.map(neighbour), self.next.map(neighbour));
+        let mut out: [&mut [f64]; C] = match y {
+            [] => return,
+            _ => {
+                let mut columns = y.iter_mut().map(|column| &mut column[..n]);
+                std::array::from_fn(|_| columns.next().expect("C output columns"))
+            }
+        };
+        let b: Option<[&[f64]; C]> = b.map(|b| std::array::from_fn(|c| &b[c][..n]));
         for i in 0..n {
             let mut acc = [-0.0; C];
-            for (&j, &a) in row_idx[col_ptr[i]..col_ptr[i + 1]].iter().zip(&val[col_ptr[i]..col_ptr[i + 1]]) {
-                let xj = local[j];
+            let (start, end) = (col_ptr[i], col_ptr[i + 1]);
+            for (&j, &a) in row_idx[start..end].iter().zip(&val[start..end]) {
+                let xj = &local[j];
                 for c in 0..C {
                     acc[c] += a * xj[c];
                 }
             }
-            for (d, xs) in prev.iter().chain(&next) {
-                for c in 0..C {
-                    acc[c] += d[i] * xs[c][i];
-                }
+            add_coupling(&mut acc, &prev, i);
+            add_coupling(&mut acc, &next, i);
+            match &b {
+                Some(b) => (0..C).for_each(|c| out[c][i] = b[c][i] - acc[c]),
+                None => (0..C).for_each(|c| out[c][i] = acc[c]),
             }
-            for c in 0..C {
-                y[c][i] = b.map_or(acc[c], |b| b[c][i] - acc[c]);
-            }
+        }
+    }
+}
+
+/// `acc_c += d_i x_c,i` for a neighbouring block's coupling `(d, x)`, if there is one.
+#[inline(always)]
+fn add_coupling<const C: usize>(acc: &mut [f64; C], coupling: &Option<(&[f64], [&[f64]; C])>, i: usize) {
+    if let Some((d, xs)) = coupling {
+        let di = d[i];
+        for c in 0..C {
+            acc[c] += di * xs[c][i];
         }
     }
 }
