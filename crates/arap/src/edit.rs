@@ -378,6 +378,12 @@ impl ResolvedEdit {
         Ok(Self { keyframe: kf, k0, k1, alpha: file.alpha, alpha_relative: file.alpha_relative, in_roi, handles, file })
     }
 
+    /// The weighting of step 2, the 4D edit: `None` where there is none (per-frame
+    /// weights, or a window of one frame).
+    pub(crate) fn spacetime_weighting(&self) -> Option<spacetime_dec::Weighting> {
+        self.file.weights.weighting(self.file.beta).filter(|_| self.k0 != self.k1)
+    }
+
     /// The same edit on the sequence renumbered by `order`
     /// ([`spacetime_geometry::Sequence::renumbered`]): the region of interest permuted,
     /// each handle vertex renamed, the handles in their order (so no longer by

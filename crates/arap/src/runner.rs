@@ -238,8 +238,7 @@ impl Editor {
     /// input's, whose error (naming the input's vertices, edges and faces) is the one
     /// reported.
     fn prepare_unexplained(input: &Sequence, edit: &ResolvedEdit, solve_key: bool) -> Result<Self, ArapError> {
-        let spacetime = edit.k0 != edit.k1 && edit.file.weights.weighting(edit.file.beta).is_some();
-        match spacetime.then(|| Renumbering::locality(input.surface())).flatten() {
+        match edit.spacetime_weighting().and_then(|_| Renumbering::locality(input.surface())) {
             Some(order) => Self::prepare_in(input, edit, solve_key, Some(order))
                 .or_else(|_| Self::prepare_in(input, edit, solve_key, None)),
             None => Self::prepare_in(input, edit, solve_key, None),
@@ -296,7 +295,7 @@ impl Editor {
         let tolerance = edit.file.tolerance * (hi - lo).norm();
         let file = &edit.file;
         let key_in = seq.frame(kf);
-        let options = file.weights.weighting(file.beta).filter(|_| k0 != k1).map(|weighting| SpacetimeOptions {
+        let options = edit.spacetime_weighting().map(|weighting| SpacetimeOptions {
             alpha,
             weighting,
             constraints: file.constraints,

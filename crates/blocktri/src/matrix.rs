@@ -491,13 +491,8 @@ impl<'a> BlockRows<'a> {
             (&d[..n], std::array::from_fn(|c| &x[c][start..start + n]))
         };
         let (prev, next) = (self.prev.map(neighbour), self.next.map(neighbour));
-        let mut out: [&mut [f64]; C] = match y {
-            [] => return,
-            _ => {
-                let mut columns = y.iter_mut().map(|column| &mut column[..n]);
-                std::array::from_fn(|_| columns.next().expect("C output columns"))
-            }
-        };
+        let mut columns = y.iter_mut().map(|column| &mut column[..n]);
+        let mut out: [&mut [f64]; C] = std::array::from_fn(|_| columns.next().expect("C output columns"));
         let b: Option<[&[f64]; C]> = b.map(|b| std::array::from_fn(|c| &b[c][..n]));
         for i in 0..n {
             let mut acc = [-0.0; C];
