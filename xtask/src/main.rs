@@ -24,7 +24,7 @@ fn main() -> ExitCode {
             }
         },
         _ => {
-            eprintln!("usage: cargo xtask verify [--deep] | cargo xtask peers [assembly|arap|solvers|smoothing|spectrum]\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases\n  peers    in one run: 3D+t assembly beside K calls of libigl's cotmatrix, static ARAP beside\n           libigl's arap, solvers beside CHOLMOD (pip and apt, in target/); a part name runs\n           the assembly and that part only;\n           smoothing: 3D+t smoothing beside libigl per-frame and scipy temporal filtering;\n           spectrum: spacetime.eigs beside scipy eigsh (SuperLU, CHOLMOD)");
+            eprintln!("usage: cargo xtask verify [--deep] | cargo xtask peers [assembly|arap|solvers|smoothing|spectrum]\n  verify   cargo fmt --check, clippy -D warnings, then each layer's tests\n  --deep   property tests with 8x the default cases\n  peers    in one run: 3D+t assembly beside K calls of libigl's cotmatrix, static ARAP beside\n           libigl's arap, solvers beside CHOLMOD and their dense kernels beside MKL (pip and apt,\n           in target/); a part name runs the assembly and that part only;\n           smoothing: 3D+t smoothing beside libigl per-frame and scipy temporal filtering;\n           spectrum: spacetime.eigs beside scipy eigsh (SuperLU, CHOLMOD)");
             ExitCode::from(2)
         }
     }

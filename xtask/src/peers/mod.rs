@@ -136,17 +136,27 @@ pub(crate) fn install_cholmod(py: &std::path::Path) -> bool {
     true
 }
 
+/// The `lib` folder of the venv whose interpreter is `py` (`venv/bin/python`).
+fn venv_lib(py: &std::path::Path) -> std::path::PathBuf {
+    py.parent().and_then(|b| b.parent()).map(|v| v.join("lib")).unwrap_or_default()
+}
+
+/// MKL's single dynamic library, `libmkl_rt`, as pip installs it in the venv of `py`.
+pub(crate) fn mkl_runtime(py: &std::path::Path) -> std::path::PathBuf {
+    venv_lib(py).join("libmkl_rt.so.3")
+}
+
 /// The `LD_LIBRARY_PATH` under which Debian's CHOLMOD calls MKL (pip's, in the peers
 /// venv) for its BLAS and LAPACK: `libblas.so.3` and `liblapack.so.3` links to
 /// `libmkl_rt` in `out/blas`.
 pub(crate) fn mkl_library_path(py: &std::path::Path, out: &std::path::Path) -> String {
-    let venv_lib = py.parent().and_then(|b| b.parent()).map(|v| v.join("lib")).unwrap_or_default();
+    let venv_lib = venv_lib(py);
     let blas = out.join("blas");
     let _ = std::fs::create_dir_all(&blas);
     for name in ["libblas.so.3", "liblapack.so.3"] {
         let _ = std::fs::remove_file(blas.join(name));
         #[cfg(unix)]
-        let _ = std::os::unix::fs::symlink(venv_lib.join("libmkl_rt.so.3"), blas.join(name));
+        let _ = std::os::unix::fs::symlink(mkl_runtime(py), blas.join(name));
     }
     format!("{}:{}", blas.display(), venv_lib.display())
 }

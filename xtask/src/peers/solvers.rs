@@ -1,7 +1,8 @@
-//! `cargo xtask peers solvers`: sparse Cholesky and frame-parallel PCG beside CHOLMOD.
+//! `cargo xtask peers solvers`: sparse Cholesky and frame-parallel PCG beside CHOLMOD, and
+//! the dense kernels under the factorisations beside MKL's.
 
-use super::{install_cholmod, mkl_library_path};
-use crate::{cargo, stdout_of, succeeds};
+use super::{install_cholmod, json_line, mkl_library_path, mkl_runtime};
+use crate::{cargo, stdout_of, succeeds, write_json_array};
 use std::process::Command;
 
 /// Sparse direct and frame-parallel solves beside CHOLMOD (scikit-sparse 0.4.16 over
@@ -59,6 +60,50 @@ pub(crate) fn solver_peer(
         eprintln!("peers: could not write {}", path.display());
     }
     println!("(medians of {ROUNDS} interleaved runs, spread in brackets; written to {})", path.display());
+    dense_kernels(root, py, out);
+}
+
+/// The dense kernels under the supernodal factorisations, faer's (`dense_kernels`
+/// example) beside MKL's (`xtask/peers/dense_mkl.py`), one thread each, in interleaved
+/// rounds: a table of median seconds and their ratio, and `dense.json`.
+fn dense_kernels(root: &std::path::Path, py: &std::path::Path, out: &std::path::Path) {
+    let ours = root.join("target/release/examples/dense_kernels");
+    let mut runs: Vec<(&str, serde_json::Value)> = Vec::new();
+    for _round in 0..ROUNDS {
+        let faer = stdout_of(Command::new(&ours).env("RAYON_NUM_THREADS", "1"));
+        let mkl = stdout_of(Command::new(py).arg(root.join("xtask/peers/dense_mkl.py")).arg(mkl_runtime(py)));
+        for (who, text) in [("faer", faer), ("MKL", mkl)] {
+            runs.extend(text.lines().map(json_line).filter(|v| !v.is_null()).map(|v| (who, v)));
+        }
+    }
+    let key = |v: &serde_json::Value| {
+        let field = |k: &str| v.get(k).and_then(serde_json::Value::as_str).unwrap_or_default().to_string();
+        (field("kernel"), field("shape"))
+    };
+    let mut shapes: Vec<(String, String)> = runs.iter().map(|(_, v)| key(v)).collect();
+    shapes.sort();
+    shapes.dedup();
+    println!();
+    println!("| dense kernel, one thread | shape | faer | MKL | faer / MKL |");
+    println!("|---|---|---|---|---|");
+    let mut json = Vec::new();
+    for shape in shapes {
+        let seconds = |who: &str| {
+            median(
+                runs.iter()
+                    .filter(|(w, v)| *w == who && key(v) == shape)
+                    .filter_map(|(_, v)| v.get("seconds").and_then(serde_json::Value::as_f64)),
+            )
+        };
+        let (faer, mkl) = (seconds("faer"), seconds("MKL"));
+        let cell = |s: Option<f64>| s.map_or(String::from("(not run)"), |s| format!("{:.2} ms", 1e3 * s));
+        let ratio = faer.zip(mkl).map_or(String::new(), |(f, m)| format!("{:.2}x", f / m));
+        println!("| {} | {} | {} | {} | {ratio} |", shape.0, shape.1, cell(faer), cell(mkl));
+        json.push(serde_json::json!({"kernel": shape.0, "shape": shape.1, "faer_s": faer, "mkl_s": mkl}));
+    }
+    let path = out.join("dense.json");
+    write_json_array(&path, &json);
+    println!("(medians of {ROUNDS} interleaved rounds, each the median of 5 timings; written to {})", path.display());
 }
 
 /// One matrix of the comparison: its name, its Matrix Market file and its block count.
