@@ -21,11 +21,15 @@ pub const SYMMETRY_TOLERANCE: f64 = 1e-12;
 ///
 /// This is the structure of paper Property 4.1 (`L^(k)` and `D^(k)`). Rows and columns
 /// are numbered block-major, `k * n + i`. Diagonal blocks are stored whole (both
-/// triangles) in compressed sparse columns.
+/// triangles) in compressed sparse columns, a pattern stored once for each run of
+/// consecutive blocks that have it (every frame of a mesh sequence has the same).
 #[derive(Debug, Clone)]
 pub struct BlockTridiagonal {
     block_size: usize,
-    diagonal: Vec<SparseColMat<usize, f64>>,
+    /// The diagonal blocks' patterns, consecutive equal ones one allocation.
+    patterns: Vec<Arc<SymbolicSparseColMat<usize>>>,
+    /// The diagonal blocks' values, in their patterns' order.
+    values: Vec<Vec<f64>>,
     /// Shared with the preconditioners that read them (no copies).
     off_diagonal: Vec<Arc<[f64]>>,
 }
@@ -66,7 +70,8 @@ impl BlockTridiagonal {
                 return Err(BlockTriError::NonFinite { row: (b + 1) * n + i, col: b * n + i, value });
             }
         }
-        Ok(Self { block_size: n, diagonal, off_diagonal: off_diagonal.into_iter().map(Arc::from).collect() })
+        let (patterns, values) = shared_patterns(diagonal);
+        Ok(Self { block_size: n, patterns, values, off_diagonal: off_diagonal.into_iter().map(Arc::from).collect() })
     }
 
     /// [`Self::new`] from symmetric diagonal blocks given as CSR matrices (sprs), whose
@@ -189,7 +194,7 @@ impl BlockTridiagonal {
 
     /// Number of diagonal blocks, K.
     pub fn num_blocks(&self) -> usize {
-        self.diagonal.len()
+        self.values.len()
     }
 
     /// Size of each block, n.
@@ -199,12 +204,12 @@ impl BlockTridiagonal {
 
     /// Dimension of the whole matrix, K n.
     pub fn dim(&self) -> usize {
-        self.block_size * self.diagonal.len()
+        self.block_size * self.values.len()
     }
 
     /// Diagonal block `L^(k)` (0-based), both triangles.
     pub fn diagonal_block(&self, k: usize) -> SparseColMatRef<'_, usize, f64> {
-        self.diagonal[k].as_ref()
+        SparseColMatRef::new(self.patterns[k].as_ref().as_ref(), &self.values[k])
     }
 
     /// The diagonal of the off-diagonal block `D^(k)`, coupling blocks `k` and `k + 1`.
@@ -219,7 +224,7 @@ impl BlockTridiagonal {
 
     /// Diagonal block `k` as a dense matrix.
     pub fn dense_diagonal_block(&self, k: usize) -> Mat<f64> {
-        self.diagonal[k].to_dense()
+        self.diagonal_block(k).to_dense()
     }
 
     /// `y = A x` for a block of right-hand sides, block rows in parallel. Each row of a
@@ -263,7 +268,7 @@ impl BlockTridiagonal {
             blocks.into_par_iter().enumerate().for_each_init(scratch, |(l4, l3, l2, l1), (k, mut ys)| {
                 let rows = k * n..(k + 1) * n;
                 let block = BlockRows {
-                    block: self.diagonal[k].as_ref(),
+                    block: self.diagonal_block(k),
                     prev: (k > 0).then(|| (&*self.off_diagonal[k - 1], (k - 1) * n)),
                     next: (k + 1 < k_count).then(|| (&*self.off_diagonal[k], (k + 1) * n)),
                     start: k * n,
@@ -314,7 +319,7 @@ impl BlockTridiagonal {
             .clone()
             .into_par_iter()
             .map(|k| {
-                let block = self.diagonal[k].as_ref();
+                let block = self.diagonal_block(k);
                 let (col_ptr, row_idx, val) = (block.col_ptr(), block.row_idx(), block.val());
                 let mut ptr = Vec::with_capacity(m + 1);
                 let mut entries: Vec<(usize, f64)> = Vec::with_capacity(val.len());
@@ -335,7 +340,8 @@ impl BlockTridiagonal {
             .collect();
         let off = frames.start..frames.end - 1;
         let off_diagonal = off.map(|k| keep.iter().map(|&i| self.off_diagonal[k][i]).collect()).collect();
-        Ok(Self { block_size: m, diagonal, off_diagonal })
+        let (patterns, values) = shared_patterns(diagonal);
+        Ok(Self { block_size: m, patterns, values, off_diagonal })
     }
 
     /// The matrix cut into the diagonal block ranges `ranges` (in increasing order, not
@@ -352,13 +358,15 @@ impl BlockTridiagonal {
             end = range.end;
         }
         let n = self.block_size;
-        let mut diagonal: Vec<Option<SparseColMat<usize, f64>>> = self.diagonal.into_iter().map(Some).collect();
+        let patterns = self.patterns;
+        let mut values: Vec<Option<Vec<f64>>> = self.values.into_iter().map(Some).collect();
         let mut off_diagonal: Vec<Option<Arc<[f64]>>> = self.off_diagonal.into_iter().map(Some).collect();
         Ok(ranges
             .iter()
             .map(|range| Self {
                 block_size: n,
-                diagonal: range.clone().filter_map(|k| diagonal[k].take()).collect(),
+                patterns: patterns[range.clone()].to_vec(),
+                values: range.clone().filter_map(|k| values[k].take()).collect(),
                 off_diagonal: (range.start..range.end - 1).filter_map(|k| off_diagonal[k].take()).collect(),
             })
             .collect())
@@ -370,12 +378,12 @@ impl BlockTridiagonal {
         let k_count = self.num_blocks();
         let dim = self.dim();
         let mut col_ptr = Vec::with_capacity(dim + 1);
-        let nnz: usize = self.diagonal.iter().map(|b| b.val().len()).sum::<usize>() + 2 * n * (k_count - 1);
+        let nnz: usize = self.values.iter().map(Vec::len).sum::<usize>() + 2 * n * (k_count - 1);
         let mut row_idx = Vec::with_capacity(nnz);
         let mut val = Vec::with_capacity(nnz);
         col_ptr.push(0);
         for k in 0..k_count {
-            let block = self.diagonal[k].as_ref();
+            let block = self.diagonal_block(k);
             for j in 0..n {
                 if k > 0 {
                     row_idx.push((k - 1) * n + j);
@@ -404,6 +412,25 @@ impl BlockTridiagonal {
     pub fn to_dense(&self) -> Mat<f64> {
         self.to_sparse().to_dense()
     }
+}
+
+/// The blocks' patterns and values apart, each block's pattern the allocation of the
+/// block before it where the two are equal (so a sequence's frames share one).
+fn shared_patterns(blocks: Vec<SparseColMat<usize, f64>>) -> (Vec<Arc<SymbolicSparseColMat<usize>>>, Vec<Vec<f64>>) {
+    let mut patterns: Vec<Arc<SymbolicSparseColMat<usize>>> = Vec::with_capacity(blocks.len());
+    let mut values = Vec::with_capacity(blocks.len());
+    for block in blocks {
+        let (pattern, val) = block.into_parts();
+        let same = patterns.last().filter(|last| {
+            (last.nrows(), last.ncols()) == (pattern.nrows(), pattern.ncols())
+                && last.col_ptr() == pattern.col_ptr()
+                && last.row_idx() == pattern.row_idx()
+        });
+        let shared = same.map_or_else(|| Arc::new(pattern), Arc::clone);
+        patterns.push(shared);
+        values.push(val);
+    }
+    (patterns, values)
 }
 
 /// Converts `(row, col, value)` triples to faer's triplet type.
@@ -575,5 +602,36 @@ mod tests {
         let mut sorted = vec![(1, 1.0), (3, 2.0)];
         sort_and_merge(&mut sorted, 0);
         assert_eq!(sorted, vec![(1, 1.0), (3, 2.0)]);
+    }
+
+    /// Consecutive blocks of one pattern share its storage, a block of another has its
+    /// own, and every block reads back as it was given, through `new`, `principal` and
+    /// `split`.
+    #[test]
+    fn equal_patterns_are_stored_once_and_every_block_reads_back() {
+        use faer::sparse::Triplet;
+        let block = |entries: &[(usize, usize, f64)]| {
+            let t: Vec<_> = entries.iter().map(|&(i, j, v)| Triplet::new(i, j, v)).collect();
+            SparseColMat::<usize, f64>::try_new_from_triplets(3, 3, &t).unwrap()
+        };
+        let path = |d: f64| block(&[(0, 0, d), (1, 1, d), (2, 2, d), (0, 1, -1.0), (1, 0, -1.0)]);
+        let full = block(&[(0, 0, 4.0), (1, 1, 4.0), (2, 2, 4.0), (1, 2, -1.0), (2, 1, -1.0)]);
+        let blocks = vec![path(3.0), path(5.0), full.clone(), path(7.0)];
+        let dense: Vec<Mat<f64>> = blocks.iter().map(|b| b.to_dense()).collect();
+        let a = BlockTridiagonal::new(blocks, vec![vec![-0.5; 3]; 3]).unwrap();
+        assert!(Arc::ptr_eq(&a.patterns[0], &a.patterns[1]));
+        assert!(!Arc::ptr_eq(&a.patterns[1], &a.patterns[2]));
+        assert!(!Arc::ptr_eq(&a.patterns[2], &a.patterns[3]));
+        for (k, d) in dense.iter().enumerate() {
+            assert_eq!(&a.dense_diagonal_block(k), d, "block {k}");
+        }
+        let sub = a.principal(0..2, &[0, 2]).unwrap();
+        assert!(Arc::ptr_eq(&sub.patterns[0], &sub.patterns[1]));
+        assert_eq!(sub.dense_diagonal_block(1)[(0, 0)], 5.0);
+        assert_eq!(sub.dense_diagonal_block(1)[(1, 0)], 0.0);
+        let parts = a.clone().split(&[0..2, 2..4]).unwrap();
+        assert!(Arc::ptr_eq(&parts[0].patterns[1], &a.patterns[0]));
+        assert_eq!(parts[1].dense_diagonal_block(0), dense[2]);
+        assert_eq!(parts[1].dense_diagonal_block(1), dense[3]);
     }
 }
