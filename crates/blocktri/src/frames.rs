@@ -112,7 +112,15 @@ impl FrameFactors {
         Ok(Self::from_parts(a, factors))
     }
 
-    fn from_parts(a: &BlockTridiagonal, factors: Vec<FrameFactor>) -> Self {
+    /// The factors, each interleaved one sharing the structure of the one before it
+    /// where the two are equal ([`InterleavedCholesky::share_structure`]).
+    fn from_parts(a: &BlockTridiagonal, mut factors: Vec<FrameFactor>) -> Self {
+        for k in 1..factors.len() {
+            let (before, after) = factors.split_at_mut(k);
+            if let (FrameFactor::Interleaved(prev), FrameFactor::Interleaved(this)) = (&before[k - 1], &mut after[0]) {
+                this.share_structure(prev);
+            }
+        }
         let off_diagonal = (0..a.num_blocks() - 1).map(|k| a.shared_off_diagonal(k)).collect();
         Self { block_size: a.block_size(), off_diagonal, factors }
     }

@@ -23,6 +23,7 @@ use crate::cholesky::FactorParts;
 use crate::matrix::{column_slices_mut, has_sliced_columns};
 use crate::CholeskyFactor;
 use faer::MatMut;
+use std::sync::Arc;
 
 /// Right-hand-side columns solved side by side.
 pub const LANES: usize = 4;
@@ -51,7 +52,7 @@ enum Entries {
 
 /// Their row indices: 16 bits where the factor has at most 65,536 rows (every frame
 /// of the meshes here: two bytes less per entry streamed), else 32.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, Eq)]
 enum RowIndices {
     Narrow(Vec<u16>),
     Wide(Vec<u32>),
@@ -167,15 +168,22 @@ impl Stored for f32 {
 
 /// A simplicial factor `P A P^T = L L^T` stored for interleaved solves: `L`'s strictly
 /// lower entries by column (16- or 32-bit row indices, values as [`Precision`] says),
-/// the reciprocals of its diagonal, and `P`.
+/// the reciprocals of its diagonal, and `P`. Where the entries lie, and `P`, can be
+/// shared by the factors of one analysis ([`Self::share_structure`]).
 #[derive(Debug, Clone)]
 pub struct InterleavedCholesky {
+    structure: Arc<Structure>,
+    entries: Entries,
+    inv_diag: Vec<f64>,
+}
+
+/// Where the strictly lower entries of `L` lie, and `P`.
+#[derive(Debug, PartialEq, Eq)]
+struct Structure {
     /// `perm[new] = old`.
     perm: Vec<u32>,
     col_ptr: Vec<u32>,
     rows: RowIndices,
-    entries: Entries,
-    inv_diag: Vec<f64>,
 }
 
 impl InterleavedCholesky {
@@ -259,12 +267,32 @@ impl InterleavedCholesky {
             return None;
         }
         Some(Self {
-            perm: perm.iter().map(|&p| p as u32).collect(),
-            col_ptr,
-            rows: I::indices(rows),
+            structure: Arc::new(Structure {
+                perm: perm.iter().map(|&p| p as u32).collect(),
+                col_ptr,
+                rows: I::indices(rows),
+            }),
             entries: V::entries(values),
             inv_diag,
         })
+    }
+
+    /// Takes `other`'s structure (row indices, column starts, permutation) in place of
+    /// this factor's own where the two are equal, and says whether they are (the same
+    /// allocation already counts). The frames of a sequence share one analysis, so
+    /// their factors' structures are equal unless an entry cancels to an exact zero in
+    /// one of them: shared, the row indices are in memory once and, while the frames'
+    /// entries stream through, stay in cache (a third of the bytes of a
+    /// single-precision solve).
+    pub fn share_structure(&mut self, other: &Self) -> bool {
+        if Arc::ptr_eq(&self.structure, &other.structure) {
+            return true;
+        }
+        let equal = *self.structure == *other.structure;
+        if equal {
+            self.structure = Arc::clone(&other.structure);
+        }
+        equal
     }
 
     /// How the entries are kept ([`Precision::Single`] only where asked for and in
@@ -283,7 +311,7 @@ impl InterleavedCholesky {
 
     /// `perm[new] = old`: row `new` of the permuted system is row `old` of the original.
     pub fn permutation(&self) -> impl ExactSizeIterator<Item = usize> + '_ {
-        self.perm.iter().map(|&p| p as usize)
+        self.structure.perm.iter().map(|&p| p as usize)
     }
 
     /// Solves `A X = B` in place (`x` holds `B` on entry), any number of columns: each
@@ -307,12 +335,13 @@ impl InterleavedCholesky {
             let width = columns.len();
             y.clear();
             y.extend(
-                self.perm
+                self.structure
+                    .perm
                     .iter()
                     .map(|&old| std::array::from_fn(|c| if c < width { columns[c][old as usize] } else { 0.0 })),
             );
             self.solve_permuted(&mut y);
-            for (yi, &old) in y.iter().zip(&self.perm) {
+            for (yi, &old) in y.iter().zip(&self.structure.perm) {
                 for (c, column) in columns.iter_mut().enumerate() {
                     column[old as usize] = yi[c];
                 }
@@ -454,8 +483,8 @@ impl pulp::WithSimd for Solve<'_> {
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) {
         let (f, y) = (self.factor, self.y);
-        let (col_ptr, inv_diag) = (f.col_ptr.as_slice(), f.inv_diag.as_slice());
-        match (&f.rows, &f.entries) {
+        let (col_ptr, inv_diag) = (f.structure.col_ptr.as_slice(), f.inv_diag.as_slice());
+        match (&f.structure.rows, &f.entries) {
             (RowIndices::Narrow(rows), Entries::Double(values)) => Columns { col_ptr, rows, values, inv_diag }.solve(y),
             (RowIndices::Wide(rows), Entries::Double(values)) => Columns { col_ptr, rows, values, inv_diag }.solve(y),
             (RowIndices::Narrow(rows), Entries::Single(values)) => {
@@ -516,7 +545,7 @@ mod tests {
     fn interleaved_solves_are_faers_bit_for_bit_and_solve_the_system() {
         let (a, factor, lanes) = simplicial(23);
         let n = a.nrows();
-        assert!(matches!(lanes.rows, RowIndices::Narrow(_)));
+        assert!(matches!(lanes.structure.rows, RowIndices::Narrow(_)));
         let b = Mat::<f64>::from_fn(n, LANES, |i, c| ((i * 7 + c * 13) % 11) as f64 - 5.0);
         let mut x = b.clone();
         factor.solve_in_place(x.as_mut());
@@ -576,6 +605,48 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Two factors of one analysis share a structure and each still solves its own
+    /// system; a factor of another pattern keeps its own.
+    #[test]
+    fn factors_of_one_analysis_share_their_structure_and_keep_their_solves() {
+        let (one, two) = (grid(9, 0.01), grid(9, 0.5));
+        let symbolic =
+            CholeskySymbolic::analyse(one.symbolic(), &Ordering::NestedDissection, Factorisation::Simplicial).unwrap();
+        let copy = |a: &SparseColMat<usize, f64>| {
+            InterleavedCholesky::with_precision(&symbolic.factorise(a.as_ref()).unwrap(), Precision::Single).unwrap()
+        };
+        let (first, mut second) = (copy(&one), copy(&two));
+        let b = Mat::<f64>::from_fn(81, LANES, |i, c| ((i * 5 + c * 3) % 7) as f64 - 3.0);
+        let before = apply(&second, &b);
+        assert!(!Arc::ptr_eq(&first.structure, &second.structure));
+        assert!(second.share_structure(&first));
+        assert!(Arc::ptr_eq(&first.structure, &second.structure));
+        assert_eq!(apply(&second, &b), before);
+        let residual = (&two * &before - &b).norm_l2() / b.norm_l2();
+        assert!(residual < 1e-5, "{residual:e}");
+        // The grid without a coupling: one entry fewer in its factor.
+        let mut t: Vec<Triplet<usize, usize, f64>> = Vec::new();
+        for j in 0..81 {
+            let (col, rows, vals) = (j, two.row_idx_of_col(j), two.val_of_col(j));
+            for (i, &v) in rows.zip(vals) {
+                if (i, col) != (1, 0) && (i, col) != (0, 1) {
+                    t.push(Triplet::new(i, col, v));
+                }
+            }
+        }
+        let cut = SparseColMat::try_new_from_triplets(81, 81, &t).unwrap();
+        let mut own = InterleavedCholesky::with_precision(
+            &CholeskySymbolic::analyse(cut.symbolic(), &Ordering::NestedDissection, Factorisation::Simplicial)
+                .unwrap()
+                .factorise(cut.as_ref())
+                .unwrap(),
+            Precision::Single,
+        )
+        .unwrap();
+        assert!(!own.share_structure(&first));
+        assert!(!Arc::ptr_eq(&own.structure, &first.structure));
     }
 
     #[test]
@@ -671,7 +742,7 @@ mod tests {
         let mut exact = b.clone();
         factor.solve_in_place(exact.as_mut());
         let lanes = InterleavedCholesky::from_factor(&factor).unwrap();
-        assert!(matches!(lanes.rows, RowIndices::Wide(_)));
+        assert!(matches!(lanes.structure.rows, RowIndices::Wide(_)));
         let x = apply(&lanes, &b);
         for c in 0..LANES {
             for i in 0..n {
