@@ -8,6 +8,7 @@
 //! preconditioner").
 
 use crate::matrix::{block_rows, column_slices, column_slices_mut, copy_unless_sliced, has_sliced_columns};
+use crate::sums::in_block_order;
 use crate::{dot4 as dot, BlockTridiagonal, Preconditioner};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut, MatRef};
@@ -231,9 +232,27 @@ impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
         }
     }
 
-    fn apply(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) {
+    fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) {
+        self.apply_summing(r, z, false);
+    }
+
+    /// The rows of `r` and `z` of each block summed in the pass that adds the coarse
+    /// correction to `z`'s.
+    fn apply_and_dot(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) -> Vec<f64> {
+        match self.coarse {
+            Some(_) => self.apply_summing(r, z, true),
+            None => self.smoother.apply_and_dot(r, z),
+        }
+    }
+}
+
+impl<P: Preconditioner> TwoLevel<P> {
+    /// [`Preconditioner::apply`], and with `dots` each column's `r^T z`
+    /// ([`Preconditioner::apply_and_dot`]; else an empty vector).
+    fn apply_summing(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>, dots: bool) -> Vec<f64> {
         let Some(coarse) = &self.coarse else {
-            return self.smoother.apply(r, z);
+            self.smoother.apply(r, z);
+            return Vec::new();
         };
         let (n, k_count, cols) = (coarse.block_size, coarse.num_blocks(), r.ncols());
         let r_copy = copy_unless_sliced(r);
@@ -276,16 +295,25 @@ impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
         self.smoother.apply_corrected(r, n, &correction, w.rb_mut());
         let mut y2 = coarse.restrict_az(&column_slices(w.rb()));
         coarse.solve_columns(&mut y2);
-        block_rows(column_slices_mut(w), n, k_count).into_par_iter().enumerate().for_each(|(k, mut wk)| {
-            for (c, b) in wk.iter_mut().enumerate() {
-                let shift = y[k][c] - y2[k][c];
-                for v in b.iter_mut() {
-                    *v += shift;
+        let parts: Vec<Vec<f64>> = block_rows(column_slices_mut(w), n, k_count)
+            .into_par_iter()
+            .enumerate()
+            .map(|(k, mut wk)| {
+                for (c, b) in wk.iter_mut().enumerate() {
+                    let shift = y[k][c] - y2[k][c];
+                    for v in b.iter_mut() {
+                        *v += shift;
+                    }
                 }
-            }
-        });
+                match dots {
+                    true => rs.iter().zip(&wk).map(|(r, w)| dot(&r[k * n..(k + 1) * n], w)).collect(),
+                    false => Vec::new(),
+                }
+            })
+            .collect();
         if let Some(m) = z_copy {
             z.copy_from(&m);
         }
+        in_block_order(parts, cols)
     }
 }

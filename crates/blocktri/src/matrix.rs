@@ -1,6 +1,7 @@
 //! The symmetric block-tridiagonal matrix type.
 
-use crate::{BlockTriError, ShapeError};
+use crate::sums::in_block_order;
+use crate::{dot4, BlockTriError, ShapeError};
 use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
@@ -232,7 +233,16 @@ impl BlockTridiagonal {
     /// symmetric, so their CSC columns are its rows: a gather, no scatter); every
     /// column's terms are added in the order one column alone would add them.
     pub fn apply(&self, x: MatRef<'_, f64>, y: MatMut<'_, f64>) {
-        self.product(x, y, None);
+        self.product(x, y, None, false);
+    }
+
+    /// [`Self::apply`], returning `x_c^T y_c = x_c^T A x_c` for each column `c` as well:
+    /// each block row's part summed as [`dot4`] sums it right after the block row is
+    /// computed (its rows still in cache), the blocks' parts then added in block order,
+    /// so the sums are the same on any number of threads. `y` is [`Self::apply`]'s, bit
+    /// for bit.
+    pub fn apply_and_dot(&self, x: MatRef<'_, f64>, y: MatMut<'_, f64>) -> Vec<f64> {
+        self.product(x, y, None, true)
     }
 
     /// `r = b - A x`, in one pass (the same bits as [`Self::apply`] and a subtraction).
@@ -242,11 +252,12 @@ impl BlockTridiagonal {
     /// Where the shapes of `b`, `x` and `r` differ or their rows are not [`Self::dim`].
     pub fn residual(&self, b: MatRef<'_, f64>, x: MatRef<'_, f64>, r: MatMut<'_, f64>) {
         assert_eq!((b.nrows(), b.ncols()), (x.nrows(), x.ncols()));
-        self.product(x, r, Some(b));
+        self.product(x, r, Some(b), false);
     }
 
-    /// `y = A x`, or `y = b - A x` where `b` is given.
-    fn product(&self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>, b: Option<MatRef<'_, f64>>) {
+    /// `y = A x`, or `y = b - A x` where `b` is given; with `dots`, also each column's
+    /// `x^T y` ([`Self::apply_and_dot`]), else no sums (an empty vector).
+    fn product(&self, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>, b: Option<MatRef<'_, f64>>, dots: bool) -> Vec<f64> {
         assert_eq!(x.nrows(), self.dim());
         assert_eq!(y.nrows(), self.dim());
         assert_eq!(x.ncols(), y.ncols());
@@ -258,40 +269,49 @@ impl BlockTridiagonal {
         let b_copy = b.and_then(copy_unless_sliced);
         let bs = b.map(|b| column_slices(b_copy.as_ref().map_or(b, |m| m.as_ref())));
         let mut y_copy = (!has_sliced_columns(y.as_ref())).then(|| Mat::<f64>::zeros(y.nrows(), y.ncols()));
-        {
+        let parts: Vec<Vec<f64>> = {
             let target = match y_copy.as_mut() {
                 Some(m) => m.as_mut(),
                 None => y.as_mut(),
             };
             let blocks = block_rows(column_slices_mut(target), n, k_count);
             let scratch = || (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-            blocks.into_par_iter().enumerate().for_each_init(scratch, |(l4, l3, l2, l1), (k, mut ys)| {
-                let rows = k * n..(k + 1) * n;
-                let block = BlockRows {
-                    block: self.diagonal_block(k),
-                    prev: (k > 0).then(|| (&*self.off_diagonal[k - 1], (k - 1) * n)),
-                    next: (k + 1 < k_count).then(|| (&*self.off_diagonal[k], (k + 1) * n)),
-                    start: k * n,
-                };
-                let mut c = 0;
-                while c < ys.len() {
-                    let lanes = (ys.len() - c).min(4);
-                    let (x, y) = (&xs[c..c + lanes], &mut ys[c..c + lanes]);
-                    let b: Option<Vec<&[f64]>> =
-                        bs.as_ref().map(|bs| bs[c..c + lanes].iter().map(|b| &b[rows.clone()]).collect());
-                    match lanes {
-                        4 => block.product::<4>(x, y, b.as_deref(), l4),
-                        3 => block.product::<3>(x, y, b.as_deref(), l3),
-                        2 => block.product::<2>(x, y, b.as_deref(), l2),
-                        _ => block.product::<1>(x, y, b.as_deref(), l1),
+            blocks
+                .into_par_iter()
+                .enumerate()
+                .map_init(scratch, |(l4, l3, l2, l1), (k, mut ys)| {
+                    let rows = k * n..(k + 1) * n;
+                    let block = BlockRows {
+                        block: self.diagonal_block(k),
+                        prev: (k > 0).then(|| (&*self.off_diagonal[k - 1], (k - 1) * n)),
+                        next: (k + 1 < k_count).then(|| (&*self.off_diagonal[k], (k + 1) * n)),
+                        start: k * n,
+                    };
+                    let mut c = 0;
+                    while c < ys.len() {
+                        let lanes = (ys.len() - c).min(4);
+                        let (x, y) = (&xs[c..c + lanes], &mut ys[c..c + lanes]);
+                        let b: Option<Vec<&[f64]>> =
+                            bs.as_ref().map(|bs| bs[c..c + lanes].iter().map(|b| &b[rows.clone()]).collect());
+                        match lanes {
+                            4 => block.product::<4>(x, y, b.as_deref(), l4),
+                            3 => block.product::<3>(x, y, b.as_deref(), l3),
+                            2 => block.product::<2>(x, y, b.as_deref(), l2),
+                            _ => block.product::<1>(x, y, b.as_deref(), l1),
+                        }
+                        c += lanes;
                     }
-                    c += lanes;
-                }
-            });
-        }
+                    match dots {
+                        true => xs.iter().zip(&ys).map(|(x, y)| dot4(&x[rows.clone()], y)).collect(),
+                        false => Vec::new(),
+                    }
+                })
+                .collect()
+        };
         if let Some(m) = y_copy {
             y.copy_from(&m);
         }
+        in_block_order(parts, x.ncols())
     }
 
     /// The principal submatrix on blocks `frames` and, within each, the unknowns `keep`

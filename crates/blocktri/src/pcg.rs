@@ -27,6 +27,19 @@ pub trait Preconditioner: Send + Sync {
     fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
         apply_corrected_in_a_copy(self, r, block_size, correction, z);
     }
+
+    /// [`Self::apply`], returning `r_c^T z_c` for each column `c` as well (the
+    /// recurrence of conjugate gradients needs it next). The default sums after the
+    /// application, over fixed chunks added in order; a preconditioner whose last pass
+    /// writes `z` block by block may sum there, while the rows are in cache. Either way
+    /// the sums are the same on any number of threads.
+    fn apply_and_dot(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>) -> Vec<f64> {
+        self.apply(r, z.rb_mut());
+        let copies = (copy_unless_sliced(r), copy_unless_sliced(z.rb()));
+        let r = copies.0.as_ref().map_or(r, |m| m.as_ref());
+        let z = copies.1.as_ref().map_or(z.rb(), |m| m.as_ref());
+        (0..r.ncols()).map(|c| dot(column(r, c), column(z, c))).collect()
+    }
 }
 
 /// [`Preconditioner::apply_corrected`]'s default, for the overrides to fall back on:
@@ -335,15 +348,15 @@ impl<'a> Run<'a> {
 
     /// `z = M^-1 r` and the first directions `p = z`.
     fn first_direction(&mut self, preconditioner: &impl Preconditioner) {
-        if self.any_active() {
-            preconditioner.apply(self.r.as_ref(), self.work.as_mut());
+        self.rz = if self.any_active() {
+            preconditioner.apply_and_dot(self.r.as_ref(), self.work.as_mut())
         } else {
             self.work.fill(0.0); // a reused buffer: no earlier solve's values
-        }
+            vec![0.0; self.cols()]
+        };
         self.true_r_current = false;
         self.p.copy_from(&*self.work);
         for c in 0..self.cols() {
-            self.rz[c] = dot(self.r.col_as_slice(c), self.work.col_as_slice(c));
             if let Some(cause) = rz_breakdown(self.rz[c]).filter(|_| self.active[c]) {
                 self.stop(c, 0, cause);
             }
@@ -353,12 +366,11 @@ impl<'a> Run<'a> {
     /// `x += a p`, `r -= a A p` with `a = r^T z / p^T A p`, for every running column.
     fn step(&mut self, iteration: usize) {
         self.true_r_current = false;
-        self.matrix.apply(self.p.as_ref(), self.work.as_mut());
-        for c in 0..self.cols() {
+        let pap = self.matrix.apply_and_dot(self.p.as_ref(), self.work.as_mut());
+        for (c, &pap) in pap.iter().enumerate() {
             if !self.active[c] {
                 continue;
             }
-            let pap = dot(self.p.col_as_slice(c), self.work.col_as_slice(c));
             let step = self.rz[c] / pap;
             if !(pap > 0.0 && step.is_finite()) {
                 self.stop(c, iteration, BreakdownCause::MatrixIndefinite);
@@ -386,13 +398,12 @@ impl<'a> Run<'a> {
 
     /// `z = M^-1 r`, `p = z + (r^T z / r_old^T z_old) p` for the running columns.
     fn next_direction(&mut self, preconditioner: &impl Preconditioner, iteration: usize) {
-        preconditioner.apply(self.r.as_ref(), self.work.as_mut());
+        let rz = preconditioner.apply_and_dot(self.r.as_ref(), self.work.as_mut());
         self.true_r_current = false;
-        for c in 0..self.cols() {
+        for (c, &rz_new) in rz.iter().enumerate() {
             if !self.active[c] {
                 continue;
             }
-            let rz_new = dot(self.r.col_as_slice(c), self.work.col_as_slice(c));
             if let Some(cause) = rz_breakdown(rz_new) {
                 self.stop(c, iteration, cause);
                 continue;

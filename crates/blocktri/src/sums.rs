@@ -20,3 +20,13 @@ pub fn dot4<T: Copy + Into<f64>>(a: &[T], b: &[f64]) -> f64 {
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
+
+/// Per-block partial sums of several columns (`parts[k][c]`) added in block order: the
+/// same sums on any number of threads. Empty where every part is.
+pub(crate) fn in_block_order(parts: Vec<Vec<f64>>, cols: usize) -> Vec<f64> {
+    let mut sums = vec![0.0; if parts.iter().all(Vec::is_empty) { 0 } else { cols }];
+    for part in parts {
+        sums.iter_mut().zip(part).for_each(|(s, p)| *s += p);
+    }
+    sums
+}

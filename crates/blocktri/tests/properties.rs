@@ -207,6 +207,49 @@ proptest! {
         prop_assert!(norm((&r - &expected).as_ref()) <= 1e-13 * norm(expected.as_ref()).max(1.0));
     }
 
+    /// The fused sums: `apply_and_dot` writes `apply`'s bits and returns `x^T A x` per
+    /// column, and every preconditioner's `apply_and_dot` writes its `apply`'s bits and
+    /// returns `r^T z`, both against dense sums, for any layout.
+    #[test]
+    fn fused_sums_are_the_products_and_the_dense_dots(case in case_strategy(), cols in 1usize..8) {
+        let a = case.matrix();
+        let dim = a.dim();
+        let x = Mat::<f64>::from_fn(dim, cols, |i, c| ((i * 5 + c * 11) % 13) as f64 - 6.0);
+        let expected = |u: &Mat<f64>, v: &Mat<f64>, c: usize| -> (f64, f64) {
+            (0..dim).fold((0.0, 0.0), |(s, m), i| (s + u[(i, c)] * v[(i, c)], m + (u[(i, c)] * v[(i, c)]).abs()))
+        };
+        let mut ax = Mat::<f64>::zeros(dim, cols);
+        a.apply(x.as_ref(), ax.as_mut());
+        let xt = x.transpose().to_owned();
+        let mut fused = Mat::<f64>::zeros(cols, dim);
+        let sums = a.apply_and_dot(xt.as_ref().transpose(), fused.as_mut().transpose_mut());
+        prop_assert_eq!(sums.len(), cols);
+        for c in 0..cols {
+            for i in 0..dim {
+                prop_assert_eq!(fused[(c, i)].to_bits(), ax[(i, c)].to_bits());
+            }
+            let (sum, magnitude) = expected(&x, &ax, c);
+            prop_assert!((sums[c] - sum).abs() <= 1e-14 * magnitude.max(1e-300), "column {}: {} against {}", c, sums[c], sum);
+        }
+        let smoother = BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap();
+        let preconditioners: Vec<Box<dyn Preconditioner>> =
+            vec![Box::new(TwoLevel::new(&a, smoother.clone())), Box::new(smoother), Box::new(IdentityPreconditioner)];
+        for m in &preconditioners {
+            let mut z = Mat::<f64>::zeros(dim, cols);
+            m.apply(x.as_ref(), z.as_mut());
+            let mut fused = Mat::<f64>::zeros(cols, dim);
+            let sums = m.apply_and_dot(xt.as_ref().transpose(), fused.as_mut().transpose_mut());
+            prop_assert_eq!(sums.len(), cols);
+            for c in 0..cols {
+                for i in 0..dim {
+                    prop_assert_eq!(fused[(c, i)].to_bits(), z[(i, c)].to_bits(), "{}", m.name());
+                }
+                let (sum, magnitude) = expected(&x, &z, c);
+                prop_assert!((sums[c] - sum).abs() <= 1e-14 * magnitude.max(1e-300), "{}, column {}: {} against {}", m.name(), c, sums[c], sum);
+            }
+        }
+    }
+
     /// A principal submatrix is the dense matrix's rows and columns of the kept
     /// unknowns in the kept blocks, entry for entry.
     #[test]
