@@ -58,6 +58,7 @@ impl BlockTridiagonal {
                 .into());
             }
         }
+        let diagonal: Vec<SparseColMat<usize, f64>> = diagonal.into_iter().map(compact).collect();
         // The symmetry checks, blocks in parallel; the first failure in block order is
         // reported.
         let checks: Vec<Result<(), BlockTriError>> =
@@ -434,6 +435,25 @@ impl BlockTridiagonal {
     }
 }
 
+/// `block` with its columns' entries back to back. faer allows slack after each column's
+/// entries (`col_nnz`); every pass here reads column `j` as `col_ptr[j]..col_ptr[j + 1]`,
+/// so a block with slack is copied without it (a compact block is moved as it is).
+fn compact(block: SparseColMat<usize, f64>) -> SparseColMat<usize, f64> {
+    if block.symbolic().col_nnz().is_none() {
+        return block;
+    }
+    let (rows, cols) = (block.nrows(), block.ncols());
+    let mut col_ptr = Vec::with_capacity(cols + 1);
+    let (mut row_idx, mut val) = (Vec::new(), Vec::new());
+    col_ptr.push(0);
+    for j in 0..cols {
+        row_idx.extend_from_slice(block.symbolic().row_idx_of_col_raw(j));
+        val.extend_from_slice(block.val_of_col(j));
+        col_ptr.push(row_idx.len());
+    }
+    SparseColMat::new(SymbolicSparseColMat::new_checked(rows, cols, col_ptr, None, row_idx), val)
+}
+
 /// The blocks' patterns and values apart, each block's pattern the allocation of the
 /// block before it where the two are equal (so a sequence's frames share one).
 fn shared_patterns(blocks: Vec<SparseColMat<usize, f64>>) -> (Vec<Arc<SymbolicSparseColMat<usize>>>, Vec<Vec<f64>>) {
@@ -444,6 +464,7 @@ fn shared_patterns(blocks: Vec<SparseColMat<usize, f64>>) -> (Vec<Arc<SymbolicSp
         let same = patterns.last().filter(|last| {
             (last.nrows(), last.ncols()) == (pattern.nrows(), pattern.ncols())
                 && last.col_ptr() == pattern.col_ptr()
+                && last.col_nnz() == pattern.col_nnz()
                 && last.row_idx() == pattern.row_idx()
         });
         let shared = same.map_or_else(|| Arc::new(pattern), Arc::clone);
@@ -622,6 +643,26 @@ mod tests {
         let mut sorted = vec![(1, 1.0), (3, 2.0)];
         sort_and_merge(&mut sorted, 0);
         assert_eq!(sorted, vec![(1, 1.0), (3, 2.0)]);
+    }
+
+    /// A block with slack after its columns' entries (faer's `col_nnz`) is read as its
+    /// entries only: whatever the slack holds is neither checked nor multiplied.
+    #[test]
+    fn slack_after_a_blocks_columns_is_never_read() {
+        // [[2, -1], [-1, 2]], each column followed by one slot of garbage.
+        let symbolic = SymbolicSparseColMat::new_checked(2, 2, vec![0, 3, 6], Some(vec![2, 2]), vec![0, 1, 1, 0, 1, 0]);
+        let block = SparseColMat::new(symbolic, vec![2.0, -1.0, f64::NAN, -1.0, 2.0, 7.0]);
+        let a = BlockTridiagonal::new(vec![block.clone(), block], vec![vec![-0.5; 2]]).unwrap();
+        let x = Mat::<f64>::from_fn(4, 1, |i, _| i as f64 + 1.0);
+        let mut y = Mat::<f64>::zeros(4, 1);
+        a.apply(x.as_ref(), y.as_mut());
+        // Rows: 2 - 2 - 1.5, -1 + 4 - 2, -0.5 + 6 - 4, -1 - 3 + 8.
+        let expected = [-1.5, 1.0, 1.5, 4.0];
+        for i in 0..4 {
+            assert_eq!(y[(i, 0)], expected[i], "row {i}");
+        }
+        assert_eq!(a.to_dense()[(0, 1)], -1.0);
+        assert_eq!(a.diagonal_block(1).symbolic().col_nnz(), None);
     }
 
     /// Consecutive blocks of one pattern share its storage, a block of another has its
