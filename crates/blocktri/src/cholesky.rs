@@ -1,6 +1,6 @@
 //! faer's sparse Cholesky with a chosen ordering and a symbolic/numeric split.
 
-use crate::{nested_dissection, BlockTriError, Ordering};
+use crate::{nested_dissection, BlockTriError, Ordering, ShapeError};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
@@ -32,7 +32,7 @@ pub enum Factorisation {
 pub struct CholeskySymbolic {
     inner: Arc<SymbolicCholesky<usize>>,
     /// The analysed pattern, `(col_ptr, row_idx)`, as given.
-    pattern: Arc<(Vec<usize>, Vec<usize>)>,
+    pattern: Arc<SymbolicSparseColMat<usize>>,
 }
 
 impl CholeskySymbolic {
@@ -83,13 +83,23 @@ impl CholeskySymbolic {
         let lower = lower_pattern(pattern);
         let inner = factorize_symbolic_cholesky(lower.as_ref(), Side::Lower, ord, params)
             .map_err(|e| BlockTriError::Ordering(format!("symbolic analysis failed: {e:?}")))?;
-        let pattern = Arc::new((pattern.col_ptr().to_vec(), pattern.row_idx().to_vec()));
+        let pattern = Arc::new(SymbolicSparseColMat::new_checked(
+            pattern.nrows(),
+            pattern.ncols(),
+            pattern.col_ptr().to_vec(),
+            pattern.col_nnz().map(<[usize]>::to_vec),
+            pattern.row_idx().to_vec(),
+        ));
         Ok(Self { inner: Arc::new(inner), pattern })
     }
 
     /// Whether `pattern` is the one analysed (so [`Self::factorise`] applies to it).
     pub fn matches(&self, pattern: SymbolicSparseColMatRef<'_, usize>) -> bool {
-        pattern.col_ptr() == self.pattern.0.as_slice() && pattern.row_idx() == self.pattern.1.as_slice()
+        let own = self.pattern.as_ref();
+        (pattern.nrows(), pattern.ncols()) == (own.nrows(), own.ncols())
+            && pattern.col_ptr() == own.col_ptr()
+            && pattern.col_nnz() == own.col_nnz()
+            && pattern.row_idx() == own.row_idx()
     }
 
     /// Number of unknowns.
@@ -178,6 +188,16 @@ impl CholeskyFactor {
 
     /// Numeric refactorisation in place, for new values on the same pattern.
     pub fn refactorise(&mut self, a: SparseColMatRef<'_, usize, f64>) -> Result<(), BlockTriError> {
+        if !self.symbolic.matches(a.symbolic()) {
+            return Err(ShapeError::PatternMismatch {
+                rows: a.nrows(),
+                cols: a.ncols(),
+                entries: a.symbolic().compute_nnz(),
+                dim: self.symbolic.dim(),
+                analysed: self.symbolic.pattern.compute_nnz(),
+            }
+            .into());
+        }
         let sym = &self.symbolic.inner;
         let lower = lower_triangle(a);
         let a = lower.as_ref();
@@ -239,7 +259,8 @@ fn lower_parts(a: SymbolicSparseColMatRef<'_, usize>, val: Option<&[f64]>) -> (V
     let mut values = Vec::new();
     col_ptr.push(0);
     for j in 0..a.ncols() {
-        let mut entries: Vec<(usize, f64)> = (a.col_ptr()[j]..a.col_ptr()[j + 1])
+        let mut entries: Vec<(usize, f64)> = a
+            .col_range(j)
             .filter(|&p| a.row_idx()[p] >= j)
             .map(|p| (a.row_idx()[p], val.map_or(0.0, |v| v[p])))
             .collect();
@@ -273,6 +294,57 @@ fn with_inverse(fwd: Vec<usize>) -> Result<(Vec<usize>, Vec<usize>), BlockTriErr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A matrix with slack after its columns' entries (faer's `col_nnz`) is analysed and
+    /// factorised as its entries only; a factorisation of a pattern other than the
+    /// analysed one is an error, not a factor of something else.
+    #[test]
+    fn slack_is_never_read_and_another_pattern_is_refused() {
+        use faer::sparse::{SymbolicSparseColMat, Triplet};
+        use faer::Mat;
+        // [[4, -1, 0], [-1, 4, -1], [0, -1, 4]], each column followed by a slot of garbage.
+        let symbolic = SymbolicSparseColMat::new_checked(
+            3,
+            3,
+            vec![0, 3, 7, 10],
+            Some(vec![2, 3, 2]),
+            vec![0, 1, 2, 0, 1, 2, 0, 1, 2, 0],
+        );
+        let values = vec![4.0, -1.0, 1e300, -1.0, 4.0, -1.0, f64::NAN, -1.0, 4.0, 5.0];
+        let slack = SparseColMat::new(symbolic, values);
+        let t: Vec<Triplet<usize, usize, f64>> = (0..3)
+            .flat_map(|i| {
+                [(i, i, 4.0)]
+                    .into_iter()
+                    .chain((i + 1 < 3).then_some([(i, i + 1, -1.0), (i + 1, i, -1.0)]).into_iter().flatten())
+            })
+            .map(|(i, j, v)| Triplet::new(i, j, v))
+            .collect();
+        let compact = SparseColMat::try_new_from_triplets(3, 3, &t).unwrap();
+        let b = Mat::<f64>::from_fn(3, 1, |i, _| i as f64 + 1.0);
+        for order in [Ordering::NestedDissection, Ordering::Amd, Ordering::Natural] {
+            let solve = |a: &SparseColMat<usize, f64>| {
+                let mut x = b.clone();
+                CholeskyFactor::new(a.as_ref(), &order).unwrap().solve_in_place(x.as_mut());
+                x
+            };
+            let (x, reference) = (solve(&slack), solve(&compact));
+            assert!((&x - &reference).norm_l2() <= 1e-14 * reference.norm_l2(), "{order:?}");
+        }
+        let analysed = CholeskySymbolic::analyse(compact.symbolic(), &Ordering::Amd, Factorisation::Auto).unwrap();
+        let diagonal = SparseColMat::try_new_from_triplets(
+            3,
+            3,
+            &[Triplet::new(0, 0, 1.0), Triplet::new(1, 1, 1.0), Triplet::new(2, 2, 1.0)],
+        )
+        .unwrap();
+        let refused = |a: &SparseColMat<usize, f64>| {
+            matches!(analysed.factorise(a.as_ref()), Err(BlockTriError::Shape(ShapeError::PatternMismatch { .. })))
+        };
+        assert!(refused(&diagonal));
+        assert!(refused(&slack), "another stored pattern");
+        assert!(analysed.factorise(compact.as_ref()).is_ok());
+    }
 
     /// The supernodal count lies between the exact (simplicial) count of the same
     /// ordering and the dense supernode storage, which it is once the strict upper

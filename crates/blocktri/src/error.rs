@@ -165,6 +165,20 @@ pub enum ShapeError {
         /// Columns.
         cols: usize,
     },
+    /// A numeric factorisation was given a matrix whose pattern is not the analysed one.
+    #[error("a {rows} x {cols} matrix with {entries} stored entries does not have the analysed pattern ({dim} x {dim}, {analysed} stored entries): analyse its own pattern first")]
+    PatternMismatch {
+        /// Rows of the matrix given.
+        rows: usize,
+        /// Its columns.
+        cols: usize,
+        /// Its stored entries.
+        entries: usize,
+        /// The analysed dimension.
+        dim: usize,
+        /// The analysed pattern's stored entries.
+        analysed: usize,
+    },
     /// The dimension is not a multiple of the block size (or the block size is 0).
     #[error("dimension {dim} is not a multiple of block size {block_size}")]
     BlockSize {

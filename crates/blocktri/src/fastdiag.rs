@@ -62,7 +62,7 @@ impl FastDiagonalisation {
         // A + mu_m B: the pattern of A with its diagonal made explicit.
         let mut triplets: Vec<(usize, usize, f64)> = Vec::with_capacity(a.val().len() + n);
         for j in 0..n {
-            for p in a.col_ptr()[j]..a.col_ptr()[j + 1] {
+            for p in a.col_range(j) {
                 triplets.push((a.row_idx()[p], j, a.val()[p]));
             }
             triplets.push((j, j, 0.0));
@@ -130,7 +130,7 @@ impl FastDiagonalisation {
                 let mut mass = vec![0.0; n];
                 let mut t = Vec::with_capacity(block.val().len());
                 for j in 0..n {
-                    for q in block.col_ptr()[j]..block.col_ptr()[j + 1] {
+                    for q in block.col_range(j) {
                         let (i, v) = (block.row_idx()[q], block.val()[q]);
                         if i == j {
                             diag[j] += v;
@@ -243,7 +243,7 @@ pub fn separable_matrix(
         .map(|kk| {
             let mut t = Vec::new();
             for j in 0..n {
-                for q in a.col_ptr()[j]..a.col_ptr()[j + 1] {
+                for q in a.col_range(j) {
                     t.push((a.row_idx()[q], j, h[kk] * a.val()[q]));
                 }
                 t.push((j, j, p[(kk, kk)] * b[j]));

@@ -58,12 +58,8 @@ impl Graph {
         let n = pattern.nrows();
         let mut degree = vec![0usize; n];
         let edges = || {
-            (0..n).flat_map(move |j| {
-                pattern.row_idx()[pattern.col_ptr()[j]..pattern.col_ptr()[j + 1]]
-                    .iter()
-                    .filter(move |&&i| i != j)
-                    .map(move |&i| (i, j))
-            })
+            (0..n)
+                .flat_map(move |j| pattern.row_idx_of_col_raw(j).iter().filter(move |&&i| i != j).map(move |&i| (i, j)))
         };
         for (i, j) in edges() {
             degree[i] += 1;
