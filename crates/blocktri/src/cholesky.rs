@@ -83,7 +83,7 @@ impl CholeskySymbolic {
         let lower = lower_pattern(pattern);
         let inner = factorize_symbolic_cholesky(lower.as_ref(), Side::Lower, ord, params)
             .map_err(|e| BlockTriError::Ordering(format!("symbolic analysis failed: {e:?}")))?;
-        let pattern = Arc::new(SymbolicSparseColMat::new_checked(
+        let pattern = Arc::new(SymbolicSparseColMat::new_unsorted_checked(
             pattern.nrows(),
             pattern.ncols(),
             pattern.col_ptr().to_vec(),
@@ -294,6 +294,30 @@ fn with_inverse(fwd: Vec<usize>) -> Result<(Vec<usize>, Vec<usize>), BlockTriErr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Rows given out of order within a column (faer's unsorted storage) are analysed,
+    /// factorised and solved as the sorted matrix is.
+    #[test]
+    fn unsorted_rows_factorise_as_sorted_ones() {
+        use faer::sparse::SymbolicSparseColMat;
+        use faer::Mat;
+        // [[4, -1, 0], [-1, 4, -1], [0, -1, 4]], the middle column's rows reversed.
+        let sorted = SymbolicSparseColMat::new_checked(3, 3, vec![0, 2, 5, 7], None, vec![0, 1, 0, 1, 2, 1, 2]);
+        let sorted = SparseColMat::new(sorted, vec![4.0, -1.0, -1.0, 4.0, -1.0, -1.0, 4.0]);
+        let unsorted =
+            SymbolicSparseColMat::new_unsorted_checked(3, 3, vec![0, 2, 5, 7], None, vec![0, 1, 2, 1, 0, 1, 2]);
+        let unsorted = SparseColMat::new(unsorted, vec![4.0, -1.0, -1.0, 4.0, -1.0, -1.0, 4.0]);
+        let b = Mat::<f64>::from_fn(3, 1, |i, _| i as f64 + 1.0);
+        for order in [Ordering::NestedDissection, Ordering::Amd, Ordering::Natural] {
+            let solve = |a: &SparseColMat<usize, f64>| {
+                let mut x = b.clone();
+                CholeskyFactor::new(a.as_ref(), &order).unwrap().solve_in_place(x.as_mut());
+                x
+            };
+            let (x, reference) = (solve(&unsorted), solve(&sorted));
+            assert!((&x - &reference).norm_l2() <= 1e-15 * reference.norm_l2(), "{order:?}");
+        }
+    }
 
     /// A matrix with slack after its columns' entries (faer's `col_nnz`) is analysed and
     /// factorised as its entries only; a factorisation of a pattern other than the

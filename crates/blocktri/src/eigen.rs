@@ -38,6 +38,7 @@
 //! assert_eq!(pairs.constant, Some(0));
 //! ```
 
+use crate::matrix::without_slack;
 use crate::{BlockTriError, DirectSolver, Factorisation, Ordering, ShapeError};
 use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
@@ -126,6 +127,9 @@ pub fn lowest_eigenpairs(
     mass: &[f64],
     options: &EigenOptions,
 ) -> Result<EigenPairs, BlockTriError> {
+    // Every pass below reads column `j` as `col_ptr[j]..col_ptr[j + 1]`.
+    let compact = w.symbolic().col_nnz().map(|_| without_slack(w));
+    let w = compact.as_ref().map_or(w, |c| c.as_ref());
     check_pencil(w, mass, options.count)?;
     let n = w.nrows();
     let (col_ptr, row_idx, val) = (w.col_ptr(), w.row_idx(), w.val());

@@ -439,9 +439,14 @@ impl BlockTridiagonal {
 /// entries (`col_nnz`); every pass here reads column `j` as `col_ptr[j]..col_ptr[j + 1]`,
 /// so a block with slack is copied without it (a compact block is moved as it is).
 fn compact(block: SparseColMat<usize, f64>) -> SparseColMat<usize, f64> {
-    if block.symbolic().col_nnz().is_none() {
-        return block;
+    match block.symbolic().col_nnz() {
+        None => block,
+        Some(_) => without_slack(block.as_ref()),
     }
+}
+
+/// A copy of `block` with its columns' entries back to back (see [`compact`]).
+pub(crate) fn without_slack(block: SparseColMatRef<'_, usize, f64>) -> SparseColMat<usize, f64> {
     let (rows, cols) = (block.nrows(), block.ncols());
     let mut col_ptr = Vec::with_capacity(cols + 1);
     let (mut row_idx, mut val) = (Vec::new(), Vec::new());
@@ -451,7 +456,7 @@ fn compact(block: SparseColMat<usize, f64>) -> SparseColMat<usize, f64> {
         val.extend_from_slice(block.val_of_col(j));
         col_ptr.push(row_idx.len());
     }
-    SparseColMat::new(SymbolicSparseColMat::new_checked(rows, cols, col_ptr, None, row_idx), val)
+    SparseColMat::new(SymbolicSparseColMat::new_unsorted_checked(rows, cols, col_ptr, None, row_idx), val)
 }
 
 /// The blocks' patterns and values apart, each block's pattern the allocation of the

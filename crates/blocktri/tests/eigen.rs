@@ -146,3 +146,29 @@ fn solves_count_every_application() {
         .unwrap();
     assert!(p.solves > 3, "{}", p.solves);
 }
+
+#[test]
+fn slack_after_the_columns_is_never_read() {
+    // The path graph of 50 vertices stored with one slot of garbage after each column:
+    // the spectrum of the compact matrix, bit for bit.
+    use faer::sparse::SymbolicSparseColMat;
+    let n = 50;
+    let compact = path(n, 0.0);
+    let (mut col_ptr, mut col_nnz, mut row_idx, mut val) = (vec![0], Vec::new(), Vec::new(), Vec::new());
+    for j in 0..n {
+        row_idx.extend(compact.as_ref().row_idx_of_col(j));
+        val.extend_from_slice(compact.as_ref().val_of_col(j));
+        col_nnz.push(row_idx.len() - col_ptr[j]);
+        row_idx.push(j);
+        val.push(f64::NAN);
+        col_ptr.push(row_idx.len());
+    }
+    let slack = SparseColMat::new(SymbolicSparseColMat::new_checked(n, n, col_ptr, Some(col_nnz), row_idx), val);
+    let options = EigenOptions { count: 4, ..Default::default() };
+    let (a, b) = (
+        lowest_eigenpairs(slack.as_ref(), &vec![1.0; n], &options).unwrap(),
+        lowest_eigenpairs(compact.as_ref(), &vec![1.0; n], &options).unwrap(),
+    );
+    assert_eq!(a.values, b.values);
+    assert!(a.values.iter().all(|v| v.is_finite()));
+}
