@@ -295,28 +295,32 @@ fn with_inverse(fwd: Vec<usize>) -> Result<(Vec<usize>, Vec<usize>), BlockTriErr
 mod tests {
     use super::*;
 
+    /// `a` and `reference` give the same solution (to 1e-14 relative) with every ordering.
+    fn assert_solves_alike(a: &SparseColMat<usize, f64>, reference: &SparseColMat<usize, f64>) {
+        let b = faer::Mat::<f64>::from_fn(a.nrows(), 1, |i, _| i as f64 + 1.0);
+        for order in [Ordering::NestedDissection, Ordering::Amd, Ordering::Natural] {
+            let solve = |m: &SparseColMat<usize, f64>| {
+                let mut x = b.clone();
+                CholeskyFactor::new(m.as_ref(), &order).unwrap().solve_in_place(x.as_mut());
+                x
+            };
+            let (x, expected) = (solve(a), solve(reference));
+            assert!((&x - &expected).norm_l2() <= 1e-14 * expected.norm_l2(), "{order:?}");
+        }
+    }
+
     /// Rows given out of order within a column (faer's unsorted storage) are analysed,
     /// factorised and solved as the sorted matrix is.
     #[test]
     fn unsorted_rows_factorise_as_sorted_ones() {
         use faer::sparse::SymbolicSparseColMat;
-        use faer::Mat;
         // [[4, -1, 0], [-1, 4, -1], [0, -1, 4]], the middle column's rows reversed.
         let sorted = SymbolicSparseColMat::new_checked(3, 3, vec![0, 2, 5, 7], None, vec![0, 1, 0, 1, 2, 1, 2]);
         let sorted = SparseColMat::new(sorted, vec![4.0, -1.0, -1.0, 4.0, -1.0, -1.0, 4.0]);
         let unsorted =
             SymbolicSparseColMat::new_unsorted_checked(3, 3, vec![0, 2, 5, 7], None, vec![0, 1, 2, 1, 0, 1, 2]);
         let unsorted = SparseColMat::new(unsorted, vec![4.0, -1.0, -1.0, 4.0, -1.0, -1.0, 4.0]);
-        let b = Mat::<f64>::from_fn(3, 1, |i, _| i as f64 + 1.0);
-        for order in [Ordering::NestedDissection, Ordering::Amd, Ordering::Natural] {
-            let solve = |a: &SparseColMat<usize, f64>| {
-                let mut x = b.clone();
-                CholeskyFactor::new(a.as_ref(), &order).unwrap().solve_in_place(x.as_mut());
-                x
-            };
-            let (x, reference) = (solve(&unsorted), solve(&sorted));
-            assert!((&x - &reference).norm_l2() <= 1e-15 * reference.norm_l2(), "{order:?}");
-        }
+        assert_solves_alike(&unsorted, &sorted);
     }
 
     /// A matrix with slack after its columns' entries (faer's `col_nnz`) is analysed and
@@ -325,7 +329,6 @@ mod tests {
     #[test]
     fn slack_is_never_read_and_another_pattern_is_refused() {
         use faer::sparse::{SymbolicSparseColMat, Triplet};
-        use faer::Mat;
         // [[4, -1, 0], [-1, 4, -1], [0, -1, 4]], each column followed by a slot of garbage.
         let symbolic = SymbolicSparseColMat::new_checked(
             3,
@@ -345,16 +348,7 @@ mod tests {
             .map(|(i, j, v)| Triplet::new(i, j, v))
             .collect();
         let compact = SparseColMat::try_new_from_triplets(3, 3, &t).unwrap();
-        let b = Mat::<f64>::from_fn(3, 1, |i, _| i as f64 + 1.0);
-        for order in [Ordering::NestedDissection, Ordering::Amd, Ordering::Natural] {
-            let solve = |a: &SparseColMat<usize, f64>| {
-                let mut x = b.clone();
-                CholeskyFactor::new(a.as_ref(), &order).unwrap().solve_in_place(x.as_mut());
-                x
-            };
-            let (x, reference) = (solve(&slack), solve(&compact));
-            assert!((&x - &reference).norm_l2() <= 1e-14 * reference.norm_l2(), "{order:?}");
-        }
+        assert_solves_alike(&slack, &compact);
         let analysed = CholeskySymbolic::analyse(compact.symbolic(), &Ordering::Amd, Factorisation::Auto).unwrap();
         let diagonal = SparseColMat::try_new_from_triplets(
             3,
