@@ -1,7 +1,8 @@
 //! Criterion benches of the hot paths on the model problem (a 32 x 32 grid in space,
 //! 19 frames): Meurant's recursions on a small grid, the product with 4 columns, per-frame factorisations, the
 //! direct factorisation, PCG solves with 4 right-hand sides, and one application of the
-//! block Gauss-Seidel and two-level preconditioners.
+//! block Gauss-Seidel and two-level preconditioners; then the product and the two-level
+//! application at the size of a 2 M vertex-frame edit (202 x 202 x 48).
 #![allow(missing_docs)] // criterion_group! generates undocumented items.
 
 use criterion::{criterion_group, criterion_main, Criterion};
@@ -35,6 +36,17 @@ fn benches(c: &mut Criterion) {
     c.bench_function("pcg_jacobi_solve4_1024x19", |b| b.iter(|| jacobi.solve_new(rhs.as_ref()).unwrap()));
     let fd = Pcg::new(a.clone(), FastDiagonalisation::approximating(&a).unwrap(), options);
     c.bench_function("pcg_fastdiag_solve4_1024x19", |b| b.iter(|| fd.solve_new(rhs.as_ref()).unwrap()));
+    // The size of a 2 M vertex-frame edit (48 frames of 40,804 unknowns), where the
+    // vectors and the frames' factors no longer fit in cache: one CG step's product with
+    // its dot product, and its preconditioner application with its dot product.
+    let big = grid_in_time(202, 48, 1.0, 1e-3).unwrap();
+    let rhs = Mat::<f64>::from_fn(big.dim(), 4, |i, j| ((i * 13 + j * 7) % 17) as f64 - 8.0);
+    let mut y = Mat::<f64>::zeros(big.dim(), 4);
+    c.bench_function("apply4_and_dot_40804x48", |b| b.iter(|| big.apply_and_dot(rhs.as_ref(), y.as_mut())));
+    let two = TwoLevel::new(&big, BlockGaussSeidel::new(&big, SweepOrder::RedBlack).unwrap());
+    c.bench_function("two_level_sgs_apply4_and_dot_40804x48", |b| {
+        b.iter(|| two.apply_and_dot(rhs.as_ref(), y.as_mut()))
+    });
 }
 
 criterion_group! {
