@@ -1,5 +1,6 @@
 //! faer's sparse Cholesky with a chosen ordering and a symbolic/numeric split.
 
+use crate::matrix::same_pattern;
 use crate::{nested_dissection, BlockTriError, Ordering, ShapeError};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
@@ -31,7 +32,7 @@ pub enum Factorisation {
 #[derive(Debug, Clone)]
 pub struct CholeskySymbolic {
     inner: Arc<SymbolicCholesky<usize>>,
-    /// The analysed pattern, `(col_ptr, row_idx)`, as given.
+    /// The analysed pattern, as given (column counts and row order included).
     pattern: Arc<SymbolicSparseColMat<usize>>,
 }
 
@@ -95,11 +96,7 @@ impl CholeskySymbolic {
 
     /// Whether `pattern` is the one analysed (so [`Self::factorise`] applies to it).
     pub fn matches(&self, pattern: SymbolicSparseColMatRef<'_, usize>) -> bool {
-        let own = self.pattern.as_ref();
-        (pattern.nrows(), pattern.ncols()) == (own.nrows(), own.ncols())
-            && pattern.col_ptr() == own.col_ptr()
-            && pattern.col_nnz() == own.col_nnz()
-            && pattern.row_idx() == own.row_idx()
+        same_pattern(pattern, self.pattern.as_ref().as_ref())
     }
 
     /// Number of unknowns.

@@ -239,10 +239,7 @@ impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
     /// The rows of `r` and `z` of each block summed in the pass that adds the coarse
     /// correction to `z`'s.
     fn apply_and_dot(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) -> Vec<f64> {
-        match self.coarse {
-            Some(_) => self.apply_summing(r, z, true),
-            None => self.smoother.apply_and_dot(r, z),
-        }
+        self.apply_summing(r, z, true)
     }
 }
 
@@ -251,6 +248,9 @@ impl<P: Preconditioner> TwoLevel<P> {
     /// ([`Preconditioner::apply_and_dot`]; else an empty vector).
     fn apply_summing(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>, dots: bool) -> Vec<f64> {
         let Some(coarse) = &self.coarse else {
+            if dots {
+                return self.smoother.apply_and_dot(r, z);
+            }
             self.smoother.apply(r, z);
             return Vec::new();
         };

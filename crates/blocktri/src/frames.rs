@@ -4,7 +4,7 @@
 use crate::pcg::{apply_corrected_in_a_copy, Correction};
 use crate::{
     BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, InterleavedCholesky, Ordering,
-    Precision, Preconditioner,
+    Precision, Preconditioner, ShapeError,
 };
 use faer::reborrow::{IntoConst, Reborrow, ReborrowMut};
 use faer::{MatMut, MatRef};
@@ -208,14 +208,14 @@ fn factor_frame(
     ordering: &Ordering,
 ) -> Result<FrameFactor, BlockTriError> {
     let block = a.diagonal_block(k);
-    let own;
-    let analysis = if symbolic.matches(block.symbolic()) {
-        symbolic
-    } else {
-        own = CholeskySymbolic::analyse(block.symbolic(), ordering, Factorisation::Auto)?;
-        &own
+    // `factorise` compares the block's pattern with the analysed one.
+    let factor = match symbolic.factorise(block) {
+        Err(BlockTriError::Shape(ShapeError::PatternMismatch { .. })) => {
+            CholeskySymbolic::analyse(block.symbolic(), ordering, Factorisation::Auto)?.factorise(block)
+        }
+        other => other,
     };
-    let factor = analysis.factorise(block).map_err(|e| match e {
+    let factor = factor.map_err(|e| match e {
         BlockTriError::NotPositiveDefinite { .. } => BlockTriError::NotPositiveDefinite { block: Some(k) },
         other => other,
     })?;

@@ -2,7 +2,7 @@
 
 use crate::sums::in_block_order;
 use crate::{dot4, BlockTriError, ShapeError};
-use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
 use std::sync::Arc;
@@ -466,17 +466,21 @@ fn shared_patterns(blocks: Vec<SparseColMat<usize, f64>>) -> (Vec<Arc<SymbolicSp
     let mut values = Vec::with_capacity(blocks.len());
     for block in blocks {
         let (pattern, val) = block.into_parts();
-        let same = patterns.last().filter(|last| {
-            (last.nrows(), last.ncols()) == (pattern.nrows(), pattern.ncols())
-                && last.col_ptr() == pattern.col_ptr()
-                && last.col_nnz() == pattern.col_nnz()
-                && last.row_idx() == pattern.row_idx()
-        });
+        let same = patterns.last().filter(|last| same_pattern(last.as_ref().as_ref(), pattern.as_ref()));
         let shared = same.map_or_else(|| Arc::new(pattern), Arc::clone);
         patterns.push(shared);
         values.push(val);
     }
     (patterns, values)
+}
+
+/// Whether two sparsity patterns are stored alike: the same shape, column starts, column
+/// counts (`col_nnz`) and row indices.
+pub(crate) fn same_pattern(a: SymbolicSparseColMatRef<'_, usize>, b: SymbolicSparseColMatRef<'_, usize>) -> bool {
+    (a.nrows(), a.ncols()) == (b.nrows(), b.ncols())
+        && a.col_ptr() == b.col_ptr()
+        && a.col_nnz() == b.col_nnz()
+        && a.row_idx() == b.row_idx()
 }
 
 /// Converts `(row, col, value)` triples to faer's triplet type.
