@@ -17,6 +17,7 @@ use spacetime_blocktri::{
     FrameFactors, Ordering, Pcg, PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
 };
 use spacetime_dec::{SpacetimeOperator, Weighting};
+use spacetime_geometry::Compact;
 use spacetime_geometry::{Metric, Sequence};
 use sprs::CsMat;
 use std::ops::Range;
@@ -188,10 +189,19 @@ struct IterationPrecision {
 /// The loosest relative tolerance at which the rotations are kept in double precision.
 const SINGLE_ROTATIONS_TOLERANCE: f64 = 1e-5;
 
+/// The tightest relative residual the global step's conjugate gradients are asked for.
+const INNER_FLOOR: f64 = 1e-14;
+
+/// The largest soft-constraint penalty, as a multiple of the stiffness's mean diagonal.
+/// Beyond it a constrained row's rounding (`lambda` times `1e-16` of a coordinate)
+/// outweighs the stiffness that the free rows are solved to, and the penalty is
+/// nothing but the hard constraints it approaches.
+const MAX_PENALTY_RATIO: f64 = 1e8;
+
 fn iteration_precision(tolerance: f64, key_positions: &[Vector3<f64>]) -> IterationPrecision {
     let (lo, hi) = spacetime_geometry::bounding_box(key_positions);
     let relative_tolerance = tolerance / (hi - lo).norm();
-    let inner = (1e-2 * relative_tolerance).clamp(1e-14, 1e-7);
+    let inner = (1e-2 * relative_tolerance).clamp(INNER_FLOOR, 1e-7);
     let inner = if inner.is_finite() { inner } else { 1e-7 };
     IterationPrecision {
         pcg: PcgOptions { tolerance: inner, max_iterations: 2000, reduction: Some(1e-2) },
@@ -201,11 +211,25 @@ fn iteration_precision(tolerance: f64, key_positions: &[Vector3<f64>]) -> Iterat
 }
 
 /// How the global step's systems are solved.
+#[derive(Clone, Copy)]
 struct SystemPolicy {
     /// Whether the weights couple adjacent frames only.
     tridiagonal: bool,
     /// The PCG options.
     pcg: PcgOptions,
+}
+
+/// The conjugate-gradient options of the soft system `W + lambda C`, and whether its
+/// tolerance sits at [`INNER_FLOOR`]. Its right-hand side `B + lambda C T` is
+/// `lambda / w` times larger than the stiffness's `B` (`w` the mean diagonal), while the
+/// free rows must still be solved to the stiffness's scale: a residual relative to
+/// `|b|` would stop them a factor `lambda / w` early (at `lambda = 1e6`, no step at
+/// all). So the tolerance is scaled by `w / (w + lambda)`, down to the floor.
+fn soft_tolerance(mut pcg: PcgOptions, lambda: f64, mean_diag: f64) -> (PcgOptions, bool) {
+    let scaled = pcg.tolerance * (mean_diag / (mean_diag + lambda));
+    let scaled = if scaled.is_finite() { scaled } else { pcg.tolerance };
+    pcg.tolerance = scaled.max(INNER_FLOOR);
+    (pcg, scaled < INNER_FLOOR)
 }
 
 /// Soft constraints: one system over every vertex, `W + lambda C` (`C` the indicator of
@@ -466,11 +490,27 @@ impl SpacetimeProblem {
         let held = HeldVertices::new(kw, v, key, in_roi, options.anchor_ends);
         let precision = iteration_precision(options.tolerance, key_positions);
         let policy = SystemPolicy { tridiagonal, pcg: precision.pcg };
+        let mut inner_floor_binds = precision.floor_binds;
         let (systems, penalty) = match options.constraints {
             ConstraintMode::Soft => {
                 let mean_diag =
                     (0..w.rows()).map(|a| w.get(a, a).copied().unwrap_or(0.0)).sum::<f64>() / w.rows() as f64;
                 let lambda = options.lambda.unwrap_or(100.0 * mean_diag);
+                if mean_diag > 0.0 && lambda > MAX_PENALTY_RATIO * mean_diag {
+                    return Err(ArapError::invalid(
+                        "lambda",
+                        format!(
+                            "{} is more than {} times the stiffness's mean diagonal ({}): its rounding would outweigh \
+                             the stiffness; hard constraints (the default) are what a larger penalty approaches",
+                            Compact(lambda),
+                            Compact(MAX_PENALTY_RATIO),
+                            Compact(mean_diag)
+                        ),
+                    ));
+                }
+                let (pcg, floor_binds) = soft_tolerance(policy.pcg, lambda, mean_diag);
+                inner_floor_binds |= floor_binds;
+                let policy = SystemPolicy { pcg, ..policy };
                 (vec![soft_system(&w, blocks, &held, lambda, v, &policy)?], Some(lambda))
             }
             ConstraintMode::Hard => (hard_systems(&w, blocks, shared, &held, in_roi, kw, v, &policy)?, None),
@@ -497,7 +537,7 @@ impl SpacetimeProblem {
             sqrt_alpha,
             frame_times: window.times().to_vec(),
             v,
-            inner_floor_binds: precision.floor_binds,
+            inner_floor_binds,
             single_rotations: precision.single_rotations,
         })
     }

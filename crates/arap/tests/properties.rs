@@ -252,6 +252,46 @@ fn every_weighting_and_mode_runs_and_agrees_where_it_must() {
     }
 }
 
+/// Soft constraints with a stiff penalty: the right-hand side is `lambda / w` times the
+/// stiffness's scale (`w` its mean diagonal), and PCG's tolerance follows it, so PCG
+/// reaches the direct solver's edit (it used to stop before any step from `lambda`
+/// about `1e4 w` on); beyond `1e8 w` the penalty is refused, naming it.
+#[test]
+fn a_stiff_soft_penalty_is_solved_as_the_direct_solver_solves_it() {
+    let seq = fixtures::wobbling_sphere(5);
+    let base = r#""keyframe": 2, "alpha": 0.5, "constraints": "soft", "acceleration": "none", "tolerance": 1e-6,
+        "handles": [{"select": {"vertices": [3, 4]}, "translate": [0.1, 0.2, 0]}], "max_iterations": 500"#;
+    let run = |extra: &str| {
+        let file = EditFile::from_json(&format!("{{{base}{extra}}}")).unwrap();
+        let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
+        run_edit(&seq, &edit, &mut |_, _| {})
+    };
+    // The default penalty is 100 times the mean diagonal.
+    let mean_diag = run(r#", "solver": "direct""#).unwrap().report.lambda.unwrap() / 100.0;
+    for ratio in [1e2, 1e5, 1e7] {
+        let lambda = format!(r#", "lambda": {:e}"#, ratio * mean_diag);
+        let pcg = run(&format!(r#"{lambda}, "solver": "pcg""#)).unwrap();
+        let direct = run(&format!(r#"{lambda}, "solver": "direct""#)).unwrap();
+        assert!(pcg.report.converged && direct.report.converged);
+        assert!(
+            pcg.report.linear_iterations.iter().skip(1).all(|&i| i > 0),
+            "{ratio}: {:?}",
+            pcg.report.linear_iterations
+        );
+        let (e1, e2) = (pcg.report.energy.last().unwrap(), direct.report.energy.last().unwrap());
+        assert!((e1 - e2).abs() <= 1e-6 * e2, "lambda {ratio} w: energy {e1} against {e2}");
+        for k in 0..5 {
+            for (a, b) in pcg.frames[k].iter().zip(&direct.frames[k]) {
+                assert!((a - b).norm() < 1e-6, "lambda {ratio} w: frame {k} differs by {}", (a - b).norm());
+            }
+        }
+    }
+    for solver in ["pcg", "direct"] {
+        let err = run(&format!(r#", "lambda": {:e}, "solver": "{solver}""#, 2e8 * mean_diag)).unwrap_err().to_string();
+        assert!(err.contains("lambda") && err.contains("hard constraints"), "{err}");
+    }
+}
+
 #[test]
 fn bad_edits_are_refused_before_any_work() {
     let seq = fixtures::wobbling_sphere(4);
