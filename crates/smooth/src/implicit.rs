@@ -7,8 +7,8 @@ use serde::Serialize;
 
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
-    principal_submatrix, BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions,
-    Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
+    principal_submatrix, BlockGaussSeidel, BlockTriError, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg,
+    PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
 };
 use spacetime_dec::{BlockView, Pattern, SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Compact, Metric, Sequence, Vector3};
@@ -92,6 +92,9 @@ pub struct SmoothReport {
     pub weights: WeightingKind,
     /// Conjugate-gradient iterations of each step (summed over its systems; 0 direct).
     pub linear_iterations: Vec<usize>,
+    /// Systems that PCG could not solve to its tolerance (a breakdown at the rounding
+    /// floor of a stiff step, or the iteration limit), solved again by sparse Cholesky.
+    pub direct_fallbacks: usize,
     /// The fixed frames, sorted.
     pub fixed_frames: Vec<usize>,
     /// How many vertices were held in every frame (given, plus those of no face,
@@ -108,11 +111,26 @@ fn volume(faces: &[[usize; 3]], x: &[Vector3<f64>]) -> f64 {
     faces.iter().map(|t| x[t[0]].dot(&x[t[1]].cross(&x[t[2]])) / 6.0).sum()
 }
 
+/// The largest strength: `h W` then outweighs the mass `M` by about `1e12` (`W`'s and
+/// `M`'s entries are of one scale at strength 1), and beyond about `1e16` `M + h W` is
+/// `h W` to rounding, singular on the constants.
+const MAX_STRENGTH: f64 = 1e12;
+
 /// Checks the options against `seq`; returns the fixed-frame and fixed-vertex masks.
 fn validate(seq: &Sequence, o: &SmoothOptions) -> Result<(Vec<bool>, Vec<bool>), SmoothError> {
     let (k, v) = (seq.n_frames(), seq.n_vertices());
     if !(o.strength.is_finite() && o.strength > 0.0) {
         return Err(SmoothError::positive("strength", o.strength));
+    }
+    if o.strength > MAX_STRENGTH {
+        return Err(SmoothError::invalid(
+            "strength",
+            format!(
+                "must be at most {}, got {}: above it the mass term is lost in the rounding of h W",
+                Compact(MAX_STRENGTH),
+                Compact(o.strength)
+            ),
+        ));
     }
     if !(1..=1000).contains(&o.steps) {
         return Err(SmoothError::invalid("steps", format!("must be 1 to 1000, got {}", o.steps)));
@@ -212,11 +230,7 @@ fn systems(
                     let pre = TwoLevel::new(&sub, BlockGaussSeidel::new(&sub, SweepOrder::RedBlack)?);
                     Box::new(Pcg::new(sub, pre, PcgOptions { tolerance: 1e-12, max_iterations: 5000, reduction: None }))
                 }
-                None => Box::new(DirectSolver::new(
-                    &principal_submatrix(a.view(), &unknowns, None)?,
-                    &Ordering::NestedDissection,
-                    Factorisation::Supernodal,
-                )?),
+                None => Box::new(direct_solver(a, &unknowns)?),
             };
             Ok(System { unknowns, solver })
         })
@@ -263,13 +277,16 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
     let mut current = seq.clone();
     let mut timings = SmoothTimings::default();
     let mut linear_iterations = Vec::with_capacity(options.steps);
+    let mut direct_fallbacks = 0;
     for step in 0..options.steps {
         let t = Instant::now();
         let op = SpacetimeOperator::with_weighting(&current, metric, options.weighting)?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let (mut next, iterations) = implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)?;
+        let (mut next, iterations, fallbacks) =
+            implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)?;
         linear_iterations.push(iterations);
+        direct_fallbacks += fallbacks;
         if let Some(g) = next.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(SmoothError::NonFinite { step, frame: g / v, vertex: g % v });
         }
@@ -289,6 +306,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         solver: method,
         weights: options.weighting.kind(),
         linear_iterations,
+        direct_fallbacks,
         fixed_frames: (0..k).filter(|&f| fixed_frame[f]).collect(),
         fixed_vertices: fixed_vertex.iter().filter(|&&f| f).count(),
         preserve_volume: options.preserve_volume,
@@ -317,8 +335,13 @@ struct Held<'a> {
 }
 
 /// One implicit step `(M + h W) X' = M X` from positions `x` with the held unknowns
-/// kept: the new positions and the conjugate-gradient iterations (summed over the
-/// systems; 0 direct).
+/// kept: the new positions, the conjugate-gradient iterations (summed over the
+/// systems; 0 direct) and the systems solved again directly. A system that PCG cannot
+/// solve to its tolerance is solved by sparse Cholesky: at large strengths `M + h W`
+/// is dominated by `h W`, whose rounding floor (about `1e-16 h |W| / |M|` of the
+/// residual) and the coarse level's (its tridiagonal `Z^T A Z` as ill-conditioned)
+/// lie above the 1e-12 asked for, and the recurrence breaks down there (on the bar
+/// from strength 300 on).
 fn implicit_step(
     op: &SpacetimeOperator,
     h: f64,
@@ -326,7 +349,7 @@ fn implicit_step(
     held: &Held<'_>,
     tridiagonal: bool,
     use_pcg: bool,
-) -> Result<(Vec<Vector3<f64>>, usize), SmoothError> {
+) -> Result<(Vec<Vector3<f64>>, usize, usize), SmoothError> {
     let v = op.n_vertices();
     let a = system_matrix(op, h);
     // b = M X - A Y, Y the positions at the fixed unknowns (zero elsewhere): the free
@@ -347,26 +370,47 @@ fn implicit_step(
         })
         .collect();
     let systems = systems(&a, op.pattern(), v, held.frame, &held.keep, tridiagonal, use_pcg)?;
-    let solved: Vec<Result<(Mat<f64>, usize), SmoothError>> = systems
+    let solved: Vec<Result<Solved, SmoothError>> = systems
         .par_iter()
         .map(|s| {
             let m = s.unknowns.len();
             let rhs = Mat::<f64>::from_fn(m, 3, |j, c| b[s.unknowns[j]][c]);
             let mut out = Mat::<f64>::from_fn(m, 3, |j, c| x[s.unknowns[j]][c]);
-            let info = s.solver.solve(rhs.as_ref(), out.as_mut())?;
-            Ok((out, info.iterations))
+            match s.solver.solve(rhs.as_ref(), out.as_mut()) {
+                Ok(info) => Ok((out, info.iterations, false)),
+                Err(BlockTriError::Breakdown { .. } | BlockTriError::NotConverged { .. }) if use_pcg => {
+                    let direct = direct_solver(&a, &s.unknowns)?;
+                    let (out, _) = direct.solve_new(rhs.as_ref())?;
+                    Ok((out, 0, true))
+                }
+                Err(e) => Err(e.into()),
+            }
         })
         .collect();
     let mut next = x.to_vec();
-    let mut iterations = 0;
+    let (mut iterations, mut fallbacks) = (0, 0);
     for (s, r) in systems.iter().zip(solved) {
-        let (out, its) = r?;
+        let (out, its, fallback) = r?;
         iterations += its;
+        fallbacks += usize::from(fallback);
         for (j, &g) in s.unknowns.iter().enumerate() {
             next[g] = Vector3::new(out[(j, 0)], out[(j, 1)], out[(j, 2)]);
         }
     }
-    Ok((next, iterations))
+    Ok((next, iterations, fallbacks))
+}
+
+/// A system's solution, its conjugate-gradient iterations, and whether it was solved
+/// again directly.
+type Solved = (Mat<f64>, usize, bool);
+
+/// Sparse Cholesky (nested dissection, supernodal) of the system's unknowns of `a`.
+fn direct_solver(a: &CsMat<f64>, unknowns: &[usize]) -> Result<DirectSolver, SmoothError> {
+    Ok(DirectSolver::new(
+        &principal_submatrix(a.view(), unknowns, None)?,
+        &Ordering::NestedDissection,
+        Factorisation::Supernodal,
+    )?)
 }
 
 /// Scales each free frame of `next` about its centroid (over vertices of some face) to

@@ -214,6 +214,32 @@ fn every_option_does_what_it_says() {
     assert!(max_diff(pcg.positions(), one.positions()) <= 1e-9);
 }
 
+/// A stiff step, where PCG's recurrence breaks down at a rounding floor above the 1e-12
+/// it asks for (on the bar from strength 300 on; before, the smoothing failed there
+/// with "the matrix is not positive definite"), is solved again by sparse Cholesky:
+/// the direct solver's result, counted in the report. A mild step needs no fallback,
+/// and a strength above 1e12 is refused, naming it.
+#[test]
+fn a_stiff_step_beyond_pcgs_reach_is_solved_directly() {
+    let seq = fixtures::bar(5);
+    let run = |strength: f64, solver: SolverChoice| {
+        smooth(&seq, &SmoothOptions { strength, solver, ..SmoothOptions::new(Alpha::Absolute(1.0)) })
+    };
+    for strength in [1e8, 1e12] {
+        let (pcg, r) = run(strength, SolverChoice::Pcg).unwrap();
+        let (direct, d) = run(strength, SolverChoice::Direct).unwrap();
+        assert_eq!(r.solver.name(), "pcg-block-gauss-seidel");
+        assert_eq!((r.direct_fallbacks, d.direct_fallbacks), (1, 0), "strength {strength}");
+        assert!(max_diff(pcg.positions(), direct.positions()) <= 1e-12, "strength {strength}");
+        assert!(max_diff(pcg.positions(), seq.positions()) > 1e-3, "strength {strength}: the step smooths");
+    }
+    let (_, mild) = run(1.0, SolverChoice::Pcg).unwrap();
+    assert_eq!(mild.direct_fallbacks, 0);
+    assert!(mild.linear_iterations[0] > 0);
+    let err = run(1e13, SolverChoice::Pcg).unwrap_err().to_string();
+    assert!(err.starts_with("strength: must be at most"), "{err}");
+}
+
 /// The options of one more step on `one` with the absolute alpha and `h` of the first.
 fn h_strength_of(seq: &Sequence, one: &Sequence, strength: f64) -> SmoothOptions {
     // h = s * mean_edge^2 of the input: the second step's strength keeps the first's h.

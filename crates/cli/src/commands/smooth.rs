@@ -69,8 +69,12 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(path) = &args.output.report {
         write_atomic(path, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }
+    let fallbacks = match report.direct_fallbacks {
+        0 => String::new(),
+        n => format!(", {n} system(s) beyond PCG's reach solved by sparse Cholesky"),
+    };
     println!(
-        "smoothed {} frames in {} step(s) (alpha {}, h {}, {} weights, {}) in {:.2} s; wrote {}{}",
+        "smoothed {} frames in {} step(s) (alpha {}, h {}, {} weights, {}{fallbacks}) in {:.2} s; wrote {}{}",
         out.n_frames(),
         report.steps,
         spacetime_geometry::Compact(report.alpha),
