@@ -224,7 +224,7 @@ impl Solver for FastDiagonalisation {
     fn solve(&self, b: MatRef<'_, f64>, x: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
         check_solve_shapes(self.dim(), b, &x)?;
         self.apply_inverse(b, x);
-        Ok(SolveInfo { iterations: 0, relative_residual: None })
+        Ok(SolveInfo { iterations: 0, relative_residual: None, direct_fallback: false })
     }
 }
 

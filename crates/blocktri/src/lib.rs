@@ -66,7 +66,7 @@ pub use matrix::{BlockTridiagonal, SYMMETRY_TOLERANCE};
 pub use meurant::Meurant;
 pub use ordering::{nested_dissection, Ordering};
 pub use pcg::{Correction, IdentityPreconditioner, Pcg, PcgOptions, Preconditioner};
-pub use solver::{DirectSolver, SolveInfo, Solver, SolverChoice, SolverMethod};
+pub use solver::{DirectSolver, PcgOrDirect, SolveInfo, Solver, SolverChoice, SolverMethod};
 pub use submatrix::principal_submatrix;
 pub use sums::dot4;
 

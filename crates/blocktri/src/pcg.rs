@@ -486,7 +486,7 @@ impl<P: Preconditioner> Solver for Pcg<P> {
             *kept = ws;
         }
         if converged {
-            return Ok(SolveInfo { iterations, relative_residual: Some(worst) });
+            return Ok(SolveInfo { iterations, relative_residual: Some(worst), direct_fallback: false });
         }
         Err(match breakdown {
             Some((iteration, cause)) => {

@@ -1,10 +1,13 @@
 //! The `Solver` trait every path of this crate implements, and the direct solvers.
 
 use crate::{
-    BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, Meurant, Ordering, ShapeError,
+    BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, Meurant, Ordering, Pcg,
+    Preconditioner, ShapeError,
 };
+use faer::reborrow::ReborrowMut;
 use faer::sparse::SparseColMat;
 use faer::{Mat, MatMut, MatRef};
+use std::sync::OnceLock;
 
 /// What a solve did.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -14,6 +17,9 @@ pub struct SolveInfo {
     /// The largest relative residual `|b - A x| / |b|` over the columns, where the
     /// solver computed it (iterative solvers do).
     pub relative_residual: Option<f64>,
+    /// Whether an iterative solve that could not finish was done again by sparse
+    /// Cholesky ([`PcgOrDirect`]); `iterations` are then the abandoned attempt's.
+    pub direct_fallback: bool,
 }
 
 /// Which solver an application should use for a symmetric positive definite system:
@@ -152,7 +158,7 @@ impl Solver for DirectSolver {
         check_solve_shapes(self.dim(), b, &x)?;
         x.copy_from(b);
         self.factor.solve_in_place(x);
-        Ok(SolveInfo { iterations: 0, relative_residual: None })
+        Ok(SolveInfo { iterations: 0, relative_residual: None, direct_fallback: false })
     }
 }
 
@@ -165,6 +171,54 @@ impl Solver for Meurant {
         check_solve_shapes(self.dim(), b, &x)?;
         x.copy_from(b);
         self.solve_in_place(x);
-        Ok(SolveInfo { iterations: 0, relative_residual: None })
+        Ok(SolveInfo { iterations: 0, relative_residual: None, direct_fallback: false })
+    }
+}
+
+/// [`Pcg`] with sparse Cholesky behind it: a solve that PCG cannot finish (it breaks
+/// down at its rounding floor, or runs out of iterations) is done again directly, with
+/// nested dissection on the whole matrix, factorised on first need and kept. A badly
+/// conditioned system then still gets its solution, not an error, at the direct
+/// solver's cost (its memory only when it is needed); the result says so
+/// ([`SolveInfo::direct_fallback`]). Any other error of PCG (a shape, a non-finite
+/// value) is returned as it is.
+pub struct PcgOrDirect<P> {
+    pcg: Pcg<P>,
+    direct: OnceLock<Result<DirectSolver, BlockTriError>>,
+}
+
+impl<P: Preconditioner> PcgOrDirect<P> {
+    /// `pcg`, with the direct solver behind it.
+    pub fn new(pcg: Pcg<P>) -> Self {
+        Self { pcg, direct: OnceLock::new() }
+    }
+
+    /// The conjugate-gradient solver.
+    pub fn pcg(&self) -> &Pcg<P> {
+        &self.pcg
+    }
+}
+
+impl<P: Preconditioner> Solver for PcgOrDirect<P> {
+    fn dim(&self) -> usize {
+        self.pcg.dim()
+    }
+
+    fn solve(&self, b: MatRef<'_, f64>, mut x: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
+        match self.pcg.solve(b, x.rb_mut()) {
+            Err(BlockTriError::Breakdown { iteration: iterations, .. })
+            | Err(BlockTriError::NotConverged { iterations, .. }) => {
+                let direct = self.direct.get_or_init(|| {
+                    DirectSolver::new(
+                        &self.pcg.matrix().to_sparse(),
+                        &Ordering::NestedDissection,
+                        Factorisation::Supernodal,
+                    )
+                });
+                let info = direct.as_ref().map_err(Clone::clone)?.solve(b, x)?;
+                Ok(SolveInfo { iterations, direct_fallback: true, ..info })
+            }
+            other => other,
+        }
     }
 }

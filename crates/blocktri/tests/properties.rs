@@ -655,6 +655,35 @@ fn pcg_gives_the_same_bits_on_any_number_of_threads() {
     }
 }
 
+/// PCG with sparse Cholesky behind it: where PCG finishes, its bits and no fallback;
+/// where it runs out of iterations, the direct solution (against a dense solve), the
+/// abandoned attempt's iterations and the fallback flagged; other errors as they are.
+#[test]
+fn pcg_or_direct_finishes_what_pcg_cannot() {
+    let a = shifted_laplacian(6, 40, 1e-4);
+    let b = Mat::<f64>::from_fn(a.dim(), 3, |i, c| ((i * 7 + c * 5) % 11) as f64 - 5.0);
+    let pcg = |max_iterations: usize| {
+        let pre = TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap());
+        Pcg::new(a.clone(), pre, PcgOptions { tolerance: 1e-12, max_iterations, reduction: None })
+    };
+    let (alone, info) = pcg(500).solve_new(b.as_ref()).unwrap();
+    assert!(info.iterations > 3 && !info.direct_fallback);
+    let (backed, backed_info) = PcgOrDirect::new(pcg(500)).solve_new(b.as_ref()).unwrap();
+    assert_eq!(backed_info, info);
+    assert_eq!(backed, alone);
+    // Three iterations are too few: PCG alone fails, the fallback solves.
+    assert!(matches!(pcg(3).solve_new(b.as_ref()), Err(BlockTriError::NotConverged { iterations: 3, .. })));
+    let fallback = PcgOrDirect::new(pcg(3));
+    for _ in 0..2 {
+        let (x, info) = fallback.solve_new(b.as_ref()).unwrap();
+        assert!(info.direct_fallback && info.iterations == 3, "{info:?}");
+        let dense = a.to_dense().llt(Side::Lower).unwrap().solve(&b);
+        assert!(norm((&x - &dense).as_ref()) <= 1e-10 * norm(dense.as_ref()));
+    }
+    let wrong = Mat::<f64>::zeros(a.dim() + 1, 1);
+    assert!(matches!(fallback.solve_new(wrong.as_ref()), Err(BlockTriError::Shape(_))));
+}
+
 #[test]
 fn the_coarse_correction_removes_the_slow_temporal_modes() {
     // 32 frames, each the Laplacian of a complete graph of 6 vertices (every other
