@@ -42,6 +42,8 @@ pub struct EditReport {
     pub solver: SolverMethod,
     /// Conjugate-gradient iterations per global step.
     pub linear_iterations: Vec<usize>,
+    /// Global solves that PCG could not finish, done again by sparse Cholesky.
+    pub direct_fallbacks: usize,
     /// Step-1 editor.
     pub keyframe_method: KeyframeMethod,
     /// Step-1 iterations.
@@ -466,6 +468,7 @@ impl Editor {
                 max_time_drift: 0.0,
                 solver: SolverMethod::CholeskyPerFrame,
                 linear_iterations: vec![],
+                direct_fallbacks: 0,
                 lambda: None,
                 timings,
             });
@@ -492,6 +495,7 @@ impl Editor {
             max_time_drift: result.max_time_drift,
             solver: result.solver,
             linear_iterations: result.linear_iterations,
+            direct_fallbacks: result.direct_fallbacks,
             lambda: result.lambda,
             timings,
         });
@@ -530,6 +534,7 @@ struct Step2 {
     max_time_drift: f64,
     solver: SolverMethod,
     linear_iterations: Vec<usize>,
+    direct_fallbacks: usize,
     lambda: Option<f64>,
     timings: Timings,
 }
@@ -551,6 +556,7 @@ impl ReportBase<'_> {
             lambda: s.lambda,
             solver: s.solver,
             linear_iterations: s.linear_iterations,
+            direct_fallbacks: s.direct_fallbacks,
             keyframe_method: file.keyframe_method,
             keyframe_iterations: self.key.iterations,
             keyframe_energy: self.key.energy.clone(),

@@ -14,13 +14,14 @@ use spacetime_blocktri::faer::sparse::SymbolicSparseColMat;
 use spacetime_blocktri::faer::{Mat, MatMut};
 use spacetime_blocktri::{
     principal_submatrix, BlockGaussSeidel, BlockTridiagonal, CholeskySymbolic, DirectSolver, Factorisation,
-    FrameFactors, Ordering, Pcg, PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
+    FrameFactors, Ordering, Pcg, PcgOptions, PcgOrDirect, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
 };
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::Compact;
 use spacetime_geometry::{Metric, Sequence};
 use sprs::CsMat;
 use std::ops::Range;
+use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -85,6 +86,10 @@ pub struct SpacetimeResult {
     pub max_time_drift: f64,
     /// Conjugate-gradient iterations of each global step (0 for direct solves).
     pub linear_iterations: Vec<usize>,
+    /// Global solves that PCG could not finish (a breakdown at its rounding floor, or
+    /// its iteration limit), done again by sparse Cholesky; their steps count 0 CG
+    /// iterations.
+    pub direct_fallbacks: usize,
     /// Which linear solver ran.
     pub solver: SolverMethod,
     /// Soft penalty used (soft mode).
@@ -114,6 +119,9 @@ pub struct SpacetimeProblem {
     /// Each system's right-hand sides and iterate, kept from one global step to the
     /// next (a step that finds them taken, by another at the same time, makes its own).
     buffers: Mutex<Vec<(Mat<f64>, Mat<f64>)>>,
+    /// Global solves that PCG could not finish and sparse Cholesky did
+    /// ([`PcgOrDirect`]), over the problem's life.
+    direct_fallbacks: AtomicUsize,
     n_frames: usize,
     sqrt_alpha: f64,
     /// `t^k` of each window frame.
@@ -257,7 +265,7 @@ fn soft_system(
         }
         let a = BlockTridiagonal::from_symmetric_blocks(diagonal, off)?;
         let pre = TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::RedBlack)?);
-        Box::new(Pcg::new(a, pre, policy.pcg))
+        Box::new(PcgOrDirect::new(Pcg::new(a, pre, policy.pcg)))
     } else {
         let m = principal_submatrix(w.view(), &unknowns, Some(&shift))?;
         Box::new(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?)
@@ -341,7 +349,7 @@ fn hard_systems(
                 (Some(a), Some(symbolic)) => {
                     let frames = FrameFactors::with_symbolic(&a, symbolic, &Ordering::LeastFill)?;
                     let pre = TwoLevel::new(&a, BlockGaussSeidel::from_factors(frames, SweepOrder::RedBlack));
-                    Box::new(Pcg::new(a, pre, policy.pcg))
+                    Box::new(PcgOrDirect::new(Pcg::new(a, pre, policy.pcg)))
                 }
                 _ => {
                     let m = principal_submatrix(w.view(), &unknowns, None)?;
@@ -533,6 +541,7 @@ impl SpacetimeProblem {
             systems,
             slots,
             buffers: Mutex::new(Vec::new()),
+            direct_fallbacks: AtomicUsize::new(0),
             n_frames: kw,
             sqrt_alpha,
             frame_times: window.times().to_vec(),
@@ -670,7 +679,10 @@ impl SpacetimeProblem {
                     }
                 });
                 let info = system.solver.solve(rhs.as_ref(), x.as_mut())?;
-                Ok(if system.iterative { info.iterations } else { 0 })
+                if info.direct_fallback {
+                    self.direct_fallbacks.fetch_add(1, AtomicOrdering::Relaxed);
+                }
+                Ok(if system.iterative && !info.direct_fallback { info.iterations } else { 0 })
             })
             .collect();
         let linear = solved.into_iter().sum::<Result<usize, ArapError>>();
@@ -784,6 +796,7 @@ impl SpacetimeProblem {
         timings: &mut Timings,
     ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
+        let fallbacks_before = self.direct_fallbacks.load(AtomicOrdering::Relaxed);
         let (mut local, mut global) = (0.0, 0.0);
         // One buffer of rotations, overwritten by every local step (on the 2 M
         // vertex-frame case 250 MB in double precision, 125 MB in single): identities
@@ -860,6 +873,7 @@ impl SpacetimeProblem {
             None => drop(anderson),
         }
         drop((r, g, spare));
+        log.direct_fallbacks = self.direct_fallbacks.load(AtomicOrdering::Relaxed) - fallbacks_before;
         Ok(self.result(x, log, iterations, stop_reason, *timings))
     }
 
@@ -915,6 +929,7 @@ impl SpacetimeProblem {
             stop_reason,
             max_time_drift,
             linear_iterations: log.linear_iterations,
+            direct_fallbacks: log.direct_fallbacks,
             solver: if self.is_iterative() {
                 SolverMethod::PcgBlockGaussSeidel
             } else {
@@ -1016,6 +1031,7 @@ struct IterationLog {
     energy: Vec<f64>,
     max_displacement: Vec<f64>,
     linear_iterations: Vec<usize>,
+    direct_fallbacks: usize,
 }
 
 /// The distance still to go estimated from the last two displacements, `d rho / (1 - rho)`

@@ -94,6 +94,29 @@ fn the_still_bar_at_alpha_1000_reaches_the_reference_energy_plain_and_accelerate
     }
 }
 
+/// At the tightest tolerances an edit may ask, the still bar at alpha 1000 takes PCG's
+/// global solves to their rounding floor, where they break down near the end; those
+/// solves are done again by sparse Cholesky (counted in the report), and the edit
+/// reaches the energy of the direct solver's edit (before, it stopped with "conjugate
+/// gradients broke down"). A looser tolerance needs no fallback.
+#[test]
+fn global_solves_beyond_pcgs_reach_are_done_directly() {
+    let run = |tolerance: f64, solver: &str| {
+        let (seq, edit) = bar_edit(1000.0, Acceleration::Anderson, 3000, tolerance);
+        let mut file = edit.file.clone();
+        file.solver = serde_json::from_str(&format!("{solver:?}")).unwrap();
+        let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
+        run_edit(&seq, &edit, &mut |_, _| {}).unwrap()
+    };
+    let (pcg, direct) = (run(1e-13, "pcg"), run(1e-13, "direct"));
+    assert!(pcg.report.converged && direct.report.converged);
+    assert!(pcg.report.direct_fallbacks > 0);
+    assert_eq!(direct.report.direct_fallbacks, 0);
+    let (e1, e2) = (*pcg.report.energy.last().unwrap(), *direct.report.energy.last().unwrap());
+    assert!((e1 - e2).abs() <= 1e-10 * e2, "{e1} against {e2}");
+    assert_eq!(run(1e-9, "pcg").report.direct_fallbacks, 0);
+}
+
 #[test]
 fn an_identity_edit_returns_the_input() {
     let seq = fixtures::wobbling_sphere(4);

@@ -7,8 +7,8 @@ use serde::Serialize;
 
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
-    principal_submatrix, BlockGaussSeidel, BlockTriError, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg,
-    PcgOptions, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
+    principal_submatrix, BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions,
+    PcgOrDirect, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
 };
 use spacetime_dec::{BlockView, Pattern, SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Compact, Metric, Sequence, Vector3};
@@ -228,9 +228,14 @@ fn systems(
                 Some(full) => {
                     let sub = full.principal(run, keep)?;
                     let pre = TwoLevel::new(&sub, BlockGaussSeidel::new(&sub, SweepOrder::RedBlack)?);
-                    Box::new(Pcg::new(sub, pre, PcgOptions { tolerance: 1e-12, max_iterations: 5000, reduction: None }))
+                    let options = PcgOptions { tolerance: 1e-12, max_iterations: 5000, reduction: None };
+                    Box::new(PcgOrDirect::new(Pcg::new(sub, pre, options)))
                 }
-                None => Box::new(direct_solver(a, &unknowns)?),
+                None => Box::new(DirectSolver::new(
+                    &principal_submatrix(a.view(), &unknowns, None)?,
+                    &Ordering::NestedDissection,
+                    Factorisation::Supernodal,
+                )?),
             };
             Ok(System { unknowns, solver })
         })
@@ -336,12 +341,11 @@ struct Held<'a> {
 
 /// One implicit step `(M + h W) X' = M X` from positions `x` with the held unknowns
 /// kept: the new positions, the conjugate-gradient iterations (summed over the
-/// systems; 0 direct) and the systems solved again directly. A system that PCG cannot
-/// solve to its tolerance is solved by sparse Cholesky: at large strengths `M + h W`
-/// is dominated by `h W`, whose rounding floor (about `1e-16 h |W| / |M|` of the
-/// residual) and the coarse level's (its tridiagonal `Z^T A Z` as ill-conditioned)
-/// lie above the 1e-12 asked for, and the recurrence breaks down there (on the bar
-/// from strength 300 on).
+/// systems; 0 direct) and the systems solved again directly ([`PcgOrDirect`]): at
+/// large strengths `M + h W` is dominated by `h W`, whose rounding floor (about
+/// `1e-16 h |W| / |M|` of the residual) and the coarse level's (its tridiagonal
+/// `Z^T A Z` as ill-conditioned) lie above the 1e-12 asked for, and the recurrence
+/// breaks down there (on the bar from strength 300 on).
 fn implicit_step(
     op: &SpacetimeOperator,
     h: f64,
@@ -376,15 +380,8 @@ fn implicit_step(
             let m = s.unknowns.len();
             let rhs = Mat::<f64>::from_fn(m, 3, |j, c| b[s.unknowns[j]][c]);
             let mut out = Mat::<f64>::from_fn(m, 3, |j, c| x[s.unknowns[j]][c]);
-            match s.solver.solve(rhs.as_ref(), out.as_mut()) {
-                Ok(info) => Ok((out, info.iterations, false)),
-                Err(BlockTriError::Breakdown { .. } | BlockTriError::NotConverged { .. }) if use_pcg => {
-                    let direct = direct_solver(&a, &s.unknowns)?;
-                    let (out, _) = direct.solve_new(rhs.as_ref())?;
-                    Ok((out, 0, true))
-                }
-                Err(e) => Err(e.into()),
-            }
+            let info = s.solver.solve(rhs.as_ref(), out.as_mut())?;
+            Ok((out, if info.direct_fallback { 0 } else { info.iterations }, info.direct_fallback))
         })
         .collect();
     let mut next = x.to_vec();
@@ -403,15 +400,6 @@ fn implicit_step(
 /// A system's solution, its conjugate-gradient iterations, and whether it was solved
 /// again directly.
 type Solved = (Mat<f64>, usize, bool);
-
-/// Sparse Cholesky (nested dissection, supernodal) of the system's unknowns of `a`.
-fn direct_solver(a: &CsMat<f64>, unknowns: &[usize]) -> Result<DirectSolver, SmoothError> {
-    Ok(DirectSolver::new(
-        &principal_submatrix(a.view(), unknowns, None)?,
-        &Ordering::NestedDissection,
-        Factorisation::Supernodal,
-    )?)
-}
 
 /// Scales each free frame of `next` about its centroid (over vertices of some face) to
 /// the input volume `volumes[k]`; `held`: the fixed frames and the vertices of no face.

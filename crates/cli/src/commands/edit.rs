@@ -70,8 +70,12 @@ pub fn run(args: Args) -> Result<()> {
         let with_timings = serde_json::to_string_pretty(r).unwrap_or(report_json);
         write_atomic(path, with_timings.as_bytes())?;
     }
+    let fallbacks = match r.direct_fallbacks {
+        0 => String::new(),
+        n => format!(", {n} global solve(s) beyond PCG's reach done by sparse Cholesky"),
+    };
     println!(
-        "{} after {} iterations (alpha {}, {} weights, {} constraints, {}); energy {:.6e}; wrote {} frames to {}{}",
+        "{} after {} iterations (alpha {}, {} weights, {} constraints, {}{fallbacks}); energy {:.6e}; wrote {} frames to {}{}",
         match r.stop_reason {
             StopReason::Converged => "converged",
             StopReason::MaxIterations => "did NOT converge (iteration limit)",
