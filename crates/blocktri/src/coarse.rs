@@ -9,7 +9,7 @@
 
 use crate::matrix::{block_rows, column_slices, column_slices_mut, copy_unless_sliced, has_sliced_columns};
 use crate::sums::in_block_order;
-use crate::{dot4 as dot, BlockTridiagonal, Preconditioner};
+use crate::{dot4 as dot, BlockShift, BlockTridiagonal, Preconditioner};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut, MatRef};
 use rayon::prelude::*;
@@ -109,34 +109,27 @@ impl BlockConstants {
             .collect()
     }
 
+    /// Block `j`'s parts of `(A Z)^T x` in one column: `(s_j . x_j, d_(j-1) . x_j,
+    /// d_j . x_j)`, the terms that block `j` of `x` gives to itself and to its
+    /// neighbours (zero where there is no neighbour).
+    fn az_parts(&self, j: usize, xj: &[f64]) -> [f64; 3] {
+        let mut t = [dot(&self.row_sums[j], xj), 0.0, 0.0];
+        if j > 0 {
+            t[1] = dot(&self.couplings[j - 1], xj);
+        }
+        if j + 1 < self.num_blocks() {
+            t[2] = dot(&self.couplings[j], xj);
+        }
+        t
+    }
+
     /// Per block `k` and column `c`, `((A Z)^T x)[k][c] = s_k . x_k + d_(k-1) . x_(k-1) + d_k . x_(k+1)`,
-    /// reading each block of `x` once: block `j` gives `s_j . x_j` to itself and
-    /// `d_(j-1) . x_j`, `d_j . x_j` to its neighbours.
-    fn restrict_az(&self, x: &[&[f64]]) -> Vec<Vec<f64>> {
-        let n = self.block_size;
+    /// from every block's [`Self::az_parts`] (`parts[j][c]`).
+    fn combine_az(&self, parts: &[Vec<[f64; 3]>]) -> Vec<Vec<f64>> {
         let k_count = self.num_blocks();
-        // Per block j and column c: (s_j . x_j, d_(j-1) . x_j, d_j . x_j).
-        let parts: Vec<Vec<[f64; 3]>> = (0..k_count)
-            .into_par_iter()
-            .map(|j| {
-                x.iter()
-                    .map(|xc| {
-                        let xj = &xc[j * n..(j + 1) * n];
-                        let mut t = [dot(&self.row_sums[j], xj), 0.0, 0.0];
-                        if j > 0 {
-                            t[1] = dot(&self.couplings[j - 1], xj);
-                        }
-                        if j + 1 < k_count {
-                            t[2] = dot(&self.couplings[j], xj);
-                        }
-                        t
-                    })
-                    .collect()
-            })
-            .collect();
         (0..k_count)
             .map(|k| {
-                (0..x.len())
+                (0..parts[k].len())
                     .map(|c| {
                         let mut v = parts[k][c][0];
                         if k > 0 {
@@ -241,25 +234,54 @@ impl<P: Preconditioner> Preconditioner for TwoLevel<P> {
     fn apply_and_dot(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) -> Vec<f64> {
         self.apply_summing(r, z, true)
     }
+
+    /// `w = M^-1 (r - A Z y)` the smoother's output and `t = y - E^-1 (A Z)^T w` the
+    /// coarse shift: `r^T z = sum_k (r_k^T w_k + t_k 1^T r_k)`, the first summed from each block of
+    /// `w` as the smoother finishes it, the second from the restriction `Z^T r` that
+    /// the coarse solve needs anyway. So `z` is never written: conjugate gradients add
+    /// `t` as they form the next direction, and the pass over `z` that would add it
+    /// (reading `r` for the dot product, reading and writing `z`) is gone.
+    fn apply_deferring(&self, r: MatRef<'_, f64>, w: MatMut<'_, f64>) -> (Vec<f64>, Option<BlockShift>) {
+        let Some(coarse) = &self.coarse else {
+            return self.smoother.apply_deferring(r, w);
+        };
+        if !has_sliced_columns(w.rb()) {
+            return (self.apply_and_dot(r, w), None);
+        }
+        let r_copy = copy_unless_sliced(r);
+        let r = r_copy.as_ref().map_or(r, |m| m.as_ref());
+        let Smoothed { shift, restricted, rw } = self.smooth(coarse, r, w, true);
+        let parts: Vec<Vec<f64>> = rw
+            .iter()
+            .zip(&shift)
+            .zip(&restricted)
+            .map(|((rw, t), g)| rw.iter().zip(t).zip(g).map(|((rw, t), g)| rw + t * g).collect())
+            .collect();
+        (in_block_order(parts, r.ncols()), Some(BlockShift { block_size: coarse.block_size, shift }))
+    }
+}
+
+/// One application's smoother part ([`TwoLevel::smooth`]).
+struct Smoothed {
+    /// `t = y - E^-1 (A Z)^T w`, `[block][column]`: `z = w + Z t`.
+    shift: Vec<Vec<f64>>,
+    /// `Z^T r`, `[block][column]`.
+    restricted: Vec<Vec<f64>>,
+    /// `r_k^T w_k`, `[block][column]`, where asked for (else empty).
+    rw: Vec<Vec<f64>>,
 }
 
 impl<P: Preconditioner> TwoLevel<P> {
-    /// [`Preconditioner::apply`], and with `dots` each column's `r^T z`
-    /// ([`Preconditioner::apply_and_dot`]; else an empty vector).
-    fn apply_summing(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>, dots: bool) -> Vec<f64> {
-        let Some(coarse) = &self.coarse else {
-            if dots {
-                return self.smoother.apply_and_dot(r, z);
-            }
-            self.smoother.apply(r, z);
-            return Vec::new();
-        };
-        let (n, k_count, cols) = (coarse.block_size, coarse.num_blocks(), r.ncols());
-        let r_copy = copy_unless_sliced(r);
-        let r = r_copy.as_ref().map_or(r, |m| m.as_ref());
+    /// The smoother's part of an application, `r` and `w` with sliced columns:
+    /// `w = M^-1 (r - A Z y)` with `y = E^-1 Z^T r`, and the shift
+    /// `t = y - E^-1 (A Z)^T w`, so that `z = w + Z t`. `(A Z)^T w`, and with `dots`
+    /// each block's `r_k^T w_k`, are summed from each block of `w` as soon as the
+    /// smoother has finished it, while its rows are in cache.
+    fn smooth(&self, coarse: &BlockConstants, r: MatRef<'_, f64>, w: MatMut<'_, f64>, dots: bool) -> Smoothed {
+        let (n, k_count) = (coarse.block_size, coarse.num_blocks());
         let rs = column_slices(r);
-        // y = E^-1 Z^T r.
-        let mut y = coarse.restrict(&rs);
+        let restricted = coarse.restrict(&rs);
+        let mut y = restricted.clone();
         coarse.solve_columns(&mut y);
         // The smoother of r1 = r - (A Z) y, each block of r corrected as it is read
         // (no copy of r): block k of column c of (A Z) y is
@@ -287,20 +309,62 @@ impl<P: Preconditioner> TwoLevel<P> {
                 }
             }
         };
+        // Per column: block k's three parts of (A Z)^T w, then r_k^T w_k.
+        let finish = |k: usize, wk: MatRef<'_, f64>| -> Vec<f64> {
+            let copy = copy_unless_sliced(wk);
+            let wk = copy.as_ref().map_or(wk, |m| m.as_ref());
+            let mut out = Vec::with_capacity(4 * wk.ncols());
+            for (c, xk) in column_slices(wk).into_iter().enumerate() {
+                out.extend(coarse.az_parts(k, xk));
+                out.push(if dots { dot(&rs[c][k * n..(k + 1) * n], xk) } else { 0.0 });
+            }
+            out
+        };
+        let cols = r.ncols();
+        let mut w = w;
+        let mut finished = self.smoother.apply_corrected_finishing(r, n, &correction, &finish, w.rb_mut());
+        if finished.len() != k_count || finished.iter().any(|f| f.len() != 4 * cols) {
+            // A smoother that did not finish every block: finish them now.
+            finished = crate::pcg::finish_blocks(w.rb(), n, &finish);
+        }
+        let az: Vec<Vec<[f64; 3]>> =
+            finished.iter().map(|f| f.chunks_exact(4).map(|p| [p[0], p[1], p[2]]).collect()).collect();
+        let mut y2 = coarse.combine_az(&az);
+        coarse.solve_columns(&mut y2);
+        let shift = y.iter().zip(&y2).map(|(y, y2)| y.iter().zip(y2).map(|(a, b)| a - b).collect()).collect();
+        let rw = match dots {
+            true => finished.iter().map(|f| f.chunks_exact(4).map(|p| p[3]).collect()).collect(),
+            false => Vec::new(),
+        };
+        Smoothed { shift, restricted, rw }
+    }
+
+    /// [`Preconditioner::apply`], and with `dots` each column's `r^T z`
+    /// ([`Preconditioner::apply_and_dot`]; else an empty vector).
+    fn apply_summing(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>, dots: bool) -> Vec<f64> {
+        let Some(coarse) = &self.coarse else {
+            if dots {
+                return self.smoother.apply_and_dot(r, z);
+            }
+            self.smoother.apply(r, z);
+            return Vec::new();
+        };
+        let (n, k_count, cols) = (coarse.block_size, coarse.num_blocks(), r.ncols());
+        let r_copy = copy_unless_sliced(r);
+        let r = r_copy.as_ref().map_or(r, |m| m.as_ref());
+        let rs = column_slices(r);
         let mut z_copy = (!has_sliced_columns(z.rb())).then(|| Mat::<f64>::zeros(n * k_count, cols));
         let mut w = match z_copy.as_mut() {
             Some(m) => m.as_mut(),
             None => z.rb_mut(),
         };
-        self.smoother.apply_corrected(r, n, &correction, w.rb_mut());
-        let mut y2 = coarse.restrict_az(&column_slices(w.rb()));
-        coarse.solve_columns(&mut y2);
+        let shift = self.smooth(coarse, r, w.rb_mut(), false).shift;
         let parts: Vec<Vec<f64>> = block_rows(column_slices_mut(w), n, k_count)
             .into_par_iter()
             .enumerate()
             .map(|(k, mut wk)| {
                 for (c, b) in wk.iter_mut().enumerate() {
-                    let shift = y[k][c] - y2[k][c];
+                    let shift = shift[k][c];
                     for v in b.iter_mut() {
                         *v += shift;
                     }

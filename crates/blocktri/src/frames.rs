@@ -1,7 +1,7 @@
 //! Preconditioners from exact per-frame (per-block) factorisations: block-Jacobi and
 //! block symmetric Gauss-Seidel over frames.
 
-use crate::pcg::{apply_corrected_in_a_copy, Correction};
+use crate::pcg::{apply_corrected_in_a_copy, finish_blocks, Correction, Finish};
 use crate::{
     BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, InterleavedCholesky, Ordering,
     Precision, Preconditioner, ShapeError,
@@ -135,6 +135,9 @@ impl FrameFactors {
     /// terms taken from `z` where `couple` says so. A coupled neighbour of a block in
     /// `blocks` must not be in `blocks` itself (each phase of the sweeps is so), which
     /// lets every block be written in place while its neighbours are read.
+    /// With `finish`, each solved block's rows are then given to it, and its results
+    /// returned with the block's index.
+    #[allow(clippy::too_many_arguments)]
     fn solve_blocks(
         &self,
         blocks: &[usize],
@@ -143,7 +146,8 @@ impl FrameFactors {
         couple_prev: bool,
         couple_next: bool,
         correction: Option<&Correction<'_>>,
-    ) {
+        finish: Option<&Finish<'_>>,
+    ) -> Vec<(usize, Vec<f64>)> {
         let n = self.block_size;
         let k_count = self.num_blocks();
         let mut written = vec![false; k_count];
@@ -168,7 +172,7 @@ impl FrameFactors {
         // Invariant: a phase writes frames whose coupled neighbours it only reads (red-black
         // colours, or one frame at a time), so every neighbour asked for is a read one.
         let neighbour = |k: usize| read[k].expect("a coupled neighbour is not written in the same phase");
-        targets.into_par_iter().for_each(|(k, mut zk)| {
+        let finished = targets.into_par_iter().filter_map(|(k, mut zk)| {
             zk.copy_from(r.subrows(k * n, n));
             if let Some(correct) = correction {
                 for c in 0..zk.ncols() {
@@ -193,9 +197,20 @@ impl FrameFactors {
                     }
                 }
             }
-            self.factors[k].solve_in_place(zk);
+            self.factors[k].solve_in_place(zk.rb_mut());
+            finish.map(|f| (k, f(k, zk.rb())))
         });
+        finished.collect()
     }
+}
+
+/// Per-block results ([`Finish`]) given with their blocks' indices, in block order.
+fn in_order(k_count: usize, results: impl IntoIterator<Item = (usize, Vec<f64>)>) -> Vec<Vec<f64>> {
+    let mut ordered = vec![Vec::new(); k_count];
+    for (k, result) in results {
+        ordered[k] = result;
+    }
+    ordered
 }
 
 /// The factor of diagonal block `k`: with `symbolic` where the block has its pattern,
@@ -255,22 +270,45 @@ impl BlockJacobi {
 }
 
 impl BlockJacobi {
-    fn solve(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>, correction: Option<&Correction<'_>>) {
-        let all: Vec<usize> = (0..self.frames.num_blocks()).collect();
-        self.frames.solve_blocks(&all, r, z.as_mut(), false, false, correction);
+    fn solve(
+        &self,
+        r: MatRef<'_, f64>,
+        mut z: MatMut<'_, f64>,
+        correction: Option<&Correction<'_>>,
+        finish: Option<&Finish<'_>>,
+    ) -> Vec<Vec<f64>> {
+        let k_count = self.frames.num_blocks();
+        let all: Vec<usize> = (0..k_count).collect();
+        in_order(k_count, self.frames.solve_blocks(&all, r, z.as_mut(), false, false, correction, finish))
     }
 }
 
 impl Preconditioner for BlockJacobi {
     fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) {
-        self.solve(r, z, None);
+        self.solve(r, z, None, None);
     }
 
     fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
         if block_size != self.frames.block_size {
             return apply_corrected_in_a_copy(self, r, block_size, correction, z);
         }
-        self.solve(r, z, Some(correction));
+        self.solve(r, z, Some(correction), None);
+    }
+
+    /// Each block finished as soon as it is solved.
+    fn apply_corrected_finishing(
+        &self,
+        r: MatRef<'_, f64>,
+        block_size: usize,
+        correction: &Correction<'_>,
+        finish: &Finish<'_>,
+        mut z: MatMut<'_, f64>,
+    ) -> Vec<Vec<f64>> {
+        if block_size != self.frames.block_size {
+            apply_corrected_in_a_copy(self, r, block_size, correction, z.rb_mut());
+            return finish_blocks(z.rb(), block_size, finish);
+        }
+        self.solve(r, z, Some(correction), Some(finish))
     }
 
     fn name(&self) -> &'static str {
@@ -315,42 +353,75 @@ impl Preconditioner for BlockGaussSeidel {
     }
 
     fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) {
-        self.sweep(r, z, None);
+        self.sweep(r, z, None, None);
     }
 
     fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
         if block_size != self.frames.block_size {
             return apply_corrected_in_a_copy(self, r, block_size, correction, z);
         }
-        self.sweep(r, z, Some(correction));
+        self.sweep(r, z, Some(correction), None);
+    }
+
+    /// Each block finished in the phase that writes it last: red-black's odd blocks in
+    /// its second phase and its even blocks in the third; in natural order the last
+    /// block in the forward sweep, the others in the backward one.
+    fn apply_corrected_finishing(
+        &self,
+        r: MatRef<'_, f64>,
+        block_size: usize,
+        correction: &Correction<'_>,
+        finish: &Finish<'_>,
+        mut z: MatMut<'_, f64>,
+    ) -> Vec<Vec<f64>> {
+        if block_size != self.frames.block_size {
+            apply_corrected_in_a_copy(self, r, block_size, correction, z.rb_mut());
+            return finish_blocks(z.rb(), block_size, finish);
+        }
+        self.sweep(r, z, Some(correction), Some(finish))
     }
 }
 
 impl BlockGaussSeidel {
     /// The sweeps of [`Preconditioner::apply`], `r`'s blocks corrected as they are read.
-    fn sweep(&self, r: MatRef<'_, f64>, mut z: MatMut<'_, f64>, correction: Option<&Correction<'_>>) {
+    /// With `finish`, each block's final rows are given to it, its results returned in
+    /// block order.
+    fn sweep(
+        &self,
+        r: MatRef<'_, f64>,
+        mut z: MatMut<'_, f64>,
+        correction: Option<&Correction<'_>>,
+        finish: Option<&Finish<'_>>,
+    ) -> Vec<Vec<f64>> {
         let k_count = self.frames.num_blocks();
+        let f = &self.frames;
+        let mut finished = Vec::with_capacity(if finish.is_some() { k_count } else { 0 });
         // Every block is written before any block reads it as a neighbour, except the
         // neighbours of the first phase, which are not coupled; so `z` needs no clearing.
         match self.order {
             SweepOrder::RedBlack => {
                 let red: Vec<usize> = (0..k_count).step_by(2).collect();
                 let black: Vec<usize> = (1..k_count).step_by(2).collect();
-                self.frames.solve_blocks(&red, r, z.as_mut(), false, false, correction);
-                self.frames.solve_blocks(&black, r, z.as_mut(), true, true, correction);
-                self.frames.solve_blocks(&red, r, z.as_mut(), true, true, correction);
+                f.solve_blocks(&red, r, z.as_mut(), false, false, correction, None);
+                finished.extend(f.solve_blocks(&black, r, z.as_mut(), true, true, correction, finish));
+                finished.extend(f.solve_blocks(&red, r, z.as_mut(), true, true, correction, finish));
             }
             SweepOrder::Natural => {
-                // Forward: y_k = L_k^-1 (r_k - D_(k-1) y_(k-1)).
+                // Forward: y_k = L_k^-1 (r_k - D_(k-1) y_(k-1)); the last block's is final.
                 for k in 0..k_count {
-                    self.frames.solve_blocks(&[k], r, z.as_mut(), true, false, correction);
+                    let last = (k + 1 == k_count).then_some(finish).flatten();
+                    finished.extend(f.solve_blocks(&[k], r, z.as_mut(), true, false, correction, last));
                 }
                 // Backward: x_k = L_k^-1 (r_k - D_(k-1) y_(k-1) - D_k x_(k+1)); block k-1
                 // still holds y, block k+1 already holds x.
                 for k in (0..k_count.saturating_sub(1)).rev() {
-                    self.frames.solve_blocks(&[k], r, z.as_mut(), true, true, correction);
+                    finished.extend(f.solve_blocks(&[k], r, z.as_mut(), true, true, correction, finish));
                 }
             }
+        }
+        match finish {
+            Some(_) => in_order(k_count, finished),
+            None => Vec::new(),
         }
     }
 }

@@ -65,7 +65,7 @@ pub use lanes::{InterleavedCholesky, Lane, Precision, LANES};
 pub use matrix::{BlockTridiagonal, SYMMETRY_TOLERANCE};
 pub use meurant::Meurant;
 pub use ordering::{nested_dissection, Ordering};
-pub use pcg::{Correction, IdentityPreconditioner, Pcg, PcgOptions, Preconditioner};
+pub use pcg::{BlockShift, Correction, Finish, IdentityPreconditioner, Pcg, PcgOptions, Preconditioner};
 pub use solver::{DirectSolver, PcgOrDirect, SolveInfo, Solver, SolverChoice, SolverMethod};
 pub use submatrix::principal_submatrix;
 pub use sums::dot4;

@@ -28,6 +28,31 @@ pub trait Preconditioner: Send + Sync {
         apply_corrected_in_a_copy(self, r, block_size, correction, z);
     }
 
+    /// [`Self::apply_corrected`], then `finish(k, z_k)` on each block `k` of `block_size`
+    /// rows of the result, returning what it returns in block order. The default calls
+    /// `finish` after the application; a frame smoother calls it on each block as soon as
+    /// the block's rows are final, while they are in cache.
+    fn apply_corrected_finishing(
+        &self,
+        r: MatRef<'_, f64>,
+        block_size: usize,
+        correction: &Correction<'_>,
+        finish: &Finish<'_>,
+        mut z: MatMut<'_, f64>,
+    ) -> Vec<Vec<f64>> {
+        self.apply_corrected(r, block_size, correction, z.rb_mut());
+        finish_blocks(z.rb(), block_size, finish)
+    }
+
+    /// [`Self::apply_and_dot`] with a block-wise constant part of `z` left to the caller:
+    /// it writes `w` and returns `r^T z` and the shift `t` with `z = w + Z t`
+    /// ([`BlockShift`]), which conjugate gradients add in the pass that forms their next
+    /// direction instead of in a pass of its own. The default writes `z` itself (no
+    /// shift).
+    fn apply_deferring(&self, r: MatRef<'_, f64>, w: MatMut<'_, f64>) -> (Vec<f64>, Option<BlockShift>) {
+        (self.apply_and_dot(r, w), None)
+    }
+
     /// [`Self::apply`], returning `r_c^T z_c` for each column `c` as well (the
     /// recurrence of conjugate gradients needs it next). The default sums after the
     /// application, over fixed chunks added in order; a preconditioner whose last pass
@@ -63,6 +88,34 @@ pub(crate) fn apply_corrected_in_a_copy<M: Preconditioner + ?Sized>(
 /// A correction of a preconditioner's input by block rows ([`Preconditioner::apply_corrected`]):
 /// `(block, column, rows)`.
 pub type Correction<'a> = dyn Fn(usize, usize, &mut [f64]) + Sync + 'a;
+
+/// What is computed from each block of a preconditioner's output once it is final
+/// ([`Preconditioner::apply_corrected_finishing`]): `(block, its rows of every column)`.
+pub type Finish<'a> = dyn Fn(usize, MatRef<'_, f64>) -> Vec<f64> + Sync + 'a;
+
+/// [`Preconditioner::apply_corrected_finishing`]'s `finish` on each block of `z`, in
+/// parallel, the results in block order.
+pub(crate) fn finish_blocks(z: MatRef<'_, f64>, block_size: usize, finish: &Finish<'_>) -> Vec<Vec<f64>> {
+    let size = block_size.max(1);
+    (0..z.nrows().div_ceil(size))
+        .into_par_iter()
+        .map(|k| {
+            let start = k * size;
+            finish(k, z.subrows(start, size.min(z.nrows() - start)))
+        })
+        .collect()
+}
+
+/// A block-wise constant vector `Z t` per column, `Z` the indicator columns of blocks of
+/// `block_size` rows: `shift[k][c]` on block `k`'s rows of column `c`. It is the part of
+/// `z = M^-1 r` that [`Preconditioner::apply_deferring`] leaves to its caller.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockShift {
+    /// Rows per block.
+    pub block_size: usize,
+    /// `t[k][c]`.
+    pub shift: Vec<Vec<f64>>,
+}
 
 /// No preconditioning (plain conjugate gradients).
 #[derive(Debug, Clone, Copy, Default)]
@@ -220,6 +273,37 @@ fn update(x: &mut [f64], r: &mut [f64], p: &[f64], q: &[f64], s: f64) -> f64 {
     )
 }
 
+/// The next search direction of one column, `p = z + beta p` (`p = z` for the first,
+/// `beta` `None`), where `z = w`, or `z = w + Z t` given `(block_size, t)`: the
+/// preconditioner's shift added here ([`Preconditioner::apply_deferring`]), each entry
+/// `z_i = w_i + t_k` exactly as a pass of its own would form it.
+fn direction(p: &mut [f64], w: &[f64], beta: Option<f64>, shift: Option<(usize, &[f64])>) {
+    let rows = |p: &mut [f64], w: &[f64], t: f64| match beta {
+        Some(beta) => p.iter_mut().zip(w).for_each(|(pi, wi)| *pi = (wi + t) + beta * *pi),
+        None => p.iter_mut().zip(w).for_each(|(pi, wi)| *pi = wi + t),
+    };
+    let unshifted = |p: &mut [f64], w: &[f64]| match beta {
+        Some(beta) => p.iter_mut().zip(w).for_each(|(pi, wi)| *pi = wi + beta * *pi),
+        None => p.copy_from_slice(w),
+    };
+    if let Some((n, t)) = shift {
+        assert_eq!(t.len(), p.len().div_ceil(n.max(1)), "one shift per block");
+    }
+    match shift {
+        Some((n, t)) if n > 0 => {
+            p.par_chunks_mut(n).zip(w.par_chunks(n)).zip(t.par_iter()).for_each(|((p, w), &t)| rows(p, w, t))
+        }
+        _ => p.par_chunks_mut(CHUNK).zip(w.par_chunks(CHUNK)).for_each(|(p, w)| unshifted(p, w)),
+    }
+}
+
+impl BlockShift {
+    /// Column `c`'s shifts, one per block, with the block size.
+    fn column(&self, c: usize) -> (usize, Vec<f64>) {
+        (self.block_size, self.shift.iter().map(|t| t[c]).collect())
+    }
+}
+
 /// Column `c` of `m`, whose rows are contiguous ([`Run::new`] sees to it).
 fn column<'m>(m: MatRef<'m, f64>, c: usize) -> &'m [f64] {
     m.col(c).try_as_col_major().expect("contiguous rows").as_slice()
@@ -348,14 +432,23 @@ impl<'a> Run<'a> {
 
     /// `z = M^-1 r` and the first directions `p = z`.
     fn first_direction(&mut self, preconditioner: &impl Preconditioner) {
-        self.rz = if self.any_active() {
-            preconditioner.apply_and_dot(self.r.as_ref(), self.work.as_mut())
+        let (rz, shift) = if self.any_active() {
+            preconditioner.apply_deferring(self.r.as_ref(), self.work.as_mut())
         } else {
             self.work.fill(0.0); // a reused buffer: no earlier solve's values
-            vec![0.0; self.cols()]
+            (vec![0.0; self.cols()], None)
         };
+        self.rz = rz;
         self.true_r_current = false;
-        self.p.copy_from(&*self.work);
+        for c in 0..self.cols() {
+            let t = shift.as_ref().map(|s| s.column(c));
+            direction(
+                self.p.col_as_slice_mut(c),
+                self.work.col_as_slice(c),
+                None,
+                t.as_ref().map(|(n, t)| (*n, &t[..])),
+            );
+        }
         for c in 0..self.cols() {
             if let Some(cause) = rz_breakdown(self.rz[c]).filter(|_| self.active[c]) {
                 self.stop(c, 0, cause);
@@ -398,7 +491,7 @@ impl<'a> Run<'a> {
 
     /// `z = M^-1 r`, `p = z + (r^T z / r_old^T z_old) p` for the running columns.
     fn next_direction(&mut self, preconditioner: &impl Preconditioner, iteration: usize) {
-        let rz = preconditioner.apply_and_dot(self.r.as_ref(), self.work.as_mut());
+        let (rz, shift) = preconditioner.apply_deferring(self.r.as_ref(), self.work.as_mut());
         self.true_r_current = false;
         for (c, &rz_new) in rz.iter().enumerate() {
             if !self.active[c] {
@@ -410,12 +503,9 @@ impl<'a> Run<'a> {
             }
             let beta = rz_new / self.rz[c];
             self.rz[c] = rz_new;
-            let z = self.work.col_as_slice(c);
-            self.p.col_as_slice_mut(c).par_chunks_mut(CHUNK).zip(z.par_chunks(CHUNK)).for_each(|(p, z)| {
-                for (pi, zi) in p.iter_mut().zip(z) {
-                    *pi = zi + beta * *pi;
-                }
-            });
+            let t = shift.as_ref().map(|s| s.column(c));
+            let t = t.as_ref().map(|(n, t)| (*n, &t[..]));
+            direction(self.p.col_as_slice_mut(c), self.work.col_as_slice(c), Some(beta), t);
         }
     }
 

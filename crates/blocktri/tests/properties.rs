@@ -250,6 +250,89 @@ proptest! {
         }
     }
 
+    /// The deferred form: `apply_deferring` writes `w` and returns the shift `t` with
+    /// `w_i + t_k` (block `k` of row `i`) `apply`'s bits, and `r^T z` within rounding of
+    /// the dense sum, for the two-level preconditioner around each smoother; a
+    /// preconditioner without a coarse level writes `z` itself and no shift.
+    #[test]
+    fn a_deferred_shift_completes_the_application(case in case_strategy(), cols in 1usize..6) {
+        let a = case.matrix();
+        let (dim, n) = (a.dim(), a.block_size());
+        let r = Mat::<f64>::from_fn(dim, cols, |i, c| ((i * 5 + c * 11) % 13) as f64 - 6.0);
+        let gs = BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap();
+        let preconditioners: Vec<Box<dyn Preconditioner>> = vec![
+            Box::new(TwoLevel::new(&a, gs.clone())),
+            Box::new(TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::Natural).unwrap())),
+            Box::new(TwoLevel::new(&a, BlockJacobi::new(&a).unwrap())),
+            Box::new(gs),
+            Box::new(IdentityPreconditioner),
+        ];
+        for m in &preconditioners {
+            let mut z = Mat::<f64>::zeros(dim, cols);
+            m.apply(r.as_ref(), z.as_mut());
+            let mut w = Mat::<f64>::zeros(dim, cols);
+            let (dots, shift) = m.apply_deferring(r.as_ref(), w.as_mut());
+            prop_assert_eq!(shift.is_some(), m.name().starts_with("two-level"), "{}", m.name());
+            let t = |i: usize, c: usize| shift.as_ref().map_or(0.0, |s| {
+                assert_eq!(s.block_size, n);
+                s.shift[i / n][c]
+            });
+            for c in 0..cols {
+                let (mut sum, mut magnitude) = (0.0, 0.0);
+                for i in 0..dim {
+                    let zi = match &shift {
+                        Some(_) => w[(i, c)] + t(i, c),
+                        None => w[(i, c)],
+                    };
+                    prop_assert_eq!(zi.to_bits(), z[(i, c)].to_bits(), "{}: row {} column {}", m.name(), i, c);
+                    sum += r[(i, c)] * z[(i, c)];
+                    magnitude += (r[(i, c)] * w[(i, c)]).abs() + (r[(i, c)] * t(i, c)).abs();
+                }
+                prop_assert!((dots[c] - sum).abs() <= 1e-13 * magnitude.max(1e-300), "{}, column {}: {} against {}", m.name(), c, dots[c], sum);
+            }
+        }
+    }
+
+    /// Every smoother's finishing application writes `apply_corrected`'s bits and gives
+    /// each block's result computed from its final rows, for blocks of its own size and
+    /// of another.
+    #[test]
+    fn smoothers_finish_each_block_on_its_final_rows(case in case_strategy(), cols in 1usize..4) {
+        let a = case.matrix();
+        let (dim, n) = (a.dim(), a.block_size());
+        let r = Mat::<f64>::from_fn(dim, cols, |i, c| ((i * 7 + c * 3) % 11) as f64 - 5.0);
+        let correction = |k: usize, c: usize, rows: &mut [f64]| {
+            for (i, v) in rows.iter_mut().enumerate() {
+                *v -= 0.5 * (k + c) as f64 - 0.1 * i as f64;
+            }
+        };
+        // Each block's sums of its columns, and its index.
+        let finish = |k: usize, zk: MatRef<'_, f64>| -> Vec<f64> {
+            std::iter::once(k as f64).chain((0..zk.ncols()).map(|c| zk.col(c).iter().map(|v| v * 1.5).sum())).collect()
+        };
+        let smoothers: Vec<Box<dyn Preconditioner>> = vec![
+            Box::new(BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap()),
+            Box::new(BlockGaussSeidel::new(&a, SweepOrder::Natural).unwrap()),
+            Box::new(BlockJacobi::new(&a).unwrap()),
+            Box::new(IdentityPreconditioner),
+        ];
+        for m in &smoothers {
+            for block_size in [n, 2 * n] {
+                let mut plain = Mat::<f64>::zeros(dim, cols);
+                m.apply_corrected(r.as_ref(), block_size, &correction, plain.as_mut());
+                let mut z = Mat::<f64>::zeros(dim, cols);
+                let finished = m.apply_corrected_finishing(r.as_ref(), block_size, &correction, &finish, z.as_mut());
+                prop_assert_eq!(&z, &plain, "{}, blocks of {}", m.name(), block_size);
+                let blocks = dim.div_ceil(block_size);
+                prop_assert_eq!(finished.len(), blocks);
+                for (k, result) in finished.iter().enumerate() {
+                    let rows = block_size.min(dim - k * block_size);
+                    prop_assert_eq!(result, &finish(k, z.as_ref().subrows(k * block_size, rows)), "{}, block {}", m.name(), k);
+                }
+            }
+        }
+    }
+
     /// A principal submatrix is the dense matrix's rows and columns of the kept
     /// unknowns in the kept blocks, entry for entry.
     #[test]
@@ -682,6 +765,71 @@ fn pcg_or_direct_finishes_what_pcg_cannot() {
     }
     let wrong = Mat::<f64>::zeros(a.dim() + 1, 1);
     assert!(matches!(fallback.solve_new(wrong.as_ref()), Err(BlockTriError::Shape(_))));
+}
+
+/// Conjugate gradients add the two-level preconditioner's deferred shift as they form
+/// each direction: the same iterations, and the same solution to rounding, as with the
+/// preconditioner applied whole (`z` formed in a pass of its own), warm or cold.
+#[test]
+fn pcg_with_a_deferred_shift_iterates_as_with_the_whole_application() {
+    /// The preconditioner without its deferred form.
+    struct Whole<P>(P);
+    impl<P: Preconditioner> Preconditioner for Whole<P> {
+        fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) {
+            self.0.apply(r, z)
+        }
+        fn apply_and_dot(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) -> Vec<f64> {
+            self.0.apply_and_dot(r, z)
+        }
+    }
+    let a = shifted_laplacian(7, 400, 1e-3);
+    let b = Mat::<f64>::from_fn(a.dim(), 4, |i, c| ((i * 31 + c * 17) % 23) as f64 / 23.0 - 0.5);
+    let two = || TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap());
+    let options = PcgOptions { tolerance: 1e-11, max_iterations: 500, reduction: None };
+    let (deferred, whole) = (Pcg::new(a.clone(), two(), options), Pcg::new(a.clone(), Whole(two()), options));
+    for start in [Mat::<f64>::zeros(a.dim(), 4), Mat::<f64>::from_fn(a.dim(), 4, |i, c| ((i + c) % 5) as f64 * 0.1)] {
+        let (mut x1, mut x2) = (start.clone(), start);
+        let i1 = deferred.solve(b.as_ref(), x1.as_mut()).unwrap();
+        let i2 = whole.solve(b.as_ref(), x2.as_mut()).unwrap();
+        assert!(i1.iterations > 2);
+        assert_eq!(i1.iterations, i2.iterations);
+        assert!(i1.relative_residual.unwrap() <= 1e-11);
+        let d = (&x1 - &x2).norm_l2() / x2.norm_l2();
+        assert!(d < 1e-12, "{d:e}");
+    }
+}
+
+/// A smoother whose finishing application leaves its blocks unfinished still gives the
+/// two-level preconditioner its whole application: the blocks are finished afterwards.
+#[test]
+fn two_level_finishes_what_a_smoother_leaves_unfinished() {
+    struct Unfinished(BlockGaussSeidel);
+    impl Preconditioner for Unfinished {
+        fn apply(&self, r: MatRef<'_, f64>, z: MatMut<'_, f64>) {
+            self.0.apply(r, z)
+        }
+        fn apply_corrected_finishing(
+            &self,
+            r: MatRef<'_, f64>,
+            block_size: usize,
+            correction: &Correction<'_>,
+            _: &Finish<'_>,
+            z: MatMut<'_, f64>,
+        ) -> Vec<Vec<f64>> {
+            self.0.apply_corrected(r, block_size, correction, z);
+            Vec::new()
+        }
+    }
+    let a = shifted_laplacian(5, 6, 1e-2);
+    let gs = BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap();
+    let r = Mat::<f64>::from_fn(a.dim(), 3, |i, c| ((i * 5 + c * 3) % 7) as f64 - 3.0);
+    let (mut z, mut expected) = (Mat::<f64>::zeros(a.dim(), 3), Mat::<f64>::zeros(a.dim(), 3));
+    TwoLevel::new(&a, gs.clone()).apply(r.as_ref(), expected.as_mut());
+    let unfinished = TwoLevel::new(&a, Unfinished(gs));
+    unfinished.apply(r.as_ref(), z.as_mut());
+    assert_eq!(z, expected);
+    let (dots, shift) = unfinished.apply_deferring(r.as_ref(), z.as_mut());
+    assert_eq!((dots.len(), shift.map(|s| s.shift.len())), (3, Some(5)));
 }
 
 #[test]
