@@ -94,21 +94,21 @@ fn the_still_bar_at_alpha_1000_reaches_the_reference_energy_plain_and_accelerate
     }
 }
 
-/// At the tightest tolerances an edit may ask, the still bar at alpha 1000 takes PCG's
-/// global solves to their rounding floor, where they break down near the end; those
-/// solves are done again by sparse Cholesky (counted in the report), and the edit
-/// reaches the energy of the direct solver's edit (before, it stopped with "conjugate
-/// gradients broke down"). A looser tolerance needs no fallback.
+/// At the tightest tolerance an edit may ask (1.01e-14 of the diagonal), the still bar
+/// at alpha 1e4 takes PCG's global solves to their rounding floor, where some break
+/// down near the end; those are done again by sparse Cholesky (counted in the report),
+/// and the edit reaches the energy of the direct solver's edit (before, such edits
+/// stopped with "conjugate gradients broke down"). A looser tolerance needs no fallback.
 #[test]
 fn global_solves_beyond_pcgs_reach_are_done_directly() {
     let run = |tolerance: f64, solver: &str| {
-        let (seq, edit) = bar_edit(1000.0, Acceleration::Anderson, 3000, tolerance);
+        let (seq, edit) = bar_edit(1e4, Acceleration::Anderson, 3000, tolerance);
         let mut file = edit.file.clone();
         file.solver = serde_json::from_str(&format!("{solver:?}")).unwrap();
         let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
         run_edit(&seq, &edit, &mut |_, _| {}).unwrap()
     };
-    let (pcg, direct) = (run(1e-13, "pcg"), run(1e-13, "direct"));
+    let (pcg, direct) = (run(1.01e-14, "pcg"), run(1.01e-14, "direct"));
     assert!(pcg.report.converged && direct.report.converged);
     assert!(pcg.report.direct_fallbacks > 0);
     assert_eq!(direct.report.direct_fallbacks, 0);
