@@ -466,6 +466,30 @@ fn check_numbers(file: &EditFile) -> Result<(), ArapError> {
     Ok(())
 }
 
+/// Refuses the first of `moves` (vertex id, its key-frame position, its target) that
+/// goes farther than [`MAX_HANDLE_MOVE`] times the key frame's bounding-box `diagonal`,
+/// as an error of the edit file's field `source`.
+pub(crate) fn check_reach(
+    source: &str,
+    diagonal: f64,
+    mut moves: impl Iterator<Item = (usize, Vector3<f64>, Vector3<f64>)>,
+) -> Result<(), ArapError> {
+    let reach = MAX_HANDLE_MOVE * diagonal;
+    match moves.find(|(_, x, q)| !(length(&(q - x)) <= reach)) {
+        None => Ok(()),
+        Some((i, x, q)) => Err(ArapError::invalid(
+            source,
+            format!(
+                "is too large for the mesh's scale: it moves vertex {i} by {}, more than {} times the key \
+                 frame's bounding-box diagonal ({})",
+                Compact(length(&(q - x))),
+                Compact(MAX_HANDLE_MOVE),
+                Compact(diagonal)
+            ),
+        )),
+    }
+}
+
 /// Handle `spec`'s vertices and their targets, checked: inside the region of interest,
 /// finite, and within [`MAX_HANDLE_MOVE`] key-frame diagonals of where they start.
 fn handle_targets(
@@ -534,18 +558,6 @@ fn handle_targets(
             format!("gives a target that is not finite: [{}, {}, {}]", Compact(q.x), Compact(q.y), Compact(q.z)),
         ));
     }
-    let reach = MAX_HANDLE_MOVE * diagonal;
-    if let Some((&i, q)) = ids.iter().zip(&targets).find(|(&i, q)| !(length(&(*q - x[i])) <= reach)) {
-        return Err(ArapError::invalid(
-            &source,
-            format!(
-                "is too large for the mesh's scale: it moves vertex {i} by {}, more than {} times the key \
-                 frame's bounding-box diagonal ({})",
-                Compact(length(&(q - x[i]))),
-                Compact(MAX_HANDLE_MOVE),
-                Compact(diagonal)
-            ),
-        ));
-    }
+    check_reach(&source, diagonal, ids.iter().zip(&targets).map(|(&i, q)| (i, x[i], *q)))?;
     Ok((ids, targets))
 }

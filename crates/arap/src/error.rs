@@ -44,9 +44,9 @@ pub enum ArapError {
     Geometry(#[from] GeometryError),
     /// The iteration produced a value that is not finite (an edit far beyond the
     /// mesh's scale, or an ill-conditioned system): nothing is written.
-    #[error("the edit produced a {what} that is not finite ({where_}); nothing was written: check the edit's handles and alpha against the mesh's scale")]
+    #[error("the edit produced {what} that is not finite ({where_}); nothing was written: check the edit's handles and alpha against the mesh's scale")]
     NonFinite {
-        /// `energy`, `position`, ...
+        /// What, with its article: `an energy`, `a position`, ...
         what: &'static str,
         /// Where: the iteration, or the frame and vertex.
         where_: String,

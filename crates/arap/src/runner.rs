@@ -1,7 +1,7 @@
 //! A whole edit: step 1 on the key frame, step 2 over the window, and the report.
 
 use crate::anderson::Window;
-use crate::edit::{Acceleration, KeyframeMethod, ResolvedEdit, WeightsKind};
+use crate::edit::{check_reach, Acceleration, KeyframeMethod, ResolvedEdit, WeightsKind};
 use crate::keyframe::{Arap, KeyframeEditor, PreparedKeyframe, SrArap, StaticOptions, StaticResult};
 use crate::spacetime::{SpacetimeOptions, SpacetimeProblem, StopReason};
 use crate::ArapError;
@@ -364,6 +364,10 @@ impl Editor {
 
     /// Steps 1 and 2 with the handles at `targets` (one key-frame position per handle,
     /// in [`Editor::handle_vertices`] order), warm-started from the previous solve.
+    /// Targets are checked as an edit file's are: finite, and within
+    /// [`MAX_HANDLE_MOVE`](crate::edit::MAX_HANDLE_MOVE) key-frame bounding-box diagonals
+    /// of their vertex's input position; a refused solve changes nothing. A solve that
+    /// fails on the way leaves no warm start behind: the next one starts cold.
     pub fn solve(&mut self, targets: &[Vector3<f64>]) -> Result<EditOutcome, ArapError> {
         self.solve_with_progress(targets, &mut |_, _| {})
     }
@@ -384,20 +388,33 @@ impl Editor {
             return Err(ArapError::invalid("targets", format!("target {i} is not finite")));
         }
         let f = 2f64.powi(-self.exponent);
+        // In the input's units and ids (the scaling by `f` is exact).
+        let key_in = self.seq.frame(self.edit.keyframe);
+        let (lo, hi) = bounding_box(key_in);
+        let moves = self.handle_vertices().into_iter().zip(&self.edit.handles).zip(targets);
+        check_reach("targets", (hi - lo).norm() / f, moves.map(|((v, &(h, _)), &t)| (v, key_in[h] / f, t)))?;
         for (h, t) in self.edit.handles.iter_mut().zip(targets) {
             h.1 = t * f;
         }
-        let mut o = self.solve_scaled(progress).map_err(|e| self.explain(e))?;
-        if let Some(order) = &self.order {
-            for frame in &mut o.frames {
-                *frame = order.back(frame);
+        let outcome = self.solve_scaled(progress).map_err(|e| self.explain(e)).and_then(|mut o| {
+            if let Some(order) = &self.order {
+                for frame in &mut o.frames {
+                    *frame = order.back(frame);
+                }
             }
+            if self.exponent != 0 {
+                scale_back(&mut o, self.exponent);
+            }
+            check_finite(&o)?;
+            Ok(o)
+        });
+        if outcome.is_err() {
+            // What a failed solve left (its result in the history, its differences in
+            // Anderson's window) would start the next one: it starts cold instead.
+            self.history = History::default();
+            self.window = None;
         }
-        if self.exponent != 0 {
-            scale_back(&mut o, self.exponent);
-        }
-        check_finite(&o)?;
-        Ok(o)
+        outcome
     }
 
     fn explain(&self, e: ArapError) -> ArapError {
@@ -619,18 +636,18 @@ const DEFAULT_ALPHA: f64 = 1.0;
 fn check_finite(o: &EditOutcome) -> Result<(), ArapError> {
     let r = &o.report;
     for (what, values) in
-        [("energy", &r.energy), ("displacement", &r.max_displacement), ("key-frame energy", &r.keyframe_energy)]
+        [("an energy", &r.energy), ("a displacement", &r.max_displacement), ("a key-frame energy", &r.keyframe_energy)]
     {
         if let Some(i) = values.iter().position(|x| !x.is_finite()) {
             return Err(ArapError::NonFinite { what, where_: format!("iteration {i}") });
         }
     }
     if !r.max_time_drift.is_finite() {
-        return Err(ArapError::NonFinite { what: "time drift", where_: "at the end".into() });
+        return Err(ArapError::NonFinite { what: "a time drift", where_: "at the end".into() });
     }
     for (k, frame) in o.frames.iter().enumerate() {
         if let Some(i) = frame.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-            return Err(ArapError::NonFinite { what: "position", where_: format!("frame {k}, vertex {i}") });
+            return Err(ArapError::NonFinite { what: "a position", where_: format!("frame {k}, vertex {i}") });
         }
     }
     Ok(())
@@ -647,6 +664,36 @@ mod tests {
             key: vec![Vector3::repeat(x)],
             solution: Some(vec![Vector4::repeat(x)]),
         }
+    }
+
+    /// A solve that fails on the way (here because the warm start its history gives is
+    /// not finite, as a solve that failed after recording its result would leave it)
+    /// leaves no warm start: the next solve starts cold and gives a fresh editor's result.
+    #[test]
+    fn a_failed_solve_leaves_a_cold_start() {
+        use crate::{EditFile, Editor, ResolvedEdit};
+        let seq = spacetime_geometry::fixtures::bar(5);
+        let (bottom, top) = spacetime_geometry::fixtures::bar_end_rings();
+        let roi: Vec<usize> = (0..seq.n_vertices()).filter(|i| !bottom.contains(i)).collect();
+        let file = EditFile::from_json(&format!(
+            r#"{{"keyframe": 4, "roi": {{"vertices": {roi:?}}},
+                "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [1.0, 0.0, 0.0]}}]}}"#
+        ))
+        .unwrap();
+        let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
+        let targets = |dx: f64| -> Vec<Vector3<f64>> {
+            edit.handles.iter().map(|&(i, _)| seq.frame(4)[i] + Vector3::new(dx, 0.0, 0.0)).collect()
+        };
+        let mut editor = Editor::prepare(&seq, &edit).unwrap();
+        editor.solve(&targets(0.5)).unwrap();
+        let last = editor.history.last.as_mut().unwrap();
+        last.solution.as_mut().unwrap().fill(Vector4::repeat(f64::NAN));
+        last.key.fill(Vector3::repeat(f64::NAN));
+        assert!(editor.solve(&targets(0.7)).is_err(), "a NaN start fails");
+        let after = editor.solve(&targets(0.7)).unwrap();
+        let fresh = Editor::prepare(&seq, &edit).unwrap().solve(&targets(0.7)).unwrap();
+        assert_eq!(after.frames, fresh.frames);
+        assert_eq!(after.report.energy, fresh.report.energy);
     }
 
     #[test]

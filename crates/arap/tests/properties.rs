@@ -475,6 +475,47 @@ fn run_edit_solving_step_1_beside_the_set_up_gives_a_prepared_editors_bits() {
 }
 
 #[test]
+fn a_refused_drag_step_changes_nothing() {
+    // Targets a prepared editor refuses (as far as an edit file may not move a handle,
+    // or not finite) leave it as it was: the next solve gives the bits it gives without
+    // the refused one in between.
+    let (seq, edit) = bar_edit(1.0, Acceleration::Anderson, 3000, 1e-6);
+    let key = seq.frame(4);
+    let diagonal = {
+        let (lo, hi) = spacetime_geometry::bounding_box(key);
+        (hi - lo).norm()
+    };
+    let targets = |d: Vector3<f64>| -> Vec<Vector3<f64>> { edit.handles.iter().map(|&(i, _)| key[i] + d).collect() };
+    let (mut refusing, mut plain) = (Editor::prepare(&seq, &edit).unwrap(), Editor::prepare(&seq, &edit).unwrap());
+    for editor in [&mut refusing, &mut plain] {
+        editor.solve(&targets(Vector3::new(0.5, 0.0, 0.0))).unwrap();
+        editor.solve(&targets(Vector3::new(1.0, 0.0, 0.0))).unwrap();
+    }
+    let far = 1.01 * MAX_HANDLE_MOVE * diagonal;
+    let mut bad = targets(Vector3::new(1.0, 0.0, 0.0));
+    bad[1].y += far;
+    let e = refusing.solve(&bad).unwrap_err().to_string();
+    let vertex = refusing.handle_vertices()[1];
+    assert!(
+        e.contains("targets: is too large for the mesh's scale") && e.contains(&format!("vertex {vertex} ")),
+        "{e}"
+    );
+    bad[1].y = f64::NAN;
+    assert!(refusing.solve(&bad).unwrap_err().to_string().contains("not finite"));
+    // Just within the reach: not refused for its size.
+    let mut near = targets(Vector3::new(1.0, 0.0, 0.0));
+    near[1].y += 0.99 * MAX_HANDLE_MOVE * diagonal;
+    let mut probe = Editor::prepare(&seq, &edit).unwrap();
+    if let Err(e) = probe.solve(&near) {
+        assert!(!e.to_string().contains("too large for the mesh's scale"), "{e}");
+    }
+    let next = targets(Vector3::new(1.5, 0.0, 0.0));
+    let (a, b) = (refusing.solve(&next).unwrap(), plain.solve(&next).unwrap());
+    assert_eq!(a.frames, b.frames);
+    assert_eq!(a.report.energy, b.report.energy);
+}
+
+#[test]
 fn a_prepared_drag_reaches_what_cold_edits_reach() {
     // The bar's top ring dragged in four equal steps, then back across: each warm
     // (extrapolated) solve of the prepared editor ends where a cold edit to the same

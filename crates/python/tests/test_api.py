@@ -119,6 +119,43 @@ def test_wrong_arguments_name_the_argument(call, needle):
     assert needle in str(e.value), str(e.value)
 
 
+@pytest.mark.parametrize(
+    "call, needle",
+    [
+        (lambda: spacetime.eigs(None, 3), "op must be a spacetime.Operator, got NoneType"),
+        (lambda: spacetime.operator("seq/", alpha=1.0), "seq must be a spacetime.Sequence, got str"),
+        (lambda: spacetime.edit(np.zeros((2, 3, 3)), {}), "seq must be a spacetime.Sequence, got ndarray"),
+        (lambda: spacetime.Editor([], {}), "seq must be a spacetime.Sequence, got list"),
+        (lambda: spacetime.smooth(None, alpha=1.0, strength=1.0), "seq must be a spacetime.Sequence, got NoneType"),
+        (lambda: spacetime.eigs(_tiny_operator(), 2.5), "k must be an integer, got float"),
+    ],
+)
+def test_a_wrong_type_is_a_type_error_naming_the_argument(call, needle):
+    with pytest.raises(TypeError) as e:
+        call()
+    assert needle in str(e.value), str(e.value)
+
+
+def _tiny_operator():
+    f = np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0.0, 0, 1], [1, 0, 1], [0, 1, 1]]])
+    return spacetime.operator(spacetime.Sequence(f, [[0, 1, 2]]), alpha=1.0)
+
+
+@pytest.mark.parametrize(
+    "call, needle",
+    [
+        (lambda: _tiny_operator().block(-1, 0), "k must be a whole number from 0 to 2^64 - 1, got -1"),
+        (lambda: _tiny_operator().block(0, 2**70), "l must be a whole number from 0 to 2^64 - 1, got 1180591620717411303424"),
+        (lambda: spacetime.eigs(_tiny_operator(), -3), "k must be a whole number from 0 to 2^64 - 1, got -3"),
+    ],
+)
+def test_an_integer_out_of_range_names_the_argument(call, needle):
+    # Before, PyO3's OverflowError ("can't convert negative int to unsigned") named nothing.
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        call()
+    assert needle in str(e.value), str(e.value)
+
+
 def test_documented_operation_errors(tmp_path, fixture_dir):
     d = fixture_dir("bar", 3)
     seq = spacetime.read_sequence(d)

@@ -57,3 +57,22 @@ def test_bad_targets_are_errors(fixture_dir):
         editor.solve(bad)
     with pytest.raises(spacetime.SpacetimeError):
         spacetime.Editor(seq, {"keyframe": 9, "handles": []})
+
+
+def test_a_refused_solve_leaves_the_editor_usable(fixture_dir):
+    # Targets far beyond the mesh's scale (here 1e200: every energy would overflow) are
+    # refused before any work, as an edit file's are, and the next solve is the one
+    # the editor would give without them: before, a solve that failed on the way left
+    # its non-finite result as the next one's warm start, and every later solve failed.
+    seq = spacetime.read_sequence(fixture_dir("bar", 5))
+    key = np.asarray(seq.frames)[4]
+    refusing, plain = spacetime.Editor(seq, EDIT), spacetime.Editor(seq, EDIT)
+    handles = refusing.handles
+    first = key[handles] + [0.3, 0.0, 0.0]
+    refusing.solve(first)
+    plain.solve(first)
+    with pytest.raises(spacetime.SpacetimeError, match="too large for the mesh's scale"):
+        refusing.solve(key[handles] * 1e200)
+    then = key[handles] + [0.4, 0.0, 0.0]
+    (a, ra), (b, rb) = refusing.solve(then), plain.solve(then)
+    assert ra["converged"] and np.array_equal(a, b) and ra["energy"] == rb["energy"]

@@ -168,6 +168,28 @@ class Sequence:
         return f"spacetime.Sequence({self.n_frames} frames of {self.n_vertices} vertices, {self._faces.shape[0]} faces)"
 
 
+def _whole(value: Any, name: str) -> int:
+    """``value`` as a whole number from 0 to ``2^64 - 1`` (what the Rust side takes): a
+    ``TypeError`` naming ``name`` where it is not an integer (a float is not silently
+    truncated), a :class:`SpacetimeError` where it is out of that range."""
+    import operator
+
+    try:
+        v = operator.index(value)
+    except TypeError:
+        raise TypeError(f"{name} must be an integer, got {type(value).__name__}") from None
+    if not 0 <= v < 2**64:
+        raise SpacetimeError(f"{name} must be a whole number from 0 to 2^64 - 1, got {v}")
+    return v
+
+
+def _inner(value: Any, cls: type, name: str) -> Any:
+    """The Rust object behind ``value``, a ``cls``; a ``TypeError`` naming ``name`` else."""
+    if not isinstance(value, cls):
+        raise TypeError(f"{name} must be a spacetime.{cls.__name__}, got {type(value).__name__}")
+    return value._inner
+
+
 def read_sequence(
     path: PathLike,
     *,
@@ -212,7 +234,11 @@ def write_sequence(
     >>> spacetime.write_sequence(seq, "out/", "ply")  # doctest: +SKIP
     """
     written = _spacetime.write_sequence(
-        seq._inner, os.fspath(dir), format, None if names is None else [str(n) for n in names], bool(force)
+        _inner(seq, Sequence, "seq"),
+        os.fspath(dir),
+        format,
+        None if names is None else [str(n) for n in names],
+        bool(force),
     )
     return [os.fspath(p) for p in written]
 
@@ -284,13 +310,14 @@ class Operator:
         """Block ``(k, l)`` of the stiffness, ``(V, V)`` CSR: frame ``k``'s rows, frame
         ``l``'s columns (paper Eq. 8; zero unless ``|k - l| <= 1`` for the DEC weights)."""
         _, v = self._inner.dims
-        return _csr(self._inner.block(int(k), int(l)), (v, v))
+        return _csr(self._inner.block(_whole(k, "k"), _whole(l, "l")), (v, v))
 
     def update(self, seq: Optional[Sequence] = None, alpha: Optional[float] = None) -> "Operator":
         """Recomputes every value in place for new positions (``seq``: same faces and
         frame count) and/or a new absolute ``alpha``; the pattern is reused. Returns
         ``self``."""
-        self._inner.update(None if seq is None else seq._inner, None if alpha is None else float(alpha))
+        inner = None if seq is None else _inner(seq, Sequence, "seq")
+        self._inner.update(inner, None if alpha is None else float(alpha))
         self._cache.clear()
         return self
 
@@ -321,7 +348,7 @@ def operator(
     if (alpha is None) == (alpha_relative is None):
         raise SpacetimeError("give exactly one of alpha and alpha_relative")
     inner = _spacetime._Operator(
-        seq._inner,
+        _inner(seq, Sequence, "seq"),
         None if alpha is None else float(alpha),
         None if alpha_relative is None else float(alpha_relative),
         str(weights),
@@ -339,7 +366,7 @@ def eigs(op: Operator, k: int) -> Tuple[np.ndarray, np.ndarray]:
 
     >>> values, vectors = spacetime.eigs(spacetime.operator(seq, alpha_relative=1.0), 20)  # doctest: +SKIP
     """
-    values, vectors, _ = op._inner.eigs(int(k))
+    values, vectors, _ = _inner(op, Operator, "op").eigs(_whole(k, "k"))
     return values, vectors
 
 
@@ -364,9 +391,9 @@ def edit(
             text = json.dumps(edit, allow_nan=False)
         except (TypeError, ValueError) as e:
             raise SpacetimeError(f"edit: not an edit file's JSON ({e})") from None
-        frames, report = _spacetime.edit(seq._inner, text, None, bool(progress))
+        frames, report = _spacetime.edit(_inner(seq, Sequence, "seq"), text, None, bool(progress))
     elif isinstance(edit, (str, os.PathLike)):
-        frames, report = _spacetime.edit(seq._inner, None, os.fspath(edit), bool(progress))
+        frames, report = _spacetime.edit(_inner(seq, Sequence, "seq"), None, os.fspath(edit), bool(progress))
     else:
         raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
     return frames, json.loads(report)
@@ -394,9 +421,9 @@ class Editor:
                 text = json.dumps(edit, allow_nan=False)
             except (TypeError, ValueError) as e:
                 raise SpacetimeError(f"edit: not an edit file's JSON ({e})") from None
-            self._inner = _spacetime._Editor(seq._inner, text, None)
+            self._inner = _spacetime._Editor(_inner(seq, Sequence, "seq"), text, None)
         elif isinstance(edit, (str, os.PathLike)):
-            self._inner = _spacetime._Editor(seq._inner, None, os.fspath(edit))
+            self._inner = _spacetime._Editor(_inner(seq, Sequence, "seq"), None, os.fspath(edit))
         else:
             raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
 
@@ -449,13 +476,13 @@ def smooth(
     if (alpha is None) == (alpha_relative is None):
         raise SpacetimeError("give exactly one of alpha and alpha_relative")
     frames, report = _spacetime.smooth(
-        seq._inner,
+        _inner(seq, Sequence, "seq"),
         None if alpha is None else float(alpha),
         None if alpha_relative is None else float(alpha_relative),
         float(strength),
-        int(steps),
-        [int(f) for f in fixed_frames],
-        [int(v) for v in fixed_vertices],
+        _whole(steps, "steps"),
+        [_whole(f, f"fixed_frames[{i}]") for i, f in enumerate(fixed_frames)],
+        [_whole(v, f"fixed_vertices[{i}]") for i, v in enumerate(fixed_vertices)],
         bool(preserve_volume),
         str(weights),
         None if beta is None else float(beta),
@@ -468,7 +495,7 @@ def noise(seq: Sequence, sigma: float, *, seed: int = 1) -> Sequence:
     """``seq`` with i.i.d. Gaussian noise of standard deviation ``sigma`` times the
     bounding-box diagonal on every coordinate, from a ChaCha8 stream seeded by ``seed``
     (the same noise as ``spacetime noise`` on every machine)."""
-    frames = _spacetime.noise(seq._inner, float(sigma), int(seed))
+    frames = _spacetime.noise(_inner(seq, Sequence, "seq"), float(sigma), _whole(seed, "seed"))
     return Sequence(frames, seq.faces, seq.times)
 
 
@@ -476,7 +503,7 @@ def export_gltf(seq: Sequence, path: PathLike) -> None:
     """Writes ``seq`` as glTF 2.0 binary (``.glb``): the mesh, one morph target per
     frame, an animation stepping through them at the frame times (values as float32;
     values beyond float32 are refused)."""
-    _spacetime.export_gltf(seq._inner, os.fspath(path))
+    _spacetime.export_gltf(_inner(seq, Sequence, "seq"), os.fspath(path))
 
 
 def render(
@@ -486,7 +513,11 @@ def render(
     cell), one camera for every frame; ``compare`` (same faces and frame count) is drawn
     below, coloured by its displacement from ``seq``, with a legend."""
     _spacetime.render(
-        seq._inner, os.fspath(path), None if compare is None else compare._inner, int(columns), int(size)
+        _inner(seq, Sequence, "seq"),
+        os.fspath(path),
+        None if compare is None else _inner(compare, Sequence, "compare"),
+        _whole(columns, "columns"),
+        _whole(size, "size"),
     )
 
 
@@ -496,4 +527,5 @@ def view(seq: Sequence, path: PathLike, compare: Optional[Sequence] = None, *, c
     count) is shown beside it, coloured by its displacement from ``seq``, with a legend
     and a per-frame plot; ``color="none"`` draws plain grey. ``#frame=N&paused=1`` after
     the file name opens it at frame ``N``, paused."""
-    _spacetime.view(seq._inner, os.fspath(path), None if compare is None else compare._inner, str(color))
+    other = None if compare is None else _inner(compare, Sequence, "compare")
+    _spacetime.view(_inner(seq, Sequence, "seq"), os.fspath(path), other, str(color))
