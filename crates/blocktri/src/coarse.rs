@@ -28,6 +28,32 @@ fn sum(a: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// `[a_0 . x, a_1 . x, a_2 . x, a_3 . x]` in one pass over `x`, each exactly as
+/// [`dot4`](crate::dot4)`(a_m, x)` sums it (four partial sums by `i mod 4`, then the tail).
+fn dots4(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+    let (n, whole) = (x.len(), x.len() / 4 * 4);
+    let a = a.map(|am| &am[..n]);
+    let mut acc = [[0.0; 4]; 4];
+    fn chunks(v: &[f64], whole: usize) -> std::slice::ChunksExact<'_, f64> {
+        v[..whole].chunks_exact(4)
+    }
+    let [c0, c1, c2, c3] = a.map(|am| chunks(am, whole));
+    for ((((x4, a0), a1), a2), a3) in chunks(x, whole).zip(c0).zip(c1).zip(c2).zip(c3) {
+        for l in 0..4 {
+            acc[0][l] += a0[l] * x4[l];
+            acc[1][l] += a1[l] * x4[l];
+            acc[2][l] += a2[l] * x4[l];
+            acc[3][l] += a3[l] * x4[l];
+        }
+    }
+    let mut out = [0.0; 4];
+    for (m, out) in out.iter_mut().enumerate() {
+        let tail: f64 = a[m][whole..].iter().zip(&x[whole..]).map(|(a, x)| a * x).sum();
+        *out = (acc[m][0] + acc[m][1]) + (acc[m][2] + acc[m][3]) + tail;
+    }
+    out
+}
+
 /// The coarse space of block-wise constant vectors, `Z = [z_0, ..., z_(K-1)]` with
 /// `z_k` one on the rows of block `k` and zero elsewhere, and its Galerkin matrix
 /// `E = Z^T A Z`: tridiagonal, `E_kk = 1^T L^(k) 1` and `E_(k,k+1) = 1^T d_k`, kept as
@@ -111,16 +137,16 @@ impl BlockConstants {
 
     /// Block `j`'s parts of `(A Z)^T x` in one column: `(s_j . x_j, d_(j-1) . x_j,
     /// d_j . x_j)`, the terms that block `j` of `x` gives to itself and to its
-    /// neighbours (zero where there is no neighbour).
-    fn az_parts(&self, j: usize, xj: &[f64]) -> [f64; 3] {
-        let mut t = [dot(&self.row_sums[j], xj), 0.0, 0.0];
-        if j > 0 {
-            t[1] = dot(&self.couplings[j - 1], xj);
-        }
-        if j + 1 < self.num_blocks() {
-            t[2] = dot(&self.couplings[j], xj);
-        }
-        t
+    /// neighbours (zero where there is no neighbour), and `r_j . x_j` where `r_j` is
+    /// given (else zero): one pass over the rows, each sum as [`dot4`](crate::dot4)
+    /// adds it.
+    fn az_parts(&self, j: usize, xj: &[f64], rj: Option<&[f64]>) -> [f64; 4] {
+        let s = &self.row_sums[j][..];
+        let prev = (j > 0).then(|| &self.couplings[j - 1][..]);
+        let next = (j + 1 < self.num_blocks()).then(|| &self.couplings[j][..]);
+        // An absent factor is stood in for by `s` (read anyway) and its sum dropped.
+        let sums = dots4([s, prev.unwrap_or(s), next.unwrap_or(s), rj.unwrap_or(s)], xj);
+        [sums[0], prev.map_or(0.0, |_| sums[1]), next.map_or(0.0, |_| sums[2]), rj.map_or(0.0, |_| sums[3])]
     }
 
     /// Per block `k` and column `c`, `((A Z)^T x)[k][c] = s_k . x_k + d_(k-1) . x_(k-1) + d_k . x_(k+1)`,
@@ -286,25 +312,26 @@ impl<P: Preconditioner> TwoLevel<P> {
         // The smoother of r1 = r - (A Z) y, each block of r corrected as it is read
         // (no copy of r): block k of column c of (A Z) y is
         // s_k y_k + d_(k-1) y_(k-1) + d_k y_(k+1).
-        let correction = |k: usize, c: usize, rows: &mut [f64]| {
-            let s = &coarse.row_sums[k];
+        let correction = |k: usize, c: usize, r_k: &[f64], out: &mut [f64]| {
+            let s = &coarse.row_sums[k][..n];
+            let (r_k, out) = (&r_k[..n], &mut out[..n]);
             let yk = y[k][c];
-            let prev = (k > 0).then(|| (&coarse.couplings[k - 1], y[k - 1][c]));
-            let next = (k + 1 < k_count).then(|| (&coarse.couplings[k], y[k + 1][c]));
+            let prev = (k > 0).then(|| (&coarse.couplings[k - 1][..n], y[k - 1][c]));
+            let next = (k + 1 < k_count).then(|| (&coarse.couplings[k][..n], y[k + 1][c]));
             match (prev, next) {
                 (Some((dp, yp)), Some((dn, yn))) => {
                     for i in 0..n {
-                        rows[i] = rows[i] - s[i] * yk - dp[i] * yp - dn[i] * yn;
+                        out[i] = r_k[i] - s[i] * yk - dp[i] * yp - dn[i] * yn;
                     }
                 }
                 (Some((d, yd)), None) | (None, Some((d, yd))) => {
                     for i in 0..n {
-                        rows[i] = rows[i] - s[i] * yk - d[i] * yd;
+                        out[i] = r_k[i] - s[i] * yk - d[i] * yd;
                     }
                 }
                 (None, None) => {
                     for i in 0..n {
-                        rows[i] -= s[i] * yk;
+                        out[i] = r_k[i] - s[i] * yk;
                     }
                 }
             }
@@ -315,8 +342,7 @@ impl<P: Preconditioner> TwoLevel<P> {
             let wk = copy.as_ref().map_or(wk, |m| m.as_ref());
             let mut out = Vec::with_capacity(4 * wk.ncols());
             for (c, xk) in column_slices(wk).into_iter().enumerate() {
-                out.extend(coarse.az_parts(k, xk));
-                out.push(if dots { dot(&rs[c][k * n..(k + 1) * n], xk) } else { 0.0 });
+                out.extend(coarse.az_parts(k, xk, dots.then(|| &rs[c][k * n..(k + 1) * n])));
             }
             out
         };
@@ -379,5 +405,24 @@ impl<P: Preconditioner> TwoLevel<P> {
             z.copy_from(&m);
         }
         in_block_order(parts, cols)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::dots4;
+    use crate::dot4;
+
+    /// The fused sums are `dot4`'s, bit for bit, on lengths around the four lanes.
+    #[test]
+    fn four_sums_in_one_pass_are_dot4s() {
+        for n in [0, 1, 3, 4, 5, 8, 11, 1000, 1003] {
+            let v = |seed: usize| -> Vec<f64> { (0..n).map(|i| ((i * 7 + seed) % 13) as f64 / 3.0 - 1.9).collect() };
+            let (a, x) = ([v(1), v(2), v(3), v(4)], v(5));
+            let sums = dots4([&a[0], &a[1], &a[2], &a[3]], &x);
+            for m in 0..4 {
+                assert_eq!(sums[m].to_bits(), dot4(&a[m], &x).to_bits(), "n = {n}, sum {m}");
+            }
+        }
     }
 }

@@ -7,7 +7,7 @@ use crate::{
     Precision, Preconditioner, ShapeError,
 };
 use faer::reborrow::{IntoConst, Reborrow, ReborrowMut};
-use faer::{MatMut, MatRef};
+use faer::{ColRef, MatMut, MatRef};
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 use std::sync::Arc;
@@ -173,27 +173,34 @@ impl FrameFactors {
         // colours, or one frame at a time), so every neighbour asked for is a read one.
         let neighbour = |k: usize| read[k].expect("a coupled neighbour is not written in the same phase");
         let finished = targets.into_par_iter().filter_map(|(k, mut zk)| {
-            zk.copy_from(r.subrows(k * n, n));
-            if let Some(correct) = correction {
-                for c in 0..zk.ncols() {
-                    let column = zk.rb_mut().col_mut(c);
-                    if column.row_stride() == 1 {
-                        let rows = column.try_as_col_major_mut().expect("unit row stride");
-                        correct(k, c, rows.as_slice_mut());
-                    } else {
-                        let mut rows: Vec<f64> = column.rb().iter().copied().collect();
-                        correct(k, c, &mut rows);
-                        column.iter_mut().zip(rows).for_each(|(z, v)| *z = v);
+            let prev = (couple_prev && k > 0).then(|| (neighbour(k - 1), &*self.off_diagonal[k - 1]));
+            let next = (couple_next && k + 1 < k_count).then(|| (neighbour(k + 1), &*self.off_diagonal[k]));
+            let rk = r.subrows(k * n, n);
+            for c in 0..zk.ncols() {
+                let terms = [prev, next].map(|t| t.map(|(zn, d)| (zn.col(c), d)));
+                let r_rows = rk.col(c);
+                let copied: Vec<f64>;
+                let r_rows = match r_rows.try_as_col_major() {
+                    Some(rows) => rows.as_slice(),
+                    None => {
+                        copied = r_rows.iter().copied().collect();
+                        &copied
                     }
-                }
-            }
-            let prev = (couple_prev && k > 0).then(|| (neighbour(k - 1), &self.off_diagonal[k - 1]));
-            let next = (couple_next && k + 1 < k_count).then(|| (neighbour(k + 1), &self.off_diagonal[k]));
-            for (zn, d) in prev.into_iter().chain(next) {
-                for c in 0..zk.ncols() {
-                    let (mut dst, src) = (zk.rb_mut().col_mut(c), zn.col(c));
-                    for i in 0..n {
-                        dst[i] -= d[i] * src[i];
+                };
+                let rhs = |rows: &mut [f64]| {
+                    match correction {
+                        Some(correct) => correct(k, c, r_rows, rows),
+                        None => rows.copy_from_slice(r_rows),
+                    }
+                    subtract_couplings(rows, terms);
+                };
+                let mut column = zk.rb_mut().col_mut(c);
+                match column.rb_mut().try_as_col_major_mut() {
+                    Some(rows) => rhs(rows.as_slice_mut()),
+                    None => {
+                        let mut rows = vec![0.0; n];
+                        rhs(&mut rows);
+                        column.iter_mut().zip(rows).for_each(|(z, v)| *z = v);
                     }
                 }
             }
@@ -201,6 +208,37 @@ impl FrameFactors {
             finish.map(|f| (k, f(k, zk.rb())))
         });
         finished.collect()
+    }
+}
+
+/// One column of a frame solve's right-hand side, the neighbours' terms taken in one
+/// pass over its rows: `z = (z - D^(k-1) z_(k-1)) - D^(k) z_(k+1)`, each term `(z_j, d)`
+/// where given (`d` the diagonal of the coupling block), `z` holding `r_k` (corrected).
+fn subtract_couplings(z: &mut [f64], terms: [Option<(ColRef<'_, f64>, &[f64])>; 2]) {
+    fn slice<'a>(c: ColRef<'a, f64>) -> Option<&'a [f64]> {
+        c.try_as_col_major().map(|c| c.as_slice())
+    }
+    let n = z.len();
+    let neighbours: Option<Vec<(&[f64], &[f64])>> =
+        terms.iter().flatten().map(|&(zj, d)| slice(zj).map(|zj| (&zj[..n], &d[..n]))).collect();
+    match neighbours.as_deref() {
+        Some([]) => {}
+        Some([(a, da)]) => {
+            for ((z, a), da) in z.iter_mut().zip(*a).zip(*da) {
+                *z -= da * a;
+            }
+        }
+        Some([(a, da), (b, db)]) => {
+            for (((z, (a, da)), b), db) in z.iter_mut().zip(a.iter().zip(*da)).zip(*b).zip(*db) {
+                *z = (*z - da * a) - db * b;
+            }
+        }
+        // Rows apart in memory: entry by entry.
+        _ => {
+            for (i, z) in z.iter_mut().enumerate() {
+                *z = terms.iter().flatten().fold(*z, |v, (zj, d)| v - d[i] * zj[i]);
+            }
+        }
     }
 }
 
@@ -422,6 +460,39 @@ impl BlockGaussSeidel {
         match finish {
             Some(_) => in_order(k_count, finished),
             None => Vec::new(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::subtract_couplings;
+    use faer::Mat;
+
+    /// `z = (z - d_a a) - d_b b` with none, one or both neighbours, from columns stored
+    /// contiguously or with a row stride (entry by entry): each entry as the two
+    /// separate passes `z -= d_a a`, `z -= d_b b` form it.
+    #[test]
+    fn the_couplings_are_subtracted_as_one_pass_after_another() {
+        let n = 7;
+        // Columns a, b: contiguous in `m`, with a row stride of 2 in `t`'s rows.
+        let m = Mat::<f64>::from_fn(n, 2, |i, c| (i * 3 + c) as f64 * 0.37 - 1.1);
+        let t = Mat::<f64>::from_fn(2, n, |c, i| m[(i, c)]);
+        let z0: Vec<f64> = (0..n).map(|i| 0.3 * i as f64 - 0.77).collect();
+        let da: Vec<f64> = (0..n).map(|i| 0.5 + i as f64).collect();
+        let db: Vec<f64> = (0..n).map(|i| 2.0 - 0.3 * i as f64).collect();
+        for (a, b) in [(m.col(0), m.col(1)), (t.row(0).transpose(), t.row(1).transpose())] {
+            for (with_a, with_b) in [(false, false), (true, false), (false, true), (true, true)] {
+                let mut z = z0.clone();
+                subtract_couplings(&mut z, [with_a.then_some((a, &da[..])), with_b.then_some((b, &db[..]))]);
+                let mut want = z0.clone();
+                for (on, x, d) in [(with_a, a, &da), (with_b, b, &db)] {
+                    if on {
+                        (0..n).for_each(|i| want[i] -= d[i] * x[i]);
+                    }
+                }
+                assert_eq!(z, want, "neighbours {with_a} {with_b}");
+            }
         }
     }
 }

@@ -20,10 +20,10 @@ pub trait Preconditioner: Send + Sync {
     }
 
     /// `z = M^-1 (r - c)`, with `c` given by block rows of `block_size`:
-    /// `correction(k, column, rows)` subtracts rows `k block_size..(k + 1) block_size`
-    /// of `c`'s column `column` from `rows` (which hold those of `r`). The default forms
-    /// `r - c` in a copy; a preconditioner that reads `r` block by block (the frame
-    /// smoothers) subtracts as it reads, and needs no copy.
+    /// `correction(k, column, r_k, out)` writes rows `k block_size..(k + 1) block_size`
+    /// of `r - c`'s column `column` to `out`, from those of `r` (`r_k`). The default
+    /// forms `r - c` in a copy; a preconditioner that reads `r` block by block (the
+    /// frame smoothers) corrects as it reads, and needs no copy.
     fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
         apply_corrected_in_a_copy(self, r, block_size, correction, z);
     }
@@ -77,17 +77,20 @@ pub(crate) fn apply_corrected_in_a_copy<M: Preconditioner + ?Sized>(
     z: MatMut<'_, f64>,
 ) {
     let mut corrected = r.to_owned();
+    let original = corrected.clone();
     for c in 0..corrected.ncols() {
-        for (k, rows) in corrected.col_as_slice_mut(c).chunks_mut(block_size.max(1)).enumerate() {
-            correction(k, c, rows);
+        let size = block_size.max(1);
+        let rows = corrected.col_as_slice_mut(c).chunks_mut(size);
+        for (k, (out, r_k)) in rows.zip(original.col_as_slice(c).chunks(size)).enumerate() {
+            correction(k, c, r_k, out);
         }
     }
     m.apply(corrected.as_ref(), z);
 }
 
 /// A correction of a preconditioner's input by block rows ([`Preconditioner::apply_corrected`]):
-/// `(block, column, rows)`.
-pub type Correction<'a> = dyn Fn(usize, usize, &mut [f64]) + Sync + 'a;
+/// `(block, column, the block's rows of r, the corrected rows written)`.
+pub type Correction<'a> = dyn Fn(usize, usize, &[f64], &mut [f64]) + Sync + 'a;
 
 /// What is computed from each block of a preconditioner's output once it is final
 /// ([`Preconditioner::apply_corrected_finishing`]): `(block, its rows of every column)`.

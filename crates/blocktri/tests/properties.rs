@@ -301,9 +301,9 @@ proptest! {
         let a = case.matrix();
         let (dim, n) = (a.dim(), a.block_size());
         let r = Mat::<f64>::from_fn(dim, cols, |i, c| ((i * 7 + c * 3) % 11) as f64 - 5.0);
-        let correction = |k: usize, c: usize, rows: &mut [f64]| {
-            for (i, v) in rows.iter_mut().enumerate() {
-                *v -= 0.5 * (k + c) as f64 - 0.1 * i as f64;
+        let correction = |k: usize, c: usize, r_k: &[f64], out: &mut [f64]| {
+            for (i, (v, r)) in out.iter_mut().zip(r_k).enumerate() {
+                *v = r - (0.5 * (k + c) as f64 - 0.1 * i as f64);
             }
         };
         // Each block's sums of its columns, and its index.
@@ -1017,9 +1017,9 @@ fn frame_smoothers_correct_their_input_as_the_default_does() {
     let a = shifted_laplacian(5, 7, 0.5);
     let n = a.block_size();
     let r = Mat::<f64>::from_fn(a.dim(), 3, |i, c| ((i * 5 + c * 3) % 7) as f64 - 3.0);
-    let correction = |k: usize, c: usize, rows: &mut [f64]| {
-        for (i, v) in rows.iter_mut().enumerate() {
-            *v -= 0.25 * (k + 1) as f64 + 0.125 * c as f64 - 0.01 * i as f64;
+    let correction = |k: usize, c: usize, r_k: &[f64], out: &mut [f64]| {
+        for (i, (v, r)) in out.iter_mut().zip(r_k).enumerate() {
+            *v = r - (0.25 * (k + 1) as f64 + 0.125 * c as f64 - 0.01 * i as f64);
         }
     };
     /// The preconditioner's default, whatever it overrides.
