@@ -130,6 +130,29 @@ impl FrameFactors {
         self.factors.len()
     }
 
+    /// A frame smoother `m`'s corrected application, and with `finish` its blocks'
+    /// results: by `run` (`m`'s own passes, which correct each frame's rows as they
+    /// read them and finish each frame when it is final) where the correction's blocks
+    /// are these frames; else as the trait's defaults do, `r - c` formed in a copy and
+    /// then every block finished.
+    #[allow(clippy::too_many_arguments)]
+    fn corrected<M: Preconditioner>(
+        &self,
+        m: &M,
+        r: MatRef<'_, f64>,
+        block_size: usize,
+        correction: &Correction<'_>,
+        finish: Option<&Finish<'_>>,
+        mut z: MatMut<'_, f64>,
+        run: impl FnOnce(MatRef<'_, f64>, MatMut<'_, f64>, Option<&Correction<'_>>, Option<&Finish<'_>>) -> Vec<Vec<f64>>,
+    ) -> Vec<Vec<f64>> {
+        if block_size == self.block_size {
+            return run(r, z, Some(correction), finish);
+        }
+        apply_corrected_in_a_copy(m, r, block_size, correction, z.rb_mut());
+        finish.map_or_else(Vec::new, |f| finish_blocks(z.rb(), block_size, f))
+    }
+
     /// For each block `k` in `blocks` (in parallel):
     /// `z_k = (L^(k))^-1 (r_k - D^(k-1) z_(k-1) - D^(k) z_(k+1))`, the neighbours'
     /// terms taken from `z` where `couple` says so. A coupled neighbour of a block in
@@ -327,10 +350,7 @@ impl Preconditioner for BlockJacobi {
     }
 
     fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
-        if block_size != self.frames.block_size {
-            return apply_corrected_in_a_copy(self, r, block_size, correction, z);
-        }
-        self.solve(r, z, Some(correction), None);
+        self.frames.corrected(self, r, block_size, correction, None, z, |r, z, c, f| self.solve(r, z, c, f));
     }
 
     /// Each block finished as soon as it is solved.
@@ -340,13 +360,9 @@ impl Preconditioner for BlockJacobi {
         block_size: usize,
         correction: &Correction<'_>,
         finish: &Finish<'_>,
-        mut z: MatMut<'_, f64>,
+        z: MatMut<'_, f64>,
     ) -> Vec<Vec<f64>> {
-        if block_size != self.frames.block_size {
-            apply_corrected_in_a_copy(self, r, block_size, correction, z.rb_mut());
-            return finish_blocks(z.rb(), block_size, finish);
-        }
-        self.solve(r, z, Some(correction), Some(finish))
+        self.frames.corrected(self, r, block_size, correction, Some(finish), z, |r, z, c, f| self.solve(r, z, c, f))
     }
 
     fn name(&self) -> &'static str {
@@ -395,10 +411,7 @@ impl Preconditioner for BlockGaussSeidel {
     }
 
     fn apply_corrected(&self, r: MatRef<'_, f64>, block_size: usize, correction: &Correction<'_>, z: MatMut<'_, f64>) {
-        if block_size != self.frames.block_size {
-            return apply_corrected_in_a_copy(self, r, block_size, correction, z);
-        }
-        self.sweep(r, z, Some(correction), None);
+        self.frames.corrected(self, r, block_size, correction, None, z, |r, z, c, f| self.sweep(r, z, c, f));
     }
 
     /// Each block finished in the phase that writes it last: red-black's odd blocks in
@@ -410,13 +423,9 @@ impl Preconditioner for BlockGaussSeidel {
         block_size: usize,
         correction: &Correction<'_>,
         finish: &Finish<'_>,
-        mut z: MatMut<'_, f64>,
+        z: MatMut<'_, f64>,
     ) -> Vec<Vec<f64>> {
-        if block_size != self.frames.block_size {
-            apply_corrected_in_a_copy(self, r, block_size, correction, z.rb_mut());
-            return finish_blocks(z.rb(), block_size, finish);
-        }
-        self.sweep(r, z, Some(correction), Some(finish))
+        self.frames.corrected(self, r, block_size, correction, Some(finish), z, |r, z, c, f| self.sweep(r, z, c, f))
     }
 }
 

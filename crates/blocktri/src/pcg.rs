@@ -76,12 +76,14 @@ pub(crate) fn apply_corrected_in_a_copy<M: Preconditioner + ?Sized>(
     correction: &Correction<'_>,
     z: MatMut<'_, f64>,
 ) {
-    let mut corrected = r.to_owned();
-    let original = corrected.clone();
+    // `r` read in place where its columns are slices; the correction writes every row.
+    let copy = copy_unless_sliced(r);
+    let r = copy.as_ref().map_or(r, |m| m.as_ref());
+    let mut corrected = Mat::<f64>::zeros(r.nrows(), r.ncols());
+    let size = block_size.max(1);
     for c in 0..corrected.ncols() {
-        let size = block_size.max(1);
         let rows = corrected.col_as_slice_mut(c).chunks_mut(size);
-        for (k, (out, r_k)) in rows.zip(original.col_as_slice(c).chunks(size)).enumerate() {
+        for (k, (out, r_k)) in rows.zip(column(r, c).chunks(size)).enumerate() {
             correction(k, c, r_k, out);
         }
     }
