@@ -7,8 +7,10 @@
 //!
 //! Default: `5 19` (the paper's 194,598 vertex-frames) and `6 48` (1,966,176). Prints one
 //! JSON object per case: the phase times, iterations, conjugate-gradient steps, the time
-//! per iteration and per CG step, and the process's peak resident memory so far (Linux
-//! `VmHWM`; run one case per process for a clean figure).
+//! per iteration (and its local and global parts) and per CG step, the global step's
+//! unknowns (the vertex-frames not held: the key frame and the window's two ends are,
+//! so 16 of 19 frames and 45 of 48), and the process's peak resident memory so far
+//! (Linux `VmHWM`; run one case per process for a clean figure).
 
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
 use spacetime_geometry::fixtures;
@@ -42,6 +44,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 "total_s": total, "operator_s": tm.operator, "factorize_s": tm.factorize, "local_s": tm.local,
                 "global_s": tm.global, "iterations": r.iterations, "cg_steps": cg,
                 "per_iteration_s": (tm.local + tm.global) / (r.iterations + 1) as f64,
+                "local_per_iteration_s": tm.local / (r.iterations + 1) as f64,
+                "global_per_iteration_s": tm.global / (r.iterations + 1) as f64, "unknowns": r.unknowns,
                 "per_cg_step_s": tm.global / cg.max(1) as f64, "converged": r.converged,
                 "energy": r.energy.last(), "peak_mb": peak_memory_mb(),
             })

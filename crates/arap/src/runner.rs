@@ -44,6 +44,9 @@ pub struct EditReport {
     pub linear_iterations: Vec<usize>,
     /// Global solves that PCG could not finish, done again by sparse Cholesky.
     pub direct_fallbacks: usize,
+    /// Vertex-frames the 4D global step solves for: the window's less those held
+    /// (with hard constraints), all of them (soft); 0 for the per-frame baseline.
+    pub unknowns: usize,
     /// Step-1 editor.
     pub keyframe_method: KeyframeMethod,
     /// Step-1 iterations.
@@ -486,6 +489,7 @@ impl Editor {
                 solver: SolverMethod::CholeskyPerFrame,
                 linear_iterations: vec![],
                 direct_fallbacks: 0,
+                unknowns: 0,
                 lambda: None,
                 timings,
             });
@@ -513,6 +517,7 @@ impl Editor {
             solver: result.solver,
             linear_iterations: result.linear_iterations,
             direct_fallbacks: result.direct_fallbacks,
+            unknowns: result.unknowns,
             lambda: result.lambda,
             timings,
         });
@@ -552,6 +557,7 @@ struct Step2 {
     solver: SolverMethod,
     linear_iterations: Vec<usize>,
     direct_fallbacks: usize,
+    unknowns: usize,
     lambda: Option<f64>,
     timings: Timings,
 }
@@ -574,6 +580,7 @@ impl ReportBase<'_> {
             solver: s.solver,
             linear_iterations: s.linear_iterations,
             direct_fallbacks: s.direct_fallbacks,
+            unknowns: s.unknowns,
             keyframe_method: file.keyframe_method,
             keyframe_iterations: self.key.iterations,
             keyframe_energy: self.key.energy.clone(),

@@ -90,6 +90,8 @@ pub struct SpacetimeResult {
     /// its iteration limit), done again by sparse Cholesky; their steps count 0 CG
     /// iterations.
     pub direct_fallbacks: usize,
+    /// The vertex-frames the global step solves for ([`SpacetimeProblem::unknowns`]).
+    pub unknowns: usize,
     /// Which linear solver ran.
     pub solver: SolverMethod,
     /// Soft penalty used (soft mode).
@@ -632,6 +634,15 @@ impl SpacetimeProblem {
         energies.iter().sum()
     }
 
+    /// The vertex-frames the global step solves for, over all its systems: the
+    /// window's vertex-frames less the held ones with hard constraints (the key frame,
+    /// the anchored window ends, the vertices outside the region of interest), all of
+    /// them with soft ones. The global step's work grows with this count, not with the
+    /// window's size.
+    pub fn unknowns(&self) -> usize {
+        self.systems.iter().map(|s| s.unknowns.len()).sum()
+    }
+
     /// The global step from rotations `r`, warm-started from `p`: for every unknown
     /// `a`, `b_a = sum_b w_ab (R_a + R_b) e_ab / 2` (`e_ab = p_a - p_b` at rest) plus the
     /// fixed neighbours' `w_ab p'_b`, as `R_a s_a / 2 + sum_b w_ab R_b e_ab / 2` with
@@ -930,6 +941,7 @@ impl SpacetimeProblem {
             max_time_drift,
             linear_iterations: log.linear_iterations,
             direct_fallbacks: log.direct_fallbacks,
+            unknowns: self.unknowns(),
             solver: if self.is_iterative() {
                 SolverMethod::PcgBlockGaussSeidel
             } else {

@@ -662,3 +662,31 @@ fn a_set_up_error_names_the_inputs_own_vertices_and_edges() {
     let err = run_edit(&bad, &sphere_edit(&bad), &mut |_, _| {}).unwrap_err().to_string();
     assert!(err.contains(&format!("frame 2: edge {edge} (vertices {a}, {b}) has zero length")), "{err}");
 }
+
+/// The report's `unknowns` are the window's vertex-frames less those held, counted from
+/// the edit's definition: with hard constraints the key frame, the anchored window ends
+/// and the vertices outside the region of interest are held; with soft ones nothing is;
+/// the per-frame baseline has no 4D system.
+#[test]
+fn the_report_counts_the_vertex_frames_the_global_step_solves_for() {
+    let seq = fixtures::bar(7);
+    let v = seq.n_vertices();
+    let (bottom, top) = fixtures::bar_end_rings();
+    let roi: Vec<usize> = (0..v).filter(|i| !bottom.contains(i)).collect();
+    let run = |extra: &str| {
+        let file = EditFile::from_json(&format!(
+            r#"{{"keyframe": 3, "window": [1, 6], "roi": {{"vertices": {roi:?}}},
+                "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [0.5, 0.0, 0.0]}}],
+                "max_iterations": 5{extra}}}"#
+        ))
+        .unwrap();
+        let edit = ResolvedEdit::resolve(file, 7, |k| seq.frame(k).to_vec()).unwrap();
+        run_edit(&seq, &edit, &mut |_, _| {}).unwrap().report.unknowns
+    };
+    // Window frames 1..=6; frames 1 and 6 anchored, 3 the key frame: 3 free frames, each
+    // with the region of interest free.
+    assert_eq!(run(""), 3 * roi.len());
+    assert_eq!(run(r#", "anchor_window_ends": false"#), 5 * roi.len());
+    assert_eq!(run(r#", "constraints": "soft""#), 6 * v);
+    assert_eq!(run(r#", "weights": "per-frame""#), 0);
+}
