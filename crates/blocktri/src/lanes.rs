@@ -218,7 +218,7 @@ impl InterleavedCholesky {
 
     /// The copy with row indices `I` and entries `V`; `None` where an index or the
     /// entry count does not fit, or an entry does not ([`Stored::store`]).
-    fn build<I: Narrowed, V: Stored>(parts: &FactorParts<'_>, perm: &[usize]) -> Option<Self> {
+    fn build<I: Narrowed + RowIndex, V: Stored>(parts: &FactorParts<'_>, perm: &[usize]) -> Option<Self> {
         let n = perm.len();
         let bound = match parts {
             FactorParts::Simplicial { values, .. } => values.len(),
@@ -263,7 +263,8 @@ impl InterleavedCholesky {
             }
         }
         let Building { rows, values, col_ptr, inv_diag } = copy;
-        if inv_diag.len() != n {
+        // The solves index their lanes by these rows unchecked ([`Columns::row`]).
+        if inv_diag.len() != n || rows.iter().any(|&i| i.get() >= n) {
             return None;
         }
         Some(Self {
@@ -376,12 +377,31 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
         (&self.rows[range.clone()], &self.values[range])
     }
 
+    /// Row `i` of `y`, unchecked: every stored row index is below the factor's
+    /// dimension (checked when the copy is built), and the solves' `y` has one row per
+    /// unknown ([`InterleavedCholesky::solve_permuted`] asserts it). The check per
+    /// entry cost 13-17% of a frame solve's time (docs/solvers.md).
+    #[inline(always)]
+    fn row(y: &[Lane], i: I) -> &Lane {
+        debug_assert!(i.get() < y.len());
+        // SAFETY: `i < y.len()`, as above.
+        unsafe { y.get_unchecked(i.get()) }
+    }
+
+    /// [`Self::row`], mutable.
+    #[inline(always)]
+    fn row_mut(y: &mut [Lane], i: I) -> &mut Lane {
+        debug_assert!(i.get() < y.len());
+        // SAFETY: `i < y.len()`, as in [`Self::row`].
+        unsafe { y.get_unchecked_mut(i.get()) }
+    }
+
     /// `y_i <- y_i - l_ij y_j` below the diagonal of column `j`.
     #[inline(always)]
     fn eliminate(&self, j: usize, yj: Lane, y: &mut [Lane]) {
         let (rows, values) = self.column(j);
         for (&i, &l) in rows.iter().zip(values) {
-            let (l, yi) = (l.into(), &mut y[i.get()]);
+            let (l, yi) = (l.into(), Self::row_mut(y, i));
             for c in 0..LANES {
                 yi[c] -= l * yj[c];
             }
@@ -394,7 +414,7 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
         let (rows, values) = self.column(j);
         let mut acc = [0.0; LANES];
         for (&i, &l) in rows.iter().zip(values).rev() {
-            let (l, yi): (f64, _) = (l.into(), &y[i.get()]);
+            let (l, yi): (f64, _) = (l.into(), Self::row(y, i));
             for c in 0..LANES {
                 acc[c] += l * yi[c];
             }
@@ -414,14 +434,14 @@ impl<I: RowIndex, T: Copy + Into<f64>> Columns<'_, I, T> {
         for (r, v) in rows4.zip(values4) {
             for q in 0..4 {
                 // `rchunks` keep their own order: entry 3 of a chunk is the last.
-                let (l, yi): (f64, _) = (v[3 - q].into(), &y[r[3 - q].get()]);
+                let (l, yi): (f64, _) = (v[3 - q].into(), Self::row(y, r[3 - q]));
                 for c in 0..LANES {
                     acc[q][c] += l * yi[c];
                 }
             }
         }
         for (q, (&i, &l)) in rest_rows.iter().zip(rest_values).rev().enumerate() {
-            let (l, yi): (f64, _) = (l.into(), &y[i.get()]);
+            let (l, yi): (f64, _) = (l.into(), Self::row(y, i));
             for c in 0..LANES {
                 acc[q][c] += l * yi[c];
             }
