@@ -190,6 +190,19 @@ def _inner(value: Any, cls: type, name: str) -> Any:
     return value._inner
 
 
+def _edit_source(edit: Any) -> Tuple[Optional[str], Optional[str]]:
+    """``(text, path)`` of an edit given as a dict (its JSON text) or as a path, the other
+    ``None``; a :class:`SpacetimeError` for anything else or a dict JSON cannot hold."""
+    if isinstance(edit, dict):
+        try:
+            return json.dumps(edit, allow_nan=False), None
+        except (TypeError, ValueError) as e:
+            raise SpacetimeError(f"edit: not an edit file's JSON ({e})") from None
+    if isinstance(edit, (str, os.PathLike)):
+        return None, os.fspath(edit)
+    raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
+
+
 def read_sequence(
     path: PathLike,
     *,
@@ -386,16 +399,8 @@ def edit(
     >>> frames, report = spacetime.edit(seq, {"keyframe": 0, "handles": [
     ...     {"select": {"vertices": [0]}, "translate": [0.1, 0, 0]}]})  # doctest: +SKIP
     """
-    if isinstance(edit, dict):
-        try:
-            text = json.dumps(edit, allow_nan=False)
-        except (TypeError, ValueError) as e:
-            raise SpacetimeError(f"edit: not an edit file's JSON ({e})") from None
-        frames, report = _spacetime.edit(_inner(seq, Sequence, "seq"), text, None, bool(progress))
-    elif isinstance(edit, (str, os.PathLike)):
-        frames, report = _spacetime.edit(_inner(seq, Sequence, "seq"), None, os.fspath(edit), bool(progress))
-    else:
-        raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
+    text, path = _edit_source(edit)
+    frames, report = _spacetime.edit(_inner(seq, Sequence, "seq"), text, path, bool(progress))
     return frames, json.loads(report)
 
 
@@ -416,16 +421,8 @@ class Editor:
     """
 
     def __init__(self, seq: Sequence, edit: Union[Dict[str, Any], PathLike]):
-        if isinstance(edit, dict):
-            try:
-                text = json.dumps(edit, allow_nan=False)
-            except (TypeError, ValueError) as e:
-                raise SpacetimeError(f"edit: not an edit file's JSON ({e})") from None
-            self._inner = _spacetime._Editor(_inner(seq, Sequence, "seq"), text, None)
-        elif isinstance(edit, (str, os.PathLike)):
-            self._inner = _spacetime._Editor(_inner(seq, Sequence, "seq"), None, os.fspath(edit))
-        else:
-            raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
+        text, path = _edit_source(edit)
+        self._inner = _spacetime._Editor(_inner(seq, Sequence, "seq"), text, path)
 
     @property
     def handles(self) -> np.ndarray:
