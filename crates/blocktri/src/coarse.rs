@@ -8,7 +8,7 @@
 //! preconditioner").
 
 use crate::matrix::{block_rows, column_slices, column_slices_mut, copy_unless_sliced, has_sliced_columns};
-use crate::sums::in_block_order;
+use crate::sums::{dots4, in_block_order};
 use crate::{dot4 as dot, BlockShift, BlockTridiagonal, Preconditioner};
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut, MatRef};
@@ -26,32 +26,6 @@ fn sum(a: &[f64]) -> f64 {
         }
     }
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
-}
-
-/// `[a_0 . x, a_1 . x, a_2 . x, a_3 . x]` in one pass over `x`, each exactly as
-/// [`dot4`](crate::dot4)`(a_m, x)` sums it (four partial sums by `i mod 4`, then the tail).
-fn dots4(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
-    let (n, whole) = (x.len(), x.len() / 4 * 4);
-    let a = a.map(|am| &am[..n]);
-    let mut acc = [[0.0; 4]; 4];
-    fn chunks(v: &[f64], whole: usize) -> std::slice::ChunksExact<'_, f64> {
-        v[..whole].chunks_exact(4)
-    }
-    let [c0, c1, c2, c3] = a.map(|am| chunks(am, whole));
-    for ((((x4, a0), a1), a2), a3) in chunks(x, whole).zip(c0).zip(c1).zip(c2).zip(c3) {
-        for l in 0..4 {
-            acc[0][l] += a0[l] * x4[l];
-            acc[1][l] += a1[l] * x4[l];
-            acc[2][l] += a2[l] * x4[l];
-            acc[3][l] += a3[l] * x4[l];
-        }
-    }
-    let mut out = [0.0; 4];
-    for (m, out) in out.iter_mut().enumerate() {
-        let tail: f64 = a[m][whole..].iter().zip(&x[whole..]).map(|(a, x)| a * x).sum();
-        *out = (acc[m][0] + acc[m][1]) + (acc[m][2] + acc[m][3]) + tail;
-    }
-    out
 }
 
 /// The coarse space of block-wise constant vectors, `Z = [z_0, ..., z_(K-1)]` with
@@ -405,24 +379,5 @@ impl<P: Preconditioner> TwoLevel<P> {
             z.copy_from(&m);
         }
         in_block_order(parts, cols)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::dots4;
-    use crate::dot4;
-
-    /// The fused sums are `dot4`'s, bit for bit, on lengths around the four lanes.
-    #[test]
-    fn four_sums_in_one_pass_are_dot4s() {
-        for n in [0, 1, 3, 4, 5, 8, 11, 1000, 1003] {
-            let v = |seed: usize| -> Vec<f64> { (0..n).map(|i| ((i * 7 + seed) % 13) as f64 / 3.0 - 1.9).collect() };
-            let (a, x) = ([v(1), v(2), v(3), v(4)], v(5));
-            let sums = dots4([&a[0], &a[1], &a[2], &a[3]], &x);
-            for m in 0..4 {
-                assert_eq!(sums[m].to_bits(), dot4(&a[m], &x).to_bits(), "n = {n}, sum {m}");
-            }
-        }
     }
 }

@@ -30,3 +30,47 @@ pub(crate) fn in_block_order(parts: Vec<Vec<f64>>, cols: usize) -> Vec<f64> {
     }
     sums
 }
+
+/// `[a_0 . x, a_1 . x, a_2 . x, a_3 . x]` in one pass over `x`, each exactly as
+/// [`dot4`]`(a_m, x)` sums it (four partial sums by `i mod 4`, then the tail).
+pub(crate) fn dots4(a: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+    let (n, whole) = (x.len(), x.len() / 4 * 4);
+    let a = a.map(|am| &am[..n]);
+    let mut acc = [[0.0; 4]; 4];
+    fn chunks(v: &[f64], whole: usize) -> std::slice::ChunksExact<'_, f64> {
+        v[..whole].chunks_exact(4)
+    }
+    let [c0, c1, c2, c3] = a.map(|am| chunks(am, whole));
+    for ((((x4, a0), a1), a2), a3) in chunks(x, whole).zip(c0).zip(c1).zip(c2).zip(c3) {
+        for l in 0..4 {
+            acc[0][l] += a0[l] * x4[l];
+            acc[1][l] += a1[l] * x4[l];
+            acc[2][l] += a2[l] * x4[l];
+            acc[3][l] += a3[l] * x4[l];
+        }
+    }
+    let mut out = [0.0; 4];
+    for (m, out) in out.iter_mut().enumerate() {
+        let tail: f64 = a[m][whole..].iter().zip(&x[whole..]).map(|(a, x)| a * x).sum();
+        *out = (acc[m][0] + acc[m][1]) + (acc[m][2] + acc[m][3]) + tail;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{dot4, dots4};
+
+    /// The fused sums are `dot4`'s, bit for bit, on lengths around the four lanes.
+    #[test]
+    fn four_sums_in_one_pass_are_dot4s() {
+        for n in [0, 1, 3, 4, 5, 8, 11, 1000, 1003] {
+            let v = |seed: usize| -> Vec<f64> { (0..n).map(|i| ((i * 7 + seed) % 13) as f64 / 3.0 - 1.9).collect() };
+            let (a, x) = ([v(1), v(2), v(3), v(4)], v(5));
+            let sums = dots4([&a[0], &a[1], &a[2], &a[3]], &x);
+            for m in 0..4 {
+                assert_eq!(sums[m].to_bits(), dot4(&a[m], &x).to_bits(), "n = {n}, sum {m}");
+            }
+        }
+    }
+}
