@@ -46,6 +46,34 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
+/// The paper-size edit on `breathing_ellipsoid_subdivided(subdivisions, frames)`, the key
+/// frame in the middle: its JSON object, and what a round's comparison needs of it.
+fn run_case(subdivisions: usize, frames: usize) -> Result<(serde_json::Value, Run), Box<dyn std::error::Error>> {
+    let seq = fixtures::breathing_ellipsoid_subdivided(subdivisions, frames);
+    let mut file = EditFile::from_json(include_str!("paper_size_edit.json"))?;
+    file.keyframe = frames / 2;
+    let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())?;
+    let t = Instant::now();
+    let out = run_edit(&seq, &edit, &mut |_, _| {})?;
+    let total = t.elapsed().as_secs_f64();
+    let r = &out.report;
+    let tm = r.timings;
+    let cg: usize = r.linear_iterations.iter().sum();
+    let steps = (r.iterations + 1) as f64;
+    let per_iteration = (tm.local + tm.global) / steps;
+    let vertex_frames = frames * seq.n_vertices();
+    let json = serde_json::json!({
+        "frames": frames, "vertices": seq.n_vertices(), "vertex_frames": vertex_frames,
+        "total_s": total, "operator_s": tm.operator, "factorize_s": tm.factorize, "local_s": tm.local,
+        "global_s": tm.global, "iterations": r.iterations, "cg_steps": cg,
+        "per_iteration_s": per_iteration, "local_per_iteration_s": tm.local / steps,
+        "global_per_iteration_s": tm.global / steps, "unknowns": r.unknowns,
+        "per_cg_step_s": tm.global / cg.max(1) as f64, "converged": r.converged,
+        "energy": r.energy.last(), "peak_mb": peak_memory_mb(),
+    });
+    Ok((json, Run { per_iteration, vertex_frames, unknowns: r.unknowns }))
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let rounds = match args.iter().position(|a| a == "--rounds") {
@@ -59,47 +87,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let sizes: Vec<usize> = args.iter().map(|a| a.parse()).collect::<Result<_, _>>()?;
     let cases: Vec<(usize, usize)> =
         if sizes.is_empty() { vec![(5, 19), (6, 48)] } else { sizes.chunks(2).map(|c| (c[0], c[1])).collect() };
+    if rounds > 1 {
+        // The uncounted warm-up.
+        let (subdivisions, frames) = cases[0];
+        run_case(subdivisions, frames)?;
+    }
     let mut per_round = Vec::with_capacity(rounds);
-    for round in 0..=rounds {
-        // Round 0 is the uncounted warm-up, where there are rounds.
-        let warm_up = round == 0;
-        if warm_up && rounds == 1 {
-            continue;
-        }
+    for _ in 0..rounds {
         let mut runs = Vec::with_capacity(cases.len());
-        for &(subdivisions, frames) in cases.iter().take(if warm_up { 1 } else { cases.len() }) {
-            let seq = fixtures::breathing_ellipsoid_subdivided(subdivisions, frames);
-            let mut file = EditFile::from_json(include_str!("paper_size_edit.json"))?;
-            file.keyframe = frames / 2;
-            let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())?;
-            let t = Instant::now();
-            let out = run_edit(&seq, &edit, &mut |_, _| {})?;
-            let total = t.elapsed().as_secs_f64();
-            let r = &out.report;
-            let tm = r.timings;
-            let cg: usize = r.linear_iterations.iter().sum();
-            let steps = (r.iterations + 1) as f64;
-            let per_iteration = (tm.local + tm.global) / steps;
-            if warm_up {
-                continue;
-            }
-            println!(
-                "{}",
-                serde_json::json!({
-                    "frames": frames, "vertices": seq.n_vertices(), "vertex_frames": frames * seq.n_vertices(),
-                    "total_s": total, "operator_s": tm.operator, "factorize_s": tm.factorize, "local_s": tm.local,
-                    "global_s": tm.global, "iterations": r.iterations, "cg_steps": cg,
-                    "per_iteration_s": per_iteration, "local_per_iteration_s": tm.local / steps,
-                    "global_per_iteration_s": tm.global / steps, "unknowns": r.unknowns,
-                    "per_cg_step_s": tm.global / cg.max(1) as f64, "converged": r.converged,
-                    "energy": r.energy.last(), "peak_mb": peak_memory_mb(),
-                })
-            );
-            runs.push(Run { per_iteration, vertex_frames: frames * seq.n_vertices(), unknowns: r.unknowns });
+        for &(subdivisions, frames) in &cases {
+            let (json, run) = run_case(subdivisions, frames)?;
+            println!("{json}");
+            runs.push(run);
         }
-        if !warm_up {
-            per_round.push(runs);
-        }
+        per_round.push(runs);
     }
     if rounds > 1 && cases.len() > 1 {
         // The last case against the first, round by round.
