@@ -39,6 +39,7 @@
 //! ```
 
 use crate::matrix::without_slack;
+use crate::scaling::{exponent, power_of_four_below, scale_by_power_of_two};
 use crate::{BlockTriError, DirectSolver, Factorisation, Ordering, ShapeError};
 use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
@@ -122,6 +123,10 @@ fn project_out(basis: &[&[f64]], mass: &[f64], x: &mut [f64]) -> Vec<f64> {
 /// The lowest `options.count` eigenpairs of `W phi = lambda M phi`: `w` symmetric (both
 /// triangles stored), `mass` the positive diagonal of `M`. See the module docs for the
 /// method; the start vector is a fixed pseudo-random one, so results repeat bit for bit.
+/// A pencil whose largest entry of `W` or of `M` lies beyond `2^±100` is solved with
+/// each multiplied by the power of four that brings it into `[1, 4)`
+/// ([`power_of_four_below`](crate::power_of_four_below)), which is exact, and the
+/// results scaled back.
 pub fn lowest_eigenpairs(
     w: SparseColMatRef<'_, usize, f64>,
     mass: &[f64],
@@ -131,6 +136,44 @@ pub fn lowest_eigenpairs(
     let compact = w.symbolic().col_nnz().map(|_| without_slack(w));
     let w = compact.as_ref().map_or(w, |c| c.as_ref());
     check_pencil(w, mass, options.count)?;
+    let largest = |v: &[f64]| v.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
+    let (largest_w, largest_m) = (largest(w.val()), largest(mass));
+    let safe = |v: f64| v == 0.0 || exponent(v).abs() <= SAFE_EXPONENT;
+    if safe(largest_w) && safe(largest_m) {
+        return lowest_of_pencil(w, mass, options);
+    }
+    // W' = c_w W, M' = c_m M: lambda' = (c_w / c_m) lambda, phi' = phi / sqrt(c_m).
+    let (e_w, e_m) = (exponent(power_of_four_below(largest_w)), exponent(power_of_four_below(largest_m)));
+    let mut w_scaled = without_slack(w); // a copy
+    scale_by_power_of_two(w_scaled.val_mut(), e_w);
+    let mut m_scaled = mass.to_vec();
+    scale_by_power_of_two(&mut m_scaled, e_m);
+    let mut shift = options.shift.map(|s| vec![s]);
+    if let Some(s) = shift.as_mut() {
+        scale_by_power_of_two(s, e_w - e_m);
+    }
+    let scaled_options = EigenOptions { shift: shift.map(|s| s[0]), ..options.clone() };
+    let mut pairs = lowest_of_pencil(w_scaled.as_ref(), &m_scaled, &scaled_options)?;
+    scale_by_power_of_two(&mut pairs.values, e_m - e_w);
+    let mut shift = [pairs.shift];
+    scale_by_power_of_two(&mut shift, e_m - e_w);
+    pairs.shift = shift[0];
+    for j in 0..pairs.vectors.ncols() {
+        scale_by_power_of_two(pairs.vectors.col_as_slice_mut(j), e_m / 2);
+    }
+    Ok(pairs)
+}
+
+/// The pencils whose largest entries, of `W` and of `M`, lie within `2^±SAFE_EXPONENT`
+/// need no scaling: their squares and products stay well inside `f64`'s range.
+const SAFE_EXPONENT: i32 = 100;
+
+/// [`lowest_eigenpairs`] of a checked pencil, without slack, as it is.
+fn lowest_of_pencil(
+    w: SparseColMatRef<'_, usize, f64>,
+    mass: &[f64],
+    options: &EigenOptions,
+) -> Result<EigenPairs, BlockTriError> {
     let n = w.nrows();
     let (col_ptr, row_idx, val) = (w.col_ptr(), w.row_idx(), w.val());
     let diag = |j: usize| (col_ptr[j]..col_ptr[j + 1]).find(|&p| row_idx[p] == j).map_or(0.0, |p| val[p]);

@@ -2,6 +2,7 @@
 //! right-hand sides at once.
 
 use crate::matrix::{copy_unless_sliced, has_sliced_columns};
+use crate::scaling::{exponent, scale_by_power_of_two};
 use crate::solver::check_solve_shapes;
 use crate::{dot4, BlockTriError, BlockTridiagonal, BreakdownCause, SolveInfo, Solver};
 use faer::reborrow::{Reborrow, ReborrowMut};
@@ -309,6 +310,30 @@ impl BlockShift {
     }
 }
 
+/// A right-hand side whose largest entry lies within `2^±SAFE_EXPONENT` is solved as
+/// it is: the squares that the norms sum, and the recurrence's products, stay far
+/// inside `f64`'s range (`2^±1022`). Beyond, they may not (docs/solvers.md, "Extreme
+/// scales").
+const SAFE_EXPONENT: i32 = 400;
+
+/// `e` such that `2^e max_i |b_i|` lies in `[1, 2)` where that largest entry is finite,
+/// nonzero and outside `2^-SAFE_EXPONENT .. 2^SAFE_EXPONENT`; else 0 (no scaling).
+/// `squares` is `b^T b`: where it lies within `2^±2 SAFE_EXPONENT` (so does the
+/// largest entry, to within `sqrt(n)`) no pass over `b` is needed. The largest entry is
+/// the same on any number of threads.
+fn scale_shift(b: &[f64], squares: f64) -> i32 {
+    let safe = 2f64.powi(2 * SAFE_EXPONENT);
+    if (1.0 / safe..=safe).contains(&squares) {
+        return 0;
+    }
+    let largest = b.par_chunks(CHUNK).map(|c| c.iter().fold(0.0, |m: f64, v| m.max(v.abs()))).reduce(|| 0.0, f64::max);
+    let e = exponent(largest);
+    match largest.is_finite() && largest > 0.0 && e.abs() > SAFE_EXPONENT {
+        true => -e,
+        false => 0,
+    }
+}
+
 /// Column `c` of `m`, whose rows are contiguous ([`Run::new`] sees to it).
 fn column<'m>(m: MatRef<'m, f64>, c: usize) -> &'m [f64] {
     m.col(c).try_as_col_major().expect("contiguous rows").as_slice()
@@ -365,13 +390,12 @@ impl<'a> Run<'a> {
     /// solved at once (`x = 0`).
     fn new(
         matrix: &'a BlockTridiagonal,
-        b: MatRef<'a, f64>,
+        (b, b_norm): (MatRef<'a, f64>, Vec<f64>),
         x: MatMut<'a, f64>,
         options: &PcgOptions,
         [r, p, work]: [&'a mut Mat<f64>; 3],
     ) -> Self {
         let cols = b.ncols();
-        let b_norm: Vec<f64> = (0..cols).map(|c| dot(column(b, c), column(b, c)).sqrt()).collect();
         let mut run = Run {
             matrix,
             x,
@@ -542,22 +566,43 @@ impl<P: Preconditioner> Solver for Pcg<P> {
 
     fn solve(&self, b: MatRef<'_, f64>, mut x_out: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
         check_solve_shapes(self.dim(), b, &x_out)?;
-        // Read in place where its columns are slices, else copied.
+        // Read in place where its columns are slices, else copied; a column of extreme
+        // scale is solved scaled by a power of two (in a copy).
         let copy = copy_unless_sliced(b);
         let b = copy.as_ref().map_or(b, |m| m.as_ref());
+        let squares: Vec<f64> = (0..b.ncols()).map(|c| dot(column(b, c), column(b, c))).collect();
+        let shifts: Vec<i32> = squares.iter().enumerate().map(|(c, &sq)| scale_shift(column(b, c), sq)).collect();
+        let scaled = shifts.iter().any(|&e| e != 0).then(|| {
+            let mut m = b.to_owned();
+            for (c, &e) in shifts.iter().enumerate() {
+                scale_by_power_of_two(m.col_as_slice_mut(c), e);
+            }
+            m
+        });
+        let b = scaled.as_ref().map_or(b, |m| m.as_ref());
+        let b_norm: Vec<f64> = (0..b.ncols())
+            .map(|c| if shifts[c] == 0 { squares[c] } else { dot(column(b, c), column(b, c)) }.sqrt())
+            .collect();
         // The kept buffers, or new ones where another solve holds them; `x_out` is
         // iterated in place where its columns are slices.
         let mut ws = self.workspace.try_lock().map(|mut w| std::mem::take(&mut *w)).unwrap_or_default();
         let in_place = has_sliced_columns(x_out.rb());
         ws.fit(b.nrows(), b.ncols(), !in_place);
         let Workspace { x: x_copy, r, p, work } = &mut ws;
-        let x = if in_place {
+        let mut x = if in_place {
             x_out.rb_mut()
         } else {
             x_copy.copy_from(x_out.rb());
             x_copy.as_mut()
         };
-        let mut run = Run::new(&self.matrix, b, x, &self.options, [r, p, work]);
+        for (c, &e) in shifts.iter().enumerate().filter(|(_, &e)| e != 0) {
+            let x = column_mut(x.rb_mut(), c);
+            scale_by_power_of_two(x, e);
+            if x.iter().any(|v| !v.is_finite()) {
+                x.fill(0.0); // a warm start too large for the scale: start cold
+            }
+        }
+        let mut run = Run::new(&self.matrix, (b, b_norm), x, &self.options, [r, p, work]);
         run.first_direction(&self.preconditioner);
         let mut iterations = 0;
         while run.any_active() && iterations < self.options.max_iterations {
@@ -574,12 +619,23 @@ impl<P: Preconditioner> Solver for Pcg<P> {
         let converged = (0..run.cols()).all(|c| run.done(run.r, c));
         let breakdown = run.breakdown;
         drop(run);
+        let mut unscaled = Ok(());
+        let mut x = if in_place { x_out.rb_mut() } else { ws.x.as_mut() };
+        for (c, &e) in shifts.iter().enumerate().filter(|(_, &e)| e != 0) {
+            let x = column_mut(x.rb_mut(), c);
+            scale_by_power_of_two(x, -e);
+            if let Some(row) = x.iter().position(|v| !v.is_finite()).filter(|_| unscaled.is_ok()) {
+                // The solution itself lies beyond f64's range.
+                unscaled = Err(BlockTriError::NonFinite { row, col: c, value: x[row] });
+            }
+        }
         if !in_place {
             x_out.copy_from(&ws.x);
         }
         if let Ok(mut kept) = self.workspace.try_lock() {
             *kept = ws;
         }
+        unscaled?;
         if converged {
             return Ok(SolveInfo { iterations, relative_residual: Some(worst), direct_fallback: false });
         }
@@ -596,7 +652,7 @@ impl<P: Preconditioner> Solver for Pcg<P> {
 mod tests {
     use super::*;
     use crate::model::grid_in_time;
-    use crate::{BlockGaussSeidel, SweepOrder};
+    use crate::{BlockGaussSeidel, SweepOrder, TwoLevel};
 
     /// `update` moves `x` and `r` entry by entry and returns the new `|r|^2` summed as
     /// `dot` sums it (chunk by chunk in `dot4`'s order), on lengths around the chunks'
@@ -617,6 +673,53 @@ mod tests {
             let by_chunks: f64 = r.chunks(CHUNK).map(|c| dot4(c, c)).sum();
             assert_eq!(rr.to_bits(), by_chunks.to_bits());
         }
+    }
+
+    /// Right-hand sides whose squared norms overflow or underflow (entries near 1e170
+    /// and 1e-170, and 2^±1000, within `f64`'s range) give the unscaled solution,
+    /// scaled, bit for bit: the solve is linear, and a power of two leaves every
+    /// operation of the recurrence exact. Before they were solved scaled, the large ones
+    /// stopped at once at their zero warm start (an infinite target) and the small ones
+    /// returned zero (a zero norm, read as a zero right-hand side), all reported
+    /// converged.
+    #[test]
+    fn right_hand_sides_of_extreme_scale_are_solved() {
+        let a = grid_in_time(6, 5, 1.0, 1e-3).unwrap();
+        let n = a.dim();
+        let pre = TwoLevel::new(&a, BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap());
+        let pcg = Pcg::new(a, pre, PcgOptions { tolerance: 1e-10, max_iterations: 500, reduction: None });
+        let b = Mat::<f64>::from_fn(n, 2, |i, c| ((i * 7 + c * 5) % 11) as f64 - 5.0);
+        let (reference, _) = pcg.solve_new(b.as_ref()).unwrap();
+        for power in [565, -565, 1000, -1000] {
+            let s = 2f64.powi(power);
+            let (x, info) = pcg.solve_new((&b * faer::Scale(s)).as_ref()).unwrap();
+            assert!(info.relative_residual.unwrap() <= 1e-10, "2^{power}: {info:?}");
+            for c in 0..2 {
+                for i in 0..n {
+                    let (got, want) = (x[(i, c)] / s, reference[(i, c)]);
+                    assert_eq!(got.to_bits(), want.to_bits(), "2^{power}, row {i}: {got} against {want}");
+                }
+            }
+        }
+    }
+
+    /// The shift brings the largest entry into `[1, 2)`, and only outside the safe
+    /// range.
+    #[test]
+    fn shifts() {
+        let shift = |b: &[f64]| scale_shift(b, dot(b, b));
+        for v in [1.0, -3.0, 2f64.powi(400), 2f64.powi(-400), 0.0] {
+            assert_eq!(shift(&[0.5, v]), 0, "{v:e}");
+        }
+        for v in [2f64.powi(401) * 1.5, -1e-300, 5e-324, f64::MAX] {
+            let mut b = vec![v * 0.25, v];
+            let e = shift(&b);
+            scale_by_power_of_two(&mut b, e);
+            assert!((1.0..2.0).contains(&b[1].abs()), "{v:e} -> {}", b[1]);
+        }
+        assert_eq!(shift(&[f64::INFINITY, 1e300]), 0);
+        // Within the range, and a square sum within it, nothing is read: the sum decides.
+        assert_eq!(scale_shift(&[1e300], 1.0), 0);
     }
 
     /// A solver whose buffers were left by earlier solves of other shapes and values

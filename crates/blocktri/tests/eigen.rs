@@ -172,3 +172,38 @@ fn slack_after_the_columns_is_never_read() {
     assert_eq!(a.values, b.values);
     assert!(a.values.iter().all(|v| v.is_finite()));
 }
+
+/// `W` and `M` scaled by `2^a` and `2^b` (`a`, `b` even: the vectors scale by `2^(-b/2)`)
+/// give the eigenvalues times `2^(a - b)` and the vectors times `2^(-b/2)`, bit for bit,
+/// where the entries of either lie far outside the unit range, within `f64`'s: such a
+/// pencil is solved scaled back into it, and a power of four changes no bit. Unscaled,
+/// the Lanczos process on them failed (the Rayleigh-Ritz step or the polish's Cholesky
+/// QR, their squares beyond range).
+#[test]
+fn pencils_of_extreme_scale_are_solved_scaled() {
+    let n = 300;
+    let mass: Vec<f64> = (0..n).map(|i| 0.5 + ((i * 7919) % 101) as f64 / 101.0).collect();
+    for shift in [0.0, 0.3] {
+        let options = EigenOptions { count: 5, ..Default::default() };
+        let reference = lowest_eigenpairs(path(n, shift).as_ref(), &mass, &options).unwrap();
+        for (a, b) in [(600, 0), (-600, 0), (0, 900), (0, -900), (600, -300), (-400, 400)] {
+            let mut w = path(n, shift);
+            w.val_mut().iter_mut().for_each(|v| *v *= 2f64.powi(a));
+            let m: Vec<f64> = mass.iter().map(|v| v * 2f64.powi(b)).collect();
+            let p = lowest_eigenpairs(w.as_ref(), &m, &options).unwrap_or_else(|e| panic!("2^{a}, 2^{b}: {e}"));
+            assert_eq!(p.constant, reference.constant);
+            for j in 0..5 {
+                // The constant pair's eigenvalue is rounding (about 1e-16 of the scale).
+                if Some(j) != p.constant {
+                    let want = reference.values[j] * 2f64.powi(a - b);
+                    assert_eq!(p.values[j].to_bits(), want.to_bits(), "2^{a}, 2^{b}: lambda_{j}");
+                }
+                for i in 0..n {
+                    let want = reference.vectors[(i, j)] * 2f64.powi(-b / 2);
+                    assert_eq!(p.vectors[(i, j)].to_bits(), want.to_bits(), "2^{a}, 2^{b}: phi_{j}[{i}]");
+                }
+                assert_eq!(p.residuals[j].to_bits(), reference.residuals[j].to_bits());
+            }
+        }
+    }
+}
