@@ -7,8 +7,8 @@ use serde::Serialize;
 
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
-    principal_submatrix, BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation, Ordering, Pcg, PcgOptions,
-    PcgOrDirect, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
+    power_of_four_below, principal_submatrix, BlockGaussSeidel, BlockTridiagonal, DirectSolver, Factorisation,
+    Ordering, Pcg, PcgOptions, PcgOrDirect, Solver, SolverChoice, SolverMethod, SweepOrder, TwoLevel,
 };
 use spacetime_dec::{BlockView, Pattern, SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Compact, Metric, Sequence, Vector3};
@@ -242,16 +242,28 @@ fn systems(
         .collect()
 }
 
-/// `M + h W` (the stiffness's pattern, the mass on its diagonal).
-fn system_matrix(op: &SpacetimeOperator, h: f64) -> CsMat<f64> {
-    let mut a = op.stiffness().map(|x| h * x);
+/// `c (M + h W)`, as `c M + (c h) W` (the stiffness's pattern, the mass on its
+/// diagonal), with `c` the [`equilibration`] of `mass`.
+fn system_matrix(op: &SpacetimeOperator, h: f64, c: f64) -> CsMat<f64> {
+    let ch = c * h;
+    let mut a = op.stiffness().map(|x| ch * x);
     for (r, m) in op.mass().iter().enumerate() {
         // Every row of the stiffness stores its diagonal (the pattern's invariant).
         if let Some(d) = a.get_mut(r, r) {
-            *d += m;
+            *d += c * m;
         }
     }
     a
+}
+
+/// The power of four `c` that brings the largest mass into `[1, 4)`
+/// ([`power_of_four_below`]). Both sides of `(M + h W) X' = M X` are multiplied by it:
+/// on a sequence of extreme size the unscaled system leaves `f64`'s range (with a
+/// relative alpha `M` grows as the cube of the size and `h W` as its fourth power, so
+/// coordinates near 1e90 overflow `h W` and near 1e-90 underflow `M X`), and where
+/// nothing over- or underflows a power of four changes no bit of the solution.
+fn equilibration(mass: &[f64]) -> f64 {
+    power_of_four_below(mass.iter().fold(0.0, |m: f64, &v| m.max(v)))
 }
 
 /// Smooths `seq` by `options.steps` implicit 3D+t steps `(M + h W) X' = M X`, `W` and
@@ -288,8 +300,8 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         let op = SpacetimeOperator::with_weighting(&current, metric, options.weighting)?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let (mut next, iterations, fallbacks) =
-            implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)?;
+        let (mut next, iterations, fallbacks) = implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)
+            .map_err(|e| explain_singular(e, &op, h, step))?;
         linear_iterations.push(iterations);
         direct_fallbacks += fallbacks;
         if let Some(g) = next.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
@@ -331,6 +343,43 @@ fn step_size(strength: f64, mean_edge: f64) -> Result<f64, SmoothError> {
     Err(SmoothError::invalid("strength", message))
 }
 
+/// Where `h W_ii` outweighs `M_ii` by more than this, the mass is below the rounding of
+/// the stiffness (double precision resolves 1 in about 1e16).
+const MASS_LOST: f64 = 1e15;
+
+/// `error`, or where it is a factorisation that found `M + h W` not positive definite
+/// and the stiffness outweighs the mass beyond [`MASS_LOST`] in some row, what to
+/// change: `M + h W` is then numerically `h W`, singular on the trajectories held
+/// constant (short time steps at a small alpha make the temporal weights the largest).
+fn explain_singular(error: SmoothError, op: &SpacetimeOperator, h: f64, step: usize) -> SmoothError {
+    use spacetime_blocktri::BlockTriError;
+    let SmoothError::Solve(BlockTriError::NotPositiveDefinite { .. } | BlockTriError::SingularBlock { .. }) = error
+    else {
+        return error;
+    };
+    let w = op.stiffness();
+    let ratio = |r: usize| w.get(r, r).map_or(0.0, |&d| h * (d / op.mass()[r]));
+    let Some((row, worst)) = (0..op.mass().len()).map(|r| (r, ratio(r))).max_by(|a, b| a.1.total_cmp(&b.1)) else {
+        return error;
+    };
+    if worst.is_nan() || worst <= MASS_LOST {
+        return error;
+    }
+    let v = op.n_vertices();
+    SmoothError::invalid(
+        "strength",
+        format!(
+            "step {step}: M + h W is numerically singular: h W outweighs the mass {} times at frame {}, vertex {} \
+             (beyond double precision's 1e16, so each trajectory's mean is lost); lower the strength, raise alpha \
+             (now {}: --alpha-relative 1 weighs the time steps as the mesh's edges), or fix a frame",
+            Compact(worst),
+            row / v,
+            row % v,
+            Compact(op.alpha())
+        ),
+    )
+}
+
 /// What a step holds: the fixed frames, the fixed vertices (of every frame), and the
 /// vertices kept free.
 struct Held<'a> {
@@ -355,16 +404,17 @@ fn implicit_step(
     use_pcg: bool,
 ) -> Result<(Vec<Vector3<f64>>, usize, usize), SmoothError> {
     let v = op.n_vertices();
-    let a = system_matrix(op, h);
+    let mass = op.mass();
+    let c = equilibration(mass);
+    let a = system_matrix(op, h, c);
     // b = M X - A Y, Y the positions at the fixed unknowns (zero elsewhere): the free
     // rows' right-hand side once the fixed unknowns are eliminated.
     let is_fixed = |g: usize| held.frame[g / v] || held.vertex[g % v];
     let y: Vec<Vector3<f64>> = (0..x.len()).map(|g| if is_fixed(g) { x[g] } else { Vector3::zeros() }).collect();
-    let mass = op.mass();
     let b: Vec<Vector3<f64>> = (0..x.len())
         .into_par_iter()
         .map(|r| {
-            let mut s = x[r] * mass[r];
+            let mut s = x[r] * (c * mass[r]);
             if let Some(row) = a.outer_view(r) {
                 for (c, &w) in row.iter() {
                     s -= y[c] * w;

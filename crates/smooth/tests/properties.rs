@@ -240,6 +240,60 @@ fn a_stiff_step_beyond_pcgs_reach_is_solved_directly() {
     assert!(err.starts_with("strength: must be at most"), "{err}");
 }
 
+/// `seq` with every coordinate multiplied by `2^e` (exactly).
+fn scaled(seq: &Sequence, e: i32) -> Sequence {
+    let s = 2f64.powi(e);
+    let frames = (0..seq.n_frames()).map(|k| seq.frame(k).iter().map(|x| x * s).collect()).collect();
+    Sequence::new(seq.surface().clone(), frames).unwrap().with_times(seq.times().to_vec()).unwrap()
+}
+
+/// Smoothing is covariant under scaling: with a relative alpha (which scales the time
+/// axis with the mesh) and the strength relative to the mean edge, the sequence scaled
+/// by `2^e` smooths to the smoothed sequence scaled by `2^e`. A power of two scales every
+/// operation exactly, so the bits agree, through PCG, its direct fallback and the
+/// direct solver alike. The unscaled system `(M + h W) X' = M X` left `f64`'s range at
+/// these sizes: at `2^200` its right-hand side's norm overflowed and PCG stopped at the
+/// input (5% off), at `2^300` `h W` overflowed, at `2^-300` `M X` underflowed to zero.
+#[test]
+fn smoothing_is_covariant_under_scaling_to_the_ends_of_the_range() {
+    let seq = fixtures::bar(5);
+    for (strength, solver, fixed_frames) in
+        [(1.0, SolverChoice::Pcg, vec![]), (1e6, SolverChoice::Pcg, vec![]), (1.0, SolverChoice::Direct, vec![2])]
+    {
+        let o = SmoothOptions { strength, solver, fixed_frames, ..SmoothOptions::new(Alpha::Relative(1.0)) };
+        let (reference, _) = smooth(&seq, &o).unwrap();
+        for e in [-300, -100, 100, 200, 300] {
+            let (out, _) = smooth(&scaled(&seq, e), &o).unwrap();
+            let want = scaled(&reference, e);
+            for (g, (p, q)) in out.positions().iter().zip(want.positions()).enumerate() {
+                for c in 0..3 {
+                    assert_eq!(
+                        p[c].to_bits(),
+                        q[c].to_bits(),
+                        "2^{e}, strength {strength}, {solver:?}: {g}: {p} against {q}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Time steps 1e-30 of the mesh's size at alpha 1 make `h W` 1e60 times the mass: the
+/// step's matrix is numerically singular, and the error says so and what to change,
+/// instead of a bare failed factorisation. A fixed frame pins the trajectories, and the
+/// same step then runs.
+#[test]
+fn a_numerically_singular_step_says_what_to_change() {
+    let seq = scaled(&fixtures::bar(5), 100);
+    let o = SmoothOptions { solver: SolverChoice::Direct, ..SmoothOptions::new(Alpha::Absolute(1.0)) };
+    let err = smooth(&seq, &o).unwrap_err().to_string();
+    assert!(err.starts_with("strength: step 0: M + h W is numerically singular: h W outweighs the mass"), "{err}");
+    assert!(err.contains("lower the strength, raise alpha (now 1: --alpha-relative 1"), "{err}");
+    let pinned = SmoothOptions { fixed_frames: vec![0], ..o };
+    let (out, _) = smooth(&seq, &pinned).unwrap();
+    assert!(out.positions().iter().all(|p| p.iter().all(|c| c.is_finite())));
+}
+
 /// The options of one more step on `one` with the absolute alpha and `h` of the first.
 fn h_strength_of(seq: &Sequence, one: &Sequence, strength: f64) -> SmoothOptions {
     // h = s * mean_edge^2 of the input: the second step's strength keeps the first's h.

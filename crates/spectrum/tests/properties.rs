@@ -109,6 +109,35 @@ fn pairs_are_accurate_and_m_orthonormal() {
     assert!(s.values[0].abs() <= 1e-12 * s.values[29] && s.constant == Some(0));
 }
 
+/// The spectrum is covariant under scaling: the sequence scaled by `2^e` with the
+/// times, its metric the same, has the eigenvalues times `2^-2e` and the eigenvectors
+/// times `2^(-3e/2)` (the vertex volumes grow as the cube), bit for bit, to coordinates
+/// near 1e90 and 1e-90. Before the pencil was scaled into range, the eigensolver failed
+/// at both ends.
+#[test]
+fn the_spectrum_is_covariant_under_scaling_to_the_ends_of_the_range() {
+    let seq = sphere(4, true);
+    let scaled = |e: i32| {
+        let s = 2f64.powi(e);
+        let frames = (0..seq.n_frames()).map(|k| seq.frame(k).iter().map(|x| x * s).collect()).collect();
+        let times = seq.times().iter().map(|t| t * s).collect();
+        Sequence::new(seq.surface().clone(), frames).unwrap().with_times(times).unwrap()
+    };
+    let metric = Metric::new(1.5).unwrap();
+    let reference = spectrum(&seq, metric, Weighting::Dec, 6).unwrap();
+    for e in [-300, 300] {
+        let s = spectrum(&scaled(e), metric, Weighting::Dec, 6).unwrap_or_else(|err| panic!("2^{e}: {err}"));
+        assert_eq!(s.constant, reference.constant);
+        for j in (0..6).filter(|&j| Some(j) != s.constant) {
+            assert_eq!(s.values[j].to_bits(), (reference.values[j] * 2f64.powi(-2 * e)).to_bits(), "2^{e}: lambda_{j}");
+            for a in 0..s.vectors.nrows() {
+                let want = reference.vectors[(a, j)] * 2f64.powi(-3 * e / 2);
+                assert_eq!(s.vectors[(a, j)].to_bits(), want.to_bits(), "2^{e}: phi_{j}[{a}]");
+            }
+        }
+    }
+}
+
 #[test]
 fn eigenvalues_move_continuously_with_alpha() {
     let seq = sphere(4, true);
