@@ -358,13 +358,19 @@ fn explain_singular(error: SmoothError, op: &SpacetimeOperator, h: f64, step: us
         return error;
     };
     let w = op.stiffness();
-    let ratio = |r: usize| w.get(r, r).map_or(0.0, |&d| h * (d / op.mass()[r]));
+    // log10(h W_rr / M_rr), which may lie beyond f64's range (uniform weights at a
+    // small alpha).
+    let ratio = |r: usize| w.get(r, r).map_or(f64::NEG_INFINITY, |&d| h.log10() + d.log10() - op.mass()[r].log10());
     let Some((row, worst)) = (0..op.mass().len()).map(|r| (r, ratio(r))).max_by(|a, b| a.1.total_cmp(&b.1)) else {
         return error;
     };
-    if worst.is_nan() || worst <= MASS_LOST {
+    if worst.is_nan() || worst <= MASS_LOST.log10() {
         return error;
     }
+    let times = match 10f64.powf(worst) {
+        t if t.is_finite() => Compact(t).to_string(),
+        _ => format!("1e{worst:.0}"),
+    };
     let v = op.n_vertices();
     SmoothError::invalid(
         "strength",
@@ -372,7 +378,7 @@ fn explain_singular(error: SmoothError, op: &SpacetimeOperator, h: f64, step: us
             "step {step}: M + h W is numerically singular: h W outweighs the mass {} times at frame {}, vertex {} \
              (beyond double precision's 1e16, so each trajectory's mean is lost); lower the strength, raise alpha \
              (now {}: --alpha-relative 1 weighs the time steps as the mesh's edges), or fix a frame",
-            Compact(worst),
+            times,
             row / v,
             row % v,
             Compact(op.alpha())
