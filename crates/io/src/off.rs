@@ -1,7 +1,8 @@
 //! Object File Format (OFF): `OFF`, then `V F E`, `V` lines `x y z`, `F` lines
 //! `n i_1 ... i_n` (0-based); `#` starts a comment. Values after a vertex's
 //! coordinates or a face's indices on the same line (colours, normals, texture
-//! coordinates: the `COFF`, `NOFF`, `STOFF` variants) are read past.
+//! coordinates: the `COFF`, `NOFF`, `STOFF` variants) are read past; data after the
+//! last face is an error (the counts and the content disagree).
 
 use crate::error::{IoError, Location};
 use crate::obj::Shortest;
@@ -75,6 +76,17 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
         m.polygon_locations.push(Location::Line(t.line()));
         t.skip_rest_of_line();
     }
+    if let Some(extra) = t.next_token() {
+        // More lines than the counts say: a count is wrong, and what it left out
+        // (faces, say) would be lost without a word.
+        return Err(err(
+            &t,
+            format!(
+                "'{extra}' after the last face: the counts line declares V = {nv}, F = {nf}, and the file holds \
+                 more; correct the counts"
+            ),
+        ));
+    }
     Ok(m)
 }
 
@@ -101,5 +113,22 @@ mod tests {
         assert_eq!(m.polygon_locations[3], Location::Line(11));
         let e = parse_off("OFF\n4 4 6\n0 0 0\n", Path::new("t.off")).unwrap_err().to_string();
         assert!(e.contains("vertex 1") && e.contains("truncated"), "{e}");
+    }
+
+    /// A face (or anything) after the declared faces is an error naming its line: the
+    /// counts are wrong, and reading them as they are would drop that face. Trailing
+    /// comments and blank lines are not data.
+    #[test]
+    fn data_after_the_last_face_is_an_error() {
+        let two = "OFF\n4 1 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n3 1 3 2\n";
+        let e = parse_off(two, Path::new("t.off")).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "t.off: line 8: '3' after the last face: the counts line declares V = 4, F = 1, and the file holds \
+             more; correct the counts"
+        );
+        let m =
+            parse_off("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 255 0 0\n\n# end\n  \n", Path::new("t.off")).unwrap();
+        assert_eq!(m.polygons, vec![vec![0, 1, 2]]);
     }
 }

@@ -114,6 +114,16 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
             read_item(&mut *reader, path, e, index, roles, &mut m)?;
         }
     }
+    if let Some((location, what)) = reader.trailing() {
+        // More data than the header declares: a count is wrong, and what it left out
+        // (faces, say) would be lost without a word.
+        let counts: Vec<String> = header.elements.iter().map(|e| format!("'element {} {}'", e.name, e.count)).collect();
+        let message = format!(
+            "{what} after the last element: the header declares {}, and the file holds more; correct the counts",
+            counts.join(", ")
+        );
+        return Err(IoError::parse(path, location, message));
+    }
     Ok(m)
 }
 
@@ -294,6 +304,8 @@ fn find_end_header(bytes: &[u8]) -> Option<(usize, usize)> {
 trait ValueReader {
     fn value(&mut self, ty: Scalar) -> Result<f64, Option<String>>;
     fn line(&self) -> Option<usize>;
+    /// What is left after the last element, other than white space: where, and what.
+    fn trailing(&mut self) -> Option<(Location, String)>;
 }
 
 struct AsciiReader<'a> {
@@ -307,6 +319,10 @@ impl ValueReader for AsciiReader<'_> {
     }
     fn line(&self) -> Option<usize> {
         Some(self.tokens.line())
+    }
+    fn trailing(&mut self) -> Option<(Location, String)> {
+        let t = self.tokens.next_token()?;
+        Some((Location::Line(self.tokens.line()), format!("'{t}'")))
     }
 }
 
@@ -339,6 +355,11 @@ impl ValueReader for BinaryReader<'_> {
     }
     fn line(&self) -> Option<usize> {
         None
+    }
+    fn trailing(&mut self) -> Option<(Location, String)> {
+        let rest = self.data.get(self.pos..).unwrap_or_default();
+        let first = rest.iter().position(|b| !b.is_ascii_whitespace())?;
+        Some((Location::File, format!("{} bytes from body byte {}", rest.len() - first, self.pos + first)))
     }
 }
 
@@ -409,6 +430,33 @@ mod tests {
         assert_eq!(e, "t.ply: face 0: truncated: the file ends in property 'vertex_indices'");
         let e = parse_ply(&b[..b.len() - 30], Path::new("t.ply")).unwrap_err().to_string();
         assert!(e.contains("vertex 2") && e.contains("truncated"), "{e}");
+    }
+
+    /// Data after the last element, ascii or binary, is an error: the header's counts
+    /// are wrong, and reading them as they are would drop what follows (here a second
+    /// face). Trailing white space is not data.
+    #[test]
+    fn data_after_the_last_element_is_an_error() {
+        let ascii = ply_bytes(&TRI.0, &TRI.1, PlyEncoding::Ascii);
+        let text = format!("{}3 2 1 0\n", String::from_utf8(ascii.clone()).unwrap());
+        let e = parse_ply(text.as_bytes(), Path::new("t.ply")).unwrap_err().to_string();
+        assert!(
+            e.starts_with(
+                "t.ply: line 15: '3' after the last element: the header declares 'element vertex 3', 'element face 1'"
+            ),
+            "{e}"
+        );
+        for enc in [PlyEncoding::Ascii, PlyEncoding::BinaryLittleEndian, PlyEncoding::BinaryBigEndian] {
+            let mut b = ply_bytes(&TRI.0, &TRI.1, enc);
+            b.extend_from_slice(b"\r\n \n");
+            assert!(parse_ply(&b, Path::new("t.ply")).is_ok(), "{enc:?}: white space after the body");
+        }
+        // The body: three vertices of three doubles, a face of a count and three 32-bit
+        // indices (72 + 13 bytes), then the start of another face.
+        let mut b = ply_bytes(&TRI.0, &TRI.1, PlyEncoding::BinaryLittleEndian);
+        b.extend_from_slice(&[3, 2, 0, 0, 0]);
+        let e = parse_ply(&b, Path::new("t.ply")).unwrap_err().to_string();
+        assert!(e.starts_with("t.ply: file: 5 bytes from body byte 85 after the last element"), "{e}");
     }
 
     #[test]
