@@ -39,7 +39,7 @@
 //! ```
 
 use crate::matrix::without_slack;
-use crate::scaling::{exponent, power_of_four_below, scale_by_power_of_two};
+use crate::scaling::{exponent, power_of_four_below, scale_by_power_of_two, scaled_by_power_of_two};
 use crate::{BlockTriError, DirectSolver, Factorisation, Ordering, ShapeError};
 use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
@@ -148,16 +148,10 @@ pub fn lowest_eigenpairs(
     scale_by_power_of_two(w_scaled.val_mut(), e_w);
     let mut m_scaled = mass.to_vec();
     scale_by_power_of_two(&mut m_scaled, e_m);
-    let mut shift = options.shift.map(|s| vec![s]);
-    if let Some(s) = shift.as_mut() {
-        scale_by_power_of_two(s, e_w - e_m);
-    }
-    let scaled_options = EigenOptions { shift: shift.map(|s| s[0]), ..options.clone() };
-    let mut pairs = lowest_of_pencil(w_scaled.as_ref(), &m_scaled, &scaled_options)?;
+    let shift = options.shift.map(|s| scaled_by_power_of_two(s, e_w - e_m));
+    let mut pairs = lowest_of_pencil(w_scaled.as_ref(), &m_scaled, &EigenOptions { shift, ..options.clone() })?;
     scale_by_power_of_two(&mut pairs.values, e_m - e_w);
-    let mut shift = [pairs.shift];
-    scale_by_power_of_two(&mut shift, e_m - e_w);
-    pairs.shift = shift[0];
+    pairs.shift = scaled_by_power_of_two(pairs.shift, e_m - e_w);
     for j in 0..pairs.vectors.ncols() {
         scale_by_power_of_two(pairs.vectors.col_as_slice_mut(j), e_m / 2);
     }

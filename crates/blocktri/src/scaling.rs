@@ -33,8 +33,12 @@ fn pow2(e: i32) -> f64 {
 /// `v *= 2^e` (`|e| <= 2044`), in two steps of at most `2^±1022` each: exact wherever
 /// the results neither overflow nor fall below the normal range.
 pub(crate) fn scale_by_power_of_two(v: &mut [f64], e: i32) {
-    let (first, second) = (pow2(e / 2), pow2(e - e / 2));
-    v.par_chunks_mut(CHUNK).for_each(|c| c.iter_mut().for_each(|x| *x = *x * first * second));
+    v.par_chunks_mut(CHUNK).for_each(|c| c.iter_mut().for_each(|x| *x = scaled_by_power_of_two(*x, e)));
+}
+
+/// `x 2^e`, as [`scale_by_power_of_two`] forms it.
+pub(crate) fn scaled_by_power_of_two(x: f64, e: i32) -> f64 {
+    x * pow2(e / 2) * pow2(e - e / 2)
 }
 
 /// The power of four `c` with `c largest` in `[1, 4)`, for scaling a problem whose
