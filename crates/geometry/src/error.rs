@@ -74,8 +74,9 @@ pub enum GeometryError {
         /// Its vertex ids.
         vertices: [usize; 2],
     },
-    /// A triangle has zero area (to working precision) in some frame.
-    #[error("frame {frame}: face {face} (vertices {vertices:?}) has zero area")]
+    /// A triangle has zero area (to working precision) in some frame: the sine of its
+    /// angle at its first vertex, `|u x w| / (|u| |w|)`, is at most `f64::EPSILON`.
+    #[error("frame {frame}: face {face} (vertices {vertices:?}) has zero area to working precision (the sine of its angle at vertex {} is {}, at most 2.2e-16): remove or repair the face", vertices[0], Compact(*sine))]
     DegenerateFace {
         /// The frame.
         frame: usize,
@@ -83,6 +84,8 @@ pub enum GeometryError {
         face: usize,
         /// Its vertex ids.
         vertices: [usize; 3],
+        /// `|u x w| / (|u| |w|)` at the first vertex.
+        sine: f64,
     },
     /// A frame rate must be positive and finite.
     #[error("the frame rate must be positive and finite, got {}", Compact(*.0))]

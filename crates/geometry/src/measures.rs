@@ -238,8 +238,10 @@ fn check_degenerate(seq: &Sequence) -> Result<(), GeometryError> {
             for (face, t) in s.faces().iter().enumerate() {
                 let (u, w) = (x[t[1]] - x[t[0]], x[t[2]] - x[t[0]]);
                 // Zero to working precision: |u x w| <= eps |u| |w| (sine of the angle).
-                if u.cross(&w).norm() <= f64::EPSILON * u.norm() * w.norm() {
-                    return Err(GeometryError::DegenerateFace { frame: k, face, vertices: *t });
+                let (cross, lengths) = (u.cross(&w).norm(), u.norm() * w.norm());
+                if cross <= f64::EPSILON * lengths {
+                    let sine = cross / lengths;
+                    return Err(GeometryError::DegenerateFace { frame: k, face, vertices: *t, sine });
                 }
             }
             Ok(())

@@ -243,3 +243,25 @@ fn one_frame_is_too_few_for_time_steps_and_the_error_says_so() {
     let err = spacetime_geometry::Measures::new(&still, metric).unwrap_err();
     assert!(matches!(err, spacetime_geometry::GeometryError::TooFewFrames { got: 1, .. }), "{err}");
 }
+
+/// A needle whose angle's sine is 1e-20 (below `f64::EPSILON`) is refused, the error
+/// giving the sine it measured; one at 1e-8 is measured.
+#[test]
+fn a_face_of_zero_area_to_working_precision_is_refused_with_its_sine() {
+    use spacetime_geometry::{Metric, Sequence};
+    use spacetime_topology::SurfaceTopology;
+    let needle = |eps: f64| {
+        let x = vec![Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0), Vector3::new(1.0, eps, 0.0)];
+        let s = SurfaceTopology::new(3, vec![[0, 1, 2]]).unwrap();
+        Sequence::new(s, vec![x.clone(), x]).unwrap()
+    };
+    let metric = Metric::new(1.0).unwrap();
+    let err = spacetime_geometry::Measures::new(&needle(1e-20), metric).unwrap_err().to_string();
+    // |(1, 0, 0) x (1, 1e-20, 0)| / (1 sqrt(1 + 1e-40)) = 1e-20.
+    assert_eq!(
+        err,
+        "frame 0: face 0 (vertices [0, 1, 2]) has zero area to working precision (the sine of its angle at vertex 0 \
+         is 1e-20, at most 2.2e-16): remove or repair the face"
+    );
+    assert!(spacetime_geometry::Measures::new(&needle(1e-8), metric).is_ok());
+}
