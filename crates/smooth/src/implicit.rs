@@ -411,16 +411,17 @@ fn implicit_step(
 ) -> Result<(Vec<Vector3<f64>>, usize, usize), SmoothError> {
     let v = op.n_vertices();
     let mass = op.mass();
-    let c = equilibration(mass);
-    let a = system_matrix(op, h, c);
-    // b = M X - A Y, Y the positions at the fixed unknowns (zero elsewhere): the free
-    // rows' right-hand side once the fixed unknowns are eliminated.
+    let scale = equilibration(mass);
+    let a = system_matrix(op, h, scale);
+    // b = c M X - A Y (A = c (M + h W), c the equilibration), Y the positions at the
+    // fixed unknowns (zero elsewhere): the free rows' right-hand side once the fixed
+    // unknowns are eliminated.
     let is_fixed = |g: usize| held.frame[g / v] || held.vertex[g % v];
     let y: Vec<Vector3<f64>> = (0..x.len()).map(|g| if is_fixed(g) { x[g] } else { Vector3::zeros() }).collect();
     let b: Vec<Vector3<f64>> = (0..x.len())
         .into_par_iter()
         .map(|r| {
-            let mut s = x[r] * (c * mass[r]);
+            let mut s = x[r] * (scale * mass[r]);
             if let Some(row) = a.outer_view(r) {
                 for (c, &w) in row.iter() {
                     s -= y[c] * w;
