@@ -249,7 +249,8 @@ fn scaled(seq: &Sequence, e: i32) -> Sequence {
 
 /// Smoothing is covariant under scaling: with a relative alpha (which scales the time
 /// axis with the mesh) and the strength relative to the mean edge, the sequence scaled
-/// by `2^e` smooths to the smoothed sequence scaled by `2^e`. A power of two scales every
+/// by `2^e` smooths to the smoothed sequence scaled by `2^e`, to the ends of the
+/// coordinate range (the bar at `2^328` reaches 5e99, at `2^-332` 1e-99). A power of two scales every
 /// operation exactly, so the bits agree, through PCG, its direct fallback and the
 /// direct solver alike. The unscaled system `(M + h W) X' = M X` left `f64`'s range at
 /// these sizes: at `2^200` its right-hand side's norm overflowed and PCG stopped at the
@@ -262,7 +263,7 @@ fn smoothing_is_covariant_under_scaling_to_the_ends_of_the_range() {
     {
         let o = SmoothOptions { strength, solver, fixed_frames, ..SmoothOptions::new(Alpha::Relative(1.0)) };
         let (reference, _) = smooth(&seq, &o).unwrap();
-        for e in [-300, -100, 100, 200, 300] {
+        for e in [-332, -300, -100, 100, 200, 300, 328] {
             let (out, _) = smooth(&scaled(&seq, e), &o).unwrap();
             let want = scaled(&reference, e);
             for (g, (p, q)) in out.positions().iter().zip(want.positions()).enumerate() {
