@@ -82,6 +82,18 @@ pub enum IoError {
         /// What differs from frame 0.
         message: String,
     },
+    /// Two frame files of a directory name the same frame: their names agree but for
+    /// the zeros that pad their numbers, or for their format (`1.obj` and `01.obj`,
+    /// `7.obj` and `7.ply`), so which comes first is a guess.
+    #[error("{dir}: {first} and {second} name the same frame (their names differ only in zero padding or format): remove or rename one, or list the frames in order with --then")]
+    AmbiguousFrames {
+        /// The directory.
+        dir: PathBuf,
+        /// The first of the two names, in natural order.
+        first: String,
+        /// The second.
+        second: String,
+    },
     /// A directory holds no frame file.
     #[error("{path}: no frame files (.obj, .ply or .off) in this directory")]
     NoFrames {

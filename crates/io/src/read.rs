@@ -7,6 +7,7 @@ use crate::{obj, off, ply, Format};
 use rayon::prelude::*;
 use spacetime_geometry::{Mesh, Sequence, Vector3};
 use spacetime_topology::SurfaceTopology;
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 /// Where a sequence's frames come from.
@@ -162,6 +163,22 @@ pub fn read_mesh(path: &Path, polygons: Polygons) -> Result<LoadedMesh, IoError>
     Ok(LoadedMesh { mesh, format })
 }
 
+/// A frame file's name without its extension and with the leading zeros of each run
+/// of digits dropped: two files of one directory with the same key name the same frame.
+fn frame_key(p: &Path) -> String {
+    let stem = p.file_stem().unwrap_or_default().to_string_lossy();
+    let mut key = String::with_capacity(stem.len());
+    let mut chars = stem.chars().peekable();
+    while let Some(c) = chars.next() {
+        let run_start = c.is_ascii_digit() && !key.chars().last().is_some_and(|l| l.is_ascii_digit());
+        if run_start && c == '0' && chars.peek().is_some_and(|n| n.is_ascii_digit()) {
+            continue; // a padding zero (the run's last digit is kept)
+        }
+        key.push(c);
+    }
+    key
+}
+
 /// The frame files of a source, in frame order.
 pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
     match source {
@@ -183,12 +200,17 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
             if files.is_empty() {
                 return Err(IoError::NoFrames { path: dir.clone() });
             }
-            files.sort_by(|a, b| {
-                natural_cmp(
-                    &a.file_name().unwrap_or_default().to_string_lossy(),
-                    &b.file_name().unwrap_or_default().to_string_lossy(),
-                )
-            });
+            let name = |p: &Path| p.file_name().unwrap_or_default().to_string_lossy().into_owned();
+            files.sort_by(|a, b| natural_cmp(&name(a), &name(b)));
+            // Names equal but for padding or format sort next to each other only where
+            // no other name falls between them: compare every pair by their frame key.
+            let mut seen: HashMap<String, String> = HashMap::new();
+            for p in &files {
+                let (n, key) = (name(p), frame_key(p));
+                if let Some(first) = seen.insert(key, n.clone()) {
+                    return Err(IoError::AmbiguousFrames { dir: dir.clone(), first, second: n });
+                }
+            }
             Ok(files)
         }
     }

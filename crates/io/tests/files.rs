@@ -39,6 +39,34 @@ fn frames_round_trip_bit_exactly_in_natural_order() {
     }
 }
 
+/// Two files of one directory that name the same frame (`1.obj` beside `01.obj`, or
+/// `frame_7.obj` beside `frame_7.ply`) are refused, naming both: natural order would
+/// put one first by a tie-break (fewer zeros first), a guess, and a sequence converted
+/// to another format in place would read every frame twice. Padded names that are
+/// different numbers read as before.
+#[test]
+fn two_files_of_one_frame_are_refused() {
+    let seq = fixtures::wobbling_sphere(3);
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["1.obj", "01.obj", "2.obj"].map(String::from);
+    write_frames(dir.path(), &names, &seq, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap();
+    let e = read_dir(dir.path()).unwrap_err().to_string();
+    assert!(e.ends_with(": 1.obj and 01.obj name the same frame (their names differ only in zero padding or format): remove or rename one, or list the frames in order with --then"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["frame_6.obj", "frame_7.obj", "frame_8.obj"].map(String::from);
+    write_frames(dir.path(), &names, &seq, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap();
+    let again = ["frame_7.ply".to_string()];
+    let one = spacetime_geometry::Sequence::new(seq.surface().clone(), vec![seq.frame(1).to_vec()]).unwrap();
+    write_frames(dir.path(), &again, &one, FrameFormat::Ply(PlyEncoding::Ascii), &FrameWriteOptions { force: true })
+        .unwrap();
+    let e = read_dir(dir.path()).unwrap_err().to_string();
+    assert!(e.contains("frame_7.obj and frame_7.ply name the same frame"), "{e}");
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["f_0009.obj", "f_0010.obj", "f_100.obj"].map(String::from);
+    write_frames(dir.path(), &names, &seq, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap();
+    assert_eq!(read_dir(dir.path()).unwrap().file_names(), names);
+}
+
 #[test]
 fn times_from_a_list_or_a_rate() {
     let dir = tempfile::tempdir().unwrap();
