@@ -7,6 +7,7 @@ use crate::{obj, off, ply, Format};
 use rayon::prelude::*;
 use spacetime_geometry::{Mesh, Sequence, Vector3};
 use spacetime_topology::SurfaceTopology;
+use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
@@ -163,6 +164,11 @@ pub fn read_mesh(path: &Path, polygons: Polygons) -> Result<LoadedMesh, IoError>
     Ok(LoadedMesh { mesh, format })
 }
 
+/// A file's name, as text.
+fn file_name(p: &Path) -> Cow<'_, str> {
+    p.file_name().unwrap_or_default().to_string_lossy()
+}
+
 /// A frame file's name without its extension and with the leading zeros of each run
 /// of digits dropped: two files of one directory with the same key name the same frame.
 fn frame_key(p: &Path) -> String {
@@ -200,15 +206,14 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
             if files.is_empty() {
                 return Err(IoError::NoFrames { path: dir.clone() });
             }
-            let name = |p: &Path| p.file_name().unwrap_or_default().to_string_lossy().into_owned();
-            files.sort_by(|a, b| natural_cmp(&name(a), &name(b)));
-            // Names equal but for padding or format sort next to each other only where
-            // no other name falls between them: compare every pair by their frame key.
+            files.sort_by(|a, b| natural_cmp(&file_name(a), &file_name(b)));
+            // Two names of one frame need not sort side by side (another name may fall
+            // between them): each name's key is checked against all before it.
             let mut seen: HashMap<String, String> = HashMap::new();
             for p in &files {
-                let (n, key) = (name(p), frame_key(p));
-                if let Some(first) = seen.insert(key, n.clone()) {
-                    return Err(IoError::AmbiguousFrames { dir: dir.clone(), first, second: n });
+                let name = file_name(p).into_owned();
+                if let Some(first) = seen.insert(frame_key(p), name.clone()) {
+                    return Err(IoError::AmbiguousFrames { dir: dir.clone(), first, second: name });
                 }
             }
             Ok(files)
