@@ -240,13 +240,6 @@ fn a_stiff_step_beyond_pcgs_reach_is_solved_directly() {
     assert!(err.starts_with("strength: must be at most"), "{err}");
 }
 
-/// `seq` with every coordinate multiplied by `2^e` (exactly).
-fn scaled(seq: &Sequence, e: i32) -> Sequence {
-    let s = 2f64.powi(e);
-    let frames = (0..seq.n_frames()).map(|k| seq.frame(k).iter().map(|x| x * s).collect()).collect();
-    Sequence::new(seq.surface().clone(), frames).unwrap().with_times(seq.times().to_vec()).unwrap()
-}
-
 /// Smoothing is covariant under scaling: with a relative alpha (which scales the time
 /// axis with the mesh) and the strength relative to the mean edge, the sequence scaled
 /// by `2^e` smooths to the smoothed sequence scaled by `2^e`, to the ends of the
@@ -264,8 +257,8 @@ fn smoothing_is_covariant_under_scaling_to_the_ends_of_the_range() {
         let o = SmoothOptions { strength, solver, fixed_frames, ..SmoothOptions::new(Alpha::Relative(1.0)) };
         let (reference, _) = smooth(&seq, &o).unwrap();
         for e in [-332, -300, -100, 100, 200, 300, 328] {
-            let (out, _) = smooth(&scaled(&seq, e), &o).unwrap();
-            let want = scaled(&reference, e);
+            let (out, _) = smooth(&seq.scaled_by_power_of_two(e), &o).unwrap();
+            let want = reference.scaled_by_power_of_two(e);
             for (g, (p, q)) in out.positions().iter().zip(want.positions()).enumerate() {
                 for c in 0..3 {
                     assert_eq!(
@@ -285,7 +278,7 @@ fn smoothing_is_covariant_under_scaling_to_the_ends_of_the_range() {
 /// same step then runs.
 #[test]
 fn a_numerically_singular_step_says_what_to_change() {
-    let seq = scaled(&fixtures::bar(5), 100);
+    let seq = fixtures::bar(5).scaled_by_power_of_two(100);
     let o = SmoothOptions { solver: SolverChoice::Direct, ..SmoothOptions::new(Alpha::Absolute(1.0)) };
     let err = smooth(&seq, &o).unwrap_err().to_string();
     assert!(err.starts_with("strength: step 0: M + h W is numerically singular: h W outweighs the mass"), "{err}");

@@ -118,10 +118,8 @@ fn pairs_are_accurate_and_m_orthonormal() {
 fn the_spectrum_is_covariant_under_scaling_to_the_ends_of_the_range() {
     let seq = sphere(4, true);
     let scaled = |e: i32| {
-        let s = 2f64.powi(e);
-        let frames = (0..seq.n_frames()).map(|k| seq.frame(k).iter().map(|x| x * s).collect()).collect();
-        let times = seq.times().iter().map(|t| t * s).collect();
-        Sequence::new(seq.surface().clone(), frames).unwrap().with_times(times).unwrap()
+        let times = seq.times().iter().map(|t| t * 2f64.powi(e)).collect();
+        seq.scaled_by_power_of_two(e).with_times(times).unwrap()
     };
     let metric = Metric::new(1.5).unwrap();
     let reference = spectrum(&seq, metric, Weighting::Dec, 6).unwrap();
