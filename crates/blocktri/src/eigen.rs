@@ -39,7 +39,7 @@
 //! ```
 
 use crate::matrix::without_slack;
-use crate::scaling::{exponent, power_of_four_below, scale_by_power_of_two, scaled_by_power_of_two};
+use crate::scaling::{exponent, largest_magnitude, power_of_four_below, scale_by_power_of_two, scaled_by_power_of_two};
 use crate::{BlockTriError, DirectSolver, Factorisation, Ordering, ShapeError};
 use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
@@ -136,8 +136,7 @@ pub fn lowest_eigenpairs(
     let compact = w.symbolic().col_nnz().map(|_| without_slack(w));
     let w = compact.as_ref().map_or(w, |c| c.as_ref());
     check_pencil(w, mass, options.count)?;
-    let largest = |v: &[f64]| v.iter().fold(0.0, |m: f64, x| m.max(x.abs()));
-    let (largest_w, largest_m) = (largest(w.val()), largest(mass));
+    let (largest_w, largest_m) = (largest_magnitude(w.val()), largest_magnitude(mass));
     let safe = |v: f64| v == 0.0 || exponent(v).abs() <= SAFE_EXPONENT;
     if safe(largest_w) && safe(largest_m) {
         return lowest_of_pencil(w, mass, options);

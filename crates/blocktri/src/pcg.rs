@@ -2,7 +2,7 @@
 //! right-hand sides at once.
 
 use crate::matrix::{copy_unless_sliced, has_sliced_columns};
-use crate::scaling::{exponent, scale_by_power_of_two};
+use crate::scaling::{exponent, largest_magnitude, scale_by_power_of_two};
 use crate::solver::check_solve_shapes;
 use crate::{dot4, BlockTriError, BlockTridiagonal, BreakdownCause, SolveInfo, Solver};
 use faer::reborrow::{Reborrow, ReborrowMut};
@@ -326,7 +326,7 @@ fn scale_shift(b: &[f64], squares: f64) -> i32 {
     if (1.0 / safe..=safe).contains(&squares) {
         return 0;
     }
-    let largest = b.par_chunks(CHUNK).map(|c| c.iter().fold(0.0, |m: f64, v| m.max(v.abs()))).reduce(|| 0.0, f64::max);
+    let largest = largest_magnitude(b);
     let e = exponent(largest);
     match largest.is_finite() && largest > 0.0 && e.abs() > SAFE_EXPONENT {
         true => -e,

@@ -8,7 +8,7 @@
 
 use rayon::prelude::*;
 
-/// Rows per task of [`scale_by_power_of_two`].
+/// Rows per task of [`scale_by_power_of_two`] and [`largest_magnitude`].
 const CHUNK: usize = 4096;
 
 /// `floor(log2 v)` of a finite `v > 0`, subnormals included (exact, where `log2`
@@ -22,6 +22,12 @@ pub(crate) fn exponent(v: f64) -> i32 {
     } else {
         biased - 1023
     }
+}
+
+/// `max_i |v_i|` (0 for an empty `v`; NaNs are passed over), in parallel: a maximum is
+/// the same in any order of comparison.
+pub(crate) fn largest_magnitude(v: &[f64]) -> f64 {
+    v.par_chunks(CHUNK).map(|c| c.iter().fold(0.0, |m: f64, x| m.max(x.abs()))).reduce(|| 0.0, f64::max)
 }
 
 /// `2^e`, `e` in `-1022..=1023`.
