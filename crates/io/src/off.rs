@@ -1,8 +1,9 @@
 //! Object File Format (OFF): `OFF`, then `V F E`, `V` lines `x y z`, `F` lines
-//! `n i_1 ... i_n` (0-based); `#` starts a comment. Values after a vertex's
+//! `n i_1 ... i_n` (0-based); `#` starts a comment. Numbers after a vertex's
 //! coordinates or a face's indices on the same line (colours, normals, texture
-//! coordinates: the `COFF`, `NOFF`, `STOFF` variants) are read past; data after the
-//! last face is an error (the counts and the content disagree).
+//! coordinates: the `COFF`, `NOFF`, `STOFF` variants) are read past; a line that
+//! stops short, and data after the last face, are errors (the counts and the content
+//! disagree).
 
 use crate::error::{IoError, Location};
 use crate::obj::Shortest;
@@ -52,29 +53,42 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     };
     let (nv, nf) = (count(&mut t, "vertex")?, count(&mut t, "face")?);
     // The edge count is optional and ignored: whatever follows on the counts line.
-    t.skip_rest_of_line();
+    t.rest_of_line();
+    // A vertex or a face is one line: one that stops short is an error, not a read
+    // of the next line's values (which would shift every later vertex or face).
+    let trailing = |t: &mut Tokens, what: &str| match t.rest_of_line().find(|s| s.parse::<f64>().is_err()) {
+        Some(s) => Err(err(t, format!("{what}: '{s}' after it is not a number (a colour or normal value)"))),
+        None => Ok(()),
+    };
     let mut m = RawMesh::default();
     for v in 0..nv {
         let mut p = [0.0; 3];
-        for x in p.iter_mut() {
-            let s = t.next_token().ok_or_else(|| err(&t, format!("file ends inside vertex {v}: truncated")))?;
+        for (a, x) in p.iter_mut().enumerate() {
+            let s = match a {
+                0 => t.next_token().ok_or_else(|| err(&t, format!("file ends before vertex {v}: truncated")))?,
+                _ => t.next_on_line().ok_or_else(|| {
+                    err(&t, format!("vertex {v} has {a} coordinates on its line; a vertex line is x y z"))
+                })?,
+            };
             *x = s.parse().map_err(|_| err(&t, format!("vertex {v}: '{s}' is not a number")))?;
         }
         m.positions.push(p);
         m.position_locations.push(Location::Line(t.line()));
-        t.skip_rest_of_line();
+        trailing(&mut t, &format!("vertex {v}"))?;
     }
     for f in 0..nf {
         let n =
             count(&mut t, "face-vertex").map_err(|_| err(&t, format!("face {f}: missing or invalid vertex count")))?;
         let mut poly = Vec::with_capacity(n.min(16));
-        for _ in 0..n {
-            let s = t.next_token().ok_or_else(|| err(&t, format!("file ends inside face {f}: truncated")))?;
+        for k in 0..n {
+            let s = t.next_on_line().ok_or_else(|| {
+                err(&t, format!("face {f} has {k} of its {n} vertex indices on its line; a face line is n i_1 ... i_n"))
+            })?;
             poly.push(s.parse().map_err(|_| err(&t, format!("face {f}: '{s}' is not a vertex index")))?);
         }
         m.polygons.push(poly);
         m.polygon_locations.push(Location::Line(t.line()));
-        t.skip_rest_of_line();
+        trailing(&mut t, &format!("face {f}"))?;
     }
     if let Some(extra) = t.next_token() {
         // More lines than the counts say: a count is wrong, and what it left out
@@ -130,5 +144,27 @@ mod tests {
         let m =
             parse_off("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2 255 0 0\n\n# end\n  \n", Path::new("t.off")).unwrap();
         assert_eq!(m.polygons, vec![vec![0, 1, 2]]);
+    }
+
+    /// A vertex or face line that stops short is an error naming it. Read on into the
+    /// next line, a face `3 0 1` took the next face's count as its last index, and
+    /// every later face shifted, without an error whenever the counts still ran out at
+    /// the end. Non-numbers after the values are errors too; numbers (colours) are not.
+    #[test]
+    fn a_short_line_is_an_error_not_a_read_of_the_next() {
+        let read = |text: &str| parse_off(text, Path::new("t.off")).map_err(|e| e.to_string());
+        let head = "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n";
+        let e = read(&format!("{head}3 0 1\n3 0 1 3\n3 1 2 3\n")).unwrap_err();
+        assert_eq!(e, "t.off: line 7: face 0 has 2 of its 3 vertex indices on its line; a face line is n i_1 ... i_n");
+        let e = read("OFF\n4 2 0\n0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n").unwrap_err();
+        assert_eq!(e, "t.off: line 3: vertex 0 has 2 coordinates on its line; a vertex line is x y z");
+        let e = read(&format!("{head}3 0 1 2\n3 0 1 3 red\n")).unwrap_err();
+        assert_eq!(e, "t.off: line 8: face 1: 'red' after it is not a number (a colour or normal value)");
+        let e = read("OFF\n4 2 0\n0 0 0 x\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n").unwrap_err();
+        assert_eq!(e, "t.off: line 3: vertex 0: 'x' after it is not a number (a colour or normal value)");
+        let m = read("COFF 4 2 0\n0 0 0 1 0 0 1\n1 0 0 0.5 0.5 0.5 1\n0 1 0\n0 0 1 # c\n3 0 1 2 255 0 0\n3 0 1 3\n")
+            .unwrap();
+        assert_eq!(m.positions[1], [1.0, 0.0, 0.0]);
+        assert_eq!(m.polygons, vec![vec![0, 1, 2], vec![0, 1, 3]]);
     }
 }

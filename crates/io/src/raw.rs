@@ -95,9 +95,14 @@ impl<'a> Tokens<'a> {
         self.line
     }
 
-    /// Drops the rest of the current line (trailing values such as colours).
-    pub(crate) fn skip_rest_of_line(&mut self) {
-        self.current = "".split_whitespace();
+    /// Takes the rest of the current line's tokens (trailing values such as colours).
+    pub(crate) fn rest_of_line(&mut self) -> std::str::SplitWhitespace<'a> {
+        std::mem::replace(&mut self.current, "".split_whitespace())
+    }
+
+    /// The next token if the current line has one left.
+    pub(crate) fn next_on_line(&mut self) -> Option<&'a str> {
+        self.current.next()
     }
 
     /// The next token and its line.
