@@ -50,6 +50,44 @@ impl Scalar {
         })
     }
 
+    /// The type's name as PLY headers spell it.
+    fn name(self) -> &'static str {
+        match self {
+            Scalar::I8 => "char",
+            Scalar::U8 => "uchar",
+            Scalar::I16 => "short",
+            Scalar::U16 => "ushort",
+            Scalar::I32 => "int",
+            Scalar::U32 => "uint",
+            Scalar::F32 => "float",
+            Scalar::F64 => "double",
+        }
+    }
+
+    /// Why the text value `v` cannot be stored in this type, if it cannot: an integer
+    /// type's values are integers in its range, a `float`'s at most `f32::MAX` in
+    /// magnitude. (Binary values hold by construction; a non-finite float is left to
+    /// the mesh's own checks, which name it.)
+    fn refuses(self, v: f64) -> Option<String> {
+        let (lo, hi) = match self {
+            Scalar::I8 => (i8::MIN as f64, i8::MAX as f64),
+            Scalar::U8 => (0.0, u8::MAX as f64),
+            Scalar::I16 => (i16::MIN as f64, i16::MAX as f64),
+            Scalar::U16 => (0.0, u16::MAX as f64),
+            Scalar::I32 => (i32::MIN as f64, i32::MAX as f64),
+            Scalar::U32 => (0.0, u32::MAX as f64),
+            Scalar::F32 => {
+                let fits = !v.is_finite() || v.abs() <= f32::MAX as f64;
+                return (!fits).then(|| format!("beyond the range of float (at most {:e} in magnitude)", f32::MAX));
+            }
+            Scalar::F64 => return None,
+        };
+        if v.fract() != 0.0 || !v.is_finite() {
+            return Some(format!("not an integer, as type {} must be", self.name()));
+        }
+        (v < lo || v > hi).then(|| format!("beyond the range of {} ({lo} to {hi})", self.name()))
+    }
+
     fn size(self) -> usize {
         match self {
             Scalar::I8 | Scalar::U8 => 1,
@@ -64,6 +102,14 @@ impl Scalar {
 enum Property {
     Scalar(String, Scalar),
     List(String, Scalar, Scalar),
+}
+
+impl Property {
+    fn name(&self) -> &str {
+        match self {
+            Property::Scalar(name, _) | Property::List(name, _, _) => name,
+        }
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -146,6 +192,10 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, IoError> {
         let t: Vec<&str> = line.split_whitespace().collect();
         let mut add_property = |p: Property, name: &str| {
             let e = elements.last_mut().ok_or_else(|| header_err(n, format!("property {name} before any element")))?;
+            if e.properties.iter().any(|q| q.name() == name) {
+                // Which of the two the file means is anyone's guess.
+                return Err(header_err(n, format!("element {}: property {name} declared twice", e.name)));
+            }
             e.properties.push(p);
             Ok::<(), IoError>(())
         };
@@ -162,6 +212,9 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, IoError> {
             ["element", name, count] => {
                 let count =
                     count.parse().map_err(|_| header_err(n, format!("element {name}: '{count}' is not a count")))?;
+                if elements.iter().any(|e| e.name == *name) {
+                    return Err(header_err(n, format!("element {name} declared twice")));
+                }
                 elements.push(Element { name: name.to_string(), count, properties: Vec::new() });
             }
             ["property", "list", c, item, name] => {
@@ -224,9 +277,8 @@ fn read_item(
     };
     let mut point = [0.0; 3];
     for (pi, p) in e.properties.iter().enumerate() {
-        let (name, first_ty) = match p {
-            Property::Scalar(name, ty) | Property::List(name, ty, _) => (name, *ty),
-        };
+        let (Property::Scalar(_, first_ty) | Property::List(_, first_ty, _)) = *p;
+        let name = p.name();
         let value =
             |r: &mut dyn ValueReader, ty| r.value(ty).map_err(|bad| truncated(path, loc(r), &e.name, index, name, bad));
         let v = value(reader, first_ty)?;
@@ -263,9 +315,8 @@ fn read_item(
 }
 
 fn truncated(path: &Path, loc: Location, element: &str, index: usize, property: &str, bad: Option<String>) -> IoError {
-    if let Some(token) = bad {
-        let message = format!("{element} {index}, property '{property}': '{token}' is not a number");
-        return IoError::parse(path, loc, message);
+    if let Some(why) = bad {
+        return IoError::parse(path, loc, format!("{element} {index}, property '{property}': {why}"));
     }
     let message = match loc {
         Location::Element { .. } => format!("truncated: the file ends in property '{property}'"),
@@ -299,8 +350,8 @@ fn find_end_header(bytes: &[u8]) -> Option<(usize, usize)> {
     None
 }
 
-/// Reads scalars in order; `Err(None)` at the end of the data, `Err(Some(token))` for
-/// a text token that is not a number.
+/// Reads scalars in order; `Err(None)` at the end of the data, `Err(Some(why))` for
+/// a text token that is not a number of its declared type (`why` quotes it).
 trait ValueReader {
     fn value(&mut self, ty: Scalar) -> Result<f64, Option<String>>;
     fn line(&self) -> Option<usize>;
@@ -313,9 +364,13 @@ struct AsciiReader<'a> {
 }
 
 impl ValueReader for AsciiReader<'_> {
-    fn value(&mut self, _ty: Scalar) -> Result<f64, Option<String>> {
+    fn value(&mut self, ty: Scalar) -> Result<f64, Option<String>> {
         let t = self.tokens.next_token().ok_or(None)?;
-        t.parse().map_err(|_| Some(t.to_string()))
+        let v: f64 = t.parse().map_err(|_| Some(format!("'{t}' is not a number")))?;
+        match ty.refuses(v) {
+            Some(why) => Err(Some(format!("'{t}' is {why}"))),
+            None => Ok(v),
+        }
     }
     fn line(&self) -> Option<usize> {
         Some(self.tokens.line())
@@ -466,5 +521,38 @@ mod tests {
         assert_eq!(m.positions[1], [1.0, 0.0, 0.0]);
         assert_eq!(m.polygons, vec![vec![0, 1, 2, 0]]);
         assert_eq!(m.polygon_locations, vec![Location::Line(15)]);
+    }
+
+    /// A header that names one property (or element) twice, or a text value its
+    /// declared type cannot hold, is an error naming it: which `x` the file means, or
+    /// what a `uchar` of 300 was, is a guess (a binary file could not hold either).
+    #[test]
+    fn ambiguous_headers_and_values_beyond_their_type_are_errors() {
+        let ply = |vertex: &str, face: &str, body: &str| {
+            let text =
+                format!("ply\nformat ascii 1.0\nelement vertex 3\n{vertex}element face 1\n{face}end_header\n{body}");
+            parse_ply(text.as_bytes(), Path::new("t.ply")).map(|m| m.positions).map_err(|e| e.to_string())
+        };
+        let xyz = "property float x\nproperty float y\nproperty float z\n";
+        let list = "property list uchar int vertex_indices\n";
+        let tri = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+        assert_eq!(ply(xyz, list, tri).unwrap()[1], [1.0, 0.0, 0.0]);
+        let twice = format!("{xyz}property double x\n");
+        assert_eq!(ply(&twice, list, tri).unwrap_err(), "t.ply: line 7: element vertex: property x declared twice");
+        let e = ply(xyz, &format!("{list}element vertex 1\nproperty float x\n"), tri).unwrap_err();
+        assert_eq!(e, "t.ply: line 9: element vertex declared twice");
+        let bytes = "property uchar x\nproperty uchar y\nproperty uchar z\n";
+        assert_eq!(ply(bytes, list, tri).unwrap()[1], [1.0, 0.0, 0.0]);
+        let cases = [
+            (bytes, list, "0 0 0\n300 0 0\n0 1 0\n3 0 1 2\n", "line 11: vertex 1, property 'x': '300' is beyond the range of uchar (0 to 255)"),
+            (bytes, list, "0 0 0\n1 -1 0\n0 1 0\n3 0 1 2\n", "line 11: vertex 1, property 'y': '-1' is beyond the range of uchar (0 to 255)"),
+            (bytes, list, "0 0 0\n1 0 0.5\n0 1 0\n3 0 1 2\n", "line 11: vertex 1, property 'z': '0.5' is not an integer, as type uchar must be"),
+            (xyz, list, "0 0 0\n1e39 0 0\n0 1 0\n3 0 1 2\n", "line 11: vertex 1, property 'x': '1e39' is beyond the range of float (at most 3.4028235e38 in magnitude)"),
+            (xyz, list, "0 0 0\n1 0 0\n0 1 0\n256 0 1 2\n", "line 13: face 0, property 'vertex_indices': '256' is beyond the range of uchar (0 to 255)"),
+            (xyz, "property list uchar short vertex_indices\n", "0 0 0\n1 0 0\n0 1 0\n3 0 1 40000\n", "line 13: face 0, property 'vertex_indices': '40000' is beyond the range of short (-32768 to 32767)"),
+        ];
+        for (vertex, face, body, want) in cases {
+            assert_eq!(ply(vertex, face, body).unwrap_err(), format!("t.ply: {want}"));
+        }
     }
 }
