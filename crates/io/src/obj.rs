@@ -1,5 +1,6 @@
-//! Wavefront OBJ: `v x y z` and `f a b c ...` lines (1-based or negative relative
-//! indices, `v/vt/vn` forms accepted); every other statement is ignored.
+//! Wavefront OBJ: `v x y z` and `f a b c ...` statements (1-based or negative relative
+//! indices, `v/vt/vn` forms accepted, `\` continuing a line); every other statement is
+//! ignored.
 //!
 //! Hand-written rather than `tobj`: tobj renumbers vertices per object in order of
 //! first use and drops vertices that no face uses, while here vertex ids must be the
@@ -7,34 +8,35 @@
 
 use crate::error::{IoError, Location};
 use crate::raw::RawMesh;
+use std::borrow::Cow;
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// Parses OBJ text; `path` only names the file in errors.
 pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     let mut m = RawMesh::default();
-    for (l, line) in text.lines().enumerate() {
-        let line_no = l + 1;
-        let line = line.split('#').next().unwrap_or("");
+    for (line_no, line) in statements(text) {
+        let err = |message: String| IoError::parse(path, Location::Line(line_no), message);
         let mut tok = line.split_whitespace();
         match tok.next() {
             Some("v") => {
+                let vertex = m.positions.len();
+                let values: Vec<&str> = tok.collect();
+                // x y z, then a weight w (for rational curves: the position is x y z
+                // still) or a colour r g b (a): read past, but numbers all the same.
+                if !matches!(values.len(), 3 | 4 | 6 | 7) {
+                    let message = format!(
+                        "vertex {vertex} has {} values; a vertex is x y z, then optionally w, or r g b, or r g b a",
+                        values.len()
+                    );
+                    return Err(err(message));
+                }
                 let mut p = [0.0; 3];
-                for (a, slot) in p.iter_mut().enumerate() {
-                    let t = tok.next().ok_or_else(|| {
-                        IoError::parse(
-                            path,
-                            Location::Line(line_no),
-                            format!("vertex {} has {a} coordinates, expected 3", m.positions.len()),
-                        )
-                    })?;
-                    *slot = t.parse().map_err(|_| {
-                        IoError::parse(
-                            path,
-                            Location::Line(line_no),
-                            format!("vertex {}: '{t}' is not a number", m.positions.len()),
-                        )
-                    })?;
+                for (a, t) in values.iter().enumerate() {
+                    let v: f64 = t.parse().map_err(|_| err(format!("vertex {vertex}: '{t}' is not a number")))?;
+                    if let Some(slot) = p.get_mut(a) {
+                        *slot = v;
+                    }
                 }
                 m.positions.push(p);
                 m.position_locations.push(Location::Line(line_no));
@@ -42,14 +44,15 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
             Some("f") => {
                 let mut poly = Vec::with_capacity(3);
                 for t in tok {
-                    let idx = t.split('/').next().unwrap_or("");
-                    let bad = || {
-                        IoError::parse(
-                            path,
-                            Location::Line(line_no),
-                            format!("face {}: '{t}' is not a vertex index", m.polygons.len()),
-                        )
-                    };
+                    let bad = || err(format!("face {}: '{t}' is not a vertex index", m.polygons.len()));
+                    // v, v/vt, v//vn or v/vt/vn: the texture and normal indices are read
+                    // past, but must be integers (or absent) all the same.
+                    let mut parts = t.split('/');
+                    let idx = parts.next().unwrap_or("");
+                    let rest: Vec<&str> = parts.collect();
+                    if rest.len() > 2 || rest.iter().any(|r| !r.is_empty() && r.parse::<i64>().is_err()) {
+                        return Err(bad());
+                    }
                     let i: i64 = idx.parse().map_err(|_| bad())?;
                     let n = m.positions.len() as i64;
                     // 1-based, or negative: relative to the vertices read so far.
@@ -61,11 +64,10 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
                         return Err(bad());
                     };
                     if zero_based < 0 {
-                        return Err(IoError::parse(
-                            path,
-                            Location::Line(line_no),
-                            format!("face {}: relative index {i} points before the first vertex", m.polygons.len()),
-                        ));
+                        return Err(err(format!(
+                            "face {}: relative index {i} points before the first vertex",
+                            m.polygons.len()
+                        )));
                     }
                     poly.push(zero_based as usize);
                 }
@@ -76,6 +78,24 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
         }
     }
     Ok(m)
+}
+
+/// The statements of OBJ text with their (first) line numbers, comments dropped: a
+/// line that ends in `\` continues on the next, as the format allows.
+fn statements(text: &str) -> impl Iterator<Item = (usize, Cow<'_, str>)> {
+    fn uncommented(line: &str) -> &str {
+        line.split('#').next().unwrap_or("")
+    }
+    let mut lines = text.lines().enumerate();
+    std::iter::from_fn(move || {
+        let (l, first) = lines.next()?;
+        let mut statement = Cow::Borrowed(uncommented(first));
+        while let Some(head) = statement.trim_end().strip_suffix('\\') {
+            let next = lines.next().map_or("", |(_, next)| uncommented(next));
+            statement = Cow::Owned(format!("{head} {next}"));
+        }
+        Some((l + 1, statement))
+    })
 }
 
 /// OBJ text of `positions` and triangles `faces` (1-based), every coordinate written
@@ -112,6 +132,39 @@ mod tests {
         assert_eq!(e, "a.obj: line 2: vertex 1: 'x' is not a number");
         let e = parse_obj("v 0 0 0\nf 1 0 1\n", Path::new("a.obj")).unwrap_err().to_string();
         assert!(e.contains("line 2") && e.contains("'0'"), "{e}");
+    }
+
+    /// A vertex is x y z, then a weight or a colour; a face corner v/vt/vn, each index
+    /// an integer. Anything else is a file this reader does not understand, and says
+    /// so; a line ending in `\` continues on the next.
+    #[test]
+    fn vertex_values_and_face_corners_are_checked() {
+        let read = |text: &str| parse_obj(text, Path::new("a.obj")).map_err(|e| e.to_string());
+        let tri = "f 1 2 3\n";
+        for v in ["0 1 0", "0 1 0 1", "0 1 0 0.5 0.5 0.5", "0 1 0 0.5 0.5 0.5 1"] {
+            let m = read(&format!("v 0 0 0\nv 1 0 0\nv {v}\n{tri}")).unwrap();
+            assert_eq!(m.positions[2], [0.0, 1.0, 0.0], "{v}");
+        }
+        let e = read(&format!("v 0 0 0\nv 1 0 0 1 0\nv 0 1 0\n{tri}")).unwrap_err();
+        assert_eq!(
+            e,
+            "a.obj: line 2: vertex 1 has 5 values; a vertex is x y z, then optionally w, or r g b, or r g b a"
+        );
+        let e = read(&format!("v 0 0 0\nv 1 0 0 red\nv 0 1 0\n{tri}")).unwrap_err();
+        assert_eq!(e, "a.obj: line 2: vertex 1: 'red' is not a number");
+        let three = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        for f in ["1 2 3", "1/1 2/2 3/3", "1//1 2//2 3//3", "1/1/1 2/2/2 3/3/3", "1/ 2/ 3/", "-3 -2/-1 -1//-1"] {
+            assert_eq!(read(&format!("{three}f {f}\n")).unwrap().polygons, vec![vec![0, 1, 2]], "{f}");
+        }
+        for corner in ["1/a", "1//x", "1/1/1/1", "1/1.5"] {
+            let e = read(&format!("{three}f {corner} 2 3\n")).unwrap_err();
+            assert_eq!(e, format!("a.obj: line 4: face 0: '{corner}' is not a vertex index"));
+        }
+        let m = read("v 0 0 \\\n 0\nv 1 0 0\nv 0 1 0\nf 1 2 \\\n3 # c \\\nv 9 9 9\n").unwrap();
+        assert_eq!(m.positions, vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [9.0; 3]]);
+        assert_eq!(m.polygons, vec![vec![0, 1, 2]]);
+        assert_eq!(m.polygon_locations, vec![Location::Line(5)]);
+        assert_eq!(m.position_locations[3], Location::Line(7));
     }
 
     #[test]
