@@ -94,6 +94,13 @@ pub enum IoError {
         /// The second.
         second: String,
     },
+    /// A directory holds a compressed frame file, which is not read: skipped, it would
+    /// drop its frame from the sequence.
+    #[error("{path}: compressed frame files are not read: decompress it (gunzip, unxz, ...) or move it out of the directory; the sequence would lose its frame")]
+    CompressedFrame {
+        /// The file.
+        path: PathBuf,
+    },
     /// A directory holds no frame file.
     #[error("{path}: no frame files (.obj, .ply or .off) in this directory")]
     NoFrames {

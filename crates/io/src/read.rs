@@ -185,7 +185,16 @@ fn frame_key(p: &Path) -> String {
     key
 }
 
-/// The frame files of a source, in frame order.
+/// Whether `p` names a compressed frame file (`0002.obj.gz`): a frame format's
+/// extension, then a compressor's.
+fn is_compressed_frame(p: &Path) -> bool {
+    const COMPRESSED: [&str; 9] = ["gz", "bz2", "xz", "zst", "lz4", "lzma", "z", "zip", "7z"];
+    let compressed = p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
+    compressed.is_some_and(|e| COMPRESSED.contains(&e.as_str())) && Format::from_path(&p.with_extension("")).is_some()
+}
+
+/// The frame files of a source, in frame order: for a directory, its `.obj`, `.ply`
+/// and `.off` files (any case) in natural order, hidden files left out.
 pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
     match source {
         SequenceSource::Files(f) if f.is_empty() => Err(IoError::NoFrames { path: PathBuf::from("(empty file list)") }),
@@ -195,7 +204,14 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
             let mut files: Vec<PathBuf> = Vec::new();
             for entry in rd {
                 let p = entry.map_err(|source| IoError::Read { path: dir.clone(), source })?.path();
+                if file_name(&p).starts_with('.') {
+                    continue; // hidden, as a shell's `*.obj` leaves it (macOS's `._0001.obj`)
+                }
                 if Format::from_path(&p).is_none() {
+                    if is_compressed_frame(&p) {
+                        // Skipped, it would drop its frame from the middle of the sequence.
+                        return Err(IoError::CompressedFrame { path: p });
+                    }
                     continue;
                 }
                 // A frame-named entry that is not a readable regular file is an error,

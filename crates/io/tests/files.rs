@@ -67,6 +67,34 @@ fn two_files_of_one_frame_are_refused() {
     assert_eq!(read_dir(dir.path()).unwrap().file_names(), names);
 }
 
+/// A hidden file is no frame (as a shell's `*.obj` leaves it out; macOS leaves
+/// `._0001.obj` beside copied files): it used to be read, and sorted first. A compressed
+/// frame among plain ones is an error: skipped as an unknown file, it dropped its frame
+/// from the middle of the sequence.
+#[test]
+fn hidden_files_are_no_frames_and_compressed_frames_are_refused() {
+    let seq = fixtures::wobbling_sphere(3);
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["0.obj", "1.obj", "2.obj"].map(String::from);
+    write_frames(dir.path(), &names, &seq, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap();
+    std::fs::write(dir.path().join("._0.obj"), b"\0\x05\x16\x07 resource fork").unwrap();
+    std::fs::copy(dir.path().join("2.obj"), dir.path().join(".3.obj")).unwrap();
+    std::fs::write(dir.path().join("notes.txt"), "not a frame").unwrap();
+    assert_eq!(read_dir(dir.path()).unwrap().file_names(), names);
+    for compressed in ["1.obj.gz", "1.PLY.xz", "1.off.zst"] {
+        let path = dir.path().join(compressed);
+        std::fs::write(&path, b"compressed").unwrap();
+        let e = read_dir(dir.path()).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            format!("{}: compressed frame files are not read: decompress it (gunzip, unxz, ...) or move it out of the directory; the sequence would lose its frame", path.display())
+        );
+        std::fs::remove_file(path).unwrap();
+    }
+    std::fs::write(dir.path().join("archive.tar.gz"), b"not a frame").unwrap();
+    assert_eq!(read_dir(dir.path()).unwrap().file_names(), names);
+}
+
 #[test]
 fn times_from_a_list_or_a_rate() {
     let dir = tempfile::tempdir().unwrap();
