@@ -349,3 +349,50 @@ fn spectrum_writes_its_files_and_refuses_bad_counts() {
     fails_with(&["spectrum", &seq, "--alpha", "1", "--count", "4", "--out", &seq], "is the sequence directory");
     assert!(!Path::new(o2).exists());
 }
+
+/// An output file's extension names its format: a PNG written as `film.jpg`, binary
+/// glTF as `a.gltf` (the text form) or Matrix Market text as `W.npy` misleads whatever
+/// opens it, so each is refused before any work, and nothing is written. A fitting
+/// extension in any case is written in its format.
+#[test]
+fn outputs_are_named_for_their_format() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "bar", 3);
+    let at = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    for (args, name, formats) in [
+        (
+            &["operator", &seq, "--alpha", "1"][..],
+            "W.npy",
+            "a matrix is written as Matrix Market (.mtx) or scipy's save_npz (.npz)",
+        ),
+        (
+            &["operator", &seq, "--alpha", "1"],
+            "W",
+            "a matrix is written as Matrix Market (.mtx) or scipy's save_npz (.npz)",
+        ),
+        (&["render", &seq], "film.jpg", "a filmstrip is written as PNG (.png)"),
+        (&["export-gltf", &seq], "a.gltf", "a glTF export is written as binary glTF (.glb)"),
+        (&["view", &seq], "v.png", "a viewer page is written as HTML (.html) or HTML (.htm)"),
+    ] {
+        let out = at(name);
+        let mut a = args.to_vec();
+        a.extend(["--out", &out]);
+        let not = name.split_once('.').map_or("it has no extension".to_string(), |(_, e)| format!("not .{e}"));
+        fails_with(&a, &format!("{out}: {formats}: name the file so ({not})"));
+        assert!(!Path::new(&out).exists(), "{a:?} wrote {out}");
+    }
+    for (args, name, magic) in [
+        (&["operator", &seq, "--alpha", "1"][..], "W.MTX", &b"%%MatrixMarket"[..]),
+        (&["operator", &seq, "--alpha", "1"], "W.npz", b"PK"),
+        (&["render", &seq], "film.PNG", b"\x89PNG"),
+        (&["export-gltf", &seq], "a.glb", b"glTF"),
+        (&["view", &seq], "v.htm", b"<!doctype html>"),
+    ] {
+        let out = at(name);
+        let mut a = args.to_vec();
+        a.extend(["--out", &out]);
+        let o = spacetime(&a);
+        assert!(o.status.success(), "{a:?}: {}", stderr(&o));
+        assert!(std::fs::read(&out).unwrap().starts_with(magic), "{out}");
+    }
+}

@@ -243,13 +243,18 @@ fn a_sequence_is_not_written_over_other_frames_unless_forced() {
     assert!(!o2.exists());
 }
 
+/// The extension of a fresh output of each of [`Setup::commands`], in order: a file's
+/// names its format (a directory's is free). The edit file, `edit.json`, is a fresh
+/// output only for a report.
+const FRESH_EXTENSIONS: [&str; 9] = ["mtx", "png", "glb", "html", "out", "json", "out", "json", "out"];
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: if std::env::var_os("SPACETIME_DEEP").is_some() { 320 } else { 40 }, failure_persistence: None, ..ProptestConfig::default() })]
     /// Random output paths (inputs, aliases, links, directories, FIFOs, devices, fresh
     /// paths) for every writing command: inputs never change, and a refused output is
     /// one line with exit code 1.
     #[test]
-    fn random_output_paths_never_change_an_input(command in 0usize..8, target in 0usize..13) {
+    fn random_output_paths_never_change_an_input(command in 0usize..9, target in 0usize..13) {
         let s = Setup::new();
         std::fs::create_dir(s.root.join("sub")).unwrap();
         std::os::unix::fs::symlink(&s.frames[0], s.root.join("link.obj")).unwrap();
@@ -271,8 +276,8 @@ proptest! {
             device,
             s.root.join("sub"),
             s.root.join("dangling.obj"),
-            s.root.join("fresh.out"),
-            s.root.join("sub/fresh.out"),
+            s.root.join(format!("fresh.{}", FRESH_EXTENSIONS[command])),
+            s.root.join(format!("sub/fresh.{}", FRESH_EXTENSIONS[command])),
             s.root.join("seq/new.obj"),
         ];
         let out = targets[target].to_str().unwrap().to_string();
@@ -286,7 +291,7 @@ proptest! {
         let writes_a_directory = matches!(a[0], "edit" | "smooth" | "noise") && !a.contains(&"--report");
         let fresh = (10..12).contains(&target)
             || (target == 8 && writes_a_directory)
-            || (target == 4 && a[0] != "edit" && !writes_a_directory);
+            || (target == 4 && a[0] == "smooth" && a.contains(&"--report"));
         prop_assert_eq!(o.status.success(), fresh, "{:?}: {}", a, String::from_utf8_lossy(&o.stderr));
         s.assert_unchanged(&before);
     }

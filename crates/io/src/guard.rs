@@ -81,6 +81,36 @@ fn output_error(path: &Path, message: impl Into<String>) -> IoError {
     IoError::Output { path: path.to_path_buf(), message: message.into() }
 }
 
+/// The format an output file's extension names (case-insensitive), among `formats`:
+/// `(extension, format)` pairs, the extension without its dot. Any other extension, or
+/// none, is an error saying what to name the file: bytes of one format under another's
+/// extension (a PNG as `film.jpg`, Matrix Market text as `W.npy`) mislead whatever
+/// opens them.
+///
+/// ```
+/// use std::path::Path;
+/// let matrices = [("mtx", "Matrix Market"), ("npz", "scipy's save_npz")];
+/// let f = spacetime_io::output_format(Path::new("out/W.NPZ"), &matrices, "a matrix").unwrap();
+/// assert_eq!(f, "npz");
+/// let e = spacetime_io::output_format(Path::new("W.npy"), &matrices, "a matrix").unwrap_err();
+/// assert_eq!(
+///     e.to_string(),
+///     "W.npy: a matrix is written as Matrix Market (.mtx) or scipy's save_npz (.npz): name the file so (not .npy)"
+/// );
+/// ```
+pub fn output_format<'a>(path: &Path, formats: &[(&'a str, &str)], what: &str) -> Result<&'a str, IoError> {
+    let ext = path.extension().map(|e| e.to_string_lossy());
+    if let Some(&(found, _)) = formats.iter().find(|(e, _)| ext.as_deref().is_some_and(|x| x.eq_ignore_ascii_case(e))) {
+        return Ok(found);
+    }
+    let named: Vec<String> = formats.iter().map(|(e, f)| format!("{f} (.{e})")).collect();
+    let not = match ext {
+        Some(x) => format!("not .{x}"),
+        None => "it has no extension".to_string(),
+    };
+    Err(output_error(path, format!("{what} is written as {}: name the file so ({not})", named.join(" or "))))
+}
+
 /// Where a write to `path` lands: `path` itself, or the file a symbolic link at `path`
 /// points to (so that writing through a link replaces its target, not the link).
 ///

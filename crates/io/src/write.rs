@@ -173,6 +173,10 @@ fn backup(path: &Path) -> Result<Option<tempfile::TempPath>, IoError> {
     Ok(Some(name.map_err(err)?.into_temp_path()))
 }
 
+/// The extensions of [`write_matrix_market`]'s and [`write_npz`]'s files, for
+/// [`output_format`](crate::output_format).
+pub const MATRIX_FORMATS: [(&str, &str); 2] = [("mtx", "Matrix Market"), ("npz", "scipy's save_npz")];
+
 /// Writes `m` as a Matrix Market file (`coordinate real general`, 1-based, every stored
 /// entry, shortest round-trip digits), atomically. `scipy.io.mmread` reads it.
 ///

@@ -3,7 +3,7 @@
 use crate::error::{message, to_py};
 use crate::sequence::PySequence;
 use pyo3::prelude::*;
-use spacetime_io::{write_atomic, write_frames, FrameFormat, FrameWriteOptions, Inputs, PlyEncoding};
+use spacetime_io::{output_format, write_atomic, write_frames, FrameFormat, FrameWriteOptions, Inputs, PlyEncoding};
 use std::path::PathBuf;
 
 /// The inputs of `seq` (its files and directory, when it was read).
@@ -64,6 +64,7 @@ pub fn export_gltf(py: Python<'_>, seq: &PySequence, path: PathBuf) -> PyResult<
     let context = seq.context();
     py.detach(|| {
         inputs.check_output(&path).map_err(|e| to_py(&e, None))?;
+        output_format(&path, &spacetime_viz::GLB_FORMAT, "a glTF export").map_err(|e| to_py(&e, None))?;
         let bytes = spacetime_viz::glb_bytes(&seq.seq).map_err(|e| to_py(&e, context.as_deref()))?;
         write_atomic(&path, &bytes).map_err(|e| to_py(&e, None))
     })
@@ -100,6 +101,7 @@ pub fn render(
     }
     py.detach(|| {
         inputs.check_output(&path).map_err(|e| to_py(&e, None))?;
+        output_format(&path, &spacetime_viz::PNG_FORMAT, "a filmstrip").map_err(|e| to_py(&e, None))?;
         let frames = spacetime_viz::spaced(seq.seq.n_frames(), columns);
         let img = spacetime_viz::comparison_strip(&rows, &frames, size);
         let bytes = spacetime_viz::png_bytes(&img).map_err(|e| to_py(&e, None))?;
@@ -132,6 +134,7 @@ pub fn view(
     let (a_name, b_name) = (name(seq, "sequence"), compare.map(|c| name(c, "compared")));
     py.detach(|| {
         inputs.check_output(&path).map_err(|e| to_py(&e, None))?;
+        output_format(&path, &spacetime_viz::HTML_FORMAT, "a viewer page").map_err(|e| to_py(&e, None))?;
         let a = spacetime_viz::ViewedSequence { sequence: &seq.seq, name: &a_name };
         let b =
             compare.zip(b_name.as_deref()).map(|(c, name)| spacetime_viz::ViewedSequence { sequence: &c.seq, name });

@@ -99,6 +99,16 @@ def test_errors_carry_the_clis_message(tmp_path, cli, fixture_dir):
         spacetime.edit(seq, tmp_path / "far.json")
     assert str(e.value) == cli_error(cli, "edit", d, "--edit", tmp_path / "far.json", "--out", tmp_path / "o")
     assert isinstance(e.value, ValueError)
+    # An output's extension names its format, in Python as on the command line.
+    for write, command, name in [
+        (spacetime.render, "render", "film.jpg"),
+        (spacetime.export_gltf, "export-gltf", "a.gltf"),
+        (spacetime.view, "view", "page"),
+    ]:
+        with pytest.raises(spacetime.SpacetimeError) as e:
+            write(seq, tmp_path / name)
+        assert str(e.value) == cli_error(cli, command, d, "--out", tmp_path / name)
+        assert "name the file so" in str(e.value) and not (tmp_path / name).exists()
 
 
 @pytest.mark.parametrize(

@@ -84,6 +84,10 @@ fn check(seq: &Sequence) -> Result<(), GltfError> {
     Ok(())
 }
 
+/// The extension of [`glb_bytes`]'s files, for `spacetime_io::output_format` (the
+/// text form, `.gltf` with its buffers beside it, is not written).
+pub const GLB_FORMAT: [(&str, &str); 1] = [("glb", "binary glTF")];
+
 /// The `.glb` bytes of `seq`: base positions are frame 0; morph target `k` holds
 /// `x^k - x^0` (POSITION, f32); the animation's `weights` channel samples a one-hot
 /// weight vector at each frame time with STEP interpolation, so at time `t^k` the mesh

@@ -26,13 +26,13 @@ mod viewer;
 pub use camera::Camera;
 pub use colormap::{diverging, viridis};
 pub use filmstrip::{beside, filmstrip, legend};
-pub use gltf::{glb_bytes, GltfError};
+pub use gltf::{glb_bytes, GltfError, GLB_FORMAT};
 pub use plot::{line_plot, PlotError, Series, YScale};
 pub use render::{render, RenderOptions};
 pub use strip::{comparison_strip, scalar_strip, spaced};
 pub use text::{draw_text, text_width};
 pub use viewer::{
-    check_viewer_size, viewer_html, DisplacementStats, ViewedSequence, ViewerColour, ViewerError,
+    check_viewer_size, viewer_html, DisplacementStats, ViewedSequence, ViewerColour, ViewerError, HTML_FORMAT,
     MAX_VIEWER_POSITION_BYTES,
 };
 
@@ -51,6 +51,9 @@ pub fn colours(values: &[f64], min: f64, max: f64) -> Vec<[u8; 3]> {
 }
 
 pub use image;
+
+/// The extension of [`png_bytes`]'s files, for `spacetime_io::output_format`.
+pub const PNG_FORMAT: [(&str, &str); 1] = [("png", "PNG")];
 
 /// The PNG bytes of `img`.
 pub fn png_bytes(img: &image::RgbImage) -> Result<Vec<u8>, image::ImageError> {

@@ -116,6 +116,9 @@ impl DisplacementStats {
     }
 }
 
+/// The extensions of [`viewer_html`]'s pages, for `spacetime_io::output_format`.
+pub const HTML_FORMAT: [(&str, &str); 2] = [("html", "HTML"), ("htm", "HTML")];
+
 /// The HTML page showing `first` (and `second` beside it or overlaid, coloured by its
 /// displacement from `first`), titled `title`.
 ///

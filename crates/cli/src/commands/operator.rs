@@ -4,7 +4,7 @@
 use crate::input::{add_inputs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_dec::{SpacetimeOperator, Weighting};
-use spacetime_io::{write_matrix_market, write_npz, Inputs};
+use spacetime_io::{output_format, write_matrix_market, write_npz, Inputs, MATRIX_FORMATS};
 use sprs::CsMat;
 use std::path::PathBuf;
 
@@ -23,8 +23,8 @@ pub struct Args {
     matrix: MatrixKind,
     #[command(flatten)]
     weights: WeightArgs,
-    /// Output file, its format by the extension: `.npz` is scipy's `save_npz` layout
-    /// (`scipy.sparse.load_npz` reads it), anything else Matrix Market text. Written
+    /// Output file, its format by the extension: `.mtx` Matrix Market text, `.npz`
+    /// scipy's `save_npz` layout (`scipy.sparse.load_npz` reads it). Written
     /// atomically; never an input, never a directory, FIFO or device; every value
     /// checked finite first.
     #[arg(long)]
@@ -49,6 +49,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     inputs.check_output(&args.out)?;
+    let format = output_format(&args.out, &MATRIX_FORMATS, "a matrix")?;
     let seq = &loaded.sequence;
     let metric = args.metric.metric(seq)?;
     let weighting = args.weights.weighting();
@@ -68,8 +69,7 @@ pub fn run(args: Args) -> Result<()> {
         MatrixKind::Laplacian => std::borrow::Cow::Owned(op.laplacian()?),
         MatrixKind::LaplacianZeroRowSum => std::borrow::Cow::Owned(op.laplacian_zero_row_sum()?),
     };
-    let npz = args.out.extension().is_some_and(|e| e.eq_ignore_ascii_case("npz"));
-    if npz {
+    if format == "npz" {
         write_npz(&args.out, &m)?;
     } else {
         write_matrix_market(&args.out, &m)?;

@@ -3,7 +3,7 @@
 use crate::input::{add_inputs, load_with_compare, SequenceArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_geometry::Sequence;
-use spacetime_io::{write_atomic, Inputs};
+use spacetime_io::{output_format, write_atomic, Inputs};
 use spacetime_viz::image;
 pub use spacetime_viz::{comparison_strip as strip, spaced};
 use std::path::PathBuf;
@@ -25,7 +25,7 @@ pub struct Args {
     /// displacement from the first.
     #[arg(long)]
     compare: Option<PathBuf>,
-    /// Output PNG (written atomically).
+    /// Output .png (written atomically).
     #[arg(long)]
     out: PathBuf,
     /// Frames shown (evenly spaced, first and last included), 1 to 64.
@@ -68,6 +68,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut inputs = Inputs::default();
     let (first, compared) = load_with_compare(&args.input, args.compare.as_deref(), &mut inputs)?;
     inputs.check_output(&args.out)?;
+    output_format(&args.out, &spacetime_viz::PNG_FORMAT, "a filmstrip")?;
     let rows_count = 1 + compared.is_some() as u64;
     let columns = (args.columns as usize).min(first.n_frames());
     let pixels = columns as u64 * args.size as u64 * rows_count * args.size as u64;
@@ -99,6 +100,7 @@ pub fn run_gltf(args: GltfArgs) -> Result<()> {
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     inputs.check_output(&args.out)?;
+    output_format(&args.out, &spacetime_viz::GLB_FORMAT, "a glTF export")?;
     let seq = loaded.sequence;
     let bytes = spacetime_viz::glb_bytes(&seq).with_context(|| format!("{}", args.input.seq.display()))?;
     write_atomic(&args.out, &bytes)?;

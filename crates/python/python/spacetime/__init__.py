@@ -499,7 +499,7 @@ def noise(seq: Sequence, sigma: float, *, seed: int = 1) -> Sequence:
 def export_gltf(seq: Sequence, path: PathLike) -> None:
     """Writes ``seq`` as glTF 2.0 binary (``.glb``): the mesh, one morph target per
     frame, an animation stepping through them at the frame times (values as float32;
-    values beyond float32 are refused)."""
+    values beyond float32 are refused). ``path`` ends in ``.glb``."""
     _spacetime.export_gltf(_inner(seq, Sequence, "seq"), os.fspath(path))
 
 
@@ -508,7 +508,8 @@ def render(
 ) -> None:
     """Writes a filmstrip PNG of ``columns`` evenly spaced frames (``size`` pixels per
     cell), one camera for every frame; ``compare`` (same faces and frame count) is drawn
-    below, coloured by its displacement from ``seq``, with a legend."""
+    below, coloured by its displacement from ``seq``, with a legend. ``path`` ends in
+    ``.png``."""
     _spacetime.render(
         _inner(seq, Sequence, "seq"),
         os.fspath(path),
@@ -523,6 +524,7 @@ def view(seq: Sequence, path: PathLike, compare: Optional[Sequence] = None, *, c
     plays ``seq`` at its frame times (WebGL2, offline). ``compare`` (same faces and frame
     count) is shown beside it, coloured by its displacement from ``seq``, with a legend
     and a per-frame plot; ``color="none"`` draws plain grey. ``#frame=N&paused=1`` after
-    the file name opens it at frame ``N``, paused."""
+    the file name opens it at frame ``N``, paused. ``path`` ends in ``.html`` or
+    ``.htm``."""
     other = None if compare is None else _inner(compare, Sequence, "compare")
     _spacetime.view(_inner(seq, Sequence, "seq"), os.fspath(path), other, str(color))
