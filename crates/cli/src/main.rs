@@ -21,7 +21,7 @@ enum Command {
     Info(commands::info::Args),
     /// Write a generated example sequence (no input files needed).
     Fixture(commands::fixture::Args),
-    /// Build a 3D+t operator (stiffness, mass or a Laplacian) and write it as Matrix Market.
+    /// Build a 3D+t operator (stiffness, mass or a Laplacian) and write it as Matrix Market (.mtx) or scipy .npz.
     Operator(commands::operator::Args),
     /// Edit a sequence by spacetime ARAP from a JSON edit file.
     Edit(commands::edit::Args),

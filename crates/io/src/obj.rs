@@ -1,6 +1,6 @@
 //! Wavefront OBJ: `v x y z` and `f a b c ...` statements (1-based or negative relative
-//! indices, `v/vt/vn` forms accepted, `\` continuing a line); every other statement is
-//! ignored.
+//! indices, `v/vt/vn` forms accepted, each vt and vn index naming one of the file's,
+//! `\` continuing a line); every other statement is ignored.
 //!
 //! Hand-written rather than `tobj`: tobj renumbers vertices per object in order of
 //! first use and drops vertices that no face uses, while here vertex ids must be the
@@ -15,6 +15,9 @@ use std::path::Path;
 /// Parses OBJ text; `path` only names the file in errors.
 pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     let mut m = RawMesh::default();
+    // Texture coordinates and normals: how many so far, and the largest positive index
+    // a face corner gave each (checked against the file's count at the end).
+    let mut attributes = [Attribute::new("vt", "texture coordinate"), Attribute::new("vn", "normal")];
     for (line_no, line) in statements(text) {
         let err = |message: String| IoError::parse(path, Location::Line(line_no), message);
         let mut tok = line.split_whitespace();
@@ -41,17 +44,36 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
                 m.positions.push(p);
                 m.position_locations.push(Location::Line(line_no));
             }
+            Some("vt") => attributes[0].count += 1,
+            Some("vn") => attributes[1].count += 1,
             Some("f") => {
                 let mut poly = Vec::with_capacity(3);
                 for t in tok {
                     let bad = || err(format!("face {}: '{t}' is not a vertex index", m.polygons.len()));
                     // v, v/vt, v//vn or v/vt/vn: the texture and normal indices are read
-                    // past, but must be integers (or absent) all the same.
+                    // past, but must be integers (or absent) naming a vt or vn all the same.
                     let mut parts = t.split('/');
                     let idx = parts.next().unwrap_or("");
                     let rest: Vec<&str> = parts.collect();
-                    if rest.len() > 2 || rest.iter().any(|r| !r.is_empty() && r.parse::<i64>().is_err()) {
+                    if rest.len() > 2 {
                         return Err(bad());
+                    }
+                    for (attribute, r) in attributes.iter_mut().zip(&rest).filter(|(_, r)| !r.is_empty()) {
+                        let j: i64 = r.parse().map_err(|_| bad())?;
+                        let face = m.polygons.len();
+                        if j == 0 {
+                            let message = format!(
+                                "face {face}: '{t}': {} indices start at 1 (or count back from -1)",
+                                attribute.name
+                            );
+                            return Err(err(message));
+                        }
+                        if j < -(attribute.count as i64) {
+                            return Err(err(attribute.beyond(face, t, j, attribute.count)));
+                        }
+                        if j > attribute.largest.as_ref().map_or(0, |l| l.index) {
+                            attribute.largest = Some(Corner { index: j, line: line_no, face, corner: t.to_string() });
+                        }
                     }
                     let i: i64 = idx.parse().map_err(|_| bad())?;
                     let n = m.positions.len() as i64;
@@ -77,7 +99,44 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
             _ => {}
         }
     }
+    for attribute in &attributes {
+        if let Some(c) = attribute.largest.as_ref().filter(|c| c.index > attribute.count as i64) {
+            let message = attribute.beyond(c.face, &c.corner, c.index, attribute.count);
+            return Err(IoError::parse(path, Location::Line(c.line), message));
+        }
+    }
     Ok(m)
+}
+
+/// A face corner's texture or normal index, where it was read.
+struct Corner {
+    index: i64,
+    line: usize,
+    face: usize,
+    corner: String,
+}
+
+/// The texture coordinates (`vt`) or normals (`vn`) of an OBJ file, as far as faces
+/// index them: a positive index may name one defined later in the file, a negative one
+/// counts back from the last defined so far.
+struct Attribute {
+    statement: &'static str,
+    name: &'static str,
+    count: usize,
+    largest: Option<Corner>,
+}
+
+impl Attribute {
+    fn new(statement: &'static str, name: &'static str) -> Attribute {
+        Attribute { statement, name, count: 0, largest: None }
+    }
+
+    fn beyond(&self, face: usize, corner: &str, index: i64, count: usize) -> String {
+        let (statement, name) = (self.statement, self.name);
+        let (verb, plural) = if count == 1 { ("is", "") } else { ("are", "s") };
+        let defined = if index < 0 { "defined before it" } else { "in the file" };
+        format!("face {face}: '{corner}' names {name} {index}, and there {verb} {count} {name}{plural} ({statement}) {defined}")
+    }
 }
 
 /// The statements of OBJ text with their (first) line numbers, comments dropped: a
@@ -119,11 +178,11 @@ mod tests {
 
     #[test]
     fn reads_vertex_and_face_forms() {
-        let text = "# c\nv 0 0 0\nv 1 0 0 1.0\nv 0 1 0\nvn 0 0 1\nf 1/1/1 2//1 -1\n";
+        let text = "# c\nv 0 0 0\nv 1 0 0 1.0\nv 0 1 0\nvt 0 0\nvn 0 0 1\nf 1/1/1 2//1 -1\n";
         let m = parse_obj(text, Path::new("t.obj")).unwrap();
         assert_eq!(m.positions.len(), 3);
         assert_eq!(m.polygons, vec![vec![0, 1, 2]]);
-        assert_eq!(m.polygon_locations, vec![Location::Line(6)]);
+        assert_eq!(m.polygon_locations, vec![Location::Line(7)]);
     }
 
     #[test]
@@ -152,14 +211,28 @@ mod tests {
         );
         let e = read(&format!("v 0 0 0\nv 1 0 0 red\nv 0 1 0\n{tri}")).unwrap_err();
         assert_eq!(e, "a.obj: line 2: vertex 1: 'red' is not a number");
-        let three = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        let vertices = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+        let three = format!("{vertices}vt 0 0\nvt 1 0\nvn 0 0 1\nvn 0 1 0\nvt 0 1\nvn 1 0 0\n");
         for f in ["1 2 3", "1/1 2/2 3/3", "1//1 2//2 3//3", "1/1/1 2/2/2 3/3/3", "1/ 2/ 3/", "-3 -2/-1 -1//-1"] {
             assert_eq!(read(&format!("{three}f {f}\n")).unwrap().polygons, vec![vec![0, 1, 2]], "{f}");
         }
         for corner in ["1/a", "1//x", "1/1/1/1", "1/1.5"] {
             let e = read(&format!("{three}f {corner} 2 3\n")).unwrap_err();
-            assert_eq!(e, format!("a.obj: line 4: face 0: '{corner}' is not a vertex index"));
+            assert_eq!(e, format!("a.obj: line 10: face 0: '{corner}' is not a vertex index"));
         }
+        // A texture or normal index names one that the file defines: a positive one
+        // anywhere in it (the largest beyond is reported), a negative one before it.
+        let e = read(&format!("{three}f 1/4 2/2 3/3\nf 1/3 2/9 3\nvt 1 1\n")).unwrap_err();
+        assert_eq!(e, "a.obj: line 11: face 1: '2/9' names texture coordinate 9, and there are 4 texture coordinates (vt) in the file");
+        assert_eq!(read(&format!("{three}f 1/4 2/2 3/3\nvt 1 1\n")).unwrap().polygons, vec![vec![0, 1, 2]]);
+        let e = read(&format!("{vertices}vn 0 0 1\nf 1 2//-2 3\nvn 0 1 0\n")).unwrap_err();
+        assert_eq!(e, "a.obj: line 5: face 0: '2//-2' names normal -2, and there is 1 normal (vn) defined before it");
+        let e = read(&format!("{vertices}vn 0 0 1\nf 1 2 3//2\n")).unwrap_err();
+        assert_eq!(e, "a.obj: line 5: face 0: '3//2' names normal 2, and there is 1 normal (vn) in the file");
+        let e = read(&format!("{vertices}f 1/1 2/1 3/1\n")).unwrap_err();
+        assert_eq!(e, "a.obj: line 4: face 0: '1/1' names texture coordinate 1, and there are 0 texture coordinates (vt) in the file");
+        let e = read(&format!("{three}f 1/0 2 3\n")).unwrap_err();
+        assert_eq!(e, "a.obj: line 10: face 0: '1/0': texture coordinate indices start at 1 (or count back from -1)");
         let m = read("v 0 0 \\\n 0\nv 1 0 0\nv 0 1 0\nf 1 2 \\\n3 # c \\\nv 9 9 9\n").unwrap();
         assert_eq!(m.positions, vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [9.0; 3]]);
         assert_eq!(m.polygons, vec![vec![0, 1, 2]]);
