@@ -84,8 +84,9 @@ pub fn load_with_compare(
 }
 
 /// Creates the output directory `dir` (and its parents), refusing a path that exists
-/// and is not a directory.
-pub fn create_output_dir(dir: &std::path::Path) -> Result<()> {
+/// and is not a directory, and a new one named `-` or as a mesh file.
+pub fn create_output_dir(dir: &std::path::Path, what: &str) -> Result<()> {
+    spacetime_io::check_directory_output(dir, what)?;
     if let Ok(m) = std::fs::metadata(dir) {
         if !m.is_dir() {
             anyhow::bail!("{}: exists and is not a directory; give --out a directory (new or existing)", dir.display());

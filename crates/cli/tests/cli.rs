@@ -396,3 +396,49 @@ fn outputs_are_named_for_their_format() {
         assert!(std::fs::read(&out).unwrap().starts_with(magic), "{out}");
     }
 }
+
+/// A command that writes files into a directory refuses a new directory named as a mesh
+/// file (`bar.obj`, where a mesh file was meant) or `-` (standard output), before any
+/// work and creating nothing.
+#[test]
+fn directory_outputs_are_not_named_as_files() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "bar", 3);
+    let at = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    for (args, name, what) in [
+        (&["fixture", "bar"][..], "bar.obj", "a sequence"),
+        (&["smooth", &seq, "--alpha", "1", "--strength", "0.1"], "smooth.PLY", "a sequence"),
+        (&["noise", &seq, "--sigma", "0.1"], "noisy.off", "a sequence"),
+        (&["spectrum", &seq, "--alpha", "1", "--count", "3"], "s.obj", "the spectrum"),
+        (&["demo"], "demo.obj", "the demo"),
+    ] {
+        let out = at(name);
+        let mut a = args.to_vec();
+        a.extend(["--out", &out]);
+        let (stem, ext) = name.split_once('.').unwrap();
+        fails_with(
+            &a,
+            &format!(
+                "{out}: {what} is written as files in a directory, and '{name}' would be a directory named as an \
+                 .{ext} file: name the directory without it (e.g. {}/)",
+                at(stem)
+            ),
+        );
+        assert!(!Path::new(&out).exists(), "{a:?} made {out}");
+    }
+    for args in
+        [&["fixture", "bar", "--out", "-"][..], &["smooth", &seq, "--alpha", "1", "--strength", "0.1", "--out", "-"]]
+    {
+        let o = Command::new(env!("CARGO_BIN_EXE_spacetime")).args(args).current_dir(d.path()).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}");
+        assert_eq!(
+            stderr(&o),
+            "error: -: a sequence is written as files in a directory, never to standard output: name a directory\n"
+        );
+        assert!(!d.path().join("-").exists());
+    }
+    // An existing directory keeps working whatever its name.
+    std::fs::create_dir(d.path().join("old.obj")).unwrap();
+    let o = spacetime(&["fixture", "bar", "--frames", "2", "--out", &at("old.obj")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}

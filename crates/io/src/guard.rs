@@ -7,6 +7,7 @@
 //! | an existing output is a regular file (never a directory, FIFO, device or socket) | [`check_replaceable`], called by every writer |
 //! | a sequence is written into a directory that holds no other frame files, unless forced | [`check_frame_targets`] |
 //! | two frames never share an output name | [`check_frame_targets`] |
+//! | a new output directory is not named `-` or as a mesh file (`bar.obj`) | [`check_directory_output`] |
 //!
 //! ```
 //! use spacetime_io::Inputs;
@@ -140,8 +141,45 @@ pub fn check_replaceable(path: &Path) -> Result<PathBuf, IoError> {
     Ok(path.to_path_buf())
 }
 
+/// Checks that `dir`, where `what` (e.g. "a sequence") is written as files in a
+/// directory, is one: an existing directory, or a new name that is not `-` (standard
+/// output is not written to) and does not end in a frame file's extension (`bar.obj`
+/// would be a directory where a mesh file was meant).
+///
+/// ```
+/// use std::path::Path;
+/// assert!(spacetime_io::check_directory_output(Path::new("out/bar"), "a sequence").is_ok());
+/// let e = spacetime_io::check_directory_output(Path::new("out/bar.obj"), "a sequence").unwrap_err();
+/// assert_eq!(
+///     e.to_string(),
+///     "out/bar.obj: a sequence is written as files in a directory, and 'bar.obj' would be a directory \
+///      named as an .obj file: name the directory without it (e.g. out/bar/)"
+/// );
+/// ```
+pub fn check_directory_output(dir: &Path, what: &str) -> Result<(), IoError> {
+    if std::fs::symlink_metadata(dir).is_ok() {
+        return Ok(()); // an existing directory, or refused as what it is by the writer
+    }
+    if dir == Path::new("-") {
+        let message = format!("{what} is written as files in a directory, never to standard output: name a directory");
+        return Err(output_error(dir, message));
+    }
+    if Format::from_path(dir).is_some() {
+        let name = dir.file_name().map(|n| n.to_string_lossy()).unwrap_or_default();
+        let ext = dir.extension().map(|e| e.to_string_lossy()).unwrap_or_default();
+        let stem = dir.with_extension("");
+        let message = format!(
+            "{what} is written as files in a directory, and '{name}' would be a directory named as an .{ext} file: \
+             name the directory without it (e.g. {}/)",
+            stem.display()
+        );
+        return Err(output_error(dir, message));
+    }
+    Ok(())
+}
+
 /// Checks a sequence write of `names` into `dir` before anything is written: `dir` is a
-/// directory (or absent), every name is a plain file name used once, every existing
+/// directory (or absent, and [`check_directory_output`] holds), every name is a plain file name used once, every existing
 /// target is a regular file, and, unless `force`, `dir` holds no other frame files
 /// (they would join the sequence when it is read back).
 pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<(), IoError> {
@@ -152,6 +190,7 @@ pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<
     } else if std::fs::symlink_metadata(dir).is_ok() {
         return Err(output_error(dir, "is a dangling or looping symbolic link"));
     }
+    check_directory_output(dir, "a sequence")?;
     let mut seen: HashMap<&str, usize> = HashMap::new();
     for (k, name) in names.iter().enumerate() {
         let plain = Path::new(name).file_name().map(|n| n == std::ffi::OsStr::new(name)).unwrap_or(false);

@@ -92,7 +92,7 @@ fn smoothing_part(out: &Path, size: (u32, u32)) -> Result<Vec<serde_json::Value>
 pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let out = &args.out;
-    create_output_dir(out)?;
+    create_output_dir(out, "the demo")?;
     let (bottom, top) = fixtures::bar_end_rings();
     let roi: Vec<usize> = (0..fixtures::bar(1).n_vertices()).filter(|i| !bottom.contains(i)).collect();
     let mut summary = Vec::new();
@@ -126,7 +126,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
     write_png(&out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
-    create_output_dir(&out.join("plots"))?;
+    create_output_dir(&out.join("plots"), "the plots")?;
     let size = (640, 400);
     write_png(
         &out.join("plots/energy.png"),

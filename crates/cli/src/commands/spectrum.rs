@@ -57,6 +57,7 @@ pub fn run(args: Args) -> Result<()> {
         if let Some(what) = inputs.describe(out) {
             bail!("{}: is {what}; write the spectrum elsewhere", out.display());
         }
+        spacetime_io::check_directory_output(out, "the spectrum")?;
         for t in &targets {
             inputs.check_output(t)?;
         }
@@ -72,7 +73,7 @@ pub fn run(args: Args) -> Result<()> {
     let seconds = started.elapsed().as_secs_f64();
     let hks = if args.hks.is_empty() { None } else { Some(heat_kernel_signature(&s, &args.hks)?) };
     check()?;
-    create_output_dir(out)?;
+    create_output_dir(out, "the spectrum")?;
     let (k, v) = s.dims;
     let n = k * v;
     let report = json!({
