@@ -75,19 +75,19 @@ pub fn run(args: Args) -> Result<()> {
         n => format!(", {n} global solve(s) beyond PCG's reach done by sparse Cholesky"),
     };
     println!(
-        "{} after {} iterations (alpha {}, {} weights, {} constraints, {}{fallbacks}); energy {:.6e}; wrote {} frames to {}{}",
+        "{} after {} (alpha {}, {} weights, {} constraints, {}{fallbacks}); energy {:.6e}; wrote {} to {}{}",
         match r.stop_reason {
             StopReason::Converged => "converged",
             StopReason::MaxIterations => "did NOT converge (iteration limit)",
             StopReason::Stalled => "did NOT converge (stalled at the linear solver's floor)",
         },
-        r.iterations,
+        super::counted(r.iterations, "iteration"),
         spacetime_geometry::Compact(r.alpha),
         r.weights.name(),
         r.constraints.name(),
         r.solver,
         r.energy.last().copied().unwrap_or(f64::NAN),
-        seq.n_frames(),
+        super::counted(seq.n_frames(), "frame"),
         args.output.out.display(),
         if args.output.view { " and the viewer, view.html" } else { "" }
     );

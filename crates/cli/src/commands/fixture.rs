@@ -61,8 +61,8 @@ pub fn run(args: Args) -> Result<()> {
     let names: Vec<String> = (0..frames).map(|k| format!("{k:04}.{ext}")).collect();
     write_frames(&args.out, &names, &seq, format, &FrameWriteOptions { force: args.force })?;
     println!(
-        "wrote {} frames of '{}' ({} vertices) to {}",
-        args.frames,
+        "wrote {} of '{}' ({} vertices) to {}",
+        super::counted(seq.n_frames(), "frame"),
         args.name,
         seq.n_vertices(),
         args.out.display()

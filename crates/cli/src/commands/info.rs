@@ -35,7 +35,7 @@ fn print_text(i: &SequenceInfo) {
         _ => String::new(),
     };
     let (path, format) = (i.path.as_deref().unwrap_or("(in memory)"), i.format.as_deref().unwrap_or("-"));
-    println!("{path}  ({} frames, {format}: {first_last})", i.frames);
+    println!("{path}  ({}, {format}: {first_last})", super::counted(i.frames, "frame"));
     println!("  times          {} .. {}", Compact(i.times[0]), Compact(i.times[i.times.len() - 1]));
     println!("  V E F          {} {} {}", i.vertices, i.edges, i.faces);
     if i.unused_vertices > 0 {

@@ -39,10 +39,10 @@ pub fn run(args: Args) -> Result<()> {
     inputs.check_output_dir(&args.out, &names, args.force)?;
     write_frames(&args.out, &names, &noisy, format, &FrameWriteOptions { force: args.force })?;
     println!(
-        "added noise of sigma {} x the diagonal (seed {}) to {} frames; wrote {}",
+        "added noise of sigma {} x the diagonal (seed {}) to {}; wrote {}",
         spacetime_geometry::Compact(args.sigma),
         args.seed,
-        noisy.n_frames(),
+        super::counted(noisy.n_frames(), "frame"),
         args.out.display()
     );
     Ok(())

@@ -105,10 +105,10 @@ pub fn run_gltf(args: GltfArgs) -> Result<()> {
     let bytes = spacetime_viz::glb_bytes(&seq).with_context(|| format!("{}", args.input.seq.display()))?;
     write_atomic(&args.out, &bytes)?;
     println!(
-        "wrote {} ({} vertices, {} morph targets, animation over t = {} .. {})",
+        "wrote {} ({} vertices, {}, animation over t = {} .. {})",
         args.out.display(),
         seq.n_vertices(),
-        seq.n_frames(),
+        super::counted(seq.n_frames(), "morph target"),
         spacetime_geometry::Compact(seq.times()[0]),
         spacetime_geometry::Compact(seq.times()[seq.n_frames() - 1])
     );

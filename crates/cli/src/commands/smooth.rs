@@ -74,9 +74,9 @@ pub fn run(args: Args) -> Result<()> {
         n => format!(", {n} system(s) beyond PCG's reach solved by sparse Cholesky"),
     };
     println!(
-        "smoothed {} frames in {} step(s) (alpha {}, h {}, {} weights, {}{fallbacks}) in {:.2} s; wrote {}{}",
-        out.n_frames(),
-        report.steps,
+        "smoothed {} in {} (alpha {}, h {}, {} weights, {}{fallbacks}) in {:.2} s; wrote {}{}",
+        super::counted(out.n_frames(), "frame"),
+        super::counted(report.steps, "step"),
         spacetime_geometry::Compact(report.alpha),
         spacetime_geometry::Compact(report.h),
         report.weights,
