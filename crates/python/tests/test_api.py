@@ -138,6 +138,20 @@ def test_wrong_arguments_name_the_argument(call, needle):
         (lambda: spacetime.Editor([], {}), "seq must be a spacetime.Sequence, got list"),
         (lambda: spacetime.smooth(None, alpha=1.0, strength=1.0), "seq must be a spacetime.Sequence, got NoneType"),
         (lambda: spacetime.eigs(_tiny_operator(), 2.5), "k must be an integer, got float"),
+        # float() and bool() would take these: "1" as alpha 1, force="no" as force.
+        (lambda: spacetime.operator(_tiny_sequence(), alpha="1"), "alpha must be a number, got str"),
+        (lambda: spacetime.operator(_tiny_sequence(), alpha=True), "alpha must be a number, got bool"),
+        (lambda: _tiny_operator().update(alpha=[2.0]), "alpha must be a number, got list"),
+        (lambda: spacetime.smooth(_tiny_sequence(), alpha=1.0, strength="0.5"), "strength must be a number, got str"),
+        (lambda: spacetime.noise(_tiny_sequence(), None), "sigma must be a number, got NoneType"),
+        (lambda: spacetime.read_sequence("x", fps="24"), "fps must be a number, got str"),
+        (lambda: spacetime.read_sequence("x", times=[0, "1"]), "times[1] must be a number, got str"),
+        (lambda: spacetime.read_sequence("x", triangulate=1), "triangulate must be True or False, got int"),
+        (lambda: spacetime.write_sequence(_tiny_sequence(), "o", force="no"), "force must be True or False, got str"),
+        (
+            lambda: spacetime.smooth(_tiny_sequence(), alpha=1.0, strength=1.0, preserve_volume="False"),
+            "preserve_volume must be True or False, got str",
+        ),
     ],
 )
 def test_a_wrong_type_is_a_type_error_naming_the_argument(call, needle):
@@ -146,9 +160,13 @@ def test_a_wrong_type_is_a_type_error_naming_the_argument(call, needle):
     assert needle in str(e.value), str(e.value)
 
 
-def _tiny_operator():
+def _tiny_sequence():
     f = np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0.0, 0, 1], [1, 0, 1], [0, 1, 1]]])
-    return spacetime.operator(spacetime.Sequence(f, [[0, 1, 2]]), alpha=1.0)
+    return spacetime.Sequence(f, [[0, 1, 2]])
+
+
+def _tiny_operator():
+    return spacetime.operator(_tiny_sequence(), alpha=1.0)
 
 
 @pytest.mark.parametrize(

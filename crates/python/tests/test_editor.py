@@ -55,6 +55,9 @@ def test_bad_targets_are_errors(fixture_dir):
     bad[0, 1] = np.nan
     with pytest.raises(spacetime.SpacetimeError, match="target 0 is not finite"):
         editor.solve(bad)
+    # Text is no position (numpy would convert "0.5" to 0.5).
+    with pytest.raises(spacetime.SpacetimeError, match="targets must hold numbers, got dtype <U3"):
+        editor.solve(np.full((h, 3), "0.5"))
     with pytest.raises(spacetime.SpacetimeError):
         spacetime.Editor(seq, {"keyframe": 9, "handles": []})
 

@@ -183,6 +183,30 @@ def _whole(value: Any, name: str) -> int:
     return v
 
 
+def _real(value: Any, name: str) -> float:
+    """``value`` as a float: a ``TypeError`` naming ``name`` where it is not a number
+    (``"1"`` or ``True`` is no alpha; ``float()`` alone would take both)."""
+    if not isinstance(value, (str, bytes, bool, np.bool_)):
+        try:
+            return float(value)
+        except (TypeError, ValueError):
+            pass
+    raise TypeError(f"{name} must be a number, got {type(value).__name__}")
+
+
+def _optional_real(value: Any, name: str) -> Optional[float]:
+    """``None``, or :func:`_real` of ``value``."""
+    return None if value is None else _real(value, name)
+
+
+def _flag(value: Any, name: str) -> bool:
+    """``value``, a ``bool``: a ``TypeError`` naming ``name`` for anything else (``bool()``
+    would read ``force="no"`` as ``True``)."""
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise TypeError(f"{name} must be True or False, got {type(value).__name__}")
+
+
 def _inner(value: Any, cls: type, name: str) -> Any:
     """The Rust object behind ``value``, a ``cls``; a ``TypeError`` naming ``name`` else."""
     if not isinstance(value, cls):
@@ -222,8 +246,9 @@ def read_sequence(
     """
     if times is not None and fps is not None:
         raise SpacetimeError("give times or fps, not both")
-    t = None if times is None else [float(x) for x in times]
-    inner, (frames, faces, ts) = _spacetime.read_sequence(os.fspath(path), t, fps, bool(triangulate))
+    t = None if times is None else [_real(x, f"times[{i}]") for i, x in enumerate(times)]
+    f = _optional_real(fps, "fps")
+    inner, (frames, faces, ts) = _spacetime.read_sequence(os.fspath(path), t, f, _flag(triangulate, "triangulate"))
     return Sequence._wrap(inner, frames, faces, ts)
 
 
@@ -251,7 +276,7 @@ def write_sequence(
         os.fspath(dir),
         format,
         None if names is None else [str(n) for n in names],
-        bool(force),
+        _flag(force, "force"),
     )
     return [os.fspath(p) for p in written]
 
@@ -330,7 +355,7 @@ class Operator:
         frame count) and/or a new absolute ``alpha``; the pattern is reused. Returns
         ``self``."""
         inner = None if seq is None else _inner(seq, Sequence, "seq")
-        self._inner.update(inner, None if alpha is None else float(alpha))
+        self._inner.update(inner, _optional_real(alpha, "alpha"))
         self._cache.clear()
         return self
 
@@ -362,10 +387,10 @@ def operator(
         raise SpacetimeError("give exactly one of alpha and alpha_relative")
     inner = _spacetime._Operator(
         _inner(seq, Sequence, "seq"),
-        None if alpha is None else float(alpha),
-        None if alpha_relative is None else float(alpha_relative),
+        _optional_real(alpha, "alpha"),
+        _optional_real(alpha_relative, "alpha_relative"),
         str(weights),
-        None if beta is None else float(beta),
+        _optional_real(beta, "beta"),
     )
     return Operator(inner)
 
@@ -400,7 +425,7 @@ def edit(
     ...     {"select": {"vertices": [0]}, "translate": [0.1, 0, 0]}]})  # doctest: +SKIP
     """
     text, path = _edit_source(edit)
-    frames, report = _spacetime.edit(_inner(seq, Sequence, "seq"), text, path, bool(progress))
+    frames, report = _spacetime.edit(_inner(seq, Sequence, "seq"), text, path, _flag(progress, "progress"))
     return frames, json.loads(report)
 
 
@@ -433,7 +458,10 @@ class Editor:
         """The edit with the handles at ``targets`` (``(H, 3)``, one key-frame position
         per handle vertex, in ``handles`` order): the frames ``(K, V, 3)`` and the
         report, as :func:`edit` returns them."""
-        t = np.asarray(targets, dtype=np.float64)
+        t = np.asarray(targets)
+        if t.dtype.kind not in "fiu":
+            raise SpacetimeError(f"targets must hold numbers, got dtype {t.dtype}")
+        t = t.astype(np.float64)
         h = len(self._inner.handles)
         if t.shape != (h, 3):
             raise SpacetimeError(f"targets must have shape ({h}, 3), got {t.shape}")
@@ -474,15 +502,15 @@ def smooth(
         raise SpacetimeError("give exactly one of alpha and alpha_relative")
     frames, report = _spacetime.smooth(
         _inner(seq, Sequence, "seq"),
-        None if alpha is None else float(alpha),
-        None if alpha_relative is None else float(alpha_relative),
-        float(strength),
+        _optional_real(alpha, "alpha"),
+        _optional_real(alpha_relative, "alpha_relative"),
+        _real(strength, "strength"),
         _whole(steps, "steps"),
         [_whole(f, f"fixed_frames[{i}]") for i, f in enumerate(fixed_frames)],
         [_whole(v, f"fixed_vertices[{i}]") for i, v in enumerate(fixed_vertices)],
-        bool(preserve_volume),
+        _flag(preserve_volume, "preserve_volume"),
         str(weights),
-        None if beta is None else float(beta),
+        _optional_real(beta, "beta"),
         str(solver),
     )
     return frames, json.loads(report)
@@ -492,7 +520,7 @@ def noise(seq: Sequence, sigma: float, *, seed: int = 1) -> Sequence:
     """``seq`` with i.i.d. Gaussian noise of standard deviation ``sigma`` times the
     bounding-box diagonal on every coordinate, from a ChaCha8 stream seeded by ``seed``
     (the same noise as ``spacetime noise`` on every machine)."""
-    frames = _spacetime.noise(_inner(seq, Sequence, "seq"), float(sigma), _whole(seed, "seed"))
+    frames = _spacetime.noise(_inner(seq, Sequence, "seq"), _real(sigma, "sigma"), _whole(seed, "seed"))
     return Sequence(frames, seq.faces, seq.times)
 
 
