@@ -372,7 +372,7 @@ fn outputs_are_named_for_their_format() {
         ),
         (&["render", &seq], "film.jpg", "a filmstrip is written as PNG (.png)"),
         (&["export-gltf", &seq], "a.gltf", "a glTF export is written as binary glTF (.glb)"),
-        (&["view", &seq], "v.png", "a viewer page is written as HTML (.html) or HTML (.htm)"),
+        (&["view", &seq], "v.png", "a viewer page is written as HTML (.html or .htm)"),
     ] {
         let out = at(name);
         let mut a = args.to_vec();

@@ -104,7 +104,15 @@ pub fn output_format<'a>(path: &Path, formats: &[(&'a str, &str)], what: &str) -
     if let Some(&(found, _)) = formats.iter().find(|(e, _)| ext.as_deref().is_some_and(|x| x.eq_ignore_ascii_case(e))) {
         return Ok(found);
     }
-    let named: Vec<String> = formats.iter().map(|(e, f)| format!("{f} (.{e})")).collect();
+    // Each format once, with its extensions: "HTML (.html or .htm)".
+    let mut named: Vec<(&str, Vec<String>)> = Vec::new();
+    for &(e, f) in formats {
+        match named.iter_mut().find(|(g, _)| *g == f) {
+            Some((_, exts)) => exts.push(format!(".{e}")),
+            None => named.push((f, vec![format!(".{e}")])),
+        }
+    }
+    let named: Vec<String> = named.iter().map(|(f, exts)| format!("{f} ({})", exts.join(" or "))).collect();
     let not = match ext {
         Some(x) => format!("not .{x}"),
         None => "it has no extension".to_string(),
