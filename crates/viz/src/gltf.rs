@@ -26,6 +26,13 @@ pub enum GltfError {
         /// The largest coordinate magnitude.
         max: f64,
     },
+    /// A first frame time before 0 or beyond `f32`: glTF's animation times start at 0
+    /// or later.
+    #[error("t[0] = {} is {}, and glTF's animation times start at 0 or later and are f32; shift the times (--times)", Compact(*value), if *value < 0.0 { "before 0" } else { "beyond f32" })]
+    TimeStart {
+        /// The first time.
+        value: f64,
+    },
     /// Frame times that are not finite and strictly increasing once rounded to `f32`.
     #[error("t[{index}] = {} is not after t[{}] = {} once rounded to glTF's f32 times; rescale or shift the times (--fps, --times)", Compact(*value), index - 1, Compact(*prev))]
     TimeRange {
@@ -53,7 +60,8 @@ pub enum GltfError {
 const MIN_GLTF_SIZE: f64 = 1e-30;
 
 /// Checks that every value of `seq` fits glTF: positions, displacements from frame 0
-/// and times finite as `f32`, times strictly increasing as `f32`, the file under 4 GiB.
+/// and times finite as `f32`, times from 0 on and strictly increasing as `f32`, the file
+/// under 4 GiB.
 fn check(seq: &Sequence) -> Result<(), GltfError> {
     let (v, k) = (seq.n_vertices(), seq.n_frames());
     let bytes = 12 * (k * v) as u128 + 4 * (k * k) as u128 + 12 * seq.surface().faces().len() as u128 + 65536;
@@ -75,6 +83,9 @@ fn check(seq: &Sequence) -> Result<(), GltfError> {
         }
     }
     let t = seq.times();
+    if !(t[0] >= 0.0 && (t[0] as f32).is_finite()) {
+        return Err(GltfError::TimeStart { value: t[0] });
+    }
     for index in 1..k {
         let (a, b) = (t[index - 1] as f32, t[index] as f32);
         if !(b.is_finite() && a.is_finite() && b > a) {

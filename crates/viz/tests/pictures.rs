@@ -1,6 +1,6 @@
 //! The renderer on scenes whose pictures are known, and the glTF export read back.
 
-use spacetime_geometry::{fixtures, Sequence, Vector3};
+use spacetime_geometry::{fixtures, Compact, Sequence, Vector3};
 use spacetime_topology::SurfaceTopology;
 use spacetime_viz::*;
 
@@ -171,4 +171,56 @@ fn a_mesh_far_from_unit_size_is_drawn_as_at_unit_size() {
         let diff = unit.pixels().zip(img.pixels()).filter(|(a, b)| a != b).count();
         assert!(diff * 100 <= covered(&unit), "scale {s:e}: {diff} pixels differ of {}", covered(&unit));
     }
+}
+
+/// A triangle in two frames, frame 1 at `b`, at times `times`.
+fn two_frames(a: [f64; 3], b: [f64; 3], times: Vec<f64>) -> Sequence {
+    let s = SurfaceTopology::new(3, vec![[0, 1, 2]]).unwrap();
+    let frame = |p: [f64; 3]| vec![Vector3::from(p), Vector3::new(1.0, 0.0, 0.0), Vector3::new(0.0, 1.0, 0.0)];
+    Sequence::new(s, vec![frame(a), frame(b)]).unwrap().with_times(times).unwrap()
+}
+
+/// What glTF's `f32` values and animation times cannot hold is refused, naming it:
+/// each case a value just past the limit, beside one just inside it that is written.
+#[test]
+fn values_gltf_cannot_hold_are_refused_naming_them() {
+    let (zero, t01) = ([0.0; 3], vec![0.0, 1.0]);
+    let big = f32::MAX as f64;
+    let refused = |seq: Sequence| glb_bytes(&seq).unwrap_err().to_string();
+    assert!(glb_bytes(&two_frames([big, 0.0, 0.0], zero, t01.clone())).is_ok());
+    assert_eq!(
+        refused(two_frames([big * 1.01, 0.0, 0.0], zero, t01.clone())),
+        format!("frame 0, vertex 0: coordinate {} is beyond glTF's f32 range (|x| <= 3.4e38)", Compact(big * 1.01))
+    );
+    // Both coordinates fit; the displacement of frame 1 from frame 0 does not.
+    assert_eq!(
+        refused(two_frames([-big, 0.0, 0.0], [big, 0.0, 0.0], t01.clone())),
+        format!(
+            "frame 1, vertex 0: displacement from frame 0 {} is beyond glTF's f32 range (|x| <= 3.4e38)",
+            Compact(2.0 * big)
+        )
+    );
+    let tiny = two_frames([0.0, 0.0, 1e-31], zero, t01.clone());
+    let tiny = Sequence::new(
+        tiny.surface().clone(),
+        (0..2).map(|k| tiny.frame(k).iter().map(|p| p * 1e-31).collect()).collect(),
+    );
+    assert!(refused(tiny.unwrap()).contains("below what glTF's f32 positions keep (1e-30 and up)"));
+    // Times: from 0 on, finite and increasing once rounded to f32.
+    assert!(glb_bytes(&two_frames(zero, zero, vec![0.0, 1e38])).is_ok());
+    assert_eq!(
+        refused(two_frames(zero, zero, vec![1e8, 1e8 + 1.0])),
+        "t[1] = 100000001 is not after t[0] = 100000000 once rounded to glTF's f32 times; rescale or shift the times (--fps, --times)"
+    );
+    assert!(refused(two_frames(zero, zero, vec![0.0, 1e39])).starts_with("t[1] = 1e39 is not after"));
+    assert_eq!(
+        refused(two_frames(zero, zero, vec![-1.0, 1.0])),
+        "t[0] = -1 is before 0, and glTF's animation times start at 0 or later and are f32; shift the times (--times)"
+    );
+    let one = fixtures::bar(1).with_times(vec![1e39]).unwrap();
+    assert_eq!(
+        glb_bytes(&one).unwrap_err().to_string(),
+        "t[0] = 1e39 is beyond f32, and glTF's animation times start at 0 or later and are f32; shift the times (--times)"
+    );
+    assert!(glb_bytes(&fixtures::bar(1).with_times(vec![3.0]).unwrap()).is_ok());
 }
