@@ -222,7 +222,12 @@ pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<
     let mut others: Vec<String> = entries
         .filter_map(|e| e.ok())
         .map(|e| e.file_name().to_string_lossy().into_owned())
-        .filter(|n| Format::from_path(Path::new(n)).is_some() && !seen.contains_key(n.as_str()))
+        // Hidden files (`._0001.obj`) are no frames when the directory is read back; a
+        // compressed one (`0009.obj.gz`) would stop it being read.
+        .filter(|n| {
+            let frame = Format::from_path(Path::new(n)).is_some() || crate::read::is_compressed_frame(Path::new(n));
+            !n.starts_with('.') && frame && !seen.contains_key(n.as_str())
+        })
         .collect();
     if !others.is_empty() {
         others.sort_by(|a, b| crate::natural_cmp(a, b));

@@ -187,7 +187,7 @@ fn frame_key(p: &Path) -> String {
 
 /// Whether `p` names a compressed frame file (`0002.obj.gz`): a frame format's
 /// extension, then a compressor's.
-fn is_compressed_frame(p: &Path) -> bool {
+pub(crate) fn is_compressed_frame(p: &Path) -> bool {
     const COMPRESSED: [&str; 9] = ["gz", "bz2", "xz", "zst", "lz4", "lzma", "z", "zip", "7z"];
     let compressed = p.extension().and_then(|e| e.to_str()).map(str::to_ascii_lowercase);
     compressed.is_some_and(|e| COMPRESSED.contains(&e.as_str())) && Format::from_path(&p.with_extension("")).is_some()

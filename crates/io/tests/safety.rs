@@ -117,6 +117,15 @@ fn a_sequence_write_is_all_or_nothing() {
         "{e}"
     );
     assert_eq!(bytes_of(&old), before);
+    // Hidden files are no frames when a directory is read, so they are no other frame
+    // files either; a compressed frame would stop the directory being read.
+    let beside = d.path().join("beside");
+    std::fs::create_dir(&beside).unwrap();
+    std::fs::write(beside.join("._0000.obj"), "macOS metadata").unwrap();
+    write_frames(&beside, &names, &moved, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap();
+    std::fs::write(beside.join("0009.obj.gz"), "").unwrap();
+    let e = write_frames(&beside, &names, &moved, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap_err();
+    assert!(e.to_string().contains("1 other frame file(s) (0009.obj.gz)"), "{e}");
     write_frames(&out, &others, &moved, FrameFormat::Obj, &FrameWriteOptions { force: true }).unwrap();
     // Rewriting the same names is not "other files"; no temporary or backup file stays.
     write_frames(&out, &names, &moved, FrameFormat::Obj, &FrameWriteOptions { force: true }).unwrap();
