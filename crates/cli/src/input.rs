@@ -4,10 +4,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use spacetime_dec::{Weighting, WeightingKind};
 use spacetime_geometry::{Metric, Sequence};
-use spacetime_io::{
-    read_sequence, Format, FrameFormat, FrameTimes, Inputs, LoadedSequence, PlyEncoding, Polygons, ReadOptions,
-    SequenceSource,
-};
+use spacetime_io::{read_sequence, FrameTimes, Inputs, LoadedSequence, Polygons, ReadOptions, SequenceSource};
 use std::path::PathBuf;
 
 /// How to read a sequence (shared by every command that takes one).
@@ -93,16 +90,6 @@ pub fn create_output_dir(dir: &std::path::Path, what: &str) -> Result<()> {
         }
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create the directory {}", dir.display()))
-}
-
-/// The format a command writes a sequence read in `format` back in: the same, PLY as
-/// binary (every bit kept).
-pub fn output_format(format: Format) -> FrameFormat {
-    match format {
-        Format::Obj => FrameFormat::Obj,
-        Format::Ply => FrameFormat::Ply(PlyEncoding::BinaryLittleEndian),
-        Format::Off => FrameFormat::Off,
-    }
 }
 
 /// The metric `Diag(alpha, 1, 1, 1)`: exactly one of an absolute and a relative alpha.
@@ -216,15 +203,11 @@ impl FrameOutputArgs {
         Ok(())
     }
 
-    /// Writes `seq`'s frames into `out` under `names`, all or nothing.
-    pub fn write_frames(
-        &self,
-        names: &[String],
-        seq: &spacetime_geometry::Sequence,
-        format: spacetime_io::FrameFormat,
-    ) -> Result<()> {
+    /// Writes `seq`'s frames into `out` under `names`, each in the format its name
+    /// names (the input's), all or nothing.
+    pub fn write_frames(&self, names: &[String], seq: &spacetime_geometry::Sequence) -> Result<()> {
         let options = spacetime_io::FrameWriteOptions { force: self.force };
-        spacetime_io::write_frames(&self.out, names, seq, format, &options)?;
+        spacetime_io::write_frames_by_name(&self.out, names, seq, &options)?;
         Ok(())
     }
 }

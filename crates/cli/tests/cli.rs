@@ -117,17 +117,24 @@ fn operator_writes_matrix_market_with_the_formula_nnz() {
     );
 }
 
+/// Each frame is written back in its input file's format: here OFF, OBJ, OFF (a frame
+/// read from `f1.obj` was written as OFF text under that name, which no reader took).
 #[test]
-fn edit_of_an_off_sequence_writes_off_frames() {
+fn edit_writes_each_frame_in_its_input_format() {
     let dir = tempfile::tempdir().unwrap();
     let seq = dir.path().join("tet");
     std::fs::create_dir_all(&seq).unwrap();
     // A tetrahedron in three frames, moving up; the apex is lifted on the last frame.
     for k in 0..3 {
         let z = 0.1 * k as f64;
-        let text =
-            format!("OFF\n4 4 6\n0 0 {z}\n1 0 {z}\n0 1 {z}\n0 0 {}\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n", 1.0 + z);
-        std::fs::write(seq.join(format!("f{k}.off")), text).unwrap();
+        let (name, text) = if k == 1 {
+            let faces = "f 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n";
+            ("f1.obj".to_string(), format!("v 0 0 {z}\nv 1 0 {z}\nv 0 1 {z}\nv 0 0 {}\n{faces}", 1.0 + z))
+        } else {
+            let faces = "3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n";
+            (format!("f{k}.off"), format!("OFF\n4 4 6\n0 0 {z}\n1 0 {z}\n0 1 {z}\n0 0 {}\n{faces}", 1.0 + z))
+        };
+        std::fs::write(seq.join(name), text).unwrap();
     }
     let edit = dir.path().join("edit.json");
     std::fs::write(&edit, r#"{"keyframe": 2, "handles": [{"select": {"vertices": [3]}, "translate": [0, 0, 0.2]}, {"select": {"vertices": [0]}, "translate": [0, 0, 0]}]}"#).unwrap();
@@ -135,10 +142,14 @@ fn edit_of_an_off_sequence_writes_off_frames() {
     let o =
         spacetime(&["edit", seq.to_str().unwrap(), "--edit", edit.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for k in 0..3 {
+    for k in [0, 2] {
         let text = std::fs::read_to_string(out.join(format!("f{k}.off"))).unwrap();
         assert!(text.starts_with("OFF\n4 4 0\n"), "{text}");
     }
+    let obj = std::fs::read_to_string(out.join("f1.obj")).unwrap();
+    assert!(obj.starts_with("v ") && obj.ends_with("f 1 4 3\n"), "{obj}");
+    let o = spacetime(&["info", out.to_str().unwrap()]);
+    assert!(o.status.success(), "the output reads back: {}", stderr(&o));
     let last = std::fs::read_to_string(out.join("f2.off")).unwrap();
     let apex: Vec<f64> = last.lines().nth(5).unwrap().split_whitespace().map(|t| t.parse().unwrap()).collect();
     assert!((apex[2] - 1.4).abs() < 1e-9, "the apex moved to its target: {apex:?}");

@@ -51,8 +51,8 @@ pub use read::{
     LoadedSequence, ReadOptions, SequenceSource,
 };
 pub use write::{
-    write_atomic, write_atomic_with, write_frames, write_matrix_market, write_mesh, write_npz, FrameFormat,
-    FrameWriteOptions, MATRIX_FORMATS,
+    write_atomic, write_atomic_with, write_frames, write_frames_by_name, write_matrix_market, write_mesh, write_npz,
+    FrameFormat, FrameWriteOptions, MATRIX_FORMATS,
 };
 
 use std::path::Path;
@@ -77,6 +77,24 @@ impl Format {
             "ply" => Some(Format::Ply),
             "off" => Some(Format::Off),
             _ => None,
+        }
+    }
+
+    /// The extension of the format's files, lowercase, without the dot.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Obj => "obj",
+            Format::Ply => "ply",
+            Format::Off => "off",
+        }
+    }
+
+    /// The format's name: `OBJ`, `PLY`, `OFF`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Obj => "OBJ",
+            Format::Ply => "PLY",
+            Format::Off => "OFF",
         }
     }
 }

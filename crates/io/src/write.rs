@@ -5,6 +5,7 @@ use crate::guard::{check_frame_targets, check_replaceable};
 use crate::obj::obj_string;
 use crate::off::off_string;
 use crate::ply::{ply_bytes, PlyEncoding};
+use crate::Format;
 use spacetime_geometry::Sequence;
 use spacetime_topology::Triangle;
 use std::io::Write;
@@ -74,6 +75,44 @@ fn stage_with(
     Ok(tmp)
 }
 
+impl FrameFormat {
+    /// How a file read in `format` is written back: the same, PLY as binary (every bit
+    /// kept).
+    pub fn keeping(format: Format) -> FrameFormat {
+        match format {
+            Format::Obj => FrameFormat::Obj,
+            Format::Ply => FrameFormat::Ply(PlyEncoding::BinaryLittleEndian),
+            Format::Off => FrameFormat::Off,
+        }
+    }
+
+    /// The format the file reads back as, by its extension.
+    pub fn read_as(self) -> Format {
+        match self {
+            FrameFormat::Obj => Format::Obj,
+            FrameFormat::Ply(_) => Format::Ply,
+            FrameFormat::Off => Format::Off,
+        }
+    }
+}
+
+/// Checks that a file written in `format` is named `name` with that format's extension
+/// (any case): files are read back by their extensions, so OBJ text as `a.ply` would
+/// not read, and `a.txt` would be no frame of its directory.
+fn check_named_for(dir: &Path, frame: Option<usize>, name: &str, format: FrameFormat) -> Result<(), IoError> {
+    let want = format.read_as();
+    if Format::from_path(Path::new(name)) == Some(want) {
+        return Ok(());
+    }
+    let ext = want.extension();
+    let which = frame.map_or(String::new(), |k| format!("frame {k}: "));
+    let message = format!(
+        "{which}'{name}' does not end in .{ext}: a file is read back by its extension, so {} is named *.{ext}",
+        want.name()
+    );
+    Err(IoError::Output { path: dir.to_path_buf(), message })
+}
+
 fn encode(positions: &[[f64; 3]], faces: &[Triangle], format: FrameFormat) -> Vec<u8> {
     match format {
         FrameFormat::Obj => obj_string(positions, faces).into_bytes(),
@@ -84,6 +123,8 @@ fn encode(positions: &[[f64; 3]], faces: &[Triangle], format: FrameFormat) -> Ve
 
 /// Writes one mesh atomically, keeping vertex order and faces.
 pub fn write_mesh(path: &Path, positions: &[[f64; 3]], faces: &[Triangle], format: FrameFormat) -> Result<(), IoError> {
+    let name = path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default();
+    check_named_for(path, None, &name, format)?;
     write_atomic(path, &encode(positions, faces, format))
 }
 
@@ -95,16 +136,54 @@ pub struct FrameWriteOptions {
     pub force: bool,
 }
 
-/// Writes every frame of `seq` into `dir` under `names` (one per frame), all or
-/// nothing. Every target is checked first ([`check_frame_targets`]: plain, distinct
-/// names, regular files, no other frame files unless forced), every frame is staged to
-/// a temporary file, and only then are they renamed into place; should a rename still
-/// fail, the frames already moved are put back as they were. Creates `dir` if needed.
+/// Writes every frame of `seq` into `dir` under `names` (one per frame, each ending in
+/// `format`'s extension), all or nothing. Every target is checked first
+/// ([`check_frame_targets`]: plain, distinct names, regular files, no other frame files
+/// unless forced), every frame is staged to a temporary file, and only then are they
+/// renamed into place; should a rename still fail, the frames already moved are put
+/// back as they were. Creates `dir` if needed.
 pub fn write_frames(
     dir: &Path,
     names: &[String],
     seq: &Sequence,
     format: FrameFormat,
+    options: &FrameWriteOptions,
+) -> Result<Vec<PathBuf>, IoError> {
+    for (k, name) in names.iter().enumerate() {
+        check_named_for(dir, Some(k), name, format)?;
+    }
+    write_each(dir, names, seq, &vec![format; names.len()], options)
+}
+
+/// [`write_frames`] with each frame in the format its name's extension names, as
+/// [`FrameFormat::keeping`] writes it: a sequence read from `0.obj`, `1.ply` is
+/// written back as OBJ and PLY, under the same names.
+pub fn write_frames_by_name(
+    dir: &Path,
+    names: &[String],
+    seq: &Sequence,
+    options: &FrameWriteOptions,
+) -> Result<Vec<PathBuf>, IoError> {
+    let formats = names
+        .iter()
+        .enumerate()
+        .map(|(k, name)| match Format::from_path(Path::new(name)) {
+            Some(f) => Ok(FrameFormat::keeping(f)),
+            None => {
+                let message = format!("frame {k}: '{name}' does not end in .obj, .ply or .off, so names no format");
+                Err(IoError::Output { path: dir.to_path_buf(), message })
+            }
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    write_each(dir, names, seq, &formats, options)
+}
+
+/// Writes frame `k` of `seq` as `dir/names[k]` in `formats[k]`, all or nothing.
+fn write_each(
+    dir: &Path,
+    names: &[String],
+    seq: &Sequence,
+    formats: &[FrameFormat],
     options: &FrameWriteOptions,
 ) -> Result<Vec<PathBuf>, IoError> {
     if names.len() != seq.n_frames() {
@@ -118,7 +197,7 @@ pub fn write_frames(
         .map(|k| {
             let p: Vec<[f64; 3]> = seq.frame(k).iter().map(|v| [v.x, v.y, v.z]).collect();
             let path = check_replaceable(&dir.join(&names[k]))?;
-            stage(&path, &encode(&p, faces, format)).map(|t| (path, t))
+            stage(&path, &encode(&p, faces, formats[k])).map(|t| (path, t))
         })
         .collect::<Result<Vec<_>, _>>()?;
     commit(staged)

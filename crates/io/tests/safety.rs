@@ -137,6 +137,47 @@ fn a_sequence_write_is_all_or_nothing() {
     assert!(leftovers.is_empty(), "{leftovers:?}");
 }
 
+/// A frame is read back by its name's extension, so it is written in the format its
+/// name names: `write_frames` refuses a name of another format (OBJ text as `a.ply`
+/// read as no PLY, `a.txt` as no frame), `write_frames_by_name` writes each frame in
+/// its own (a sequence read from OBJ and PLY files is written back as both).
+#[test]
+fn frames_are_written_in_the_format_their_names_name() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixtures::bending_bar(3);
+    let obj = |names: &[&str]| {
+        let names: Vec<String> = names.iter().map(|n| n.to_string()).collect();
+        write_frames(&d.path().join("a"), &names, &seq, FrameFormat::Obj, &FrameWriteOptions::default())
+    };
+    let e = obj(&["0.obj", "1.ply", "2.obj"]).unwrap_err().to_string();
+    assert!(
+        e.ends_with(
+            "frame 1: '1.ply' does not end in .obj: a file is read back by its extension, so OBJ is named *.obj"
+        ),
+        "{e}"
+    );
+    assert!(obj(&["0.obj", "1.obj", "2"]).unwrap_err().to_string().contains("frame 2: '2' does not end in .obj"));
+    assert!(!d.path().join("a").exists());
+    assert!(obj(&["0.OBJ", "1.obj", "2.Obj"]).is_ok());
+    let mixed: Vec<String> = ["0.obj", "1.ply", "2.off"].iter().map(|n| n.to_string()).collect();
+    let dir = d.path().join("mixed");
+    write_frames_by_name(&dir, &mixed, &seq, &FrameWriteOptions::default()).unwrap();
+    let back = read_sequence(&SequenceSource::Directory(dir.clone()), &Default::default()).unwrap();
+    for k in 0..3 {
+        assert_eq!(back.sequence.frame(k), seq.frame(k), "frame {k} reads back bit for bit");
+    }
+    assert!(std::fs::read(dir.join("1.ply")).unwrap().starts_with(b"ply\nformat binary_little_endian"));
+    assert!(std::fs::read_to_string(dir.join("2.off")).unwrap().starts_with("OFF\n"));
+    let e = write_frames_by_name(
+        &d.path().join("b"),
+        &["0.obj".into(), "1.txt".into(), "2.obj".into()],
+        &seq,
+        &FrameWriteOptions::default(),
+    )
+    .unwrap_err();
+    assert!(e.to_string().ends_with("frame 1: '1.txt' does not end in .obj, .ply or .off, so names no format"), "{e}");
+}
+
 #[test]
 fn inputs_that_are_not_regular_files_are_refused_at_once() {
     let d = tempfile::tempdir().unwrap();

@@ -28,12 +28,13 @@ pub fn write_sequence(
     names: Option<Vec<String>>,
     force: bool,
 ) -> PyResult<Vec<PathBuf>> {
-    let (frame_format, ext) = match format {
-        "obj" => (FrameFormat::Obj, "obj"),
-        "ply" => (FrameFormat::Ply(PlyEncoding::BinaryLittleEndian), "ply"),
-        "off" => (FrameFormat::Off, "off"),
+    let frame_format = match format {
+        "obj" => FrameFormat::Obj,
+        "ply" => FrameFormat::Ply(PlyEncoding::BinaryLittleEndian),
+        "off" => FrameFormat::Off,
         other => return Err(message(format!("format must be \"obj\", \"ply\" or \"off\", got {other:?}"))),
     };
+    let ext = frame_format.read_as().extension();
     let names = match (names, &seq.source) {
         (Some(n), _) => n,
         (None, Some(s)) => s

@@ -195,6 +195,10 @@ def test_documented_operation_errors(tmp_path, fixture_dir):
         (lambda: spacetime.write_sequence(seq, d), "is the sequence directory"),
         (lambda: spacetime.write_sequence(seq, tmp_path / "o", "stl"), 'format must be "obj", "ply" or "off"'),
         (lambda: spacetime.write_sequence(seq, tmp_path / "o", names=["a.obj"] * 3), "would both be written as 'a.obj'"),
+        (
+            lambda: spacetime.write_sequence(seq, tmp_path / "o", "obj", names=["a.obj", "b.ply", "c.obj"]),
+            "frame 1: 'b.ply' does not end in .obj: a file is read back by its extension",
+        ),
         (lambda: spacetime.export_gltf(seq, d / "0000.obj"), "refusing to overwrite an input"),
         (lambda: spacetime.render(seq, tmp_path / "r.png", columns=0), "columns must be 1 to 64"),
         (lambda: spacetime.view(seq, d / "0001.obj"), "refusing to overwrite an input"),

@@ -1,6 +1,6 @@
 //! `spacetime edit`: spacetime ARAP editing from a JSON edit file (docs/conventions.md, "Editing").
 
-use crate::input::{add_inputs, output_format, FrameOutputArgs, SequenceArgs};
+use crate::input::{add_inputs, FrameOutputArgs, SequenceArgs};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit, StopReason};
@@ -36,7 +36,6 @@ pub fn run(args: Args) -> Result<()> {
     let names = loaded.file_names();
     let seq = &loaded.sequence;
     args.output.check(&inputs, &names, seq)?;
-    let format = output_format(loaded.format);
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())
         .with_context(|| format!("{}", args.edit.display()))?;
     let load = t_load.elapsed().as_secs_f64();
@@ -61,7 +60,7 @@ pub fn run(args: Args) -> Result<()> {
         .with_times(seq.times().to_vec())?;
     let report_json = serde_json::to_string_pretty(&outcome.report)?;
     args.output.check(&inputs, &names, seq)?;
-    args.output.write_frames(&names, &out_seq, format)?;
+    args.output.write_frames(&names, &out_seq)?;
     args.output.write_view(seq, &args.input.seq, &out_seq)?;
     outcome.report.timings.load = load;
     outcome.report.timings.write = t_write.elapsed().as_secs_f64();

@@ -54,10 +54,11 @@ pub fn run(args: Args) -> Result<()> {
             None => bail!("unknown fixture '{}'; known: {}", args.name, fixtures::NAMES.join(", ")),
         },
     };
-    let (format, ext) = match args.format {
-        OutFormat::Obj => (FrameFormat::Obj, "obj"),
-        OutFormat::Ply => (FrameFormat::Ply(PlyEncoding::BinaryLittleEndian), "ply"),
+    let format = match args.format {
+        OutFormat::Obj => FrameFormat::Obj,
+        OutFormat::Ply => FrameFormat::Ply(PlyEncoding::BinaryLittleEndian),
     };
+    let ext = format.read_as().extension();
     let names: Vec<String> = (0..frames).map(|k| format!("{k:04}.{ext}")).collect();
     write_frames(&args.out, &names, &seq, format, &FrameWriteOptions { force: args.force })?;
     println!(

@@ -1,8 +1,8 @@
 //! `spacetime noise`: reproducible Gaussian noise on every vertex of every frame.
 
-use crate::input::{add_inputs, output_format, SequenceArgs};
+use crate::input::{add_inputs, SequenceArgs};
 use anyhow::{Context, Result};
-use spacetime_io::{write_frames, FrameWriteOptions, Inputs};
+use spacetime_io::{write_frames_by_name, FrameWriteOptions, Inputs};
 use std::path::PathBuf;
 
 /// Arguments of `spacetime noise`.
@@ -35,9 +35,8 @@ pub fn run(args: Args) -> Result<()> {
     inputs.check_output_dir(&args.out, &names, args.force)?;
     let noisy = spacetime_smooth::add_noise(&loaded.sequence, args.sigma, args.seed)
         .with_context(|| args.input.seq.display().to_string())?;
-    let format = output_format(loaded.format);
     inputs.check_output_dir(&args.out, &names, args.force)?;
-    write_frames(&args.out, &names, &noisy, format, &FrameWriteOptions { force: args.force })?;
+    write_frames_by_name(&args.out, &names, &noisy, &FrameWriteOptions { force: args.force })?;
     println!(
         "added noise of sigma {} x the diagonal (seed {}) to {}; wrote {}",
         spacetime_geometry::Compact(args.sigma),

@@ -1,6 +1,6 @@
 //! `spacetime smooth`: implicit 3D+t smoothing, `(M + h W) X' = M X` per step.
 
-use crate::input::{add_inputs, output_format, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
+use crate::input::{add_inputs, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_io::{write_atomic, Inputs};
 use spacetime_smooth::{smooth, Alpha, SmoothOptions, SolverChoice};
@@ -62,9 +62,8 @@ pub fn run(args: Args) -> Result<()> {
         solver: args.solver,
     };
     let (out, report) = smooth(&loaded.sequence, &options).with_context(|| args.input.seq.display().to_string())?;
-    let format = output_format(loaded.format);
     args.output.check(&inputs, &names, &loaded.sequence)?;
-    args.output.write_frames(&names, &out, format)?;
+    args.output.write_frames(&names, &out)?;
     args.output.write_view(&loaded.sequence, &args.input.seq, &out)?;
     if let Some(path) = &args.output.report {
         write_atomic(path, serde_json::to_string_pretty(&report)?.as_bytes())?;
