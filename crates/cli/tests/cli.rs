@@ -148,8 +148,9 @@ fn edit_writes_each_frame_in_its_input_format() {
     }
     let obj = std::fs::read_to_string(out.join("f1.obj")).unwrap();
     assert!(obj.starts_with("v ") && obj.ends_with("f 1 4 3\n"), "{obj}");
-    let o = spacetime(&["info", out.to_str().unwrap()]);
+    let o = spacetime(&["info", out.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "the output reads back: {}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains(r#""format": "off,obj""#), "info names both formats");
     let last = std::fs::read_to_string(out.join("f2.off")).unwrap();
     let apex: Vec<f64> = last.lines().nth(5).unwrap().split_whitespace().map(|t| t.parse().unwrap()).collect();
     assert!((apex[2] - 1.4).abs() < 1e-9, "the apex moved to its target: {apex:?}");

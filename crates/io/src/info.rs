@@ -50,7 +50,8 @@ pub struct BoundingBox {
 pub struct SequenceInfo {
     /// The path read (`null` for a sequence made in memory).
     pub path: Option<String>,
-    /// `obj`, `ply`, `off` (`null` in memory).
+    /// `obj`, `ply`, `off`, or for frames of several formats each once in frame order,
+    /// comma separated (`obj,ply`); `null` in memory.
     pub format: Option<String>,
     /// `K`.
     pub frames: usize,
@@ -99,7 +100,16 @@ impl SequenceInfo {
     pub fn of_loaded(path: &str, loaded: &LoadedSequence) -> Self {
         let mut info = Self::of(&loaded.sequence);
         info.path = Some(path.to_string());
-        info.format = Some(format!("{:?}", loaded.format).to_lowercase());
+        let mut formats: Vec<&str> = Vec::new();
+        for f in loaded.files.iter().filter_map(|p| crate::Format::from_path(p)) {
+            if !formats.contains(&f.extension()) {
+                formats.push(f.extension());
+            }
+        }
+        if formats.is_empty() {
+            formats.push(loaded.format.extension());
+        }
+        info.format = Some(formats.join(","));
         info.frame_files = loaded.file_names();
         info
     }
