@@ -454,3 +454,23 @@ fn directory_outputs_are_not_named_as_files() {
     let o = spacetime(&["fixture", "bar", "--frames", "2", "--out", &at("old.obj")]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// Output piped into a reader that has stopped (`spacetime info seq | head -1`) ends the
+/// command quietly, as it ends `cat`: it used to report an internal error on stderr.
+#[cfg(unix)]
+#[test]
+fn a_closed_output_pipe_ends_the_command_quietly() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "bar", 3);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_spacetime"))
+        .args(["info", &seq, "--json"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take()); // the reader is gone before the first line is printed
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(stderr(&o), "", "nothing on stderr");
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(o.status.signal(), Some(13), "ended by SIGPIPE, as other tools are");
+}
