@@ -159,8 +159,9 @@ pub struct FrameOutputArgs {
 
 impl FrameOutputArgs {
     /// Checks a write of frames `names` of `seq`, the report and the viewer against
-    /// `inputs`: none may replace an input, the report may not be where a frame goes, and
-    /// the viewer of `seq` and its result must fit one page.
+    /// `inputs`: none may replace an input, the report may not be the output directory or
+    /// where a frame goes and needs its directory, and the viewer of `seq` and its result
+    /// must fit one page.
     pub fn check(&self, inputs: &Inputs, names: &[String], seq: &spacetime_geometry::Sequence) -> Result<()> {
         inputs.check_output_dir(&self.out, names, self.force)?;
         if self.view {
@@ -170,6 +171,16 @@ impl FrameOutputArgs {
         if let Some(report) = &self.report {
             inputs.check_output(report)?;
             let r = spacetime_io::resolve_path(report);
+            let out = spacetime_io::resolve_path(&self.out);
+            if r == out {
+                anyhow::bail!("{}: is the output directory (--out); give the report a file path", report.display());
+            }
+            // Its directory exists, or is --out, which the write creates (reached without
+            // `..`, which the system resolves through directories that must exist).
+            let dotdot = report.components().any(|c| c == std::path::Component::ParentDir);
+            if r.parent() != Some(out.as_path()) || dotdot {
+                spacetime_io::check_parent_exists(report)?;
+            }
             if let Some(name) = names.iter().find(|n| spacetime_io::resolve_path(&self.out.join(n)) == r) {
                 anyhow::bail!("{}: is where frame '{name}' is written; give the report another path", report.display());
             }

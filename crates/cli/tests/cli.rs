@@ -474,3 +474,40 @@ fn a_closed_output_pipe_ends_the_command_quietly() {
     use std::os::unix::process::ExitStatusExt;
     assert_eq!(o.status.signal(), Some(13), "ended by SIGPIPE, as other tools are");
 }
+
+/// An output file whose directory is missing, or a report at the output directory
+/// itself, is refused before any work: smoothing used to write its frames, then fail
+/// on the report.
+#[test]
+fn an_output_with_no_directory_to_go_in_is_refused_before_any_work() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "bar", 3);
+    let at = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    for (args, out) in [
+        (&["operator", &seq, "--alpha", "1", "--out"][..], "none/W.mtx"),
+        (&["render", &seq, "--out"], "none/film.png"),
+        (&["export-gltf", &seq, "--out"], "none/a.glb"),
+        (&["view", &seq, "--out"], "none/v.html"),
+    ] {
+        let mut a = args.to_vec();
+        let out = at(out);
+        a.push(&out);
+        fails_with(&a, &format!("{out}: its directory does not exist"));
+    }
+    let smooth = |out: &str, report: &str| {
+        spacetime(&["smooth", &seq, "--alpha", "1", "--strength", "0.1", "--out", &at(out), "--report", &at(report)])
+    };
+    for (out, report, message) in [
+        ("s1", "none/r.json", "its directory does not exist"),
+        ("s2", "s2/sub/r.json", "its directory does not exist"),
+        ("s3", "s3", "is the output directory (--out); give the report a file path"),
+    ] {
+        let o = smooth(out, report);
+        assert_eq!(stderr(&o), format!("error: {}: {message}\n", at(report)));
+        assert!(!Path::new(&at(out)).exists(), "nothing written for {report}");
+    }
+    // Beside the frames, in the directory the write creates, the report is written.
+    let o = smooth("s4", "s4/r.json");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(Path::new(&at("s4/r.json")).is_file() && Path::new(&at("s4/0000.obj")).is_file());
+}

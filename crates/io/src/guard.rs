@@ -120,6 +120,20 @@ pub fn output_format<'a>(path: &Path, formats: &[(&'a str, &str)], what: &str) -
     Err(output_error(path, format!("{what} is written as {}: name the file so ({not})", named.join(" or "))))
 }
 
+/// The directory a file written to `path` goes in (`.` for a bare name): an error
+/// where it does not exist or is not a directory.
+pub fn check_parent_exists(path: &Path) -> Result<&Path, IoError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        let message = if dir.exists() { "its parent is not a directory" } else { "its directory does not exist" };
+        return Err(output_error(path, message));
+    }
+    Ok(dir)
+}
+
 /// Where a write to `path` lands: `path` itself, or the file a symbolic link at `path`
 /// points to (so that writing through a link replaces its target, not the link).
 ///
@@ -292,6 +306,22 @@ impl Inputs {
         self.check_not_in_input_sequence(path)?;
         check_replaceable(path)?;
         Ok(())
+    }
+
+    /// Checks a single-file output before any work: [`Inputs::check_output`], the
+    /// extension one of `formats` ([`output_format`], whose extension it returns), and
+    /// its directory there ([`check_parent_exists`]), so that a typo in the directory
+    /// fails at once rather than after the computation.
+    pub fn check_output_file<'a>(
+        &self,
+        path: &Path,
+        formats: &[(&'a str, &str)],
+        what: &str,
+    ) -> Result<&'a str, IoError> {
+        self.check_output(path)?;
+        let format = output_format(path, formats, what)?;
+        check_parent_exists(path)?;
+        Ok(format)
     }
 
     /// A frame-named output (file or directory) in an input sequence's directory would

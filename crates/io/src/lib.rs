@@ -39,7 +39,10 @@ mod read;
 mod write;
 
 pub use error::{error_line, IoError, Location};
-pub use guard::{check_directory_output, check_frame_targets, check_replaceable, output_format, resolve_path, Inputs};
+pub use guard::{
+    check_directory_output, check_frame_targets, check_parent_exists, check_replaceable, output_format, resolve_path,
+    Inputs,
+};
 pub use info::{BoundingBox, SequenceInfo, SlabMotion, Stats};
 pub use natural::natural_cmp;
 pub use obj::{obj_string, parse_obj};

@@ -1,7 +1,7 @@
 //! Atomic writes of meshes, frame sequences and sparse matrices.
 
 use crate::error::IoError;
-use crate::guard::{check_frame_targets, check_replaceable};
+use crate::guard::{check_frame_targets, check_parent_exists, check_replaceable};
 use crate::obj::obj_string;
 use crate::off::off_string;
 use crate::ply::{ply_bytes, PlyEncoding};
@@ -55,14 +55,7 @@ fn stage_with(
     write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
 ) -> Result<tempfile::NamedTempFile, IoError> {
     let err = |source| IoError::Write { path: path.to_path_buf(), source };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        let message = if dir.exists() { "its parent is not a directory" } else { "its directory does not exist" };
-        return Err(IoError::Output { path: path.to_path_buf(), message: message.into() });
-    }
+    let dir = check_parent_exists(path)?;
     let mut tmp = tempfile::Builder::new().prefix(".spacetime-").suffix(".tmp").tempfile_in(dir).map_err(err)?;
     // tempfile creates 0600 files; outputs are ordinary files (0644 on Unix).
     #[cfg(unix)]

@@ -3,7 +3,7 @@
 use crate::error::{message, to_py};
 use crate::sequence::PySequence;
 use pyo3::prelude::*;
-use spacetime_io::{output_format, write_atomic, write_frames, FrameFormat, FrameWriteOptions, Inputs, PlyEncoding};
+use spacetime_io::{write_atomic, write_frames, FrameFormat, FrameWriteOptions, Inputs, PlyEncoding};
 use std::path::PathBuf;
 
 /// The inputs of `seq` (its files and directory, when it was read).
@@ -64,8 +64,7 @@ pub fn export_gltf(py: Python<'_>, seq: &PySequence, path: PathBuf) -> PyResult<
     let inputs = inputs(seq);
     let context = seq.context();
     py.detach(|| {
-        inputs.check_output(&path).map_err(|e| to_py(&e, None))?;
-        output_format(&path, &spacetime_viz::GLB_FORMAT, "a glTF export").map_err(|e| to_py(&e, None))?;
+        inputs.check_output_file(&path, &spacetime_viz::GLB_FORMAT, "a glTF export").map_err(|e| to_py(&e, None))?;
         let bytes = spacetime_viz::glb_bytes(&seq.seq).map_err(|e| to_py(&e, context.as_deref()))?;
         write_atomic(&path, &bytes).map_err(|e| to_py(&e, None))
     })
@@ -101,8 +100,7 @@ pub fn render(
         rows.push(("compare".to_string(), &c.seq));
     }
     py.detach(|| {
-        inputs.check_output(&path).map_err(|e| to_py(&e, None))?;
-        output_format(&path, &spacetime_viz::PNG_FORMAT, "a filmstrip").map_err(|e| to_py(&e, None))?;
+        inputs.check_output_file(&path, &spacetime_viz::PNG_FORMAT, "a filmstrip").map_err(|e| to_py(&e, None))?;
         let frames = spacetime_viz::spaced(seq.seq.n_frames(), columns);
         let img = spacetime_viz::comparison_strip(&rows, &frames, size);
         let bytes = spacetime_viz::png_bytes(&img).map_err(|e| to_py(&e, None))?;
@@ -134,8 +132,7 @@ pub fn view(
     let name = |s: &PySequence, fallback: &str| s.context().unwrap_or_else(|| fallback.to_string());
     let (a_name, b_name) = (name(seq, "sequence"), compare.map(|c| name(c, "compared")));
     py.detach(|| {
-        inputs.check_output(&path).map_err(|e| to_py(&e, None))?;
-        output_format(&path, &spacetime_viz::HTML_FORMAT, "a viewer page").map_err(|e| to_py(&e, None))?;
+        inputs.check_output_file(&path, &spacetime_viz::HTML_FORMAT, "a viewer page").map_err(|e| to_py(&e, None))?;
         let a = spacetime_viz::ViewedSequence { sequence: &seq.seq, name: &a_name };
         let b =
             compare.zip(b_name.as_deref()).map(|(c, name)| spacetime_viz::ViewedSequence { sequence: &c.seq, name });

@@ -4,7 +4,7 @@
 use crate::input::{add_inputs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_dec::{SpacetimeOperator, Weighting};
-use spacetime_io::{output_format, write_matrix_market, write_npz, Inputs, MATRIX_FORMATS};
+use spacetime_io::{write_matrix_market, write_npz, Inputs, MATRIX_FORMATS};
 use sprs::CsMat;
 use std::path::PathBuf;
 
@@ -48,8 +48,7 @@ pub fn run(args: Args) -> Result<()> {
     let loaded = args.input.load()?;
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
-    inputs.check_output(&args.out)?;
-    let format = output_format(&args.out, &MATRIX_FORMATS, "a matrix")?;
+    let format = inputs.check_output_file(&args.out, &MATRIX_FORMATS, "a matrix")?;
     let seq = &loaded.sequence;
     let metric = args.metric.metric(seq)?;
     let weighting = args.weights.weighting();

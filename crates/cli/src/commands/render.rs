@@ -3,7 +3,7 @@
 use crate::input::{add_inputs, load_with_compare, SequenceArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_geometry::Sequence;
-use spacetime_io::{output_format, write_atomic, Inputs};
+use spacetime_io::{write_atomic, Inputs};
 use spacetime_viz::image;
 pub use spacetime_viz::{comparison_strip as strip, spaced};
 use std::path::PathBuf;
@@ -67,8 +67,7 @@ fn check_drawable(seq: &Sequence, path: &std::path::Path) -> Result<()> {
 pub fn run(args: Args) -> Result<()> {
     let mut inputs = Inputs::default();
     let (first, compared) = load_with_compare(&args.input, args.compare.as_deref(), &mut inputs)?;
-    inputs.check_output(&args.out)?;
-    output_format(&args.out, &spacetime_viz::PNG_FORMAT, "a filmstrip")?;
+    inputs.check_output_file(&args.out, &spacetime_viz::PNG_FORMAT, "a filmstrip")?;
     let rows_count = 1 + compared.is_some() as u64;
     let columns = (args.columns as usize).min(first.n_frames());
     let pixels = columns as u64 * args.size as u64 * rows_count * args.size as u64;
@@ -99,8 +98,7 @@ pub fn run_gltf(args: GltfArgs) -> Result<()> {
     let loaded = args.input.load()?;
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
-    inputs.check_output(&args.out)?;
-    output_format(&args.out, &spacetime_viz::GLB_FORMAT, "a glTF export")?;
+    inputs.check_output_file(&args.out, &spacetime_viz::GLB_FORMAT, "a glTF export")?;
     let seq = loaded.sequence;
     let bytes = spacetime_viz::glb_bytes(&seq).with_context(|| format!("{}", args.input.seq.display()))?;
     write_atomic(&args.out, &bytes)?;

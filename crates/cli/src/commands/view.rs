@@ -3,7 +3,7 @@
 use crate::input::{load_with_compare, SequenceArgs};
 use anyhow::Result;
 use spacetime_geometry::Sequence;
-use spacetime_io::{output_format, write_atomic, Inputs};
+use spacetime_io::{write_atomic, Inputs};
 use spacetime_viz::{viewer_html, ViewedSequence, ViewerColour, ViewerError};
 use std::path::{Path, PathBuf};
 
@@ -38,8 +38,7 @@ enum Colour {
 pub fn run(args: Args) -> Result<()> {
     let mut inputs = Inputs::default();
     let (first, compared) = load_with_compare(&args.input, args.compare.as_deref(), &mut inputs)?;
-    inputs.check_output(&args.out)?;
-    output_format(&args.out, &spacetime_viz::HTML_FORMAT, "a viewer page")?;
+    inputs.check_output_file(&args.out, &spacetime_viz::HTML_FORMAT, "a viewer page")?;
     let colour = match args.color {
         Colour::Displacement => ViewerColour::Displacement,
         Colour::None => ViewerColour::None,
