@@ -449,6 +449,15 @@ fn directory_outputs_are_not_named_as_files() {
         );
         assert!(!d.path().join("-").exists());
     }
+    // A directory that cannot be created, under a file, is refused before the work
+    // too (smoothing used to compute, then fail on creating it).
+    let file = at("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let under = format!("{file}/smoothed");
+    fails_with(
+        &["smooth", &seq, "--alpha", "1", "--strength", "0.1", "--out", &under],
+        &format!("{under}: cannot be created: {file} is a regular file, not a directory"),
+    );
     // An existing directory keeps working whatever its name.
     std::fs::create_dir(d.path().join("old.obj")).unwrap();
     let o = spacetime(&["fixture", "bar", "--frames", "2", "--out", &at("old.obj")]);

@@ -164,9 +164,10 @@ pub fn check_replaceable(path: &Path) -> Result<PathBuf, IoError> {
 }
 
 /// Checks that `dir`, where `what` (e.g. "a sequence") is written as files in a
-/// directory, is one: an existing directory, or a new name that is not `-` (standard
-/// output is not written to) and does not end in a frame file's extension (`bar.obj`
-/// would be a directory where a mesh file was meant).
+/// directory, is one: an existing directory, or a new name that can be created (its
+/// nearest existing ancestor a directory), is not `-` (standard output is not written
+/// to) and does not end in a frame file's extension (`bar.obj` would be a directory
+/// where a mesh file was meant).
 ///
 /// ```
 /// use std::path::Path;
@@ -185,6 +186,16 @@ pub fn check_directory_output(dir: &Path, what: &str) -> Result<(), IoError> {
     if dir == Path::new("-") {
         let message = format!("{what} is written as files in a directory, never to standard output: name a directory");
         return Err(output_error(dir, message));
+    }
+    // The nearest existing ancestor must be a directory for `dir` to be created in it.
+    if let Some((a, m)) = dir.ancestors().skip(1).find_map(|a| {
+        let a = if a.as_os_str().is_empty() { Path::new(".") } else { a };
+        std::fs::metadata(a).ok().map(|m| (a, m))
+    }) {
+        if !m.is_dir() {
+            let message = format!("cannot be created: {} is {}, not a directory", a.display(), node_kind(&m));
+            return Err(output_error(dir, message));
+        }
     }
     if Format::from_path(dir).is_some() {
         let name = dir.file_name().map(|n| n.to_string_lossy()).unwrap_or_default();
