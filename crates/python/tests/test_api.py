@@ -40,7 +40,10 @@ def test_edit_equals_the_cli_bit_for_bit(tmp_path, cli, fixture_dir):
     cli("edit", d, "--edit", edit_file, "--out", out, "--report", tmp_path / "report.json")
     expected = spacetime.read_sequence(out).frames
     seq = spacetime.read_sequence(d)
-    for given in (EDIT, edit_file, str(edit_file)):
+    # numpy values where JSON has numbers and lists (they used to be refused as not JSON).
+    with_numpy = dict(EDIT, keyframe=np.int64(2), tolerance=np.float64(1e-5))
+    with_numpy["handles"] = [dict(EDIT["handles"][0], translate=np.array([0.8, 0.0, 0.3]))]
+    for given in (EDIT, edit_file, str(edit_file), with_numpy):
         frames, report = spacetime.edit(seq, given)
         assert frames.shape == (5, seq.n_vertices, 3) and frames.dtype == np.float64
         assert np.array_equal(frames.view(np.uint64), np.asarray(expected).view(np.uint64))

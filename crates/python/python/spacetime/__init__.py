@@ -217,9 +217,16 @@ def _inner(value: Any, cls: type, name: str) -> Any:
 def _edit_source(edit: Any) -> Tuple[Optional[str], Optional[str]]:
     """``(text, path)`` of an edit given as a dict (its JSON text) or as a path, the other
     ``None``; a :class:`SpacetimeError` for anything else or a dict JSON cannot hold."""
+    def numpy_value(value: Any) -> Any:
+        # Arrays and numpy scalars (a handle's vertices as np.int64, a translate as an
+        # array) as the lists and numbers JSON holds.
+        if isinstance(value, (np.ndarray, np.generic)):
+            return value.tolist()
+        raise TypeError(f"Object of type {type(value).__name__} is not JSON serializable")
+
     if isinstance(edit, dict):
         try:
-            return json.dumps(edit, allow_nan=False), None
+            return json.dumps(edit, allow_nan=False, default=numpy_value), None
         except (TypeError, ValueError) as e:
             raise SpacetimeError(f"edit: not an edit file's JSON ({e})") from None
     if isinstance(edit, (str, os.PathLike)):
@@ -415,7 +422,8 @@ def edit(
 
     ``edit`` is a dict with the edit file's schema (docs/editing.md: ``keyframe``,
     ``handles``, ``roi``, ``alpha`` or ``alpha_relative``, ``tolerance``, ...) or the
-    path of such a JSON file. Step 1 edits the key frame (static ARAP), step 2
+    path of such a JSON file (numpy arrays and scalars stand for its lists and numbers:
+    ``"vertices": np.flatnonzero(mask)``). Step 1 edits the key frame (static ARAP), step 2
     propagates it through time by 4D ARAP on the operator's stiffness. Returns the
     edited frames, ``(K, V, 3)`` float64 (owning Rust's buffer), and the report that
     ``--report`` writes (iterations, ``converged``, ``stop_reason``, energy per
