@@ -94,14 +94,10 @@ pub fn create_output_dir(dir: &std::path::Path, what: &str) -> Result<()> {
 
 /// The metric `Diag(alpha, 1, 1, 1)`: exactly one of an absolute and a relative alpha.
 #[derive(Args, Debug, Clone)]
+#[group(required = true, multiple = false)]
 pub struct MetricArgs {
     /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
-    #[arg(
-        long,
-        required_unless_present = "alpha_relative",
-        conflicts_with = "alpha_relative",
-        allow_negative_numbers = true
-    )]
+    #[arg(long, allow_negative_numbers = true)]
     pub alpha: Option<f64>,
     /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
     #[arg(long, allow_negative_numbers = true)]

@@ -65,6 +65,11 @@ fn bad_inputs_are_one_line_errors() {
     let o = spacetime(&["info", quad.to_str().unwrap(), "--triangulate"]);
     assert!(o.status.success(), "{}", stderr(&o));
     fails_with(&["fixture", "teapot", "--out", d.path().join("t").to_str().unwrap()], "unknown fixture");
+    // Either alpha, exactly one: a missing one names both (it used to name --alpha only).
+    let w = d.path().join("W.mtx");
+    let w = w.to_str().unwrap();
+    fails_with(&["operator", &seq, "--out", w], "not provided: <--alpha <ALPHA>|--alpha-relative <ALPHA_RELATIVE>>");
+    fails_with(&["operator", &seq, "--alpha", "1", "--alpha-relative", "1", "--out", w], "cannot be used with");
 }
 
 #[test]
