@@ -17,7 +17,7 @@ pub struct SequenceArgs {
     #[arg(long = "then", value_name = "FILE", num_args = 1..)]
     pub more: Vec<PathBuf>,
     /// Frame times, comma separated and strictly increasing (default: 0, 1, 2, ...).
-    #[arg(long, value_delimiter = ',', conflicts_with = "fps", allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', value_parser = listed::<f64>, conflicts_with = "fps", allow_hyphen_values = true)]
     pub times: Option<Vec<f64>>,
     /// Frame rate: t^k = k / FPS.
     #[arg(long, allow_negative_numbers = true)]
@@ -25,6 +25,14 @@ pub struct SequenceArgs {
     /// Fan-triangulate faces with more than three vertices instead of refusing them.
     #[arg(long)]
     pub triangulate: bool,
+}
+
+/// One value of a comma-separated list, spaces around it allowed (`--times "0, 0.5, 1"`).
+pub fn listed<T: std::str::FromStr>(s: &str) -> Result<T, String>
+where
+    T::Err: std::fmt::Display,
+{
+    s.trim().parse::<T>().map_err(|e| e.to_string())
 }
 
 impl SequenceArgs {

@@ -59,6 +59,17 @@ fn bad_inputs_are_one_line_errors() {
     let seq = fixture(d.path(), "bar", 3);
     fails_with(&["info", &seq, "--times", "0,1"], "3 frames");
     fails_with(&["info", &seq, "--fps", "-2"], "frame rate");
+    // A list may have spaces after its commas (" 1" used to be "invalid float literal").
+    let o = spacetime(&["info", &seq, "--times", "0, 0.5, 2"]);
+    assert!(
+        o.status.success() && String::from_utf8_lossy(&o.stdout).contains("times          0 .. 2"),
+        "{}",
+        stderr(&o)
+    );
+    fails_with(
+        &["info", &seq, "--times", "0, x, 2"],
+        "invalid value ' x' for '--times <TIMES>': invalid float literal",
+    );
     let quad = d.path().join("quad.obj");
     std::fs::write(&quad, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
     fails_with(&["info", quad.to_str().unwrap()], "line 5");
