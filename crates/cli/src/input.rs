@@ -144,7 +144,7 @@ impl WeightArgs {
 /// Where a command that writes a whole sequence puts its frames and its report.
 #[derive(clap::Args)]
 pub struct FrameOutputArgs {
-    /// Output directory: the frames, with the input's file names and format (never the
+    /// Output directory: each frame under its input file's name and in its format (never the
     /// input's directory; all frames are written or none).
     #[arg(long)]
     pub out: std::path::PathBuf,

@@ -18,7 +18,7 @@ pub struct Args {
     /// Seed of the (ChaCha8) random stream: the same noise on every machine.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output directory: the noisy frames, under the input's names and format.
+    /// Output directory: each noisy frame under its input file's name and in its format.
     #[arg(long)]
     out: PathBuf,
     /// Write into --out even where it already holds other frame files.
