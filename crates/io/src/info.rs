@@ -98,20 +98,25 @@ pub struct SequenceInfo {
 impl SequenceInfo {
     /// The report of a sequence read from `path`.
     pub fn of_loaded(path: &str, loaded: &LoadedSequence) -> Self {
-        let mut info = Self::of(&loaded.sequence);
-        info.path = Some(path.to_string());
+        Self::of(&loaded.sequence).with_files(path, &loaded.files, loaded.format)
+    }
+
+    /// This report with where its sequence was read: `path`, the frame `files` and
+    /// their formats (`first`'s where no file names one).
+    pub fn with_files(mut self, path: &str, files: &[std::path::PathBuf], first: crate::Format) -> Self {
         let mut formats: Vec<&str> = Vec::new();
-        for f in loaded.files.iter().filter_map(|p| crate::Format::from_path(p)) {
+        for f in files.iter().filter_map(|p| crate::Format::from_path(p)) {
             if !formats.contains(&f.extension()) {
                 formats.push(f.extension());
             }
         }
         if formats.is_empty() {
-            formats.push(loaded.format.extension());
+            formats.push(first.extension());
         }
-        info.format = Some(formats.join(","));
-        info.frame_files = loaded.file_names();
-        info
+        self.path = Some(path.to_string());
+        self.format = Some(formats.join(","));
+        self.frame_files = crate::file_names(files);
+        self
     }
 
     /// The report of a sequence made in memory (no path, format or file names).

@@ -50,8 +50,8 @@ pub use off::{off_string, parse_off};
 pub use ply::{parse_ply, ply_bytes, PlyEncoding};
 pub use raw::{Polygons, RawMesh};
 pub use read::{
-    file_names, frame_files, read_mesh, read_raw, read_regular, read_sequence, read_text, FrameTimes, LoadedMesh,
-    LoadedSequence, ReadOptions, SequenceSource,
+    file_names, frame_files, output_names, read_mesh, read_raw, read_regular, read_sequence, read_text, FrameTimes,
+    LoadedMesh, LoadedSequence, ReadOptions, SequenceSource,
 };
 pub use write::{
     write_atomic, write_atomic_with, write_frames, write_frames_by_name, write_matrix_market, write_mesh, write_npz,

@@ -64,13 +64,35 @@ pub struct LoadedSequence {
 }
 
 impl LoadedSequence {
-    /// The frame files' names (for writing edited frames under the same names).
+    /// The frame files' names, for display.
     pub fn file_names(&self) -> Vec<String> {
         file_names(&self.files)
     }
+
+    /// The frame files' names, to write edited frames under ([`output_names`]).
+    pub fn output_names(&self) -> Result<Vec<String>, IoError> {
+        output_names(&self.files)
+    }
 }
 
-/// The names (last components) of `files`, in order.
+/// The names (last components) of `files`, in order, to write frames under: an error
+/// naming the first that is not UTF-8 (written under its lossy form, `\u{FFFD}1.obj`,
+/// it would be another file's name).
+pub fn output_names(files: &[PathBuf]) -> Result<Vec<String>, IoError> {
+    files
+        .iter()
+        .map(|p| match p.file_name().map(|n| n.to_str()) {
+            Some(Some(name)) => Ok(name.to_string()),
+            _ => Err(IoError::Output {
+                path: p.clone(),
+                message: "its name is not UTF-8, and the output would be written under it: rename the input files"
+                    .to_string(),
+            }),
+        })
+        .collect()
+}
+
+/// The names (last components) of `files`, in order (lossily where not UTF-8: for display).
 pub fn file_names(files: &[PathBuf]) -> Vec<String> {
     files.iter().map(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default()).collect()
 }

@@ -95,6 +95,33 @@ fn hidden_files_are_no_frames_and_compressed_frames_are_refused() {
     assert_eq!(read_dir(dir.path()).unwrap().file_names(), names);
 }
 
+/// A frame file whose name is not UTF-8 is read (its name shown lossily), but frames are
+/// not written under its name: the lossy form, `\u{FFFD}1.obj`, is another file's name.
+#[cfg(unix)]
+#[test]
+fn frames_are_not_written_under_a_name_that_is_not_utf8() {
+    use std::os::unix::ffi::OsStrExt;
+    let dir = tempfile::tempdir().unwrap();
+    let seq = fixtures::bar(2);
+    let names: Vec<PathBuf> = (1..=2)
+        .map(|k| dir.path().join(std::ffi::OsStr::from_bytes(&[0xff, b'0' + k, b'.', b'o', b'b', b'j'])))
+        .collect();
+    for (k, name) in names.iter().enumerate() {
+        std::fs::write(
+            name,
+            obj_string(&seq.frame(k).iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(), seq.surface().faces()),
+        )
+        .unwrap();
+    }
+    let back = read_dir(dir.path()).unwrap();
+    assert_eq!(back.file_names(), ["\u{FFFD}1.obj", "\u{FFFD}2.obj"]);
+    let e = back.output_names().unwrap_err().to_string();
+    assert!(
+        e.ends_with("1.obj: its name is not UTF-8, and the output would be written under it: rename the input files"),
+        "{e}"
+    );
+}
+
 #[test]
 fn times_from_a_list_or_a_rate() {
     let dir = tempfile::tempdir().unwrap();

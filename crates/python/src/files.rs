@@ -37,8 +37,8 @@ pub fn write_sequence(
     let ext = frame_format.read_as().extension();
     let names = match (names, &seq.source) {
         (Some(n), _) => n,
-        (None, Some(s)) => s
-            .file_names()
+        (None, Some(s)) => spacetime_io::output_names(&s.files)
+            .map_err(|e| to_py(&e, None))?
             .iter()
             .map(|n| {
                 let stem = std::path::Path::new(n).file_stem().map(|s| s.to_string_lossy().into_owned());

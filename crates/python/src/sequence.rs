@@ -120,13 +120,11 @@ impl PySequence {
     /// `spacetime info --json` of this sequence, as JSON text.
     fn info_json(&self, py: Python<'_>) -> PyResult<String> {
         let info = py.detach(|| {
-            let mut info = SequenceInfo::of(&self.seq);
-            if let Some(s) = &self.source {
-                info.path = Some(s.path.display().to_string());
-                info.format = Some(format!("{:?}", s.format).to_lowercase());
-                info.frame_files = s.file_names();
+            let info = SequenceInfo::of(&self.seq);
+            match &self.source {
+                Some(s) => info.with_files(&s.path.display().to_string(), &s.files, s.format),
+                None => info,
             }
-            info
         });
         serde_json::to_string_pretty(&info).map_err(|e| message(e.to_string()))
     }

@@ -33,7 +33,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     inputs.add(&args.edit, "the edit file");
-    let names = loaded.file_names();
+    let names = loaded.output_names()?;
     let seq = &loaded.sequence;
     args.output.check(&inputs, &names, seq)?;
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())

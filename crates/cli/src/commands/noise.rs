@@ -31,7 +31,7 @@ pub fn run(args: Args) -> Result<()> {
     let loaded = args.input.load()?;
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
-    let names = loaded.file_names();
+    let names = loaded.output_names()?;
     inputs.check_output_dir(&args.out, &names, args.force)?;
     let noisy = spacetime_smooth::add_noise(&loaded.sequence, args.sigma, args.seed)
         .with_context(|| args.input.seq.display().to_string())?;

@@ -44,7 +44,7 @@ pub fn run(args: Args) -> Result<()> {
     let loaded = args.input.load()?;
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
-    let names = loaded.file_names();
+    let names = loaded.output_names()?;
     args.output.check(&inputs, &names, &loaded.sequence)?;
     let alpha = match (args.metric.alpha, args.metric.alpha_relative) {
         (Some(a), _) => Alpha::Absolute(a),
