@@ -68,6 +68,14 @@ pub enum ArapError {
 }
 
 impl ArapError {
+    /// Whether the error is about the edit file's content (its JSON or a field): its
+    /// message begins `edit file:`, and a caller that read the file names it first.
+    pub fn is_about_the_edit_file(&self) -> bool {
+        matches!(self, ArapError::Parse { .. } | ArapError::Invalid { .. })
+    }
+}
+
+impl ArapError {
     /// Shorthand for [`ArapError::Invalid`].
     pub fn invalid(field: impl Into<String>, message: impl Into<String>) -> Self {
         Self::Invalid { field: field.into(), message: message.into() }

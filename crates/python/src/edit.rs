@@ -31,7 +31,7 @@ pub fn edit<'py>(
                 last = Instant::now();
             }
         };
-        let outcome = run_edit(s, &resolved, &mut report_progress).map_err(|e| to_py(&e, context.as_deref()))?;
+        let outcome = run_edit(s, &resolved, &mut report_progress).map_err(|e| file_error(&e, context.as_deref()))?;
         let report = serde_json::to_string(&outcome.report).map_err(|e| message(e.to_string()))?;
         Ok::<_, PyErr>((outcome.frames, report))
     })?;
@@ -40,6 +40,12 @@ pub fn edit<'py>(
 
 /// The edit file's JSON `text` (or the file at `path`, read as the CLI reads it),
 /// resolved on `s`; and the path, for messages.
+/// An edit's error, named with the edit file (`path`) where it is about the file's
+/// content, as the CLI names it.
+fn file_error(e: &spacetime_arap::ArapError, path: Option<&str>) -> PyErr {
+    to_py(e, path.filter(|_| e.is_about_the_edit_file()))
+}
+
 fn resolve(
     s: &spacetime_geometry::Sequence,
     text: Option<String>,
@@ -84,7 +90,7 @@ impl PyEditor {
         let s = &seq.seq;
         py.detach(|| {
             let (resolved, context) = resolve(s, text, path)?;
-            let editor = Editor::prepare(s, &resolved).map_err(|e| to_py(&e, context.as_deref()))?;
+            let editor = Editor::prepare(s, &resolved).map_err(|e| file_error(&e, context.as_deref()))?;
             Ok(Self { editor, vertices: s.n_vertices(), context })
         })
     }

@@ -102,6 +102,14 @@ def test_errors_carry_the_clis_message(tmp_path, cli, fixture_dir):
         spacetime.edit(seq, tmp_path / "far.json")
     assert str(e.value) == cli_error(cli, "edit", d, "--edit", tmp_path / "far.json", "--out", tmp_path / "o")
     assert isinstance(e.value, ValueError)
+    # A field found wrong once the operator is built names the file in both (the CLI
+    # left the file out).
+    stiff = dict(EDIT, constraints="soft", **{"lambda": 1e300})
+    (tmp_path / "stiff.json").write_text(json.dumps(stiff))
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        spacetime.edit(seq, tmp_path / "stiff.json")
+    assert str(e.value) == cli_error(cli, "edit", d, "--edit", tmp_path / "stiff.json", "--out", tmp_path / "o")
+    assert str(e.value).startswith(f"{tmp_path / 'stiff.json'}: edit file: lambda: 1e300 is more than")
     # An output's extension names its format, in Python as on the command line.
     for write, command, name in [
         (spacetime.render, "render", "film.jpg"),

@@ -53,7 +53,14 @@ pub fn run(args: Args) -> Result<()> {
     };
     let outcome = run_edit(seq, &edit, &mut progress);
     bar.finish_and_clear();
-    let mut outcome = outcome?;
+    // A field found wrong only once the operator is built (lambda against its stiffness,
+    // the solver against the weights) is named with the file, as the checks before are.
+    let mut outcome = match outcome {
+        Err(e) if e.is_about_the_edit_file() => {
+            return Err(anyhow::Error::new(e).context(args.edit.display().to_string()))
+        }
+        o => o?,
+    };
     let t_write = Instant::now();
     let out_seq = Sequence::new(seq.surface().clone(), outcome.frames.clone())
         .context("the edit produced positions that cannot be written")?
