@@ -40,7 +40,10 @@ pub enum All {
 
 /// The region of interest: `"all"` or a selection.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[serde(
+    untagged,
+    expecting = "roi: must be \"all\" or a selection ({\"vertices\": [ids]}, {\"sphere\": {\"center\": [x, y, z], \"radius\": r}} or {\"box\": {\"min\": [x, y, z], \"max\": [x, y, z]}})"
+)]
 pub enum Roi {
     /// Every vertex.
     All(All),

@@ -342,6 +342,11 @@ fn bad_edits_are_refused_before_any_work() {
             "selects no vertex",
         ),
         (r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}}]}"#, "give positions"),
+        // Not serde's "data did not match any variant of untagged enum Roi".
+        (
+            r#"{"keyframe": 1, "roi": "none", "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            r#"roi: must be "all" or a selection ({"vertices": [ids]}, {"sphere": "#,
+        ),
     ];
     for (json, expected) in cases {
         let err =
