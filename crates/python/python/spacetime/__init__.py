@@ -271,7 +271,8 @@ def write_sequence(
 
     ``format`` is ``"obj"``, ``"ply"`` (binary) or ``"off"``; OBJ and OFF keep every bit
     (shortest round-trip digits). ``names`` default to the files ``seq`` was read from
-    (with ``format``'s extension), else ``0000.obj, 0001.obj, ...``. Refused: a target
+    (with ``format``'s extension), else ``0000.obj, 0001.obj, ...``; ``names`` given end
+    in ``format``'s extension (a frame is read back by it). Refused: a target
     that is one of ``seq``'s own files or its directory, a target that is not a regular
     file, two frames under one name, and a directory that already holds other frame
     files (unless ``force``). Returns the paths written.
