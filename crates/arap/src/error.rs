@@ -25,6 +25,13 @@ pub enum ArapError {
         /// What is wrong, with the values involved.
         message: String,
     },
+    /// Handle targets given to a prepared edit ([`crate::Editor::solve`]) that it cannot
+    /// take: their count, a non-finite one, a move beyond the mesh's scale.
+    #[error("targets: {message}")]
+    Targets {
+        /// What is wrong, with the values involved.
+        message: String,
+    },
     /// Nothing constrains the deformation: the system would be singular.
     #[error(
         "nothing is constrained: give handles, a region of interest smaller than the mesh, or anchored window ends"

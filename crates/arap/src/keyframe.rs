@@ -174,10 +174,8 @@ impl StaticProblem {
     ) -> Result<Self, ArapError> {
         let n = surface.n_vertices();
         if rest.len() != n || targets.len() != n {
-            return Err(ArapError::invalid(
-                "mesh",
-                format!("{} positions and {} targets for {n} vertices", rest.len(), targets.len()),
-            ));
+            let message = format!("{} positions and {} targets for {n} vertices", rest.len(), targets.len());
+            return Err(ArapError::Targets { message });
         }
         if targets.iter().all(|t| t.is_none()) {
             return Err(ArapError::Unconstrained);
@@ -231,17 +229,13 @@ impl StaticProblem {
     /// factorisation depends on which are constrained, not on where they go).
     pub fn set_targets(&mut self, targets: &Targets) -> Result<(), ArapError> {
         if targets.len() != self.targets.len() {
-            return Err(ArapError::invalid(
-                "targets",
-                format!("{} targets for {} vertices", targets.len(), self.targets.len()),
-            ));
+            let message = format!("{} targets for {} vertices", targets.len(), self.targets.len());
+            return Err(ArapError::Targets { message });
         }
         if let Some(i) = (0..targets.len()).find(|&i| targets[i].is_some() != self.targets[i].is_some()) {
             let now = if targets[i].is_some() { "constrained" } else { "free" };
-            return Err(ArapError::invalid(
-                "targets",
-                format!("vertex {i} is {now} now but was not when the edit was prepared"),
-            ));
+            let message = format!("vertex {i} is {now} now but was not when the edit was prepared");
+            return Err(ArapError::Targets { message });
         }
         self.targets.copy_from_slice(targets);
         Ok(())

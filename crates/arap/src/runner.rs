@@ -382,20 +382,23 @@ impl Editor {
         progress: &mut dyn FnMut(usize, usize),
     ) -> Result<EditOutcome, ArapError> {
         if targets.len() != self.edit.handles.len() {
-            return Err(ArapError::invalid(
-                "targets",
-                format!("{} targets for {} handle vertices", targets.len(), self.edit.handles.len()),
-            ));
+            let message = format!("{} targets for {} handle vertices", targets.len(), self.edit.handles.len());
+            return Err(ArapError::Targets { message });
         }
         if let Some(i) = targets.iter().position(|t| !t.iter().all(|c| c.is_finite())) {
-            return Err(ArapError::invalid("targets", format!("target {i} is not finite")));
+            return Err(ArapError::Targets { message: format!("target {i} is not finite") });
         }
         let f = 2f64.powi(-self.exponent);
         // In the input's units and ids (the scaling by `f` is exact).
         let key_in = self.seq.frame(self.edit.keyframe);
         let (lo, hi) = bounding_box(key_in);
         let moves = self.handle_vertices().into_iter().zip(&self.edit.handles).zip(targets);
-        check_reach("targets", (hi - lo).norm() / f, moves.map(|((v, &(h, _)), &t)| (v, key_in[h] / f, t)))?;
+        check_reach("targets", (hi - lo).norm() / f, moves.map(|((v, &(h, _)), &t)| (v, key_in[h] / f, t))).map_err(
+            |e| match e {
+                ArapError::Invalid { message, .. } => ArapError::Targets { message: format!("a target {message}") },
+                e => e,
+            },
+        )?;
         for (h, t) in self.edit.handles.iter_mut().zip(targets) {
             h.1 = t * f;
         }

@@ -502,11 +502,13 @@ fn a_refused_drag_step_changes_nothing() {
     let e = refusing.solve(&bad).unwrap_err().to_string();
     let vertex = refusing.handle_vertices()[1];
     assert!(
-        e.contains("targets: is too large for the mesh's scale") && e.contains(&format!("vertex {vertex} ")),
+        e.starts_with("targets: a target is too large for the mesh's scale")
+            && e.contains(&format!("vertex {vertex} ")),
         "{e}"
     );
     bad[1].y = f64::NAN;
-    assert!(refusing.solve(&bad).unwrap_err().to_string().contains("not finite"));
+    // About the targets given, not the edit file ("edit file: targets: ..." before).
+    assert_eq!(refusing.solve(&bad).unwrap_err().to_string(), "targets: target 1 is not finite");
     // Just within the reach: not refused for its size.
     let mut near = targets(Vector3::new(1.0, 0.0, 0.0));
     near[1].y += 0.99 * MAX_HANDLE_MOVE * diagonal;

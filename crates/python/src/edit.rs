@@ -107,7 +107,7 @@ impl PyEditor {
         let targets: Vec<nalgebra::Vector3<f64>> = targets.into_iter().map(nalgebra::Vector3::from).collect();
         let (editor, context) = (&mut self.editor, self.context.as_deref());
         let (frames, report) = py.detach(|| {
-            let outcome = editor.solve(&targets).map_err(|e| to_py(&e, context))?;
+            let outcome = editor.solve(&targets).map_err(|e| file_error(&e, context))?;
             let report = serde_json::to_string(&outcome.report).map_err(|e| message(e.to_string()))?;
             Ok::<_, PyErr>((outcome.frames, report))
         })?;
