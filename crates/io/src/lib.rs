@@ -72,15 +72,17 @@ pub enum Format {
 }
 
 impl Format {
+    /// Every format.
+    pub const ALL: [Format; 3] = [Format::Obj, Format::Ply, Format::Off];
+
     /// The format named by `path`'s extension (case-insensitive).
     pub fn from_path(path: &Path) -> Option<Self> {
-        let ext = path.extension()?.to_str()?.to_ascii_lowercase();
-        match ext.as_str() {
-            "obj" => Some(Format::Obj),
-            "ply" => Some(Format::Ply),
-            "off" => Some(Format::Off),
-            _ => None,
-        }
+        Self::from_extension(&path.extension()?.to_str()?.to_ascii_lowercase())
+    }
+
+    /// The format whose [`extension`](Format::extension) is `ext` (lowercase, no dot).
+    pub fn from_extension(ext: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|f| f.extension() == ext)
     }
 
     /// The extension of the format's files, lowercase, without the dot.

@@ -3,7 +3,7 @@
 use crate::error::{message, to_py};
 use crate::sequence::PySequence;
 use pyo3::prelude::*;
-use spacetime_io::{write_atomic, write_frames, FrameFormat, FrameWriteOptions, Inputs, PlyEncoding};
+use spacetime_io::{write_atomic, write_frames, Format, FrameFormat, FrameWriteOptions, Inputs};
 use std::path::PathBuf;
 
 /// The inputs of `seq` (its files and directory, when it was read).
@@ -28,11 +28,8 @@ pub fn write_sequence(
     names: Option<Vec<String>>,
     force: bool,
 ) -> PyResult<Vec<PathBuf>> {
-    let frame_format = match format {
-        "obj" => FrameFormat::Obj,
-        "ply" => FrameFormat::Ply(PlyEncoding::BinaryLittleEndian),
-        "off" => FrameFormat::Off,
-        other => return Err(message(format!("format must be \"obj\", \"ply\" or \"off\", got {other:?}"))),
+    let Some(frame_format) = Format::from_extension(format).map(FrameFormat::keeping) else {
+        return Err(message(format!("format must be \"obj\", \"ply\" or \"off\", got {format:?}")));
     };
     let ext = frame_format.read_as().extension();
     let names = match (names, &seq.source) {
