@@ -69,7 +69,7 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
                             return Err(err(message));
                         }
                         if j < -(attribute.count as i64) {
-                            return Err(err(attribute.beyond(face, t, j, attribute.count)));
+                            return Err(err(attribute.beyond(face, t, j)));
                         }
                         if j > attribute.largest.as_ref().map_or(0, |l| l.index) {
                             attribute.largest = Some(Corner { index: j, line: line_no, face, corner: t.to_string() });
@@ -101,7 +101,7 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     }
     for attribute in &attributes {
         if let Some(c) = attribute.largest.as_ref().filter(|c| c.index > attribute.count as i64) {
-            let message = attribute.beyond(c.face, &c.corner, c.index, attribute.count);
+            let message = attribute.beyond(c.face, &c.corner, c.index);
             return Err(IoError::parse(path, Location::Line(c.line), message));
         }
     }
@@ -131,8 +131,9 @@ impl Attribute {
         Attribute { statement, name, count: 0, largest: None }
     }
 
-    fn beyond(&self, face: usize, corner: &str, index: i64, count: usize) -> String {
-        let (statement, name) = (self.statement, self.name);
+    /// The error of face `face`'s `corner` naming `index`, beyond the `count` so far.
+    fn beyond(&self, face: usize, corner: &str, index: i64) -> String {
+        let (statement, name, count) = (self.statement, self.name, self.count);
         let (verb, plural) = if count == 1 { ("is", "") } else { ("are", "s") };
         let defined = if index < 0 { "defined before it" } else { "in the file" };
         format!("face {face}: '{corner}' names {name} {index}, and there {verb} {count} {name}{plural} ({statement}) {defined}")
