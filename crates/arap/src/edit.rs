@@ -470,25 +470,22 @@ fn check_numbers(file: &EditFile) -> Result<(), ArapError> {
 }
 
 /// Refuses the first of `moves` (vertex id, its key-frame position, its target) that
-/// goes farther than [`MAX_HANDLE_MOVE`] times the key frame's bounding-box `diagonal`,
-/// as an error of the edit file's field `source`.
+/// goes farther than [`MAX_HANDLE_MOVE`] times the key frame's bounding-box `diagonal`:
+/// the error's message ("is too large for the mesh's scale: ..."), for the caller to
+/// say whose move it is.
 pub(crate) fn check_reach(
-    source: &str,
     diagonal: f64,
     mut moves: impl Iterator<Item = (usize, Vector3<f64>, Vector3<f64>)>,
-) -> Result<(), ArapError> {
+) -> Result<(), String> {
     let reach = MAX_HANDLE_MOVE * diagonal;
     match moves.find(|(_, x, q)| !(length(&(q - x)) <= reach)) {
         None => Ok(()),
-        Some((i, x, q)) => Err(ArapError::invalid(
-            source,
-            format!(
-                "is too large for the mesh's scale: it moves vertex {i} by {}, more than {} times the key \
-                 frame's bounding-box diagonal ({})",
-                Compact(length(&(q - x))),
-                Compact(MAX_HANDLE_MOVE),
-                Compact(diagonal)
-            ),
+        Some((i, x, q)) => Err(format!(
+            "is too large for the mesh's scale: it moves vertex {i} by {}, more than {} times the key frame's \
+             bounding-box diagonal ({})",
+            Compact(length(&(q - x))),
+            Compact(MAX_HANDLE_MOVE),
+            Compact(diagonal)
         )),
     }
 }
@@ -561,6 +558,7 @@ fn handle_targets(
             format!("gives a target that is not finite: [{}, {}, {}]", Compact(q.x), Compact(q.y), Compact(q.z)),
         ));
     }
-    check_reach(&source, diagonal, ids.iter().zip(&targets).map(|(&i, q)| (i, x[i], *q)))?;
+    check_reach(diagonal, ids.iter().zip(&targets).map(|(&i, q)| (i, x[i], *q)))
+        .map_err(|message| ArapError::invalid(&source, message))?;
     Ok((ids, targets))
 }

@@ -393,12 +393,8 @@ impl Editor {
         let key_in = self.seq.frame(self.edit.keyframe);
         let (lo, hi) = bounding_box(key_in);
         let moves = self.handle_vertices().into_iter().zip(&self.edit.handles).zip(targets);
-        check_reach("targets", (hi - lo).norm() / f, moves.map(|((v, &(h, _)), &t)| (v, key_in[h] / f, t))).map_err(
-            |e| match e {
-                ArapError::Invalid { message, .. } => ArapError::Targets { message: format!("a target {message}") },
-                e => e,
-            },
-        )?;
+        check_reach((hi - lo).norm() / f, moves.map(|((v, &(h, _)), &t)| (v, key_in[h] / f, t)))
+            .map_err(|message| ArapError::Targets { message: format!("a target {message}") })?;
         for (h, t) in self.edit.handles.iter_mut().zip(targets) {
             h.1 = t * f;
         }
