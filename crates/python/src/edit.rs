@@ -38,14 +38,14 @@ pub fn edit<'py>(
     Ok((frames_array(py, &frames, s.n_vertices())?, report))
 }
 
-/// The edit file's JSON `text` (or the file at `path`, read as the CLI reads it),
-/// resolved on `s`; and the path, for messages.
 /// An edit's error, named with the edit file (`path`) where it is about the file's
 /// content, as the CLI names it.
 fn file_error(e: &spacetime_arap::ArapError, path: Option<&str>) -> PyErr {
     to_py(e, path.filter(|_| e.is_about_the_edit_file()))
 }
 
+/// The edit file's JSON `text` (or the file at `path`, read as the CLI reads it),
+/// resolved on `s`; and the path, for messages.
 fn resolve(
     s: &spacetime_geometry::Sequence,
     text: Option<String>,
