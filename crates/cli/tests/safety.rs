@@ -241,6 +241,23 @@ fn a_sequence_is_not_written_over_other_frames_unless_forced() {
     let e = one_line_error(&spacetime(&args), &args);
     assert!(e.contains("frames 0 and 1 would both be written as 'f.obj'"), "{e}");
     assert!(!o2.exists());
+    // Frames listed out of their names' natural order: written under those names they
+    // would read back in another order (`z.obj --then a.obj` as `a.obj`, `z.obj`), so
+    // `smooth` and `noise` refuse them before any work, as `edit` does.
+    let (z, a0) = (s.root.join("z.obj"), s.root.join("a0.obj"));
+    std::fs::copy(&s.frames[0], &z).unwrap();
+    std::fs::copy(&s.frames[1], &a0).unwrap();
+    let o3 = s.root.join("o3");
+    let (z, a0, o3s) = (z.to_str().unwrap(), a0.to_str().unwrap(), o3.to_str().unwrap());
+    for args in [
+        vec!["smooth", z, "--then", a0, "--alpha", "1", "--strength", "1", "--out", o3s],
+        vec!["noise", z, "--then", a0, "--sigma", "0.01", "--out", o3s],
+        vec!["edit", z, "--then", a0, "--edit", edit0.to_str().unwrap(), "--out", o3s],
+    ] {
+        let e = one_line_error(&spacetime(&args), &args);
+        assert!(e.contains("frame 1, 'a0.obj', would sort before frame 0, 'z.obj'"), "{e}");
+        assert!(!o3.exists());
+    }
 }
 
 /// The extension of a fresh output of each of [`Setup::commands`], in order: a file's

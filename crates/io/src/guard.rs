@@ -7,6 +7,7 @@
 //! | an existing output is a regular file (never a directory, FIFO, device or socket) | [`check_replaceable`], called by every writer |
 //! | a sequence is written into a directory that holds no other frame files, unless forced | [`check_frame_targets`] |
 //! | two frames never share an output name | [`check_frame_targets`] |
+//! | a written sequence reads back in its frame order, each frame once (natural order, no two names of one frame, none differing only in case) | [`check_frame_targets`] |
 //! | a new output directory is not named `-` or as a mesh file (`bar.obj`) | [`check_directory_output`] |
 //!
 //! ```
@@ -25,7 +26,9 @@
 //! ```
 
 use crate::error::IoError;
+use crate::natural::{frame_key, natural_cmp};
 use crate::Format;
+use std::cmp::Ordering;
 use std::collections::HashMap;
 use std::fs::Metadata;
 use std::path::{Path, PathBuf};
@@ -213,8 +216,9 @@ pub fn check_directory_output(dir: &Path, what: &str) -> Result<(), IoError> {
 
 /// Checks a sequence write of `names` into `dir` before anything is written: `dir` is a
 /// directory (or absent, and [`check_directory_output`] holds), every name is a plain file name used once, every existing
-/// target is a regular file, and, unless `force`, `dir` holds no other frame files
-/// (they would join the sequence when it is read back).
+/// target is a regular file, the names read back as the frames they hold (in natural
+/// order, no two of one frame or differing only in case), and, unless `force`, `dir`
+/// holds no other frame files (they would join the sequence when it is read back).
 pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<(), IoError> {
     if let Ok(m) = std::fs::metadata(dir) {
         if !m.is_dir() {
@@ -238,6 +242,7 @@ pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<
         }
         check_replaceable(&dir.join(name))?;
     }
+    check_read_back(dir, names)?;
     if force {
         return Ok(());
     }
@@ -255,7 +260,7 @@ pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<
         })
         .collect();
     if !others.is_empty() {
-        others.sort_by(|a, b| crate::natural_cmp(a, b));
+        others.sort_by(|a, b| natural_cmp(a, b));
         return Err(output_error(
             dir,
             format!(
@@ -266,6 +271,46 @@ pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<
                 if others.len() > 1 { ", ..." } else { "" }
             ),
         ));
+    }
+    Ok(())
+}
+
+/// Checks that `names`, written into one directory, read back as the frames they hold:
+/// in the order given (a directory's frames are read in natural order, so `z.obj`,
+/// `a.obj` would come back as `a.obj`, `z.obj`), no two of them one frame to the reader
+/// (`1.obj` and `01.obj`, `7.obj` and `7.ply`: such a directory is refused), and no two
+/// one file on a case-insensitive file system (`A.obj` and `a.obj`, as on macOS and
+/// Windows, where the second would replace the first).
+fn check_read_back(dir: &Path, names: &[String]) -> Result<(), IoError> {
+    let mut keys: HashMap<String, usize> = HashMap::new();
+    let mut folded: HashMap<String, usize> = HashMap::new();
+    for (k, name) in names.iter().enumerate() {
+        if let Some(j) = keys.insert(frame_key(Path::new(name)), k) {
+            let message = format!(
+                "frames {j} and {k} would be written as '{}' and '{name}', which name one frame when the \
+                 directory is read (they differ only in zero padding or format)",
+                names[j]
+            );
+            return Err(output_error(dir, message));
+        }
+        if let Some(j) = folded.insert(name.to_lowercase(), k) {
+            let message = format!(
+                "frames {j} and {k} would be written as '{}' and '{name}', which differ only in case: one file \
+                 on a case-insensitive file system (macOS, Windows), where one frame would replace the other",
+                names[j]
+            );
+            return Err(output_error(dir, message));
+        }
+        if k > 0 && natural_cmp(&names[k - 1], name) != Ordering::Less {
+            let message = format!(
+                "frame {k}, '{name}', would sort before frame {}, '{}': a directory's frames are read in the \
+                 natural order of their names, so the sequence would read back in another order; name the \
+                 frames so that they sort in frame order (0000.obj, 0001.obj, ...)",
+                k - 1,
+                names[k - 1]
+            );
+            return Err(output_error(dir, message));
+        }
     }
     Ok(())
 }

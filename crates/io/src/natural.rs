@@ -1,6 +1,8 @@
-//! Natural ("human") order of file names: `2.obj < 10.obj`.
+//! Natural ("human") order of file names (`2.obj < 10.obj`), the order a directory's
+//! frames are read in, and the key under which two names are one frame (`7.obj`, `07.ply`).
 
 use std::cmp::Ordering;
+use std::path::Path;
 
 /// Compares two names chunk by chunk: runs of ASCII digits by numeric value (leading
 /// zeros ignored, then fewer zeros first), other text byte by byte.
@@ -45,4 +47,20 @@ pub fn natural_cmp(a: &str, b: &str) -> Ordering {
         }
     }
     (a.len() - i).cmp(&(b.len() - j))
+}
+
+/// A frame file's name without its extension and with the leading zeros of each run
+/// of digits dropped: two files of one directory with the same key name the same frame.
+pub(crate) fn frame_key(p: &Path) -> String {
+    let stem = p.file_stem().unwrap_or_default().to_string_lossy();
+    let mut key = String::with_capacity(stem.len());
+    let mut chars = stem.chars().peekable();
+    while let Some(c) = chars.next() {
+        let run_start = c.is_ascii_digit() && !key.chars().last().is_some_and(|l| l.is_ascii_digit());
+        if run_start && c == '0' && chars.peek().is_some_and(|n| n.is_ascii_digit()) {
+            continue; // a padding zero (the run's last digit is kept)
+        }
+        key.push(c);
+    }
+    key
 }

@@ -1,7 +1,7 @@
 //! Reading static meshes and sequences of frame files.
 
 use crate::error::{IoError, Location};
-use crate::natural::natural_cmp;
+use crate::natural::{frame_key, natural_cmp};
 use crate::raw::{Polygons, RawMesh};
 use crate::{obj, off, ply, Format};
 use rayon::prelude::*;
@@ -189,22 +189,6 @@ pub fn read_mesh(path: &Path, polygons: Polygons) -> Result<LoadedMesh, IoError>
 /// A file's name, as text.
 fn file_name(p: &Path) -> Cow<'_, str> {
     p.file_name().unwrap_or_default().to_string_lossy()
-}
-
-/// A frame file's name without its extension and with the leading zeros of each run
-/// of digits dropped: two files of one directory with the same key name the same frame.
-fn frame_key(p: &Path) -> String {
-    let stem = p.file_stem().unwrap_or_default().to_string_lossy();
-    let mut key = String::with_capacity(stem.len());
-    let mut chars = stem.chars().peekable();
-    while let Some(c) = chars.next() {
-        let run_start = c.is_ascii_digit() && !key.chars().last().is_some_and(|l| l.is_ascii_digit());
-        if run_start && c == '0' && chars.peek().is_some_and(|n| n.is_ascii_digit()) {
-            continue; // a padding zero (the run's last digit is kept)
-        }
-        key.push(c);
-    }
-    key
 }
 
 /// Whether `p` names a compressed frame file (`0002.obj.gz`): a frame format's

@@ -48,8 +48,9 @@ fn frames_round_trip_bit_exactly_in_natural_order() {
 fn two_files_of_one_frame_are_refused() {
     let seq = fixtures::wobbling_sphere(3);
     let dir = tempfile::tempdir().unwrap();
-    let names = ["1.obj", "01.obj", "2.obj"].map(String::from);
+    let names = ["1.obj", "2.obj", "3.obj"].map(String::from);
     write_frames(dir.path(), &names, &seq, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap();
+    std::fs::copy(dir.path().join("2.obj"), dir.path().join("01.obj")).unwrap();
     let e = read_dir(dir.path()).unwrap_err().to_string();
     assert!(e.ends_with(": 1.obj and 01.obj name the same frame (their names differ only in zero padding or format): remove or rename one, or list the frames in order with --then"), "{e}");
     let dir = tempfile::tempdir().unwrap();

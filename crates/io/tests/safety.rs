@@ -109,6 +109,38 @@ fn a_sequence_write_is_all_or_nothing() {
     let twice = vec!["a.obj".to_string(), "b.obj".into(), "a.obj".into(), "c.obj".into()];
     let e = write_frames(&out, &twice, &moved, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap_err();
     assert!(e.to_string().contains("frames 0 and 2 would both be written as 'a.obj'"), "{e}");
+    // Names that would not read back as the frames they hold, in their order: refused
+    // before anything is written. In natural order `z.obj, a.obj` reads back as
+    // `a.obj, z.obj`; `1.obj` and `01.obj` name one frame (the reader refuses such a
+    // directory); `A.obj` and `a.obj` are one file where case does not count.
+    let fresh = d.path().join("fresh");
+    let unread = [
+        (["0.obj", "2.obj", "10.obj", "9.obj"], "frame 3, '9.obj', would sort before frame 2, '10.obj'"),
+        (["z.obj", "a.obj", "b.obj", "c.obj"], "frame 1, 'a.obj', would sort before frame 0, 'z.obj'"),
+        (
+            ["0.obj", "1.obj", "01.ply", "3.obj"],
+            "frames 1 and 2 would be written as '1.obj' and '01.ply', which name one frame",
+        ),
+        (
+            ["0.obj", "7.obj", "7.ply", "9.obj"],
+            "frames 1 and 2 would be written as '7.obj' and '7.ply', which name one frame",
+        ),
+        (
+            ["A.obj", "B.obj", "a.obj", "c.obj"],
+            "frames 0 and 2 would be written as 'A.obj' and 'a.obj', which differ only in case",
+        ),
+    ];
+    for (names, expected) in unread {
+        let names = names.map(String::from);
+        let e = write_frames_by_name(&fresh, &names, &moved, &FrameWriteOptions::default()).unwrap_err().to_string();
+        assert!(e.contains(expected), "{e}");
+        assert!(!fresh.exists());
+    }
+    // Names in natural order, padded or not, are written (and read back in order).
+    let sorted = ["f_9.obj", "f_0010.obj", "f_11.ply", "g.obj"].map(String::from);
+    write_frames_by_name(&fresh, &sorted, &moved, &FrameWriteOptions::default()).unwrap();
+    let back = read_sequence(&SequenceSource::Directory(fresh.clone()), &ReadOptions::default()).unwrap();
+    assert_eq!(back.file_names(), sorted);
     // Other frame files in the directory: refused unless forced.
     let others: Vec<String> = (0..4).map(|k| format!("edited-{k}.obj")).collect();
     let e = write_frames(&out, &others, &moved, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap_err();

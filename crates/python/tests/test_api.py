@@ -149,6 +149,9 @@ def test_wrong_arguments_name_the_argument(call, needle):
         (lambda: spacetime.Editor([], {}), "seq must be a spacetime.Sequence, got list"),
         (lambda: spacetime.smooth(None, alpha=1.0, strength=1.0), "seq must be a spacetime.Sequence, got NoneType"),
         (lambda: spacetime.eigs(_tiny_operator(), 2.5), "k must be an integer, got float"),
+        # operator.index() takes a bool as 0 or 1.
+        (lambda: _tiny_operator().block(True, 0), "k must be an integer, got bool"),
+        (lambda: spacetime.noise(_tiny_sequence(), 0.1, seed=np.True_), "seed must be an integer, got bool"),
         # float() and bool() would take these: "1" as alpha 1, force="no" as force.
         (lambda: spacetime.operator(_tiny_sequence(), alpha="1"), "alpha must be a number, got str"),
         (lambda: spacetime.operator(_tiny_sequence(), alpha=True), "alpha must be a number, got bool"),
@@ -209,6 +212,15 @@ def test_documented_operation_errors(tmp_path, fixture_dir):
         (
             lambda: spacetime.write_sequence(seq, tmp_path / "o", "obj", names=["a.obj", "b.ply", "c.obj"]),
             "frame 1: 'b.ply' does not end in .obj: a file is read back by its extension",
+        ),
+        # Names that would read back in another order, or as one frame.
+        (
+            lambda: spacetime.write_sequence(seq, tmp_path / "o", names=["2.obj", "1.obj", "0.obj"]),
+            "frame 1, '1.obj', would sort before frame 0, '2.obj'",
+        ),
+        (
+            lambda: spacetime.write_sequence(seq, tmp_path / "o", names=["1.obj", "01.obj", "2.obj"]),
+            "'1.obj' and '01.obj', which name one frame",
         ),
         (lambda: spacetime.export_gltf(seq, d / "0000.obj"), "refusing to overwrite an input"),
         (lambda: spacetime.render(seq, tmp_path / "r.png", columns=0), "columns must be 1 to 64"),

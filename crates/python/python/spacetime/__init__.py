@@ -171,10 +171,13 @@ class Sequence:
 def _whole(value: Any, name: str) -> int:
     """``value`` as a whole number from 0 to ``2^64 - 1`` (what the Rust side takes): a
     ``TypeError`` naming ``name`` where it is not an integer (a float is not silently
-    truncated), a :class:`SpacetimeError` where it is out of that range."""
+    truncated, nor a bool read as 0 or 1), a :class:`SpacetimeError` where it is out of
+    that range."""
     import operator
 
     try:
+        if isinstance(value, (bool, np.bool_)):
+            raise TypeError
         v = operator.index(value)
     except TypeError:
         raise TypeError(f"{name} must be an integer, got {type(value).__name__}") from None
