@@ -249,13 +249,19 @@ impl Element {
             roles.xyz = Some([find("x")?, find("y")?, find("z")?]);
         }
         if self.name == "face" {
-            let list = self
-                .properties
-                .iter()
-                .position(|p| matches!(p, Property::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"));
-            roles.faces = Some(list.ok_or_else(|| {
-                IoError::parse(path, Location::File, "the face element has no 'vertex_indices' list")
-            })?);
+            let mut lists =
+                self.properties.iter().enumerate().filter(
+                    |(_, p)| matches!(p, Property::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"),
+                );
+            let (list, _) = lists
+                .next()
+                .ok_or_else(|| IoError::parse(path, Location::File, "the face element has no 'vertex_indices' list"))?;
+            if lists.next().is_some() {
+                // Which of the two holds the faces would be a guess.
+                let message = "the face element has both a 'vertex_indices' and a 'vertex_index' list: keep one";
+                return Err(IoError::parse(path, Location::File, message));
+            }
+            roles.faces = Some(list);
         }
         Ok(roles)
     }
@@ -541,6 +547,10 @@ mod tests {
         assert_eq!(ply(&twice, list, tri).unwrap_err(), "t.ply: line 7: element vertex: property x declared twice");
         let e = ply(xyz, &format!("{list}element vertex 1\nproperty float x\n"), tri).unwrap_err();
         assert_eq!(e, "t.ply: line 9: element vertex declared twice");
+        // Two index lists, in opposite orientations here: which holds the faces is a guess.
+        let both = format!("{list}property list uchar int vertex_index\n");
+        let e = ply(xyz, &both, "0 0 0\n1 0 0\n0 1 0\n3 0 1 2 3 0 2 1\n").unwrap_err();
+        assert_eq!(e, "t.ply: file: the face element has both a 'vertex_indices' and a 'vertex_index' list: keep one");
         let bytes = "property uchar x\nproperty uchar y\nproperty uchar z\n";
         assert_eq!(ply(bytes, list, tri).unwrap()[1], [1.0, 0.0, 0.0]);
         let cases = [
