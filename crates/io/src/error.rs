@@ -65,12 +65,15 @@ pub enum IoError {
         count: usize,
     },
     /// The triangle list is not a valid 2-manifold.
-    #[error("{path}: {source}")]
+    #[error("{path}: {source}{at}")]
     Topology {
         /// The file.
         path: PathBuf,
         /// The topological problem.
         source: TopologyError,
+        /// Where the faces or vertex it names stand in the file (`" (face 3: line 8)"`,
+        /// [`RawMesh::locate`](crate::RawMesh::locate)), or empty.
+        at: String,
     },
     /// Frames of a sequence disagree (vertex count or face list).
     #[error("{path} (frame {frame}): {message}")]

@@ -1,7 +1,7 @@
 //! What a mesh file holds before validation: points and polygons, with their locations.
 
 use crate::error::{IoError, Location};
-use spacetime_topology::Triangle;
+use spacetime_topology::{TopologyError, Triangle};
 use std::path::Path;
 
 /// Points and polygons as read, each polygon with the location it came from.
@@ -58,6 +58,10 @@ impl RawMesh {
                     format!("face {f} refers to vertex {bad} (0-based), but the file has {n} vertices"),
                 ));
             }
+            if let Some(v) = poly.iter().enumerate().find_map(|(i, v)| poly[i + 1..].contains(v).then_some(*v)) {
+                // Its fan would hold a triangle with the vertex twice, or a pinch.
+                return Err(IoError::parse(path, loc.clone(), format!("face {f} repeats vertex {v}: {poly:?}")));
+            }
             if poly.len() > 3 && polygons == Polygons::Refuse {
                 return Err(IoError::NotTriangle {
                     path: path.to_path_buf(),
@@ -71,6 +75,51 @@ impl RawMesh {
             }
         }
         Ok(out)
+    }
+}
+
+impl RawMesh {
+    /// Where the faces and the vertex that `e` (an error of [`RawMesh::triangles`]'s
+    /// triangles) names stand in the file: `" (face 3: line 8; face 5: line 10)"`. After
+    /// fan triangulation a triangle is named with the file's face it came from
+    /// (`"triangle 4: of the file's face 2, line 7"`). Empty where the file's own numbers
+    /// say it all (a binary file's faces are its elements).
+    pub fn locate(&self, e: &TopologyError) -> String {
+        const SHOWN: usize = 4;
+        let triangulated = self.polygons.iter().any(|p| p.len() > 3);
+        let mut polygon_of = Vec::new();
+        if triangulated {
+            for (p, poly) in self.polygons.iter().enumerate() {
+                polygon_of.extend(std::iter::repeat(p).take(poly.len().saturating_sub(2)));
+            }
+        }
+        let faces = e.faces();
+        let mut parts: Vec<String> = faces
+            .iter()
+            .take(SHOWN)
+            .filter_map(|&t| {
+                if triangulated {
+                    let p = *polygon_of.get(t)?;
+                    Some(format!("triangle {t}: of the file's face {p}, {}", self.polygon_locations.get(p)?))
+                } else {
+                    let loc = self.polygon_locations.get(t)?;
+                    matches!(loc, Location::Line(_)).then(|| format!("face {t}: {loc}"))
+                }
+            })
+            .collect();
+        if faces.len() > SHOWN && !parts.is_empty() {
+            parts.push("...".into());
+        }
+        if let Some(v) = e.vertex() {
+            if let Some(loc @ Location::Line(_)) = self.position_locations.get(v) {
+                parts.push(format!("vertex {v}: {loc}"));
+            }
+        }
+        if parts.is_empty() {
+            String::new()
+        } else {
+            format!(" ({})", parts.join("; "))
+        }
     }
 }
 

@@ -6,7 +6,7 @@ use crate::raw::{Polygons, RawMesh};
 use crate::{obj, off, ply, Format};
 use rayon::prelude::*;
 use spacetime_geometry::{Mesh, Sequence, Vector3};
-use spacetime_topology::SurfaceTopology;
+use spacetime_topology::{SurfaceTopology, Triangle};
 use std::borrow::Cow;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -179,11 +179,18 @@ fn to_points(raw: &RawMesh) -> Vec<Vector3<f64>> {
 pub fn read_mesh(path: &Path, polygons: Polygons) -> Result<LoadedMesh, IoError> {
     let (raw, format) = read_raw(path)?;
     let tris = raw.triangles(path, polygons)?;
-    let surface = SurfaceTopology::new(raw.positions.len(), tris)
-        .map_err(|source| IoError::Topology { path: path.to_path_buf(), source })?;
+    let surface = surface(path, &raw, tris)?;
     let mesh = Mesh::new(surface, to_points(&raw))
         .map_err(|source| IoError::Geometry { context: path.display().to_string(), source })?;
     Ok(LoadedMesh { mesh, format })
+}
+
+/// The surface of `raw`'s `triangles`, or the error naming where in `path` its faces stand.
+fn surface(path: &Path, raw: &RawMesh, triangles: Vec<Triangle>) -> Result<SurfaceTopology, IoError> {
+    SurfaceTopology::new(raw.positions.len(), triangles).map_err(|source| {
+        let at = raw.locate(&source);
+        IoError::Topology { path: path.to_path_buf(), source, at }
+    })
 }
 
 /// A file's name, as text.
@@ -250,7 +257,9 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
 pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<LoadedSequence, IoError> {
     let files = frame_files(source)?;
     let (first, format) = read_raw(&files[0])?;
-    let faces0 = first.triangles(&files[0], options.polygons)?;
+    // Frame 0's surface first: a bad mesh is an error before any other frame is read.
+    let surface = surface(&files[0], &first, first.triangles(&files[0], options.polygons)?)?;
+    let faces0 = surface.faces();
     let v0 = first.positions.len();
     let mut points: Vec<Vec<Vector3<f64>>> = vec![to_points(&first)];
     drop(first);
@@ -284,8 +293,6 @@ pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<L
     for frame in rest {
         points.push(frame?);
     }
-    let surface =
-        SurfaceTopology::new(v0, faces0).map_err(|source| IoError::Topology { path: files[0].clone(), source })?;
     let geometry_err = |source| IoError::Geometry { context: describe(&files, &source), source };
     let mut sequence = Sequence::new(surface, points).map_err(geometry_err)?;
     sequence = match &options.times {

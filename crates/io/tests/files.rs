@@ -190,6 +190,64 @@ fn a_non_manifold_edge_is_named() {
     assert!(e.contains("non-manifold edge (0, 1)") && e.contains("1.obj"), "{e}");
 }
 
+/// A topology error names where its faces (or its vertex) stand in the file: the lines
+/// of a text file, and after fan triangulation the file's face each triangle came from
+/// (the triangle numbers alone would send a user to the wrong faces).
+#[test]
+fn a_topology_error_names_where_its_faces_stand() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nv 1 1 1\nv 2 2 2\n";
+    let cases = [
+        (
+            format!("{v}f 1 2 3\n# a comment\nf 3 2 1\n"),
+            Polygons::Refuse,
+            "faces 0 and 1 are duplicates (vertices [0, 1, 2]) (face 0: line 7; face 1: line 9)",
+        ),
+        (
+            format!("{v}f 1 2 3\nf 1 2 4\nf 2 1 5\n"),
+            Polygons::Refuse,
+            "non-manifold edge (0, 1): shared by 3 faces [0, 1, 2] (face 0: line 7; face 1: line 8; face 2: line 9)",
+        ),
+        (
+            format!("{v}f 1 2 3 4\nf 1 2 5\nf 2 1 6\n"),
+            Polygons::FanTriangulate,
+            "non-manifold edge (0, 1): shared by 3 faces [0, 2, 3] (triangle 0: of the file's face 0, line 7; \
+             triangle 2: of the file's face 1, line 8; triangle 3: of the file's face 2, line 9)",
+        ),
+        (
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv -1 0 0\nf 1 2 3\nf 1 4 5\n".to_string(),
+            Polygons::Refuse,
+            "non-manifold vertex 0: its faces form 2 separate fans, not one (vertex 0: line 1)",
+        ),
+    ];
+    for (text, polygons, want) in cases {
+        let e = read_mesh_error(&dir, &text, polygons);
+        assert!(e.ends_with(want), "{e}");
+    }
+    // A face that repeats a vertex is named with its line, before its fan is formed.
+    let e = read_mesh_error(&dir, &format!("{v}f 1 2 3 3\n"), Polygons::FanTriangulate);
+    assert!(e.ends_with("m.obj: line 7: face 0 repeats vertex 2: [0, 1, 2, 2]"), "{e}");
+    // A binary file's faces are its elements: their numbers say it all.
+    let mut ply = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+    for p in [[0f32, 0., 0.], [1., 0., 0.], [0., 1., 0.]] {
+        p.iter().for_each(|c| ply.extend(c.to_le_bytes()));
+    }
+    for f in [[0i32, 1, 2], [2, 1, 0]] {
+        ply.push(3);
+        f.iter().for_each(|i| ply.extend(i.to_le_bytes()));
+    }
+    let path = dir.path().join("b.ply");
+    std::fs::write(&path, &ply).unwrap();
+    let e = read_mesh(&path, Polygons::Refuse).unwrap_err().to_string();
+    assert!(e.ends_with("b.ply: faces 0 and 1 are duplicates (vertices [0, 1, 2])"), "{e}");
+}
+
+fn read_mesh_error(dir: &tempfile::TempDir, text: &str, polygons: Polygons) -> String {
+    let path = dir.path().join("m.obj");
+    std::fs::write(&path, text).unwrap();
+    read_mesh(&path, polygons).unwrap_err().to_string()
+}
+
 #[test]
 fn an_index_out_of_range_names_the_line() {
     let (_d, e) = corrupted(0, |t| replace_line(&t, 173, "f 1 2 999"));

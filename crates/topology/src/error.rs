@@ -71,3 +71,30 @@ pub enum TopologyError {
         n_vertices: usize,
     },
 }
+
+impl TopologyError {
+    /// The faces this error names, in the order it names them (none for an error about
+    /// a vertex or the whole mesh), so that a reader can say where they stand in its file.
+    ///
+    /// ```
+    /// use spacetime_topology::SurfaceTopology;
+    /// let e = SurfaceTopology::new(3, vec![[0, 1, 2], [2, 1, 0]]).unwrap_err();
+    /// assert_eq!(e.faces(), [0, 1]);
+    /// ```
+    pub fn faces(&self) -> Vec<usize> {
+        match self {
+            TopologyError::FaceIndexOutOfRange { face, .. } | TopologyError::RepeatedVertex { face, .. } => vec![*face],
+            TopologyError::DuplicateFace { first, second, .. } => vec![*first, *second],
+            TopologyError::NonManifoldEdge { faces, .. } => faces.clone(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// The vertex this error is about, where it names one rather than faces.
+    pub fn vertex(&self) -> Option<usize> {
+        match self {
+            TopologyError::NonManifoldVertex { vertex, .. } => Some(*vertex),
+            _ => None,
+        }
+    }
+}
