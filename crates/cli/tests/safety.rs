@@ -179,6 +179,12 @@ fn values_out_of_range_are_refused_with_nothing_written() {
         (vec!["render", seq, "--out", o, "--columns", "0"], "--columns"),
         (vec!["render", seq, "--out", o, "--size", "4294967295"], "16..=4096"),
         (vec!["fixture", "bar", "--frames", "100000000", "--out", o], "1..=10000"),
+        // 1.6 G vertex-frames: an allocation failure (an abort) before this limit.
+        (
+            vec!["fixture", "wobbling-sphere", "--subdivisions", "7", "--frames", "10000", "--out", o],
+            "163842 vertices, so 10000 frames would be 1638420000 vertex-frames (39.3 GB of positions); \
+             at most 50000000 are generated: at most 305 frames at this subdivision",
+        ),
     ] {
         let e = one_line_error(&spacetime(&args), &args);
         assert!(e.contains(needle), "{args:?}: {e}");

@@ -34,6 +34,12 @@ pub struct Args {
 /// Most frames a fixture is generated with.
 const MAX_FRAMES: usize = 10_000;
 
+/// Most vertex-frames (vertices times frames) a fixture is generated with: 1.2 GB of
+/// positions, 25 times the 2 M vertex-frame benchmark. Beyond it a fine sphere over many
+/// frames (`--subdivisions 7 --frames 10000`, 1.6 G vertex-frames) would exhaust the
+/// memory, and end in an allocation failure rather than an error.
+const MAX_VERTEX_FRAMES: usize = 50_000_000;
+
 #[derive(clap::ValueEnum, Clone, Copy)]
 enum OutFormat {
     Obj,
@@ -47,7 +53,20 @@ pub fn run(args: Args) -> Result<()> {
         bail!("unknown fixture '{}'; known: {}", args.name, fixtures::NAMES.join(", "));
     }
     let seq = match (args.subdivisions, args.name.as_str()) {
-        (Some(s), "wobbling-sphere") => fixtures::wobbling_icosphere(s as usize, frames),
+        (Some(s), "wobbling-sphere") => {
+            let vertices = 10 * 4usize.pow(s as u32) + 2;
+            if vertices * frames > MAX_VERTEX_FRAMES {
+                bail!(
+                    "wobbling-sphere with --subdivisions {s} has {vertices} vertices, so {frames} frames would be {} \
+                     vertex-frames ({:.1} GB of positions); at most {MAX_VERTEX_FRAMES} are generated: at most {} frames \
+                     at this subdivision",
+                    vertices * frames,
+                    (vertices * frames * 24) as f64 / 1e9,
+                    MAX_VERTEX_FRAMES / vertices
+                );
+            }
+            fixtures::wobbling_icosphere(s as usize, frames)
+        }
         (Some(_), name) => bail!("--subdivisions is for wobbling-sphere, not '{name}'"),
         (None, name) => match fixtures::by_name(name, frames) {
             Some(seq) => seq,
