@@ -75,6 +75,11 @@ fn bad_inputs_are_one_line_errors() {
     fails_with(&["info", quad.to_str().unwrap()], "line 5");
     let o = spacetime(&["info", quad.to_str().unwrap(), "--triangulate"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // Counts of one in the singular ("1 loop(s)", "1 vertices" before).
+    std::fs::write(&quad, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 5 5 5\nf 1 2 3 4\n").unwrap();
+    let text = String::from_utf8(spacetime(&["info", quad.to_str().unwrap(), "--triangulate"]).stdout).unwrap();
+    assert!(text.contains("unused         1 vertex belongs to no face"), "{text}");
+    assert!(text.contains("manifold, 4 boundary edges in 1 loop, 1 component, chi = 1"), "{text}");
     fails_with(&["fixture", "teapot", "--out", d.path().join("t").to_str().unwrap()], "unknown fixture");
     // Either alpha, exactly one: a missing one names both (it used to name --alpha only).
     let w = d.path().join("W.mtx");

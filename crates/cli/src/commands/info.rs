@@ -39,17 +39,22 @@ fn print_text(i: &SequenceInfo) {
     println!("  times          {} .. {}", Compact(i.times[0]), Compact(i.times[i.times.len() - 1]));
     println!("  V E F          {} {} {}", i.vertices, i.edges, i.faces);
     if i.unused_vertices > 0 {
-        println!("  unused         {} vertices belong to no face", i.unused_vertices);
+        let unused = match i.unused_vertices {
+            1 => "1 vertex belongs".to_string(),
+            n => format!("{n} vertices belong"),
+        };
+        println!("  unused         {unused} to no face");
     }
     let genus = i.genus.map(|g| g.to_string()).unwrap_or_else(|| "n/a (non-orientable)".into());
     println!(
-        "  topology       manifold, {}, {} component(s), chi = {}, genus {genus}, {}",
+        "  topology       manifold, {}, {}, chi = {}, genus {genus}, {}",
         if i.closed {
             "closed".to_string()
         } else {
-            format!("{} boundary edges in {} loop(s)", i.boundary_edges, i.boundary_loops)
+            let edges = super::counted(i.boundary_edges, "boundary edge");
+            format!("{edges} in {}", super::counted(i.boundary_loops, "loop"))
         },
-        i.components,
+        super::counted(i.components, "component"),
         i.euler_characteristic,
         if i.consistently_oriented {
             "consistently oriented"
