@@ -8,9 +8,11 @@ use spacetime_dec::WeightingKind;
 use spacetime_geometry::Compact;
 use spacetime_topology::Renumbering;
 
-/// A vertex selection, evaluated on the key frame's input positions.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase", deny_unknown_fields)]
+/// A vertex selection, evaluated on the key frame's input positions. Written as an
+/// object with one key, the kind: `{"vertices": [ids]}`, `{"sphere": {...}}` or
+/// `{"box": {...}}`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Selection {
     /// Vertex ids (0-based positions in the frame files), in this order.
     Vertices(Vec<usize>),
@@ -28,6 +30,69 @@ pub enum Selection {
         /// Upper corner.
         max: [f64; 3],
     },
+}
+
+/// What a selection is, for errors.
+const SELECTION: &str = "a selection: {\"vertices\": [ids]}, {\"sphere\": {\"center\": [x, y, z], \"radius\": r}} \
+                         or {\"box\": {\"min\": [x, y, z], \"max\": [x, y, z]}}";
+
+/// Read from an object only (not, as a derived reading would also take, from an array
+/// of its fields), with exactly one kind's key: a second kind
+/// (`{"vertices": [0], "sphere": ...}`) is an error saying so, where serde's enum
+/// reading said only "expected value".
+impl<'de> Deserialize<'de> for Selection {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Object;
+        impl<'de> serde::de::Visitor<'de> for Object {
+            type Value = Selection;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(SELECTION)
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Selection, A::Error> {
+                let keys = SelectionKeys::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+                Selection::try_from(keys).map_err(serde::de::Error::custom)
+            }
+        }
+        deserializer.deserialize_map(Object)
+    }
+}
+
+/// A selection's object as read: each kind's key, at most once, no other.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SelectionKeys {
+    vertices: Option<Vec<usize>>,
+    sphere: Option<SphereKeys>,
+    #[serde(rename = "box")]
+    cuboid: Option<BoxKeys>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SphereKeys {
+    center: [f64; 3],
+    radius: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoxKeys {
+    min: [f64; 3],
+    max: [f64; 3],
+}
+
+impl TryFrom<SelectionKeys> for Selection {
+    type Error = &'static str;
+
+    fn try_from(keys: SelectionKeys) -> Result<Self, Self::Error> {
+        match (keys.vertices, keys.sphere, keys.cuboid) {
+            (Some(ids), None, None) => Ok(Selection::Vertices(ids)),
+            (None, Some(SphereKeys { center, radius }), None) => Ok(Selection::Sphere { center, radius }),
+            (None, None, Some(BoxKeys { min, max })) => Ok(Selection::Box { min, max }),
+            (None, None, None) => Err("a selection needs one of \"vertices\", \"sphere\" and \"box\""),
+            _ => Err("a selection is one of \"vertices\", \"sphere\" and \"box\", not two of them"),
+        }
+    }
 }
 
 /// `"all"`.
@@ -245,6 +310,17 @@ impl EditFile {
     /// key, say); control characters in it (a `\n` escape decoded inside a key) are
     /// written escaped, so the message stays one printable line.
     pub fn from_json(text: &str) -> Result<Self, ArapError> {
+        if text.trim().is_empty() {
+            return Err(ArapError::Parse { message: "the edit file is empty".into(), line: 1, column: 1 });
+        }
+        if let Some((line, l)) = text.lines().enumerate().find(|(_, l)| !l.trim().is_empty()) {
+            if let Some(column) = l.find(|c: char| !c.is_whitespace()).filter(|&c| !l[c..].starts_with('{')) {
+                // serde would read an array as the fields in order ("expected struct
+                // EditFile with 16 elements").
+                let message = "an edit file is one JSON object, {\"keyframe\": ..., \"handles\": [...]}".into();
+                return Err(ArapError::Parse { message, line: line + 1, column: column + 1 });
+            }
+        }
         serde_json::from_str(text).map_err(|e| {
             let printable = |c: char| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() };
             let (line, column) = (e.line(), e.column());

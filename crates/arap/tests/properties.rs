@@ -347,6 +347,26 @@ fn bad_edits_are_refused_before_any_work() {
             r#"{"keyframe": 1, "roi": "none", "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
             r#"roi: must be "all" or a selection ({"vertices": [ids]}, {"sphere": "#,
         ),
+        // A selection of two kinds, or of none: serde's enum reading said "expected
+        // value"; an array was read as a struct's fields in order.
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1], "sphere": {"center": [0,0,0], "radius": 1}}, "translate": [0,0,0]}]}"#,
+            r#"a selection is one of "vertices", "sphere" and "box", not two of them at line 1 column 100"#,
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {}, "translate": [0,0,0]}]}"#,
+            r#"a selection needs one of "vertices", "sphere" and "box" at line 1 column 41"#,
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1], "vertices": [2]}, "translate": [0,0,0]}]}"#,
+            "duplicate field `vertices`",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": [1], "translate": [0,0,0]}]}"#,
+            r#"invalid type: sequence, expected a selection: {"vertices": [ids]}, {"sphere": "#,
+        ),
+        (r#"  [1, []]"#, r#"an edit file is one JSON object, {"keyframe": ..., "handles": [...]} at line 1 column 3"#),
+        (" \n\t\n", "the edit file is empty"),
     ];
     for (json, expected) in cases {
         let err =
