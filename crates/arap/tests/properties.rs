@@ -367,6 +367,15 @@ fn bad_edits_are_refused_before_any_work() {
         ),
         (r#"  [1, []]"#, r#"an edit file is one JSON object, {"keyframe": ..., "handles": [...]} at line 1 column 3"#),
         (" \n\t\n", "the edit file is empty"),
+        // A width for weights that have none would be ignored.
+        (
+            r#"{"keyframe": 1, "beta": 2, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            r#"beta: applies only to "weights": "gaussian-temporal" (these are dec)"#,
+        ),
+        (
+            r#"{"keyframe": 1, "weights": "gaussian-temporal", "beta": 0, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            "beta: must be positive and finite, got 0",
+        ),
     ];
     for (json, expected) in cases {
         let err =

@@ -129,15 +129,21 @@ pub struct WeightArgs {
     /// Stiffness weights: the DEC operator, or a comparison scheme.
     #[arg(long, value_enum, default_value = "dec")]
     pub weights: WeightingKind,
-    /// Gaussian width in frames, for --weights gaussian-temporal.
-    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
-    pub beta: f64,
+    /// Gaussian width in frames, for --weights gaussian-temporal [default: 1].
+    #[arg(long, allow_negative_numbers = true)]
+    pub beta: Option<f64>,
 }
 
 impl WeightArgs {
-    /// The weighting asked for.
-    pub fn weighting(&self) -> Weighting {
-        self.weights.with_beta(self.beta)
+    /// The weighting asked for; a `--beta` for weights without a width is an error (it
+    /// would be ignored).
+    pub fn weighting(&self) -> Result<Weighting> {
+        self.weights.with_given_beta(self.beta).ok_or_else(|| {
+            anyhow::anyhow!(
+                "--beta applies only to --weights gaussian-temporal (the {} weights have no width)",
+                self.weights
+            )
+        })
     }
 }
 

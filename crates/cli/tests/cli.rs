@@ -75,6 +75,11 @@ fn bad_inputs_are_one_line_errors() {
     fails_with(&["info", quad.to_str().unwrap()], "line 5");
     let o = spacetime(&["info", quad.to_str().unwrap(), "--triangulate"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // A width for weights that have none would be ignored.
+    fails_with(
+        &["operator", &seq, "--alpha", "1", "--beta", "2", "--out", d.path().join("W.mtx").to_str().unwrap()],
+        "--beta applies only to --weights gaussian-temporal (the dec weights have no width)",
+    );
     // Counts of one in the singular ("1 loop(s)", "1 vertices" before).
     std::fs::write(&quad, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 5 5 5\nf 1 2 3 4\n").unwrap();
     let text = String::from_utf8(spacetime(&["info", quad.to_str().unwrap(), "--triangulate"]).stdout).unwrap();

@@ -65,6 +65,24 @@ impl WeightingKind {
             WeightingKind::GaussianTemporal => Weighting::GaussianTemporal { beta },
         }
     }
+
+    /// The weighting of this kind with `beta` where one is given (default 1 frame), or
+    /// `None` where a `beta` is given to a kind that has no width: it would be ignored,
+    /// and the user meant something by it.
+    ///
+    /// ```
+    /// use spacetime_dec::{Weighting, WeightingKind};
+    /// assert_eq!(WeightingKind::GaussianTemporal.with_given_beta(None), Some(Weighting::GaussianTemporal { beta: 1.0 }));
+    /// assert_eq!(WeightingKind::Dec.with_given_beta(None), Some(Weighting::Dec));
+    /// assert_eq!(WeightingKind::Dec.with_given_beta(Some(2.0)), None);
+    /// ```
+    pub fn with_given_beta(self, beta: Option<f64>) -> Option<Weighting> {
+        match (self, beta) {
+            (WeightingKind::GaussianTemporal, b) => Some(self.with_beta(b.unwrap_or(1.0))),
+            (_, Some(_)) => None,
+            (_, None) => Some(self.with_beta(1.0)),
+        }
+    }
 }
 
 impl std::fmt::Display for WeightingKind {

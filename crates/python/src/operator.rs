@@ -34,11 +34,7 @@ pub fn weighting(weights: &str, beta: Option<f64>) -> PyResult<Weighting> {
     let kind = WeightingKind::from_name(weights).ok_or_else(|| {
         message(format!("weights must be \"dec\", \"uniform\" or \"gaussian-temporal\", got {weights:?}"))
     })?;
-    match (kind, beta) {
-        (WeightingKind::GaussianTemporal, b) => Ok(kind.with_beta(b.unwrap_or(1.0))),
-        (_, Some(_)) => Err(message("beta applies only to weights=\"gaussian-temporal\"")),
-        (_, None) => Ok(kind.with_beta(1.0)),
-    }
+    kind.with_given_beta(beta).ok_or_else(|| message("beta applies only to weights=\"gaussian-temporal\""))
 }
 
 /// `(values, vectors, index of the constant pair)`.

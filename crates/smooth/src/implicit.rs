@@ -148,16 +148,23 @@ fn validate(seq: &Sequence, o: &SmoothOptions) -> Result<(Vec<bool>, Vec<bool>),
                 format!("frame {f} does not exist (frames 0..{})", k - 1),
             ));
         }
-        fixed_frame[f] = true;
+        if std::mem::replace(&mut fixed_frame[f], true) {
+            // As in an edit file's vertex lists: a repeat is likely a typo for another id.
+            return Err(SmoothError::invalid("fixed_frames", format!("frame {f} is listed twice")));
+        }
     }
     if fixed_frame.iter().all(|&f| f) {
         return Err(SmoothError::invalid("fixed_frames", "every frame is fixed: nothing would move"));
     }
     let surface = seq.surface();
     let mut fixed_vertex: Vec<bool> = (0..v).map(|i| surface.vertex_faces(i).is_empty()).collect();
+    let mut listed = vec![false; v];
     for &i in &o.fixed_vertices {
         if i >= v {
             return Err(SmoothError::invalid("fixed_vertices", format!("vertex {i} does not exist ({v} vertices)")));
+        }
+        if std::mem::replace(&mut listed[i], true) {
+            return Err(SmoothError::invalid("fixed_vertices", format!("vertex {i} is listed twice")));
         }
         fixed_vertex[i] = true;
     }

@@ -313,6 +313,12 @@ fn bad_options_are_named() {
         (SmoothOptions { fixed_frames: vec![3], ..o.clone() }, &seq, "fixed_frames: frame 3 does not exist"),
         (SmoothOptions { fixed_frames: vec![0, 1, 2], ..o.clone() }, &seq, "every frame is fixed"),
         (SmoothOptions { fixed_vertices: vec![100_000], ..o.clone() }, &seq, "vertex 100000 does not exist"),
+        (SmoothOptions { fixed_frames: vec![1, 0, 1], ..o.clone() }, &seq, "fixed_frames: frame 1 is listed twice"),
+        (
+            SmoothOptions { fixed_vertices: vec![4, 2, 4], ..o.clone() },
+            &seq,
+            "fixed_vertices: vertex 4 is listed twice",
+        ),
         (SmoothOptions { preserve_volume: true, ..o.clone() }, &open, "needs a closed mesh"),
         (
             SmoothOptions {

@@ -156,7 +156,7 @@ pub fn run(args: Args) -> Result<()> {
     {
         let (s, r) = edit(
             &bending,
-            json!({"keyframe": 4, "alpha": 1.0, "weights": weights, "beta": 1.0, "roi": {"vertices": roi},
+            json!({"keyframe": 4, "alpha": 1.0, "weights": weights, "roi": {"vertices": roi},
                 "handles": [{"select": {"vertices": top}, "translate": [0.0, 0.0, 2.5]}]}),
         )?;
         save(out, &format!("bending-bar/{weights}"), &s)?;

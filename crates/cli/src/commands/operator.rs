@@ -51,7 +51,7 @@ pub fn run(args: Args) -> Result<()> {
     let format = inputs.check_output_file(&args.out, &MATRIX_FORMATS, "a matrix")?;
     let seq = &loaded.sequence;
     let metric = args.metric.metric(seq)?;
-    let weighting = args.weights.weighting();
+    let weighting = args.weights.weighting()?;
     if !matches!(weighting, Weighting::Dec) && args.matrix != MatrixKind::Stiffness {
         bail!("--weights other than dec define a stiffness only; use --matrix stiffness");
     }

@@ -58,7 +58,7 @@ pub fn run(args: Args) -> Result<()> {
         fixed_frames: args.fixed_frames.clone(),
         fixed_vertices: args.fixed_vertices.clone(),
         preserve_volume: args.preserve_volume,
-        weighting: args.weights.weighting(),
+        weighting: args.weights.weighting()?,
         solver: args.solver,
     };
     let (out, report) = smooth(&loaded.sequence, &options).with_context(|| args.input.seq.display().to_string())?;

@@ -66,7 +66,7 @@ pub fn run(args: Args) -> Result<()> {
     check()?;
     let seq = &loaded.sequence;
     let metric = args.metric.metric(seq)?;
-    let weighting = args.weights.weighting();
+    let weighting = args.weights.weighting()?;
     let started = std::time::Instant::now();
     let s =
         spectrum(seq, metric, weighting, args.count as usize).with_context(|| args.input.seq.display().to_string())?;
