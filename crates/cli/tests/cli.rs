@@ -75,6 +75,22 @@ fn bad_inputs_are_one_line_errors() {
     fails_with(&["info", quad.to_str().unwrap()], "line 5");
     let o = spacetime(&["info", quad.to_str().unwrap(), "--triangulate"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // A face degenerate in one frame: every command names the sequence (edit used not to).
+    let flat = d.path().join("flat");
+    std::fs::create_dir(&flat).unwrap();
+    std::fs::write(flat.join("0.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n").unwrap();
+    std::fs::write(flat.join("1.obj"), "v 0 0 0\nv 1 0 0\nv 2 0 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n").unwrap();
+    let e = d.path().join("e.json");
+    std::fs::write(&e, r#"{"keyframe": 0, "handles": [{"select": {"vertices": [3]}, "translate": [0.1, 0, 0]}]}"#)
+        .unwrap();
+    let (flat, e, o) = (flat.to_str().unwrap(), e.to_str().unwrap(), d.path().join("o"));
+    let o = o.to_str().unwrap();
+    for args in [
+        vec!["edit", flat, "--edit", e, "--out", o],
+        vec!["smooth", flat, "--alpha", "1", "--strength", "0.1", "--out", o],
+    ] {
+        fails_with(&args, &format!("error: {flat}: frame 1: face 0 (vertices [0, 1, 2]) has zero area"));
+    }
     // A width for weights that have none would be ignored.
     fails_with(
         &["operator", &seq, "--alpha", "1", "--beta", "2", "--out", d.path().join("W.mtx").to_str().unwrap()],

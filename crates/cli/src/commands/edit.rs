@@ -59,7 +59,9 @@ pub fn run(args: Args) -> Result<()> {
         Err(e) if e.is_about_the_edit_file() => {
             return Err(anyhow::Error::new(e).context(args.edit.display().to_string()))
         }
-        o => o?,
+        // Anything else is about the sequence (a face degenerate in some frame), as the
+        // other commands name it.
+        o => o.with_context(|| args.input.seq.display().to_string())?,
     };
     let t_write = Instant::now();
     let out_seq = Sequence::new(seq.surface().clone(), outcome.frames.clone())
