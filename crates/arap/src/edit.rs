@@ -192,9 +192,9 @@ impl WeightsKind {
 
     /// The operator's weighting (`beta` for Gaussian temporal weights); `None` for the
     /// per-frame baseline, which has no spacetime operator.
-    pub fn weighting(self, beta: Option<f64>) -> Option<spacetime_dec::Weighting> {
+    pub fn weighting(self, beta: f64) -> Option<spacetime_dec::Weighting> {
         match self {
-            WeightsKind::Spacetime(kind) => kind.with_given_beta(beta),
+            WeightsKind::Spacetime(kind) => Some(kind.with_beta(beta)),
             WeightsKind::PerFrame => None,
         }
     }
@@ -248,6 +248,9 @@ pub enum Acceleration {
 fn yes() -> bool {
     true
 }
+fn one() -> f64 {
+    1.0
+}
 fn default_tolerance() -> f64 {
     1e-3
 }
@@ -280,10 +283,9 @@ pub struct EditFile {
     /// Space-time weights.
     #[serde(default)]
     pub weights: WeightsKind,
-    /// Width of the gaussian-temporal weights, in frames (default 1); given for other
-    /// weights it is an error, as it would be ignored.
-    #[serde(default)]
-    pub beta: Option<f64>,
+    /// Width of the gaussian-temporal weights, in frames.
+    #[serde(default = "one")]
+    pub beta: f64,
     /// Constraint mode.
     #[serde(default)]
     pub constraints: ConstraintMode,
@@ -527,16 +529,10 @@ fn check_numbers(file: &EditFile) -> Result<(), ArapError> {
             format!("must be 1 to {MAX_ITERATIONS}, got {}", file.max_iterations),
         ));
     }
-    match file.beta {
-        Some(_) if file.weights != WeightsKind::Spacetime(WeightingKind::GaussianTemporal) => {
-            let message =
-                format!("applies only to \"weights\": \"gaussian-temporal\" (these are {})", file.weights.name());
-            return Err(ArapError::invalid("beta", message));
-        }
-        Some(b) if !(b > 0.0 && b.is_finite()) => {
-            return Err(ArapError::invalid("beta", format!("must be positive and finite, got {}", Compact(b))));
-        }
-        _ => {}
+    if file.weights == WeightsKind::Spacetime(WeightingKind::GaussianTemporal)
+        && !(file.beta > 0.0 && file.beta.is_finite())
+    {
+        return Err(ArapError::invalid("beta", format!("must be positive and finite, got {}", Compact(file.beta))));
     }
     if let Some(l) = file.lambda {
         if !(l > 0.0 && l.is_finite()) {

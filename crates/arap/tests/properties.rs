@@ -315,6 +315,21 @@ fn a_stiff_soft_penalty_is_solved_as_the_direct_solver_solves_it() {
     }
 }
 
+/// An edit file with every optional field at its default, as the schema spells them
+/// out (`"weights": "dec"` beside `"beta": 1.0`, which only the Gaussian weights read),
+/// is read as the same edit as the file without them.
+#[test]
+fn an_edit_file_with_its_defaults_spelled_out_is_the_same_edit() {
+    let handles = r#""handles": [{"select": {"vertices": [1]}, "translate": [0.1, 0, 0]}]"#;
+    let defaults = r#", "roi": "all", "anchor_window_ends": true, "keyframe_method": "arap", "weights": "dec",
+        "beta": 1.0, "constraints": "hard", "acceleration": "anderson", "tolerance": 1e-3, "max_iterations": 500"#;
+    let short = EditFile::from_json(&format!(r#"{{"keyframe": 1, "alpha": 1.0, {handles}}}"#)).unwrap();
+    let mut long = EditFile::from_json(&format!(r#"{{"keyframe": 1, "alpha": 1.0, {handles}{defaults}}}"#)).unwrap();
+    // `"roi": "all"` is the default's meaning, written out.
+    assert_eq!(long.roi.take(), Some(spacetime_arap::edit::Roi::All(spacetime_arap::edit::All::All)));
+    assert_eq!(short, long);
+}
+
 #[test]
 fn bad_edits_are_refused_before_any_work() {
     let seq = fixtures::wobbling_sphere(4);
@@ -367,11 +382,6 @@ fn bad_edits_are_refused_before_any_work() {
         ),
         (r#"  [1, []]"#, r#"an edit file is one JSON object, {"keyframe": ..., "handles": [...]} at line 1 column 3"#),
         (" \n\t\n", "the edit file is empty"),
-        // A width for weights that have none would be ignored.
-        (
-            r#"{"keyframe": 1, "beta": 2, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
-            r#"beta: applies only to "weights": "gaussian-temporal" (these are dec)"#,
-        ),
         (
             r#"{"keyframe": 1, "weights": "gaussian-temporal", "beta": 0, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
             "beta: must be positive and finite, got 0",
