@@ -1,7 +1,7 @@
 //! What a mesh file holds before validation: points and polygons, with their locations.
 
 use crate::error::{IoError, Location};
-use spacetime_topology::{TopologyError, Triangle};
+use spacetime_topology::{listed_ids, TopologyError, Triangle};
 use std::path::Path;
 
 /// Points and polygons as read, each polygon with the location it came from.
@@ -58,9 +58,10 @@ impl RawMesh {
                     format!("face {f} refers to vertex {bad} (0-based), but the file has {n} vertices"),
                 ));
             }
-            if let Some(v) = poly.iter().enumerate().find_map(|(i, v)| poly[i + 1..].contains(v).then_some(*v)) {
+            if let Some(v) = repeated_vertex(poly) {
                 // Its fan would hold a triangle with the vertex twice, or a pinch.
-                return Err(IoError::parse(path, loc.clone(), format!("face {f} repeats vertex {v}: {poly:?}")));
+                let message = format!("face {f} repeats vertex {v}: {}", listed_ids(poly));
+                return Err(IoError::parse(path, loc.clone(), message));
             }
             if poly.len() > 3 && polygons == Polygons::Refuse {
                 return Err(IoError::NotTriangle {
@@ -76,9 +77,7 @@ impl RawMesh {
         }
         Ok(out)
     }
-}
 
-impl RawMesh {
     /// Where the faces and the vertex that `e` (an error of [`RawMesh::triangles`]'s
     /// triangles) names stand in the file: `" (face 3: line 8; face 5: line 10)"`. After
     /// fan triangulation a triangle is named with the file's face it came from
@@ -121,6 +120,17 @@ impl RawMesh {
             format!(" ({})", parts.join("; "))
         }
     }
+}
+
+/// A vertex that `poly` holds twice, if any: pairwise for a small polygon, by sorting a
+/// copy for a large one (a hostile file's polygon may hold millions).
+fn repeated_vertex(poly: &[usize]) -> Option<usize> {
+    if poly.len() <= 16 {
+        return poly.iter().enumerate().find_map(|(i, v)| poly[i + 1..].contains(v).then_some(*v));
+    }
+    let mut sorted = poly.to_vec();
+    sorted.sort_unstable();
+    sorted.windows(2).find(|w| w[0] == w[1]).map(|w| w[0])
 }
 
 /// A whitespace tokenizer over text lines that remembers the 1-based line of each token.
@@ -168,5 +178,34 @@ impl<'a> Tokens<'a> {
             };
             self.current = l.split_whitespace();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A polygon that repeats a vertex is refused naming it, at any size; one of a
+    /// million vertices is checked in a moment (pairwise it would take minutes).
+    #[test]
+    fn a_polygon_repeating_a_vertex_is_refused_at_any_size() {
+        for (poly, want) in [(vec![0, 1, 2, 1], Some(1)), (vec![0, 1, 2, 3], None), (vec![2, 2, 0], Some(2))] {
+            assert_eq!(repeated_vertex(&poly), want, "{poly:?}");
+        }
+        let n = 1_000_000;
+        let mut big: Vec<usize> = (0..n).collect();
+        assert_eq!(repeated_vertex(&big), None);
+        big[n - 1] = 500_000;
+        assert_eq!(repeated_vertex(&big), Some(500_000));
+        let mesh = RawMesh {
+            positions: vec![[0.0; 3]; n],
+            position_locations: vec![Location::File; n],
+            polygons: vec![big],
+            polygon_locations: vec![Location::Line(9)],
+        };
+        let started = std::time::Instant::now();
+        let e = mesh.triangles(Path::new("big.obj"), Polygons::FanTriangulate).unwrap_err().to_string();
+        assert_eq!(e, "big.obj: line 9: face 0 repeats vertex 500000: [0, 1, 2, 3, 4, 5, 6, 7] and 999992 more");
+        assert!(started.elapsed().as_secs_f64() < 10.0);
     }
 }

@@ -36,7 +36,7 @@ pub enum TopologyError {
         vertices: [usize; 3],
     },
     /// An edge is shared by more than two faces.
-    #[error("non-manifold edge ({}, {}): shared by {} faces {faces:?}", edge[0], edge[1], faces.len())]
+    #[error("non-manifold edge ({}, {}): shared by {} faces {}", edge[0], edge[1], faces.len(), listed_ids(faces))]
     NonManifoldEdge {
         /// The edge's vertex ids.
         edge: [usize; 2],
@@ -70,6 +70,22 @@ pub enum TopologyError {
         /// The mesh's.
         n_vertices: usize,
     },
+}
+
+/// `ids` as a list for an error, its first eight only where there are more (a hostile
+/// file may put a million faces on one edge, or a million vertices in one polygon, and
+/// an error is one line).
+///
+/// ```
+/// use spacetime_topology::listed_ids;
+/// assert_eq!(listed_ids(&[3, 1]), "[3, 1]");
+/// assert_eq!(listed_ids(&(0..100).collect::<Vec<_>>()), "[0, 1, 2, 3, 4, 5, 6, 7] and 92 more");
+/// ```
+pub fn listed_ids(ids: &[usize]) -> String {
+    match ids.len() {
+        0..=8 => format!("{ids:?}"),
+        n => format!("{:?} and {} more", &ids[..8], n - 8),
+    }
 }
 
 impl TopologyError {

@@ -33,7 +33,7 @@ mod sequence;
 mod summary;
 mod surface;
 
-pub use error::TopologyError;
+pub use error::{listed_ids, TopologyError};
 pub use renumbering::Renumbering;
 pub use sequence::{CellCounts, SequenceComplex};
 pub use summary::TopologySummary;
