@@ -49,7 +49,12 @@ impl SequenceArgs {
             }
             SequenceSource::from_path(&self.seq)
         } else {
-            SequenceSource::Files(std::iter::once(self.seq.clone()).chain(self.more.iter().cloned()).collect())
+            let files: Vec<PathBuf> = std::iter::once(self.seq.clone()).chain(self.more.iter().cloned()).collect();
+            if let Some(dir) = files.iter().find(|f| f.is_dir()) {
+                // Read as a frame, it was "unknown mesh format".
+                anyhow::bail!("{}: is a directory; with --then, SEQ and every --then are frame files", dir.display());
+            }
+            SequenceSource::Files(files)
         };
         let times = match (&self.times, self.fps) {
             (Some(t), _) => FrameTimes::List(t.clone()),

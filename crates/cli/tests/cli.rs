@@ -59,6 +59,10 @@ fn bad_inputs_are_one_line_errors() {
     let seq = fixture(d.path(), "bar", 3);
     fails_with(&["info", &seq, "--times", "0,1"], "3 frames");
     fails_with(&["info", &seq, "--fps", "-2"], "frame rate");
+    let frame = format!("{seq}/0000.obj");
+    for args in [["info", &seq, "--then", &frame], ["info", &frame, "--then", &seq]] {
+        fails_with(&args, &format!("{seq}: is a directory; with --then, SEQ and every --then are frame files"));
+    }
     // A list may have spaces after its commas (" 1" used to be "invalid float literal").
     let o = spacetime(&["info", &seq, "--times", "0, 0.5, 2"]);
     assert!(
