@@ -7,7 +7,7 @@ use nalgebra::{Matrix3, Vector3};
 use rayon::prelude::*;
 use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
 use spacetime_blocktri::faer::Mat;
-use spacetime_blocktri::{DirectSolver, Factorisation, Ordering, Solver};
+use spacetime_blocktri::{BlockTriError, DirectSolver, Factorisation, Ordering, Solver};
 use spacetime_topology::SurfaceTopology;
 
 /// Per-vertex constraint of a static edit: `Some(target)` fixes the vertex there.
@@ -209,8 +209,9 @@ impl StaticProblem {
                 }
                 t.push(Triplet::new(f, f, diag));
             }
-            let m = SparseColMat::try_new_from_triplets(free.len(), free.len(), &t)
-                .map_err(|e| ArapError::invalid("mesh", format!("{e:?}")))?;
+            let m = SparseColMat::try_new_from_triplets(free.len(), free.len(), &t).map_err(|e| {
+                BlockTriError::Kernel { step: "the key frame's matrix assembly", reason: format!("{e:?}") }
+            })?;
             Some(DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Auto)?)
         };
         Ok(Self {
