@@ -60,7 +60,21 @@ fn main() -> ExitCode {
             .unwrap_or_else(|| "unknown".into());
         eprintln!("error: internal error ({msg}); please report it");
     }));
-    let cli = match Cli::try_parse() {
+    // Every option's value may look like a negative number, so that `--count -3` is
+    // refused by the option's own range ("-3 is not in 1..=2000"), not taken for an
+    // unknown flag.
+    use clap::{CommandFactory, FromArgMatches};
+    let command = Cli::command().mut_subcommands(|sub| {
+        sub.mut_args(|a| {
+            let takes_values = a.get_action().takes_values() && !a.is_positional();
+            if takes_values {
+                a.allow_negative_numbers(true)
+            } else {
+                a
+            }
+        })
+    });
+    let cli = match command.try_get_matches().and_then(|m| Cli::from_arg_matches(&m)) {
         Ok(cli) => cli,
         Err(e) => return usage_error(e),
     };

@@ -59,6 +59,18 @@ fn bad_inputs_are_one_line_errors() {
     let seq = fixture(d.path(), "bar", 3);
     fails_with(&["info", &seq, "--times", "0,1"], "3 frames");
     fails_with(&["info", &seq, "--fps", "-2"], "frame rate");
+    // A value that looks like a negative number meets the option's own check, not
+    // "unexpected argument '-3' found".
+    let o = d.path().join("o");
+    let o = o.to_str().unwrap();
+    fails_with(
+        &["spectrum", &seq, "--alpha", "1", "--count", "-3", "--out", o],
+        "invalid value '-3' for '--count <COUNT>': -3 is not in 1..=2000",
+    );
+    fails_with(
+        &["smooth", &seq, "--alpha", "1", "--strength", "1", "--fixed-frames", "-1", "--out", o],
+        "invalid value '-1' for '--fixed-frames <FIXED_FRAMES>'",
+    );
     let frame = format!("{seq}/0000.obj");
     for args in [["info", &seq, "--then", &frame], ["info", &frame, "--then", &seq]] {
         fails_with(&args, &format!("{seq}: is a directory; with --then, SEQ and every --then are frame files"));

@@ -22,10 +22,10 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     steps: usize,
     /// Frames held at their input positions (comma separated, 0-based).
-    #[arg(long, value_delimiter = ',', value_parser = listed::<usize>)]
+    #[arg(long, value_delimiter = ',', value_parser = listed::<usize>, allow_negative_numbers = true)]
     fixed_frames: Vec<usize>,
     /// Vertices held at their input positions in every frame (comma separated, 0-based).
-    #[arg(long, value_delimiter = ',', value_parser = listed::<usize>)]
+    #[arg(long, value_delimiter = ',', value_parser = listed::<usize>, allow_negative_numbers = true)]
     fixed_vertices: Vec<usize>,
     /// Rescale each frame about its centroid to its input volume (closed meshes).
     #[arg(long)]
