@@ -275,10 +275,12 @@ def write_sequence(
     ``format`` is ``"obj"``, ``"ply"`` (binary) or ``"off"``; OBJ and OFF keep every bit
     (shortest round-trip digits). ``names`` default to the files ``seq`` was read from
     (with ``format``'s extension), else ``0000.obj, 0001.obj, ...``; ``names`` given end
-    in ``format``'s extension (a frame is read back by it). Refused: a target
+    in ``format``'s extension (a frame is read back by it) and sort in frame order (a
+    directory is read in natural order: ``2.obj`` before ``10.obj``). Refused: a target
     that is one of ``seq``'s own files or its directory, a target that is not a regular
-    file, two frames under one name, and a directory that already holds other frame
-    files (unless ``force``). Returns the paths written.
+    file, two frames under one name (or under names of one frame, ``1.obj`` and
+    ``01.obj``, or names differing only in case), and a directory that already holds
+    other frame files (unless ``force``). Returns the paths written.
 
     >>> spacetime.write_sequence(seq, "out/", "ply")  # doctest: +SKIP
     """
