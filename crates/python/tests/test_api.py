@@ -162,6 +162,8 @@ def test_wrong_arguments_name_the_argument(call, needle):
         (lambda: spacetime.read_sequence("x", times=[0, "1"]), "times[1] must be a number, got str"),
         (lambda: spacetime.read_sequence("x", triangulate=1), "triangulate must be True or False, got int"),
         (lambda: spacetime.write_sequence(_tiny_sequence(), "o", force="no"), "force must be True or False, got str"),
+        # str() would name the frame "b'0.obj'".
+        (lambda: spacetime.write_sequence(_tiny_sequence(), "o", names=[b"0.obj", b"1.obj"]), "names[0] must be a file name (str), got bytes"),
         (
             lambda: spacetime.smooth(_tiny_sequence(), alpha=1.0, strength=1.0, preserve_volume="False"),
             "preserve_volume must be True or False, got str",

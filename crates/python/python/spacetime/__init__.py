@@ -210,6 +210,16 @@ def _flag(value: Any, name: str) -> bool:
     raise TypeError(f"{name} must be True or False, got {type(value).__name__}")
 
 
+def _file_name(value: Any, name: str) -> str:
+    """``value``, a file name as ``str`` (or a path-like of one): a ``TypeError`` naming
+    ``name`` for anything else (``str()`` would make ``b"0.obj"`` the name ``b'0.obj'``)."""
+    if isinstance(value, (str, os.PathLike)):
+        v = os.fspath(value)
+        if isinstance(v, str):
+            return v
+    raise TypeError(f"{name} must be a file name (str), got {type(value).__name__}")
+
+
 def _inner(value: Any, cls: type, name: str) -> Any:
     """The Rust object behind ``value``, a ``cls``; a ``TypeError`` naming ``name`` else."""
     if not isinstance(value, cls):
@@ -288,7 +298,7 @@ def write_sequence(
         _inner(seq, Sequence, "seq"),
         os.fspath(dir),
         format,
-        None if names is None else [str(n) for n in names],
+        None if names is None else [_file_name(n, f"names[{i}]") for i, n in enumerate(names)],
         _flag(force, "force"),
     )
     return [os.fspath(p) for p in written]
