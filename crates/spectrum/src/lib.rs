@@ -135,13 +135,19 @@ fn check_count(count: usize, n: usize) -> Result<(), SpectrumError> {
 }
 
 /// `HKS(x, t) = sum_i exp(-lambda_i t) phi_i(x)^2` over the spectrum's pairs, for each
-/// `t` of `times` (positive, finite): one `K V` vector per time, frame-major.
+/// `t` of `times` (positive, finite, each once): one `K V` vector per time, frame-major.
 pub fn heat_kernel_signature(s: &Spectrum, times: &[f64]) -> Result<Vec<Vec<f64>>, SpectrumError> {
     if let Some(t) = times.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
         return Err(SpectrumError::Invalid {
             option: "hks",
             message: format!("times must be positive and finite, got {t}"),
         });
+    }
+    if let Some((j, i)) = (1..times.len()).find_map(|i| times[..i].iter().position(|u| *u == times[i]).map(|j| (j, i)))
+    {
+        // Two equal columns: likely a typo for another time.
+        let message = format!("times {j} and {i} are both {}", times[i]);
+        return Err(SpectrumError::Invalid { option: "hks", message });
     }
     let n = s.vectors.nrows();
     Ok(times

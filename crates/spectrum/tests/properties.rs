@@ -174,6 +174,9 @@ fn the_heat_kernel_signature_is_its_definition() {
         }
     }
     assert!(heat_kernel_signature(&s, &[0.0]).is_err());
+    // A time given twice would be two equal columns: likely a typo for another.
+    let e = heat_kernel_signature(&s, &[0.1, 1.0, 0.1]).unwrap_err().to_string();
+    assert!(e.contains("hks") && e.contains("times 0 and 2 are both 0.1"), "{e}");
 }
 
 #[test]

@@ -27,7 +27,7 @@ pub struct Args {
     count: u32,
     #[command(flatten)]
     weights: WeightArgs,
-    /// Heat kernel signature times, comma separated (positive).
+    /// Heat kernel signature times, comma separated (positive, each once, at most 64).
     #[arg(long, value_delimiter = ',', value_parser = listed::<f64>, allow_hyphen_values = true)]
     hks: Vec<f64>,
     /// Output directory (created if needed).
@@ -45,8 +45,15 @@ fn npy(rows: usize, cols: usize, at: impl Fn(usize, usize) -> f64) -> Result<Vec
     Ok(bytes)
 }
 
+/// Most heat kernel signature times: `hks.png` shows a row of pictures for each.
+const MAX_HKS_TIMES: usize = 64;
+
 /// Runs `spacetime spectrum`.
 pub fn run(args: Args) -> Result<()> {
+    if args.hks.len() > MAX_HKS_TIMES {
+        // hks.png has a row of pictures per time.
+        bail!("--hks: at most {MAX_HKS_TIMES} times, got {}", args.hks.len());
+    }
     let loaded = args.input.load()?;
     let mut inputs = Inputs::default();
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
