@@ -14,8 +14,8 @@ pub struct Args {
     /// bar | bending-bar | twisting-cylinder | wobbling-sphere
     name: String,
     /// Number of frames K (1 to 10000).
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=MAX_FRAMES as u64))]
-    frames: u64,
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES as i64))]
+    frames: u32,
     /// Output directory (created if needed); frames are written as 0000.obj, 0001.obj, ...
     #[arg(long)]
     out: PathBuf,
@@ -27,8 +27,8 @@ pub struct Args {
     force: bool,
     /// wobbling-sphere only: icosphere subdivisions, 10 4^s + 2 vertices (default 2:
     /// 162; 6: 40,962, with 48 frames about 2 million vertex-frames).
-    #[arg(long, value_parser = clap::value_parser!(u64).range(0..=7))]
-    subdivisions: Option<u64>,
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=7))]
+    subdivisions: Option<u32>,
 }
 
 /// Most frames a fixture is generated with.
@@ -54,7 +54,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let seq = match (args.subdivisions, args.name.as_str()) {
         (Some(s), "wobbling-sphere") => {
-            let vertices = 10 * 4usize.pow(s as u32) + 2;
+            let vertices = 10 * 4usize.pow(s) + 2;
             if vertices * frames > MAX_VERTEX_FRAMES {
                 bail!(
                     "wobbling-sphere with --subdivisions {s} has {vertices} vertices, so {frames} frames would be {} \
