@@ -71,6 +71,17 @@ fn bad_inputs_are_one_line_errors() {
         &["smooth", &seq, "--alpha", "1", "--strength", "1", "--fixed-frames", "-1", "--out", o],
         "invalid value '-1' for '--fixed-frames <FIXED_FRAMES>'",
     );
+    let many: Vec<String> = (1..=65).map(|t| t.to_string()).collect();
+    let many = many.join(",");
+    for (hks, needle) in
+        [(many.as_str(), "--hks: at most 64 times, got 65"), ("1,2,1", "hks: times 0 and 2 are both 1")]
+    {
+        fails_with(&["spectrum", &seq, "--alpha", "1", "--count", "3", "--hks", hks, "--out", o], needle);
+    }
+    fails_with(
+        &["fixture", "bar", "--frames", "-1", "--out", o],
+        "invalid value '-1' for '--frames <FRAMES>': -1 is not in 1..=10000",
+    );
     let frame = format!("{seq}/0000.obj");
     for args in [["info", &seq, "--then", &frame], ["info", &frame, "--then", &seq]] {
         fails_with(&args, &format!("{seq}: is a directory; with --then, SEQ and every --then are frame files"));

@@ -89,7 +89,8 @@ pub fn run(args: Args) -> Result<()> {
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
     let img = strip(&refs, &spaced(first.n_frames(), columns), args.size);
     write_png(&args.out, &img)?;
-    println!("wrote {} x {} filmstrip to {}", img.width(), img.height(), args.out.display());
+    let every = if columns < args.columns as usize { format!(", all {columns} frames") } else { String::new() };
+    println!("wrote {} x {} filmstrip to {}{every}", img.width(), img.height(), args.out.display());
     Ok(())
 }
 
