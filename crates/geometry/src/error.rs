@@ -90,6 +90,14 @@ pub enum GeometryError {
     /// A frame rate must be positive and finite.
     #[error("the frame rate must be positive and finite, got {}", Compact(*.0))]
     InvalidFrameRate(f64),
+    /// A frame rate so small that the last frame's time `(K - 1) / fps` overflows.
+    #[error("the frame rate {} makes frame {frame}'s time {frame} / fps infinite; choose a larger rate or give the times", Compact(*fps))]
+    FrameRateOverflow {
+        /// The frame rate.
+        fps: f64,
+        /// The last frame, `K - 1`.
+        frame: usize,
+    },
     /// A coordinate beyond [`MAX_COORDINATE`](crate::MAX_COORDINATE) in magnitude.
     #[error("frame {frame}, vertex {vertex}: coordinate {axis} = {} is outside the supported range |{axis}| <= {}", Compact(*value), Compact(crate::MAX_COORDINATE))]
     CoordinateOutOfRange {

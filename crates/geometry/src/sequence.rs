@@ -43,6 +43,10 @@ impl Sequence {
         if !(fps.is_finite() && fps > 0.0) {
             return Err(GeometryError::InvalidFrameRate(fps));
         }
+        let last = self.n_frames() - 1;
+        if !(last as f64 / fps).is_finite() {
+            return Err(GeometryError::FrameRateOverflow { fps, frame: last });
+        }
         let times = (0..self.n_frames()).map(|k| k as f64 / fps).collect();
         self.with_times(times)
     }
@@ -219,6 +223,11 @@ mod tests {
         let s = s.with_frame_rate(25.0).unwrap();
         assert_eq!(s.dt(1), 1.0 / 25.0 * 2.0 - 1.0 / 25.0);
         assert!(fixtures::bar(2).with_frame_rate(0.0).is_err());
+        // 1 / 1e-320 overflows: the error names the rate, not a time the user never gave.
+        let err = fixtures::bar(3).with_frame_rate(1e-320).unwrap_err();
+        assert!(matches!(err, GeometryError::FrameRateOverflow { frame: 2, .. }), "{err}");
+        assert!(err.to_string().contains("frame 2's time 2 / fps infinite"), "{err}");
+        assert_eq!(fixtures::bar(1).with_frame_rate(1e-320).unwrap().times(), &[0.0]);
     }
 
     #[test]
