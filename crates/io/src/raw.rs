@@ -36,7 +36,13 @@ impl RawMesh {
                 return Err(IoError::parse(
                     path,
                     self.position_locations[i].clone(),
-                    format!("vertex {i}: coordinate {} is {}, not a finite number", ['x', 'y', 'z'][a], p[a]),
+                    format!(
+                        "vertex {i}: coordinate {} is {}{}, not a finite number",
+                        ['x', 'y', 'z'][a],
+                        p[a],
+                        // A text `1e5000` reads as inf.
+                        if p[a].is_infinite() { " (or beyond the largest double, 1.8e308)" } else { "" }
+                    ),
                 ));
             }
         }

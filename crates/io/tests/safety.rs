@@ -264,6 +264,10 @@ fn valid_text_variants_are_read() {
     std::fs::write(&bad, b"v 0 0 0\nv 1 \xE9 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     let e = read_mesh(&bad, Polygons::Refuse).unwrap_err().to_string();
     assert!(e.contains("bad.obj: line 2") && e.contains("not a number"), "{e}");
+    // A number beyond f64's range reads as inf; the error says why the file's 1e5000 is inf.
+    std::fs::write(&bad, b"v 0 0 0\nv 1 1e5000 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let e = read_mesh(&bad, Polygons::Refuse).unwrap_err().to_string();
+    assert!(e.contains("line 2") && e.contains("coordinate y is inf (or beyond the largest double"), "{e}");
     // OFF with colour columns on faces and vertices, a COFF header and a BOM.
     let off = d.path().join("c.off");
     std::fs::write(
