@@ -234,6 +234,15 @@ impl FrameOutputArgs {
     pub fn write_frames(&self, names: &[String], seq: &spacetime_geometry::Sequence) -> Result<()> {
         let options = spacetime_io::FrameWriteOptions { force: self.force };
         spacetime_io::write_frames_by_name(&self.out, names, seq, &options)?;
+        note_other_frames(&self.out, names, self.force);
         Ok(())
+    }
+}
+
+/// After a `--force` write of frames `names` into `dir`, says on standard error which
+/// other frame files there will join them when the directory is read back.
+pub fn note_other_frames(dir: &std::path::Path, names: &[String], force: bool) {
+    if let Some(line) = spacetime_io::joining_frames(dir, names).filter(|_| force) {
+        eprintln!("note: {line}");
     }
 }

@@ -221,7 +221,12 @@ fn a_sequence_is_not_written_over_other_frames_unless_forced() {
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 1);
     let mut forced = args.to_vec();
     forced.push("--force");
-    assert!(spacetime(&forced).status.success());
+    let run = spacetime(&forced);
+    assert!(run.status.success());
+    // Forced, the write says which files will join it.
+    let note = String::from_utf8_lossy(&run.stderr);
+    assert!(note.starts_with("note: ") && note.contains("1 other frame file(s) (stale.obj)"), "{note}");
+    assert_eq!(note.lines().count(), 1, "{note}");
     // Two inputs of one name.
     let (a, b) = (s.root.join("a"), s.root.join("b"));
     std::fs::create_dir(&a).unwrap();

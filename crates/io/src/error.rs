@@ -198,7 +198,13 @@ pub fn error_line(e: &(dyn std::error::Error + 'static)) -> String {
         }
         cause = c.source();
     }
-    msg.chars()
+    plain_line(&msg)
+}
+
+/// `text` as one plain terminal line: line breaks become spaces, other control
+/// characters (from a file name) are written escaped (`\u{1b}`).
+pub fn plain_line(text: &str) -> String {
+    text.chars()
         .map(|c| match c {
             '\n' | '\r' => " ".to_string(),
             c if c.is_control() => c.escape_debug().to_string(),

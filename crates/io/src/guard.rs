@@ -246,21 +246,8 @@ pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<
     if force {
         return Ok(());
     }
-    let Ok(entries) = std::fs::read_dir(dir) else {
-        return Ok(()); // absent: created empty
-    };
-    let mut others: Vec<String> = entries
-        .filter_map(|e| e.ok())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        // Hidden files (`._0001.obj`) are no frames when the directory is read back; a
-        // compressed one (`0009.obj.gz`) would stop it being read.
-        .filter(|n| {
-            let frame = Format::from_path(Path::new(n)).is_some() || crate::read::is_compressed_frame(Path::new(n));
-            !n.starts_with('.') && frame && !seen.contains_key(n.as_str())
-        })
-        .collect();
+    let others = other_frame_files(dir, names);
     if !others.is_empty() {
-        others.sort_by(|a, b| natural_cmp(a, b));
         return Err(output_error(
             dir,
             format!(
@@ -273,6 +260,42 @@ pub fn check_frame_targets(dir: &Path, names: &[String], force: bool) -> Result<
         ));
     }
     Ok(())
+}
+
+/// After a forced write of `names` into `dir`, one plain line saying which other frame
+/// files there join them when the directory is read back; `None` where there are none.
+pub fn joining_frames(dir: &Path, names: &[String]) -> Option<String> {
+    let others = other_frame_files(dir, names);
+    let first = others.first()?;
+    let more = if others.len() > 1 { ", ..." } else { "" };
+    let line = format!(
+        "{} also holds {} other frame file(s) ({first}{more}), which join these {} frames when it is read back",
+        dir.display(),
+        others.len(),
+        names.len()
+    );
+    Some(crate::error::plain_line(&line))
+}
+
+/// The frame files in `dir` other than `names`, in natural order: those a directory read
+/// would add to a sequence written there as `names` (hidden files are skipped; a
+/// compressed frame such as `0009.obj.gz` counts, since it stops the read). Empty where
+/// `dir` is absent.
+pub fn other_frame_files(dir: &Path, names: &[String]) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let names: std::collections::HashSet<&str> = names.iter().map(String::as_str).collect();
+    let mut others: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| {
+            let frame = Format::from_path(Path::new(n)).is_some() || crate::read::is_compressed_frame(Path::new(n));
+            !n.starts_with('.') && frame && !names.contains(n.as_str())
+        })
+        .collect();
+    others.sort_by(|a, b| natural_cmp(a, b));
+    others
 }
 
 /// Checks that `names`, written into one directory, read back as the frames they hold:

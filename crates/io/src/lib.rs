@@ -40,8 +40,8 @@ mod write;
 
 pub use error::{error_line, IoError, Location};
 pub use guard::{
-    check_directory_output, check_frame_targets, check_parent_exists, check_replaceable, output_format, resolve_path,
-    Inputs,
+    check_directory_output, check_frame_targets, check_parent_exists, check_replaceable, joining_frames,
+    other_frame_files, output_format, resolve_path, Inputs,
 };
 pub use info::{BoundingBox, SequenceInfo, SlabMotion, Stats};
 pub use natural::natural_cmp;

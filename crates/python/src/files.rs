@@ -48,11 +48,18 @@ pub fn write_sequence(
         return Err(message(format!("{} names for {} frames", names.len(), seq.seq.n_frames())));
     }
     let inputs = inputs(seq);
-    py.detach(|| {
-        inputs.check_output_dir(&dir, &names, force)?;
-        write_frames(&dir, &names, &seq.seq, frame_format, &FrameWriteOptions { force })
-    })
-    .map_err(|e| to_py(&e, None))
+    let written = py
+        .detach(|| {
+            inputs.check_output_dir(&dir, &names, force)?;
+            write_frames(&dir, &names, &seq.seq, frame_format, &FrameWriteOptions { force })
+        })
+        .map_err(|e| to_py(&e, None))?;
+    if let Some(line) = spacetime_io::joining_frames(&dir, &names).filter(|_| force) {
+        // Warned at the caller of the Python wrapper.
+        let text = std::ffi::CString::new(line).unwrap_or_default();
+        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 2)?;
+    }
+    Ok(written)
 }
 
 /// `export_gltf(seq, path)`: glTF 2.0 binary, one morph target per frame.

@@ -61,6 +61,10 @@ def test_written_frames_read_back_bit_for_bit(tmp_path, fixture_dir):
         back = spacetime.read_sequence(tmp_path / fmt)
         assert np.array_equal(np.asarray(back.frames).view(np.uint64), np.asarray(seq.frames).view(np.uint64))
         assert np.array_equal(back.faces, seq.faces)
+    # Forced over a longer sequence, the write warns of the frames that join it.
+    with pytest.warns(UserWarning, match=r"also holds 1 other frame file\(s\) \(0002.obj\), which join these 2"):
+        spacetime.write_sequence(spacetime.Sequence(np.asarray(seq.frames)[:2], seq.faces), tmp_path / "obj", force=True)
+    assert len(spacetime.read_sequence(tmp_path / "obj").frames) == 3
     spacetime.export_gltf(seq, tmp_path / "a.glb")
     assert (tmp_path / "a.glb").read_bytes()[:4] == b"glTF"
     spacetime.render(seq, tmp_path / "a.png", compare=seq, columns=3, size=64)

@@ -80,6 +80,7 @@ pub fn run(args: Args) -> Result<()> {
     let ext = format.read_as().extension();
     let names: Vec<String> = (0..frames).map(|k| format!("{k:04}.{ext}")).collect();
     write_frames(&args.out, &names, &seq, format, &FrameWriteOptions { force: args.force })?;
+    crate::input::note_other_frames(&args.out, &names, args.force);
     println!(
         "wrote {} of '{}' ({} vertices) to {}",
         super::counted(seq.n_frames(), "frame"),

@@ -37,6 +37,7 @@ pub fn run(args: Args) -> Result<()> {
         .with_context(|| args.input.seq.display().to_string())?;
     inputs.check_output_dir(&args.out, &names, args.force)?;
     write_frames_by_name(&args.out, &names, &noisy, &FrameWriteOptions { force: args.force })?;
+    crate::input::note_other_frames(&args.out, &names, args.force);
     println!(
         "added noise of sigma {} x the diagonal (seed {}) to {}; wrote {}",
         spacetime_geometry::Compact(args.sigma),
