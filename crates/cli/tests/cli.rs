@@ -422,6 +422,20 @@ fn spectrum_writes_its_files_and_refuses_bad_counts() {
     for f in ["spectrum.png", "eigenfunctions.png", "hks.npy", "hks.png"] {
         assert!(out.join(f).is_file(), "{f}");
     }
+    assert_eq!(r["files"].as_array().unwrap().len(), 6);
+    // Again without --hks: the report lists what this run wrote, and the earlier run's
+    // hks files are named as such.
+    let o = spacetime(&["spectrum", &seq, "--alpha", "1", "--count", "8", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eigenvalues.json")).unwrap()).unwrap();
+    assert!(r["files"].as_array().unwrap().iter().all(|f| !f.as_str().unwrap().starts_with("hks")), "{r}");
+    let notes = stderr(&o);
+    assert!(
+        notes.contains("hks.npy is from an earlier run") && notes.contains("hks.png is from an earlier run"),
+        "{notes}"
+    );
+    assert_eq!(notes.lines().count(), 2, "{notes}");
     let o2 = d.path().join("s2");
     let o2 = o2.to_str().unwrap();
     fails_with(&["spectrum", &seq, "--alpha", "1", "--count", "0", "--out", o2], "--count");

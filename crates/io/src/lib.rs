@@ -38,7 +38,7 @@ mod raw;
 mod read;
 mod write;
 
-pub use error::{error_line, IoError, Location};
+pub use error::{error_line, plain_line, IoError, Location};
 pub use guard::{
     check_directory_output, check_frame_targets, check_parent_exists, check_replaceable, joining_frames,
     other_frame_files, output_format, resolve_path, Inputs,

@@ -83,11 +83,19 @@ pub fn run(args: Args) -> Result<()> {
     create_output_dir(out, "the spectrum")?;
     let (k, v) = s.dims;
     let n = k * v;
+    let shown: Vec<usize> = (0..s.values.len()).filter(|&i| Some(i) != s.constant).take(4).collect();
+    // eigenfunctions.png needs a pair beside the constant; hks.* need --hks.
+    let written: Vec<&str> = files
+        .iter()
+        .copied()
+        .filter(|f| !(f.starts_with("hks") && hks.is_none() || *f == "eigenfunctions.png" && shown.is_empty()))
+        .collect();
     let report = json!({
         "eigenvalues": s.values, "residuals": s.residuals, "constant": s.constant, "alpha": s.alpha,
         "frames": k, "vertices": v, "weights": weighting.name(), "solver": s.stats, "seconds": seconds,
         "eigenvectors": {"file": "eigenvectors.npy", "shape": [n, s.values.len()], "rows": "frame-major, k*V + i",
             "normalised": "M-orthonormal"},
+        "files": written,
     });
     write_atomic(&out.join("eigenvalues.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     write_atomic(&out.join("eigenvectors.npy"), &npy(n, s.values.len(), |r, c| s.vectors[(r, c)])?)?;
@@ -101,13 +109,12 @@ pub fn run(args: Args) -> Result<()> {
         (640, 400),
     )?;
     write_png(&out.join("spectrum.png"), &plot)?;
-    let shown: Vec<usize> = (0..s.values.len()).filter(|&i| Some(i) != s.constant).take(4).collect();
     let rows: Vec<(String, Vec<f64>)> = shown
         .iter()
         .map(|&i| (format!("phi_{i} ({})", short(s.values[i])), (0..n).map(|a| s.vectors[(a, i)]).collect()))
         .collect();
     let frames = spaced(k, 6);
-    if !rows.is_empty() {
+    if written.contains(&"eigenfunctions.png") {
         write_png(&out.join("eigenfunctions.png"), &scalar_strip(seq, &rows, &frames, 150))?;
     }
     if let Some(h) = &hks {
@@ -122,6 +129,10 @@ pub fn run(args: Args) -> Result<()> {
             })
             .collect();
         write_png(&out.join("hks.png"), &scalar_strip(seq, &rows, &frames, 150))?;
+    }
+    for stale in files.iter().filter(|f| !written.contains(f)).map(|f| out.join(f)).filter(|p| p.exists()) {
+        let line = format!("note: {} is from an earlier run; this one did not write it", stale.display());
+        eprintln!("{}", spacetime_io::plain_line(&line));
     }
     println!(
         "{} eigenpairs in {seconds:.2} s (lambda {} .. {}, largest residual {}); wrote {}",
