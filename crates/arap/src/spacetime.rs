@@ -163,10 +163,18 @@ fn covariance(spokes: impl Iterator<Item = Spoke>) -> (Matrix4<f64>, f64) {
 
 /// `sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2` from [`covariance`]'s `S_a` and `Q_a`:
 /// `|dp|^2 - 2 dp . R dr + |R dr|^2` per spoke, `|R dr| = |dr|` and
-/// `sum_b w_ab dp . R dr = tr(R_a S_a)`.
+/// `sum_b w_ab dp . R dr = tr(R_a S_a)`. Near rest that is a difference of two nearly
+/// equal sums, rounded to about `1e-16 Q_a`, which may fall below zero; a sum of squares
+/// does not, so it is taken as zero there (which is nearer the true value; a NaN stays
+/// NaN).
 #[inline(always)]
 fn vertex_energy(s: &Matrix4<f64>, q: f64, r: &Matrix4<f64>) -> f64 {
-    q - 2.0 * r.component_mul(&s.transpose()).sum()
+    let e = q - 2.0 * r.component_mul(&s.transpose()).sum();
+    if e < 0.0 {
+        0.0
+    } else {
+        e
+    }
 }
 
 /// Every window vertex as `(sqrt(alpha) t^k, x, y, z)`, frame-major.
@@ -1221,6 +1229,24 @@ mod tests {
                 rows.map(|a| vertex_energy(&s[a], q[a], &other[a]) + problem.penalty_energy(&moved, a)).sum();
             let d = direct(&moved, &other);
             assert!((from_covariances - d).abs() < 1e-12 * d, "{from_covariances} against {d}");
+        }
+    }
+
+    /// At rest every vertex's energy is zero, and the covariance form `Q_a - 2 tr(R_a
+    /// S_a)` is a difference of two equal sums: its rounding may not make the energy a
+    /// user sees negative (it was `-3.8e-15` for a zero move of the bar).
+    #[test]
+    fn the_energy_at_rest_is_not_negative() {
+        for seq in [fixtures::bar(5), fixtures::wobbling_sphere(6)] {
+            let key = seq.frame(3).to_vec();
+            let options = SpacetimeOptions { constraints: ConstraintMode::Hard, ..hard_pcg_options(1e-3) };
+            let free = vec![true; seq.n_vertices()];
+            let problem = SpacetimeProblem::new(&seq, 3, &key, &free, &options, &mut Timings::default()).unwrap();
+            let e = problem.local_step_into(&problem.rest, &mut Vec::<Matrix4<f32>>::new());
+            let scale: f64 = (0..problem.rest.len())
+                .map(|a| problem.spokes(&problem.rest, a).map(|(w, dr, _)| w * dr.norm_squared()).sum::<f64>())
+                .sum();
+            assert!((0.0..1e-14 * scale).contains(&e), "{e} (scale {scale})");
         }
     }
 
