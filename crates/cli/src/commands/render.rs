@@ -89,7 +89,11 @@ pub fn run(args: Args) -> Result<()> {
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
     let img = strip(&refs, &spaced(first.n_frames(), columns), args.size);
     write_png(&args.out, &img)?;
-    let every = if columns < args.columns as usize { format!(", all {columns} frames") } else { String::new() };
+    let every = match columns {
+        _ if columns == args.columns as usize => String::new(),
+        1 => ", its only frame".to_string(),
+        _ => format!(", all {columns} frames"),
+    };
     println!("wrote {} x {} filmstrip to {}{every}", img.width(), img.height(), args.out.display());
     Ok(())
 }
