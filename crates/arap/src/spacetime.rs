@@ -164,9 +164,10 @@ fn covariance(spokes: impl Iterator<Item = Spoke>) -> (Matrix4<f64>, f64) {
 /// `sum_b w_ab |(p'_a - p'_b) - R_a (p_a - p_b)|^2` from [`covariance`]'s `S_a` and `Q_a`:
 /// `|dp|^2 - 2 dp . R dr + |R dr|^2` per spoke, `|R dr| = |dr|` and
 /// `sum_b w_ab dp . R dr = tr(R_a S_a)`. Near rest that is a difference of two nearly
-/// equal sums, rounded to about `1e-16 Q_a`, which may fall below zero; a sum of squares
-/// does not, so it is taken as zero there (which is nearer the true value; a NaN stays
-/// NaN).
+/// equal sums, rounded to about `1e-16 Q_a`, which may fall below zero; the energy, a sum
+/// of squares with positive weights (every weighting's `w_ab` is: the dec weights are
+/// Hodge stars of barycentric dual areas), does not, so it is taken as zero there (which
+/// is nearer the true value; a NaN stays NaN).
 #[inline(always)]
 fn vertex_energy(s: &Matrix4<f64>, q: f64, r: &Matrix4<f64>) -> f64 {
     let e = q - 2.0 * r.component_mul(&s.transpose()).sum();
