@@ -268,8 +268,10 @@ pub fn joining_frames(dir: &Path, names: &[String]) -> Option<String> {
     let others = other_frame_files(dir, names);
     let first = others.first()?;
     let more = if others.len() > 1 { ", ..." } else { "" };
+    let compressed = others.iter().find(|n| crate::read::is_compressed_frame(Path::new(n)));
+    let stops = compressed.map(|n| format!("; {n}, compressed, stops the read")).unwrap_or_default();
     let line = format!(
-        "{} also holds {} other frame file(s) ({first}{more}), which join these {} frames when it is read back",
+        "{} also holds {} other frame file(s) ({first}{more}), which join these {} frames when it is read back{stops}",
         dir.display(),
         others.len(),
         names.len()

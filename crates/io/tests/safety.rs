@@ -158,6 +158,13 @@ fn a_sequence_write_is_all_or_nothing() {
     std::fs::write(beside.join("0009.obj.gz"), "").unwrap();
     let e = write_frames(&beside, &names, &moved, FrameFormat::Obj, &FrameWriteOptions::default()).unwrap_err();
     assert!(e.to_string().contains("1 other frame file(s) (0009.obj.gz)"), "{e}");
+    // What a forced write then says of them (the hidden file is none).
+    let note = spacetime_io::joining_frames(&beside, &names).unwrap();
+    assert!(
+        note.contains("also holds 1 other frame file(s) (0009.obj.gz)") && note.contains("compressed, stops the read"),
+        "{note}"
+    );
+    assert_eq!(spacetime_io::joining_frames(&beside, &[names.clone(), vec!["0009.obj.gz".into()]].concat()), None);
     write_frames(&out, &others, &moved, FrameFormat::Obj, &FrameWriteOptions { force: true }).unwrap();
     // Rewriting the same names is not "other files"; no temporary or backup file stays.
     write_frames(&out, &names, &moved, FrameFormat::Obj, &FrameWriteOptions { force: true }).unwrap();
