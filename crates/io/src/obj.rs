@@ -83,7 +83,10 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
                     } else if i < 0 {
                         n + i
                     } else {
-                        return Err(bad());
+                        let face = m.polygons.len();
+                        return Err(err(format!(
+                            "face {face}: '{t}': vertex indices start at 1 (or count back from -1)"
+                        )));
                     };
                     if zero_based < 0 {
                         return Err(err(format!(
@@ -217,6 +220,8 @@ mod tests {
         for f in ["1 2 3", "1/1 2/2 3/3", "1//1 2//2 3//3", "1/1/1 2/2/2 3/3/3", "1/ 2/ 3/", "-3 -2/-1 -1//-1"] {
             assert_eq!(read(&format!("{three}f {f}\n")).unwrap().polygons, vec![vec![0, 1, 2]], "{f}");
         }
+        let e = read(&format!("{three}f 0/1 2 3\n")).unwrap_err();
+        assert_eq!(e, "a.obj: line 10: face 0: '0/1': vertex indices start at 1 (or count back from -1)");
         for corner in ["1/a", "1//x", "1/1/1/1", "1/1.5"] {
             let e = read(&format!("{three}f {corner} 2 3\n")).unwrap_err();
             assert_eq!(e, format!("a.obj: line 10: face 0: '{corner}' is not a vertex index"));
