@@ -5,7 +5,7 @@ use crate::natural::{frame_key, natural_cmp};
 use crate::raw::{Polygons, RawMesh};
 use crate::{obj, off, ply, Format};
 use rayon::prelude::*;
-use spacetime_geometry::{Mesh, Sequence, Vector3};
+use spacetime_geometry::{GeometryError, Mesh, Sequence, Vector3};
 use spacetime_topology::{SurfaceTopology, Triangle};
 use std::borrow::Cow;
 use std::collections::HashMap;
@@ -157,6 +157,9 @@ pub fn read_raw(path: &Path) -> Result<(RawMesh, Format), IoError> {
     if bytes.is_empty() {
         return Err(IoError::parse(path, Location::File, "the file is empty"));
     }
+    if matches!(format, Format::Obj | Format::Off) {
+        check_no_nul(&bytes, path, format)?;
+    }
     let raw = match format {
         Format::Obj => obj::parse_obj(&String::from_utf8_lossy(&bytes), path)?,
         Format::Off => off::parse_off(&String::from_utf8_lossy(&bytes), path)?,
@@ -169,6 +172,23 @@ pub fn read_raw(path: &Path) -> Result<(RawMesh, Format), IoError> {
         return Err(IoError::parse(path, Location::File, "no faces"));
     }
     Ok((raw, format))
+}
+
+/// A text format's file holds no NUL byte: one is a binary file, UTF-16 text, or a
+/// tail zero-filled by a crash or a failed copy, which an OBJ reader would skip as an
+/// unknown statement, losing what the zeros replaced without a word.
+fn check_no_nul(bytes: &[u8], path: &Path, format: Format) -> Result<(), IoError> {
+    let Some(at) = bytes.iter().position(|&b| b == 0) else { return Ok(()) };
+    let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+    let kind = match bytes {
+        [0xFF, 0xFE, ..] | [0xFE, 0xFF, ..] => "UTF-16 text (save it as UTF-8)",
+        _ => "binary or damaged (zeros where text was, as a crash or a failed copy leaves)",
+    };
+    Err(IoError::parse(
+        path,
+        Location::Line(line),
+        format!("byte {at} is NUL: the file is {kind}, not {} text", format.name()),
+    ))
 }
 
 fn to_points(raw: &RawMesh) -> Vec<Vector3<f64>> {
@@ -293,7 +313,7 @@ pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<L
     for frame in rest {
         points.push(frame?);
     }
-    let geometry_err = |source| IoError::Geometry { context: describe(&files, &source), source };
+    let geometry_err = |e| IoError::Geometry { context: describe(source, &files, &e), source: e };
     let mut sequence = Sequence::new(surface, points).map_err(geometry_err)?;
     sequence = match &options.times {
         FrameTimes::Indices => sequence,
@@ -303,9 +323,24 @@ pub fn read_sequence(source: &SequenceSource, options: &ReadOptions) -> Result<L
     Ok(LoadedSequence { sequence, files, format })
 }
 
-fn describe(files: &[PathBuf], e: &spacetime_geometry::GeometryError) -> String {
-    match e {
-        spacetime_geometry::GeometryError::NonFiniteCoordinate { frame, .. } => files[*frame].display().to_string(),
-        _ => files.first().map(|p| p.parent().unwrap_or(p).display().to_string()).unwrap_or_default(),
+/// What a geometry error is about: the frame's file where it names a frame, else the
+/// sequence (its directory, its one file, or its first and last files).
+fn describe(source: &SequenceSource, files: &[PathBuf], e: &GeometryError) -> String {
+    let frame = match e {
+        GeometryError::NonFiniteCoordinate { frame, .. }
+        | GeometryError::CoordinateOutOfRange { frame, .. }
+        | GeometryError::VertexCount { frame, .. }
+        | GeometryError::DegenerateEdge { frame, .. }
+        | GeometryError::DegenerateFace { frame, .. } => Some(*frame),
+        _ => None,
+    };
+    match (frame.and_then(|k| files.get(k)), source) {
+        (Some(file), _) => file.display().to_string(),
+        (None, SequenceSource::Directory(dir)) => dir.display().to_string(),
+        (None, SequenceSource::Files(_)) => match files {
+            [one] => one.display().to_string(),
+            [first, .., last] => format!("{} .. {}", first.display(), last.display()),
+            [] => String::new(),
+        },
     }
 }

@@ -138,6 +138,39 @@ fn times_from_a_list_or_a_rate() {
     assert!(e.to_string().contains("strictly increasing"), "{e}");
 }
 
+/// A geometry error names the file it is about: the frame's file for a coordinate out
+/// of range, the sequence for its times. A single file was named by its parent, and
+/// one in the working directory by an empty name: "error: : frame 0, vertex 0: ...".
+#[test]
+fn a_geometry_error_names_the_file_or_the_sequence() {
+    let dir = tempfile::tempdir().unwrap();
+    let files = write_seq(dir.path(), &fixtures::bar(3), FrameFormat::Obj, "obj");
+    let text = std::fs::read_to_string(&files[1]).unwrap().replacen("v ", "v 1e200 0 0 # ", 1);
+    std::fs::write(&files[1], text).unwrap();
+    let read = |src: &SequenceSource, times: FrameTimes| {
+        read_sequence(src, &ReadOptions { times, ..Default::default() }).unwrap_err().to_string()
+    };
+    let e = read(&SequenceSource::Directory(dir.path().to_path_buf()), FrameTimes::Indices);
+    assert_eq!(
+        e,
+        format!(
+            "{}: frame 1, vertex 0: coordinate x = 1e200 is outside the supported range |x| <= 1e100",
+            files[1].display()
+        )
+    );
+    let e = read(&SequenceSource::Files(vec![files[1].clone()]), FrameTimes::Indices);
+    assert!(e.starts_with(&format!("{}: frame 0, vertex 0: coordinate x = 1e200", files[1].display())), "{e}");
+    let e = read(&SequenceSource::Files(vec![files[0].clone(), files[2].clone()]), FrameTimes::List(vec![1.0, 1.0]));
+    assert_eq!(
+        e,
+        format!(
+            "{} .. {}: frame times must be strictly increasing: t[1] = 1 after t[0] = 1",
+            files[0].display(),
+            files[2].display()
+        )
+    );
+}
+
 /// Writes the bar's 3 frames as OBJ and lets `corrupt` edit the text of frame `k`.
 fn corrupted(k: usize, corrupt: impl Fn(String) -> String) -> (tempfile::TempDir, String) {
     let dir = tempfile::tempdir().unwrap();

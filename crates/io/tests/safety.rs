@@ -275,6 +275,19 @@ fn valid_text_variants_are_read() {
     std::fs::write(&bad, b"v 0 0 0\nv 1 1e5000 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     let e = read_mesh(&bad, Polygons::Refuse).unwrap_err().to_string();
     assert!(e.contains("line 2") && e.contains("coordinate y is inf (or beyond the largest double"), "{e}");
+    // A zero-filled tail (a crash, a failed copy) was read as an unknown statement and
+    // skipped; a NUL byte in OBJ or OFF text is an error naming where it starts.
+    std::fs::write(&bad, b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n\0\0\0\0").unwrap();
+    let e = read_mesh(&bad, Polygons::Refuse).unwrap_err().to_string();
+    assert!(e.contains("bad.obj: line 5: byte 32 is NUL: the file is binary or damaged"), "{e}");
+    let utf16: Vec<u8> = [0xFF, 0xFE].into_iter().chain("v 0 0 0\n".bytes().flat_map(|b| [b, 0])).collect();
+    std::fs::write(&bad, utf16).unwrap();
+    let e = read_mesh(&bad, Polygons::Refuse).unwrap_err().to_string();
+    assert!(e.ends_with("line 1: byte 3 is NUL: the file is UTF-16 text (save it as UTF-8), not OBJ text"), "{e}");
+    let nul_off = d.path().join("z.off");
+    std::fs::write(&nul_off, b"OFF\n3 1 0\n0 0 0\n1 0 0\n0\x001 0\n3 0 1 2\n").unwrap();
+    let e = read_mesh(&nul_off, Polygons::Refuse).unwrap_err().to_string();
+    assert!(e.ends_with("z.off: line 5: byte 23 is NUL: the file is binary or damaged (zeros where text was, as a crash or a failed copy leaves), not OFF text"), "{e}");
     // OFF with colour columns on faces and vertices, a COFF header and a BOM.
     let off = d.path().join("c.off");
     std::fs::write(
