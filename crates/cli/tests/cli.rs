@@ -325,6 +325,10 @@ fn view_writes_one_page_and_refuses_what_it_cannot_show() {
     // Another frame count, and a path that is no sequence.
     let short = fixture(&dir.path().join("short"), "bending-bar", 3);
     fails_with(&["view", &bar, "--compare", &short, "--out", page.to_str().unwrap()], "3 frames, the first 4");
+    // A filmstrip's compared row says the same (it said only "needs the same triangles
+    // and frame count" before, not which differs).
+    let film = dir.path().join("film.png");
+    fails_with(&["render", &bar, "--compare", &short, "--out", film.to_str().unwrap()], "3 frames, the first 4");
     fails_with(&["view", "/nonexistent", "--out", page.to_str().unwrap()], "no such file");
     // A non-finite coordinate names its file and line, as every reader does.
     let broken = dir.path().join("broken");

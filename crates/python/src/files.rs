@@ -98,9 +98,7 @@ pub fn render(
     }
     let mut rows = vec![("input".to_string(), &seq.seq)];
     if let Some(c) = compare {
-        if c.seq.surface().faces() != seq.seq.surface().faces() || c.seq.n_frames() != seq.seq.n_frames() {
-            return Err(message("compare needs the same triangles and frame count as the sequence"));
-        }
+        spacetime_viz::check_comparable(&seq.seq, &c.seq).map_err(|e| message(format!("compare: {e}")))?;
         rows.push(("compare".to_string(), &c.seq));
     }
     py.detach(|| {

@@ -231,6 +231,10 @@ def test_documented_operation_errors(tmp_path, fixture_dir):
         ),
         (lambda: spacetime.export_gltf(seq, d / "0000.obj"), "refusing to overwrite an input"),
         (lambda: spacetime.render(seq, tmp_path / "r.png", columns=0), "columns must be 1 to 64"),
+        (
+            lambda: spacetime.render(seq, tmp_path / "r.png", compare=spacetime.read_sequence(fixture_dir("bar", 4))),
+            "compare: the compared sequence has 4 frames, the first 3",
+        ),
         (lambda: spacetime.view(seq, d / "0001.obj"), "refusing to overwrite an input"),
         (lambda: spacetime.view(seq, tmp_path / "v.html", color="red"), 'color must be "displacement" or "none"'),
         (

@@ -15,6 +15,7 @@
 
 mod camera;
 mod colormap;
+mod compare;
 mod filmstrip;
 mod gltf;
 mod plot;
@@ -25,6 +26,7 @@ mod viewer;
 
 pub use camera::Camera;
 pub use colormap::{diverging, viridis};
+pub use compare::{check_comparable, CompareError};
 pub use filmstrip::{beside, filmstrip, legend};
 pub use gltf::{glb_bytes, GltfError, GLB_FORMAT};
 pub use plot::{line_plot, PlotError, Series, YScale};

@@ -7,7 +7,7 @@
 //! little-endian `f32`), centred on and divided by the radius of every frame's bounding
 //! box, so any coordinate range the library accepts keeps `f32`'s relative precision.
 
-use crate::bounds;
+use crate::{bounds, check_comparable, CompareError};
 use base64::Engine;
 use serde_json::json;
 use spacetime_geometry::{Compact, Sequence, Vector3};
@@ -42,24 +42,9 @@ pub struct ViewedSequence<'a> {
 /// Why a page cannot be written.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum ViewerError {
-    /// The compared sequence has other triangles or another frame count.
-    #[error(
-        "the compared sequence has {got} {what}, the first {expected}; it needs the same triangles and frame count"
-    )]
-    Mismatch {
-        /// `vertices`, `faces` or `frames`.
-        what: &'static str,
-        /// The compared sequence's.
-        got: usize,
-        /// The first sequence's.
-        expected: usize,
-    },
-    /// The compared sequence's triangles differ from the first's.
-    #[error("face {face} of the compared sequence has other vertices than the first's; it needs the same triangles")]
-    OtherTriangles {
-        /// The first face that differs (0-based).
-        face: usize,
-    },
+    /// The compared sequence cannot be shown beside the first.
+    #[error(transparent)]
+    Compare(#[from] CompareError),
     /// Every vertex of every frame is at one point (or the box is beyond `f64`).
     #[error("the bounding box of every frame has size {}: there is nothing a camera can frame", Compact(*size))]
     NothingToDraw {
@@ -137,17 +122,7 @@ pub fn viewer_html(
 ) -> Result<String, ViewerError> {
     let a = first.sequence;
     if let Some(b) = second.map(|s| s.sequence) {
-        let checks = [
-            ("vertices", b.n_vertices(), a.n_vertices()),
-            ("frames", b.n_frames(), a.n_frames()),
-            ("faces", b.surface().faces().len(), a.surface().faces().len()),
-        ];
-        if let Some(&(what, got, expected)) = checks.iter().find(|(_, g, e)| g != e) {
-            return Err(ViewerError::Mismatch { what, got, expected });
-        }
-        if let Some(face) = (0..a.surface().faces().len()).find(|&f| b.surface().faces()[f] != a.surface().faces()[f]) {
-            return Err(ViewerError::OtherTriangles { face });
-        }
+        check_comparable(a, b)?;
     }
     let sequences: Vec<&ViewedSequence> = std::iter::once(first).chain(second).collect();
     check_viewer_size(a.n_frames(), a.n_vertices(), sequences.len())?;

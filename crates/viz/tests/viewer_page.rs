@@ -4,7 +4,8 @@
 use base64::Engine;
 use spacetime_geometry::{fixtures, Sequence, Vector3};
 use spacetime_viz::{
-    check_viewer_size, glb_bytes, viewer_html, ViewedSequence, ViewerColour, ViewerError, MAX_VIEWER_POSITION_BYTES,
+    check_viewer_size, glb_bytes, viewer_html, CompareError, ViewedSequence, ViewerColour, ViewerError,
+    MAX_VIEWER_POSITION_BYTES,
 };
 
 /// The JSON data of a page.
@@ -99,7 +100,7 @@ fn bad_pairs_and_empty_boxes_are_refused_with_what_is_wrong() {
     let a = fixtures::bar(3);
     let b = fixtures::bar(4);
     let err = viewer_html(&view(&a, "a"), Some(&view(&b, "b")), ViewerColour::Displacement, "t").unwrap_err();
-    assert_eq!(err, ViewerError::Mismatch { what: "frames", got: 4, expected: 3 });
+    assert_eq!(err, ViewerError::Compare(CompareError::Mismatch { what: "frames", got: 4, expected: 3 }));
     assert!(err.to_string().contains("4 frames, the first 3"), "{err}");
     // Same counts, one face reordered differently.
     let mut faces = a.surface().faces().to_vec();
@@ -107,7 +108,7 @@ fn bad_pairs_and_empty_boxes_are_refused_with_what_is_wrong() {
     let surface = spacetime_topology::SurfaceTopology::new(a.n_vertices(), faces).unwrap();
     let c = Sequence::new(surface, (0..3).map(|k| a.frame(k).to_vec()).collect()).unwrap();
     let err = viewer_html(&view(&a, "a"), Some(&view(&c, "c")), ViewerColour::Displacement, "t").unwrap_err();
-    assert_eq!(err, ViewerError::OtherTriangles { face: 5 });
+    assert_eq!(err, ViewerError::Compare(CompareError::OtherTriangles { face: 5 }));
     // Every vertex at one point.
     let point = Sequence::new(a.surface().clone(), vec![vec![Vector3::new(1.0, 2.0, 3.0); a.n_vertices()]; 2]).unwrap();
     let err = viewer_html(&view(&point, "p"), None, ViewerColour::Displacement, "t").unwrap_err();

@@ -4,7 +4,7 @@ use crate::input::{add_inputs, load_with_compare, SequenceArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_geometry::Sequence;
 use spacetime_io::{write_atomic, Inputs};
-use spacetime_viz::image;
+use spacetime_viz::{check_comparable, image};
 pub use spacetime_viz::{comparison_strip as strip, spaced};
 use std::path::PathBuf;
 
@@ -81,9 +81,7 @@ pub fn run(args: Args) -> Result<()> {
     check_drawable(&first, &args.input.seq)?;
     let mut rows = vec![("input".to_string(), first.clone())];
     if let (Some(other), Some(s)) = (&args.compare, compared) {
-        if s.surface().faces() != first.surface().faces() || s.n_frames() != first.n_frames() {
-            bail!("{}: --compare needs the same triangles and frame count as the input", other.display());
-        }
+        check_comparable(&first, &s).map_err(|e| anyhow::anyhow!("{}: {e}", other.display()))?;
         rows.push(("compare".to_string(), s));
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();

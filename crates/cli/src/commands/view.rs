@@ -72,7 +72,7 @@ pub fn write_view(
         // A mismatch is the compared sequence's; anything else is the page's as a whole,
         // named by its first sequence.
         let at = match (&e, second) {
-            (ViewerError::Mismatch { .. } | ViewerError::OtherTriangles { .. }, Some((_, path))) => path,
+            (ViewerError::Compare(_), Some((_, path))) => path,
             _ => first.1,
         };
         anyhow::anyhow!("{}: {e}", at.display())
