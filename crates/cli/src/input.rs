@@ -62,7 +62,12 @@ impl SequenceArgs {
             (None, None) => FrameTimes::Indices,
         };
         let polygons = if self.triangulate { Polygons::FanTriangulate } else { Polygons::Refuse };
-        Ok(read_sequence(&source, &ReadOptions { polygons, times })?)
+        let by_position = !matches!(times, FrameTimes::List(_));
+        let loaded = read_sequence(&source, &ReadOptions { polygons, times })?;
+        if let Some(line) = spacetime_io::numbering_gap(&loaded.files).filter(|_| by_position && self.more.is_empty()) {
+            eprintln!("note: {}: {line}", self.seq.display());
+        }
+        Ok(loaded)
     }
 }
 

@@ -49,6 +49,31 @@ fn info_json_describes_a_fixture() {
     assert_eq!(j["complex"]["temporal_edges"], 11 * 272);
 }
 
+/// A directory whose frame numbers jump (a file missing) is read, with a note on
+/// standard error naming the jump; not where the times are given, nor with none.
+#[test]
+fn a_gap_in_the_frame_numbers_is_noted() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "bar", 4);
+    let o = spacetime(&["info", &seq, "--json"]);
+    assert!(o.status.success() && stderr(&o).is_empty(), "{}", stderr(&o));
+    std::fs::remove_file(Path::new(&seq).join("0002.obj")).unwrap();
+    let o = spacetime(&["info", &seq, "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["frames"], 3);
+    assert_eq!(
+        stderr(&o),
+        format!(
+            "note: {seq}: the frame numbers step by 1 but jump from 1 to 3 (0001.obj to 0003.obj): 1 frame file(s) \
+             may be missing there; frames are timed by position, not number (0003.obj is frame 2), so that time \
+             step is as long as the others\n"
+        )
+    );
+    let o = spacetime(&["info", &seq, "--times", "0,1,3"]);
+    assert!(o.status.success() && stderr(&o).is_empty(), "{}", stderr(&o));
+}
+
 #[test]
 fn bad_inputs_are_one_line_errors() {
     let d = tempfile::tempdir().unwrap();

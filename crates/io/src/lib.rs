@@ -44,7 +44,7 @@ pub use guard::{
     other_frame_files, output_format, resolve_path, Inputs,
 };
 pub use info::{BoundingBox, SequenceInfo, SlabMotion, Stats};
-pub use natural::natural_cmp;
+pub use natural::{natural_cmp, numbering_gap};
 pub use obj::{obj_string, parse_obj};
 pub use off::{off_string, parse_off};
 pub use ply::{parse_ply, ply_bytes, PlyEncoding};

@@ -1,8 +1,9 @@
 //! Natural ("human") order of file names (`2.obj < 10.obj`), the order a directory's
-//! frames are read in, and the key under which two names are one frame (`7.obj`, `07.ply`).
+//! frames are read in, the key under which two names are one frame (`7.obj`, `07.ply`),
+//! and the gaps in a sequence's numbering.
 
 use std::cmp::Ordering;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Compares two names chunk by chunk: runs of ASCII digits by numeric value (leading
 /// zeros ignored, then fewer zeros first), other text byte by byte.
@@ -63,4 +64,56 @@ pub(crate) fn frame_key(p: &Path) -> String {
         key.push(c);
     }
     key
+}
+
+/// Where the numbers of frame files named alike (`frame_0001.obj`, `frame_0002.obj`:
+/// one text around their last run of digits) stop stepping evenly: the first step
+/// longer than the shortest, as one plain line, or `None` (fewer than three files, names
+/// not alike, or even steps, as in `0.obj, 2.obj, 4.obj`). Frames are timed by their
+/// position, not their number, so a missing file makes that time step as long as the
+/// others without a word.
+///
+/// ```
+/// use spacetime_io::numbering_gap;
+/// use std::path::PathBuf;
+/// let files = |names: &[&str]| names.iter().map(PathBuf::from).collect::<Vec<_>>();
+/// assert_eq!(numbering_gap(&files(&["f_01.obj", "f_02.obj", "f_03.obj"])), None);
+/// let gap = numbering_gap(&files(&["d/1.obj", "d/2.obj", "d/4.obj", "d/5.obj"])).unwrap();
+/// assert!(gap.starts_with("the frame numbers step by 1 but jump from 2 to 4 (2.obj to 4.obj)"), "{gap}");
+/// ```
+pub fn numbering_gap(files: &[PathBuf]) -> Option<String> {
+    if files.len() < 3 {
+        return None;
+    }
+    let parts: Vec<(&str, u64, &str)> = files.iter().map(|f| numbered(f)).collect::<Option<_>>()?;
+    if parts.iter().any(|&(pre, _, post)| (pre, post) != (parts[0].0, parts[0].2)) {
+        return None;
+    }
+    let numbers: Vec<u64> = parts.iter().map(|p| p.1).collect();
+    let steps: Vec<u64> = numbers.windows(2).map(|w| w[1].checked_sub(w[0])).collect::<Option<_>>()?;
+    let shortest = *steps.iter().min()?;
+    let at = steps.iter().position(|&s| s != shortest)?;
+    let name = |k: usize| files[k].file_name().unwrap_or_default().to_string_lossy().into_owned();
+    let missing = (steps[at] / shortest.max(1)).saturating_sub(1).max(1);
+    let line = format!(
+        "the frame numbers step by {shortest} but jump from {} to {} ({} to {}): {missing} frame file(s) may be \
+         missing there; frames are timed by position, not number ({} is frame {}), so that time step is as long as \
+         the others",
+        numbers[at],
+        numbers[at + 1],
+        name(at),
+        name(at + 1),
+        name(at + 1),
+        at + 1
+    );
+    Some(crate::error::plain_line(&line))
+}
+
+/// A file stem's text before its last run of ASCII digits, that run's value, and the
+/// text after it; `None` without digits or beyond `u64`.
+fn numbered(p: &Path) -> Option<(&str, u64, &str)> {
+    let stem = p.file_stem()?.to_str()?;
+    let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
+    let start = stem[..end].rfind(|c: char| !c.is_ascii_digit()).map_or(0, |i| i + 1);
+    Some((&stem[..start], stem[start..end].parse().ok()?, &stem[end..]))
 }

@@ -356,3 +356,38 @@ fn written_files_are_readable_by_others_as_ordinary_files() {
     let mode = std::fs::metadata(&path).unwrap().permissions().mode() & 0o777;
     assert_eq!(mode & 0o644, 0o644, "mode {mode:o}");
 }
+
+/// A gap in the numbering of frames named alike is found where it is, and even steps,
+/// names not alike, and numbers beyond `u64` are no gap.
+#[test]
+fn a_gap_in_the_frame_numbers_is_named() {
+    let files = |names: &[&str]| names.iter().map(|n| Path::new("d").join(n)).collect::<Vec<_>>();
+    let gap = |names: &[&str]| numbering_gap(&files(names));
+    let e = gap(&["m_0000.obj", "m_0001.obj", "m_0002.ply", "m_0005.obj", "m_0006.obj"]).unwrap();
+    assert_eq!(
+        e,
+        "the frame numbers step by 1 but jump from 2 to 5 (m_0002.ply to m_0005.obj): 2 frame file(s) may be missing \
+         there; frames are timed by position, not number (m_0005.obj is frame 3), so that time step is as long as \
+         the others"
+    );
+    // Steps of 10 with one of 20: one file missing.
+    assert!(gap(&["10.obj", "20.obj", "40.obj"]).unwrap().contains("step by 10 but jump from 20 to 40"));
+    // The natural order's classic 1, 2, 10 is a jump too.
+    assert!(gap(&["1.obj", "2.obj", "10.obj"]).unwrap().contains("7 frame file(s)"));
+    for even in [
+        &["0.obj", "2.obj", "4.obj", "6.obj"][..],
+        &["a1.obj", "a2.obj"],
+        &["a1.obj", "b2.obj", "a4.obj"],
+        &["x.obj", "y.obj", "z.obj"],
+        &["1_a.obj", "2_a.obj", "4_b.obj"],
+        &["1.obj", "2.obj", "99999999999999999999999.obj"],
+    ] {
+        assert_eq!(gap(even), None, "{even:?}");
+    }
+    // From a directory read, in its order.
+    let dir = tempfile::tempdir().unwrap();
+    let written = write_seq(dir.path(), &fixtures::bar(4), FrameFormat::Obj, "obj");
+    std::fs::rename(&written[3], dir.path().join("9.obj")).unwrap();
+    let loaded = read_dir(dir.path()).unwrap();
+    assert!(numbering_gap(&loaded.files).unwrap().contains("jump from 3 to 9 (3.obj to 9.obj)"));
+}

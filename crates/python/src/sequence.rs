@@ -146,6 +146,7 @@ pub fn read_sequence<'py>(
     fps: Option<f64>,
     triangulate: bool,
 ) -> PyResult<(PySequence, Arrays<'py>)> {
+    let by_position = times.is_none();
     let loaded = py.detach(|| {
         if std::fs::symlink_metadata(&path).is_err() {
             return Err(message(format!("{}: no such file or directory", path.display())));
@@ -159,6 +160,11 @@ pub fn read_sequence<'py>(
         let polygons = if triangulate { Polygons::FanTriangulate } else { Polygons::Refuse };
         read(&SequenceSource::from_path(&path), &ReadOptions { polygons, times }).map_err(|e| to_py(&e, None))
     })?;
+    if let Some(line) = spacetime_io::numbering_gap(&loaded.files).filter(|_| by_position) {
+        // Warned at the caller of the Python wrapper.
+        let text = std::ffi::CString::new(format!("{}: {line}", path.display())).unwrap_or_default();
+        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 2)?;
+    }
     let out = arrays(py, &loaded.sequence)?;
     let LoadedSequence { sequence, files, format } = loaded;
     Ok((PySequence { seq: sequence, source: Some(Source { path, files, format }) }, out))

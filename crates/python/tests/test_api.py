@@ -1,6 +1,7 @@
 """Files, editing, errors, memory and threads: each against the CLI or an independent fact."""
 
 import json
+import warnings
 import threading
 import time
 
@@ -65,6 +66,14 @@ def test_written_frames_read_back_bit_for_bit(tmp_path, fixture_dir):
     with pytest.warns(UserWarning, match=r"also holds 1 other frame file\(s\) \(0002.obj\), which join these 2"):
         spacetime.write_sequence(spacetime.Sequence(np.asarray(seq.frames)[:2], seq.faces), tmp_path / "obj", force=True)
     assert len(spacetime.read_sequence(tmp_path / "obj").frames) == 3
+    # A directory whose numbers jump reads with a warning naming the jump, unless timed.
+    (tmp_path / "obj" / "0002.obj").rename(tmp_path / "obj" / "0005.obj")
+    (tmp_path / "obj" / "0003.obj").write_bytes((tmp_path / "obj" / "0000.obj").read_bytes())
+    with pytest.warns(UserWarning, match=r"jump from 1 to 3 \(0001.obj to 0003.obj\): 1 frame file\(s\)"):
+        assert len(spacetime.read_sequence(tmp_path / "obj").frames) == 4
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        spacetime.read_sequence(tmp_path / "obj", times=[0, 1, 3, 5])
     spacetime.export_gltf(seq, tmp_path / "a.glb")
     assert (tmp_path / "a.glb").read_bytes()[:4] == b"glTF"
     spacetime.render(seq, tmp_path / "a.png", compare=seq, columns=3, size=64)

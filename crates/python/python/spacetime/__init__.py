@@ -260,7 +260,9 @@ def read_sequence(
     ``times`` gives one time per frame (strictly increasing), ``fps`` the frame rate
     (``t^k = k / fps``); by default ``t^k = k``. ``triangulate`` fan-triangulates
     polygons instead of refusing them. Every frame must have frame 0's vertex count and
-    face list. The arrays returned own Rust's buffers (no copy).
+    face list. The arrays returned own Rust's buffers (no copy). Frames are timed by
+    position: where the numbers of a directory's files jump (``1.obj, 2.obj, 4.obj``: a
+    file missing?) without ``times``, a ``UserWarning`` names the jump.
 
     >>> seq = spacetime.read_sequence("frames/", fps=24)  # doctest: +SKIP
     """
