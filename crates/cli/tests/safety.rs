@@ -95,6 +95,7 @@ fn no_command_overwrites_an_input_through_any_alias() {
     let aliases = [
         s.frames[0].clone(),
         s.root.join("sub/../seq/0001.obj"),
+        s.root.join("new/../seq/0001.obj"),
         s.root.join("link.obj"),
         s.root.join("seqlink/0002.obj"),
         s.root.join("hard.obj"),
@@ -125,13 +126,28 @@ fn no_command_overwrites_an_input_through_any_alias() {
         assert!(e.contains("would join that sequence"), "{a:?}: {e}");
         s.assert_unchanged(&s.inputs(a[0]));
     }
-    // The sequence directory itself, and through a link, as the edit's output.
-    let before = s.inputs("edit");
-    for dir in [s.seq.clone(), s.root.join("seqlink"), s.root.join("sub/../seq")] {
-        let a = ["edit", s.seq.to_str().unwrap(), "--edit", s.edit.to_str().unwrap(), "--out", dir.to_str().unwrap()];
-        let e = one_line_error(&spacetime(&a), &a);
-        assert!(e.contains("is the sequence directory"), "{e}");
-        s.assert_unchanged(&before);
+    // The sequence directory itself, through a link, and through `..` after
+    // directories that do not exist yet, as each directory output. `seq/new/..` was
+    // taken for a new directory: `new` was created and every frame replaced.
+    let dirs = [
+        s.seq.clone(),
+        s.root.join("seqlink"),
+        s.root.join("sub/../seq"),
+        s.seq.join("new/.."),
+        s.root.join("a/b/../../seq"),
+    ];
+    for dir in dirs {
+        let d = dir.to_str().unwrap();
+        for args in s.commands(d).into_iter().filter(|a| matches!(a[0].as_str(), "edit" | "smooth" | "noise")) {
+            let a: Vec<&str> = args.iter().map(|x| x.as_str()).collect();
+            if a.contains(&"--report") {
+                continue;
+            }
+            let before = s.inputs(a[0]);
+            let e = one_line_error(&spacetime(&a), &a);
+            assert!(e.contains("is the sequence directory"), "{a:?}: {e}");
+            s.assert_unchanged(&before);
+        }
     }
 }
 

@@ -8,7 +8,7 @@
 //! | a sequence is written into a directory that holds no other frame files, unless forced | [`check_frame_targets`] |
 //! | two frames never share an output name | [`check_frame_targets`] |
 //! | a written sequence reads back in its frame order, each frame once (natural order, no two names of one frame, none differing only in case) | [`check_frame_targets`] |
-//! | a new output directory is not named `-` or as a mesh file (`bar.obj`) | [`check_directory_output`] |
+//! | a new output directory is not named `-` or as a mesh file (`bar.obj`), nor goes up (`..`) out of a directory still to be created | [`check_directory_output`] |
 //!
 //! ```
 //! use spacetime_io::Inputs;
@@ -169,8 +169,10 @@ pub fn check_replaceable(path: &Path) -> Result<PathBuf, IoError> {
 /// Checks that `dir`, where `what` (e.g. "a sequence") is written as files in a
 /// directory, is one: an existing directory, or a new name that can be created (its
 /// nearest existing ancestor a directory), is not `-` (standard output is not written
-/// to) and does not end in a frame file's extension (`bar.obj` would be a directory
-/// where a mesh file was meant).
+/// to), does not end in a frame file's extension (`bar.obj` would be a directory
+/// where a mesh file was meant) and has no `..` after a directory still to be created
+/// (`out/new/..` is `out` once `new` is made, and every check of a new, empty
+/// directory would be of the wrong place).
 ///
 /// ```
 /// use std::path::Path;
@@ -189,6 +191,24 @@ pub fn check_directory_output(dir: &Path, what: &str) -> Result<(), IoError> {
     if dir == Path::new("-") {
         let message = format!("{what} is written as files in a directory, never to standard output: name a directory");
         return Err(output_error(dir, message));
+    }
+    let mut prefix = PathBuf::new();
+    let mut missing: Option<PathBuf> = None;
+    for part in dir.components() {
+        if part == std::path::Component::ParentDir {
+            if let Some(m) = &missing {
+                let message = format!(
+                    "goes up ('..') out of {}, which does not exist: name the directory without it ({})",
+                    m.display(),
+                    resolve_path(dir).display()
+                );
+                return Err(output_error(dir, message));
+            }
+        }
+        prefix.push(part);
+        if missing.is_none() && std::fs::symlink_metadata(&prefix).is_err() {
+            missing = Some(prefix.clone());
+        }
     }
     // The nearest existing ancestor must be a directory for `dir` to be created in it.
     if let Some((a, m)) = dir.ancestors().skip(1).find_map(|a| {
@@ -372,8 +392,10 @@ impl Inputs {
         self.find(path).map(|(_, _, what)| what.as_str())
     }
 
+    /// The input `path` is, by identity; a path that does not exist yet is taken where
+    /// it will be ([`resolve_path`]): `bar/new/..` is `bar` once `new` is created.
     fn find(&self, path: &Path) -> Option<&(Identity, PathBuf, String)> {
-        let id = identity(path)?;
+        let id = identity(path).or_else(|| identity(&resolve_path(path)))?;
         self.entries.iter().find(|(i, _, _)| *i == id)
     }
 
@@ -444,9 +466,12 @@ impl Inputs {
 }
 
 /// `path` made absolute with symbolic links and `..` resolved as far as it exists (the
-/// longest existing ancestor canonicalised, the rest appended lexically): two paths
-/// that name the same place, existing or not, resolve equal.
+/// longest existing prefix of its components canonicalised, the rest applied
+/// lexically, `..` dropping the component before it): two paths that name the same
+/// place, existing or not, resolve equal. `bar/new/..` is `bar`, though `bar/new` does
+/// not exist yet: creating it makes it so.
 pub fn resolve_path(path: &Path) -> PathBuf {
+    use std::path::Component;
     if let Ok(c) = std::fs::canonicalize(path) {
         return c;
     }
@@ -455,26 +480,19 @@ pub fn resolve_path(path: &Path) -> PathBuf {
     } else {
         std::env::current_dir().map(|d| d.join(path)).unwrap_or_else(|_| path.to_path_buf())
     };
-    let mut rest = Vec::new();
-    let mut base = absolute.as_path();
-    loop {
-        if let Ok(c) = std::fs::canonicalize(base) {
-            let mut out = c;
-            for part in rest.iter().rev() {
-                if *part == std::ffi::OsStr::new("..") {
+    let parts: Vec<Component> = absolute.components().collect();
+    for existing in (1..parts.len()).rev() {
+        let Ok(mut out) = std::fs::canonicalize(parts[..existing].iter().collect::<PathBuf>()) else { continue };
+        for part in &parts[existing..] {
+            match part {
+                Component::ParentDir => {
                     out.pop();
-                } else if *part != std::ffi::OsStr::new(".") {
-                    out.push(part);
                 }
+                Component::Normal(name) => out.push(name),
+                Component::CurDir | Component::RootDir | Component::Prefix(_) => {}
             }
-            return out;
         }
-        match (base.parent(), base.file_name()) {
-            (Some(parent), Some(name)) => {
-                rest.push(name.to_os_string());
-                base = parent;
-            }
-            _ => return absolute,
-        }
+        return out;
     }
+    absolute
 }

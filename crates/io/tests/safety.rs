@@ -20,6 +20,7 @@ fn every_alias_of_an_input_is_refused_as_an_output() {
     let d = tempfile::tempdir().unwrap();
     let seq_dir = d.path().join("seq");
     let files = bar_dir(&seq_dir, 3);
+    let before = bytes_of(&files);
     let mut inputs = Inputs::default();
     inputs.add_sequence(&seq_dir, &files, "sequence");
     std::fs::create_dir(d.path().join("sub")).unwrap();
@@ -32,6 +33,7 @@ fn every_alias_of_an_input_is_refused_as_an_output() {
     let aliases = [
         files[0].clone(),
         d.path().join("sub/../seq/0001.obj"),
+        d.path().join("new/../seq/0001.obj"),
         d.path().join("seq/./0002.obj"),
         #[cfg(unix)]
         d.path().join("link.obj"),
@@ -50,9 +52,36 @@ fn every_alias_of_an_input_is_refused_as_an_output() {
         let e = inputs.check_output_dir(&d.path().join("dirlink"), &[], true).unwrap_err().to_string();
         assert!(e.contains("sequence directory"), "{e}");
     }
+    // Through `..` after directories that do not exist yet (which a write creates): the
+    // sequence directory still. `seq/new/..` was taken for a new directory.
+    for alias in ["seq/new/..", "new/../seq", "a/b/../../seq/", "seq/new/../../seq"] {
+        let e = inputs.check_output_dir(&d.path().join(alias), &["0000.obj".into()], true).unwrap_err().to_string();
+        assert!(e.contains("is the sequence directory"), "{alias}: {e}");
+    }
+    let canonical = std::fs::canonicalize(d.path()).unwrap();
+    assert_eq!(resolve_path(&d.path().join("seq/new/..")), canonical.join("seq"));
+    assert_eq!(resolve_path(&d.path().join("new/./x/../y")), canonical.join("new/y"));
+    // A directory of other frames, not an input, through `..` after a directory still
+    // to be created: refused even when forced, where it was taken for a new, empty
+    // directory and its frames replaced without --force.
+    let other = d.path().join("other");
+    bar_dir(&other, 2);
+    for force in [false, true] {
+        let e = check_frame_targets(&other.join("new/.."), &["0000.obj".into()], force).unwrap_err().to_string();
+        assert!(
+            e.ends_with(&format!(
+                "new/..: goes up ('..') out of {}, which does not exist: name the directory without it ({})",
+                other.join("new").display(),
+                canonical.join("other").display()
+            )),
+            "{e}"
+        );
+    }
+    check_frame_targets(&d.path().join("sub/../fresh"), &["0000.obj".into()], false).unwrap();
     // An unrelated path is fine, and nothing above touched the inputs.
     inputs.check_output(&d.path().join("W.mtx")).unwrap();
-    assert_eq!(bytes_of(&files), bytes_of(&files));
+    assert_eq!(bytes_of(&files), before);
+    assert!(!d.path().join("seq/new").exists() && !d.path().join("new").exists(), "a check creates nothing");
 }
 
 #[test]

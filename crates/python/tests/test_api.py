@@ -223,6 +223,7 @@ def test_documented_operation_errors(tmp_path, fixture_dir):
         (lambda: spacetime.operator(seq, alpha=1, beta=2.0), 'beta applies only to weights="gaussian-temporal"'),
         (lambda: spacetime.operator(seq, alpha=1).block(0, 3), "block (0, 3) does not exist"),
         (lambda: spacetime.write_sequence(seq, d), "is the sequence directory"),
+        (lambda: spacetime.write_sequence(seq, d / "new" / "..", force=True), "is the sequence directory"),
         (lambda: spacetime.write_sequence(seq, tmp_path / "o", "stl"), 'format must be "obj", "ply" or "off"'),
         (lambda: spacetime.write_sequence(seq, tmp_path / "o", names=["a.obj"] * 3), "would both be written as 'a.obj'"),
         (
