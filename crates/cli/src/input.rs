@@ -17,14 +17,38 @@ pub struct SequenceArgs {
     #[arg(long = "then", value_name = "FILE", num_args = 1..)]
     pub more: Vec<PathBuf>,
     /// Frame times, comma separated and strictly increasing (default: 0, 1, 2, ...).
-    #[arg(long, value_delimiter = ',', value_parser = listed::<f64>, conflicts_with = "fps", allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', value_parser = number, conflicts_with = "fps", allow_hyphen_values = true)]
     pub times: Option<Vec<f64>>,
     /// Frame rate: t^k = k / FPS.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
     pub fps: Option<f64>,
     /// Fan-triangulate faces with more than three vertices instead of refusing them.
     #[arg(long)]
     pub triangulate: bool,
+}
+
+/// A real option value, spaces around it allowed (as in a list: `--times "0, 0.5, 1"`).
+/// A literal beyond `f64`'s range is an error naming it (`1e400` read as `inf`, and
+/// `1e-400` as `0`, which the value's own check then called "got inf" or "got 0": values
+/// never typed); `inf` and `nan` spelled out pass on to that check.
+pub fn number(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let x: f64 = t.parse().map_err(|e| match t.starts_with('-') {
+        // Taken as the value since it starts with '-' (so `-2.5e-4` is one, which clap's
+        // own test of negative numbers is not): most likely the next option.
+        true => format!("'{t}' is not a number: is the option's value missing?"),
+        false => format!("{e}"),
+    })?;
+    let mantissa = t.split(['e', 'E']).next().unwrap_or(t);
+    if mantissa.bytes().any(|b| (b'1'..=b'9').contains(&b)) {
+        if x.is_infinite() {
+            return Err(format!("{t} is beyond the range of a double (magnitude at most 1.8e308)"));
+        }
+        if x == 0.0 {
+            return Err(format!("{t} is nearer 0 than any double but 0 (4.9e-324) and would read as 0"));
+        }
+    }
+    Ok(x)
 }
 
 /// One value of a comma-separated list, spaces around it allowed (`--times "0, 0.5, 1"`).
@@ -115,10 +139,10 @@ pub fn create_output_dir(dir: &std::path::Path, what: &str) -> Result<()> {
 #[group(required = true, multiple = false)]
 pub struct MetricArgs {
     /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
     pub alpha: Option<f64>,
     /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
     pub alpha_relative: Option<f64>,
 }
 
@@ -140,7 +164,7 @@ pub struct WeightArgs {
     #[arg(long, value_enum, default_value = "dec")]
     pub weights: WeightingKind,
     /// Gaussian width in frames, for --weights gaussian-temporal [default: 1].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
     pub beta: Option<f64>,
 }
 

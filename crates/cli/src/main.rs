@@ -41,6 +41,25 @@ enum Command {
     View(commands::view::Args),
 }
 
+/// A negative number after a long option, joined to it (`--alpha -2.5e-4` as
+/// `--alpha=-2.5e-4`): clap's test of a negative number takes no sign in an exponent,
+/// so it read `-2.5e-4` as the flags `-2...` ("unexpected argument '-2' found").
+fn join_negative_values(args: impl IntoIterator<Item = std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let mut out: Vec<std::ffi::OsString> = Vec::new();
+    for arg in args {
+        let negative = arg.to_str().is_some_and(|s| s.starts_with('-') && s.parse::<f64>().is_ok());
+        let option = |p: &str| p.starts_with("--") && p.len() > 2 && !p.contains('=');
+        match out.last_mut() {
+            Some(last) if negative && last.to_str().is_some_and(option) => {
+                last.push("=");
+                last.push(&arg);
+            }
+            _ => out.push(arg),
+        }
+    }
+    out
+}
+
 fn main() -> ExitCode {
     // Output piped into a reader that stops early (`spacetime info seq | head -3`) ends
     // the process as it ends `cat` or `ls`: Rust ignores SIGPIPE, so the next print
@@ -74,7 +93,8 @@ fn main() -> ExitCode {
             }
         })
     });
-    let cli = match command.try_get_matches().and_then(|m| Cli::from_arg_matches(&m)) {
+    let args = join_negative_values(std::env::args_os());
+    let cli = match command.try_get_matches_from(args).and_then(|m| Cli::from_arg_matches(&m)) {
         Ok(cli) => cli,
         Err(e) => return usage_error(e),
     };

@@ -122,6 +122,23 @@ fn bad_inputs_are_one_line_errors() {
         &["info", &seq, "--times", "0, x, 2"],
         "invalid value ' x' for '--times <TIMES>': invalid float literal",
     );
+    // A literal beyond a double's range names itself; it read as inf or 0, and the
+    // value's check said "got inf" / "got 0", values never typed.
+    fails_with(
+        &["info", &seq, "--times", "0, 1e400, 2"],
+        "invalid value ' 1e400' for '--times <TIMES>': 1e400 is beyond the range of a double (magnitude at most 1.8e308)",
+    );
+    fails_with(
+        &["operator", &seq, "--alpha", "-2.5E-400", "--out", "W.mtx"],
+        "invalid value '-2.5E-400' for '--alpha <ALPHA>': -2.5E-400 is nearer 0 than any double but 0 (4.9e-324) and would read as 0",
+    );
+    fails_with(&["operator", &seq, "--alpha", "0e-400", "--out", "W.mtx"], "alpha must be positive and finite, got 0");
+    // A negative number with a signed exponent is a value, not the flags `-2...`.
+    fails_with(
+        &["operator", &seq, "--alpha", "-2.5e-4", "--out", "W.mtx"],
+        "alpha must be positive and finite, got -0.00025",
+    );
+    fails_with(&["operator", &seq, "--alpha", "--out", "W.mtx"], "a value is required for '--alpha <ALPHA>'");
     let quad = d.path().join("quad.obj");
     std::fs::write(&quad, "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n").unwrap();
     fails_with(&["info", quad.to_str().unwrap()], "line 5");

@@ -1,6 +1,6 @@
 //! `spacetime noise`: reproducible Gaussian noise on every vertex of every frame.
 
-use crate::input::{add_inputs, SequenceArgs};
+use crate::input::{add_inputs, number, SequenceArgs};
 use anyhow::{Context, Result};
 use spacetime_io::{write_frames_by_name, FrameWriteOptions, Inputs};
 use std::path::PathBuf;
@@ -13,7 +13,7 @@ pub struct Args {
     input: SequenceArgs,
     /// Standard deviation of each coordinate's noise, relative to the bounding-box
     /// diagonal over all frames.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
     sigma: f64,
     /// Seed of the (ChaCha8) random stream: the same noise on every machine.
     #[arg(long, default_value_t = 1)]

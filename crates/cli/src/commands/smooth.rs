@@ -1,6 +1,6 @@
 //! `spacetime smooth`: implicit 3D+t smoothing, `(M + h W) X' = M X` per step.
 
-use crate::input::{add_inputs, listed, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
+use crate::input::{add_inputs, listed, number, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_io::{write_atomic, Inputs};
 use spacetime_smooth::{smooth, Alpha, SmoothOptions, SolverChoice};
@@ -16,7 +16,7 @@ pub struct Args {
     #[command(flatten)]
     metric: MetricArgs,
     /// Strength s: h = s * mean_edge_length^2.
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number, allow_negative_numbers = true)]
     strength: f64,
     /// Implicit steps, the operator re-evaluated on each step's result (1 to 1000).
     #[arg(long, default_value_t = 1)]

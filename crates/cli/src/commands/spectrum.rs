@@ -2,7 +2,7 @@
 //! arrays and pictures, and the heat kernel signature.
 
 use crate::commands::render::{spaced, write_png};
-use crate::input::{add_inputs, create_output_dir, listed, MetricArgs, SequenceArgs, WeightArgs};
+use crate::input::{add_inputs, create_output_dir, number, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use npyz::WriterBuilder;
 use serde_json::json;
@@ -28,7 +28,7 @@ pub struct Args {
     #[command(flatten)]
     weights: WeightArgs,
     /// Heat kernel signature times, comma separated (positive, each once, at most 64).
-    #[arg(long, value_delimiter = ',', value_parser = listed::<f64>, allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', value_parser = number, allow_hyphen_values = true)]
     hks: Vec<f64>,
     /// Output directory (created if needed).
     #[arg(long)]
