@@ -500,8 +500,12 @@ fn check_frames(file: &EditFile, frames: usize) -> Result<(usize, usize, usize),
 fn check_numbers(file: &EditFile) -> Result<(), ArapError> {
     match (file.alpha, file.alpha_relative) {
         (Some(_), Some(_)) => return Err(ArapError::invalid("alpha", "give alpha or alpha_relative, not both")),
-        (Some(a), None) | (None, Some(a)) if !(a > 0.0 && a.is_finite()) => {
+        (Some(a), None) if !(a > 0.0 && a.is_finite()) => {
             return Err(ArapError::invalid("alpha", format!("must be positive and finite, got {}", Compact(a))));
+        }
+        (None, Some(a)) if !(a > 0.0 && a.is_finite()) => {
+            let message = format!("must be positive and finite, got {}", Compact(a));
+            return Err(ArapError::invalid("alpha_relative", message));
         }
         _ => {}
     }

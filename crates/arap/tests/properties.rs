@@ -351,7 +351,15 @@ fn bad_edits_are_refused_before_any_work() {
             r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1, 2]}, "positions": [[0,0,0]]}]}"#,
             "1 positions for 2 selected",
         ),
-        (r#"{"keyframe": 1, "alpha": -1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#, "alpha"),
+        (
+            r#"{"keyframe": 1, "alpha": -1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            "alpha: must be positive and finite, got -1",
+        ),
+        // Named as the field it is (it said "alpha:").
+        (
+            r#"{"keyframe": 1, "alpha_relative": 0, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            "alpha_relative: must be positive and finite, got 0",
+        ),
         (
             r#"{"keyframe": 1, "handles": [{"select": {"sphere": {"center": [9,9,9], "radius": 0.01}}, "translate": [0,0,0]}]}"#,
             "selects no vertex",
