@@ -294,11 +294,11 @@ const FRESH_EXTENSIONS: [&str; 9] = ["mtx", "png", "glb", "html", "out", "json",
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: if std::env::var_os("SPACETIME_DEEP").is_some() { 320 } else { 40 }, failure_persistence: None, ..ProptestConfig::default() })]
-    /// Random output paths (inputs, aliases, links, directories, FIFOs, devices, fresh
-    /// paths) for every writing command: inputs never change, and a refused output is
+    /// Random output paths (inputs, aliases, links, `..` through directories not yet
+    /// made, directories, FIFOs, devices, fresh paths) for every writing command: inputs never change, and a refused output is
     /// one line with exit code 1.
     #[test]
-    fn random_output_paths_never_change_an_input(command in 0usize..9, target in 0usize..13) {
+    fn random_output_paths_never_change_an_input(command in 0usize..9, target in 0usize..15) {
         let s = Setup::new();
         std::fs::create_dir(s.root.join("sub")).unwrap();
         std::os::unix::fs::symlink(&s.frames[0], s.root.join("link.obj")).unwrap();
@@ -323,6 +323,8 @@ proptest! {
             s.root.join(format!("fresh.{}", FRESH_EXTENSIONS[command])),
             s.root.join(format!("sub/fresh.{}", FRESH_EXTENSIONS[command])),
             s.root.join("seq/new.obj"),
+            s.seq.join("new/.."),
+            s.root.join("new/../seq/0001.obj"),
         ];
         let out = targets[target].to_str().unwrap().to_string();
         let args = s.commands(&out).swap_remove(command);
