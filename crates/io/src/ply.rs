@@ -243,7 +243,12 @@ impl Element {
         if self.name == "vertex" {
             let find = |axis: &str| {
                 self.properties.iter().position(|p| matches!(p, Property::Scalar(n, _) if n == axis)).ok_or_else(|| {
-                    IoError::parse(path, Location::File, format!("the vertex element has no '{axis}' property"))
+                    let list = self.properties.iter().any(|p| matches!(p, Property::List(n, _, _) if n == axis));
+                    let message = match list {
+                        true => format!("the vertex element's '{axis}' is a list; a coordinate is one scalar property"),
+                        false => format!("the vertex element has no '{axis}' property"),
+                    };
+                    IoError::parse(path, Location::File, message)
                 })
             };
             roles.xyz = Some([find("x")?, find("y")?, find("z")?]);
@@ -253,9 +258,16 @@ impl Element {
                 self.properties.iter().enumerate().filter(
                     |(_, p)| matches!(p, Property::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"),
                 );
-            let (list, _) = lists
-                .next()
-                .ok_or_else(|| IoError::parse(path, Location::File, "the face element has no 'vertex_indices' list"))?;
+            let (list, _) = lists.next().ok_or_else(|| {
+                let scalar = self.properties.iter().any(
+                    |p| matches!(p, Property::Scalar(n, _) if n == "vertex_indices" || n == "vertex_index"),
+                );
+                let message = match scalar {
+                    true => "the face element's 'vertex_indices' is a scalar property; it must be a list (property list uchar int vertex_indices)",
+                    false => "the face element has no 'vertex_indices' list",
+                };
+                IoError::parse(path, Location::File, message)
+            })?;
             if lists.next().is_some() {
                 // Which of the two holds the faces would be a guess.
                 let message = "the face element has both a 'vertex_indices' and a 'vertex_index' list: keep one";
@@ -551,6 +563,17 @@ mod tests {
         let both = format!("{list}property list uchar int vertex_index\n");
         let e = ply(xyz, &both, "0 0 0\n1 0 0\n0 1 0\n3 0 1 2 3 0 2 1\n").unwrap_err();
         assert_eq!(e, "t.ply: file: the face element has both a 'vertex_indices' and a 'vertex_index' list: keep one");
+        // A coordinate declared as a list, or the index list as a scalar: said so (it was
+        // "has no 'x' property", "has no 'vertex_indices' list", both declared).
+        let x_list = "property list uchar float x\nproperty float y\nproperty float z\n";
+        let e = ply(x_list, list, "1 0 0 0\n1 1 0 0\n1 0 1 0\n3 0 1 2\n").unwrap_err();
+        assert_eq!(e, "t.ply: file: the vertex element's 'x' is a list; a coordinate is one scalar property");
+        let e = ply(xyz, "property int vertex_indices\n", "0 0 0\n1 0 0\n0 1 0\n3\n").unwrap_err();
+        assert_eq!(
+            e,
+            "t.ply: file: the face element's 'vertex_indices' is a scalar property; it must be a list (property \
+             list uchar int vertex_indices)"
+        );
         let bytes = "property uchar x\nproperty uchar y\nproperty uchar z\n";
         assert_eq!(ply(bytes, list, tri).unwrap()[1], [1.0, 0.0, 0.0]);
         let cases = [
