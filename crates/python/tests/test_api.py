@@ -177,6 +177,10 @@ def test_wrong_arguments_name_the_argument(call, needle):
         (lambda: spacetime.write_sequence(_tiny_sequence(), "o", force="no"), "force must be True or False, got str"),
         # str() would name the frame "b'0.obj'".
         (lambda: spacetime.write_sequence(_tiny_sequence(), "o", names=[b"0.obj", b"1.obj"]), "names[0] must be a file name (str), got bytes"),
+        # Passed on, a bytes path was "'bytes' object is not an instance of 'str'".
+        (lambda: spacetime.read_sequence(b"frames"), "path must be a path (str or os.PathLike), got bytes"),
+        (lambda: spacetime.write_sequence(_tiny_sequence(), 7), "dir must be a path (str or os.PathLike), got int"),
+        (lambda: spacetime.export_gltf(_tiny_sequence(), None), "path must be a path (str or os.PathLike), got NoneType"),
         (
             lambda: spacetime.smooth(_tiny_sequence(), alpha=1.0, strength=1.0, preserve_volume="False"),
             "preserve_volume must be True or False, got str",
@@ -241,6 +245,8 @@ def test_documented_operation_errors(tmp_path, fixture_dir):
         ),
         (lambda: spacetime.export_gltf(seq, d / "0000.obj"), "refusing to overwrite an input"),
         (lambda: spacetime.render(seq, tmp_path / "r.png", columns=0), "columns must be 1 to 64"),
+        (lambda: spacetime.view(seq, ""), "path: the path is empty"),
+        (lambda: spacetime.read_sequence(""), "path: the path is empty"),
         (
             lambda: spacetime.render(seq, tmp_path / "r.png", compare=spacetime.read_sequence(fixture_dir("bar", 4))),
             "compare: the compared sequence has 4 frames, the first 3",

@@ -220,6 +220,19 @@ def _file_name(value: Any, name: str) -> str:
     raise TypeError(f"{name} must be a file name (str), got {type(value).__name__}")
 
 
+def _path(value: Any, name: str) -> str:
+    """``value``, a path as ``str`` (or a path-like of one): a ``TypeError`` naming
+    ``name`` for anything else (a ``bytes`` path reached Rust as "'bytes' object is not
+    an instance of 'str'"), a :class:`SpacetimeError` for an empty one (it was named
+    ``""``, as ": no such file or directory")."""
+    v = os.fspath(value) if isinstance(value, (str, os.PathLike)) else None
+    if not isinstance(v, str):
+        raise TypeError(f"{name} must be a path (str or os.PathLike), got {type(value).__name__}")
+    if not v:
+        raise SpacetimeError(f"{name}: the path is empty")
+    return v
+
+
 def _inner(value: Any, cls: type, name: str) -> Any:
     """The Rust object behind ``value``, a ``cls``; a ``TypeError`` naming ``name`` else."""
     if not isinstance(value, cls):
@@ -243,7 +256,7 @@ def _edit_source(edit: Any) -> Tuple[Optional[str], Optional[str]]:
         except (TypeError, ValueError) as e:
             raise SpacetimeError(f"edit: not an edit file's JSON ({e})") from None
     if isinstance(edit, (str, os.PathLike)):
-        return None, os.fspath(edit)
+        return None, _path(edit, "edit")
     raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
 
 
@@ -270,7 +283,7 @@ def read_sequence(
         raise SpacetimeError("give times or fps, not both")
     t = None if times is None else [_real(x, f"times[{i}]") for i, x in enumerate(times)]
     f = _optional_real(fps, "fps")
-    inner, (frames, faces, ts) = _spacetime.read_sequence(os.fspath(path), t, f, _flag(triangulate, "triangulate"))
+    inner, (frames, faces, ts) = _spacetime.read_sequence(_path(path, "path"), t, f, _flag(triangulate, "triangulate"))
     return Sequence._wrap(inner, frames, faces, ts)
 
 
@@ -298,7 +311,7 @@ def write_sequence(
     """
     written = _spacetime.write_sequence(
         _inner(seq, Sequence, "seq"),
-        os.fspath(dir),
+        _path(dir, "dir"),
         format,
         None if names is None else [_file_name(n, f"names[{i}]") for i, n in enumerate(names)],
         _flag(force, "force"),
@@ -554,7 +567,7 @@ def export_gltf(seq: Sequence, path: PathLike) -> None:
     """Writes ``seq`` as glTF 2.0 binary (``.glb``): the mesh, one morph target per
     frame, an animation stepping through them at the frame times (values as float32;
     values beyond float32 are refused). ``path`` ends in ``.glb``."""
-    _spacetime.export_gltf(_inner(seq, Sequence, "seq"), os.fspath(path))
+    _spacetime.export_gltf(_inner(seq, Sequence, "seq"), _path(path, "path"))
 
 
 def render(
@@ -566,7 +579,7 @@ def render(
     ``.png``."""
     _spacetime.render(
         _inner(seq, Sequence, "seq"),
-        os.fspath(path),
+        _path(path, "path"),
         None if compare is None else _inner(compare, Sequence, "compare"),
         _whole(columns, "columns"),
         _whole(size, "size"),
@@ -581,4 +594,4 @@ def view(seq: Sequence, path: PathLike, compare: Optional[Sequence] = None, *, c
     the file name opens it at frame ``N``, paused. ``path`` ends in ``.html`` or
     ``.htm``."""
     other = None if compare is None else _inner(compare, Sequence, "compare")
-    _spacetime.view(_inner(seq, Sequence, "seq"), os.fspath(path), other, str(color))
+    _spacetime.view(_inner(seq, Sequence, "seq"), _path(path, "path"), other, str(color))
