@@ -25,6 +25,22 @@ pub enum SmoothError {
     /// A linear solve failed.
     #[error("linear solve: {0}")]
     Solve(#[from] BlockTriError),
+    /// The frames as smoothed by the steps so far are degenerate: the operator cannot be
+    /// rebuilt on them for the next step (the input was not).
+    #[error(
+        "after {done} of {steps} steps the smoothed frames are degenerate, not the input ({}): use fewer steps or \
+         a lower strength",
+        reason.to_string().trim_end_matches(": remove or repair the face")
+    )]
+    Degenerated {
+        /// The steps taken.
+        done: usize,
+        /// The steps asked for.
+        steps: usize,
+        /// Why the operator cannot be built on the smoothed frames (shown without the
+        /// advice to repair a face, which is for an input's).
+        reason: DecError,
+    },
     /// A result that is not finite.
     #[error("step {step} produced a position that is not finite (frame {frame}, vertex {vertex}); lower the strength")]
     NonFinite {

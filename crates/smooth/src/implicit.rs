@@ -304,7 +304,10 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
     let mut direct_fallbacks = 0;
     for step in 0..options.steps {
         let t = Instant::now();
-        let op = SpacetimeOperator::with_weighting(&current, metric, options.weighting)?;
+        let op = SpacetimeOperator::with_weighting(&current, metric, options.weighting).map_err(|e| match step {
+            0 => SmoothError::from(e),
+            done => SmoothError::Degenerated { done, steps: options.steps, reason: e },
+        })?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
         let (mut next, iterations, fallbacks) = implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)

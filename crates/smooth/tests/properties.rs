@@ -288,6 +288,26 @@ fn a_numerically_singular_step_says_what_to_change() {
     assert!(out.positions().iter().all(|p| p.iter().all(|c| c.is_finite())));
 }
 
+/// Steps that collapse the frames are named as such: the error was the geometry's for
+/// an input ("frame 0: face 0 ... has zero area ...: remove or repair the face"), though
+/// the input's faces are sound and the smoothed ones collapsed.
+#[test]
+fn frames_collapsed_by_the_steps_are_named_as_the_smoothed_ones() {
+    let seq = fixtures::bar(5);
+    let o = SmoothOptions { preserve_volume: true, steps: 1000, ..options(Alpha::Absolute(1.0), 1.0) };
+    let err = smooth(&seq, &o).unwrap_err();
+    let SmoothError::Degenerated { done, steps: 1000, .. } = &err else { panic!("{err}") };
+    assert!((1..1000).contains(done), "{err}");
+    let e = err.to_string();
+    assert!(
+        e.starts_with(&format!("after {done} of 1000 steps the smoothed frames are degenerate, not the input (")),
+        "{e}"
+    );
+    assert!(e.ends_with("): use fewer steps or a lower strength") && !e.contains("repair"), "{e}");
+    // The steps before it were sound.
+    smooth(&seq, &SmoothOptions { steps: *done, ..o.clone() }).unwrap();
+}
+
 /// The options of one more step on `one` with the absolute alpha and `h` of the first.
 fn h_strength_of(seq: &Sequence, one: &Sequence, strength: f64) -> SmoothOptions {
     // h = s * mean_edge^2 of the input: the second step's strength keeps the first's h.
