@@ -51,12 +51,17 @@ pub fn number(s: &str) -> Result<f64, String> {
     Ok(x)
 }
 
-/// One value of a comma-separated list, spaces around it allowed (`--times "0, 0.5, 1"`).
-pub fn listed<T: std::str::FromStr>(s: &str) -> Result<T, String>
-where
-    T::Err: std::fmt::Display,
-{
-    s.trim().parse::<T>().map_err(|e| e.to_string())
+/// A frame or vertex id of a comma-separated list (`--fixed-frames 0, 4`): a whole
+/// number from 0, spaces around it allowed; `-1` and `1.5` are named as what they are
+/// (Rust's parser said "invalid digit found in string").
+pub fn id(s: &str) -> Result<usize, String> {
+    let t = s.trim();
+    t.parse::<usize>().map_err(|e| match t.parse::<f64>() {
+        Ok(x) if x < 0.0 => format!("{t} is negative; ids count from 0"),
+        Ok(x) if x.fract() != 0.0 => format!("{t} is not a whole number; ids are 0, 1, 2, ..."),
+        Ok(_) => format!("{t} is beyond the largest id, {}", usize::MAX),
+        Err(_) => format!("'{t}' is not an id ({e})"),
+    })
 }
 
 impl SequenceArgs {

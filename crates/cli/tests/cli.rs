@@ -446,6 +446,11 @@ fn smooth_and_noise_write_frames_and_refuse_bad_options() {
     );
     fails_with(&["smooth", noisy, "--strength", "1", "--out", o2], "--alpha");
     fails_with(&["noise", noisy, "--sigma", "nan", "--out", o2], "sigma");
+    // An id that is no whole number from 0 says what it is ("invalid digit found in
+    // string" before).
+    for (ids, why) in [("0, -1", "-1 is negative; ids count from 0"), ("2.5", "2.5 is not a whole number")] {
+        fails_with(&["smooth", noisy, "--alpha", "1", "--strength", "1", "--fixed-vertices", ids, "--out", o2], why);
+    }
     assert!(!Path::new(o2).exists());
 }
 

@@ -1,6 +1,6 @@
 //! `spacetime smooth`: implicit 3D+t smoothing, `(M + h W) X' = M X` per step.
 
-use crate::input::{add_inputs, listed, number, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
+use crate::input::{add_inputs, id, number, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_io::{write_atomic, Inputs};
 use spacetime_smooth::{smooth, Alpha, SmoothOptions, SolverChoice};
@@ -22,10 +22,10 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     steps: usize,
     /// Frames held at their input positions (comma separated, 0-based).
-    #[arg(long, value_delimiter = ',', value_parser = listed::<usize>, allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', value_parser = id, allow_negative_numbers = true)]
     fixed_frames: Vec<usize>,
     /// Vertices held at their input positions in every frame (comma separated, 0-based).
-    #[arg(long, value_delimiter = ',', value_parser = listed::<usize>, allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', value_parser = id, allow_negative_numbers = true)]
     fixed_vertices: Vec<usize>,
     /// Rescale each frame about its centroid to its input volume (closed meshes).
     #[arg(long)]
