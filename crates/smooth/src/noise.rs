@@ -20,7 +20,15 @@ pub fn add_noise(seq: &Sequence, sigma: f64, seed: u64) -> Result<Sequence, Smoo
     let noisy: Vec<Vector3<f64>> =
         seq.positions().iter().map(|p| p + Vector3::new(normal(), normal(), normal()) * scale).collect();
     let mut out = seq.clone();
-    out.set_positions(noisy)?;
+    // The input's positions were valid: a position out of range is the noise's.
+    out.set_positions(noisy).map_err(|e| {
+        let message = format!(
+            "{} x the diagonal {} is noise beyond the coordinates' range: {e}",
+            Compact(sigma),
+            Compact((hi - lo).norm())
+        );
+        SmoothError::invalid("sigma", message)
+    })?;
     Ok(out)
 }
 

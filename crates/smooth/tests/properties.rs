@@ -355,6 +355,13 @@ fn bad_options_are_named() {
     }
     assert!(smooth_temporal(&seq, 0.0).is_err() && smooth_per_frame(&seq, -1.0).is_err());
     assert!(add_noise(&seq, f64::NAN, 1).is_err());
+    // Noise beyond the coordinates' range is named as the noise's (it read as the
+    // input's coordinate out of range).
+    let e = add_noise(&seq, 1e300, 1).unwrap_err().to_string();
+    assert!(
+        e.starts_with("sigma: 1e300 x the diagonal ") && e.contains("is noise beyond the coordinates' range: frame "),
+        "{e}"
+    );
 }
 
 #[test]
