@@ -34,7 +34,7 @@ pub enum GltfError {
         value: f64,
     },
     /// Frame times that are not finite and strictly increasing once rounded to `f32`.
-    #[error("t[{index}] = {} is not after t[{}] = {} once rounded to glTF's f32 times; rescale or shift the times (--fps, --times)", Compact(*value), index - 1, Compact(*prev))]
+    #[error("{}", time_range_message(*index, *value, *prev))]
     TimeRange {
         /// The time's index.
         index: usize,
@@ -53,6 +53,24 @@ pub enum GltfError {
         /// Vertices.
         vertices: usize,
     },
+}
+
+/// A time that `f32` cannot hold (beyond its range), or that rounds onto the one before.
+fn time_range_message(index: usize, value: f64, prev: f64) -> String {
+    if (value as f32).is_infinite() {
+        format!(
+            "t[{index}] = {} is beyond glTF's f32 times (at most 3.4e38); rescale the times (--fps, --times)",
+            Compact(value)
+        )
+    } else {
+        format!(
+            "t[{index}] = {} is not after t[{}] = {} once rounded to glTF's f32 times; rescale or shift the times \
+             (--fps, --times)",
+            Compact(value),
+            index - 1,
+            Compact(prev)
+        )
+    }
 }
 
 /// The smallest largest-coordinate a glTF export accepts: `f32` keeps its 24 bits

@@ -212,7 +212,11 @@ fn values_gltf_cannot_hold_are_refused_naming_them() {
         refused(two_frames(zero, zero, vec![1e8, 1e8 + 1.0])),
         "t[1] = 100000001 is not after t[0] = 100000000 once rounded to glTF's f32 times; rescale or shift the times (--fps, --times)"
     );
-    assert!(refused(two_frames(zero, zero, vec![0.0, 1e39])).starts_with("t[1] = 1e39 is not after"));
+    // Beyond f32 is said so (it was "is not after t[0] = 0 once rounded").
+    assert_eq!(
+        refused(two_frames(zero, zero, vec![0.0, 1e39])),
+        "t[1] = 1e39 is beyond glTF's f32 times (at most 3.4e38); rescale the times (--fps, --times)"
+    );
     assert_eq!(
         refused(two_frames(zero, zero, vec![-1.0, 1.0])),
         "t[0] = -1 is before 0, and glTF's animation times start at 0 or later and are f32; shift the times (--times)"
