@@ -91,9 +91,9 @@ impl SequenceArgs {
             (None, None) => FrameTimes::Indices,
         };
         let polygons = if self.triangulate { Polygons::FanTriangulate } else { Polygons::Refuse };
-        let by_position = !matches!(times, FrameTimes::List(_));
+        let by_position = !matches!(times, FrameTimes::List(_)) && self.more.is_empty();
         let loaded = read_sequence(&source, &ReadOptions { polygons, times })?;
-        if let Some(line) = spacetime_io::numbering_gap(&loaded.files).filter(|_| by_position && self.more.is_empty()) {
+        if let Some(line) = by_position.then(|| spacetime_io::numbering_gap(&loaded.files)).flatten() {
             eprintln!("note: {}: {line}", self.seq.display());
         }
         Ok(loaded)
@@ -276,7 +276,7 @@ impl FrameOutputArgs {
 /// After a `--force` write of frames `names` into `dir`, says on standard error which
 /// other frame files there will join them when the directory is read back.
 pub fn note_other_frames(dir: &std::path::Path, names: &[String], force: bool) {
-    if let Some(line) = spacetime_io::joining_frames(dir, names).filter(|_| force) {
+    if let Some(line) = force.then(|| spacetime_io::joining_frames(dir, names)).flatten() {
         eprintln!("note: {line}");
     }
 }
