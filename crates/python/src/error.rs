@@ -2,7 +2,7 @@
 
 use pyo3::create_exception;
 use pyo3::exceptions::PyValueError;
-use pyo3::PyErr;
+use pyo3::{PyErr, Python};
 
 create_exception!(
     _spacetime,
@@ -24,4 +24,11 @@ pub fn to_py(e: &(dyn std::error::Error + 'static), context: Option<&str>) -> Py
 /// A `SpacetimeError` with this message.
 pub fn message(text: impl Into<String>) -> PyErr {
     SpacetimeError::new_err(text.into())
+}
+
+/// A `UserWarning` with this text, reported at the caller of the Python wrapper that
+/// called us (stack level 2), as the CLI's `note:` lines are.
+pub fn warn_caller(py: Python<'_>, text: String) -> pyo3::PyResult<()> {
+    let text = std::ffi::CString::new(text).unwrap_or_default();
+    PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 2)
 }

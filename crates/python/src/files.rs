@@ -1,6 +1,6 @@
 //! Writing: frames (all or nothing, never over an input), glTF, filmstrips and the viewer.
 
-use crate::error::{message, to_py};
+use crate::error::{message, to_py, warn_caller};
 use crate::sequence::PySequence;
 use pyo3::prelude::*;
 use spacetime_io::{write_atomic, write_frames, Format, FrameFormat, FrameWriteOptions, Inputs};
@@ -54,10 +54,8 @@ pub fn write_sequence(
             write_frames(&dir, &names, &seq.seq, frame_format, &FrameWriteOptions { force })
         })
         .map_err(|e| to_py(&e, None))?;
-    if let Some(line) = spacetime_io::joining_frames(&dir, &names).filter(|_| force) {
-        // Warned at the caller of the Python wrapper.
-        let text = std::ffi::CString::new(line).unwrap_or_default();
-        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 2)?;
+    if let Some(line) = force.then(|| spacetime_io::joining_frames(&dir, &names)).flatten() {
+        warn_caller(py, line)?;
     }
     Ok(written)
 }

@@ -1,7 +1,7 @@
 //! Sequences: read from files, or made from numpy arrays (the positions copied once
 //! into Rust), and their `info`.
 
-use crate::error::{message, to_py};
+use crate::error::{message, to_py, warn_caller};
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3,
@@ -160,10 +160,8 @@ pub fn read_sequence<'py>(
         let polygons = if triangulate { Polygons::FanTriangulate } else { Polygons::Refuse };
         read(&SequenceSource::from_path(&path), &ReadOptions { polygons, times }).map_err(|e| to_py(&e, None))
     })?;
-    if let Some(line) = spacetime_io::numbering_gap(&loaded.files).filter(|_| by_position) {
-        // Warned at the caller of the Python wrapper.
-        let text = std::ffi::CString::new(format!("{}: {line}", path.display())).unwrap_or_default();
-        PyErr::warn(py, &py.get_type::<pyo3::exceptions::PyUserWarning>(), &text, 2)?;
+    if let Some(line) = by_position.then(|| spacetime_io::numbering_gap(&loaded.files)).flatten() {
+        warn_caller(py, format!("{}: {line}", path.display()))?;
     }
     let out = arrays(py, &loaded.sequence)?;
     let LoadedSequence { sequence, files, format } = loaded;
