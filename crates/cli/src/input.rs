@@ -20,7 +20,7 @@ pub struct SequenceArgs {
     #[arg(long, value_delimiter = ',', value_parser = number, conflicts_with = "fps", allow_hyphen_values = true)]
     pub times: Option<Vec<f64>>,
     /// Frame rate: t^k = k / FPS.
-    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number)]
     pub fps: Option<f64>,
     /// Fan-triangulate faces with more than three vertices instead of refusing them.
     #[arg(long)]
@@ -34,8 +34,8 @@ pub struct SequenceArgs {
 pub fn number(s: &str) -> Result<f64, String> {
     let t = s.trim();
     let x: f64 = t.parse().map_err(|e| match t.starts_with('-') {
-        // Taken as the value since it starts with '-' (so `-2.5e-4` is one, which clap's
-        // own test of negative numbers is not): most likely the next option.
+        // A list option (`--times`, `--hks`) takes any value starting with '-': one that
+        // is no number is most likely the next option.
         true => format!("'{t}' is not a number: is the option's value missing?"),
         false => format!("{e}"),
     })?;
@@ -144,10 +144,10 @@ pub fn create_output_dir(dir: &std::path::Path, what: &str) -> Result<()> {
 #[group(required = true, multiple = false)]
 pub struct MetricArgs {
     /// Absolute alpha of the metric Diag(alpha, 1, 1, 1).
-    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number)]
     pub alpha: Option<f64>,
     /// Relative alpha a: alpha = a * (mean spatial edge length / mean time step)^2.
-    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number)]
     pub alpha_relative: Option<f64>,
 }
 
@@ -169,7 +169,7 @@ pub struct WeightArgs {
     #[arg(long, value_enum, default_value = "dec")]
     pub weights: WeightingKind,
     /// Gaussian width in frames, for --weights gaussian-temporal [default: 1].
-    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number)]
     pub beta: Option<f64>,
 }
 

@@ -13,7 +13,7 @@ pub struct Args {
     input: SequenceArgs,
     /// Standard deviation of each coordinate's noise, relative to the bounding-box
     /// diagonal over all frames.
-    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number)]
     sigma: f64,
     /// Seed of the (ChaCha8) random stream: the same noise on every machine.
     #[arg(long, default_value_t = 1)]

@@ -16,16 +16,16 @@ pub struct Args {
     #[command(flatten)]
     metric: MetricArgs,
     /// Strength s: h = s * mean_edge_length^2.
-    #[arg(long, value_parser = number, allow_negative_numbers = true)]
+    #[arg(long, value_parser = number)]
     strength: f64,
     /// Implicit steps, the operator re-evaluated on each step's result (1 to 1000).
     #[arg(long, default_value_t = 1)]
     steps: usize,
     /// Frames held at their input positions (comma separated, 0-based).
-    #[arg(long, value_delimiter = ',', value_parser = id, allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', value_parser = id)]
     fixed_frames: Vec<usize>,
     /// Vertices held at their input positions in every frame (comma separated, 0-based).
-    #[arg(long, value_delimiter = ',', value_parser = id, allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', value_parser = id)]
     fixed_vertices: Vec<usize>,
     /// Rescale each frame about its centroid to its input volume (closed meshes).
     #[arg(long)]
