@@ -254,14 +254,12 @@ impl Element {
             roles.xyz = Some([find("x")?, find("y")?, find("z")?]);
         }
         if self.name == "face" {
+            // The faces' index list, by either of its usual names.
+            let indices = |n: &str| n == "vertex_indices" || n == "vertex_index";
             let mut lists =
-                self.properties.iter().enumerate().filter(
-                    |(_, p)| matches!(p, Property::List(n, _, _) if n == "vertex_indices" || n == "vertex_index"),
-                );
+                self.properties.iter().enumerate().filter(|(_, p)| matches!(p, Property::List(n, _, _) if indices(n)));
             let (list, _) = lists.next().ok_or_else(|| {
-                let scalar = self.properties.iter().any(
-                    |p| matches!(p, Property::Scalar(n, _) if n == "vertex_indices" || n == "vertex_index"),
-                );
+                let scalar = self.properties.iter().any(|p| matches!(p, Property::Scalar(n, _) if indices(n)));
                 let message = match scalar {
                     true => "the face element's 'vertex_indices' is a scalar property; it must be a list (property list uchar int vertex_indices)",
                     false => "the face element has no 'vertex_indices' list",
