@@ -295,8 +295,8 @@ const FRESH_EXTENSIONS: [&str; 9] = ["mtx", "png", "glb", "html", "out", "json",
 proptest! {
     #![proptest_config(ProptestConfig { cases: if std::env::var_os("SPACETIME_DEEP").is_some() { 320 } else { 40 }, failure_persistence: None, ..ProptestConfig::default() })]
     /// Random output paths (inputs, aliases, links, `..` through directories not yet
-    /// made, directories, FIFOs, devices, fresh paths) for every writing command: inputs never change, and a refused output is
-    /// one line with exit code 1.
+    /// made, directories, FIFOs, devices, fresh paths) for every writing command: inputs
+    /// never change, and a refused output is one line with exit code 1.
     #[test]
     fn random_output_paths_never_change_an_input(command in 0usize..9, target in 0usize..15) {
         let s = Setup::new();
