@@ -744,3 +744,18 @@ fn the_report_counts_the_vertex_frames_the_global_step_solves_for() {
     assert_eq!(run(r#", "constraints": "soft""#), 6 * v);
     assert_eq!(run(r#", "weights": "per-frame""#), 0);
 }
+
+/// An edit file's numbers are read correctly rounded, as Rust's own parser reads them:
+/// `1.8669045833583425e-60` (`3 * 2^-200`) was read one unit in the last place off by
+/// serde_json's default parser (so an edit scaled by `2^-200` went another way than
+/// the same edit at unit size from its third iteration on).
+#[test]
+fn an_edit_files_numbers_are_read_correctly_rounded() {
+    let file = EditFile::from_json(
+        r#"{"keyframe": 0, "handles": [{"select": {"vertices": [0]}, "translate": [1.8669045833583425e-60, 0.1, 3.0000000000000004]}]}"#,
+    )
+    .unwrap();
+    let t = file.handles[0].translate.unwrap();
+    assert_eq!(t[0], 3.0 * 2f64.powi(-200));
+    assert_eq!(t, ["1.8669045833583425e-60", "0.1", "3.0000000000000004"].map(|x| x.parse::<f64>().unwrap()));
+}
