@@ -354,7 +354,7 @@ pub struct ResolvedEdit {
 }
 
 /// `|d|` without overflow or underflow of the squares.
-fn length(d: &Vector3<f64>) -> f64 {
+pub(crate) fn length(d: &Vector3<f64>) -> f64 {
     let m = d.amax();
     if m > 0.0 && m.is_finite() {
         m * (d / m).norm()
@@ -389,7 +389,7 @@ fn select(sel: &Selection, x: &[Vector3<f64>], field: &str) -> Result<Vec<usize>
                 ));
             }
             let c = Vector3::from(*center);
-            (0..n).filter(|&i| (x[i] - c).norm() <= *radius).collect()
+            (0..n).filter(|&i| length(&(x[i] - c)) <= *radius).collect()
         }
         Selection::Box { min, max } => {
             if (0..3).any(|d| !(min[d] <= max[d]) || !min[d].is_finite() || !max[d].is_finite()) {
@@ -428,7 +428,7 @@ impl ResolvedEdit {
         let x = key_positions(kf);
         let n = x.len();
         let (lo, hi) = spacetime_geometry::bounding_box(&x);
-        let diagonal = (hi - lo).norm();
+        let diagonal = length(&(hi - lo));
         let in_roi = match &file.roi {
             None | Some(Roi::All(_)) => vec![true; n],
             Some(Roi::Select(s)) => {

@@ -1,7 +1,7 @@
 //! A whole edit: step 1 on the key frame, step 2 over the window, and the report.
 
 use crate::anderson::Window;
-use crate::edit::{check_reach, Acceleration, KeyframeMethod, ResolvedEdit, WeightsKind};
+use crate::edit::{check_reach, length, Acceleration, KeyframeMethod, ResolvedEdit, WeightsKind};
 use crate::keyframe::{Arap, KeyframeEditor, PreparedKeyframe, SrArap, StaticOptions, StaticResult};
 use crate::spacetime::{SpacetimeOptions, SpacetimeProblem, StopReason};
 use crate::ArapError;
@@ -393,7 +393,7 @@ impl Editor {
         let key_in = self.seq.frame(self.edit.keyframe);
         let (lo, hi) = bounding_box(key_in);
         let moves = self.handle_vertices().into_iter().zip(&self.edit.handles).zip(targets);
-        check_reach((hi - lo).norm() / f, moves.map(|((v, &(h, _)), &t)| (v, key_in[h] / f, t)))
+        check_reach(length(&(hi - lo)) / f, moves.map(|((v, &(h, _)), &t)| (v, key_in[h] / f, t)))
             .map_err(|message| ArapError::Targets { message: format!("a target {message}") })?;
         for (h, t) in self.edit.handles.iter_mut().zip(targets) {
             h.1 = t * f;

@@ -110,6 +110,23 @@ pub enum GeometryError {
         /// The value.
         value: f64,
     },
+    /// A sequence (or mesh) whose largest coordinate magnitude is positive but below
+    /// [`MIN_SCALE`](crate::MIN_SCALE).
+    #[error(
+        "its largest coordinate, {axis} = {} (frame {frame}, vertex {vertex}), is below the supported scale {}: \
+         its volumes and energies (cubes of lengths) would leave f64's range; rescale the positions",
+        Compact(*value), Compact(crate::MIN_SCALE)
+    )]
+    ScaleOutOfRange {
+        /// The frame of the largest coordinate.
+        frame: usize,
+        /// Its vertex.
+        vertex: usize,
+        /// `x`, `y` or `z`.
+        axis: char,
+        /// The largest coordinate.
+        value: f64,
+    },
     /// A time step whose 4D length `sqrt(alpha) dt` is too short or too long for the
     /// sequence's size: the measures would underflow or overflow.
     #[error(

@@ -39,6 +39,6 @@ pub use measures::{unit_scale_exponent, Measures};
 pub use mesh::Mesh;
 pub use metric::Metric;
 pub use nalgebra::Vector3;
-pub use sequence::{bounding_box, Sequence, MAX_COORDINATE};
+pub use sequence::{bounding_box, Sequence, MAX_COORDINATE, MIN_SCALE};
 pub use spacetime_topology as topology;
 pub use stats::Summary;

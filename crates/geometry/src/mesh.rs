@@ -1,7 +1,7 @@
 //! A single static triangle mesh: topology and one position per vertex.
 
 use crate::error::GeometryError;
-use crate::sequence::{bounding_box, check_finite};
+use crate::sequence::{bounding_box, check_finite, check_scale};
 use nalgebra::Vector3;
 use spacetime_topology::SurfaceTopology;
 
@@ -13,12 +13,14 @@ pub struct Mesh {
 }
 
 impl Mesh {
-    /// Checks that there is one finite position per vertex.
+    /// Checks that there is one finite position per vertex, in the supported range
+    /// ([`MAX_COORDINATE`](crate::MAX_COORDINATE), [`MIN_SCALE`](crate::MIN_SCALE)).
     pub fn new(surface: SurfaceTopology, positions: Vec<Vector3<f64>>) -> Result<Self, GeometryError> {
         if positions.len() != surface.n_vertices() {
             return Err(GeometryError::VertexCount { frame: 0, got: positions.len(), expected: surface.n_vertices() });
         }
         check_finite(0, &positions)?;
+        check_scale(std::iter::once(positions.as_slice()))?;
         Ok(Self { surface, positions })
     }
 

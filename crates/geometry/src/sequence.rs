@@ -17,7 +17,7 @@ impl Sequence {
     /// Builds a sequence from one position list per frame; times default to `0, 1, ...`.
     ///
     /// Every frame must have `V` finite points, each coordinate at most
-    /// [`MAX_COORDINATE`] in magnitude.
+    /// [`MAX_COORDINATE`] in magnitude, and the largest at least [`MIN_SCALE`] (or 0).
     pub fn new(surface: SurfaceTopology, frames: Vec<Vec<Vector3<f64>>>) -> Result<Self, GeometryError> {
         let v = surface.n_vertices();
         for (k, f) in frames.iter().enumerate() {
@@ -26,6 +26,7 @@ impl Sequence {
             }
             check_finite(k, f)?;
         }
+        check_scale(frames.iter().map(|f| f.as_slice()))?;
         let times = (0..frames.len()).map(|k| k as f64).collect();
         let complex = SequenceComplex::new(surface, frames.len())?;
         Ok(Self { complex, positions: frames.into_iter().flatten().collect(), times })
@@ -95,6 +96,7 @@ impl Sequence {
         for (k, f) in positions.chunks(v).enumerate() {
             check_finite(k, f)?;
         }
+        check_scale(positions.chunks(v))?;
         self.positions = positions;
         Ok(())
     }
@@ -157,6 +159,31 @@ pub fn bounding_box(points: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f64>) {
 /// `f64`'s limits that every measure (up to a cube of a length, and the quadrature's
 /// squares of areas, computed on positions scaled to unit size) stays finite.
 pub const MAX_COORDINATE: f64 = 1e100;
+
+/// The smallest the largest coordinate magnitude of a sequence or mesh may be (unless
+/// every coordinate is 0, a degenerate mesh): the mirror of [`MAX_COORDINATE`]. Below
+/// it a volume (a cube of a length) or an edit's energy underflows even at a time step
+/// of the mesh's own size, so the results could not be told from 0.
+pub const MIN_SCALE: f64 = 1e-100;
+
+/// The largest coordinate of `frames`, checked against [`MIN_SCALE`].
+pub(crate) fn check_scale<'a>(frames: impl Iterator<Item = &'a [Vector3<f64>]>) -> Result<(), GeometryError> {
+    let mut largest: Option<(usize, usize, usize, f64)> = None;
+    for (frame, points) in frames.enumerate() {
+        for (vertex, p) in points.iter().enumerate() {
+            let a = p.iamax();
+            if largest.map_or(true, |(.., value)| p[a].abs() > value.abs()) {
+                largest = Some((frame, vertex, a, p[a]));
+            }
+        }
+    }
+    match largest {
+        Some((frame, vertex, a, value)) if value != 0.0 && value.abs() < MIN_SCALE => {
+            Err(GeometryError::ScaleOutOfRange { frame, vertex, axis: ['x', 'y', 'z'][a], value })
+        }
+        _ => Ok(()),
+    }
+}
 
 pub(crate) fn check_finite(frame: usize, points: &[Vector3<f64>]) -> Result<(), GeometryError> {
     for (vertex, p) in points.iter().enumerate() {
@@ -240,5 +267,33 @@ mod tests {
         let short = s.frame(0)[1..].to_vec();
         let err = Sequence::new(s.surface().clone(), vec![s.frame(0).to_vec(), short]).unwrap_err();
         assert_eq!(err, GeometryError::VertexCount { frame: 1, got: 171, expected: 172 });
+    }
+
+    /// A sequence whose largest coordinate is below `MIN_SCALE` is refused, naming that
+    /// coordinate, in `new`, `set_positions` and `Mesh::new` alike; at `MIN_SCALE`, and
+    /// where every coordinate is 0 (a degenerate mesh, named as such elsewhere), it is not.
+    /// Such a sequence was read, and then an edit's energy underflowed to 0 and its
+    /// handles were "too large" for a bounding-box diagonal whose square underflowed.
+    #[test]
+    fn a_sequence_below_the_smallest_scale_is_named() {
+        let s = fixtures::bar(2);
+        let largest = s.max_abs_coordinate();
+        assert_eq!(largest, 10.0, "the bar's top ring");
+        let at = |scale: f64| -> Vec<Vec<Vector3<f64>>> {
+            (0..2).map(|k| s.frame(k).iter().map(|p| p * (scale / largest)).collect()).collect()
+        };
+        let err = Sequence::new(s.surface().clone(), at(0.9e-100)).unwrap_err();
+        let GeometryError::ScaleOutOfRange { frame: 0, axis: 'y', value, .. } = err else { panic!("{err}") };
+        assert_eq!(value, 0.9e-100);
+        assert!(err.to_string().contains("y = 9e-101 (frame 0, vertex "), "{err}");
+        assert!(err.to_string().contains("is below the supported scale 1e-100"), "{err}");
+        let mut exact = Sequence::new(s.surface().clone(), at(MIN_SCALE)).unwrap();
+        assert_eq!(exact.max_abs_coordinate(), MIN_SCALE);
+        let below: Vec<Vector3<f64>> = at(1e-200).concat();
+        assert!(matches!(exact.set_positions(below.clone()), Err(GeometryError::ScaleOutOfRange { .. })));
+        let mesh = crate::Mesh::new(s.surface().clone(), below[..s.n_vertices()].to_vec());
+        assert!(matches!(mesh, Err(GeometryError::ScaleOutOfRange { frame: 0, .. })));
+        let zero = vec![vec![Vector3::zeros(); s.n_vertices()]; 2];
+        assert!(Sequence::new(s.surface().clone(), zero).is_ok());
     }
 }

@@ -171,6 +171,20 @@ fn a_geometry_error_names_the_file_or_the_sequence() {
     );
 }
 
+/// A sequence whose largest coordinate is below the smallest scale, 1e-100, is refused
+/// naming the sequence and that coordinate (it was read, and its edits and smoothing
+/// went wrong in the ways docs/file-formats.md lists).
+#[test]
+fn a_sequence_below_the_smallest_scale_is_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let tiny = fixtures::bar(2).scaled_by_power_of_two(-570);
+    write_seq(dir.path(), &tiny, FrameFormat::Obj, "obj");
+    let e = read_dir(dir.path()).unwrap_err().to_string();
+    let want =
+        format!("{}: its largest coordinate, y = 2.5876317516494047e-171 (frame 0, vertex 168)", dir.path().display());
+    assert!(e.starts_with(&want) && e.contains("is below the supported scale 1e-100"), "{e}");
+}
+
 /// Writes the bar's 3 frames as OBJ and lets `corrupt` edit the text of frame `k`.
 fn corrupted(k: usize, corrupt: impl Fn(String) -> String) -> (tempfile::TempDir, String) {
     let dir = tempfile::tempdir().unwrap();
