@@ -226,10 +226,11 @@ impl History {
 impl Editor {
     /// Everything of `edit` on `seq` that does not depend on the handle targets.
     ///
-    /// ARAP is covariant under scaling (positions by s, absolute alpha by s^2, the soft
-    /// penalty by s): a sequence far from unit size is edited scaled to it by a power of
-    /// two, exactly, and the results are scaled back, so that no product of coordinates
-    /// underflows or overflows.
+    /// ARAP is covariant under a similarity of spacetime (positions and times by s, the
+    /// soft penalty by s, alpha kept): a sequence far from unit size is edited scaled to
+    /// it by a power of two, exactly, and the results are scaled back, so that no product
+    /// of coordinates underflows or overflows. (Scaling alpha by `s^2` instead, the
+    /// times kept, overflowed for alphas beyond about `1e108` at the smallest scale.)
     pub fn prepare(seq: &Sequence, edit: &ResolvedEdit) -> Result<Self, ArapError> {
         Self::prepare_unexplained(seq, edit, false).map_err(|e| explain_solve(e, seq, edit))
     }
@@ -263,20 +264,24 @@ impl Editor {
             Some(order) => edit.renumbered(order),
             None => edit.clone(),
         };
-        let scaled = (exponent != 0).then(|| {
-            for (_, t) in &mut edit.handles {
-                *t *= f;
+        let scaled = match exponent {
+            0 => None,
+            _ => {
+                for (_, t) in &mut edit.handles {
+                    *t *= f;
+                }
+                edit.file.lambda = edit.file.lambda.map(|l| l * f);
+                // One frame has no time step: its time enters nothing (and may be any).
+                match input.n_frames() {
+                    1 => Some(input.scaled_by_power_of_two(-exponent)),
+                    _ => Some(
+                        input
+                            .scaled_in_space_and_time(-exponent)
+                            .map_err(|e| time_step_out_of_range(input, &edit).unwrap_or(e))?,
+                    ),
+                }
             }
-            // The default alpha (1) is absolute, so it scales too.
-            edit.alpha = match (edit.alpha, edit.alpha_relative) {
-                (Some(a), _) => Some(a * f * f),
-                (None, Some(_)) => None,
-                (None, None) => Some(DEFAULT_ALPHA * f * f),
-            };
-            edit.file.alpha = edit.alpha;
-            edit.file.lambda = edit.file.lambda.map(|l| l * f);
-            input.scaled_by_power_of_two(-exponent)
-        });
+        };
         let seq = match (&order, scaled) {
             (Some(order), scaled) => scaled.as_ref().unwrap_or(input).renumbered(order)?,
             (None, Some(scaled)) => scaled,
@@ -420,13 +425,7 @@ impl Editor {
     }
 
     fn explain(&self, e: ArapError) -> ArapError {
-        match explain_solve(e, &self.seq, &self.edit) {
-            ArapError::AlphaOutOfScale { source, alpha, natural } => {
-                let s = 4f64.powi(self.exponent);
-                ArapError::AlphaOutOfScale { source, alpha: alpha * s, natural: natural * s }
-            }
-            other => other,
-        }
+        explain_solve(e, &self.seq, &self.edit)
     }
 
     fn solve_scaled(&mut self, progress: &mut dyn FnMut(usize, usize)) -> Result<EditOutcome, ArapError> {
@@ -591,7 +590,8 @@ impl ReportBase<'_> {
     }
 }
 
-/// Positions and the report's lengths back from the scaled edit: by `2^exponent`.
+/// Positions, the report's lengths and its time drift back from the scaled edit: by
+/// `2^exponent`.
 fn scale_back(o: &mut EditOutcome, exponent: i32) {
     let back =
         |values: &mut Vec<f64>, dimension: i32| values.iter_mut().for_each(|x| *x *= 2f64.powi(dimension * exponent));
@@ -607,7 +607,7 @@ fn scale_back(o: &mut EditOutcome, exponent: i32) {
     back(&mut r.max_displacement, 1);
     r.tolerance *= 2f64.powi(exponent);
     r.lambda = r.lambda.map(|l| l * 2f64.powi(exponent));
-    r.alpha *= 2f64.powi(2 * exponent);
+    r.max_time_drift *= 2f64.powi(exponent);
 }
 
 /// A solve failure with the edit's alpha far (beyond `1e8` either way) from the
@@ -628,6 +628,17 @@ fn explain_solve(e: ArapError, seq: &Sequence, edit: &ResolvedEdit) -> ArapError
         return ArapError::Solve(source);
     }
     ArapError::AlphaOutOfScale { source, alpha, natural }
+}
+
+/// Why the times of `seq` cannot be scaled with its positions: a time beyond `f64`'s
+/// range at that scale is a time step out of range for the edit's alpha, or for any.
+fn time_step_out_of_range(seq: &Sequence, edit: &ResolvedEdit) -> Option<spacetime_geometry::GeometryError> {
+    let metric = match (edit.alpha, edit.alpha_relative) {
+        (Some(a), _) => Metric::new(a),
+        (None, Some(a)) => window(seq, edit).and_then(|w| Metric::relative(a, &w)),
+        (None, None) => Metric::new(DEFAULT_ALPHA),
+    };
+    metric.and_then(|m| spacetime_geometry::check_time_steps_in_range(seq, m)).err()
 }
 
 /// The edit's window of `seq`: frames `k0..=k1` with their times.

@@ -745,6 +745,74 @@ fn the_report_counts_the_vertex_frames_the_global_step_solves_for() {
     assert_eq!(run(r#", "weights": "per-frame""#), 0);
 }
 
+/// An edit is covariant under a similarity of spacetime: positions, times and targets
+/// multiplied by `2^e` (alpha kept) give the frames multiplied by `2^e`, the energies by
+/// `2^3e`, the time drift by `2^e`, to the ends of the coordinate range (the bar's top
+/// at `2^-332` is 1.1e-99, at `2^328` 5.2e99). Powers of two scale every operation
+/// exactly, so the bits agree. Alphas of 1e120 and 1e-120, at time steps that make
+/// `sqrt(alpha) dt` the bar's own size, used to fail at one end or the other ("alpha
+/// must be positive and finite, got inf"): the editor brought the sequence to unit size
+/// by scaling alpha by `2^-2e` and not the times, and that left `f64`'s range.
+#[test]
+fn an_edit_is_covariant_under_scaling_space_and_time_to_the_ends_of_the_range() {
+    let base = fixtures::bar(5);
+    let (_, top) = fixtures::bar_end_rings();
+    for (alpha, dt) in [(1.0, 1.0), (1e120, 1e-60), (1e-120, 1e60)] {
+        let run = |e: i32| {
+            let s = 2f64.powi(e);
+            let file = EditFile::from_json(&format!(
+                r#"{{"keyframe": 4, "alpha": {alpha:e}, "handles": [{{"select": {{"vertices": {top:?}}},
+                    "translate": [{:e}, 0.0, 0.0]}}, {{"select": {{"vertices": [0, 1, 2]}}, "translate": [0, 0, 0]}}]}}"#,
+                3.0 * s
+            ))
+            .unwrap();
+            let frames = (0..5).map(|k| base.frame(k).iter().map(|p| p * s).collect()).collect();
+            let times = (0..5).map(|k| k as f64 * dt * s).collect();
+            let seq = Sequence::new(base.surface().clone(), frames).unwrap().with_times(times).unwrap();
+            let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
+            run_edit(&seq, &edit, &mut |_, _| {}).unwrap_or_else(|err| panic!("alpha {alpha:e}, 2^{e}: {err}"))
+        };
+        let unit = run(0);
+        assert!(unit.report.iterations > 1 && unit.report.energy.last().unwrap() > &0.0);
+        for e in [-332, -200, 150, 328] {
+            let out = run(e);
+            let s = 2f64.powi(e);
+            for k in 0..5 {
+                for (i, (p, q)) in out.frames[k].iter().zip(&unit.frames[k]).enumerate() {
+                    assert_eq!(*p, q * s, "alpha {alpha:e}, 2^{e}, frame {k}, vertex {i}");
+                }
+            }
+            let r = &out.report;
+            assert_eq!(r.alpha, alpha);
+            assert_eq!(r.iterations, unit.report.iterations);
+            let scaled = |v: &[f64], d: i32| v.iter().map(|x| x * 2f64.powi(d * e)).collect::<Vec<_>>();
+            assert_eq!(r.energy, scaled(&unit.report.energy, 3), "alpha {alpha:e}, 2^{e}");
+            assert_eq!(r.max_time_drift, unit.report.max_time_drift * s, "alpha {alpha:e}, 2^{e}");
+        }
+    }
+}
+
+/// Times that cannot be scaled with the positions (1e300 at the bar's `2^-332`) are a
+/// time step out of range, named as the operator names it (it was "frame times must be
+/// finite: t[0] = inf"), and a single frame's time, which enters nothing, may be any.
+#[test]
+fn times_beyond_the_scaled_range_are_named_as_a_time_step() {
+    let (_, top) = fixtures::bar_end_rings();
+    let run = |frames: usize, times: Vec<f64>| {
+        let seq = fixtures::bar(frames).scaled_by_power_of_two(-332).with_times(times).unwrap();
+        let file = EditFile::from_json(&format!(
+            r#"{{"keyframe": 0, "handles": [{{"select": {{"vertices": {top:?}}}, "translate": [1e-100, 0, 0]}}]}}"#
+        ))
+        .unwrap();
+        let edit = ResolvedEdit::resolve(file, frames, |k| seq.frame(k).to_vec()).unwrap();
+        run_edit(&seq, &edit, &mut |_, _| {})
+    };
+    let err = run(2, vec![1e300, 2e300]).unwrap_err().to_string();
+    assert!(err.starts_with("slab 0 (t[0] to t[1]): time step 1e300 at alpha 1 gives sqrt(alpha) dt = 1e300"), "{err}");
+    let one = run(1, vec![1e300]).unwrap();
+    assert_eq!(one.report.alpha, 1.0);
+}
+
 /// An edit file's numbers are read correctly rounded, as Rust's own parser reads them:
 /// `1.8669045833583425e-60` (`3 * 2^-200`) was read one unit in the last place off by
 /// serde_json's default parser (so an edit scaled by `2^-200` went another way than

@@ -35,7 +35,7 @@ pub mod swept;
 
 pub use compact::Compact;
 pub use error::GeometryError;
-pub use measures::{unit_scale_exponent, Measures};
+pub use measures::{check_time_steps_in_range, unit_scale_exponent, Measures};
 pub use mesh::Mesh;
 pub use metric::Metric;
 pub use nalgebra::Vector3;

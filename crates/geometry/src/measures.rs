@@ -206,6 +206,13 @@ fn times_power_of_two(x: f64, n: i32) -> f64 {
 /// the squares of temporal lengths stay far inside `f64`'s range.
 const TIME_STEP_RANGE: (f64, f64) = (1e-120, 1e120);
 
+/// Every slab's `sqrt(alpha) dt` under `metric`, relative to the size of `seq`, within the
+/// range its measures can be computed in (`1e-120 .. 1e120`, docs/file-formats.md), as
+/// [`Measures::new`] checks it before any work.
+pub fn check_time_steps_in_range(seq: &Sequence, metric: Metric) -> Result<(), GeometryError> {
+    check_time_steps(seq, metric, unit_scale_exponent(seq.max_abs_coordinate()))
+}
+
 /// Every slab's `sqrt(alpha) dt`, relative to the sequence's size, in [`TIME_STEP_RANGE`].
 fn check_time_steps(seq: &Sequence, metric: Metric, e: i32) -> Result<(), GeometryError> {
     let (lo, hi) = TIME_STEP_RANGE;

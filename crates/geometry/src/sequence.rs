@@ -123,6 +123,16 @@ impl Sequence {
         }
     }
 
+    /// This sequence with every position and every time multiplied by `2^exponent`: a
+    /// similarity of spacetime, under which the 4D lengths at a given alpha scale by
+    /// `2^exponent`. Exact where the results are normal numbers; an error where a time
+    /// leaves `f64`'s range (then no alpha gives a usable time step) or times merge.
+    pub fn scaled_in_space_and_time(&self, exponent: i32) -> Result<Self, GeometryError> {
+        let f = 2f64.powi(exponent);
+        let times = self.times.iter().map(|t| t * f).collect();
+        self.scaled_by_power_of_two(exponent).with_times(times)
+    }
+
     /// This sequence with its vertices renumbered by `order`
     /// ([`SurfaceTopology::renumbered`]): every frame's positions permuted, the times
     /// the same. Positions are moved, not recomputed, so every bit is kept.

@@ -89,7 +89,7 @@ class Sequence:
     ``Sequence(frames, faces, times=None)``: ``frames`` is ``(K, V, 3)`` and ``faces``
     ``(F, 3)`` (0-based vertex ids), any array-like; ``times`` is ``(K,)``, strictly
     increasing (default ``0, 1, ..., K-1``). The faces must form a 2-manifold and every
-    coordinate must be finite, ``|x| <= 1e100``.
+    coordinate must be finite, ``|x| <= 1e100``, the largest at least ``1e-100``.
 
     Conversion: ``frames`` and ``times`` are converted once to C-contiguous float64 and
     ``faces`` to int64; an argument that already is one is not copied (``.frames`` is a
