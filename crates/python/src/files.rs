@@ -82,14 +82,17 @@ pub fn render(
     path: PathBuf,
     compare: Option<&PySequence>,
     columns: usize,
-    size: u32,
+    size: u64,
 ) -> PyResult<()> {
     if !(1..=64).contains(&columns) {
         return Err(message(format!("columns must be 1 to 64, got {columns}")));
     }
-    if !(16..=4096).contains(&size) {
-        return Err(message(format!("size must be 16 to 4096 pixels, got {size}")));
-    }
+    // Taken as the Python side's whole numbers (up to 2^64 - 1), so that a size beyond
+    // u32 is refused as out of range (it was an OverflowError naming no argument).
+    let size = match u32::try_from(size) {
+        Ok(s) if (16..=4096).contains(&s) => s,
+        _ => return Err(message(format!("size must be 16 to 4096 pixels, got {size}"))),
+    };
     let mut inputs = inputs(seq);
     if let Some(c) = compare.and_then(|c| c.source.as_ref()) {
         inputs.add_sequence(&c.path, &c.files, "compared sequence");

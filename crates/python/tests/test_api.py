@@ -245,6 +245,9 @@ def test_documented_operation_errors(tmp_path, fixture_dir):
         ),
         (lambda: spacetime.export_gltf(seq, d / "0000.obj"), "refusing to overwrite an input"),
         (lambda: spacetime.render(seq, tmp_path / "r.png", columns=0), "columns must be 1 to 64"),
+        # Beyond u32: an OverflowError naming no argument until 2026-12-25.
+        (lambda: spacetime.render(seq, tmp_path / "r.png", size=2**40), "size must be 16 to 4096 pixels, got 1099511627776"),
+        (lambda: spacetime.render(seq, tmp_path / "r.png", size=2**63), "got 9223372036854775808"),
         (lambda: spacetime.view(seq, ""), "path: the path is empty"),
         (lambda: spacetime.read_sequence(""), "path: the path is empty"),
         (
