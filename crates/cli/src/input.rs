@@ -5,6 +5,7 @@ use clap::Args;
 use spacetime_dec::{Weighting, WeightingKind};
 use spacetime_geometry::{Metric, Sequence};
 use spacetime_io::{read_sequence, FrameTimes, Inputs, LoadedSequence, Polygons, ReadOptions, SequenceSource};
+use std::ops::RangeInclusive;
 use std::path::PathBuf;
 
 /// How to read a sequence (shared by every command that takes one).
@@ -56,11 +57,62 @@ pub fn number(s: &str) -> Result<f64, String> {
 /// (Rust's parser said "invalid digit found in string").
 pub fn id(s: &str) -> Result<usize, String> {
     let t = s.trim();
-    t.parse::<usize>().map_err(|e| match t.parse::<f64>() {
-        Ok(x) if x < 0.0 => format!("{t} is negative; ids count from 0"),
-        Ok(x) if x.fract() != 0.0 => format!("{t} is not a whole number; ids are 0, 1, 2, ..."),
-        Ok(_) => format!("{t} is beyond the largest id, {}", usize::MAX),
-        Err(_) => format!("'{t}' is not an id ({e})"),
+    match parse_whole(t) {
+        Ok(n) => usize::try_from(n).map_err(|_| format!("{t} is beyond the largest id, {}", usize::MAX)),
+        Err(NotWhole::Negative) => Err(format!("{t} is negative; ids count from 0")),
+        Err(NotWhole::Fraction) => Err(format!("{t} is not a whole number; ids are 0, 1, 2, ...")),
+        Err(NotWhole::TooLarge) => Err(format!("{t} is beyond the largest id, {}", usize::MAX)),
+        Err(NotWhole::Other(why)) => Err(format!("'{t}' is not an id ({why})")),
+    }
+}
+
+/// The parser of a whole-number option (`--steps`, `--seed`, `--count`, `--size`, ...)
+/// within `range`, which its type `T` holds: a negative value, a fraction and a value
+/// outside the range (beyond the type's too) are each named so, with the range. Rust's
+/// parser said "invalid digit found in string" for `-1` and "number too large to fit in
+/// target type" beyond the type.
+pub fn whole<T>(range: RangeInclusive<u64>) -> impl Fn(&str) -> Result<T, String> + Clone + Send + Sync + 'static
+where
+    T: TryFrom<u64> + Clone + Send + Sync + 'static,
+{
+    move |s: &str| {
+        let t = s.trim();
+        let (lo, hi) = (*range.start(), *range.end());
+        let why = match parse_whole(t) {
+            Ok(n) if range.contains(&n) => return T::try_from(n).map_err(|_| format!("{t} is not in {lo}..={hi}")),
+            Ok(_) | Err(NotWhole::TooLarge) => "is not in",
+            Err(NotWhole::Negative) => "is negative: a whole number in",
+            Err(NotWhole::Fraction) => "is not a whole number: one in",
+            Err(NotWhole::Other(why)) => return Err(format!("'{t}' is not a whole number ({why})")),
+        };
+        Err(format!("{t} {why} {lo}..={hi}"))
+    }
+}
+
+/// Why a text is no whole number from 0 to `u64::MAX` in digits.
+enum NotWhole {
+    Negative,
+    Fraction,
+    /// Digits beyond `u64::MAX`.
+    TooLarge,
+    Other(String),
+}
+
+/// `t` as a whole number from 0 to `u64::MAX` written in digits, or what it is instead.
+fn parse_whole(t: &str) -> Result<u64, NotWhole> {
+    let e = match t.parse::<u64>() {
+        Ok(n) => return Ok(n),
+        Err(e) => e,
+    };
+    let digits = t.strip_prefix('+').unwrap_or(t);
+    if !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit()) {
+        return Err(NotWhole::TooLarge);
+    }
+    Err(match t.parse::<f64>() {
+        Ok(x) if x < 0.0 || t.starts_with('-') => NotWhole::Negative,
+        Ok(x) if x.fract() != 0.0 => NotWhole::Fraction,
+        Ok(_) => NotWhole::Other("write it in digits".into()),
+        Err(_) => NotWhole::Other(e.to_string()),
     })
 }
 

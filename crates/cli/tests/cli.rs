@@ -90,7 +90,7 @@ fn bad_inputs_are_one_line_errors() {
     let o = o.to_str().unwrap();
     fails_with(
         &["spectrum", &seq, "--alpha", "1", "--count", "-3", "--out", o],
-        "invalid value '-3' for '--count <COUNT>': -3 is not in 1..=2000",
+        "invalid value '-3' for '--count <COUNT>': -3 is negative: a whole number in 1..=2000",
     );
     fails_with(
         &["smooth", &seq, "--alpha", "1", "--strength", "1", "--fixed-frames", "-1", "--out", o],
@@ -105,7 +105,7 @@ fn bad_inputs_are_one_line_errors() {
     }
     fails_with(
         &["fixture", "bar", "--frames", "-1", "--out", o],
-        "invalid value '-1' for '--frames <FRAMES>': -1 is not in 1..=10000",
+        "invalid value '-1' for '--frames <FRAMES>': -1 is negative: a whole number in 1..=10000",
     );
     let frame = format!("{seq}/0000.obj");
     for args in [["info", &seq, "--then", &frame], ["info", &frame, "--then", &seq]] {
@@ -452,6 +452,35 @@ fn smooth_and_noise_write_frames_and_refuse_bad_options() {
         fails_with(&["smooth", noisy, "--alpha", "1", "--strength", "1", "--fixed-vertices", ids, "--out", o2], why);
     }
     assert!(!Path::new(o2).exists());
+}
+
+/// A whole-number option says what its value is and the range it takes: Rust's parser
+/// said "invalid digit found in string" for `-1` and `2.5`, and "number too large to fit
+/// in target type" beyond the option's type.
+#[test]
+fn whole_number_options_name_what_is_wrong_with_their_value() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = &fixture(d.path(), "bar", 3);
+    let out = d.path().join("out");
+    let (o, png) = (out.to_str().unwrap(), &format!("{}.png", out.display()));
+    let big = "18446744073709551616"; // 2^64
+    for (args, value, why) in [
+        (vec!["render", seq, "--out", png, "--columns"], "-1", "-1 is negative: a whole number in 1..=64"),
+        (vec!["render", seq, "--out", png, "--columns"], "2.5", "2.5 is not a whole number: one in 1..=64"),
+        (vec!["render", seq, "--out", png, "--columns"], big, "18446744073709551616 is not in 1..=64"),
+        (vec!["render", seq, "--out", png, "--size"], "1099511627776", "1099511627776 is not in 16..=4096"),
+        (vec!["spectrum", seq, "--alpha", "1", "--out", o, "--count"], big, "is not in 1..=2000"),
+        (vec!["noise", seq, "--sigma", "0.1", "--out", o, "--seed"], "-1", "-1 is negative: a whole number in 0..="),
+        (vec!["smooth", seq, "--alpha", "1", "--strength", "1", "--out", o, "--steps"], big, "is not in 0..="),
+        (vec!["fixture", "bar", "--out", o, "--frames"], "1e3", "'1e3' is not a whole number (write it in digits)"),
+        (vec!["fixture", "bar", "--out", o, "--frames"], "0", "0 is not in 1..=10000"),
+    ] {
+        let mut args = args;
+        args.push(value);
+        fails_with(&args, &format!("invalid value '{value}' for '{}", args[args.len() - 2]));
+        fails_with(&args, why);
+    }
+    assert!(!out.exists() && !Path::new(png).exists());
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! `spacetime fixture`: write a generated example sequence.
 
+use crate::input::whole;
 use anyhow::{bail, Result};
 use spacetime_geometry::fixtures;
 use spacetime_io::{write_frames, FrameFormat, FrameWriteOptions, PlyEncoding};
@@ -14,7 +15,7 @@ pub struct Args {
     /// bar | bending-bar | twisting-cylinder | wobbling-sphere
     name: String,
     /// Number of frames K (1 to 10000).
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES as i64))]
+    #[arg(long, default_value_t = 5, value_parser = whole::<u32>(1..=MAX_FRAMES as u64))]
     frames: u32,
     /// Output directory (created if needed); frames are written as 0000.obj, 0001.obj, ...
     #[arg(long)]
@@ -27,7 +28,7 @@ pub struct Args {
     force: bool,
     /// wobbling-sphere only: icosphere subdivisions, 10 4^s + 2 vertices (default 2:
     /// 162; 6: 40,962, with 48 frames about 2 million vertex-frames).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=7))]
+    #[arg(long, value_parser = whole::<u32>(0..=7))]
     subdivisions: Option<u32>,
 }
 

@@ -1,6 +1,6 @@
 //! `spacetime noise`: reproducible Gaussian noise on every vertex of every frame.
 
-use crate::input::{add_inputs, number, SequenceArgs};
+use crate::input::{add_inputs, number, whole, SequenceArgs};
 use anyhow::{Context, Result};
 use spacetime_io::{write_frames_by_name, FrameWriteOptions, Inputs};
 use std::path::PathBuf;
@@ -16,7 +16,7 @@ pub struct Args {
     #[arg(long, value_parser = number)]
     sigma: f64,
     /// Seed of the (ChaCha8) random stream: the same noise on every machine.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = whole::<u64>(0..=u64::MAX))]
     seed: u64,
     /// Output directory: each noisy frame under its input file's name and in its format.
     #[arg(long)]

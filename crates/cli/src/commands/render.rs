@@ -1,6 +1,6 @@
 //! `spacetime render` and `spacetime export-gltf`.
 
-use crate::input::{add_inputs, load_with_compare, SequenceArgs};
+use crate::input::{add_inputs, load_with_compare, whole, SequenceArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_geometry::Sequence;
 use spacetime_io::{write_atomic, Inputs};
@@ -29,10 +29,10 @@ pub struct Args {
     #[arg(long)]
     out: PathBuf,
     /// Frames shown (evenly spaced, first and last included), 1 to 64.
-    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u16).range(1..=MAX_COLUMNS as i64))]
+    #[arg(long, default_value_t = 8, value_parser = whole::<u16>(1..=MAX_COLUMNS as u64))]
     columns: u16,
     /// Pixels per cell, 16 to 4096.
-    #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u32).range(16..=MAX_CELL as i64))]
+    #[arg(long, default_value_t = 200, value_parser = whole::<u32>(16..=MAX_CELL as u64))]
     size: u32,
 }
 

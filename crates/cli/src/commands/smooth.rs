@@ -1,6 +1,6 @@
 //! `spacetime smooth`: implicit 3D+t smoothing, `(M + h W) X' = M X` per step.
 
-use crate::input::{add_inputs, id, number, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
+use crate::input::{add_inputs, id, number, whole, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use spacetime_io::{write_atomic, Inputs};
 use spacetime_smooth::{smooth, Alpha, SmoothOptions, SolverChoice};
@@ -19,7 +19,7 @@ pub struct Args {
     #[arg(long, value_parser = number)]
     strength: f64,
     /// Implicit steps, the operator re-evaluated on each step's result (1 to 1000).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = whole::<usize>(0..=u64::MAX))]
     steps: usize,
     /// Frames held at their input positions (comma separated, 0-based).
     #[arg(long, value_delimiter = ',', value_parser = id)]

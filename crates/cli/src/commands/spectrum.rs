@@ -2,7 +2,7 @@
 //! arrays and pictures, and the heat kernel signature.
 
 use crate::commands::render::{spaced, write_png};
-use crate::input::{add_inputs, create_output_dir, number, MetricArgs, SequenceArgs, WeightArgs};
+use crate::input::{add_inputs, create_output_dir, number, whole, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use npyz::WriterBuilder;
 use serde_json::json;
@@ -23,7 +23,7 @@ pub struct Args {
     #[command(flatten)]
     metric: MetricArgs,
     /// How many of the lowest eigenpairs (1 to 2000).
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=2000))]
+    #[arg(long, value_parser = whole::<u32>(1..=2000))]
     count: u32,
     #[command(flatten)]
     weights: WeightArgs,
