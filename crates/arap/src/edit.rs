@@ -3,6 +3,7 @@
 use crate::ArapError;
 use nalgebra::{Rotation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
+use serde_path_to_error::Segment;
 pub use spacetime_blocktri::SolverChoice;
 use spacetime_dec::WeightingKind;
 use spacetime_geometry::Compact;
@@ -321,14 +322,42 @@ impl EditFile {
                 return Err(ArapError::Parse { message, line: line + 1, column: column + 1 });
             }
         }
-        serde_json::from_str(text).map_err(|e| {
+        let mut reader = serde_json::Deserializer::from_str(text);
+        let parse_error = |e: serde_json::Error, path: Option<String>| {
             let printable = |c: char| if c.is_control() { c.escape_debug().to_string() } else { c.to_string() };
             let (line, column) = (e.line(), e.column());
             let full = e.to_string();
             // serde_json appends the position to its message: kept apart here.
             let message = full.strip_suffix(&format!(" at line {line} column {column}")).unwrap_or(&full);
+            // Its words for an index or a count are Rust's: said as the file's.
+            let message = message.replace("expected usize", "expected a whole number from 0");
+            let message = match path {
+                Some(field) => format!("{field}: {message}"),
+                None => message,
+            };
             ArapError::Parse { message: message.chars().map(printable).collect(), line, column }
-        })
+        };
+        // The field at fault is named (`handles[0].translate: invalid length 2, ...`),
+        // as the checks after parsing name theirs.
+        let file = serde_path_to_error::deserialize(&mut reader).map_err(|e| {
+            // An unknown key is the path's last segment and the message names it: the
+            // path is its object's.
+            let unknown = e.inner().to_string().starts_with("unknown field");
+            let segments: Vec<_> = e.path().iter().collect();
+            let segments = &segments[..segments.len() - usize::from(unknown && !segments.is_empty())];
+            let mut path = String::new();
+            for segment in segments {
+                match segment {
+                    Segment::Seq { index } => path.push_str(&format!("[{index}]")),
+                    Segment::Map { key } | Segment::Enum { variant: key } if path.is_empty() => path.push_str(key),
+                    Segment::Map { key } | Segment::Enum { variant: key } => path.push_str(&format!(".{key}")),
+                    Segment::Unknown => path.push_str(".?"),
+                }
+            }
+            parse_error(e.into_inner(), (!path.is_empty()).then_some(path))
+        })?;
+        reader.end().map_err(|e| parse_error(e, None))?;
+        Ok(file)
     }
 }
 

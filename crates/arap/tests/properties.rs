@@ -365,6 +365,24 @@ fn bad_edits_are_refused_before_any_work() {
             "selects no vertex",
         ),
         (r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}}]}"#, "give positions"),
+        // The parser's errors name their field, in the file's words (they named none, and
+        // said "expected usize").
+        (
+            r#"{"keyframe": -1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            "keyframe: invalid value: integer `-1`, expected a whole number from 0",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0]}]}"#,
+            "handles[0].translate: invalid length 2, expected an array of length 3",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1, 2.5]}, "translate": [0,0,0]}]}"#,
+            "handles[0].select.vertices[1]: invalid type: floating point `2.5`, expected a whole number from 0",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0], "speed": 1}]}"#,
+            "handles[0]: unknown field `speed`, expected one of",
+        ),
         // Not serde's "data did not match any variant of untagged enum Roi".
         (
             r#"{"keyframe": 1, "roi": "none", "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
