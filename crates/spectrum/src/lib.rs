@@ -31,7 +31,7 @@ use spacetime_blocktri::faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef}
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{lowest_eigenpairs, BlockTriError, EigenOptions, EigenPairs};
 use spacetime_dec::{DecError, SpacetimeOperator, Weighting};
-use spacetime_geometry::{Metric, Sequence};
+use spacetime_geometry::{Compact, Metric, Sequence};
 use thiserror::Error;
 
 /// Why a spectrum could not be computed.
@@ -46,6 +46,29 @@ pub enum SpectrumError {
     /// The eigensolver failed.
     #[error("eigensolver: {0}")]
     Solver(#[from] BlockTriError),
+    /// More of the lowest eigenvalues than the pencil has null vectors lie where the
+    /// operator's own rounding is as large as they are (an alpha far from the natural).
+    #[error(
+        "{unresolved} of the {count} lowest eigenvalues lie below {}, the rounding of this pencil (1024 eps x its \
+         largest W_ii / M_ii, {}; the lowest computed: {}): at alpha {} they are not its spectrum, which double \
+         precision cannot resolve this far from the sequence's natural alpha; choose an alpha nearer it \
+         (--alpha-relative 1 gives it)",
+        Compact(*floor), Compact(*scale), Compact(*lowest), Compact(*alpha)
+    )]
+    Unresolved {
+        /// How many of them, beyond the null vectors (one per connected component).
+        unresolved: usize,
+        /// How many were asked for.
+        count: usize,
+        /// The lowest of them as computed (rounding, not an eigenvalue).
+        lowest: f64,
+        /// `1024 eps scale`.
+        floor: f64,
+        /// `max_i W_ii / M_ii`.
+        scale: f64,
+        /// The absolute alpha.
+        alpha: f64,
+    },
     /// A count or time out of range.
     #[error("{option}: {message}")]
     Invalid {
@@ -120,7 +143,80 @@ pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<Eigen
     let indptr = w.indptr();
     let symbolic = SymbolicSparseColMatRef::new_checked(n, n, indptr.raw_storage(), None, w.indices());
     let w = SparseColMatRef::new(symbolic, w.data());
-    Ok(lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() })?)
+    let pairs = lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() })?;
+    check_resolved(&pairs, w, mass, op.alpha())?;
+    Ok(pairs)
+}
+
+/// The resolution of an eigenvalue, relative to the pencil's scale `max_i W_ii / M_ii`:
+/// `W`'s entries and products carry rounding of `eps |W|`, so an eigenvalue below a few
+/// hundred `eps` times the scale is rounding, whatever the solver (1024 `eps`, 2.3e-13:
+/// a 40,962-vertex frame's lowest nonzero eigenvalue is 1e-4 of its scale).
+const RESOLUTION: f64 = 1024.0 * f64::EPSILON;
+
+/// Refuses `pairs` where more of them lie below [`RESOLUTION`] times the pencil's
+/// scale than it has null vectors: one per connected component of `W`'s graph, less the
+/// constant the solver locks. Far from its natural alpha the spectrum of a sequence
+/// leaves double precision: at alpha 1e-16 of the bar's natural one the temporal
+/// weights (1e16 times the spatial ones) absorb the spatial ones in every diagonal
+/// entry, and the solver returned 1.24 .. 2.98 for eigenvalues 0 .. 1.07 (at 1e-20,
+/// -3.58 .. -0.004), reported as converged; at 1e16 times, the temporal eigenvalues
+/// (3.5e-16) came out as 6.5e-16 and 9.1e-16, below the scale's rounding (6.6e-15).
+fn check_resolved(
+    pairs: &EigenPairs,
+    w: SparseColMatRef<'_, usize, f64>,
+    mass: &[f64],
+    alpha: f64,
+) -> Result<(), SpectrumError> {
+    let (col_ptr, row_idx, val) = (w.col_ptr(), w.row_idx(), w.val());
+    let diagonal = |j: usize| (col_ptr[j]..col_ptr[j + 1]).find(|&p| row_idx[p] == j).map_or(0.0, |p| val[p]);
+    let scale = (0..w.ncols()).map(|j| diagonal(j) / mass[j]).fold(0.0, f64::max);
+    let floor = RESOLUTION * scale;
+    let below: Vec<f64> = (0..pairs.values.len())
+        .filter(|&i| Some(i) != pairs.constant)
+        .map(|i| pairs.values[i])
+        .filter(|l| *l < floor)
+        .collect();
+    let nulls = components(w) - usize::from(pairs.constant.is_some());
+    if below.len() > nulls {
+        return Err(SpectrumError::Unresolved {
+            unresolved: below.len() - nulls,
+            count: pairs.values.len(),
+            lowest: below.iter().copied().fold(f64::INFINITY, f64::min),
+            floor,
+            scale,
+            alpha,
+        });
+    }
+    Ok(())
+}
+
+/// The connected components of the graph of `w`'s stored entries (union by size, path
+/// halving).
+fn components(w: SparseColMatRef<'_, usize, f64>) -> usize {
+    let n = w.ncols();
+    let mut parent: Vec<usize> = (0..n).collect();
+    let mut size = vec![1usize; n];
+    let find = |parent: &mut Vec<usize>, mut i: usize| {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    };
+    let mut count = n;
+    for j in 0..n {
+        for &i in &w.row_idx()[w.col_ptr()[j]..w.col_ptr()[j + 1]] {
+            let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+            if a != b {
+                let (big, small) = if size[a] >= size[b] { (a, b) } else { (b, a) };
+                parent[small] = big;
+                size[big] += size[small];
+                count -= 1;
+            }
+        }
+    }
+    count
 }
 
 /// `1 <= count < n`.

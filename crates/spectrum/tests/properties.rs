@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, Vector3};
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::{fixtures, Metric, Sequence};
-use spacetime_spectrum::{heat_kernel_signature, spectrum};
+use spacetime_spectrum::{heat_kernel_signature, spectrum, SpectrumError};
 
 /// A jittered icosphere (no symmetry, so no repeated eigenvalues), moving or still.
 fn sphere(frames: usize, moving: bool) -> Sequence {
@@ -224,5 +224,79 @@ fn on_a_still_sequence_the_heat_kernel_signature_is_the_static_one_times_the_pat
                 );
             }
         }
+    }
+}
+
+/// Far from the natural alpha a still sequence's lowest eigenvalues are the Kronecker
+/// sum's `mu_j + nu_0 = mu_j` (alpha small: the temporal `nu_1` is far above) or
+/// `mu_0 + nu_i = nu_i` (alpha large), but the operator's rounding, `eps` times its
+/// largest `W_ii / M_ii`, outgrows them: at 1e-16 and 1e16 times the natural alpha the
+/// solver returned rounding as converged pairs (1.24 .. 2.98 for `mu_0 .. mu_5 = 0 ..
+/// 1.07` on the bar). Such a spectrum is refused, naming it; at 1e-6 and 1e6 times it is
+/// the Kronecker sum's.
+#[test]
+fn a_spectrum_double_precision_cannot_resolve_is_refused() {
+    let (k, count) = (4usize, 6);
+    let seq = sphere(k, false);
+    let (ws, area) = static_pencil(&seq);
+    let mu = pencil_values(&ws, &area);
+    let natural = Metric::relative(1.0, &seq).unwrap().alpha();
+    let nu = |alpha: f64| {
+        let h: Vec<f64> = (0..k).map(|j| if j == 0 || j == k - 1 { 0.5 } else { 1.0 } * alpha).collect();
+        pencil_values(&path_laplacian(k), &h)
+    };
+    for relative in [1e-6, 1e6] {
+        let alpha = natural * relative;
+        let nu = nu(alpha);
+        let mut sums: Vec<f64> = mu.iter().flat_map(|m| nu.iter().map(move |n| m + n)).collect();
+        sums.sort_by(f64::total_cmp);
+        let s = spectrum(&seq, Metric::new(alpha).unwrap(), Weighting::Dec, count).unwrap();
+        for (j, (got, want)) in s.values.iter().zip(&sums).enumerate().skip(1) {
+            assert!((got - want).abs() <= 1e-6 * want, "{relative:e}: lambda_{j}: {got} against {want}");
+        }
+    }
+    for relative in [1e-16, 1e16] {
+        let err = spectrum(&seq, Metric::new(natural * relative).unwrap(), Weighting::Dec, count).unwrap_err();
+        let SpectrumError::Unresolved { unresolved, count: 6, floor, scale, .. } = &err else { panic!("{err}") };
+        assert!(*unresolved >= 2 && *floor == 1024.0 * f64::EPSILON * scale, "{relative:e}: {err}");
+        assert!(err.to_string().contains("choose an alpha nearer it (--alpha-relative 1 gives it)"), "{err}");
+    }
+}
+
+/// A sequence of two separate meshes has a null vector on each (two eigenvalues 0, the
+/// second below the resolution like any 0): it is not refused, and its spectrum is the
+/// dense pencil's.
+#[test]
+fn a_sequence_of_two_components_keeps_both_null_vectors() {
+    let one = sphere(3, true);
+    let (s, _) = fixtures::icosphere(1).into_parts();
+    let v = s.n_vertices();
+    let faces: Vec<[usize; 3]> = s
+        .faces()
+        .iter()
+        .chain(s.faces())
+        .enumerate()
+        .map(|(f, t)| {
+            let shift = if f < s.faces().len() { 0 } else { v };
+            [t[0] + shift, t[1] + shift, t[2] + shift]
+        })
+        .collect();
+    let two = spacetime_geometry::topology::SurfaceTopology::new(2 * v, faces).unwrap();
+    let frames = (0..3)
+        .map(|k| {
+            let x = one.frame(k);
+            x.iter().copied().chain(x.iter().map(|p| p * 0.5 + Vector3::new(3.0, 0.0, 0.0))).collect()
+        })
+        .collect();
+    let seq = Sequence::new(two, frames).unwrap();
+    let op = SpacetimeOperator::new(&seq, Metric::new(1.0).unwrap()).unwrap();
+    let w = DMatrix::from_fn(op.stiffness().rows(), op.stiffness().cols(), |i, j| {
+        *op.stiffness().get(i, j).unwrap_or(&0.0)
+    });
+    let want = pencil_values(&w, op.mass());
+    let got = spectrum(&seq, Metric::new(1.0).unwrap(), Weighting::Dec, 8).unwrap();
+    assert!(got.values[1].abs() < 1e-12 && got.values[2] > 1e-3, "{:?}", got.values);
+    for (j, (g, x)) in got.values.iter().zip(&want).enumerate() {
+        assert!((g - x).abs() <= 1e-9 * want[7], "lambda_{j}: {g} against {x}");
     }
 }
