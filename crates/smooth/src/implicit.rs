@@ -310,6 +310,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         })?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
+        check_mass_resolved(&op, h, (step, options.steps), fixed_frame.iter().any(|&f| f))?;
         let (mut next, iterations, fallbacks) = implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)
             .map_err(|e| explain_singular(e, &op, h, step))?;
         linear_iterations.push(iterations);
@@ -353,41 +354,86 @@ fn step_size(strength: f64, mean_edge: f64) -> Result<f64, SmoothError> {
     Err(SmoothError::invalid("strength", message))
 }
 
-/// Where `h W_ii` outweighs `M_ii` by more than this, the mass is below the rounding of
-/// the stiffness (double precision resolves 1 in about 1e16).
-const MASS_LOST: f64 = 1e15;
+/// Where `h W_ii` outweighs `M_ii` by more than this, double precision no longer holds
+/// the mass beside the stiffness: the step's results are off by about `1e-16` times the
+/// ratio, up to ten times that, relative to how far they move (the still bar, whose exact
+/// step does not depend on alpha, moved 0.486: at ratios of 2e13, 2e14, 2e15 and 2e16 it
+/// moved 0.496, 0.514, 3.25 and 36.4), and beyond about `1e16` `M + h W` is `h W` to
+/// rounding, singular on the trajectories held constant.
+const MASS_LOST: f64 = 1e14;
+
+/// The row where `h W_rr / M_rr` is largest, and `log10` of that ratio (which may lie
+/// beyond `f64`'s range: uniform weights at a small alpha).
+fn stiffest_row(op: &SpacetimeOperator, h: f64) -> Option<(usize, f64)> {
+    let w = op.stiffness();
+    let ratio = |r: usize| w.get(r, r).map_or(f64::NEG_INFINITY, |&d| h.log10() + d.log10() - op.mass()[r].log10());
+    (0..op.mass().len()).map(|r| (r, ratio(r))).max_by(|a, b| a.1.total_cmp(&b.1)).filter(|(_, x)| !x.is_nan())
+}
+
+/// Refuses a step whose stiffness outweighs the mass beyond [`MASS_LOST`] in some row
+/// where no frame is fixed to pin the trajectories: its result would be the rounding's
+/// (short time steps at a small alpha make the temporal weights the largest). Before
+/// 2026-12-25 only a step whose factorisation failed was refused, and the still bar at
+/// 1e-16 times its natural alpha moved 36.4 for 0.486, reported as smoothed.
+/// After the first step, that is the smoothing's own shrinking, named so.
+fn check_mass_resolved(
+    op: &SpacetimeOperator,
+    h: f64,
+    (step, steps): (usize, usize),
+    pinned: bool,
+) -> Result<(), SmoothError> {
+    let Some((row, worst)) = stiffest_row(op, h).filter(|&(_, worst)| !pinned && worst > MASS_LOST.log10()) else {
+        return Ok(());
+    };
+    let v = op.n_vertices();
+    Err(match step {
+        0 => mass_lost(op, step, row, worst),
+        done => SmoothError::Shrunk {
+            done,
+            steps,
+            ratio: written_ratio(worst),
+            frame: row / v,
+            vertex: row % v,
+            limit: format!("{MASS_LOST:e}"),
+        },
+    })
+}
+
+/// `10^worst`, written with two digits (`2.1e14`), also beyond `f64`'s range.
+fn written_ratio(worst: f64) -> String {
+    match 10f64.powf(worst) {
+        t if t.is_finite() => format!("{t:.1e}"),
+        _ => format!("1e{worst:.0}"),
+    }
+}
 
 /// `error`, or where it is a factorisation that found `M + h W` not positive definite
 /// and the stiffness outweighs the mass beyond [`MASS_LOST`] in some row, what to
 /// change: `M + h W` is then numerically `h W`, singular on the trajectories held
-/// constant (short time steps at a small alpha make the temporal weights the largest).
+/// constant.
 fn explain_singular(error: SmoothError, op: &SpacetimeOperator, h: f64, step: usize) -> SmoothError {
     use spacetime_blocktri::BlockTriError;
     let SmoothError::Solve(BlockTriError::NotPositiveDefinite { .. } | BlockTriError::SingularBlock { .. }) = error
     else {
         return error;
     };
-    let w = op.stiffness();
-    // log10(h W_rr / M_rr), which may lie beyond f64's range (uniform weights at a
-    // small alpha).
-    let ratio = |r: usize| w.get(r, r).map_or(f64::NEG_INFINITY, |&d| h.log10() + d.log10() - op.mass()[r].log10());
-    let Some((row, worst)) = (0..op.mass().len()).map(|r| (r, ratio(r))).max_by(|a, b| a.1.total_cmp(&b.1)) else {
-        return error;
-    };
-    if worst.is_nan() || worst <= MASS_LOST.log10() {
-        return error;
+    match stiffest_row(op, h) {
+        Some((row, worst)) if worst > MASS_LOST.log10() => mass_lost(op, step, row, worst),
+        _ => error,
     }
-    let times = match 10f64.powf(worst) {
-        t if t.is_finite() => Compact(t).to_string(),
-        _ => format!("1e{worst:.0}"),
-    };
+}
+
+/// The error of a step whose stiffness outweighs the mass `10^worst` times at `row`.
+fn mass_lost(op: &SpacetimeOperator, step: usize, row: usize, worst: f64) -> SmoothError {
+    let times = written_ratio(worst);
     let v = op.n_vertices();
     SmoothError::invalid(
         "strength",
         format!(
             "step {step}: M + h W is numerically singular: h W outweighs the mass {} times at frame {}, vertex {} \
-             (beyond double precision's 1e16, so each trajectory's mean is lost); lower the strength, raise alpha \
-             (now {}: --alpha-relative 1 weighs the time steps as the mesh's edges), or fix a frame",
+             (beyond {MASS_LOST:e}, where double precision loses the mass beside it, so each trajectory's mean is \
+             lost); lower the strength, raise alpha (now {}: --alpha-relative 1 weighs the time steps as the mesh's \
+             edges), or fix a frame",
             times,
             row / v,
             row % v,

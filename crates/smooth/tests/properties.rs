@@ -296,16 +296,29 @@ fn frames_collapsed_by_the_steps_are_named_as_the_smoothed_ones() {
     let seq = fixtures::bar(5);
     let o = SmoothOptions { preserve_volume: true, steps: 1000, ..options(Alpha::Absolute(1.0), 1.0) };
     let err = smooth(&seq, &o).unwrap_err();
-    let SmoothError::Degenerated { done, steps: 1000, .. } = &err else { panic!("{err}") };
+    // Shrunk first since 2026-12-25: the step before the degenerate frames solved its
+    // system at h W 2.1e14 times the mass, so its result was the rounding's.
+    let SmoothError::Shrunk { done, steps: 1000, .. } = &err else { panic!("{err}") };
     assert!((1..1000).contains(done), "{err}");
+    let e = err.to_string();
+    assert!(
+        e.starts_with(&format!("after {done} of 1000 steps the smoothed frames have shrunk until h W outweighs")),
+        "{e}"
+    );
+    assert!(e.ends_with("): use fewer steps or a lower strength") && !e.contains("repair"), "{e}");
+    // The steps before it were sound.
+    smooth(&seq, &SmoothOptions { steps: *done, ..o.clone() }).unwrap();
+    // With a frame fixed the trajectories are pinned, the mass no longer matters, and
+    // the other frames collapse until the operator cannot be built on them.
+    let pinned = SmoothOptions { fixed_frames: vec![0], ..o.clone() };
+    let err = smooth(&seq, &pinned).unwrap_err();
+    let SmoothError::Degenerated { done, steps: 1000, .. } = &err else { panic!("{err}") };
     let e = err.to_string();
     assert!(
         e.starts_with(&format!("after {done} of 1000 steps the smoothed frames are degenerate, not the input (")),
         "{e}"
     );
     assert!(e.ends_with("): use fewer steps or a lower strength") && !e.contains("repair"), "{e}");
-    // The steps before it were sound.
-    smooth(&seq, &SmoothOptions { steps: *done, ..o.clone() }).unwrap();
 }
 
 /// The options of one more step on `one` with the absolute alpha and `h` of the first.
@@ -397,4 +410,35 @@ fn noise_is_reproducible_and_of_the_asked_size() {
     // The RMS vertex displacement is sqrt(3) sigma d.
     let rms = rms_error(&a, &seq);
     assert!((rms / (0.01 * 3f64.sqrt()) - 1.0).abs() < 0.05, "{rms}");
+}
+
+/// A still sequence's exact step does not depend on alpha (`W_s`, `M` both scale with
+/// `sqrt(alpha) dt` and `W_t` vanishes on positions constant in time), so the step at
+/// 1e-6 times the natural alpha is the step at it. At 1e-14 and 1e-16 times, `h W`
+/// outweighs `M` 2e14 and 2e16 times and the solve's result was the rounding's (the bar
+/// moved 0.514 and 36.4 for 0.486, reported as smoothed): refused, before any solve,
+/// unless a fixed frame pins the trajectories.
+#[test]
+fn a_step_whose_mass_double_precision_loses_is_refused() {
+    let seq = fixtures::bar(3);
+    let moved =
+        |out: &Sequence| out.positions().iter().zip(seq.positions()).map(|(p, q)| (p - q).amax()).fold(0.0, f64::max);
+    let (at_natural, _) = smooth(&seq, &options(Alpha::Relative(1.0), 1.0)).unwrap();
+    let (far, _) = smooth(&seq, &options(Alpha::Relative(1e-6), 1.0)).unwrap();
+    let reach = moved(&at_natural);
+    assert!(reach > 0.4, "{reach}");
+    for (p, q) in far.positions().iter().zip(at_natural.positions()) {
+        assert!((p - q).amax() <= 1e-8 * reach, "{p} against {q}");
+    }
+    for relative in [1e-14, 1e-16] {
+        let err = smooth(&seq, &options(Alpha::Relative(relative), 1.0)).unwrap_err().to_string();
+        assert!(
+            err.starts_with("strength: step 0: M + h W is numerically singular: h W outweighs the mass 2.0e1"),
+            "{err}"
+        );
+        assert!(err.contains("(beyond 1e14, where double precision loses the mass beside it"), "{err}");
+        let pinned = SmoothOptions { fixed_frames: vec![0], ..options(Alpha::Relative(relative), 1.0) };
+        let (out, _) = smooth(&seq, &pinned).unwrap();
+        assert!(moved(&out) < 1e-10, "{relative:e}: {}", moved(&out));
+    }
 }
