@@ -200,7 +200,15 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, IoError> {
             Ok::<(), IoError>(())
         };
         match t.as_slice() {
-            ["format", f, _version] => {
+            ["format", f, version] => {
+                if encoding.is_some() {
+                    // Which of the two the data is written in is a guess.
+                    return Err(header_err(n, "the format is declared twice".to_string()));
+                }
+                if version.parse::<f64>() != Ok(1.0) {
+                    // The only PLY version there is; another would be read by rules it may not keep.
+                    return Err(header_err(n, format!("format version '{version}': only PLY 1.0 is known")));
+                }
                 encoding = Some(match *f {
                     "ascii" => PlyEncoding::Ascii,
                     "binary_little_endian" => PlyEncoding::BinaryLittleEndian,
@@ -537,6 +545,27 @@ mod tests {
         assert_eq!(m.positions[1], [1.0, 0.0, 0.0]);
         assert_eq!(m.polygons, vec![vec![0, 1, 2, 0]]);
         assert_eq!(m.polygon_locations, vec![Location::Line(15)]);
+    }
+
+    /// A format version other than 1.0 (the only one there is) and a second format
+    /// line are errors naming their line: `format ascii 2.0` was read as 1.0, and of two
+    /// format lines the last was taken.
+    #[test]
+    fn unknown_versions_and_two_formats_are_errors() {
+        let body = "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+        let read = |format: &str| {
+            parse_ply(format!("ply\n{format}{body}").as_bytes(), Path::new("v.ply")).map_err(|e| e.to_string())
+        };
+        assert_eq!(read("format ascii 1.0\n").unwrap().positions[1], [1.0, 0.0, 0.0]);
+        assert!(read("format ascii 1\n").is_ok());
+        assert_eq!(
+            read("format ascii 2.0\n").unwrap_err(),
+            "v.ply: line 2: format version '2.0': only PLY 1.0 is known"
+        );
+        assert_eq!(
+            read("format ascii 1.0\nformat binary_little_endian 1.0\n").unwrap_err(),
+            "v.ply: line 3: the format is declared twice"
+        );
     }
 
     /// A header that names one property (or element) twice, or a text value its
