@@ -229,6 +229,11 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, IoError> {
                 let (Some(c), Some(item)) = (Scalar::parse(c), Scalar::parse(item)) else {
                     return Err(header_err(n, format!("property {name}: unknown list types")));
                 };
+                if matches!(c, Scalar::F32 | Scalar::F64) {
+                    // A count of 2.5 items, or one that binary data reads as a float, is no count.
+                    let message = format!("property {name}: a list's count is of an integer type, not {}", c.name());
+                    return Err(header_err(n, message));
+                }
                 add_property(Property::List(name.to_string(), c, item), name)?;
             }
             ["property", ty, name] => {
@@ -547,9 +552,10 @@ mod tests {
         assert_eq!(m.polygon_locations, vec![Location::Line(15)]);
     }
 
-    /// A format version other than 1.0 (the only one there is) and a second format
-    /// line are errors naming their line: `format ascii 2.0` was read as 1.0, and of two
-    /// format lines the last was taken.
+    /// A format version other than 1.0 (the only one there is), a second format line
+    /// and a list count of a float type are errors naming their line: `format ascii
+    /// 2.0` was read as 1.0, of two format lines the last was taken, and a count of
+    /// `float` type was read.
     #[test]
     fn unknown_versions_and_two_formats_are_errors() {
         let body = "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
@@ -565,6 +571,12 @@ mod tests {
         assert_eq!(
             read("format ascii 1.0\nformat binary_little_endian 1.0\n").unwrap_err(),
             "v.ply: line 3: the format is declared twice"
+        );
+        let float_count = body.replace("list uchar int", "list float int");
+        let e = parse_ply(format!("ply\nformat ascii 1.0\n{float_count}").as_bytes(), Path::new("v.ply")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "v.ply: line 8: property vertex_indices: a list's count is of an integer type, not float"
         );
     }
 
