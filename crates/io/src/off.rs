@@ -40,18 +40,27 @@ fn is_off_header(h: &str) -> bool {
 pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     let mut t = Tokens::new(text, 1, Some('#'));
     let err = |t: &Tokens, msg: String| IoError::parse(path, Location::Line(t.line().max(1)), msg);
-    match t.next_token() {
-        Some(h) if is_off_header(h) => {}
+    let parse_count = |t: &Tokens, s: &str, what: &str| -> Result<usize, IoError> {
+        s.parse().map_err(|_| err(t, format!("'{s}' is not a {what} count")))
+    };
+    let count = |t: &mut Tokens, what: &str| -> Result<usize, IoError> {
+        let s = t.next_token().ok_or_else(|| err(t, format!("missing the {what} count")))?;
+        parse_count(t, s, what)
+    };
+    // The keyword is optional (Geomview: "recommended but optional, as many existing
+    // files lack this keyword"): a file may start with its counts.
+    let nv = match t.next_token() {
+        Some(h) if is_off_header(h) => count(&mut t, "vertex")?,
         Some(h) if h.ends_with("OFF") && (h.contains('4') || h.contains('n')) => {
             return Err(err(&t, format!("'{h}': only 3D OFF files are read (no 4OFF / nOFF)")))
         }
-        _ => return Err(err(&t, "the file must start with 'OFF' (or COFF, NOFF, STOFF, ...)".into())),
-    }
-    let count = |t: &mut Tokens, what: &str| -> Result<usize, IoError> {
-        let s = t.next_token().ok_or_else(|| err(t, format!("missing the {what} count")))?;
-        s.parse().map_err(|_| err(t, format!("'{s}' is not a {what} count")))
+        Some(h) if h.bytes().all(|b| b.is_ascii_digit()) => parse_count(&t, h, "vertex")?,
+        _ => {
+            let message = "the file must start with 'OFF' (or COFF, NOFF, STOFF, ...) or its counts".into();
+            return Err(err(&t, message));
+        }
     };
-    let (nv, nf) = (count(&mut t, "vertex")?, count(&mut t, "face")?);
+    let nf = count(&mut t, "face")?;
     // The edge count is optional and ignored: whatever follows on the counts line.
     t.rest_of_line();
     // A vertex or a face is one line: one that stops short is an error, not a read
@@ -116,6 +125,18 @@ mod tests {
         let m = parse_off(&text, Path::new("t.off")).unwrap();
         assert_eq!(m.positions, p.to_vec());
         assert_eq!(m.polygons, vec![vec![0, 1, 2]]);
+    }
+
+    /// The `OFF` keyword is optional: a file that starts with its counts is read as
+    /// one with it (it was "the file must start with 'OFF'").
+    #[test]
+    fn a_file_without_the_keyword_is_read() {
+        let body = "# tet\n4 4 6\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n";
+        let with = parse_off(&format!("OFF\n{body}"), Path::new("t.off")).unwrap();
+        let without = parse_off(body, Path::new("t.off")).unwrap();
+        assert_eq!((without.positions, without.polygons), (with.positions, with.polygons));
+        let e = parse_off("x 4 4 6\n", Path::new("t.off")).unwrap_err().to_string();
+        assert!(e.ends_with("line 1: the file must start with 'OFF' (or COFF, NOFF, STOFF, ...) or its counts"), "{e}");
     }
 
     #[test]
