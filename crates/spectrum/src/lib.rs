@@ -69,6 +69,26 @@ pub enum SpectrumError {
         /// The absolute alpha.
         alpha: f64,
     },
+    /// The eigensolver did not converge on a pencil whose alpha is far (beyond `1e8`
+    /// either way) from the sequence's natural alpha: the cause, in those terms.
+    #[error(
+        "eigensolver: reached the relative residual {residual:e} in {restarts} restarts, not {tolerance:e}: alpha = \
+         {} is {} times this sequence's natural alpha (--alpha-relative 1 gives {}), so its lowest eigenvalues are \
+         near the operator's rounding; choose an alpha nearer {}",
+        Compact(*alpha), Compact(alpha / natural), Compact(*natural), Compact(*natural)
+    )]
+    AlphaOutOfScale {
+        /// Thick restarts performed.
+        restarts: usize,
+        /// The worst residual reached, relative.
+        residual: f64,
+        /// The residual asked for.
+        tolerance: f64,
+        /// The absolute alpha.
+        alpha: f64,
+        /// The alpha of `--alpha-relative 1`.
+        natural: f64,
+    },
     /// A count or time out of range.
     #[error("{option}: {message}")]
     Invalid {
@@ -114,7 +134,7 @@ pub fn spectrum(seq: &Sequence, metric: Metric, weighting: Weighting, count: usi
     let n = seq.n_frames() * seq.n_vertices();
     check_count(count, n)?;
     let op = SpacetimeOperator::with_weighting(seq, metric, weighting)?;
-    let pairs = operator_eigenpairs(&op, count)?;
+    let pairs = operator_eigenpairs(&op, count).map_err(|e| explain_not_converged(e, seq, metric))?;
     Ok(Spectrum {
         values: pairs.values,
         vectors: pairs.vectors,
@@ -146,6 +166,22 @@ pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<Eigen
     let pairs = lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() })?;
     check_resolved(&pairs, w, mass, op.alpha())?;
     Ok(pairs)
+}
+
+/// A solver that did not converge at an alpha beyond `1e8` times (or below `1e-8`
+/// times) the natural one becomes [`SpectrumError::AlphaOutOfScale`]: there its
+/// advice, fewer pairs or a larger Krylov basis, is not the cause (the bar at 1e-13
+/// times its natural alpha, 6 pairs).
+fn explain_not_converged(e: SpectrumError, seq: &Sequence, metric: Metric) -> SpectrumError {
+    let SpectrumError::Solver(BlockTriError::EigenNotConverged { restarts, residual, tolerance }) = e else {
+        return e;
+    };
+    match Metric::relative(1.0, seq).map(|m| m.alpha()) {
+        Ok(natural) if !(1e-8..=1e8).contains(&(metric.alpha() / natural)) => {
+            SpectrumError::AlphaOutOfScale { restarts, residual, tolerance, alpha: metric.alpha(), natural }
+        }
+        _ => e,
+    }
 }
 
 /// The resolution of an eigenvalue, relative to the pencil's scale `max_i W_ii / M_ii`:

@@ -261,6 +261,14 @@ fn a_spectrum_double_precision_cannot_resolve_is_refused() {
         assert!(*unresolved >= 2 && *floor == 1024.0 * f64::EPSILON * scale, "{relative:e}: {err}");
         assert!(err.to_string().contains("choose an alpha nearer it (--alpha-relative 1 gives it)"), "{err}");
     }
+    // Where the solver does not converge there, the error says the alpha is the cause,
+    // not its generic advice (fewer pairs or a larger Krylov basis).
+    let bar = fixtures::bar(3);
+    let natural = Metric::relative(1.0, &bar).unwrap().alpha();
+    let err = spectrum(&bar, Metric::new(natural * 1e-13).unwrap(), Weighting::Dec, count).unwrap_err();
+    assert!(matches!(err, SpectrumError::AlphaOutOfScale { restarts: 200, .. }), "{err}");
+    let e = err.to_string();
+    assert!(e.contains("is 1e-13 times this sequence's natural alpha") && !e.contains("Krylov"), "{e}");
 }
 
 /// A sequence of two separate meshes has a null vector on each (two eigenvalues 0, the
