@@ -31,6 +31,7 @@ use spacetime_blocktri::faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef}
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{lowest_eigenpairs, BlockTriError, EigenOptions, EigenPairs};
 use spacetime_dec::{DecError, SpacetimeOperator, Weighting};
+use spacetime_geometry::topology::disjoint::union;
 use spacetime_geometry::{Compact, Metric, Sequence};
 use thiserror::Error;
 
@@ -227,27 +228,14 @@ fn check_resolved(
     Ok(())
 }
 
-/// The connected components of the graph of `w`'s stored entries (union by size, path
-/// halving).
+/// The connected components of the graph of `w`'s stored entries.
 fn components(w: SparseColMatRef<'_, usize, f64>) -> usize {
     let n = w.ncols();
     let mut parent: Vec<usize> = (0..n).collect();
-    let mut size = vec![1usize; n];
-    let find = |parent: &mut Vec<usize>, mut i: usize| {
-        while parent[i] != i {
-            parent[i] = parent[parent[i]];
-            i = parent[i];
-        }
-        i
-    };
     let mut count = n;
     for j in 0..n {
         for &i in &w.row_idx()[w.col_ptr()[j]..w.col_ptr()[j + 1]] {
-            let (a, b) = (find(&mut parent, i), find(&mut parent, j));
-            if a != b {
-                let (big, small) = if size[a] >= size[b] { (a, b) } else { (b, a) };
-                parent[small] = big;
-                size[big] += size[small];
+            if union(&mut parent, i, j) {
                 count -= 1;
             }
         }

@@ -26,6 +26,7 @@
 //! assert_eq!(seq.counts().euler_characteristic(), 2);
 //! ```
 
+pub mod disjoint;
 mod error;
 mod incidence;
 mod renumbering;

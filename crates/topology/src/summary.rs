@@ -1,6 +1,7 @@
 //! Global topological invariants of a surface: components, Euler characteristic, genus.
 
-use crate::surface::{find, SurfaceTopology};
+use crate::disjoint::{find, union};
+use crate::surface::SurfaceTopology;
 
 /// Invariants of a validated surface (vertices that no face uses are left out).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -42,8 +43,7 @@ impl SurfaceTopology {
         let mut parent: Vec<usize> = (0..n).collect();
         for t in self.faces() {
             for c in 1..3 {
-                let (a, b) = (find(&mut parent, t[0]), find(&mut parent, t[c]));
-                parent[a] = b;
+                union(&mut parent, t[0], t[c]);
             }
         }
         let used: Vec<usize> = (0..n).filter(|&v| !self.vertex_faces(v).is_empty()).collect();
@@ -75,8 +75,7 @@ impl SurfaceTopology {
         let mut bparent: Vec<usize> = (0..n).collect();
         for &e in &boundary {
             let [a, b] = self.edges()[e];
-            let (ra, rb) = (find(&mut bparent, a), find(&mut bparent, b));
-            bparent[ra] = rb;
+            union(&mut bparent, a, b);
         }
         let mut loops = vec![0i64; nc];
         let mut seen = vec![false; n];

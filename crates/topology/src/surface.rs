@@ -1,5 +1,6 @@
 //! One frame's triangle list, validated: edges, edge-face adjacency, boundary, one-rings.
 
+use crate::disjoint::union;
 use crate::error::TopologyError;
 
 /// A triangle: three vertex ids, in the input's order (its orientation).
@@ -207,9 +208,7 @@ impl SurfaceTopology {
                 let t = self.faces[f];
                 let c = t.iter().position(|&u| u == v).unwrap_or(0);
                 let (a, b) = (local(t[(c + 1) % 3]), local(t[(c + 2) % 3]));
-                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-                if ra != rb {
-                    parent[ra] = rb;
+                if union(&mut parent, a, b) {
                     components -= 1;
                 }
             }
@@ -219,15 +218,6 @@ impl SurfaceTopology {
         }
         Ok(())
     }
-}
-
-/// Union-find root with path halving.
-pub(crate) fn find(parent: &mut [usize], mut x: usize) -> usize {
-    while parent[x] != x {
-        parent[x] = parent[parent[x]];
-        x = parent[x];
-    }
-    x
 }
 
 fn check_duplicate_faces(faces: &[Triangle]) -> Result<(), TopologyError> {
