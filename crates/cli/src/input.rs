@@ -298,6 +298,8 @@ impl FrameOutputArgs {
     }
 
     /// With `--view`, writes the viewer of `result` beside `input` (read from `input_path`).
+    /// Without it, a viewer already there is from an earlier run and shows that run's
+    /// frames, not these: a note says so (as `spectrum` notes its stale pictures).
     pub fn write_view(
         &self,
         input: &spacetime_geometry::Sequence,
@@ -311,6 +313,9 @@ impl FrameOutputArgs {
                 Some((result, &self.out)),
                 spacetime_viz::ViewerColour::Displacement,
             )?;
+        } else if self.view_path().exists() {
+            let stale = self.view_path();
+            eprintln!("note: {} is from an earlier run; this one did not write it (--view does)", stale.display());
         }
         Ok(())
     }

@@ -384,6 +384,17 @@ fn view_writes_one_page_and_refuses_what_it_cannot_show() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(std::fs::read_to_string(out.join("view.html")).unwrap().contains("smoothed"));
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 5, "four frames and view.html");
+    // Run again without --view, the viewer there shows the earlier frames: a note says so.
+    let again = ["smooth", &bend, "--alpha-relative", "1", "--strength", "0.4", "--out", out.to_str().unwrap()];
+    let o = spacetime(&again);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let note = format!(
+        "note: {} is from an earlier run; this one did not write it (--view does)",
+        out.join("view.html").display()
+    );
+    assert!(stderr(&o).contains(&note), "{}", stderr(&o));
+    let o = spacetime(&[&smooth_view[..], &[out.to_str().unwrap()]].concat());
+    assert!(o.status.success() && !stderr(&o).contains("earlier run"), "{}", stderr(&o));
     // The report may not be where the viewer goes.
     let clash = dir.path().join("clash");
     let report = clash.join("view.html");
