@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 import scipy.sparse.linalg
 
 import spacetime
@@ -29,3 +30,16 @@ def test_eigs_agrees_with_eigsh_and_the_cli(tmp_path, cli, fixture_dir):
     expected = (vectors**2) @ np.exp(-np.outer(np.maximum(values, 0), [0.5, 2.0]))
     assert np.allclose(hks, expected, rtol=1e-12, atol=0)
     assert report["constant"] == 0
+
+
+def test_eigs_refuses_a_spectrum_below_the_pencils_rounding(fixture_dir):
+    """At 1e-16 times the natural alpha the lowest eigenvalues are the operator's rounding
+    (the spatial weights vanish beside the temporal ones in every diagonal entry): eigs
+    says so instead of returning them. scipy's eigsh on the same matrices (shift -1e-8)
+    returns 0.55 .. 3.31 for the spectrum's 0 .. 1.67: no reference there either."""
+    seq = spacetime.read_sequence(fixture_dir("bar", 3))
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        spacetime.eigs(spacetime.operator(seq, alpha_relative=1e-16), 6)
+    assert "of the 6 lowest eigenvalues lie below" in str(e.value), str(e.value)
+    values, _ = spacetime.eigs(spacetime.operator(seq, alpha_relative=1e-6), 6)
+    assert values[1] > 0.01

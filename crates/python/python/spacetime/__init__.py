@@ -438,7 +438,10 @@ def eigs(op: Operator, k: int) -> Tuple[np.ndarray, np.ndarray]:
     ``op.mass``): shift-invert Lanczos with thick restarts on one sparse Cholesky factor,
     fully reorthogonalised in the ``M``-inner product; the constant vector (eigenvalue 0)
     is found exactly. Returns the values ``(k,)`` ascending and the ``M``-orthonormal
-    vectors ``(K V, k)``, frame-major rows (docs/spectrum.md).
+    vectors ``(K V, k)``, frame-major rows (docs/spectrum.md). Raises
+    :class:`SpacetimeError` where more of them than the pencil has null vectors lie
+    below its rounding (``1024 eps`` times its largest ``W_ii / M_ii``: an alpha far from
+    the natural one), since they would be that rounding, not eigenvalues.
 
     >>> values, vectors = spacetime.eigs(spacetime.operator(seq, alpha_relative=1.0), 20)  # doctest: +SKIP
     """
