@@ -196,7 +196,7 @@ const RESOLUTION: f64 = 1024.0 * f64::EPSILON;
 /// constant the solver locks. Far from its natural alpha the spectrum of a sequence
 /// leaves double precision: at alpha 1e-16 of the bar's natural one the temporal
 /// weights (1e16 times the spatial ones) absorb the spatial ones in every diagonal
-/// entry, and the solver returned 1.24 .. 2.98 for eigenvalues 0 .. 1.07 (at 1e-20,
+/// entry, and the solver returned 1.24 .. 2.98 for eigenvalues 0 .. 1.67 (at 1e-20,
 /// -3.58 .. -0.004), reported as converged; at 1e16 times, the temporal eigenvalues
 /// (3.5e-16) came out as 6.5e-16 and 9.1e-16, below the scale's rounding (6.6e-15).
 fn check_resolved(

@@ -232,7 +232,7 @@ fn on_a_still_sequence_the_heat_kernel_signature_is_the_static_one_times_the_pat
 /// `mu_0 + nu_i = nu_i` (alpha large), but the operator's rounding, `eps` times its
 /// largest `W_ii / M_ii`, outgrows them: at 1e-16 and 1e16 times the natural alpha the
 /// solver returned rounding as converged pairs (1.24 .. 2.98 for `mu_0 .. mu_5 = 0 ..
-/// 1.07` on the bar). Such a spectrum is refused, naming it; at 1e-6 and 1e6 times it is
+/// 1.67` on the bar). Such a spectrum is refused, naming it; at 1e-6 and 1e6 times it is
 /// the Kronecker sum's.
 #[test]
 fn a_spectrum_double_precision_cannot_resolve_is_refused() {
