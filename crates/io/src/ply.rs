@@ -138,6 +138,8 @@ struct Roles {
 
 /// Parses a PLY file's bytes; `path` only names the file in errors.
 pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
+    let converted = with_lf_line_ends(bytes);
+    let bytes = converted.as_deref().unwrap_or(bytes);
     let header = parse_header(bytes, path)?;
     let body = &bytes[header.body_start..];
     // Bytes that are not UTF-8 make their token an error that names its line.
@@ -356,6 +358,25 @@ fn truncated(path: &Path, loc: Location, element: &str, index: usize, property: 
 
 fn as_index(v: f64) -> Option<usize> {
     (v >= 0.0 && v.fract() == 0.0 && v < u32::MAX as f64 + 1.0).then_some(v as usize)
+}
+
+/// A file whose lines end in `\r` alone (classic Mac OS) with its header's, and an
+/// ascii body's, line ends made `\n` (a binary body is kept as it is, from after
+/// `end_header\r`); `None` for any other file, which is read as it is.
+fn with_lf_line_ends(bytes: &[u8]) -> Option<Vec<u8>> {
+    if !(bytes.starts_with(b"ply\r") && bytes.get(4) != Some(&b'\n')) {
+        return None;
+    }
+    let key = b"\rend_header\r";
+    let body_start = bytes.windows(key.len()).position(|w| w == key)? + key.len();
+    // The slice ends in `end_header\r`, a lone `\r` in it whatever the body starts with.
+    let mut out = crate::raw::lone_cr_as_lf(&bytes[..body_start]).into_owned();
+    let ascii = out.windows(12).any(|w| w == b"format ascii");
+    match ascii {
+        true => out.extend_from_slice(&crate::raw::lone_cr_as_lf(&bytes[body_start..])),
+        false => out.extend_from_slice(&bytes[body_start..]),
+    }
+    Some(out)
 }
 
 /// `(end of header text, start of body)`: the body starts after `end_header` and its

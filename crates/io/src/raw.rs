@@ -139,6 +139,18 @@ fn repeated_vertex(poly: &[usize]) -> Option<usize> {
     sorted.windows(2).find(|w| w[0] == w[1]).map(|w| w[0])
 }
 
+/// `bytes` with every carriage return that ends a line by itself (classic Mac OS line
+/// ends, `\r` alone) made a line feed; `\r\n` and text without a lone `\r` are kept as
+/// they are (borrowed). Readers split lines at `\n`: a file of `\r`-ended lines was one
+/// line to them ("vertex 0 has 15 values").
+pub(crate) fn lone_cr_as_lf(bytes: &[u8]) -> std::borrow::Cow<'_, [u8]> {
+    let lone = |i: usize| bytes[i] == b'\r' && bytes.get(i + 1) != Some(&b'\n');
+    if !(0..bytes.len()).any(lone) {
+        return std::borrow::Cow::Borrowed(bytes);
+    }
+    std::borrow::Cow::Owned((0..bytes.len()).map(|i| if lone(i) { b'\n' } else { bytes[i] }).collect())
+}
+
 /// A whitespace tokenizer over text lines that remembers the 1-based line of each token.
 pub(crate) struct Tokens<'a> {
     lines: std::iter::Enumerate<std::str::Lines<'a>>,

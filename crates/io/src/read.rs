@@ -2,7 +2,7 @@
 
 use crate::error::{IoError, Location};
 use crate::natural::{frame_key, natural_cmp};
-use crate::raw::{Polygons, RawMesh};
+use crate::raw::{lone_cr_as_lf, Polygons, RawMesh};
 use crate::{obj, off, ply, Format};
 use rayon::prelude::*;
 use spacetime_geometry::{GeometryError, Mesh, Sequence, Vector3};
@@ -161,8 +161,8 @@ pub fn read_raw(path: &Path) -> Result<(RawMesh, Format), IoError> {
         check_no_nul(&bytes, path, format)?;
     }
     let raw = match format {
-        Format::Obj => obj::parse_obj(&String::from_utf8_lossy(&bytes), path)?,
-        Format::Off => off::parse_off(&String::from_utf8_lossy(&bytes), path)?,
+        Format::Obj => obj::parse_obj(&String::from_utf8_lossy(&lone_cr_as_lf(&bytes)), path)?,
+        Format::Off => off::parse_off(&String::from_utf8_lossy(&lone_cr_as_lf(&bytes)), path)?,
         Format::Ply => ply::parse_ply(&bytes, path)?,
     };
     if raw.positions.is_empty() {
@@ -179,7 +179,7 @@ pub fn read_raw(path: &Path) -> Result<(RawMesh, Format), IoError> {
 /// unknown statement, losing what the zeros replaced without a word.
 fn check_no_nul(bytes: &[u8], path: &Path, format: Format) -> Result<(), IoError> {
     let Some(at) = bytes.iter().position(|&b| b == 0) else { return Ok(()) };
-    let line = bytes[..at].iter().filter(|&&b| b == b'\n').count() + 1;
+    let line = lone_cr_as_lf(&bytes[..at]).iter().filter(|&&b| b == b'\n').count() + 1;
     let kind = match bytes {
         [0xFF, 0xFE, ..] | [0xFE, 0xFF, ..] => "UTF-16 text (save it as UTF-8)",
         _ => "binary or damaged (zeros where text was, as a crash or a failed copy leaves)",

@@ -405,3 +405,41 @@ fn a_gap_in_the_frame_numbers_is_named() {
     let loaded = read_dir(dir.path()).unwrap();
     assert!(numbering_gap(&loaded.files).unwrap().contains("jump from 3 to 9 (3.obj to 9.obj)"));
 }
+
+/// Lines ended by `\r` alone (classic Mac OS) read as lines, in OBJ, OFF, ascii PLY and
+/// a binary PLY's header, as `\n` and `\r\n` do: they were one line ("vertex 0 has 15
+/// values", "file ends before vertex 0", "no 'end_header' line"). Errors name the line.
+#[test]
+fn lines_ended_by_a_carriage_return_alone_are_lines() {
+    let dir = tempfile::tempdir().unwrap();
+    let ply_header = |format: &str| {
+        format!(
+            "ply\nformat {format} 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n\
+             element face 1\nproperty list uchar int vertex_indices\nend_header\n"
+        )
+    };
+    let mut binary = ply_header("binary_little_endian").replace('\n', "\r").into_bytes();
+    for x in [0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0] {
+        binary.extend_from_slice(&x.to_le_bytes());
+    }
+    binary.extend_from_slice(&[3, 0, 0, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0]);
+    let texts = [
+        ("t.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_string()),
+        ("t.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n".to_string()),
+        ("t.ply", format!("{}0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", ply_header("ascii"))),
+    ];
+    let read = |name: &str, bytes: &[u8]| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, bytes).unwrap();
+        read_mesh(&path, Polygons::Refuse).map(|m| m.mesh.positions().to_vec()).map_err(|e| e.to_string())
+    };
+    for (name, text) in &texts {
+        let lf = read(name, text.as_bytes()).unwrap();
+        assert_eq!(lf[1], spacetime_geometry::Vector3::new(1.0, 0.0, 0.0));
+        assert_eq!(read(name, text.replace('\n', "\r").as_bytes()).unwrap(), lf, "{name}");
+        assert_eq!(read(name, text.replace('\n', "\r\n").as_bytes()).unwrap(), lf, "{name}");
+    }
+    assert_eq!(read("b.ply", &binary).unwrap()[1], spacetime_geometry::Vector3::new(1.0, 0.0, 0.0));
+    let e = read("bad.obj", b"v 0 0 0\rv 1 0 0\rv 0 1 x\rf 1 2 3\r").unwrap_err();
+    assert!(e.ends_with("bad.obj: line 3: vertex 2: 'x' is not a number"), "{e}");
+}
