@@ -97,6 +97,17 @@ pub enum IoError {
         /// The second.
         second: String,
     },
+    /// Two frame files whose order by runs of digits (`0.5.obj`, `0.25.obj`) is not
+    /// their order read as decimal numbers (`0.25`, `0.5`), so which is meant is a guess.
+    #[error("{dir}: {first} comes before {second} by their runs of digits, after it read as decimal numbers: which order is meant is a guess; write the numbers' fractions with one count of digits (0.50, 0.25), or list the frames in order with --then")]
+    AmbiguousOrder {
+        /// The directory.
+        dir: PathBuf,
+        /// The first of the two names, in natural order.
+        first: String,
+        /// The second.
+        second: String,
+    },
     /// A directory holds a compressed frame file, which is not read: skipped, it would
     /// drop its frame from the sequence.
     #[error("{path}: compressed frame files are not read: decompress it (gunzip, unxz, ...) or move it out of the directory; the sequence would lose its frame")]

@@ -26,7 +26,7 @@
 //! ```
 
 use crate::error::IoError;
-use crate::natural::{frame_key, natural_cmp};
+use crate::natural::{decimal_cmp, frame_key, natural_cmp};
 use crate::Format;
 use std::cmp::Ordering;
 use std::collections::HashMap;
@@ -323,7 +323,8 @@ pub fn other_frame_files(dir: &Path, names: &[String]) -> Vec<String> {
 /// Checks that `names`, written into one directory, read back as the frames they hold:
 /// in the order given (a directory's frames are read in natural order, so `z.obj`,
 /// `a.obj` would come back as `a.obj`, `z.obj`), no two of them one frame to the reader
-/// (`1.obj` and `01.obj`, `7.obj` and `7.ply`: such a directory is refused), and no two
+/// (`1.obj` and `01.obj`, `7.obj` and `7.ply`: such a directory is refused), none in an
+/// order that decimal numbers reverse (`0.5.obj`, `0.25.obj`: refused too), and no two
 /// one file on a case-insensitive file system (`A.obj` and `a.obj`, as on macOS and
 /// Windows, where the second would replace the first).
 fn check_read_back(dir: &Path, names: &[String]) -> Result<(), IoError> {
@@ -351,6 +352,16 @@ fn check_read_back(dir: &Path, names: &[String]) -> Result<(), IoError> {
                 "frame {k}, '{name}', would sort before frame {}, '{}': a directory's frames are read in the \
                  natural order of their names, so the sequence would read back in another order; name the \
                  frames so that they sort in frame order (0000.obj, 0001.obj, ...)",
+                k - 1,
+                names[k - 1]
+            );
+            return Err(output_error(dir, message));
+        }
+        if k > 0 && decimal_cmp(&names[k - 1], name).is_gt() {
+            let message = format!(
+                "frames {} and {k} would be written as '{}' and '{name}', which sort in that order by their runs of \
+                 digits and the other read as decimal numbers: the directory would be refused when read; write \
+                 the numbers' fractions with one count of digits (0.50, 0.25)",
                 k - 1,
                 names[k - 1]
             );

@@ -15,30 +15,30 @@ use std::path::{Path, PathBuf};
 /// assert_eq!(v, ["1.obj", "2.obj", "10.obj", "frame_002.obj", "frame_010.obj"]);
 /// ```
 pub fn natural_cmp(a: &str, b: &str) -> Ordering {
+    chunks_cmp(a, b, false)
+}
+
+/// [`natural_cmp`] with `digits.digits` read as one decimal number (`0.25 < 0.5`, where
+/// by runs of digits `0.5 < 0.25`): where the two orders of a directory's names differ,
+/// which one is meant is a guess.
+pub(crate) fn decimal_cmp(a: &str, b: &str) -> Ordering {
+    chunks_cmp(a, b, true)
+}
+
+/// Compares chunk by chunk: runs of digits (with `decimals`, a run, a `.` and a run)
+/// by value, other text byte by byte.
+fn chunks_cmp(a: &str, b: &str, decimals: bool) -> Ordering {
     let (a, b) = (a.as_bytes(), b.as_bytes());
     let (mut i, mut j) = (0, 0);
     while i < a.len() && j < b.len() {
         if a[i].is_ascii_digit() && b[j].is_ascii_digit() {
-            let (si, sj) = (i, j);
-            while i < a.len() && a[i].is_ascii_digit() {
-                i += 1;
-            }
-            while j < b.len() && b[j].is_ascii_digit() {
-                j += 1;
-            }
-            let (da, db) = (&a[si..i], &b[sj..j]);
-            let strip = |d: &[u8]| {
-                let z = d.iter().take_while(|&&c| c == b'0').count();
-                d.len() - z
-            };
-            let (la, lb) = (strip(da), strip(db));
-            let ord = la
-                .cmp(&lb)
-                .then_with(|| da[da.len() - la..].cmp(&db[db.len() - lb..]))
-                .then_with(|| da.len().cmp(&db.len()));
+            let (na, ni) = number_at(a, i, decimals);
+            let (nb, nj) = number_at(b, j, decimals);
+            let ord = digits_cmp(na.0, nb.0).then_with(|| fraction_cmp(na.1, nb.1));
             if ord != Ordering::Equal {
                 return ord;
             }
+            (i, j) = (ni, nj);
         } else {
             if a[i] != b[j] {
                 return a[i].cmp(&b[j]);
@@ -48,6 +48,33 @@ pub fn natural_cmp(a: &str, b: &str) -> Ordering {
         }
     }
     (a.len() - i).cmp(&(b.len() - j))
+}
+
+/// The number starting at `s[i]`: its run of digits, with `decimals` the run after a
+/// `.` that follows it (empty if none), and where it ends.
+fn number_at(s: &[u8], i: usize, decimals: bool) -> ((&[u8], &[u8]), usize) {
+    let run_end = |from: usize| from + s[from..].iter().take_while(|c| c.is_ascii_digit()).count();
+    let end = run_end(i);
+    match decimals && s.get(end) == Some(&b'.') && s.get(end + 1).is_some_and(u8::is_ascii_digit) {
+        true => {
+            let frac_end = run_end(end + 1);
+            ((&s[i..end], &s[end + 1..frac_end]), frac_end)
+        }
+        false => ((&s[i..end], &[]), end),
+    }
+}
+
+/// Two runs of digits by value (leading zeros ignored), then fewer zeros first.
+fn digits_cmp(da: &[u8], db: &[u8]) -> Ordering {
+    let strip = |d: &[u8]| d.len() - d.iter().take_while(|&&c| c == b'0').count();
+    let (la, lb) = (strip(da), strip(db));
+    la.cmp(&lb).then_with(|| da[da.len() - la..].cmp(&db[db.len() - lb..])).then_with(|| da.len().cmp(&db.len()))
+}
+
+/// Two fractions' digits as decimals (`5` is more than `25`; trailing zeros ignored).
+fn fraction_cmp(fa: &[u8], fb: &[u8]) -> Ordering {
+    let trim = |f: &[u8]| f.len() - f.iter().rev().take_while(|&&c| c == b'0').count();
+    fa[..trim(fa)].cmp(&fb[..trim(fb)])
 }
 
 /// A frame file's name without its extension and with the leading zeros of each run
@@ -116,4 +143,30 @@ fn numbered(p: &Path) -> Option<(&str, u64, &str)> {
     let end = stem.rfind(|c: char| c.is_ascii_digit())? + 1;
     let start = stem[..end].rfind(|c: char| !c.is_ascii_digit()).map_or(0, |i| i + 1);
     Some((&stem[..start], stem[start..end].parse().ok()?, &stem[end..]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use Ordering::{Equal, Greater, Less};
+
+    /// `(a, b, natural order, decimal order)`: the two differ only where a run, a `.` and
+    /// a run are one number with a fraction, and there only where the fractions' lengths
+    /// differ.
+    #[test]
+    fn decimals_compare_as_numbers_and_everything_else_in_natural_order() {
+        let cases = [
+            ("0.25.obj", "0.5.obj", Greater, Less),
+            ("0.25.obj", "0.50.obj", Less, Less),
+            ("0.5.obj", "0.50.obj", Less, Equal),
+            ("1.9.obj", "1.10.obj", Less, Greater),
+            ("t_1.25.obj", "t_1.3.obj", Greater, Less),
+            ("2.obj", "10.obj", Less, Less),
+            ("frame.9.obj", "frame.10.obj", Less, Less),
+            ("a1.obj", "a1.5.obj", Greater, Less),
+        ];
+        for (a, b, natural, decimal) in cases {
+            assert_eq!((natural_cmp(a, b), decimal_cmp(a, b)), (natural, decimal), "{a} against {b}");
+        }
+    }
 }

@@ -1,7 +1,7 @@
 //! Reading static meshes and sequences of frame files.
 
 use crate::error::{IoError, Location};
-use crate::natural::{frame_key, natural_cmp};
+use crate::natural::{decimal_cmp, frame_key, natural_cmp};
 use crate::raw::{lone_cr_as_lf, Polygons, RawMesh};
 use crate::{obj, off, ply, Format};
 use rayon::prelude::*;
@@ -264,6 +264,12 @@ pub fn frame_files(source: &SequenceSource) -> Result<Vec<PathBuf>, IoError> {
                 if let Some(first) = seen.insert(frame_key(p), name.clone()) {
                     return Err(IoError::AmbiguousFrames { dir: dir.clone(), first, second: name });
                 }
+            }
+            // Names that are decimal numbers of unequal fractions (times, say) sort one way
+            // by their runs of digits and the other read as numbers: refused, as a guess.
+            if let Some(w) = files.windows(2).find(|w| decimal_cmp(&file_name(&w[0]), &file_name(&w[1])).is_gt()) {
+                let (first, second) = (file_name(&w[0]).into_owned(), file_name(&w[1]).into_owned());
+                return Err(IoError::AmbiguousOrder { dir: dir.clone(), first, second });
             }
             Ok(files)
         }

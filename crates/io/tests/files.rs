@@ -68,6 +68,34 @@ fn two_files_of_one_frame_are_refused() {
     assert_eq!(read_dir(dir.path()).unwrap().file_names(), names);
 }
 
+/// Names that are decimal numbers with fractions of unequal lengths (frame times, say)
+/// sort one way by their runs of digits (`0.5 < 0.25`: 5 < 25) and the other read as
+/// numbers: which is meant is a guess, so such a directory is refused, naming the two
+/// (it was read as 0.5, 0.25, 0.75, 1.0, silently out of time order). Fractions of one
+/// length agree both ways and are read; a `.` between a word and digits is no decimal.
+#[test]
+fn names_ordered_otherwise_as_decimals_are_refused() {
+    let seq = fixtures::wobbling_sphere(4);
+    let write = |names: [&str; 4]| {
+        let dir = tempfile::tempdir().unwrap();
+        for (k, name) in names.iter().enumerate() {
+            let one = spacetime_geometry::Sequence::new(seq.surface().clone(), vec![seq.frame(k).to_vec()]).unwrap();
+            write_frames(dir.path(), &[name.to_string()], &one, FrameFormat::Obj, &FrameWriteOptions { force: true })
+                .unwrap();
+        }
+        dir
+    };
+    let dir = write(["0.25.obj", "0.5.obj", "0.75.obj", "1.0.obj"]);
+    let e = read_dir(dir.path()).unwrap_err().to_string();
+    assert!(e.ends_with(": 0.5.obj comes before 0.25.obj by their runs of digits, after it read as decimal numbers: which order is meant is a guess; write the numbers' fractions with one count of digits (0.50, 0.25), or list the frames in order with --then"), "{e}");
+    for names in
+        [["0.25.obj", "0.50.obj", "0.75.obj", "1.00.obj"], ["frame.9.obj", "frame.10.obj", "t_1.2.obj", "t_1.3.obj"]]
+    {
+        let dir = write(names);
+        assert_eq!(read_dir(dir.path()).unwrap().file_names(), names.map(String::from), "{names:?}");
+    }
+}
+
 /// A hidden file is no frame (as a shell's `*.obj` leaves it out; macOS leaves
 /// `._0001.obj` beside copied files): it used to be read, and sorted first. A compressed
 /// frame among plain ones is an error: skipped as an unknown file, it dropped its frame

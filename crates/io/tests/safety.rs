@@ -158,6 +158,10 @@ fn a_sequence_write_is_all_or_nothing() {
             ["A.obj", "B.obj", "a.obj", "c.obj"],
             "frames 0 and 2 would be written as 'A.obj' and 'a.obj', which differ only in case",
         ),
+        (
+            ["a.obj", "b_0.5.obj", "b_0.25.obj", "c.obj"],
+            "frames 1 and 2 would be written as 'b_0.5.obj' and 'b_0.25.obj', which sort in that order by their runs",
+        ),
     ];
     for (names, expected) in unread {
         let names = names.map(String::from);
