@@ -41,28 +41,6 @@ pub enum SmoothError {
         /// advice to repair a face, which is for an input's).
         reason: DecError,
     },
-    /// The frames as smoothed by the steps so far have shrunk until the stiffness
-    /// outweighs the mass beyond what double precision holds beside it (the input's
-    /// did not): the next step's result would be the rounding's.
-    #[error(
-        "after {done} of {steps} steps the smoothed frames have shrunk until h W outweighs the mass {ratio} times \
-         at frame {frame}, vertex {vertex} (beyond {limit}, where double precision loses the mass beside it): use \
-         fewer steps or a lower strength"
-    )]
-    Shrunk {
-        /// The steps taken.
-        done: usize,
-        /// The steps asked for.
-        steps: usize,
-        /// `h W_rr / M_rr` at the row, written (`2.1e14`).
-        ratio: String,
-        /// The row's frame.
-        frame: usize,
-        /// The row's vertex.
-        vertex: usize,
-        /// The largest ratio a step is solved at, written (`1e14`).
-        limit: String,
-    },
     /// A result that is not finite.
     #[error("step {step} produced a position that is not finite (frame {frame}, vertex {vertex}); lower the strength")]
     NonFinite {

@@ -310,7 +310,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         })?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        check_mass_resolved(&op, h, (step, options.steps), fixed_frame.iter().any(|&f| f))?;
+        check_time_stiffness(&op, h, step, fixed_frame.iter().any(|&f| f))?;
         let (mut next, iterations, fallbacks) = implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)
             .map_err(|e| explain_singular(e, &op, h, step))?;
         linear_iterations.push(iterations);
@@ -354,13 +354,64 @@ fn step_size(strength: f64, mean_edge: f64) -> Result<f64, SmoothError> {
     Err(SmoothError::invalid("strength", message))
 }
 
-/// Where `h W_ii` outweighs `M_ii` by more than this, double precision no longer holds
-/// the mass beside the stiffness: the step's results are off by about `1e-16` times the
-/// ratio, up to ten times that, relative to how far they move (the still bar, whose exact
-/// step does not depend on alpha, moved 0.486: at ratios of 2e13, 2e14, 2e15 and 2e16 it
-/// moved 0.496, 0.514, 3.25 and 36.4), and beyond about `1e16` `M + h W` is `h W` to
-/// rounding, singular on the trajectories held constant.
-const MASS_LOST: f64 = 1e14;
+/// Where `h W_ii` outweighs `M_ii` by more than this in a step whose factorisation
+/// failed, `M + h W` is `h W` to rounding (double precision resolves 1 in about 1e16),
+/// singular on the trajectories held constant.
+const MASS_LOST: f64 = 1e15;
+
+/// The most the time steps' stiffness may outweigh the rest of a row, its mass and its
+/// spatial stiffness (`h T_r / (M_r + h |S_r|)`, [`time_dominance`]). Beyond it
+/// double precision loses each trajectory's mean, which only the rest determines, by
+/// about `1e-15` times the ratio: the still bar, whose exact step does not depend on
+/// alpha and moves it 0.486, moved 0.496, 0.514, 3.25 and 36.4 at 1e-13 .. 1e-16 times
+/// its natural alpha (ratios 2e12 .. 2e15), 0.4859 at 1e-12. Stiffness in space does not
+/// do this: at the natural alpha and the largest strength a real capture's step keeps
+/// its mass-weighted mean to 1e-10 of its move (pcow-60 at strength 1e6, `h W / M`
+/// 5.3e8, scipy's `spsolve` on the same matrices), since only the constant is left to
+/// the mass there.
+const TIME_STIFFNESS_LIMIT: f64 = 1e12;
+
+/// The row where the time steps' stiffness most outweighs the rest, and by how much:
+/// `h T_r / (M_r + h |S_r|)`, `T_r` the temporal part of `W_rr` (its couplings to the
+/// same vertex in other frames, negated and summed) and `S_r` the rest of it. Computed
+/// as `T_r / (M_r / h + |S_r|)`, so no product leaves `f64`'s range.
+fn time_dominance(op: &SpacetimeOperator, h: f64) -> Option<(usize, f64)> {
+    let (w, v, mass) = (op.stiffness(), op.n_vertices(), op.mass());
+    let ratio = |r: usize| {
+        let row = w.outer_view(r)?;
+        let temporal: f64 = row.iter().filter(|&(c, _)| c != r && c % v == r % v).map(|(_, x)| -x).sum();
+        let spatial = (row.get(r).copied().unwrap_or(0.0) - temporal).abs();
+        Some(temporal / (mass[r] / h + spatial))
+    };
+    (0..mass.len())
+        .filter_map(|r| ratio(r).map(|x| (r, x)))
+        .filter(|(_, x)| !x.is_nan())
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// Refuses a step whose time steps' stiffness outweighs the rest of some row beyond
+/// [`TIME_STIFFNESS_LIMIT`] where no frame is fixed to pin the trajectories: its result
+/// would be the rounding's (short time steps at a small alpha). Before 2026-12-25 only a
+/// step whose factorisation failed was refused, and the still bar at 1e-16 times its
+/// natural alpha moved 36.4 for 0.486, reported as smoothed.
+fn check_time_stiffness(op: &SpacetimeOperator, h: f64, step: usize, pinned: bool) -> Result<(), SmoothError> {
+    let Some((row, ratio)) = time_dominance(op, h).filter(|&(_, x)| !pinned && x > TIME_STIFFNESS_LIMIT) else {
+        return Ok(());
+    };
+    let v = op.n_vertices();
+    Err(SmoothError::invalid(
+        "alpha",
+        format!(
+            "step {step}: the time steps' stiffness outweighs the mass and the spatial stiffness {ratio:.1e} times \
+             at frame {}, vertex {} (beyond {TIME_STIFFNESS_LIMIT:e}, where double precision loses each trajectory's \
+             mean, so the step would be the rounding's); raise alpha (now {}: --alpha-relative 1 weighs the time \
+             steps as the mesh's edges), lower the strength, or fix a frame",
+            row / v,
+            row % v,
+            Compact(op.alpha())
+        ),
+    ))
+}
 
 /// The row where `h W_rr / M_rr` is largest, and `log10` of that ratio (which may lie
 /// beyond `f64`'s range: uniform weights at a small alpha).
@@ -368,35 +419,6 @@ fn stiffest_row(op: &SpacetimeOperator, h: f64) -> Option<(usize, f64)> {
     let w = op.stiffness();
     let ratio = |r: usize| w.get(r, r).map_or(f64::NEG_INFINITY, |&d| h.log10() + d.log10() - op.mass()[r].log10());
     (0..op.mass().len()).map(|r| (r, ratio(r))).max_by(|a, b| a.1.total_cmp(&b.1)).filter(|(_, x)| !x.is_nan())
-}
-
-/// Refuses a step whose stiffness outweighs the mass beyond [`MASS_LOST`] in some row
-/// where no frame is fixed to pin the trajectories: its result would be the rounding's
-/// (short time steps at a small alpha make the temporal weights the largest). Before
-/// 2026-12-25 only a step whose factorisation failed was refused, and the still bar at
-/// 1e-16 times its natural alpha moved 36.4 for 0.486, reported as smoothed.
-/// After the first step, that is the smoothing's own shrinking, named so.
-fn check_mass_resolved(
-    op: &SpacetimeOperator,
-    h: f64,
-    (step, steps): (usize, usize),
-    pinned: bool,
-) -> Result<(), SmoothError> {
-    let Some((row, worst)) = stiffest_row(op, h).filter(|&(_, worst)| !pinned && worst > MASS_LOST.log10()) else {
-        return Ok(());
-    };
-    let v = op.n_vertices();
-    Err(match step {
-        0 => mass_lost(op, step, row, worst),
-        done => SmoothError::Shrunk {
-            done,
-            steps,
-            ratio: written_ratio(worst),
-            frame: row / v,
-            vertex: row % v,
-            limit: format!("{MASS_LOST:e}"),
-        },
-    })
 }
 
 /// `10^worst`, written with two digits (`2.1e14`), also beyond `f64`'s range.

@@ -272,17 +272,19 @@ fn smoothing_is_covariant_under_scaling_to_the_ends_of_the_range() {
     }
 }
 
-/// Time steps 1e-30 of the mesh's size at alpha 1 make `h W` 1e60 times the mass: the
-/// step's matrix is numerically singular, and the error says so and what to change,
-/// instead of a bare failed factorisation. A fixed frame pins the trajectories, and the
-/// same step then runs.
+/// Time steps 1e-30 of the mesh's size at alpha 1 make the temporal stiffness 1e60
+/// times the rest of a row: the step's matrix is numerically singular, and the error
+/// says so and what to change before any solve (until 2026-12-25, after a failed
+/// factorisation, and a bare "sparse Cholesky failed" before 2026-12-17). A fixed
+/// frame pins the trajectories, and the same step then runs.
 #[test]
 fn a_numerically_singular_step_says_what_to_change() {
     let seq = fixtures::bar(5).scaled_by_power_of_two(100);
     let o = SmoothOptions { solver: SolverChoice::Direct, ..SmoothOptions::new(Alpha::Absolute(1.0)) };
     let err = smooth(&seq, &o).unwrap_err().to_string();
-    assert!(err.starts_with("strength: step 0: M + h W is numerically singular: h W outweighs the mass"), "{err}");
-    assert!(err.contains("lower the strength, raise alpha (now 1: --alpha-relative 1"), "{err}");
+    let start = "alpha: step 0: the time steps' stiffness outweighs the mass and the spatial stiffness 1.9e60 times";
+    assert!(err.starts_with(start), "{err}");
+    assert!(err.contains("raise alpha (now 1: --alpha-relative 1 weighs the time steps as the mesh's edges)"), "{err}");
     let pinned = SmoothOptions { fixed_frames: vec![0], ..o };
     let (out, _) = smooth(&seq, &pinned).unwrap();
     assert!(out.positions().iter().all(|p| p.iter().all(|c| c.is_finite())));
@@ -296,20 +298,18 @@ fn frames_collapsed_by_the_steps_are_named_as_the_smoothed_ones() {
     let seq = fixtures::bar(5);
     let o = SmoothOptions { preserve_volume: true, steps: 1000, ..options(Alpha::Absolute(1.0), 1.0) };
     let err = smooth(&seq, &o).unwrap_err();
-    // Shrunk first since 2026-12-25: the step before the degenerate frames solved its
-    // system at h W 2.1e14 times the mass, so its result was the rounding's.
-    let SmoothError::Shrunk { done, steps: 1000, .. } = &err else { panic!("{err}") };
+    let SmoothError::Degenerated { done, steps: 1000, .. } = &err else { panic!("{err}") };
     assert!((1..1000).contains(done), "{err}");
     let e = err.to_string();
     assert!(
-        e.starts_with(&format!("after {done} of 1000 steps the smoothed frames have shrunk until h W outweighs")),
+        e.starts_with(&format!("after {done} of 1000 steps the smoothed frames are degenerate, not the input (")),
         "{e}"
     );
     assert!(e.ends_with("): use fewer steps or a lower strength") && !e.contains("repair"), "{e}");
     // The steps before it were sound.
     smooth(&seq, &SmoothOptions { steps: *done, ..o.clone() }).unwrap();
-    // With a frame fixed the trajectories are pinned, the mass no longer matters, and
-    // the other frames collapse until the operator cannot be built on them.
+    // With a frame fixed the other frames collapse too, until the operator cannot be
+    // built on them.
     let pinned = SmoothOptions { fixed_frames: vec![0], ..o.clone() };
     let err = smooth(&seq, &pinned).unwrap_err();
     let SmoothError::Degenerated { done, steps: 1000, .. } = &err else { panic!("{err}") };
@@ -414,12 +414,13 @@ fn noise_is_reproducible_and_of_the_asked_size() {
 
 /// A still sequence's exact step does not depend on alpha (`W_s`, `M` both scale with
 /// `sqrt(alpha) dt` and `W_t` vanishes on positions constant in time), so the step at
-/// 1e-6 times the natural alpha is the step at it. At 1e-14 and 1e-16 times, `h W`
-/// outweighs `M` 2e14 and 2e16 times and the solve's result was the rounding's (the bar
-/// moved 0.514 and 36.4 for 0.486, reported as smoothed): refused, before any solve,
-/// unless a fixed frame pins the trajectories.
+/// 1e-6 times the natural alpha is the step at it. At 1e-13 and 1e-16 times the time
+/// steps' stiffness outweighs the rest of a row 2.9e12 and 5.7e15 times, and the solve's
+/// result was the rounding's (the bar moved 0.496 and 36.4 for 0.486, reported as
+/// smoothed): refused, before any solve, unless a fixed frame pins the trajectories.
+/// Stiffness in space is no cause: the largest strength at the natural alpha runs.
 #[test]
-fn a_step_whose_mass_double_precision_loses_is_refused() {
+fn a_step_whose_time_stiffness_double_precision_loses_is_refused() {
     let seq = fixtures::bar(3);
     let moved =
         |out: &Sequence| out.positions().iter().zip(seq.positions()).map(|(p, q)| (p - q).amax()).fold(0.0, f64::max);
@@ -430,15 +431,14 @@ fn a_step_whose_mass_double_precision_loses_is_refused() {
     for (p, q) in far.positions().iter().zip(at_natural.positions()) {
         assert!((p - q).amax() <= 1e-8 * reach, "{p} against {q}");
     }
-    for relative in [1e-14, 1e-16] {
+    for relative in [1e-13, 1e-16] {
         let err = smooth(&seq, &options(Alpha::Relative(relative), 1.0)).unwrap_err().to_string();
-        assert!(
-            err.starts_with("strength: step 0: M + h W is numerically singular: h W outweighs the mass 2.0e1"),
-            "{err}"
-        );
-        assert!(err.contains("(beyond 1e14, where double precision loses the mass beside it"), "{err}");
+        let start = "alpha: step 0: the time steps' stiffness outweighs the mass and the spatial stiffness ";
+        assert!(err.starts_with(start), "{err}");
+        assert!(err.contains("(beyond 1e12, where double precision loses each trajectory's mean"), "{err}");
         let pinned = SmoothOptions { fixed_frames: vec![0], ..options(Alpha::Relative(relative), 1.0) };
         let (out, _) = smooth(&seq, &pinned).unwrap();
         assert!(moved(&out) < 1e-10, "{relative:e}: {}", moved(&out));
     }
+    smooth(&seq, &options(Alpha::Relative(1.0), 1e12)).unwrap();
 }
