@@ -111,9 +111,9 @@ fn volume(faces: &[[usize; 3]], x: &[Vector3<f64>]) -> f64 {
     faces.iter().map(|t| x[t[0]].dot(&x[t[1]].cross(&x[t[2]])) / 6.0).sum()
 }
 
-/// The largest strength: `h W` then outweighs the mass `M` by about `1e12` (`W`'s and
-/// `M`'s entries are of one scale at strength 1), and beyond about `1e16` `M + h W` is
-/// `h W` to rounding, singular on the constants.
+/// The largest strength: `h W` then outweighs the mass `M` by `1e13` (the bar) to
+/// `3e15` (horse-gallop's finest triangles) at the natural alpha, and beyond about
+/// `1e16` `M + h W` is `h W` to rounding, singular on the constants.
 const MAX_STRENGTH: f64 = 1e12;
 
 /// Checks the options against `seq`; returns the fixed-frame and fixed-vertex masks.
