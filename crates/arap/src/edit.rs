@@ -340,21 +340,18 @@ impl EditFile {
         // The field at fault is named (`handles[0].translate: invalid length 2, ...`),
         // as the checks after parsing name theirs.
         let file = serde_path_to_error::deserialize(&mut reader).map_err(|e| {
-            // An unknown key is the path's last segment and the message names it: the
-            // path is its object's.
-            let unknown = e.inner().to_string().starts_with("unknown field");
-            let segments: Vec<_> = e.path().iter().collect();
-            let segments = &segments[..segments.len() - usize::from(unknown && !segments.is_empty())];
-            let mut path = String::new();
-            for segment in segments {
-                match segment {
-                    Segment::Seq { index } => path.push_str(&format!("[{index}]")),
-                    Segment::Map { key } | Segment::Enum { variant: key } if path.is_empty() => path.push_str(key),
-                    Segment::Map { key } | Segment::Enum { variant: key } => path.push_str(&format!(".{key}")),
-                    Segment::Unknown => path.push_str(".?"),
+            // The path as the crate writes it (`handles[0].translate`, `.` at the top);
+            // an unknown key is its last segment and the message names it: the path is
+            // its object's.
+            let full = e.path().to_string();
+            let path = match e.path().iter().next_back() {
+                Some(Segment::Map { key }) if e.inner().to_string().starts_with("unknown field") => {
+                    let parent = full.strip_suffix(key.as_str()).unwrap_or(&full);
+                    parent.strip_suffix('.').unwrap_or(parent).to_string()
                 }
-            }
-            parse_error(e.into_inner(), (!path.is_empty()).then_some(path))
+                _ => full,
+            };
+            parse_error(e.into_inner(), (!path.is_empty() && path != ".").then_some(path))
         })?;
         reader.end().map_err(|e| parse_error(e, None))?;
         Ok(file)
