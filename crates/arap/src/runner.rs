@@ -293,14 +293,9 @@ impl Editor {
         for (i, r) in edit.in_roi.iter_mut().enumerate() {
             *r &= !surface.vertex_faces(i).is_empty();
         }
-        let (k0, k1, kf) = (edit.k0, edit.k1, edit.keyframe);
+        let (k0, kf) = (edit.k0, edit.keyframe);
         let window = window(&seq, &edit)?;
-        let alpha = match (edit.alpha, edit.alpha_relative) {
-            (Some(a), _) => a,
-            (None, Some(a)) if k1 > k0 => Metric::relative(a, &window)?.alpha(),
-            (None, Some(a)) => a,
-            (None, None) => DEFAULT_ALPHA,
-        };
+        let alpha = absolute_alpha(&edit, &window)?;
         let (lo, hi) = bounding_box(seq.frame(kf));
         let tolerance = edit.file.tolerance * (hi - lo).norm();
         let file = &edit.file;
@@ -633,12 +628,20 @@ fn explain_solve(e: ArapError, seq: &Sequence, edit: &ResolvedEdit) -> ArapError
 /// Why the times of `seq` cannot be scaled with its positions: a time beyond `f64`'s
 /// range at that scale is a time step out of range for the edit's alpha, or for any.
 fn time_step_out_of_range(seq: &Sequence, edit: &ResolvedEdit) -> Option<spacetime_geometry::GeometryError> {
-    let metric = match (edit.alpha, edit.alpha_relative) {
-        (Some(a), _) => Metric::new(a),
-        (None, Some(a)) => window(seq, edit).and_then(|w| Metric::relative(a, &w)),
-        (None, None) => Metric::new(DEFAULT_ALPHA),
-    };
+    let metric = window(seq, edit).and_then(|w| absolute_alpha(edit, &w)).and_then(Metric::new);
     metric.and_then(|m| spacetime_geometry::check_time_steps_in_range(seq, m)).err()
+}
+
+/// The absolute alpha of `edit` on its `window`: a relative alpha is taken there, except
+/// on a window of one frame, which has no time step for it to be relative to (the
+/// 4D step does not run there).
+fn absolute_alpha(edit: &ResolvedEdit, window: &Sequence) -> Result<f64, spacetime_geometry::GeometryError> {
+    Ok(match (edit.alpha, edit.alpha_relative) {
+        (Some(a), _) => a,
+        (None, Some(a)) if edit.k1 > edit.k0 => Metric::relative(a, window)?.alpha(),
+        (None, Some(a)) => a,
+        (None, None) => DEFAULT_ALPHA,
+    })
 }
 
 /// The edit's window of `seq`: frames `k0..=k1` with their times.
