@@ -168,10 +168,7 @@ fn lowest_of_pencil(
     options: &EigenOptions,
 ) -> Result<EigenPairs, BlockTriError> {
     let n = w.nrows();
-    let (col_ptr, row_idx, val) = (w.col_ptr(), w.row_idx(), w.val());
-    let diag = |j: usize| (col_ptr[j]..col_ptr[j + 1]).find(|&p| row_idx[p] == j).map_or(0.0, |p| val[p]);
-    let scale = (0..n).map(|j| diag(j).abs() / mass[j]).fold(0.0, f64::max).max(f64::MIN_POSITIVE);
-    let sigma = options.shift.unwrap_or(-1e-8 * scale);
+    let sigma = options.shift.unwrap_or(-1e-8 * pencil_scale(w, mass).max(f64::MIN_POSITIVE));
     let factor = DirectSolver::new(&shifted(w, mass, sigma)?, &Ordering::NestedDissection, Factorisation::Supernodal)?;
     let locked = locked_constant(w, mass);
     let k = options.count - usize::from(!locked.is_empty());
@@ -215,6 +212,16 @@ fn lowest_of_pencil(
         lanczos.thick_restart(&ritz, keep);
         restart += 1;
     }
+}
+
+/// The pencil's scale, `max_j |W_jj| / M_jj` (for a positive semidefinite `W`, the
+/// largest Rayleigh quotient of a unit vector, so at most the largest eigenvalue): what
+/// the default shift and the resolution of the eigenvalues (`eps` times it) are
+/// measured against. `w` without slack.
+pub fn pencil_scale(w: SparseColMatRef<'_, usize, f64>, mass: &[f64]) -> f64 {
+    let (col_ptr, row_idx, val) = (w.col_ptr(), w.row_idx(), w.val());
+    let diag = |j: usize| (col_ptr[j]..col_ptr[j + 1]).find(|&p| row_idx[p] == j).map_or(0.0, |p| val[p]);
+    (0..w.ncols()).map(|j| diag(j).abs() / mass[j]).fold(0.0, f64::max)
 }
 
 /// Refuses a pencil whose matrix and masses disagree in size, a pair count outside

@@ -58,7 +58,7 @@ mod sums;
 
 pub use cholesky::{CholeskyFactor, CholeskySymbolic, Factorisation};
 pub use coarse::{BlockConstants, TwoLevel};
-pub use eigen::{lowest_eigenpairs, EigenOptions, EigenPairs};
+pub use eigen::{lowest_eigenpairs, pencil_scale, EigenOptions, EigenPairs};
 pub use error::{BlockTriError, BreakdownCause, ShapeError};
 pub use fastdiag::{separable_matrix, FastDiagonalisation};
 pub use frames::{BlockGaussSeidel, BlockJacobi, FrameFactors, SweepOrder};

@@ -29,7 +29,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use spacetime_blocktri::faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use spacetime_blocktri::faer::Mat;
-use spacetime_blocktri::{lowest_eigenpairs, BlockTriError, EigenOptions, EigenPairs};
+use spacetime_blocktri::{lowest_eigenpairs, pencil_scale, BlockTriError, EigenOptions, EigenPairs};
 use spacetime_dec::{DecError, SpacetimeOperator, Weighting};
 use spacetime_geometry::topology::disjoint::union;
 use spacetime_geometry::{Compact, Metric, Sequence};
@@ -205,9 +205,7 @@ fn check_resolved(
     mass: &[f64],
     alpha: f64,
 ) -> Result<(), SpectrumError> {
-    let (col_ptr, row_idx, val) = (w.col_ptr(), w.row_idx(), w.val());
-    let diagonal = |j: usize| (col_ptr[j]..col_ptr[j + 1]).find(|&p| row_idx[p] == j).map_or(0.0, |p| val[p]);
-    let scale = (0..w.ncols()).map(|j| diagonal(j) / mass[j]).fold(0.0, f64::max);
+    let scale = pencil_scale(w, mass);
     let floor = RESOLUTION * scale;
     let below: Vec<f64> = (0..pairs.values.len())
         .filter(|&i| Some(i) != pairs.constant)
