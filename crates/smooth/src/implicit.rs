@@ -395,7 +395,10 @@ fn time_dominance(op: &SpacetimeOperator, h: f64) -> Option<(usize, f64)> {
 /// step whose factorisation failed was refused, and the still bar at 1e-16 times its
 /// natural alpha moved 36.4 for 0.486, reported as smoothed.
 fn check_time_stiffness(op: &SpacetimeOperator, h: f64, step: usize, pinned: bool) -> Result<(), SmoothError> {
-    let Some((row, ratio)) = time_dominance(op, h).filter(|&(_, x)| !pinned && x > TIME_STIFFNESS_LIMIT) else {
+    if pinned {
+        return Ok(());
+    }
+    let Some((row, ratio)) = time_dominance(op, h).filter(|&(_, x)| x > TIME_STIFFNESS_LIMIT) else {
         return Ok(());
     };
     let v = op.n_vertices();
