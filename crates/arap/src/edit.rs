@@ -123,7 +123,9 @@ pub enum Roi {
 pub struct RotateSpec {
     /// The axis (any non-zero length).
     pub axis: [f64; 3],
-    /// The angle in degrees (right-hand rule).
+    /// The angle in degrees (right-hand rule). Any finite angle: it is reduced modulo
+    /// 360 before it is turned into radians, and that remainder is exact in floating
+    /// point, so `360 k + 90` turns as `90` does however large `k` is.
     pub degrees: f64,
     /// A point of the axis; default: the centroid of the selection.
     pub center: Option<[f64; 3]>,
@@ -642,7 +644,10 @@ fn handle_targets(
                         .center
                         .map(Vector3::from)
                         .unwrap_or_else(|| ids.iter().map(|&i| x[i]).sum::<Vector3<f64>>() / ids.len() as f64);
-                    Some((Rotation3::from_axis_angle(&Unit::new_normalize(axis), r.degrees.to_radians()), centre))
+                    Some((
+                        Rotation3::from_axis_angle(&Unit::new_normalize(axis), (r.degrees % 360.0).to_radians()),
+                        centre,
+                    ))
                 }
             };
             ids.iter()

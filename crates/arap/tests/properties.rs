@@ -845,3 +845,30 @@ fn an_edit_files_numbers_are_read_correctly_rounded() {
     assert_eq!(t[0], 3.0 * 2f64.powi(-200));
     assert_eq!(t, ["1.8669045833583425e-60", "0.1", "3.0000000000000004"].map(|x| x.parse::<f64>().unwrap()));
 }
+
+/// A rotation's angle is reduced modulo 360 exactly before it becomes radians: `2^70`
+/// degrees is `304` degrees (`2^70 mod 360`, in exact integers) and `36000000090` is
+/// `90`. Turned into radians first, `2^70` degrees was a rotation by some other angle,
+/// and `36000000090` missed `90` by `1e-7`.
+#[test]
+fn a_rotation_by_a_huge_angle_turns_by_its_remainder_modulo_360() {
+    let seq = fixtures::bar(2);
+    let (_, top) = fixtures::bar_end_rings();
+    let targets = |degrees: &str| {
+        let file = EditFile::from_json(&format!(
+            r#"{{"keyframe": 0, "handles": [{{"select": {{"vertices": {top:?}}},
+                "rotate": {{"axis": [0, 0, 2], "degrees": {degrees}, "center": [0, 0, 0]}}}}]}}"#
+        ))
+        .unwrap();
+        ResolvedEdit::resolve(file, 2, |k| seq.frame(k).to_vec()).unwrap().handles
+    };
+    for (huge, angle) in [("1180591620717411303424", 304.0), ("36000000090", 90.0), ("-36000000090", -90.0)] {
+        let r = Rotation3::from_axis_angle(&Vector3::z_axis(), f64::to_radians(angle));
+        for (&(i, q), &(j, p)) in targets(huge).iter().zip(&targets(&angle.to_string())) {
+            assert_eq!(i, j);
+            let x = seq.frame(0)[i];
+            assert!((q - r * x).norm() <= 1e-15 * x.norm(), "{huge} degrees: vertex {i} to {q:?}, not {:?}", r * x);
+            assert!((q - p).norm() <= 1e-15 * x.norm(), "{huge} degrees against {angle}");
+        }
+    }
+}
