@@ -605,7 +605,7 @@ fn scale_back(o: &mut EditOutcome, exponent: i32) {
     r.max_time_drift *= 2f64.powi(exponent);
 }
 
-/// A solve failure with the edit's alpha far (beyond `1e8` either way) from the
+/// A solve failure with the edit's alpha far ([`Metric::is_out_of_scale`]) from the
 /// sequence's natural alpha becomes [`ArapError::AlphaOutOfScale`].
 fn explain_solve(e: ArapError, seq: &Sequence, edit: &ResolvedEdit) -> ArapError {
     let ArapError::Solve(source) = e else { return e };
@@ -619,7 +619,7 @@ fn explain_solve(e: ArapError, seq: &Sequence, edit: &ResolvedEdit) -> ArapError
         (None, Some(a)) => a * natural,
         (None, None) => DEFAULT_ALPHA,
     };
-    if (1e-8..=1e8).contains(&(alpha / natural)) {
+    if !Metric::is_out_of_scale(alpha, natural) {
         return ArapError::Solve(source);
     }
     ArapError::AlphaOutOfScale { source, alpha, natural }

@@ -37,7 +37,7 @@ pub use compact::Compact;
 pub use error::GeometryError;
 pub use measures::{check_time_steps_in_range, unit_scale_exponent, Measures};
 pub use mesh::Mesh;
-pub use metric::Metric;
+pub use metric::{Metric, OUT_OF_SCALE};
 pub use nalgebra::Vector3;
 pub use sequence::{bounding_box, Sequence, MAX_COORDINATE, MIN_SCALE};
 pub use spacetime_topology as topology;

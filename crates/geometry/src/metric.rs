@@ -2,6 +2,9 @@
 
 use crate::{GeometryError, Sequence};
 
+/// The ratio to the natural alpha beyond which [`Metric::is_out_of_scale`] holds.
+pub const OUT_OF_SCALE: f64 = 1e8;
+
 /// The 4D metric `<X1, X2> = alpha t1 t2 + x1 x2 + y1 y2 + z1 z2` (paper section 3.1).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Metric {
@@ -41,6 +44,14 @@ impl Metric {
     /// The absolute `alpha`.
     pub fn alpha(&self) -> f64 {
         self.alpha
+    }
+
+    /// Whether `alpha` lies more than [`OUT_OF_SCALE`] times above or below `natural`
+    /// (the alpha of [`Metric::relative`] at 1): so far out one kind of coupling, spatial
+    /// or temporal, is lost to the other's rounding, and a solver that fails there fails
+    /// for that reason (docs/spectrum.md, "What double precision resolves").
+    pub fn is_out_of_scale(alpha: f64, natural: f64) -> bool {
+        !(1.0 / OUT_OF_SCALE..=OUT_OF_SCALE).contains(&(alpha / natural))
     }
 
     /// `sqrt(alpha dt^2 + |d|^2)`: the 4D length of a displacement `d` over time `dt`.

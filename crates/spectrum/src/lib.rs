@@ -70,8 +70,8 @@ pub enum SpectrumError {
         /// The absolute alpha.
         alpha: f64,
     },
-    /// The eigensolver did not converge on a pencil whose alpha is far (beyond `1e8`
-    /// either way) from the sequence's natural alpha: the cause, in those terms.
+    /// The eigensolver did not converge on a pencil whose alpha is far
+    /// ([`Metric::is_out_of_scale`]) from the sequence's natural alpha: the cause, in those terms.
     #[error(
         "eigensolver: reached the relative residual {residual:e} in {restarts} restarts, not {tolerance:e}: alpha = \
          {} is {} times this sequence's natural alpha (--alpha-relative 1 gives {}), so its lowest eigenvalues are \
@@ -169,8 +169,8 @@ pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<Eigen
     Ok(pairs)
 }
 
-/// A solver that did not converge at an alpha beyond `1e8` times (or below `1e-8`
-/// times) the natural one becomes [`SpectrumError::AlphaOutOfScale`]: there its
+/// A solver that did not converge at an alpha far from the natural one
+/// ([`Metric::is_out_of_scale`]) becomes [`SpectrumError::AlphaOutOfScale`]: there its
 /// advice, fewer pairs or a larger Krylov basis, is not the cause (the bar at 1e-13
 /// times its natural alpha, 6 pairs).
 fn explain_not_converged(e: SpectrumError, seq: &Sequence, metric: Metric) -> SpectrumError {
@@ -178,7 +178,7 @@ fn explain_not_converged(e: SpectrumError, seq: &Sequence, metric: Metric) -> Sp
         return e;
     };
     match Metric::relative(1.0, seq).map(|m| m.alpha()) {
-        Ok(natural) if !(1e-8..=1e8).contains(&(metric.alpha() / natural)) => {
+        Ok(natural) if Metric::is_out_of_scale(metric.alpha(), natural) => {
             SpectrumError::AlphaOutOfScale { restarts, residual, tolerance, alpha: metric.alpha(), natural }
         }
         _ => e,
