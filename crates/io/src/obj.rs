@@ -1,6 +1,7 @@
 //! Wavefront OBJ: `v x y z` and `f a b c ...` statements (1-based or negative relative
 //! indices, `v/vt/vn` forms accepted, each vt and vn index naming one of the file's,
-//! `\` continuing a line); every other statement is ignored.
+//! `\` continuing a line); every other statement is ignored, but a line that starts
+//! with a number, which no statement does, is an error.
 //!
 //! Hand-written rather than `tobj`: tobj renumbers vertices per object in order of
 //! first use and drops vertices that no face uses, while here vertex ids must be the
@@ -98,6 +99,14 @@ pub fn parse_obj(text: &str, path: &Path) -> Result<RawMesh, IoError> {
                 }
                 m.polygons.push(poly);
                 m.polygon_locations.push(Location::Line(line_no));
+            }
+            // Every OBJ statement starts with a keyword; numbers alone are a damaged
+            // line (a `v` or `f` lost), which skipped would drop a vertex or a face.
+            Some(t) if t.starts_with(|c: char| c.is_ascii_digit() || matches!(c, '-' | '+' | '.')) => {
+                return Err(err(format!(
+                    "'{t}' starts the line where a statement keyword (v, f, vt, ...) should: a line of numbers \
+                     alone is damaged (a lost 'v' or 'f'?)"
+                )));
             }
             _ => {}
         }

@@ -308,6 +308,15 @@ fn valid_text_variants_are_read() {
     std::fs::write(&bad, b"v 0 0 0\nv 1 1e5000 0\nv 0 1 0\nf 1 2 3\n").unwrap();
     let e = read_mesh(&bad, Polygons::Refuse).unwrap_err().to_string();
     assert!(e.contains("line 2") && e.contains("coordinate y is inf (or beyond the largest double"), "{e}");
+    // A line of numbers without its keyword is damaged: skipped, it dropped a face.
+    std::fs::write(&bad, b"v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\n2 4 3\n").unwrap();
+    let e = read_mesh(&bad, Polygons::Refuse).unwrap_err().to_string();
+    assert!(e.contains("bad.obj: line 6: '2' starts the line where a statement keyword"), "{e}");
+    for damaged in ["-1 2 3", "+0.5 1 1", ".5 1 1"] {
+        std::fs::write(&bad, format!("{tri}{damaged}\n")).unwrap();
+        let e = read_mesh(&bad, Polygons::Refuse).unwrap_err().to_string();
+        assert!(e.contains("line 5") && e.contains("a lost 'v' or 'f'"), "{damaged}: {e}");
+    }
     // A zero-filled tail (a crash, a failed copy) was read as an unknown statement and
     // skipped; a NUL byte in OBJ or OFF text is an error naming where it starts.
     std::fs::write(&bad, b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n\0\0\0\0").unwrap();
