@@ -61,8 +61,15 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
         }
     };
     let nf = count(&mut t, "face")?;
-    // The edge count is optional and ignored: whatever follows on the counts line.
-    t.rest_of_line();
+    // The edge count is optional and its value ignored, but it is a whole number, and
+    // nothing else follows on the counts line.
+    let mut rest = t.rest_of_line();
+    if let Some(s) = rest.next().filter(|s| s.parse::<u64>().is_err()).or_else(|| rest.next()) {
+        return Err(err(
+            &t,
+            format!("'{s}' on the counts line: it holds V F and optionally the edge count E, whole numbers"),
+        ));
+    }
     // A vertex or a face is one line: one that stops short is an error, not a read
     // of the next line's values (which would shift every later vertex or face).
     let trailing = |t: &mut Tokens, what: &str| match t.rest_of_line().find(|s| s.parse::<f64>().is_err()) {
@@ -183,6 +190,16 @@ mod tests {
         assert_eq!(e, "t.off: line 8: face 1: 'red' after it is not a number (a colour or normal value)");
         let e = read("OFF\n4 2 0\n0 0 0 x\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n").unwrap_err();
         assert_eq!(e, "t.off: line 3: vertex 0: 'x' after it is not a number (a colour or normal value)");
+        // The counts line holds V F and optionally E: anything else is no count (it
+        // was ignored, `4 2 1e` read as `4 2`).
+        for counts in ["4 2 1e", "4 2 0 7", "4 2 -1"] {
+            let e = read(&format!("OFF\n{counts}\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n")).unwrap_err();
+            assert!(
+                e.starts_with("t.off: line 2: '") && e.contains("on the counts line: it holds V F"),
+                "{counts}: {e}"
+            );
+        }
+        assert!(read("OFF\n4 2\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3 # c\n").is_ok());
         let m = read("COFF 4 2 0\n0 0 0 1 0 0 1\n1 0 0 0.5 0.5 0.5 1\n0 1 0\n0 0 1 # c\n3 0 1 2 255 0 0\n3 0 1 3\n")
             .unwrap();
         assert_eq!(m.positions[1], [1.0, 0.0, 0.0]);
