@@ -1,6 +1,6 @@
 //! Stanford PLY, ascii and binary (either byte order): the `vertex` element's `x y z`
 //! and the `face` element's `vertex_indices` (or `vertex_index`) list; other elements
-//! and properties are read past.
+//! and properties are read past. An ascii item is one line of values.
 //!
 //! Hand-written rather than `ply-rs` (unmaintained since 2020): every read is bounds
 //! checked so that a truncated or corrupted file is an error naming the element, never
@@ -310,9 +310,10 @@ fn read_item(
     for (pi, p) in e.properties.iter().enumerate() {
         let (Property::Scalar(_, first_ty) | Property::List(_, first_ty, _)) = *p;
         let name = p.name();
-        let value =
-            |r: &mut dyn ValueReader, ty| r.value(ty).map_err(|bad| truncated(path, loc(r), &e.name, index, name, bad));
-        let v = value(reader, first_ty)?;
+        let value = |r: &mut dyn ValueReader, ty, first| {
+            r.value(ty, first).map_err(|bad| truncated(path, loc(r), &e.name, index, name, bad))
+        };
+        let v = value(reader, first_ty, pi == 0)?;
         let Property::List(_, _, item_ty) = p else {
             if let Some(a) = roles.xyz.and_then(|xyz| xyz.iter().position(|&q| q == pi)) {
                 point[a] = v;
@@ -325,7 +326,7 @@ fn read_item(
         let is_faces = roles.faces == Some(pi);
         let mut poly = Vec::with_capacity(if is_faces { c.min(16) } else { 0 });
         for _ in 0..c {
-            let v = value(reader, *item_ty)?;
+            let v = value(reader, *item_ty, false)?;
             if is_faces {
                 let i = as_index(v).ok_or_else(|| {
                     IoError::parse(path, loc(reader), format!("face {index}: {v} is not a vertex index"))
@@ -337,6 +338,15 @@ fn read_item(
             m.polygons.push(poly);
             m.polygon_locations.push(loc(reader));
         }
+    }
+    if let Some(extra) = reader.rest_of_item() {
+        let last = e.properties.last().map_or("", |p| p.name());
+        let message = format!(
+            "{} {index}: '{extra}' after its last property '{last}' on its line (an item is one line of its \
+             properties' values)",
+            e.name
+        );
+        return Err(IoError::parse(path, loc(reader), message));
     }
     if roles.xyz.is_some() {
         m.positions.push(point);
@@ -403,7 +413,11 @@ fn find_end_header(bytes: &[u8]) -> Option<(usize, usize)> {
 /// Reads scalars in order; `Err(None)` at the end of the data, `Err(Some(why))` for
 /// a text token that is not a number of its declared type (`why` quotes it).
 trait ValueReader {
-    fn value(&mut self, ty: Scalar) -> Result<f64, Option<String>>;
+    /// The next value, the `first` of an item's or not: ascii items are one line each,
+    /// so only a first value may start a line (`Err(Some(..))` where a line ends early).
+    fn value(&mut self, ty: Scalar, first: bool) -> Result<f64, Option<String>>;
+    /// What follows an item's last value on its line (ascii), if anything.
+    fn rest_of_item(&mut self) -> Option<String>;
     fn line(&self) -> Option<usize>;
     /// What is left after the last element, other than white space: where, and what.
     fn trailing(&mut self) -> Option<(Location, String)>;
@@ -414,13 +428,30 @@ struct AsciiReader<'a> {
 }
 
 impl ValueReader for AsciiReader<'_> {
-    fn value(&mut self, ty: Scalar) -> Result<f64, Option<String>> {
-        let t = self.tokens.next_token().ok_or(None)?;
+    fn value(&mut self, ty: Scalar, first: bool) -> Result<f64, Option<String>> {
+        let t = match first {
+            true => self.tokens.next_token().ok_or(None)?,
+            false => match self.tokens.next_on_line() {
+                Some(t) => t,
+                // Read on into the next line, one short item shifted every later one.
+                None if self.tokens.clone().next_token().is_some() => {
+                    return Err(Some(
+                        "its line ends before this value (an item is one line of its properties' \
+                                     values)"
+                            .into(),
+                    ))
+                }
+                None => return Err(None),
+            },
+        };
         let v: f64 = t.parse().map_err(|_| Some(format!("'{t}' is not a number")))?;
         match ty.refuses(v) {
             Some(why) => Err(Some(format!("'{t}' is {why}"))),
             None => Ok(v),
         }
+    }
+    fn rest_of_item(&mut self) -> Option<String> {
+        self.tokens.rest_of_line().next().map(str::to_string)
     }
     fn line(&self) -> Option<usize> {
         Some(self.tokens.line())
@@ -438,7 +469,7 @@ struct BinaryReader<'a> {
 }
 
 impl ValueReader for BinaryReader<'_> {
-    fn value(&mut self, ty: Scalar) -> Result<f64, Option<String>> {
+    fn value(&mut self, ty: Scalar, _first: bool) -> Result<f64, Option<String>> {
         let n = ty.size();
         let b = self.data.get(self.pos..self.pos + n).ok_or(None)?;
         self.pos += n;
@@ -457,6 +488,9 @@ impl ValueReader for BinaryReader<'_> {
             Scalar::F32 => f32::from_le_bytes([a[0], a[1], a[2], a[3]]) as f64,
             Scalar::F64 => f64::from_le_bytes(a),
         })
+    }
+    fn rest_of_item(&mut self) -> Option<String> {
+        None
     }
     fn line(&self) -> Option<usize> {
         None
@@ -535,6 +569,34 @@ mod tests {
         assert_eq!(e, "t.ply: face 0: truncated: the file ends in property 'vertex_indices'");
         let e = parse_ply(&b[..b.len() - 30], Path::new("t.ply")).unwrap_err().to_string();
         assert!(e.contains("vertex 2") && e.contains("truncated"), "{e}");
+    }
+
+    /// An ascii item is one line of its properties' values: one that stops short, or
+    /// holds more, is an error naming its line. Read as a stream of values, a vertex
+    /// line with a value too many and a later one with one too few read as two wrong
+    /// vertices, and every face between them took the wrong indices, without an error.
+    #[test]
+    fn an_ascii_item_is_one_line() {
+        let head = "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n\
+                    element face 2\nproperty list uchar int vertex_indices\nend_header\n";
+        let read =
+            |body: &str| parse_ply(format!("{head}{body}").as_bytes(), Path::new("t.ply")).map_err(|e| e.to_string());
+        let e = read("0 0 0\n1 0 0 5\n0 1\n0 0 1\n3 0 1 2\n3 0 1 3\n").unwrap_err();
+        assert_eq!(
+            e,
+            "t.ply: line 11: vertex 1: '5' after its last property 'z' on its line (an item is one line of its \
+             properties' values)"
+        );
+        let e = read("0 0 0\n1 0 0\n0 1\n0 0 1\n3 0 1 2\n3 0 1 3\n").unwrap_err();
+        assert!(e.starts_with("t.ply: line 12: vertex 2, property 'z': its line ends before this value"), "{e}");
+        let e = read("0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1\n2\n3 0 1 3\n").unwrap_err();
+        assert!(e.starts_with("t.ply: line 14: face 0, property 'vertex_indices': its line ends"), "{e}");
+        // At the end of the file the item is truncated, as before.
+        let e = read("0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1").unwrap_err();
+        assert_eq!(e, "t.ply: line 15: truncated: the file ends in face 1, property 'vertex_indices'");
+        // An empty list is a line of its count alone (the mesh check refuses the face).
+        assert_eq!(read("0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n0\n").unwrap().polygons[1], Vec::<usize>::new());
+        assert!(read("0 0 0\n  1\t0 0  \n\n0 1 0\n0 0 1\n3 0 1 2\n3 0 1 3\n").is_ok());
     }
 
     /// Data after the last element, ascii or binary, is an error: the header's counts

@@ -152,6 +152,7 @@ pub(crate) fn lone_cr_as_lf(bytes: &[u8]) -> std::borrow::Cow<'_, [u8]> {
 }
 
 /// A whitespace tokenizer over text lines that remembers the 1-based line of each token.
+#[derive(Clone)]
 pub(crate) struct Tokens<'a> {
     lines: std::iter::Enumerate<std::str::Lines<'a>>,
     current: std::str::SplitWhitespace<'a>,
