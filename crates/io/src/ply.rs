@@ -179,8 +179,17 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<RawMesh, IoError> {
 /// `property` lines (comments and `obj_info` skipped).
 fn parse_header(bytes: &[u8], path: &Path) -> Result<Header, IoError> {
     let header_err = |line: usize, msg: String| IoError::parse(path, Location::Line(line), msg);
-    let (text_end, body_start) = find_end_header(bytes)
-        .ok_or_else(|| header_err(1, "no 'end_header' line: not a PLY file, or a truncated header".into()))?;
+    let (text_end, body_start) = find_end_header(bytes).ok_or_else(|| {
+        // A line that starts with the keyword but holds more is named as such.
+        let lines = bytes.split(|&b| b == b'\n').take_while(|l| !l.contains(&0)).take(10_000);
+        match lines.enumerate().find(|(_, l)| l.split(u8::is_ascii_whitespace).next() == Some(b"end_header")) {
+            Some((i, l)) => {
+                let l = String::from_utf8_lossy(l);
+                header_err(i + 1, format!("'{}': the header ends in a line of 'end_header' alone", l.trim_end()))
+            }
+            None => header_err(1, "no 'end_header' line: not a PLY file, or a truncated header".into()),
+        }
+    })?;
     let text = String::from_utf8_lossy(&bytes[..text_end]);
     let mut lines = text.lines().enumerate();
     match lines.next() {
@@ -560,6 +569,18 @@ mod tests {
             assert_eq!(m.positions, TRI.0.to_vec(), "{enc:?}");
             assert_eq!(m.polygons, vec![vec![0, 1, 2]]);
         }
+    }
+
+    /// An `end_header` line that holds more is named (it was "line 1: no 'end_header'
+    /// line").
+    #[test]
+    fn an_end_header_line_with_more_is_named() {
+        let b = ply_bytes(&TRI.0, &TRI.1, PlyEncoding::Ascii);
+        let text = String::from_utf8(b).unwrap().replace("end_header", "end_header x");
+        let e = parse_ply(text.as_bytes(), Path::new("t.ply")).unwrap_err().to_string();
+        assert!(e.starts_with("t.ply: line ") && e.contains("'end_header x': the header ends in a line"), "{e}");
+        let e = parse_ply(b"ply\nformat ascii 1.0\n", Path::new("t.ply")).unwrap_err().to_string();
+        assert_eq!(e, "t.ply: line 1: no 'end_header' line: not a PLY file, or a truncated header");
     }
 
     #[test]
