@@ -6,7 +6,7 @@ use spacetime_dec::{Weighting, WeightingKind};
 use spacetime_geometry::{Metric, Sequence};
 use spacetime_io::{read_sequence, FrameTimes, Inputs, LoadedSequence, Polygons, ReadOptions, SequenceSource};
 use std::ops::RangeInclusive;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// How to read a sequence (shared by every command that takes one).
 #[derive(Args, Debug, Clone)]
@@ -204,11 +204,12 @@ pub struct MetricArgs {
 }
 
 impl MetricArgs {
-    /// The metric for `seq` (a relative alpha is taken on `seq`).
-    pub fn metric(&self, seq: &Sequence) -> Result<Metric> {
+    /// The metric for `seq`, read from `name` (a relative alpha is taken on `seq`, and
+    /// its errors name it).
+    pub fn metric(&self, seq: &Sequence, name: &Path) -> Result<Metric> {
         Ok(match (self.alpha, self.alpha_relative) {
             (Some(a), _) => Metric::new(a)?,
-            (None, Some(a)) => Metric::relative(a, seq)?,
+            (None, Some(a)) => Metric::relative(a, seq).with_context(|| name.display().to_string())?,
             (None, None) => anyhow::bail!("give --alpha or --alpha-relative"),
         })
     }

@@ -204,6 +204,10 @@ fn values_out_of_range_are_refused_with_nothing_written() {
     ] {
         let e = one_line_error(&spacetime(&args), &args);
         assert!(e.contains(needle), "{args:?}: {e}");
+        if args.contains(&"--fps") || args.contains(&"--times") {
+            // Each names the sequence whose times they are.
+            assert!(e.starts_with(&format!("error: {seq}: ")), "{args:?}: {e}");
+        }
         assert!(!out.exists(), "{args:?} wrote {o}");
     }
     // Negative times are times like any other.

@@ -50,7 +50,7 @@ pub fn run(args: Args) -> Result<()> {
     add_inputs(&mut inputs, &args.input, &loaded, "sequence");
     let format = inputs.check_output_file(&args.out, &MATRIX_FORMATS, "a matrix")?;
     let seq = &loaded.sequence;
-    let metric = args.metric.metric(seq)?;
+    let metric = args.metric.metric(seq, &args.input.seq)?;
     let weighting = args.weights.weighting()?;
     if !matches!(weighting, Weighting::Dec) && args.matrix != MatrixKind::Stiffness {
         bail!("--weights other than dec define a stiffness only; use --matrix stiffness");

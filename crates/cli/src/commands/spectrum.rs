@@ -72,7 +72,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     check()?;
     let seq = &loaded.sequence;
-    let metric = args.metric.metric(seq)?;
+    let metric = args.metric.metric(seq, &args.input.seq)?;
     let weighting = args.weights.weighting()?;
     let started = std::time::Instant::now();
     let s =
