@@ -127,7 +127,8 @@ pub struct RotateSpec {
     /// 360 before it is turned into radians, and that remainder is exact in floating
     /// point, so `360 k + 90` turns as `90` does however large `k` is.
     pub degrees: f64,
-    /// A point of the axis; default: the centroid of the selection.
+    /// A point of the axis; default: the centroid of the selection. At most
+    /// [`MAX_HANDLE_MOVE`] key-frame diagonals from that centroid.
     pub center: Option<[f64; 3]>,
 }
 
@@ -633,21 +634,37 @@ fn handle_targets(
             let rot = match r {
                 None => None,
                 Some(r) => {
+                    // Scaled to a largest component of 1 first: the squares of an axis of
+                    // 1e-300 underflow to a zero length, and those of 1e300 overflow.
                     let axis = Vector3::from(r.axis);
-                    if !(axis.norm() > 0.0) || !r.degrees.is_finite() {
+                    let largest = axis.amax();
+                    if !(largest > 0.0 && largest.is_finite() && r.degrees.is_finite()) {
                         return Err(ArapError::invalid(
                             format!("{field}.rotate"),
                             "needs a non-zero axis and a finite angle",
                         ));
                     }
-                    let centre = r
-                        .center
-                        .map(Vector3::from)
-                        .unwrap_or_else(|| ids.iter().map(|&i| x[i]).sum::<Vector3<f64>>() / ids.len() as f64);
-                    Some((
-                        Rotation3::from_axis_angle(&Unit::new_normalize(axis), (r.degrees % 360.0).to_radians()),
-                        centre,
-                    ))
+                    let u = Unit::new_normalize(axis / largest);
+                    let centroid = ids.iter().map(|&i| x[i]).sum::<Vector3<f64>>() / ids.len() as f64;
+                    let centre = r.center.map(Vector3::from).unwrap_or(centroid);
+                    // `x - c` keeps the positions' digits only for a centre near them (a
+                    // far one across the axis moves the targets too far; one far along
+                    // it lost them without a word).
+                    let far = length(&(centre - centroid));
+                    if !(far <= MAX_HANDLE_MOVE * diagonal) {
+                        return Err(ArapError::invalid(
+                            format!("{field}.rotate.center"),
+                            format!(
+                                "is {} from the selection's centroid, more than {} times the key frame's \
+                                 bounding-box diagonal ({}), so the rotation would lose the positions' digits: \
+                                 give a point of the axis near the mesh",
+                                Compact(far),
+                                Compact(MAX_HANDLE_MOVE),
+                                Compact(diagonal)
+                            ),
+                        ));
+                    }
+                    Some((Rotation3::from_axis_angle(&u, (r.degrees % 360.0).to_radians()), centre))
                 }
             };
             ids.iter()

@@ -872,3 +872,45 @@ fn a_rotation_by_a_huge_angle_turns_by_its_remainder_modulo_360() {
         }
     }
 }
+
+/// A rotation's axis may have any non-zero length: an axis of `1e-300` was refused as
+/// zero (its squares underflow), and one of `1e300` gave a rotation by another matrix
+/// (they overflow). A centre far along the axis lost every digit of the selection's
+/// positions in `x - c` (the top ring went to `[0, 0, -0.43]`); beyond `1e6` key-frame
+/// diagonals from the selection it is refused, and short of that it keeps the digits
+/// that `x - c` leaves.
+#[test]
+fn a_rotation_takes_any_axis_length_and_refuses_a_centre_too_far_to_keep_digits() {
+    let seq = fixtures::bar(2);
+    let (_, top) = fixtures::bar_end_rings();
+    let targets = |axis: &str, center: &str| {
+        let file = EditFile::from_json(&format!(
+            r#"{{"keyframe": 0, "handles": [{{"select": {{"vertices": {top:?}}},
+                "rotate": {{"axis": {axis}, "degrees": 30, "center": {center}}}}}]}}"#
+        ))
+        .unwrap();
+        ResolvedEdit::resolve(file, 2, |k| seq.frame(k).to_vec()).map(|e| e.handles)
+    };
+    let unit = Vector3::new(1.0, 1.0, 0.0).normalize();
+    let r = Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(unit), f64::to_radians(30.0));
+    for (axis, center, tolerance) in [
+        ("[1, 1, 0]", "[0, 0, 0]", 4e-15),
+        ("[1e-300, 1e-300, 0]", "[0, 0, 0]", 4e-15),
+        ("[5e-324, 5e-324, 0]", "[0, 0, 0]", 4e-15),
+        ("[1e300, 1e300, 0]", "[0, 0, 0]", 4e-15),
+        ("[1, 1, 0]", "[-5e6, -5e6, 0]", 1e-8),
+    ] {
+        for (i, q) in targets(axis, center).unwrap() {
+            let x = seq.frame(0)[i];
+            let miss = (q - r * x).norm();
+            assert!(miss <= tolerance * x.norm(), "axis {axis}, centre {center}: vertex {i} to {q:?}, not {:?}", r * x);
+        }
+    }
+    for center in ["[1e300, 1e300, 0]", "[-3e15, -3e15, 0]"] {
+        let e = targets("[1, 1, 0]", center).unwrap_err().to_string();
+        assert!(
+            e.contains("handles[0].rotate.center: is ") && e.contains("give a point of the axis near the mesh"),
+            "{e}"
+        );
+    }
+}
