@@ -6,7 +6,7 @@ use rayon::prelude::*;
 use spacetime_blocktri::faer::sparse::{SparseColMat, Triplet};
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{DirectSolver, Factorisation, Ordering, Solver};
-use spacetime_geometry::{Compact, Sequence, Vector3};
+use spacetime_geometry::{unit_scale_exponent, Compact, Sequence, Vector3};
 use spacetime_topology::SurfaceTopology;
 
 /// A frame's barycentric-dual stiffness and areas (docs/operator.md, the static
@@ -33,9 +33,15 @@ pub fn static_barycentric(surface: &SurfaceTopology, x: &[Vector3<f64>]) -> (Vec
 
 /// The static implicit step `(A + h W_s) x' = A x` on each frame alone (in parallel),
 /// `h = strength * mean_edge^2` as in [`crate::smooth`]; vertices of no face are held.
+/// Computed at unit size (a power-of-two scaling, exact), so that the squares in the
+/// areas stay inside `f64`'s range across the supported coordinates.
 pub fn smooth_per_frame(seq: &Sequence, strength: f64) -> Result<Sequence, SmoothError> {
     if !(strength.is_finite() && strength > 0.0) {
         return Err(SmoothError::positive("strength", strength));
+    }
+    let e = unit_scale_exponent(seq.max_abs_coordinate());
+    if e != 0 {
+        return Ok(smooth_per_frame(&seq.scaled_by_power_of_two(-e), strength)?.scaled_by_power_of_two(e));
     }
     let l = seq.mean_edge_length();
     let h = strength * l * l;

@@ -91,6 +91,20 @@ fn the_per_frame_baseline_is_the_static_step() {
     }
 }
 
+/// The per-frame baseline is the same step at any scale of the supported range: at
+/// `2^300` its areas overflowed in the squares of the edges' cross products (and
+/// underflowed at `2^-330`), and the solve failed as "not positive definite".
+#[test]
+fn the_per_frame_baseline_scales_exactly_across_the_range() {
+    let seq = moving_sphere(3, 3);
+    let unit = smooth_per_frame(&seq, 0.6).unwrap();
+    assert!(max_diff(unit.frame(1), seq.frame(1)) > 1e-3, "the step moves the sphere");
+    for e in [300, -330] {
+        let out = smooth_per_frame(&seq.scaled_by_power_of_two(e), 0.6).unwrap();
+        assert_eq!(out.scaled_by_power_of_two(-e).positions(), unit.positions(), "2^{e}");
+    }
+}
+
 #[test]
 fn rigid_motions_commute_with_smoothing() {
     let seq = moving_sphere(4, 11);
