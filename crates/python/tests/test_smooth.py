@@ -52,3 +52,56 @@ def test_smoothing_errors_name_the_option(fixture_dir):
         with pytest.raises(spacetime.SpacetimeError) as e:
             spacetime.smooth(seq, **kw)
         assert needle in str(e.value), str(e.value)
+
+
+def exact_step(seq, alpha, h):
+    """The step ``(M + h W) X' = M X`` solved in exact rational arithmetic (Python's
+    ``Fraction``), ``W`` and ``M`` the operator's as doubles (exact as fractions) and
+    ``W``'s diagonal the negated sum of its row (the spec's zero row sums, exact here,
+    where a stored diagonal carries the rounding of the sum): the step without any
+    rounding in the solve, rounded once to doubles."""
+    from fractions import Fraction
+
+    op = spacetime.operator(seq, alpha=alpha)
+    w, mass = op.stiffness.tocsr(), op.mass.diagonal()
+    x = np.asarray(seq.frames).reshape(-1, 3)
+    n = len(mass)
+    a = [dict() for _ in range(n)]
+    for r in range(n):
+        a[r][r] = Fraction(float(mass[r]))
+        for j in range(w.indptr[r], w.indptr[r + 1]):
+            c = int(w.indices[j])
+            if c != r:
+                e = Fraction(float(w.data[j])) * Fraction(h)
+                a[r][c] = a[r].get(c, Fraction(0)) + e
+                a[r][r] -= e
+    b = [[Fraction(float(mass[r])) * Fraction(float(x[r][k])) for k in range(3)] for r in range(n)]
+    for i in range(n):  # symmetric positive definite: no pivoting
+        for r in [r for r in range(i + 1, n) if i in a[r]]:
+            f = a[r].pop(i) / a[i][i]
+            for c, e in a[i].items():
+                if c > i:
+                    a[r][c] = a[r].get(c, Fraction(0)) - f * e
+            b[r] = [b[r][k] - f * b[i][k] for k in range(3)]
+    out = [None] * n
+    for i in reversed(range(n)):
+        out[i] = [(b[i][k] - sum(e * out[c][k] for c, e in a[i].items() if c > i)) / a[i][i] for k in range(3)]
+    return np.array([[float(v) for v in row] for row in out])
+
+
+@pytest.mark.parametrize("relative", [1.0, 1e-6, 1e-13, 1e-16, 1e-24, 1e-40])
+def test_short_time_steps_keep_the_steps_digits_against_exact_arithmetic(relative):
+    """Far below the natural alpha the time steps' stiffness outweighs the rest of the
+    still vertices' rows (2e13 times at 1e-16 here). One solve lost their paths' means to
+    its rounding (3e-7 of the move at 1e-16; refused from 1e-24 on, until 2026-12-25);
+    as the paths' positions and deviations the step is the exact one to 1e-12."""
+    base = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
+    faces = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
+    moving = [[0.1 * np.sin(k + i) if i < 3 else 0.0, 0.05 * k * (i == 0), 0.0] for k in range(4) for i in range(6)]
+    seq = spacetime.Sequence(base[None] + np.array(moving).reshape(4, 6, 3), faces)
+    frames, report = spacetime.smooth(seq, alpha_relative=relative, strength=1.0)
+    exact = exact_step(seq, report["alpha"], report["h"])
+    move = np.abs(exact - np.asarray(seq.frames).reshape(-1, 3)).max()
+    assert move > 0.5
+    assert np.abs(frames.reshape(-1, 3) - exact).max() <= 1e-12 * move
+    assert report["split_steps"] == (0 if relative == 1.0 else 1)

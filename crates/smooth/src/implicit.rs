@@ -95,6 +95,10 @@ pub struct SmoothReport {
     /// Systems that PCG could not solve to its tolerance (a breakdown at the rounding
     /// floor of a stiff step, or the iteration limit), solved again by sparse Cholesky.
     pub direct_fallbacks: usize,
+    /// Steps solved as the paths' frame-0 positions and deviations from them, where the
+    /// time steps' stiffness outweighs the rest of a row beyond `1e4` (docs/smoothing.md,
+    /// "Short time steps").
+    pub split_steps: usize,
     /// The fixed frames, sorted.
     pub fixed_frames: Vec<usize>,
     /// How many vertices were held in every frame (given, plus those of no face,
@@ -302,6 +306,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
     let mut timings = SmoothTimings::default();
     let mut linear_iterations = Vec::with_capacity(options.steps);
     let mut direct_fallbacks = 0;
+    let mut split_steps = 0;
     for step in 0..options.steps {
         let t = Instant::now();
         let op = SpacetimeOperator::with_weighting(&current, metric, options.weighting).map_err(|e| match step {
@@ -310,9 +315,32 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         })?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        check_time_stiffness(&op, h, step, fixed_frame.iter().any(|&f| f))?;
-        let (mut next, iterations, fallbacks) = implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)
-            .map_err(|e| explain_singular(e, &op, h, step))?;
+        // Where the time steps' stiffness outweighs the rest, the stiff paths' frame-0
+        // positions apart from their deviations (a fixed frame pins them anyway).
+        let pinned = fixed_frame.iter().any(|&f| f);
+        let ratios = if pinned { Vec::new() } else { time_ratios(&op, h) };
+        let stiff: Vec<bool> =
+            (0..v).map(|i| !pinned && !fixed_vertex[i] && (0..k).all(|f| ratios[f * v + i] > SPLIT_RATIO)).collect();
+        let split = match stiff.iter().any(|&s| s) {
+            true => split_step(&op, h, current.positions(), &held, &stiff, tridiagonal, use_pcg)?,
+            false => None,
+        };
+        // What is left to one solve (all of it, where the split did not settle) must
+        // keep its digits.
+        let left = |r: &usize| !(fixed_vertex[r % v] || (split.is_some() && stiff[r % v]));
+        if let Some(worst) = time_dominance(&ratios, (0..ratios.len()).filter(left)) {
+            if worst.1 > TIME_STIFFNESS_LIMIT {
+                return Err(time_stiffness_error(&op, step, worst));
+            }
+        }
+        if split.is_some() {
+            split_steps += 1;
+        }
+        let (mut next, iterations, fallbacks) = match split {
+            Some(solved) => solved,
+            None => implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)
+                .map_err(|e| explain_singular(e, &op, h, step))?,
+        };
         linear_iterations.push(iterations);
         direct_fallbacks += fallbacks;
         if let Some(g) = next.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
@@ -335,6 +363,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         weights: options.weighting.kind(),
         linear_iterations,
         direct_fallbacks,
+        split_steps,
         fixed_frames: (0..k).filter(|&f| fixed_frame[f]).collect(),
         fixed_vertices: fixed_vertex.iter().filter(|&&f| f).count(),
         preserve_volume: options.preserve_volume,
@@ -359,50 +388,58 @@ fn step_size(strength: f64, mean_edge: f64) -> Result<f64, SmoothError> {
 /// singular on the trajectories held constant.
 const MASS_LOST: f64 = 1e15;
 
-/// The most the time steps' stiffness may outweigh the rest of a row, its mass and its
-/// spatial stiffness (`h T_r / (M_r + h |S_r|)`, [`time_dominance`]). Beyond it
-/// double precision loses each trajectory's mean, which only the rest determines, by
-/// about `1e-15` times the ratio: the still bar, whose exact step does not depend on
-/// alpha and moves it 0.486, moved 0.496, 0.514, 3.25 and 36.4 at 1e-13 .. 1e-16 times
-/// its natural alpha (ratios 2e12 .. 2e15), 0.4859 at 1e-12. Stiffness in space does not
-/// do this: at the natural alpha and the largest strength a real capture's step keeps
-/// its mass-weighted mean to 1e-10 of its move (pcow-60 at strength 1e6, `h W / M`
-/// 5.3e8, scipy's `spsolve` on the same matrices), since only the constant is left to
-/// the mass there.
+/// How far the time steps' stiffness may outweigh the rest of a row, its mass and its
+/// spatial stiffness (`h T_r / (M_r + h |S_r|)`, [`time_dominance`]), before the step
+/// is solved as the paths' frame-0 positions and deviations (`crate::means`). One solve
+/// of `A` loses each path's mean, which only the rest determines, by about `1e-14`
+/// times the ratio (the still bar, whose exact step does not depend on alpha: 2.3e-9 of
+/// its move at 1e-6 times its natural alpha, 2.7e-3 at 1e-12, and 36.4 for 0.486 at
+/// 1e-16); the split keeps it to 1.3e-13 from 10 on. Stiffness in space does not do
+/// this: at the natural alpha and the largest strength a real capture's step keeps its
+/// mass-weighted mean to 1e-10 of its move (pcow-60 at strength 1e6, `h W / M` 5.3e8,
+/// scipy's `spsolve` on the same matrices), since only the constant is left to the mass
+/// there.
+const SPLIT_RATIO: f64 = 1e4;
+
+/// The ratio of [`SPLIT_RATIO`] beyond which a step whose split does not settle (the
+/// alternation contracts by about the ratio over the frames' count squared) is refused
+/// rather than solved at once: its result would be the rounding's.
 const TIME_STIFFNESS_LIMIT: f64 = 1e12;
 
-/// The row where the time steps' stiffness most outweighs the rest, and by how much:
-/// `h T_r / (M_r + h |S_r|)`, `T_r` the temporal part of `W_rr` (its couplings to the
-/// same vertex in other frames, negated and summed) and `S_r` the rest of it. Computed
-/// as `T_r / (M_r / h + |S_r|)`, so no product leaves `f64`'s range.
-fn time_dominance(op: &SpacetimeOperator, h: f64) -> Option<(usize, f64)> {
+/// Per row, how far the time steps' stiffness outweighs the rest: `h T_r / (M_r + h
+/// |S_r|)`, `T_r` the temporal part of `W_rr` (its couplings to the same vertex in
+/// other frames, negated and summed) and `S_r` the rest of it. Computed as
+/// `T_r / (M_r / h + |S_r|)`, so no product leaves `f64`'s range; NaN for a row of no
+/// stiffness.
+fn time_ratios(op: &SpacetimeOperator, h: f64) -> Vec<f64> {
     let (w, v, mass) = (op.stiffness(), op.n_vertices(), op.mass());
-    let ratio = |r: usize| {
-        let row = w.outer_view(r)?;
-        let temporal: f64 = row.iter().filter(|&(c, _)| c != r && c % v == r % v).map(|(_, x)| -x).sum();
-        let spatial = (row.get(r).copied().unwrap_or(0.0) - temporal).abs();
-        Some(temporal / (mass[r] / h + spatial))
-    };
     (0..mass.len())
-        .filter_map(|r| ratio(r).map(|x| (r, x)))
-        .filter(|(_, x)| !x.is_nan())
-        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .into_par_iter()
+        .map(|r| {
+            let Some(row) = w.outer_view(r) else { return f64::NAN };
+            let temporal: f64 = row.iter().filter(|&(c, _)| c != r && c % v == r % v).map(|(_, x)| -x).sum();
+            let spatial = (row.get(r).copied().unwrap_or(0.0) - temporal).abs();
+            temporal / (mass[r] / h + spatial)
+        })
+        .collect()
 }
 
-/// Refuses a step whose time steps' stiffness outweighs the rest of some row beyond
-/// [`TIME_STIFFNESS_LIMIT`] where no frame is fixed to pin the trajectories: its result
-/// would be the rounding's (short time steps at a small alpha). Before 2026-12-25 only a
-/// step whose factorisation failed was refused, and the still bar at 1e-16 times its
-/// natural alpha moved 36.4 for 0.486, reported as smoothed.
-fn check_time_stiffness(op: &SpacetimeOperator, h: f64, step: usize, pinned: bool) -> Result<(), SmoothError> {
-    if pinned {
-        return Ok(());
-    }
-    let Some((row, ratio)) = time_dominance(op, h).filter(|&(_, x)| x > TIME_STIFFNESS_LIMIT) else {
-        return Ok(());
-    };
+/// The row of `ratios` (at `rows`) where the time steps' stiffness most outweighs the
+/// rest, and by how much.
+fn time_dominance(ratios: &[f64], rows: impl Iterator<Item = usize>) -> Option<(usize, f64)> {
+    rows.map(|r| (r, ratios[r])).filter(|(_, x)| !x.is_nan()).max_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// Why a step whose time steps' stiffness outweighs the rest of row `worst.0` by
+/// `worst.1` (beyond [`TIME_STIFFNESS_LIMIT`], with no frame fixed) could not be solved
+/// as frame-0 positions and deviations (`crate::means`): its result would be the
+/// rounding's. Before 2026-12-25 only a step whose factorisation failed was refused,
+/// and the still bar at 1e-16 times its natural alpha moved 36.4 for 0.486, reported
+/// as smoothed.
+fn time_stiffness_error(op: &SpacetimeOperator, step: usize, worst: (usize, f64)) -> SmoothError {
+    let (row, ratio) = worst;
     let v = op.n_vertices();
-    Err(SmoothError::invalid(
+    SmoothError::invalid(
         "alpha",
         format!(
             "step {step}: the time steps' stiffness outweighs the mass and the spatial stiffness {ratio:.1e} times \
@@ -413,7 +450,7 @@ fn check_time_stiffness(op: &SpacetimeOperator, h: f64, step: usize, pinned: boo
             row % v,
             Compact(op.alpha())
         ),
-    ))
+    )
 }
 
 /// The row where `h W_rr / M_rr` is largest, and `log10` of that ratio (which may lie
@@ -489,28 +526,9 @@ fn implicit_step(
     held: &Held<'_>,
     tridiagonal: bool,
     use_pcg: bool,
-) -> Result<(Vec<Vector3<f64>>, usize, usize), SmoothError> {
+) -> Result<Step, SmoothError> {
     let v = op.n_vertices();
-    let mass = op.mass();
-    let scale = equilibration(mass);
-    let a = system_matrix(op, h, scale);
-    // b = c M X - A Y (A = c (M + h W), c the equilibration), Y the positions at the
-    // fixed unknowns (zero elsewhere): the free rows' right-hand side once the fixed
-    // unknowns are eliminated.
-    let is_fixed = |g: usize| held.frame[g / v] || held.vertex[g % v];
-    let y: Vec<Vector3<f64>> = (0..x.len()).map(|g| if is_fixed(g) { x[g] } else { Vector3::zeros() }).collect();
-    let b: Vec<Vector3<f64>> = (0..x.len())
-        .into_par_iter()
-        .map(|r| {
-            let mut s = x[r] * (scale * mass[r]);
-            if let Some(row) = a.outer_view(r) {
-                for (c, &w) in row.iter() {
-                    s -= y[c] * w;
-                }
-            }
-            s
-        })
-        .collect();
+    let (_, a, b) = system_and_rhs(op, h, x, held);
     let systems = systems(&a, op.pattern(), v, held.frame, &held.keep, tridiagonal, use_pcg)?;
     let solved: Vec<Result<Solved, SmoothError>> = systems
         .par_iter()
@@ -534,6 +552,86 @@ fn implicit_step(
     }
     Ok((next, iterations, fallbacks))
 }
+
+/// The equilibration `c`, `A = c (M + h W)` and the right-hand side `b = c M X - A Y`,
+/// `Y` the positions at the fixed unknowns (zero elsewhere): the free rows' right-hand
+/// side once the fixed unknowns are eliminated.
+fn system_and_rhs(
+    op: &SpacetimeOperator,
+    h: f64,
+    x: &[Vector3<f64>],
+    held: &Held<'_>,
+) -> (f64, CsMat<f64>, Vec<Vector3<f64>>) {
+    let v = op.n_vertices();
+    let mass = op.mass();
+    let scale = equilibration(mass);
+    let a = system_matrix(op, h, scale);
+    let is_fixed = |g: usize| held.frame[g / v] || held.vertex[g % v];
+    let y: Vec<Vector3<f64>> = (0..x.len()).map(|g| if is_fixed(g) { x[g] } else { Vector3::zeros() }).collect();
+    let b: Vec<Vector3<f64>> = (0..x.len())
+        .into_par_iter()
+        .map(|r| {
+            let mut s = x[r] * (scale * mass[r]);
+            if let Some(row) = a.outer_view(r) {
+                for (c, &w) in row.iter() {
+                    s -= y[c] * w;
+                }
+            }
+            s
+        })
+        .collect();
+    (scale, a, b)
+}
+
+/// The step of [`implicit_step`] with no frame fixed, where the time steps' stiffness
+/// outweighs the rest beyond [`SPLIT_RATIO`] along the paths of the `stiff` vertices:
+/// solved as one position each and deviations (`crate::means`). The deviations' system
+/// is that of the stiff paths from frame 1 on: where every free vertex is stiff, that
+/// of frames `1..K` (as if frame 0 were fixed, by PCG where it is chosen), otherwise its
+/// own sparse Cholesky. `Ok(None)` where that does not settle.
+fn split_step(
+    op: &SpacetimeOperator,
+    h: f64,
+    x: &[Vector3<f64>],
+    held: &Held<'_>,
+    stiff: &[bool],
+    tridiagonal: bool,
+    use_pcg: bool,
+) -> Result<Option<Step>, SmoothError> {
+    let v = op.n_vertices();
+    let (scale, a, b) = system_and_rhs(op, h, x, held);
+    let deviations = if held.keep.iter().all(|&i| stiff[i]) {
+        let mut pinned = held.frame.to_vec();
+        pinned[0] = true;
+        let mut systems = systems(&a, op.pattern(), v, &pinned, &held.keep, tridiagonal, use_pcg)?;
+        if systems.len() != 1 {
+            return Ok(None);
+        }
+        systems.remove(0)
+    } else {
+        let unknowns: Vec<usize> = (v..x.len()).filter(|&g| !held.vertex[g % v] && stiff[g % v]).collect();
+        let m = principal_submatrix(a.view(), &unknowns, None)?;
+        let solver = DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?;
+        System { unknowns, solver: Box::new(solver) }
+    };
+    let solved = crate::means::solve(
+        op,
+        h,
+        scale,
+        &a,
+        &b,
+        x,
+        &held.keep,
+        stiff,
+        &deviations.unknowns,
+        deviations.solver.as_ref(),
+    )?;
+    Ok(solved.map(|(next, iterations)| (next, iterations, 0)))
+}
+
+/// A step's positions, its conjugate-gradient iterations, and its systems solved again
+/// directly.
+type Step = (Vec<Vector3<f64>>, usize, usize);
 
 /// A system's solution, its conjugate-gradient iterations, and whether it was solved
 /// again directly.

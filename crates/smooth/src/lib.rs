@@ -36,6 +36,7 @@
 mod baselines;
 mod error;
 mod implicit;
+mod means;
 mod noise;
 
 pub use baselines::{smooth_per_frame, smooth_temporal, static_barycentric};

@@ -287,21 +287,29 @@ fn smoothing_is_covariant_under_scaling_to_the_ends_of_the_range() {
 }
 
 /// Time steps 1e-30 of the mesh's size at alpha 1 make the temporal stiffness 1e60
-/// times the rest of a row: the step's matrix is numerically singular, and the error
-/// says so and what to change before any solve (until 2026-12-25, after a failed
-/// factorisation, and a bare "sparse Cholesky failed" before 2026-12-17). A fixed
-/// frame pins the trajectories, and the same step then runs.
+/// times the rest of a row: one solve of the step's matrix is numerically singular
+/// (refused, saying what to change, until 2026-12-25; a bare "sparse Cholesky failed"
+/// before 2026-12-17). Solved as the paths' positions and deviations it is the still
+/// bar's step, which does not depend on alpha: the unit bar's at its natural alpha,
+/// scaled by `2^100`. A fixed frame pins the paths, and the same step runs too.
 #[test]
-fn a_numerically_singular_step_says_what_to_change() {
-    let seq = fixtures::bar(5).scaled_by_power_of_two(100);
-    let o = SmoothOptions { solver: SolverChoice::Direct, ..SmoothOptions::new(Alpha::Absolute(1.0)) };
-    let err = smooth(&seq, &o).unwrap_err().to_string();
-    let start = "alpha: step 0: the time steps' stiffness outweighs the mass and the spatial stiffness 1.9e60 times";
-    assert!(err.starts_with(start), "{err}");
-    assert!(err.contains("raise alpha (now 1: --alpha-relative 1 weighs the time steps as the mesh's edges)"), "{err}");
-    let pinned = SmoothOptions { fixed_frames: vec![0], ..o };
-    let (out, _) = smooth(&seq, &pinned).unwrap();
-    assert!(out.positions().iter().all(|p| p.iter().all(|c| c.is_finite())));
+fn a_numerically_singular_step_is_solved_as_paths_and_deviations() {
+    let unit = fixtures::bar(5);
+    let seq = unit.scaled_by_power_of_two(100);
+    for solver in [SolverChoice::Direct, SolverChoice::Pcg] {
+        let o = SmoothOptions { solver, ..SmoothOptions::new(Alpha::Absolute(1.0)) };
+        let (out, report) = smooth(&seq, &o).unwrap();
+        assert_eq!(report.split_steps, 1, "{solver:?}");
+        let (reference, _) =
+            smooth(&unit, &SmoothOptions { solver, ..SmoothOptions::new(Alpha::Relative(1.0)) }).unwrap();
+        let reach = reference.positions().iter().zip(unit.positions()).map(|(p, q)| (p - q).amax()).fold(0.0, f64::max);
+        for (p, q) in out.scaled_by_power_of_two(-100).positions().iter().zip(reference.positions()) {
+            assert!((p - q).amax() <= 1e-12 * reach, "{solver:?}: {p} against {q}");
+        }
+        let pinned = SmoothOptions { fixed_frames: vec![0], ..o };
+        let (out, _) = smooth(&seq, &pinned).unwrap();
+        assert!(out.positions().iter().all(|p| p.iter().all(|c| c.is_finite())));
+    }
 }
 
 /// Steps that collapse the frames are named as such: the error was the geometry's for
@@ -428,31 +436,41 @@ fn noise_is_reproducible_and_of_the_asked_size() {
 
 /// A still sequence's exact step does not depend on alpha (`W_s`, `M` both scale with
 /// `sqrt(alpha) dt` and `W_t` vanishes on positions constant in time), so the step at
-/// 1e-6 times the natural alpha is the step at it. At 1e-13 and 1e-16 times the time
-/// steps' stiffness outweighs the rest of a row 2.9e12 and 5.7e15 times, and the solve's
-/// result was the rounding's (the bar moved 0.496 and 36.4 for 0.486, reported as
-/// smoothed): refused, before any solve, unless a fixed frame pins the trajectories.
-/// Stiffness in space is no cause: the largest strength at the natural alpha runs.
+/// any alpha is the step at the natural one. Far below it the time steps' stiffness
+/// outweighs the rest of a row (2.9e12 and 5.7e15 times at 1e-13 and 1e-16), and one
+/// solve's result was the rounding's: the bar moved 0.496 and 36.4 for 0.486 (refused
+/// from 2026-12-25 on), 2.7e-3 off at 1e-12 and 2.3e-9 at 1e-6. Solved as the paths'
+/// frame-0 positions and deviations, every such step is the natural one's to 1e-12.
+/// A fixed frame pins the paths (nothing moves); stiffness in space is no cause.
 #[test]
-fn a_step_whose_time_stiffness_double_precision_loses_is_refused() {
+fn a_step_whose_time_stiffness_outweighs_the_rest_keeps_its_digits() {
     let seq = fixtures::bar(3);
     let moved =
         |out: &Sequence| out.positions().iter().zip(seq.positions()).map(|(p, q)| (p - q).amax()).fold(0.0, f64::max);
-    let (at_natural, _) = smooth(&seq, &options(Alpha::Relative(1.0), 1.0)).unwrap();
-    let (far, _) = smooth(&seq, &options(Alpha::Relative(1e-6), 1.0)).unwrap();
+    let (at_natural, report) = smooth(&seq, &options(Alpha::Relative(1.0), 1.0)).unwrap();
+    assert_eq!(report.split_steps, 0);
     let reach = moved(&at_natural);
     assert!(reach > 0.4, "{reach}");
-    for (p, q) in far.positions().iter().zip(at_natural.positions()) {
-        assert!((p - q).amax() <= 1e-8 * reach, "{p} against {q}");
-    }
-    for relative in [1e-13, 1e-16] {
-        let err = smooth(&seq, &options(Alpha::Relative(relative), 1.0)).unwrap_err().to_string();
-        let start = "alpha: step 0: the time steps' stiffness outweighs the mass and the spatial stiffness ";
-        assert!(err.starts_with(start), "{err}");
-        assert!(err.contains("(beyond 1e12, where double precision loses each trajectory's mean"), "{err}");
+    for relative in [1e-6, 1e-9, 1e-12, 1e-13, 1e-16, 1e-30, 1e-60] {
+        let (far, report) = smooth(&seq, &options(Alpha::Relative(relative), 1.0)).unwrap();
+        assert_eq!(report.split_steps, 1, "{relative:e}");
+        for (p, q) in far.positions().iter().zip(at_natural.positions()) {
+            assert!((p - q).amax() <= 1e-12 * reach, "{relative:e}: {p} against {q}");
+        }
         let pinned = SmoothOptions { fixed_frames: vec![0], ..options(Alpha::Relative(relative), 1.0) };
-        let (out, _) = smooth(&seq, &pinned).unwrap();
-        assert!(moved(&out) < 1e-10, "{relative:e}: {}", moved(&out));
+        let (out, report) = smooth(&seq, &pinned).unwrap();
+        assert_eq!(report.split_steps, 0);
+        if relative <= 1e-13 {
+            assert!(moved(&out) < 1e-10, "{relative:e}: {}", moved(&out));
+        }
     }
     smooth(&seq, &options(Alpha::Relative(1.0), 1e12)).unwrap();
+    // A vertex still across one slab and moving across the next is no stiff path: the
+    // mean of its still part would be the rounding's, so that step is refused.
+    let mut frames: Vec<Vec<_>> = (0..3).map(|k| seq.frame(k).to_vec()).collect();
+    frames[2][0].x += 0.5;
+    let part = Sequence::new(seq.surface().clone(), frames).unwrap();
+    let err = smooth(&part, &options(Alpha::Relative(1e-20), 1.0)).unwrap_err().to_string();
+    let start = "alpha: step 0: the time steps' stiffness outweighs the mass and the spatial stiffness ";
+    assert!(err.starts_with(start) && err.contains("at frame 0, vertex 0 (beyond 1e12"), "{err}");
 }
