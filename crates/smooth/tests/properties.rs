@@ -63,6 +63,38 @@ fn options(alpha: Alpha, strength: f64) -> SmoothOptions {
     SmoothOptions { strength, ..SmoothOptions::new(alpha) }
 }
 
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: if std::env::var_os("SPACETIME_DEEP").is_some() { 256 } else { 32 }, failure_persistence: None, ..Default::default() })]
+
+    /// A still sequence of a random jittered sphere, random times and frame count, takes
+    /// the static step (dense, from its formulas) in every frame at any alpha over 45
+    /// decades below and above the natural one: one solve of a step far below it kept
+    /// only the rounding of each path's mean; the split into paths and deviations
+    /// keeps the step's digits.
+    #[test]
+    fn a_still_sequence_takes_the_static_step_at_any_alpha(
+        seed in 0u64..1000,
+        steps in proptest::collection::vec(0.05f64..3.0, 1..5),
+        log_relative in -40.0f64..5.0,
+        log_strength in -2.0f64..2.0,
+        direct in proptest::bool::ANY,
+    ) {
+        let (s, p) = fixtures::icosphere(1).into_parts();
+        let base = fixtures::jittered(&p, 0.05, seed);
+        let times: Vec<f64> = std::iter::once(0.0).chain(steps.iter().scan(0.0, |t, d| { *t += d; Some(*t) })).collect();
+        let seq = Sequence::new(s, vec![base; times.len()]).unwrap().with_times(times).unwrap();
+        let solver = if direct { SolverChoice::Direct } else { SolverChoice::Pcg };
+        let o = SmoothOptions { solver, ..options(Alpha::Relative(10f64.powf(log_relative)), 10f64.powf(log_strength)) };
+        let (out, report) = smooth(&seq, &o).unwrap();
+        let expected = static_step(&seq, report.h);
+        let reach = max_diff(&expected, seq.frame(0)).max(1e-3);
+        for k in 0..seq.n_frames() {
+            let d = max_diff(out.frame(k), &expected);
+            proptest::prop_assert!(d <= 1e-9 * reach, "frame {}: {:e} of {:e} (split steps {})", k, d, reach, report.split_steps);
+        }
+    }
+}
+
 #[test]
 fn a_still_sequence_takes_the_static_step_in_every_frame_for_any_alpha() {
     let seq = still(5, vec![0.0, 0.4, 1.5, 1.7, 3.0]);
