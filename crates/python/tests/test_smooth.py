@@ -89,19 +89,34 @@ def exact_step(seq, alpha, h):
     return np.array([[float(v) for v in row] for row in out])
 
 
-@pytest.mark.parametrize("relative", [1.0, 1e-6, 1e-13, 1e-16, 1e-24, 1e-40])
-def test_short_time_steps_keep_the_steps_digits_against_exact_arithmetic(relative):
-    """Far below the natural alpha the time steps' stiffness outweighs the rest of the
-    still vertices' rows (2e13 times at 1e-16 here). One solve lost their paths' means to
-    its rounding (3e-7 of the move at 1e-16; refused from 1e-24 on, until 2026-12-25);
-    as the paths' positions and deviations the step is the exact one to 1e-12."""
+def octahedra(which):
+    """Four frames of an octahedron: ``still-vertices`` moves three vertices in every
+    frame and holds three still; ``still-slabs`` holds all still but vertex 0 across its
+    middle slab and vertex 2 across its first."""
     base = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
     faces = np.array([[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]])
-    moving = [[0.1 * np.sin(k + i) if i < 3 else 0.0, 0.05 * k * (i == 0), 0.0] for k in range(4) for i in range(6)]
-    seq = spacetime.Sequence(base[None] + np.array(moving).reshape(4, 6, 3), faces)
+    frames = np.array([base.copy() for _ in range(4)])
+    if which == "still-vertices":
+        frames += np.array([[0.1 * np.sin(k + i) if i < 3 else 0.0, 0.05 * k * (i == 0), 0.0]
+                            for k in range(4) for i in range(6)]).reshape(4, 6, 3)
+    else:
+        frames[2:, 0, 0] += 0.3
+        frames[1:, 2, 1] += 0.2
+    return spacetime.Sequence(frames, faces)
+
+
+@pytest.mark.parametrize("which", ["still-vertices", "still-slabs"])
+@pytest.mark.parametrize("relative", [1.0, 1e-6, 1e-13, 1e-16, 1e-24, 1e-40])
+def test_short_time_steps_keep_the_steps_digits_against_exact_arithmetic(which, relative):
+    """Far below the natural alpha the time steps' stiffness outweighs the rest of the
+    rows of still runs of the paths (2e13 times at 1e-16 on ``still-vertices``). One
+    solve lost their means to its rounding (3e-7 of the move at 1e-16, refused from
+    1e-24 on; ``still-slabs``: 1.9e-11 at 1e-10, refused from 1e-14 on; until
+    2026-12-25); as stiff segments and deviations the step is the exact one to 1e-12."""
+    seq = octahedra(which)
     frames, report = spacetime.smooth(seq, alpha_relative=relative, strength=1.0)
     exact = exact_step(seq, report["alpha"], report["h"])
     move = np.abs(exact - np.asarray(seq.frames).reshape(-1, 3)).max()
-    assert move > 0.5
+    assert move > 0.2
     assert np.abs(frames.reshape(-1, 3) - exact).max() <= 1e-12 * move
     assert report["split_steps"] == (0 if relative == 1.0 else 1)

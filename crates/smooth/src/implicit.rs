@@ -95,9 +95,9 @@ pub struct SmoothReport {
     /// Systems that PCG could not solve to its tolerance (a breakdown at the rounding
     /// floor of a stiff step, or the iteration limit), solved again by sparse Cholesky.
     pub direct_fallbacks: usize,
-    /// Steps solved as the paths' frame-0 positions and deviations from them, where the
-    /// time steps' stiffness outweighs the rest of a row beyond `1e4` (docs/smoothing.md,
-    /// "Short time steps").
+    /// Steps solved as stiff segments of the paths and deviations from them, where a
+    /// time step's stiffness outweighs the rest of its rows beyond `1e4`
+    /// (docs/smoothing.md, "Short time steps").
     pub split_steps: usize,
     /// The fixed frames, sorted.
     pub fixed_frames: Vec<usize>,
@@ -315,19 +315,19 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         })?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        // Where the time steps' stiffness outweighs the rest, the stiff paths' frame-0
-        // positions apart from their deviations (a fixed frame pins them anyway).
+        // Where the time steps' stiffness outweighs the rest, the stiff segments of the
+        // paths apart from their deviations (a fixed frame pins them anyway).
         let pinned = fixed_frame.iter().any(|&f| f);
         let ratios = if pinned { Vec::new() } else { time_ratios(&op, h) };
-        let stiff: Vec<bool> =
-            (0..v).map(|i| !pinned && !fixed_vertex[i] && (0..k).all(|f| ratios[f * v + i] > SPLIT_RATIO)).collect();
-        let split = match stiff.iter().any(|&s| s) {
-            true => split_step(&op, h, current.positions(), &held, &stiff, tridiagonal, use_pcg)?,
-            false => None,
+        let segment = if pinned { None } else { stiff_segments(&op, h, &fixed_vertex) };
+        let split = match &segment {
+            Some(segment) => split_step(&op, h, current.positions(), &held, segment, tridiagonal, use_pcg)?,
+            None => None,
         };
         // What is left to one solve (all of it, where the split did not settle) must
         // keep its digits.
-        let left = |r: &usize| !(fixed_vertex[r % v] || (split.is_some() && stiff[r % v]));
+        let in_split = |r: usize| matches!((&split, &segment), (Some(_), Some(s)) if s[r] != crate::means::NONE);
+        let left = |r: &usize| !(fixed_vertex[r % v] || in_split(*r));
         if let Some(worst) = time_dominance(&ratios, (0..ratios.len()).filter(left)) {
             if worst.1 > TIME_STIFFNESS_LIMIT {
                 return Err(time_stiffness_error(&op, step, worst));
@@ -388,22 +388,22 @@ fn step_size(strength: f64, mean_edge: f64) -> Result<f64, SmoothError> {
 /// singular on the trajectories held constant.
 const MASS_LOST: f64 = 1e15;
 
-/// How far the time steps' stiffness may outweigh the rest of a row, its mass and its
-/// spatial stiffness (`h T_r / (M_r + h |S_r|)`, [`time_dominance`]), before the step
-/// is solved as the paths' frame-0 positions and deviations (`crate::means`). One solve
-/// of `A` loses each path's mean, which only the rest determines, by about `1e-14`
-/// times the ratio (the still bar, whose exact step does not depend on alpha: 2.3e-9 of
-/// its move at 1e-6 times its natural alpha, 2.7e-3 at 1e-12, and 36.4 for 0.486 at
-/// 1e-16); the split keeps it to 1.3e-13 from 10 on. Stiffness in space does not do
-/// this: at the natural alpha and the largest strength a real capture's step keeps its
-/// mass-weighted mean to 1e-10 of its move (pcow-60 at strength 1e6, `h W / M` 5.3e8,
-/// scipy's `spsolve` on the same matrices), since only the constant is left to the mass
-/// there.
+/// How far a time step's stiffness (a temporal link's weight) may outweigh the rest
+/// of both its rows (`M_r / h` and the spatial weights) before the runs of paths it
+/// joins are solved as stiff segments and deviations ([`stiff_segments`],
+/// `crate::means`). One solve of `A` loses each such run's mean, which only the rest
+/// determines, by about `1e-14` times the ratio (the still bar, whose exact step does
+/// not depend on alpha: 2.3e-9 of its move at 1e-6 times its natural alpha, 2.7e-3 at
+/// 1e-12, and 36.4 for 0.486 at 1e-16); the split keeps it to 1.3e-13 there. Stiffness
+/// in space does not do this: at the natural alpha and the largest strength a real
+/// capture's step keeps its mass-weighted mean to 1e-10 of its move (pcow-60 at
+/// strength 1e6, `h W / M` 5.3e8, scipy's `spsolve` on the same matrices), since only
+/// the constant is left to the mass there.
 const SPLIT_RATIO: f64 = 1e4;
 
-/// The ratio of [`SPLIT_RATIO`] beyond which a step whose split does not settle (the
-/// alternation contracts by about the ratio over the frames' count squared) is refused
-/// rather than solved at once: its result would be the rounding's.
+/// The ratio ([`time_ratios`]) beyond which a row left to one solve (the split did not
+/// settle, or the row is in no stiff segment) is refused: its result would be the
+/// rounding's.
 const TIME_STIFFNESS_LIMIT: f64 = 1e12;
 
 /// Per row, how far the time steps' stiffness outweighs the rest: `h T_r / (M_r + h
@@ -422,6 +422,59 @@ fn time_ratios(op: &SpacetimeOperator, h: f64) -> Vec<f64> {
             temporal / (mass[r] / h + spatial)
         })
         .collect()
+}
+
+/// Per row, the first row of its stiff segment, or [`crate::means::NONE`]: the runs of
+/// each free vertex's path joined by temporal links whose weight exceeds
+/// [`SPLIT_RATIO`] times the rest of both rows they join (`M_r / h` and the spatial
+/// weights); `None` where there is no such link.
+fn stiff_segments(op: &SpacetimeOperator, h: f64, held: &[bool]) -> Option<Vec<usize>> {
+    use spacetime_topology::disjoint::{find, union};
+    let (w, v, mass) = (op.stiffness(), op.n_vertices(), op.mass());
+    let n = mass.len();
+    let rest: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map(|r| {
+            let spatial: f64 = match w.outer_view(r) {
+                Some(row) => row.iter().filter(|&(c, _)| c % v != r % v).map(|(_, x)| x.abs()).sum(),
+                None => 0.0,
+            };
+            mass[r] / h + spatial
+        })
+        .collect();
+    let mut parent: Vec<usize> = (0..n).collect();
+    let mut linked = false;
+    for r in (0..n).filter(|&r| !held[r % v]) {
+        let Some(row) = w.outer_view(r) else { continue };
+        for (c, &x) in row.iter().filter(|&(c, _)| c > r && c % v == r % v) {
+            if -x > SPLIT_RATIO * rest[r].max(rest[c]) {
+                union(&mut parent, r, c);
+                linked = true;
+            }
+        }
+    }
+    if !linked {
+        return None;
+    }
+    let mut first = vec![crate::means::NONE; n];
+    let mut size = vec![0usize; n];
+    for r in 0..n {
+        let root = find(&mut parent, r);
+        first[root] = first[root].min(r);
+        size[root] += 1;
+    }
+    Some(
+        (0..n)
+            .map(|r| {
+                let root = find(&mut parent, r);
+                if size[root] > 1 {
+                    first[root]
+                } else {
+                    crate::means::NONE
+                }
+            })
+            .collect(),
+    )
 }
 
 /// The row of `ratios` (at `rows`) where the time steps' stiffness most outweighs the
@@ -584,23 +637,25 @@ fn system_and_rhs(
 }
 
 /// The step of [`implicit_step`] with no frame fixed, where the time steps' stiffness
-/// outweighs the rest beyond [`SPLIT_RATIO`] along the paths of the `stiff` vertices:
-/// solved as one position each and deviations (`crate::means`). The deviations' system
-/// is that of the stiff paths from frame 1 on: where every free vertex is stiff, that
-/// of frames `1..K` (as if frame 0 were fixed, by PCG where it is chosen), otherwise its
-/// own sparse Cholesky. `Ok(None)` where that does not settle.
+/// outweighs the rest beyond [`SPLIT_RATIO`] along stiff segments of the paths
+/// (`segment`, [`stiff_segments`]): solved as one position per segment and deviations
+/// (`crate::means`). The deviations' system is that of the segments' rows but their
+/// first: where every free vertex's path is one segment, that of frames `1..K` (as if
+/// frame 0 were fixed, by PCG where it is chosen), otherwise its own sparse Cholesky.
+/// `Ok(None)` where that does not settle.
 fn split_step(
     op: &SpacetimeOperator,
     h: f64,
     x: &[Vector3<f64>],
     held: &Held<'_>,
-    stiff: &[bool],
+    segment: &[usize],
     tridiagonal: bool,
     use_pcg: bool,
 ) -> Result<Option<Step>, SmoothError> {
     let v = op.n_vertices();
     let (scale, a, b) = system_and_rhs(op, h, x, held);
-    let deviations = if held.keep.iter().all(|&i| stiff[i]) {
+    let whole = (0..x.len()).all(|g| held.vertex[g % v] || segment[g] == g % v);
+    let deviations = if whole {
         let mut pinned = held.frame.to_vec();
         pinned[0] = true;
         let mut systems = systems(&a, op.pattern(), v, &pinned, &held.keep, tridiagonal, use_pcg)?;
@@ -609,7 +664,8 @@ fn split_step(
         }
         systems.remove(0)
     } else {
-        let unknowns: Vec<usize> = (v..x.len()).filter(|&g| !held.vertex[g % v] && stiff[g % v]).collect();
+        let unknowns: Vec<usize> =
+            (0..x.len()).filter(|&g| segment[g] != crate::means::NONE && segment[g] != g).collect();
         let m = principal_submatrix(a.view(), &unknowns, None)?;
         let solver = DirectSolver::new(&m, &Ordering::NestedDissection, Factorisation::Supernodal)?;
         System { unknowns, solver: Box::new(solver) }
@@ -622,7 +678,7 @@ fn split_step(
         &b,
         x,
         &held.keep,
-        stiff,
+        segment,
         &deviations.unknowns,
         deviations.solver.as_ref(),
     )?;

@@ -1,26 +1,26 @@
 //! The implicit step where the time steps' stiffness outweighs the rest of a row beyond
 //! what one solve of `A = c (M + h W)` resolves (short time steps at a small alpha):
-//! the paths of the vertices so held ("stiff") as one position each and the deviations
-//! from it (docs/smoothing.md, "Short time steps").
+//! each run of a vertex's path so held (a "stiff segment") as one position and the
+//! deviations from it (docs/smoothing.md, "Short time steps").
 //!
-//! `W = S + T`: `S` the spatial couplings (within a frame) and `T` the temporal ones
-//! (a vertex with itself in other frames), each with the diagonal that makes its rows
-//! sum to zero, so `T` annihilates every path held still. With `X = P z + Y`, `z` a
-//! position per stiff vertex (repeated over the frames by `P`) and the other free
-//! vertices' positions as they are, and `Y` the stiff paths' deviations from their
-//! frame 0 (zero there and elsewhere), `A X = b` is the pair
+//! `W = S + T_w + T_s`: `S` the spatial couplings (within a frame), `T_s` the temporal
+//! links inside stiff segments and `T_w` the other temporal links, each with the
+//! diagonal that makes its rows sum to zero, so `T_s` annihilates every segment held
+//! still. With `X = P z + Y`, `z` a position per stiff segment (repeated over its
+//! frames by `P`) and every other free unknown as it is, and `Y` the segments'
+//! deviations from their first frame (zero there and elsewhere), `A X = b` is the pair
 //!
-//! - `P^T A P z = P^T (b - B Y)`, `B = c (M + h S)`: each stiff vertex's rows summed
-//!   over the frames, where `T`'s columns sum to zero, so no `T` of a stiff path
-//!   enters (its rows keep `M` and `S` to their last digit); and
-//! - `A_U Y_U = (b - B P z)_U`, `U` the stiff paths from frame 1 on (`T P z` is zero
-//!   there),
+//! - `P^T A P z = P^T (b - B Y)`, `B = c (M + h S + h T_w)`: each segment's rows
+//!   summed, where the columns of `T_s` sum to zero, so no `T_s` enters (the rows keep
+//!   `M`, `S` and `T_w` to their last digit); and
+//! - `A_U Y_U = (b - B P z)_U`, `U` the segments' rows but their first (`T_s P z` is
+//!   zero there),
 //!
-//! solved alternately until neither changes. `A_U`, pinned at the stiff paths' frame
-//! 0, is dominated by `T`, and the two meet only through `B`: the alternation contracts
-//! by about the time steps' stiffness over the rest, over the frames' count squared. A
-//! single solve of `A` left each stiff path's mean to the mass and spatial stiffness,
-//! lost in the rounding of `T` (relative error about `1e-14` times their ratio).
+//! solved alternately until neither changes. `A_U`, pinned at each segment's first
+//! frame, is dominated by `T_s`, and the two meet only through `B`: the alternation
+//! contracts by about the segments' stiffness over the rest, over their length
+//! squared. A single solve of `A` left each segment's mean to the rest, lost in the
+//! rounding of `T_s` (relative error about `1e-14` times their ratio).
 
 use crate::SmoothError;
 use rayon::prelude::*;
@@ -32,35 +32,38 @@ use spacetime_geometry::Vector3;
 use sprs::CsMat;
 use std::collections::HashMap;
 
-/// The most alternations: at the ratios this step is taken for (beyond `1e12`) each
-/// contracts the change by that ratio over the frames' count squared, and two or three
-/// reach the rounding.
+/// The most alternations: at the ratios this step is taken for each contracts the
+/// change by that ratio over the segments' length squared, and two or three reach the
+/// rounding on the still bar.
 const MAX_ALTERNATIONS: usize = 50;
 
-/// A row of [`SpatialPart`]: its diagonal and couplings.
+/// Not in a stiff segment.
+pub(crate) const NONE: usize = usize::MAX;
+
+/// A row of [`SoftPart`]: its diagonal and couplings.
 type Row = (f64, Vec<(usize, f64)>);
 
 /// The positions and the deviations' solver iterations.
 type Solved = (Vec<Vector3<f64>>, usize);
 
-/// `B = c (M + h S)` on the free unknowns, row by row: the diagonal and the spatial
-/// couplings to free unknowns of the same frame (global ids).
-struct SpatialPart {
+/// `B = c (M + h S + h T_w)` on the free unknowns, row by row: the diagonal and the
+/// couplings to free unknowns (global ids) but those inside the row's stiff segment.
+struct SoftPart {
     diagonal: Vec<f64>,
     couplings: Vec<Vec<(usize, f64)>>,
 }
 
-impl SpatialPart {
+impl SoftPart {
     /// `(B z)_g` for a global free unknown `g`, `z` given at global ids by `at`.
     fn apply(&self, g: usize, at: impl Fn(usize) -> Vector3<f64>) -> Vector3<f64> {
         self.couplings[g].iter().fold(at(g) * self.diagonal[g], |s, &(col, w)| s + at(col) * w)
     }
 }
 
-/// Splits `W` into its spatial and temporal parts on the free unknowns (`free[i]`:
-/// vertex `i` moves); `None` where `W` is not of that form: a row that does not sum to
-/// zero, or a coupling of two vertices across frames.
-fn spatial_part(op: &SpacetimeOperator, h: f64, c: f64, free: &[bool]) -> Option<SpatialPart> {
+/// `B` of `W` on the free unknowns (`free[i]`: vertex `i` moves), `segment[g]` the
+/// first row of `g`'s stiff segment or [`NONE`]; `None` where `W` is not of the form
+/// split: a row that does not sum to zero, or a coupling of two vertices across frames.
+fn soft_part(op: &SpacetimeOperator, h: f64, c: f64, free: &[bool], segment: &[usize]) -> Option<SoftPart> {
     let (w, v, mass) = (op.stiffness(), op.n_vertices(), op.mass());
     let n = mass.len();
     let rows: Vec<Option<Row>> = (0..n)
@@ -70,25 +73,26 @@ fn spatial_part(op: &SpacetimeOperator, h: f64, c: f64, free: &[bool]) -> Option
                 return Some((0.0, Vec::new()));
             }
             let row = w.outer_view(r)?;
-            let (mut spatial, mut sum, mut size, mut couplings) = (0.0, 0.0, 0.0, Vec::new());
+            let (mut soft, mut sum, mut size, mut couplings) = (0.0, 0.0, 0.0, Vec::new());
             for (col, &x) in row.iter() {
                 sum += x;
                 size += x.abs();
-                if col == r || col % v == r % v {
+                let temporal = col % v == r % v;
+                if col == r || (temporal && segment[r] != NONE && segment[col] == segment[r]) {
                     continue;
                 }
-                if col / v != r / v {
+                if !temporal && col / v != r / v {
                     return None;
                 }
-                spatial -= x;
+                soft -= x;
                 if free[col % v] {
                     couplings.push((col, c * h * x));
                 }
             }
-            (sum.abs() <= 1e-10 * size).then_some((c * mass[r] + c * h * spatial, couplings))
+            (sum.abs() <= 1e-10 * size).then_some((c * mass[r] + c * h * soft, couplings))
         })
         .collect();
-    let mut part = SpatialPart { diagonal: Vec::with_capacity(n), couplings: Vec::with_capacity(n) };
+    let mut part = SoftPart { diagonal: Vec::with_capacity(n), couplings: Vec::with_capacity(n) };
     for row in rows {
         let (d, c) = row?;
         part.diagonal.push(d);
@@ -97,11 +101,12 @@ fn spatial_part(op: &SpacetimeOperator, h: f64, c: f64, free: &[bool]) -> Option
     Some(part)
 }
 
-/// Solves `A X = b` as the stiff paths' positions and deviations (the module's docs):
-/// `a` the assembled `A`, `b` its right-hand side at every global unknown, `x` the
-/// current positions (kept at fixed vertices), `keep` the free vertices, `stiff` those
-/// split, and `deviations` the solver of `A_U` over `unknowns` (`U`, in its order).
-/// `Ok(None)` where `W` does not split or the alternation does not settle.
+/// Solves `A X = b` as stiff segments and deviations (the module's docs): `a` the
+/// assembled `A`, `b` its right-hand side at every global unknown, `x` the current
+/// positions (kept at fixed vertices), `keep` the free vertices, `segment` each row's
+/// segment (its first row, or [`NONE`]), and `deviations` the solver of `A_U` over
+/// `unknowns` (`U`, in its order). `Ok(None)` where `W` does not split or the
+/// alternation does not settle.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve(
     op: &SpacetimeOperator,
@@ -111,35 +116,35 @@ pub(crate) fn solve(
     b: &[Vector3<f64>],
     x: &[Vector3<f64>],
     keep: &[usize],
-    stiff: &[bool],
+    segment: &[usize],
     unknowns: &[usize],
     deviations: &dyn Solver,
 ) -> Result<Option<Solved>, SmoothError> {
     let v = op.n_vertices();
-    let k = x.len() / v;
     let mut free = vec![false; v];
     for &i in keep {
         free[i] = true;
     }
-    let Some(part) = spatial_part(op, h, c, &free) else { return Ok(None) };
-    // The coarse unknowns `z`: one per stiff vertex, then every other free unknown.
+    let Some(part) = soft_part(op, h, c, &free, segment) else { return Ok(None) };
+    // The coarse unknowns `z`: one per stiff segment, one per other free unknown (a
+    // segment's first row comes before its others).
     let mut coarse = vec![usize::MAX; x.len()];
     let mut count = 0;
-    for &i in keep.iter().filter(|&&i| stiff[i]) {
-        for f in 0..k {
-            coarse[f * v + i] = count;
-        }
-        count += 1;
+    for g in (0..x.len()).filter(|&g| free[g % v]) {
+        coarse[g] = match segment[g] {
+            s if s == NONE || s == g => {
+                count += 1;
+                count - 1
+            }
+            s => coarse[s],
+        };
     }
-    for g in (0..x.len()).filter(|&g| free[g % v] && !stiff[g % v]) {
-        coarse[g] = count;
-        count += 1;
-    }
-    // P^T A P: a stiff row's diagonal is B's, and its path's own couplings are left out.
+    // P^T A P: a segment row's diagonal and couplings are B's (its segment's own links
+    // left out).
     let mut sums: HashMap<(usize, usize), f64> = HashMap::new();
     for g in (0..x.len()).filter(|&g| free[g % v]) {
         let row = coarse[g];
-        if stiff[g % v] {
+        if segment[g] != NONE {
             *sums.entry((row, row)).or_insert(0.0) += part.diagonal[g];
             for &(col, w) in &part.couplings[g] {
                 *sums.entry((row, coarse[col])).or_insert(0.0) += w;

@@ -497,12 +497,13 @@ fn a_step_whose_time_stiffness_outweighs_the_rest_keeps_its_digits() {
         }
     }
     smooth(&seq, &options(Alpha::Relative(1.0), 1e12)).unwrap();
-    // A vertex still across one slab and moving across the next is no stiff path: the
-    // mean of its still part would be the rounding's, so that step is refused.
+    // A vertex still across one slab and moving across the next is a stiff segment and
+    // a free frame, where one solve was refused (a ratio of 3e14 at frame 0). Such
+    // steps are checked against exact rational arithmetic in crates/python/tests
+    // (`still-slabs`).
     let mut frames: Vec<Vec<_>> = (0..3).map(|k| seq.frame(k).to_vec()).collect();
     frames[2][0].x += 0.5;
     let part = Sequence::new(seq.surface().clone(), frames).unwrap();
-    let err = smooth(&part, &options(Alpha::Relative(1e-20), 1.0)).unwrap_err().to_string();
-    let start = "alpha: step 0: the time steps' stiffness outweighs the mass and the spatial stiffness ";
-    assert!(err.starts_with(start) && err.contains("at frame 0, vertex 0 (beyond 1e12"), "{err}");
+    let (_, report) = smooth(&part, &options(Alpha::Relative(1e-20), 1.0)).unwrap();
+    assert_eq!(report.split_steps, 1);
 }
