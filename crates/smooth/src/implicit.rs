@@ -315,8 +315,8 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         })?;
         timings.operator += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        // Where the time steps' stiffness outweighs the rest, the stiff segments of the
-        // paths apart from their deviations (a fixed frame pins them anyway).
+        // Where the time steps' stiffness outweighs the rest, the paths' stiff segments
+        // apart from their deviations (a fixed frame pins the paths anyway).
         let pinned = fixed_frame.iter().any(|&f| f);
         let ratios = if pinned { Vec::new() } else { time_ratios(&op, h) };
         let segment = if pinned { None } else { stiff_segments(&op, h, &fixed_vertex) };
@@ -484,11 +484,11 @@ fn time_dominance(ratios: &[f64], rows: impl Iterator<Item = usize>) -> Option<(
 }
 
 /// Why a step whose time steps' stiffness outweighs the rest of row `worst.0` by
-/// `worst.1` (beyond [`TIME_STIFFNESS_LIMIT`], with no frame fixed) could not be solved
-/// as frame-0 positions and deviations (`crate::means`): its result would be the
-/// rounding's. Before 2026-12-25 only a step whose factorisation failed was refused,
-/// and the still bar at 1e-16 times its natural alpha moved 36.4 for 0.486, reported
-/// as smoothed.
+/// `worst.1` (beyond [`TIME_STIFFNESS_LIMIT`], with no frame fixed) is refused where
+/// that row is left to one solve (in no stiff segment, or the split did not settle,
+/// `crate::means`): its result would be the rounding's. Before 2026-12-25 only a step
+/// whose factorisation failed was refused, and the still bar at 1e-16 times its
+/// natural alpha moved 36.4 for 0.486, reported as smoothed.
 fn time_stiffness_error(op: &SpacetimeOperator, step: usize, worst: (usize, f64)) -> SmoothError {
     let (row, ratio) = worst;
     let v = op.n_vertices();
