@@ -318,17 +318,18 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         // Where the time steps' stiffness outweighs the rest, the paths' stiff segments
         // apart from their deviations (a fixed frame pins the paths anyway).
         let pinned = fixed_frame.iter().any(|&f| f);
-        let ratios = if pinned { Vec::new() } else { time_ratios(&op, h) };
-        let segment = if pinned { None } else { stiff_segments(&op, h, &fixed_vertex) };
+        let weights = if pinned { TimeWeights::default() } else { time_weights(&op, h) };
+        let segment = if pinned { None } else { stiff_segments(&op, &weights.rest, &fixed_vertex) };
         let split = match &segment {
             Some(segment) => split_step(&op, h, current.positions(), &held, segment, tridiagonal, use_pcg)?,
             None => None,
         };
         // What is left to one solve (all of it, where the split did not settle) must
         // keep its digits.
-        let in_split = |r: usize| matches!((&split, &segment), (Some(_), Some(s)) if s[r] != crate::means::NONE);
-        let left = |r: &usize| !(fixed_vertex[r % v] || in_split(*r));
-        if let Some(worst) = time_dominance(&ratios, (0..ratios.len()).filter(left)) {
+        let solved_apart = split.as_ref().and(segment.as_ref());
+        let left = |r: &usize| !fixed_vertex[r % v] && solved_apart.map_or(true, |s| s[*r] == crate::means::NONE);
+        let ratios = &weights.ratio;
+        if let Some(worst) = time_dominance(ratios, (0..ratios.len()).filter(left)) {
             if worst.1 > TIME_STIFFNESS_LIMIT {
                 return Err(time_stiffness_error(&op, step, worst));
             }
@@ -401,47 +402,53 @@ const MASS_LOST: f64 = 1e15;
 /// the constant is left to the mass there.
 const SPLIT_RATIO: f64 = 1e4;
 
-/// The ratio ([`time_ratios`]) beyond which a row left to one solve (the split did not
+/// The ratio ([`TimeWeights::ratio`]) beyond which a row left to one solve (the split did not
 /// settle, or the row is in no stiff segment) is refused: its result would be the
 /// rounding's.
 const TIME_STIFFNESS_LIMIT: f64 = 1e12;
 
-/// Per row, how far the time steps' stiffness outweighs the rest: `h T_r / (M_r + h
-/// |S_r|)`, `T_r` the temporal part of `W_rr` (its couplings to the same vertex in
-/// other frames, negated and summed) and `S_r` the rest of it. Computed as
-/// `T_r / (M_r / h + |S_r|)`, so no product leaves `f64`'s range; NaN for a row of no
-/// stiffness.
-fn time_ratios(op: &SpacetimeOperator, h: f64) -> Vec<f64> {
+/// Per row of `W`, from one pass over it: how far the time steps' stiffness
+/// outweighs the rest, and that rest as the stiff segments weigh it.
+#[derive(Default)]
+struct TimeWeights {
+    /// `h T_r / (M_r + h |S_r|)`, `T_r` the temporal part of `W_rr` (its couplings to
+    /// the same vertex in other frames, negated and summed) and `S_r` the rest of it,
+    /// computed as `T_r / (M_r / h + |S_r|)` so that no product leaves `f64`'s range;
+    /// NaN for a row of no stiffness.
+    ratio: Vec<f64>,
+    /// `M_r / h` plus the magnitudes of the row's spatial weights.
+    rest: Vec<f64>,
+}
+
+/// [`TimeWeights`] of `op`'s rows at step size `h`.
+fn time_weights(op: &SpacetimeOperator, h: f64) -> TimeWeights {
     let (w, v, mass) = (op.stiffness(), op.n_vertices(), op.mass());
-    (0..mass.len())
+    let (ratio, rest) = (0..mass.len())
         .into_par_iter()
         .map(|r| {
-            let Some(row) = w.outer_view(r) else { return f64::NAN };
-            let temporal: f64 = row.iter().filter(|&(c, _)| c != r && c % v == r % v).map(|(_, x)| -x).sum();
-            let spatial = (row.get(r).copied().unwrap_or(0.0) - temporal).abs();
-            temporal / (mass[r] / h + spatial)
+            let Some(row) = w.outer_view(r) else { return (f64::NAN, mass[r] / h) };
+            let (mut temporal, mut spatial) = (0.0, 0.0);
+            for (c, &x) in row.iter().filter(|&(c, _)| c != r) {
+                match c % v == r % v {
+                    true => temporal -= x,
+                    false => spatial += x.abs(),
+                }
+            }
+            let diagonal_rest = (row.get(r).copied().unwrap_or(0.0) - temporal).abs();
+            (temporal / (mass[r] / h + diagonal_rest), mass[r] / h + spatial)
         })
-        .collect()
+        .unzip();
+    TimeWeights { ratio, rest }
 }
 
 /// Per row, the first row of its stiff segment, or [`crate::means::NONE`]: the runs of
 /// each free vertex's path joined by temporal links whose weight exceeds
-/// [`SPLIT_RATIO`] times the rest of both rows they join (`M_r / h` and the spatial
-/// weights); `None` where there is no such link.
-fn stiff_segments(op: &SpacetimeOperator, h: f64, held: &[bool]) -> Option<Vec<usize>> {
+/// [`SPLIT_RATIO`] times the `rest` of both rows they join ([`TimeWeights::rest`]);
+/// `None` where there is no such link.
+fn stiff_segments(op: &SpacetimeOperator, rest: &[f64], held: &[bool]) -> Option<Vec<usize>> {
     use spacetime_topology::disjoint::{find, union};
-    let (w, v, mass) = (op.stiffness(), op.n_vertices(), op.mass());
-    let n = mass.len();
-    let rest: Vec<f64> = (0..n)
-        .into_par_iter()
-        .map(|r| {
-            let spatial: f64 = match w.outer_view(r) {
-                Some(row) => row.iter().filter(|&(c, _)| c % v != r % v).map(|(_, x)| x.abs()).sum(),
-                None => 0.0,
-            };
-            mass[r] / h + spatial
-        })
-        .collect();
+    let (w, v) = (op.stiffness(), op.n_vertices());
+    let n = rest.len();
     let mut parent: Vec<usize> = (0..n).collect();
     let mut linked = false;
     for r in (0..n).filter(|&r| !held[r % v]) {
