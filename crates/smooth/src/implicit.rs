@@ -320,8 +320,9 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         let pinned = fixed_frame.iter().any(|&f| f);
         let weights = if pinned { TimeWeights::default() } else { time_weights(&op, h) };
         let segment = if pinned { None } else { stiff_segments(&op, &weights.rest, &fixed_vertex) };
+        let system = system_and_rhs(&op, h, current.positions(), &held);
         let split = match &segment {
-            Some(segment) => split_step(&op, h, current.positions(), &held, segment, tridiagonal, use_pcg)?,
+            Some(segment) => split_step(&op, h, &system, current.positions(), &held, segment, tridiagonal, use_pcg)?,
             None => None,
         };
         // What is left to one solve (all of it, where the split did not settle) must
@@ -339,7 +340,7 @@ pub fn smooth(seq: &Sequence, options: &SmoothOptions) -> Result<(Sequence, Smoo
         }
         let (mut next, iterations, fallbacks) = match split {
             Some(solved) => solved,
-            None => implicit_step(&op, h, current.positions(), &held, tridiagonal, use_pcg)
+            None => implicit_step(&op, &system, current.positions(), &held, tridiagonal, use_pcg)
                 .map_err(|e| explain_singular(e, &op, h, step))?,
         };
         linear_iterations.push(iterations);
@@ -581,15 +582,15 @@ struct Held<'a> {
 /// breaks down there (on the bar from strength 300 on).
 fn implicit_step(
     op: &SpacetimeOperator,
-    h: f64,
+    system: &StepSystem,
     x: &[Vector3<f64>],
     held: &Held<'_>,
     tridiagonal: bool,
     use_pcg: bool,
 ) -> Result<Step, SmoothError> {
     let v = op.n_vertices();
-    let (_, a, b) = system_and_rhs(op, h, x, held);
-    let systems = systems(&a, op.pattern(), v, held.frame, &held.keep, tridiagonal, use_pcg)?;
+    let (_, a, b) = system;
+    let systems = systems(a, op.pattern(), v, held.frame, &held.keep, tridiagonal, use_pcg)?;
     let solved: Vec<Result<Solved, SmoothError>> = systems
         .par_iter()
         .map(|s| {
@@ -613,15 +614,13 @@ fn implicit_step(
     Ok((next, iterations, fallbacks))
 }
 
+/// A step's equilibration `c`, `A = c (M + h W)` and right-hand side ([`system_and_rhs`]).
+type StepSystem = (f64, CsMat<f64>, Vec<Vector3<f64>>);
+
 /// The equilibration `c`, `A = c (M + h W)` and the right-hand side `b = c M X - A Y`,
 /// `Y` the positions at the fixed unknowns (zero elsewhere): the free rows' right-hand
 /// side once the fixed unknowns are eliminated.
-fn system_and_rhs(
-    op: &SpacetimeOperator,
-    h: f64,
-    x: &[Vector3<f64>],
-    held: &Held<'_>,
-) -> (f64, CsMat<f64>, Vec<Vector3<f64>>) {
+fn system_and_rhs(op: &SpacetimeOperator, h: f64, x: &[Vector3<f64>], held: &Held<'_>) -> StepSystem {
     let v = op.n_vertices();
     let mass = op.mass();
     let scale = equilibration(mass);
@@ -650,9 +649,11 @@ fn system_and_rhs(
 /// first: where every free vertex's path is one segment, that of frames `1..K` (as if
 /// frame 0 were fixed, by PCG where it is chosen), otherwise its own sparse Cholesky.
 /// `Ok(None)` where that does not settle.
+#[allow(clippy::too_many_arguments)]
 fn split_step(
     op: &SpacetimeOperator,
     h: f64,
+    system: &StepSystem,
     x: &[Vector3<f64>],
     held: &Held<'_>,
     segment: &[usize],
@@ -660,12 +661,12 @@ fn split_step(
     use_pcg: bool,
 ) -> Result<Option<Step>, SmoothError> {
     let v = op.n_vertices();
-    let (scale, a, b) = system_and_rhs(op, h, x, held);
+    let (scale, a, b) = system;
     let whole = (0..x.len()).all(|g| held.vertex[g % v] || segment[g] == g % v);
     let deviations = if whole {
         let mut pinned = held.frame.to_vec();
         pinned[0] = true;
-        let mut systems = systems(&a, op.pattern(), v, &pinned, &held.keep, tridiagonal, use_pcg)?;
+        let mut systems = systems(a, op.pattern(), v, &pinned, &held.keep, tridiagonal, use_pcg)?;
         if systems.len() != 1 {
             return Ok(None);
         }
@@ -680,9 +681,9 @@ fn split_step(
     let solved = crate::means::solve(
         op,
         h,
-        scale,
-        &a,
-        &b,
+        *scale,
+        a,
+        b,
         x,
         &held.keep,
         segment,
