@@ -1045,3 +1045,60 @@ fn frame_smoothers_correct_their_input_as_the_default_does() {
         }
     }
 }
+
+/// Red-black block symmetric Gauss-Seidel is `M^-1 r` for
+/// `M = (D + L) D^-1 (D + L^T)`, `D` the diagonal blocks and `L` the couplings of the odd
+/// blocks to the even ones (the even blocks first, then the odd: the order of its three
+/// phases), formed densely; for every chain length up to 25 blocks and 1 to 4 threads
+/// (the sweep splits the chain into one run of blocks per thread), with the same bits
+/// on any number of threads.
+#[test]
+fn red_black_gauss_seidel_is_the_dense_symmetric_sweep() {
+    let n = 4;
+    for k in 1..=25 {
+        let mut blocks = Vec::new();
+        for b in 0..k {
+            let mut t = Vec::new();
+            for i in 0..n {
+                t.push(Triplet::new(i, i, 4.0 + 0.3 * ((b * 7 + i * 3) % 5) as f64));
+                if i + 1 < n {
+                    let v = -0.5 - 0.1 * ((b + i) % 3) as f64;
+                    t.push(Triplet::new(i, i + 1, v));
+                    t.push(Triplet::new(i + 1, i, v));
+                }
+            }
+            blocks.push(SparseColMat::try_new_from_triplets(n, n, &t).unwrap());
+        }
+        let couplings = (0..k - 1).map(|b| (0..n).map(|i| -0.4 - 0.13 * ((b * 5 + i) % 4) as f64).collect()).collect();
+        let a = BlockTridiagonal::new(blocks, couplings).unwrap();
+        let dense = a.to_dense();
+        let dim = a.dim();
+        let (block, odd) = (|i: usize| i / n, |i: usize| (i / n) % 2 == 1);
+        let d = Mat::<f64>::from_fn(dim, dim, |i, j| if block(i) == block(j) { dense[(i, j)] } else { 0.0 });
+        let l = Mat::<f64>::from_fn(dim, dim, |i, j| if odd(i) && !odd(j) { dense[(i, j)] } else { 0.0 });
+        let m = (&d + &l) * dense_inverse(&d) * (&d + l.transpose());
+        let r = Mat::<f64>::from_fn(dim, 3, |i, c| ((i * 7 + c * 5) % 11) as f64 - 5.0);
+        let expected = dense_inverse(&m) * &r;
+        let apply = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let gs = BlockGaussSeidel::new(&a, SweepOrder::RedBlack).unwrap();
+                let mut z = Mat::<f64>::zeros(dim, 3);
+                gs.apply(r.as_ref(), z.as_mut());
+                z
+            })
+        };
+        let z1 = apply(1);
+        // The frame factors are single precision: the blocks' inverses to about 1e-7.
+        let err = norm((&z1 - &expected).as_ref()) / norm(expected.as_ref());
+        assert!(err <= 1e-6, "{k} blocks: relative error {err:e}");
+        for threads in 2..=4 {
+            let z = apply(threads);
+            for c in 0..3 {
+                for i in 0..dim {
+                    assert_eq!(z[(i, c)].to_bits(), z1[(i, c)].to_bits(), "{k} blocks, {threads} threads, row {i}");
+                }
+            }
+        }
+    }
+}
