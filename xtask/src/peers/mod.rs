@@ -27,11 +27,16 @@ pub(crate) enum Part {
     All,
 }
 
+/// Rounds of the assembly timings, ours then libigl's in each.
+const ASSEMBLY_ROUNDS: usize = 5;
+
 /// `cargo xtask peers`: in one run, the 3D+t assembly (release, 1 and 2 threads) and
 /// K calls of libigl's `igl.cotmatrix` (Python package `libigl`, installed by pip into
 /// `target/peers-venv`) on the same frames: horse-gallop (where `../shared/data` is
 /// present) and a generated 19-frame ellipsoid of 10,242 vertices. Writes
-/// `target/peers/assembly.json` and prints a table with the ratios. Then, where asked,
+/// `target/peers/assembly.json` and prints a table with the ratios, from
+/// [`ASSEMBLY_ROUNDS`] rounds of both sides one after the other (the median of the
+/// rounds' ratios). Then, where asked,
 /// the ARAP and solver peers (which use the ellipsoid written here).
 pub(crate) fn peers(part: Part) -> ExitCode {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -60,34 +65,57 @@ pub(crate) fn peers(part: Part) -> ExitCode {
     }
     ours.arg("--write-ellipsoid").arg(&ell);
     dirs.push(ell.clone());
-    let ours = stdout_of(&mut ours);
-    let theirs =
-        stdout_of(Command::new(&py).arg(root.join("xtask/peers/cotmatrix.py")).args(&dirs).env("OMP_NUM_THREADS", "1"));
+    let mut igl = Command::new(&py);
+    igl.arg(root.join("xtask/peers/cotmatrix.py")).args(&dirs).env("OMP_NUM_THREADS", "1");
+    // Rounds of ours then theirs, each side's figure the median of its 7 runs: a round
+    // sees one phase of a noisy machine, so its ratio is the figure to trust.
+    let rounds: Vec<(String, String)> =
+        (0..ASSEMBLY_ROUNDS).map(|_| (stdout_of(&mut ours), stdout_of(&mut igl))).collect();
     let field = json_field;
     let mut json = Vec::new();
     println!("| case | K x V | igl.cotmatrix x K | ours, 1 thread | ratio | ours, 2 threads | ratio |");
     println!("|---|---|---|---|---|---|---|");
-    for t in theirs.lines() {
+    for t in rounds.first().map(|(_, theirs)| theirs.as_str()).unwrap_or_default().lines() {
         let case = field(t, "case").unwrap_or_default();
-        let igl = json_number(t, "igl_cotmatrix_K_calls_s");
-        let ours_for = |threads: &str| {
-            ours.lines()
-                .filter(|l| {
-                    field(l, "case").is_some_and(|c| c.starts_with(&case))
-                        && field(l, "threads").as_deref() == Some(threads)
-                })
-                .map(|l| json_number(l, "build_s"))
-                .find(|x| !x.is_nan())
-                .unwrap_or(f64::NAN)
-        };
-        let (o1, o2) = (ours_for("1"), ours_for("2"));
+        // Per round: igl's time, and ours on 1 and 2 threads.
+        let per_round: Vec<[f64; 3]> = rounds
+            .iter()
+            .map(|(ours, theirs)| {
+                let igl = theirs
+                    .lines()
+                    .filter(|l| field(l, "case").as_deref() == Some(case.as_str()))
+                    .map(|l| json_number(l, "igl_cotmatrix_K_calls_s"))
+                    .next()
+                    .unwrap_or(f64::NAN);
+                let ours_for = |threads: &str| {
+                    ours.lines()
+                        .filter(|l| {
+                            field(l, "case").is_some_and(|c| c.starts_with(&case))
+                                && field(l, "threads").as_deref() == Some(threads)
+                        })
+                        .map(|l| json_number(l, "build_s"))
+                        .find(|x| !x.is_nan())
+                        .unwrap_or(f64::NAN)
+                };
+                [igl, ours_for("1"), ours_for("2")]
+            })
+            .collect();
+        let med = |f: &dyn Fn(&[f64; 3]) -> f64| solvers::median(per_round.iter().map(f)).unwrap_or(f64::NAN);
+        let (igl, o1, o2) = (med(&|r| r[0]), med(&|r| r[1]), med(&|r| r[2]));
+        let (q1, q2) = (med(&|r| r[1] / r[0]), med(&|r| r[2] / r[0]));
+        let ratios = |i: usize| per_round.iter().map(|r| r[i] / r[0]).collect::<Vec<_>>();
         let kv = format!("{} x {}", field(t, "frames").unwrap_or_default(), field(t, "vertices").unwrap_or_default());
-        println!("| {case} | {kv} | {igl:.3} s | {o1:.3} s | {:.2}x | {o2:.3} s | {:.2}x |", o1 / igl, o2 / igl);
+        println!("| {case} | {kv} | {igl:.3} s | {o1:.3} s | {q1:.2}x | {o2:.3} s | {q2:.2}x |");
         json.push(serde_json::json!({"case": case, "igl_cotmatrix_K_calls_s": igl, "ours_1_thread_s": o1,
-            "ours_2_threads_s": o2}));
+            "ours_2_threads_s": o2, "ratio_1_thread": q1, "ratio_2_threads": q2,
+            "ratio_1_thread_per_round": ratios(1), "ratio_2_threads_per_round": ratios(2)}));
     }
     write_json_array(&out.join("assembly.json"), &json);
-    println!("(medians of 7; written to {})", out.join("assembly.json").display());
+    println!(
+        "(medians of {ASSEMBLY_ROUNDS} rounds, each side's time in a round the median of 7 runs; a ratio is the median of \
+         the rounds' ratios; written to {})",
+        out.join("assembly.json").display()
+    );
     if matches!(part, Part::All | Part::Arap) {
         arap_peer(&root, &py, &out, &ell);
         paper_size_edit(&out);
