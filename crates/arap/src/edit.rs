@@ -1,5 +1,6 @@
 //! The edit file (docs/editing.md): schema, defaults and validation.
 
+use crate::exact;
 use crate::ArapError;
 use nalgebra::{Rotation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
@@ -50,11 +51,18 @@ impl<'de> Deserialize<'de> for Selection {
                 f.write_str(SELECTION)
             }
             fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Selection, A::Error> {
-                let keys = SelectionKeys::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
-                Selection::try_from(keys).map_err(serde::de::Error::custom)
+                Selection::from_map(map)
             }
         }
         deserializer.deserialize_map(Object)
+    }
+}
+
+impl Selection {
+    /// A selection's object, its keys read by [`SelectionKeys`].
+    fn from_map<'de, A: serde::de::MapAccess<'de>>(map: A) -> Result<Self, A::Error> {
+        let keys = SelectionKeys::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
+        Selection::try_from(keys).map_err(serde::de::Error::custom)
     }
 }
 
@@ -71,6 +79,7 @@ struct SelectionKeys {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SphereKeys {
+    #[serde(deserialize_with = "exact::array")]
     center: [f64; 3],
     radius: f64,
 }
@@ -78,7 +87,9 @@ struct SphereKeys {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct BoxKeys {
+    #[serde(deserialize_with = "exact::array")]
     min: [f64; 3],
+    #[serde(deserialize_with = "exact::array")]
     max: [f64; 3],
 }
 
@@ -105,11 +116,8 @@ pub enum All {
 }
 
 /// The region of interest: `"all"` or a selection.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(
-    untagged,
-    expecting = "roi: must be \"all\" or a selection ({\"vertices\": [ids]}, {\"sphere\": {\"center\": [x, y, z], \"radius\": r}} or {\"box\": {\"min\": [x, y, z], \"max\": [x, y, z]}})"
-)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
 pub enum Roi {
     /// Every vertex.
     All(All),
@@ -117,11 +125,37 @@ pub enum Roi {
     Select(Selection),
 }
 
+/// Read as `"all"` or as a [`Selection`]'s object, whose errors are then the
+/// selection's own (`roi.box.max: invalid length 4, ...`): serde's untagged reading
+/// tried each variant and said only that none matched.
+impl<'de> Deserialize<'de> for Roi {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct AllOrObject;
+        impl<'de> serde::de::Visitor<'de> for AllOrObject {
+            type Value = Roi;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "\"all\" or {SELECTION}")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Roi, E> {
+                match v {
+                    "all" => Ok(Roi::All(All::All)),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Str(v), &self)),
+                }
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Roi, A::Error> {
+                Selection::from_map(map).map(Roi::Select)
+            }
+        }
+        deserializer.deserialize_any(AllOrObject)
+    }
+}
+
 /// A rotation about an axis through a centre.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RotateSpec {
     /// The axis (any non-zero length).
+    #[serde(deserialize_with = "exact::array")]
     pub axis: [f64; 3],
     /// The angle in degrees (right-hand rule). Any finite angle: it is reduced modulo
     /// 360 before it is turned into radians, and that remainder is exact in floating
@@ -129,6 +163,7 @@ pub struct RotateSpec {
     pub degrees: f64,
     /// A point of the axis; default: the centroid of the selection. At most
     /// [`MAX_HANDLE_MOVE`] key-frame diagonals from that centroid.
+    #[serde(default, deserialize_with = "exact::option")]
     pub center: Option<[f64; 3]>,
 }
 
@@ -139,8 +174,10 @@ pub struct HandleSpec {
     /// Which vertices.
     pub select: Selection,
     /// Explicit targets, one per selected vertex in selection order.
+    #[serde(default, deserialize_with = "exact::option_list")]
     pub positions: Option<Vec<[f64; 3]>>,
     /// A translation (applied after the rotation).
+    #[serde(default, deserialize_with = "exact::option")]
     pub translate: Option<[f64; 3]>,
     /// A rotation.
     pub rotate: Option<RotateSpec>,
@@ -269,6 +306,7 @@ pub struct EditFile {
     /// Key frame (0-based).
     pub keyframe: usize,
     /// `[k0, k1]`, default the whole sequence.
+    #[serde(default, deserialize_with = "exact::option")]
     pub window: Option<[usize; 2]>,
     /// Absolute alpha (default 1 unless `alpha_relative`).
     pub alpha: Option<f64>,

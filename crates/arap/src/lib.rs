@@ -29,6 +29,7 @@
 mod anderson;
 pub mod edit;
 mod error;
+mod exact;
 mod held;
 mod keyframe;
 mod rotation;

@@ -375,6 +375,40 @@ fn bad_edits_are_refused_before_any_work() {
             r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0]}]}"#,
             "handles[0].translate: invalid length 2, expected an array of length 3",
         ),
+        // One value too many is named as one too few is (serde_json said "trailing
+        // characters"), in every fixed-length array of the schema.
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0,0]}]}"#,
+            "handles[0].translate: invalid length 4, expected an array of length 3",
+        ),
+        (
+            r#"{"keyframe": 1, "window": [0, 2, 3], "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            "window: invalid length 3, expected an array of length 2",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "positions": [[0,0,0,[]]]}]}"#,
+            "handles[0].positions[0]: invalid length 4, expected an array of length 3",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "rotate": {"axis": [0,0,1,0,0], "degrees": 1}}]}"#,
+            "handles[0].rotate.axis: invalid length 5, expected an array of length 3",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "rotate": {"axis": [0,0,1], "degrees": 1, "center": [0,0,0,0]}}]}"#,
+            "handles[0].rotate.center: invalid length 4, expected an array of length 3",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"sphere": {"center": [0,0,0,0], "radius": 1}}, "translate": [0,0,0]}]}"#,
+            "handles[0].select.sphere.center: invalid length 4, expected an array of length 3",
+        ),
+        (
+            r#"{"keyframe": 1, "roi": {"box": {"min": [0,0,0], "max": [1,1,1,1]}}, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            "roi.box.max: invalid length 4, expected an array of length 3",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "translate": [0,"x",0]}]}"#,
+            r#"handles[0].translate[1]: invalid type: string "x", expected f64"#,
+        ),
         (
             r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1, 2.5]}, "translate": [0,0,0]}]}"#,
             "handles[0].select.vertices[1]: invalid type: floating point `2.5`, expected a whole number from 0",
@@ -383,10 +417,25 @@ fn bad_edits_are_refused_before_any_work() {
             r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0], "speed": 1}]}"#,
             "handles[0]: unknown field `speed`, expected one of",
         ),
-        // Not serde's "data did not match any variant of untagged enum Roi".
+        // Not serde's "data did not match any variant of untagged enum Roi", and the
+        // value named.
         (
             r#"{"keyframe": 1, "roi": "none", "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
-            r#"roi: must be "all" or a selection ({"vertices": [ids]}, {"sphere": "#,
+            r#"roi: invalid value: string "none", expected "all" or a selection: {"vertices": [ids]}, {"sphere": "#,
+        ),
+        (
+            r#"{"keyframe": 1, "roi": 3, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            r#"roi: invalid type: integer `3`, expected "all" or a selection: {"vertices": [ids]}, {"sphere": "#,
+        ),
+        // A selection's own errors, where the untagged reading said only that `roi` was
+        // neither "all" nor a selection.
+        (
+            r#"{"keyframe": 1, "roi": {"sphere": {"center": [0,0,0]}}, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            "roi.sphere: missing field `radius`",
+        ),
+        (
+            r#"{"keyframe": 1, "roi": {"vertices": [1], "box": {"min": [0,0,0], "max": [1,1,1]}}, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            r#"roi: a selection is one of "vertices", "sphere" and "box", not two of them"#,
         ),
         // A selection of two kinds, or of none: serde's enum reading said "expected
         // value"; an array was read as a struct's fields in order.
