@@ -1,6 +1,6 @@
 //! The edit file (docs/editing.md): schema, defaults and validation.
 
-use crate::exact;
+use crate::shape::{self, Expecting};
 use crate::ArapError;
 use nalgebra::{Rotation3, Unit, Vector3};
 use serde::{Deserialize, Serialize};
@@ -71,15 +71,16 @@ impl Selection {
 #[serde(deny_unknown_fields)]
 struct SelectionKeys {
     vertices: Option<Vec<usize>>,
+    #[serde(default, deserialize_with = "shape::option_object")]
     sphere: Option<SphereKeys>,
-    #[serde(rename = "box")]
+    #[serde(rename = "box", default, deserialize_with = "shape::option_object")]
     cuboid: Option<BoxKeys>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SphereKeys {
-    #[serde(deserialize_with = "exact::array")]
+    #[serde(deserialize_with = "shape::array")]
     center: [f64; 3],
     radius: f64,
 }
@@ -87,10 +88,28 @@ struct SphereKeys {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct BoxKeys {
-    #[serde(deserialize_with = "exact::array")]
+    #[serde(deserialize_with = "shape::array")]
     min: [f64; 3],
-    #[serde(deserialize_with = "exact::array")]
+    #[serde(deserialize_with = "shape::array")]
     max: [f64; 3],
+}
+
+impl Expecting for SphereKeys {
+    const EXPECTING: &'static str = "a sphere: {\"center\": [x, y, z], \"radius\": r}";
+}
+
+impl Expecting for BoxKeys {
+    const EXPECTING: &'static str = "a box: {\"min\": [x, y, z], \"max\": [x, y, z]}";
+}
+
+impl Expecting for RotateSpec {
+    const EXPECTING: &'static str =
+        "a rotation: {\"axis\": [x, y, z], \"degrees\": d} (and optionally \"center\": [x, y, z])";
+}
+
+impl Expecting for HandleSpec {
+    const EXPECTING: &'static str =
+        "a handle: {\"select\": {...}} with \"translate\": [x, y, z], \"rotate\": {...} or \"positions\": [[x, y, z], ...]";
 }
 
 impl TryFrom<SelectionKeys> for Selection {
@@ -155,7 +174,7 @@ impl<'de> Deserialize<'de> for Roi {
 #[serde(deny_unknown_fields)]
 pub struct RotateSpec {
     /// The axis (any non-zero length).
-    #[serde(deserialize_with = "exact::array")]
+    #[serde(deserialize_with = "shape::array")]
     pub axis: [f64; 3],
     /// The angle in degrees (right-hand rule). Any finite angle: it is reduced modulo
     /// 360 before it is turned into radians, and that remainder is exact in floating
@@ -163,7 +182,7 @@ pub struct RotateSpec {
     pub degrees: f64,
     /// A point of the axis; default: the centroid of the selection. At most
     /// [`MAX_HANDLE_MOVE`] key-frame diagonals from that centroid.
-    #[serde(default, deserialize_with = "exact::option")]
+    #[serde(default, deserialize_with = "shape::option")]
     pub center: Option<[f64; 3]>,
 }
 
@@ -174,12 +193,13 @@ pub struct HandleSpec {
     /// Which vertices.
     pub select: Selection,
     /// Explicit targets, one per selected vertex in selection order.
-    #[serde(default, deserialize_with = "exact::option_list")]
+    #[serde(default, deserialize_with = "shape::option_list")]
     pub positions: Option<Vec<[f64; 3]>>,
     /// A translation (applied after the rotation).
-    #[serde(default, deserialize_with = "exact::option")]
+    #[serde(default, deserialize_with = "shape::option")]
     pub translate: Option<[f64; 3]>,
     /// A rotation.
+    #[serde(default, deserialize_with = "shape::option_object")]
     pub rotate: Option<RotateSpec>,
 }
 
@@ -306,7 +326,7 @@ pub struct EditFile {
     /// Key frame (0-based).
     pub keyframe: usize,
     /// `[k0, k1]`, default the whole sequence.
-    #[serde(default, deserialize_with = "exact::option")]
+    #[serde(default, deserialize_with = "shape::option")]
     pub window: Option<[usize; 2]>,
     /// Absolute alpha (default 1 unless `alpha_relative`).
     pub alpha: Option<f64>,
@@ -315,6 +335,7 @@ pub struct EditFile {
     /// Region of interest, default all.
     pub roi: Option<Roi>,
     /// Handles on the key frame.
+    #[serde(deserialize_with = "shape::objects")]
     pub handles: Vec<HandleSpec>,
     /// Anchor frames `k0` and `k1` at their input positions.
     #[serde(default = "yes")]
@@ -658,7 +679,13 @@ fn handle_targets(
             if p.len() != ids.len() {
                 return Err(ArapError::invalid(
                     format!("{field}.positions"),
-                    format!("{} positions for {} selected vertices", p.len(), ids.len()),
+                    format!(
+                        "{} {} for {} selected {}: one position per selected vertex",
+                        p.len(),
+                        if p.len() == 1 { "position" } else { "positions" },
+                        ids.len(),
+                        if ids.len() == 1 { "vertex" } else { "vertices" }
+                    ),
                 ));
             }
             p.iter().map(|q| Vector3::from(*q)).collect()

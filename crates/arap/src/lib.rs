@@ -29,11 +29,11 @@
 mod anderson;
 pub mod edit;
 mod error;
-mod exact;
 mod held;
 mod keyframe;
 mod rotation;
 mod runner;
+mod shape;
 mod spacetime;
 mod timings;
 mod vector_unit;

@@ -349,7 +349,30 @@ fn bad_edits_are_refused_before_any_work() {
         ),
         (
             r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1, 2]}, "positions": [[0,0,0]]}]}"#,
-            "1 positions for 2 selected",
+            "1 position for 2 selected vertices: one position per selected vertex",
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "positions": [[0,0,0], [1,1,1]]}]}"#,
+            "2 positions for 1 selected vertex: one",
+        ),
+        // Objects of the schema are objects: serde's derived reading took an array of
+        // the fields in order (this rotation turned the selection by 90 degrees), and an
+        // empty one was "expected struct BoxKeys with 2 elements".
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "rotate": [[0,0,1], 90]}]}"#,
+            r#"handles[0].rotate: invalid type: sequence, expected a rotation: {"axis": [x, y, z], "degrees": d}"#,
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [[{"vertices": [1]}, null, [0.1,0,0], null]]}"#,
+            r#"handles[0]: invalid type: sequence, expected a handle: {"select": {...}} with "translate""#,
+        ),
+        (
+            r#"{"keyframe": 1, "handles": [{"select": {"box": []}, "translate": [0,0,0]}]}"#,
+            r#"handles[0].select.box: invalid type: sequence, expected a box: {"min": [x, y, z], "max": [x, y, z]}"#,
+        ),
+        (
+            r#"{"keyframe": 1, "roi": {"sphere": [[0,0,0], 1]}, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
+            r#"roi.sphere: invalid type: sequence, expected a sphere: {"center": [x, y, z], "radius": r}"#,
         ),
         (
             r#"{"keyframe": 1, "alpha": -1, "handles": [{"select": {"vertices": [1]}, "translate": [0,0,0]}]}"#,
