@@ -57,7 +57,12 @@ fn resolve(
         _ => return Err(message("give the edit as a dict or as a path")),
     };
     let err = |e: &(dyn std::error::Error + 'static)| to_py(e, context.as_deref());
-    let file = EditFile::from_json(&text).map_err(|e| err(&e))?;
+    let file = EditFile::from_json(&text).map_err(|e| match (&e, &context) {
+        // A dict's JSON is ours: a line and column in it would point nowhere the caller
+        // can look.
+        (spacetime_arap::ArapError::Parse { message: m, .. }, None) => message(format!("edit file: {m}")),
+        _ => err(&e),
+    })?;
     let resolved = ResolvedEdit::resolve(file, s.n_frames(), |k| s.frame(k).to_vec()).map_err(|e| err(&e))?;
     Ok((resolved, context))
 }

@@ -267,6 +267,24 @@ def test_documented_operation_errors(tmp_path, fixture_dir):
         with pytest.raises(spacetime.SpacetimeError) as e:
             call()
         assert needle in str(e.value), str(e.value)
+    # A dict's schema errors name the field and no position: the JSON made of the dict is
+    # not the caller's to look at (it said "at line 1 column 61"). A file's keep theirs.
+    bad = {"keyframe": 1, "handles": [{"select": {"vertices": [0]}, "translate": [0.1, 0, 0, 0]}]}
+    for call, expected in [
+        (lambda: spacetime.edit(seq, bad), "edit file: handles[0].translate: invalid length 4, expected an array of length 3"),
+        (lambda: spacetime.Editor(seq, bad), "edit file: handles[0].translate: invalid length 4, expected an array of length 3"),
+    ]:
+        with pytest.raises(spacetime.SpacetimeError) as e:
+            call()
+        assert str(e.value) == expected, str(e.value)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(bad))
+    for call, needle in [
+        (lambda: spacetime.edit(seq, path), f"{path}: edit file: handles[0].translate: invalid length 4, expected an array of length 3 at line 1 column"),
+    ]:
+        with pytest.raises(spacetime.SpacetimeError) as e:
+            call()
+        assert needle in str(e.value), str(e.value)
     assert all((d / f"{k:04}.obj").is_file() for k in range(3))
 
 
