@@ -298,35 +298,40 @@ impl FrameOutputArgs {
         self.out.join("view.html")
     }
 
-    /// With `--view`, writes the viewer of `result` beside `input` (read from `input_path`).
-    /// Without it, a viewer already there is from an earlier run and shows that run's
-    /// frames, not these: a note says so (as `spectrum` notes its stale pictures).
-    pub fn write_view(
+    /// Writes `result`'s frames under `names`, with `--view` the viewer of `result`
+    /// beside `input` (read from `input_path`), and with `--report` the text `report`
+    /// gives once those are staged: all or none ([`spacetime_io::Outputs`]), so a failure
+    /// (a full disk) leaves every earlier file as it was, never new frames beside an
+    /// earlier run's report. Without `--view`, a viewer already there is from an earlier
+    /// run and shows that run's frames, not these: a note says so (as `spectrum` notes
+    /// its stale pictures).
+    pub fn write(
         &self,
-        input: &spacetime_geometry::Sequence,
-        input_path: &std::path::Path,
+        names: &[String],
+        (input, input_path): (&spacetime_geometry::Sequence, &std::path::Path),
         result: &spacetime_geometry::Sequence,
+        report: impl FnOnce() -> Result<String>,
     ) -> Result<()> {
+        let mut outputs = spacetime_io::Outputs::new();
+        let options = spacetime_io::FrameWriteOptions { force: self.force };
+        outputs.add_frames_by_name(&self.out, names, result, &options)?;
         if self.view {
-            crate::commands::view::write_view(
-                &self.view_path(),
+            let page = crate::commands::view::view_page(
                 (input, input_path),
                 Some((result, &self.out)),
                 spacetime_viz::ViewerColour::Displacement,
             )?;
-        } else if self.view_path().exists() {
+            outputs.add(&self.view_path(), page.as_bytes())?;
+        }
+        if let Some(path) = &self.report {
+            outputs.add(path, report()?.as_bytes())?;
+        }
+        outputs.commit()?;
+        note_other_frames(&self.out, names, self.force);
+        if !self.view && self.view_path().exists() {
             let stale = self.view_path();
             eprintln!("note: {} is from an earlier run; this one did not write it (--view does)", stale.display());
         }
-        Ok(())
-    }
-
-    /// Writes `seq`'s frames into `out` under `names`, each in the format its name
-    /// names (the input's), all or nothing.
-    pub fn write_frames(&self, names: &[String], seq: &spacetime_geometry::Sequence) -> Result<()> {
-        let options = spacetime_io::FrameWriteOptions { force: self.force };
-        spacetime_io::write_frames_by_name(&self.out, names, seq, &options)?;
-        note_other_frames(&self.out, names, self.force);
         Ok(())
     }
 }

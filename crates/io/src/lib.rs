@@ -28,6 +28,7 @@
 //! ```
 
 mod error;
+mod first_error;
 mod guard;
 mod info;
 mod natural;
@@ -55,7 +56,7 @@ pub use read::{
 };
 pub use write::{
     write_atomic, write_atomic_with, write_frames, write_frames_by_name, write_matrix_market, write_mesh, write_npz,
-    FrameFormat, FrameWriteOptions, MATRIX_FORMATS,
+    FrameFormat, FrameWriteOptions, Outputs, MATRIX_FORMATS,
 };
 
 use std::path::Path;

@@ -1,6 +1,7 @@
 //! Atomic writes of meshes, frame sequences and sparse matrices.
 
 use crate::error::IoError;
+use crate::first_error::FirstError;
 use crate::guard::{check_frame_targets, check_parent_exists, check_replaceable};
 use crate::obj::obj_string;
 use crate::off::off_string;
@@ -157,7 +158,13 @@ pub fn write_frames_by_name(
     seq: &Sequence,
     options: &FrameWriteOptions,
 ) -> Result<Vec<PathBuf>, IoError> {
-    let formats = names
+    let formats = formats_by_name(dir, names)?;
+    write_each(dir, names, seq, &formats, options)
+}
+
+/// The format each frame's name names ([`FrameFormat::keeping`]).
+fn formats_by_name(dir: &Path, names: &[String]) -> Result<Vec<FrameFormat>, IoError> {
+    names
         .iter()
         .enumerate()
         .map(|(k, name)| match Format::from_path(Path::new(name)) {
@@ -167,8 +174,7 @@ pub fn write_frames_by_name(
                 Err(IoError::Output { path: dir.to_path_buf(), message })
             }
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    write_each(dir, names, seq, &formats, options)
+        .collect()
 }
 
 /// Writes frame `k` of `seq` as `dir/names[k]` in `formats[k]`, all or nothing.
@@ -179,6 +185,21 @@ fn write_each(
     formats: &[FrameFormat],
     options: &FrameWriteOptions,
 ) -> Result<Vec<PathBuf>, IoError> {
+    let mut outputs = Outputs::new();
+    stage_frames(&mut outputs, dir, names, seq, formats, options)?;
+    outputs.commit()
+}
+
+/// Stages frame `k` of `seq` as `dir/names[k]` in `formats[k]` into `outputs`, the
+/// targets checked first ([`check_frame_targets`]); creates `dir` if needed.
+fn stage_frames(
+    outputs: &mut Outputs,
+    dir: &Path,
+    names: &[String],
+    seq: &Sequence,
+    formats: &[FrameFormat],
+    options: &FrameWriteOptions,
+) -> Result<(), IoError> {
     if names.len() != seq.n_frames() {
         let msg = format!("{} file names for {} frames", names.len(), seq.n_frames());
         return Err(IoError::Output { path: dir.to_path_buf(), message: msg });
@@ -186,14 +207,73 @@ fn write_each(
     check_frame_targets(dir, names, options.force)?;
     std::fs::create_dir_all(dir).map_err(|source| IoError::Write { path: dir.to_path_buf(), source })?;
     let faces = seq.surface().faces();
-    let staged = (0..seq.n_frames())
-        .map(|k| {
-            let p: Vec<[f64; 3]> = seq.frame(k).iter().map(|v| [v.x, v.y, v.z]).collect();
-            let path = check_replaceable(&dir.join(&names[k]))?;
-            stage(&path, &encode(&p, faces, formats[k])).map(|t| (path, t))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    commit(staged)
+    for (k, name) in names.iter().enumerate() {
+        let p: Vec<[f64; 3]> = seq.frame(k).iter().map(|v| [v.x, v.y, v.z]).collect();
+        outputs.add(&dir.join(name), &encode(&p, faces, formats[k]))?;
+    }
+    Ok(())
+}
+
+/// Files written together, all or none. Each is staged in a temporary file beside its
+/// target as it is added; [`Outputs::commit`] then renames them all into place and,
+/// should a rename fail, undoes the ones made (a replaced file comes back). Dropped
+/// without a commit, the staged files are removed and no target is touched.
+///
+/// A command with several outputs (frames, a report, a viewer page) stages them all
+/// before any is in place: a failure, a full disk say, then leaves every earlier file
+/// as it was, never new frames beside an old run's report.
+///
+/// ```
+/// # let dir = tempfile::tempdir().unwrap();
+/// let mut outputs = spacetime_io::Outputs::new();
+/// outputs.add(&dir.path().join("a.json"), b"{}").unwrap();
+/// outputs.add(&dir.path().join("b.txt"), b"b").unwrap();
+/// assert!(!dir.path().join("a.json").exists()); // staged, not yet in place
+/// outputs.commit().unwrap();
+/// assert_eq!(std::fs::read(dir.path().join("b.txt")).unwrap(), b"b");
+/// ```
+#[derive(Debug, Default)]
+pub struct Outputs {
+    staged: Vec<(PathBuf, tempfile::NamedTempFile)>,
+}
+
+impl Outputs {
+    /// No files yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Stages `bytes` for `path` (a regular file or nothing there yet: see
+    /// [`write_atomic`]); a path staged already is an error, naming it.
+    pub fn add(&mut self, path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+        let target = check_replaceable(path)?;
+        if self.staged.iter().any(|(staged, _)| *staged == target) {
+            let message = "is written twice by one command".to_string();
+            return Err(IoError::Output { path: path.to_path_buf(), message });
+        }
+        let tmp = stage(&target, bytes)?;
+        self.staged.push((target, tmp));
+        Ok(())
+    }
+
+    /// Stages every frame of `seq` into `dir` under `names`, as
+    /// [`write_frames_by_name`] writes them.
+    pub fn add_frames_by_name(
+        &mut self,
+        dir: &Path,
+        names: &[String],
+        seq: &Sequence,
+        options: &FrameWriteOptions,
+    ) -> Result<(), IoError> {
+        let formats = formats_by_name(dir, names)?;
+        stage_frames(self, dir, names, seq, &formats, options)
+    }
+
+    /// Puts every staged file in place, in the order added, all or none; the paths
+    /// written.
+    pub fn commit(self) -> Result<Vec<PathBuf>, IoError> {
+        commit(self.staged)
+    }
 }
 
 /// Renames every staged file over its target, in order; on a failure, undoes the
@@ -284,7 +364,9 @@ pub fn write_npz(path: &Path, m: &sprs::CsMat<f64>) -> Result<(), IoError> {
     // Streamed into the temporary file: no copy of the matrix in memory.
     write_atomic_with(path, |file| {
         let wide = m.nnz() > i32::MAX as usize || m.cols() > i32::MAX as usize;
-        let mut zip = zip::ZipWriter::new(std::io::BufWriter::new(file));
+        // Behind `FirstError`: dropped unfinished after a failed write, the zip writer
+        // would print its own failure to finish.
+        let mut zip = zip::ZipWriter::new(FirstError::new(std::io::BufWriter::new(file))?);
         let options = zip::write::SimpleFileOptions::default()
             .compression_method(zip::CompressionMethod::Stored)
             .large_file(12 * m.nnz() > u32::MAX as usize);
@@ -309,7 +391,7 @@ pub fn write_npz(path: &Path, m: &sprs::CsMat<f64>) -> Result<(), IoError> {
         }
         zip.start_file("data.npy", options).map_err(zip_err)?;
         npy_array(&mut zip, m.data().iter().copied())?;
-        zip.finish().map_err(zip_err)?.into_inner().map_err(|e| e.into_error())?;
+        zip.finish().map_err(zip_err)?.into_inner()?.into_inner().map_err(|e| e.into_error())?;
         Ok(())
     })
 }

@@ -385,3 +385,60 @@ fn npz_holds_scipys_five_arrays() {
     let format = read(&mut zip, "format.npy");
     assert_eq!(format.header().shape(), &[] as &[u64]);
 }
+
+/// Several outputs of one command are written all or none: frames and a report staged
+/// together leave the earlier run's frames and report as they were when the last one
+/// cannot be written (here its target is a directory; a full disk fails the same way,
+/// at staging), and no temporary file behind; staged files are not in place before the
+/// commit, and a set dropped without one writes nothing.
+#[test]
+fn outputs_staged_together_are_written_all_or_none() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("out");
+    let mut old = bar_dir(&out, 3);
+    let report = d.path().join("report.json");
+    std::fs::write(&report, b"{\"run\": 1}").unwrap();
+    old.push(report.clone());
+    let before = bytes_of(&old);
+    let names: Vec<String> = (0..3).map(|k| format!("{k:04}.obj")).collect();
+    let moved = fixtures::bending_bar(3);
+    let listing = |dir: &Path| {
+        let mut names: Vec<String> =
+            std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+        names.sort();
+        names
+    };
+    let (out_files, top_files) = (listing(&out), listing(d.path()));
+    // The last output fails: nothing changes.
+    let view = out.join("view.html");
+    std::fs::create_dir(&view).unwrap();
+    let mut outputs = Outputs::new();
+    outputs.add_frames_by_name(&out, &names, &moved, &FrameWriteOptions { force: false }).unwrap();
+    outputs.add(&report, b"{\"run\": 2}").unwrap();
+    let e = outputs.add(&view, b"<html>").unwrap_err().to_string();
+    assert!(e.contains("view.html") && e.contains("directory"), "{e}");
+    drop(outputs);
+    assert_eq!(bytes_of(&old), before);
+    std::fs::remove_dir(&view).unwrap();
+    assert_eq!((listing(&out), listing(d.path())), (out_files.clone(), top_files.clone()));
+    // Staged is not in place; committed, all are.
+    let mut outputs = Outputs::new();
+    outputs.add_frames_by_name(&out, &names, &moved, &FrameWriteOptions { force: false }).unwrap();
+    outputs.add(&report, b"{\"run\": 2}").unwrap();
+    outputs.add(&view, b"<html>").unwrap();
+    assert_eq!(bytes_of(&old), before);
+    assert!(!view.exists());
+    // One path twice is refused, naming it.
+    let e = outputs.add(&report, b"{}").unwrap_err().to_string();
+    assert!(e.contains("report.json") && e.contains("written twice"), "{e}");
+    let written = outputs.commit().unwrap();
+    assert_eq!(written.len(), 5);
+    assert_eq!(std::fs::read(&report).unwrap(), b"{\"run\": 2}");
+    assert_eq!(std::fs::read(&view).unwrap(), b"<html>");
+    let back = read_sequence(&SequenceSource::Directory(out.clone()), &ReadOptions::default()).unwrap();
+    assert_eq!(back.sequence.frame(2), moved.frame(2));
+    let mut with_view = out_files;
+    with_view.push("view.html".into());
+    with_view.sort();
+    assert_eq!((listing(&out), listing(d.path())), (with_view, top_files));
+}

@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit, StopReason};
 use spacetime_geometry::Sequence;
-use spacetime_io::{read_text, write_atomic, Inputs};
+use spacetime_io::{read_text, Inputs};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -67,17 +67,15 @@ pub fn run(args: Args) -> Result<()> {
     let out_seq = Sequence::new(seq.surface().clone(), outcome.frames.clone())
         .context("the edit produced positions that cannot be written")?
         .with_times(seq.times().to_vec())?;
-    let report_json = serde_json::to_string_pretty(&outcome.report)?;
     args.output.check(&inputs, &names, seq)?;
-    args.output.write_frames(&names, &out_seq)?;
-    args.output.write_view(seq, &args.input.seq, &out_seq)?;
     outcome.report.timings.load = load;
-    outcome.report.timings.write = t_write.elapsed().as_secs_f64();
+    let report = &mut outcome.report;
+    args.output.write(&names, (seq, &args.input.seq), &out_seq, || {
+        // Staged last, with the time the frames and the viewer took.
+        report.timings.write = t_write.elapsed().as_secs_f64();
+        Ok(serde_json::to_string_pretty(&*report)?)
+    })?;
     let r = &outcome.report;
-    if let Some(path) = &args.output.report {
-        let with_timings = serde_json::to_string_pretty(r).unwrap_or(report_json);
-        write_atomic(path, with_timings.as_bytes())?;
-    }
     let fallbacks = match r.direct_fallbacks {
         0 => String::new(),
         n => format!(", {n} global solve(s) beyond PCG's reach done by sparse Cholesky"),

@@ -2,7 +2,7 @@
 
 use crate::input::{add_inputs, id, number, whole, FrameOutputArgs, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
-use spacetime_io::{write_atomic, Inputs};
+use spacetime_io::Inputs;
 use spacetime_smooth::{smooth, Alpha, SmoothOptions, SolverChoice};
 
 /// Arguments of `spacetime smooth`.
@@ -63,11 +63,8 @@ pub fn run(args: Args) -> Result<()> {
     };
     let (out, report) = smooth(&loaded.sequence, &options).with_context(|| args.input.seq.display().to_string())?;
     args.output.check(&inputs, &names, &loaded.sequence)?;
-    args.output.write_frames(&names, &out)?;
-    args.output.write_view(&loaded.sequence, &args.input.seq, &out)?;
-    if let Some(path) = &args.output.report {
-        write_atomic(path, serde_json::to_string_pretty(&report)?.as_bytes())?;
-    }
+    args.output
+        .write(&names, (&loaded.sequence, &args.input.seq), &out, || Ok(serde_json::to_string_pretty(&report)?))?;
     let fallbacks = match report.direct_fallbacks {
         0 => String::new(),
         n => format!(", {n} system(s) beyond PCG's reach solved by sparse Cholesky"),

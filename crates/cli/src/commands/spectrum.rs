@@ -1,13 +1,13 @@
 //! `spacetime spectrum`: the lowest eigenpairs of `W phi = lambda M phi`, as JSON, NumPy
 //! arrays and pictures, and the heat kernel signature.
 
-use crate::commands::render::{spaced, write_png};
+use crate::commands::render::spaced;
 use crate::input::{add_inputs, create_output_dir, number, whole, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use npyz::WriterBuilder;
 use serde_json::json;
 use spacetime_geometry::Compact;
-use spacetime_io::{write_atomic, Inputs};
+use spacetime_io::{Inputs, Outputs};
 use spacetime_spectrum::{heat_kernel_signature, spectrum};
 use spacetime_viz::{line_plot, scalar_strip, Series, YScale};
 use std::path::PathBuf;
@@ -97,8 +97,11 @@ pub fn run(args: Args) -> Result<()> {
             "normalised": "M-orthonormal"},
         "files": written,
     });
-    write_atomic(&out.join("eigenvalues.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
-    write_atomic(&out.join("eigenvectors.npy"), &npy(n, s.values.len(), |r, c| s.vectors[(r, c)])?)?;
+    // Every file staged before any is in place: all or none (a new eigenvalues.json
+    // never beside an earlier run's eigenvectors).
+    let mut outputs = Outputs::new();
+    outputs.add(&out.join("eigenvalues.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    outputs.add(&out.join("eigenvectors.npy"), &npy(n, s.values.len(), |r, c| s.vectors[(r, c)])?)?;
     let points: Vec<(f64, f64)> = s.values.iter().enumerate().map(|(i, l)| (i as f64, *l)).collect();
     let plot = line_plot(
         "lowest eigenvalues",
@@ -108,17 +111,20 @@ pub fn run(args: Args) -> Result<()> {
         YScale::Linear,
         (640, 400),
     )?;
-    write_png(&out.join("spectrum.png"), &plot)?;
+    outputs.add(&out.join("spectrum.png"), &spacetime_viz::png_bytes(&plot)?)?;
     let rows: Vec<(String, Vec<f64>)> = shown
         .iter()
         .map(|&i| (format!("phi_{i} ({})", short(s.values[i])), (0..n).map(|a| s.vectors[(a, i)]).collect()))
         .collect();
     let frames = spaced(k, 6);
     if written.contains(&"eigenfunctions.png") {
-        write_png(&out.join("eigenfunctions.png"), &scalar_strip(seq, &rows, &frames, 150))?;
+        outputs.add(
+            &out.join("eigenfunctions.png"),
+            &spacetime_viz::png_bytes(&scalar_strip(seq, &rows, &frames, 150))?,
+        )?;
     }
     if let Some(h) = &hks {
-        write_atomic(&out.join("hks.npy"), &npy(n, h.len(), |r, c| h[c][r])?)?;
+        outputs.add(&out.join("hks.npy"), &npy(n, h.len(), |r, c| h[c][r])?)?;
         // The signature is positive: shown about its mean, per time.
         let rows: Vec<(String, Vec<f64>)> = h
             .iter()
@@ -128,8 +134,9 @@ pub fn run(args: Args) -> Result<()> {
                 (format!("HKS t={}", Compact(*t)), values.iter().map(|x| x - mean).collect())
             })
             .collect();
-        write_png(&out.join("hks.png"), &scalar_strip(seq, &rows, &frames, 150))?;
+        outputs.add(&out.join("hks.png"), &spacetime_viz::png_bytes(&scalar_strip(seq, &rows, &frames, 150))?)?;
     }
+    outputs.commit()?;
     for stale in files.iter().filter(|f| !written.contains(f)).map(|f| out.join(f)).filter(|p| p.exists()) {
         let line = format!("note: {} is from an earlier run; this one did not write it", stale.display());
         eprintln!("{}", spacetime_io::plain_line(&line));

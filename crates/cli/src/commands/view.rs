@@ -64,6 +64,16 @@ pub fn write_view(
     second: Option<(&Sequence, &Path)>,
     colour: ViewerColour,
 ) -> Result<()> {
+    write_atomic(out, view_page(first, second, colour)?.as_bytes())?;
+    Ok(())
+}
+
+/// The viewer page of `first` (and `second`, compared), each named by its path.
+pub fn view_page(
+    first: (&Sequence, &Path),
+    second: Option<(&Sequence, &Path)>,
+    colour: ViewerColour,
+) -> Result<String> {
     let name = |p: &Path| p.display().to_string();
     let (a_name, b_name) = (name(first.1), second.map(|s| name(s.1)));
     let a = ViewedSequence { sequence: first.0, name: &a_name };
@@ -77,6 +87,5 @@ pub fn write_view(
         };
         anyhow::anyhow!("{}: {e}", at.display())
     })?;
-    write_atomic(out, page.as_bytes())?;
-    Ok(())
+    Ok(page)
 }
