@@ -2,14 +2,14 @@
 //! alpha sweep (paper Fig. 3) and the bending bar edited with the 3D+t weights beside
 //! the comparison weightings (paper Fig. 4): frames, filmstrips and a report.
 
-use crate::commands::render::{strip, write_png};
+use crate::commands::render::strip;
 use crate::input::create_output_dir;
 use anyhow::Result;
 use serde_json::json;
 use spacetime_arap::{run_edit, EditFile, EditReport, ResolvedEdit};
 use spacetime_geometry::{fixtures, Sequence};
-use spacetime_io::{write_atomic, write_frames, FrameFormat, FrameWriteOptions};
-use spacetime_viz::{line_plot, Series, YScale};
+use spacetime_io::{FrameWriteOptions, Outputs};
+use spacetime_viz::{image, line_plot, png_bytes, Series, YScale};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -30,9 +30,16 @@ fn edit(seq: &Sequence, file: serde_json::Value) -> Result<(Sequence, EditReport
     Ok((Sequence::new(seq.surface().clone(), out.frames)?.with_times(seq.times().to_vec())?, out.report))
 }
 
-fn save(dir: &Path, name: &str, seq: &Sequence) -> Result<()> {
+/// Stages `seq` as `dir/name/0000.obj, ...`.
+fn save(outputs: &mut Outputs, dir: &Path, name: &str, seq: &Sequence) -> Result<()> {
     let names: Vec<String> = (0..seq.n_frames()).map(|k| format!("{k:04}.obj")).collect();
-    write_frames(&dir.join(name), &names, seq, FrameFormat::Obj, &FrameWriteOptions::default())?;
+    outputs.add_frames_by_name(&dir.join(name), &names, seq, &FrameWriteOptions::default())?;
+    Ok(())
+}
+
+/// Stages `img` as the PNG file `path`.
+fn save_png(outputs: &mut Outputs, path: &Path, img: &image::RgbImage) -> Result<()> {
+    outputs.add(path, &png_bytes(img)?)?;
     Ok(())
 }
 
@@ -42,11 +49,11 @@ const SWEEP: [f64; 8] = [0.05, 0.1, 0.2, 0.35, 0.5, 1.0, 2.0, 4.0];
 /// The smoothing part: a wobbling sphere with noise, smoothed per frame, temporally and
 /// in 3D+t over a sweep; a filmstrip of each method's best, coloured by the error to
 /// the clean sequence, and the error against strength.
-fn smoothing_part(out: &Path, size: (u32, u32)) -> Result<Vec<serde_json::Value>> {
+fn smoothing_part(outputs: &mut Outputs, out: &Path, size: (u32, u32)) -> Result<Vec<serde_json::Value>> {
     use spacetime_smooth::{add_noise, rms_error, smooth, smooth_per_frame, smooth_temporal, Alpha, SmoothOptions};
     let clean = fixtures::wobbling_icosphere(4, 12);
     let noisy = add_noise(&clean, 0.003, 1)?;
-    save(out, "smoothing/noisy", &noisy)?;
+    save(outputs, out, "smoothing/noisy", &noisy)?;
     let three_d = |s: f64| {
         smooth(&noisy, &SmoothOptions { strength: s, ..SmoothOptions::new(Alpha::Relative(3.0)) }).map(|r| r.0)
     };
@@ -69,12 +76,13 @@ fn smoothing_part(out: &Path, size: (u32, u32)) -> Result<Vec<serde_json::Value>
         series.push(Series { label: label.to_string(), points: errors });
         rows.push((format!("{label} best"), results[best].1.clone()));
     }
-    save(out, "smoothing/3dt-best", &rows[rows.len() - 1].1)?;
+    save(outputs, out, "smoothing/3dt-best", &rows[rows.len() - 1].1)?;
     summary.push(json!({"experiment": "smoothing (wobbling sphere, 2,562 vertices, noise 0.003)", "method": "noisy",
         "best_rms_error": rms_error(&noisy, &clean)}));
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
-    write_png(&out.join("smoothing.png"), &strip(&refs, &[0, 3, 6, 9, 11], 150))?;
-    write_png(
+    save_png(outputs, &out.join("smoothing.png"), &strip(&refs, &[0, 3, 6, 9, 11], 150))?;
+    save_png(
+        outputs,
         &out.join("plots/smoothing-error.png"),
         &line_plot(
             "RMS error to the clean sequence / diagonal",
@@ -93,6 +101,9 @@ pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let out = &args.out;
     create_output_dir(out, "the demo")?;
+    // Every file staged before any is in place: the demo is written all or none.
+    let mut staged = Outputs::new();
+    let outputs = &mut staged;
     let (bottom, top) = fixtures::bar_end_rings();
     let roi: Vec<usize> = (0..fixtures::bar(1).n_vertices()).filter(|i| !bottom.contains(i)).collect();
     let mut summary = Vec::new();
@@ -103,7 +114,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     // Fig. 3: 5 identical frames, the top ring of the last frame moved 3 units.
     let still = fixtures::bar(5);
-    save(out, "still-bar/input", &still)?;
+    save(outputs, out, "still-bar/input", &still)?;
     let mut rows = vec![("input".to_string(), still.clone())];
     for alpha in [0.1, 10.0, 1000.0] {
         let (s, r) = edit(
@@ -111,7 +122,7 @@ pub fn run(args: Args) -> Result<()> {
             json!({"keyframe": 4, "alpha": alpha, "roi": {"vertices": roi}, "tolerance": 1e-4, "max_iterations": 3000,
                 "handles": [{"select": {"vertices": top}, "translate": [3.0, 0.0, 0.0]}]}),
         )?;
-        save(out, &format!("still-bar/alpha-{alpha}"), &s)?;
+        save(outputs, out, &format!("still-bar/alpha-{alpha}"), &s)?;
         let mean: Vec<f64> = (0..5)
             .map(|k| {
                 s.frame(k).iter().zip(still.frame(k)).map(|(a, b)| (a - b).norm()).sum::<f64>() / s.n_vertices() as f64
@@ -125,18 +136,21 @@ pub fn run(args: Args) -> Result<()> {
         rows.push((format!("alpha {alpha}"), s));
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
-    write_png(&out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
+    save_png(outputs, &out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
     create_output_dir(&out.join("plots"), "the plots")?;
     let size = (640, 400);
-    write_png(
+    save_png(
+        outputs,
         &out.join("plots/energy.png"),
         &line_plot("ARAP energy per iteration", "iteration", "energy (log)", &energy, YScale::Log, size)?,
     )?;
-    write_png(
+    save_png(
+        outputs,
         &out.join("plots/max-displacement.png"),
         &line_plot("largest displacement per iteration", "iteration", "max |p' - p| (log)", &moves, YScale::Log, size)?,
     )?;
-    write_png(
+    save_png(
+        outputs,
         &out.join("plots/propagation.png"),
         &line_plot(
             "propagation: mean displacement per frame",
@@ -149,7 +163,7 @@ pub fn run(args: Args) -> Result<()> {
     )?;
     // Fig. 4: the bending bar, key frame in the middle, its top ring pushed sideways.
     let bending = fixtures::bending_bar(9);
-    save(out, "bending-bar/input", &bending)?;
+    save(outputs, out, "bending-bar/input", &bending)?;
     let mut rows = vec![("input".to_string(), bending.clone())];
     for (label, weights) in
         [("dec a=1", "dec"), ("uniform", "uniform"), ("gaussian", "gaussian-temporal"), ("per-frame", "per-frame")]
@@ -159,23 +173,24 @@ pub fn run(args: Args) -> Result<()> {
             json!({"keyframe": 4, "alpha": 1.0, "weights": weights, "roi": {"vertices": roi},
                 "handles": [{"select": {"vertices": top}, "translate": [0.0, 0.0, 2.5]}]}),
         )?;
-        save(out, &format!("bending-bar/{weights}"), &s)?;
+        save(outputs, out, &format!("bending-bar/{weights}"), &s)?;
         summary.push(json!({"experiment": "bending bar (Fig. 4)", "weights": weights, "iterations": r.iterations,
             "converged": r.converged, "energy": r.energy.last()}));
         rows.push((label.to_string(), s));
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
-    write_png(&out.join("fig4-weightings.png"), &strip(&refs, &[0, 2, 4, 6, 8], 150))?;
+    save_png(outputs, &out.join("fig4-weightings.png"), &strip(&refs, &[0, 2, 4, 6, 8], 150))?;
     // The browser viewer of the 3D+t edit of Fig. 4 beside its input.
-    crate::commands::view::write_view(
-        &out.join("view.html"),
+    let page = crate::commands::view::view_page(
         (&bending, Path::new("bending-bar/input")),
         Some((&rows[1].1, Path::new("bending-bar/dec"))),
         spacetime_viz::ViewerColour::Displacement,
     )?;
-    summary.extend(smoothing_part(out, size)?);
+    outputs.add(&out.join("view.html"), page.as_bytes())?;
+    summary.extend(smoothing_part(outputs, out, size)?);
     let report = json!({"runs": summary, "seconds": started.elapsed().as_secs_f64()});
-    write_atomic(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    outputs.add(&out.join("report.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    staged.commit()?;
     println!(
         "wrote {0}/fig3-alpha-sweep.png, {0}/fig4-weightings.png, {0}/smoothing.png, {0}/plots/, the frames, {0}/view.html (open it in a browser) and {0}/report.json in {1:.1} s",
         out.display(),
