@@ -346,3 +346,25 @@ proptest! {
         s.assert_unchanged(&before);
     }
 }
+
+/// A long sequence is written under a small limit of open files: the staged frames are
+/// closed once written (kept open, 300 frames under a limit of 128 failed at frame 124
+/// with "too many open files"; the usual limit is 1,024), and written again over
+/// themselves (their backups are closed too).
+#[test]
+fn a_long_sequence_is_written_under_a_small_open_file_limit() {
+    let d = tempfile::tempdir().unwrap();
+    let (long, out) = (d.path().join("long"), d.path().join("out"));
+    let bin = env!("CARGO_BIN_EXE_spacetime");
+    let o = spacetime(&["fixture", "bar", "--frames", "300", "--out", long.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for sigma in ["0.001", "0.002"] {
+        let script = format!("ulimit -n 64 && exec \"$0\" noise \"$1\" --sigma {sigma} --out \"$2\"");
+        let o = Command::new("sh")
+            .args(["-c", &script, bin, long.to_str().unwrap(), out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "sigma {sigma}: {}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(std::fs::read_dir(&out).unwrap().count(), 300);
+    }
+}

@@ -47,8 +47,12 @@ pub fn write_atomic_with(
     Ok(())
 }
 
-fn stage(path: &Path, bytes: &[u8]) -> Result<tempfile::NamedTempFile, IoError> {
-    stage_with(path, |f| f.write_all(bytes))
+/// `bytes` staged for `path`, the temporary file written, synced and closed: a
+/// sequence of thousands of frames stages as many files, and kept open they ran past
+/// the usual limit of 1,024 open files ("too many open files" at frame 124 under a limit
+/// of 128).
+fn stage(path: &Path, bytes: &[u8]) -> Result<tempfile::TempPath, IoError> {
+    stage_with(path, |f| f.write_all(bytes)).map(|t| t.into_temp_path())
 }
 
 fn stage_with(
@@ -234,7 +238,7 @@ fn stage_frames(
 /// ```
 #[derive(Debug, Default)]
 pub struct Outputs {
-    staged: Vec<(PathBuf, tempfile::NamedTempFile)>,
+    staged: Vec<(PathBuf, tempfile::TempPath)>,
 }
 
 impl Outputs {
@@ -279,7 +283,7 @@ impl Outputs {
 /// Renames every staged file over its target, in order; on a failure, undoes the
 /// renames already made (each replaced file was first kept under a hard link, or a
 /// copy where links are not supported) and removes the rest.
-fn commit(staged: Vec<(PathBuf, tempfile::NamedTempFile)>) -> Result<Vec<PathBuf>, IoError> {
+fn commit(staged: Vec<(PathBuf, tempfile::TempPath)>) -> Result<Vec<PathBuf>, IoError> {
     let mut backups: Vec<Option<tempfile::TempPath>> = Vec::with_capacity(staged.len());
     let mut done: Vec<PathBuf> = Vec::with_capacity(staged.len());
     let undo = |done: &[PathBuf], backups: &mut Vec<Option<tempfile::TempPath>>| {
