@@ -181,14 +181,14 @@ pub fn load_with_compare(
 
 /// Creates the output directory `dir` (and its parents), refusing a path that exists
 /// and is not a directory, and a new one named `-` or as a mesh file.
-pub fn create_output_dir(dir: &std::path::Path, what: &str) -> Result<()> {
+pub fn create_output_dir(outputs: &mut spacetime_io::Outputs, dir: &std::path::Path, what: &str) -> Result<()> {
     spacetime_io::check_directory_output(dir, what)?;
     if let Ok(m) = std::fs::metadata(dir) {
         if !m.is_dir() {
             anyhow::bail!("{}: exists and is not a directory; give --out a directory (new or existing)", dir.display());
         }
     }
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create the directory {}", dir.display()))
+    outputs.create_dir_all(dir).with_context(|| format!("cannot create the directory {}", dir.display()))
 }
 
 /// The metric `Diag(alpha, 1, 1, 1)`: exactly one of an absolute and a relative alpha.

@@ -209,7 +209,7 @@ fn stage_frames(
         return Err(IoError::Output { path: dir.to_path_buf(), message: msg });
     }
     check_frame_targets(dir, names, options.force)?;
-    std::fs::create_dir_all(dir).map_err(|source| IoError::Write { path: dir.to_path_buf(), source })?;
+    outputs.create_dir_all(dir)?;
     let faces = seq.surface().faces();
     for (k, name) in names.iter().enumerate() {
         let p: Vec<[f64; 3]> = seq.frame(k).iter().map(|v| [v.x, v.y, v.z]).collect();
@@ -221,7 +221,8 @@ fn stage_frames(
 /// Files written together, all or none. Each is staged in a temporary file beside its
 /// target as it is added; [`Outputs::commit`] then renames them all into place and,
 /// should a rename fail, undoes the ones made (a replaced file comes back). Dropped
-/// without a commit, the staged files are removed and no target is touched.
+/// without a commit, the staged files are removed and no target is touched, and the
+/// directories it created ([`Outputs::create_dir_all`]) are removed where still empty.
 ///
 /// A command with several outputs (frames, a report, a viewer page) stages them all
 /// before any is in place: a failure, a full disk say, then leaves every earlier file
@@ -239,6 +240,8 @@ fn stage_frames(
 #[derive(Debug, Default)]
 pub struct Outputs {
     staged: Vec<(PathBuf, tempfile::TempPath)>,
+    /// Directories created for the outputs, parents first.
+    created: Vec<PathBuf>,
 }
 
 impl Outputs {
@@ -273,10 +276,36 @@ impl Outputs {
         stage_frames(self, dir, names, seq, &formats, options)
     }
 
+    /// Creates `dir` and its missing parents; should the outputs not be committed, they
+    /// are removed again where they are still empty.
+    pub fn create_dir_all(&mut self, dir: &Path) -> Result<(), IoError> {
+        let missing: Vec<PathBuf> = dir
+            .ancestors()
+            .take_while(|d| !d.as_os_str().is_empty() && std::fs::symlink_metadata(d).is_err())
+            .map(Path::to_path_buf)
+            .collect();
+        std::fs::create_dir_all(dir).map_err(|source| IoError::Write { path: dir.to_path_buf(), source })?;
+        self.created.extend(missing.into_iter().rev());
+        Ok(())
+    }
+
     /// Puts every staged file in place, in the order added, all or none; the paths
     /// written.
-    pub fn commit(self) -> Result<Vec<PathBuf>, IoError> {
-        commit(self.staged)
+    pub fn commit(mut self) -> Result<Vec<PathBuf>, IoError> {
+        let written = commit(std::mem::take(&mut self.staged))?;
+        self.created.clear();
+        Ok(written)
+    }
+}
+
+impl Drop for Outputs {
+    /// The staged files removed, then the directories created for them, deepest first,
+    /// where empty (`remove_dir` leaves any other).
+    fn drop(&mut self) {
+        self.staged.clear();
+        for dir in self.created.iter().rev() {
+            let _ = std::fs::remove_dir(dir);
+        }
     }
 }
 

@@ -442,3 +442,35 @@ fn outputs_staged_together_are_written_all_or_none() {
     with_view.sort();
     assert_eq!((listing(&out), listing(d.path())), (with_view, top_files));
 }
+
+/// The directories a set of outputs created are removed with it when it is not written
+/// (they were left behind, empty), and only those: one that was there stays.
+#[test]
+fn outputs_not_written_leave_no_directory_they_made() {
+    let d = tempfile::tempdir().unwrap();
+    let names: Vec<String> = (0..3).map(|k| format!("{k:04}.obj")).collect();
+    let seq = fixtures::bar(3);
+    let blocked = d.path().join("blocked");
+    std::fs::create_dir(&blocked).unwrap();
+    for (dir, stays) in [(d.path().join("new/deeper/out"), None), (d.path().join("was-here"), Some(()))] {
+        if stays.is_some() {
+            std::fs::create_dir(&dir).unwrap();
+        }
+        let mut outputs = Outputs::new();
+        outputs.add_frames_by_name(&dir, &names, &seq, &FrameWriteOptions::default()).unwrap();
+        assert!(dir.is_dir());
+        // The set fails at its last file (a directory where it goes): nothing is written.
+        assert!(outputs.add(&blocked, b"x").is_err());
+        drop(outputs);
+        match stays {
+            None => assert!(!d.path().join("new").exists()),
+            Some(()) => assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0),
+        }
+    }
+    // Committed, the directories stay.
+    let dir = d.path().join("made/out");
+    let mut outputs = Outputs::new();
+    outputs.add_frames_by_name(&dir, &names, &seq, &FrameWriteOptions::default()).unwrap();
+    outputs.commit().unwrap();
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 3);
+}

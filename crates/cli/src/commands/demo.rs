@@ -100,10 +100,10 @@ fn smoothing_part(outputs: &mut Outputs, out: &Path, size: (u32, u32)) -> Result
 pub fn run(args: Args) -> Result<()> {
     let started = Instant::now();
     let out = &args.out;
-    create_output_dir(out, "the demo")?;
     // Every file staged before any is in place: the demo is written all or none.
     let mut staged = Outputs::new();
     let outputs = &mut staged;
+    create_output_dir(outputs, out, "the demo")?;
     let (bottom, top) = fixtures::bar_end_rings();
     let roi: Vec<usize> = (0..fixtures::bar(1).n_vertices()).filter(|i| !bottom.contains(i)).collect();
     let mut summary = Vec::new();
@@ -137,7 +137,7 @@ pub fn run(args: Args) -> Result<()> {
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
     save_png(outputs, &out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
-    create_output_dir(&out.join("plots"), "the plots")?;
+    create_output_dir(outputs, &out.join("plots"), "the plots")?;
     let size = (640, 400);
     save_png(
         outputs,

@@ -80,7 +80,10 @@ pub fn run(args: Args) -> Result<()> {
     let seconds = started.elapsed().as_secs_f64();
     let hks = if args.hks.is_empty() { None } else { Some(heat_kernel_signature(&s, &args.hks)?) };
     check()?;
-    create_output_dir(out, "the spectrum")?;
+    // Every file staged before any is in place: all or none (a new eigenvalues.json
+    // never beside an earlier run's eigenvectors).
+    let mut outputs = Outputs::new();
+    create_output_dir(&mut outputs, out, "the spectrum")?;
     let (k, v) = s.dims;
     let n = k * v;
     let shown: Vec<usize> = (0..s.values.len()).filter(|&i| Some(i) != s.constant).take(4).collect();
@@ -97,9 +100,6 @@ pub fn run(args: Args) -> Result<()> {
             "normalised": "M-orthonormal"},
         "files": written,
     });
-    // Every file staged before any is in place: all or none (a new eigenvalues.json
-    // never beside an earlier run's eigenvectors).
-    let mut outputs = Outputs::new();
     outputs.add(&out.join("eigenvalues.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
     outputs.add(&out.join("eigenvectors.npy"), &npy(n, s.values.len(), |r, c| s.vectors[(r, c)])?)?;
     let points: Vec<(f64, f64)> = s.values.iter().enumerate().map(|(i, l)| (i as f64, *l)).collect();
