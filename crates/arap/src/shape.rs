@@ -6,7 +6,7 @@
 //!   as "trailing characters"; one too few was already "invalid length 2, expected an
 //!   array of length 3". Here both are the latter, with the length found.
 //! - Structs are read from objects only. serde's derived reading also takes an array of
-//!   the fields in order, so `"rotate": [[0, 0, 1], 90]` was a rotation and
+//!   the fields in order, so `"rotate": [[0, 0, 1], 90, null]` was a rotation and
 //!   `"box": [[0, 0, 0], [1, 1, 1]]` a box, neither of which the schema has; and an
 //!   empty array was "expected struct BoxKeys with 2 elements", naming a type of ours.
 

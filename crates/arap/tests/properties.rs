@@ -356,10 +356,11 @@ fn bad_edits_are_refused_before_any_work() {
             "2 positions for 1 selected vertex: one",
         ),
         // Objects of the schema are objects: serde's derived reading took an array of
-        // the fields in order (this rotation turned the selection by 90 degrees), and an
-        // empty one was "expected struct BoxKeys with 2 elements".
+        // the fields in order (this rotation, with its centre as a third value `null`,
+        // turned the selection by 90 degrees), and an empty one was "expected struct
+        // BoxKeys with 2 elements".
         (
-            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "rotate": [[0,0,1], 90]}]}"#,
+            r#"{"keyframe": 1, "handles": [{"select": {"vertices": [1]}, "rotate": [[0,0,1], 90, null]}]}"#,
             r#"handles[0].rotate: invalid type: sequence, expected a rotation: {"axis": [x, y, z], "degrees": d}"#,
         ),
         (
