@@ -240,6 +240,8 @@ fn stage_frames(
 #[derive(Debug, Default)]
 pub struct Outputs {
     staged: Vec<(PathBuf, tempfile::TempPath)>,
+    /// The targets of `staged`, to refuse one written twice.
+    targets: std::collections::HashSet<PathBuf>,
     /// Directories created for the outputs, parents first.
     created: Vec<PathBuf>,
 }
@@ -254,7 +256,7 @@ impl Outputs {
     /// [`write_atomic`]); a path staged already is an error, naming it.
     pub fn add(&mut self, path: &Path, bytes: &[u8]) -> Result<(), IoError> {
         let target = check_replaceable(path)?;
-        if self.staged.iter().any(|(staged, _)| *staged == target) {
+        if !self.targets.insert(target.clone()) {
             let message = "is written twice by one command".to_string();
             return Err(IoError::Output { path: path.to_path_buf(), message });
         }
