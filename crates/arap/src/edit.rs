@@ -44,17 +44,8 @@ const SELECTION: &str = "a selection: {\"vertices\": [ids]}, {\"sphere\": {\"cen
 /// reading said only "expected value".
 impl<'de> Deserialize<'de> for Selection {
     fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        struct Object;
-        impl<'de> serde::de::Visitor<'de> for Object {
-            type Value = Selection;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str(SELECTION)
-            }
-            fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Selection, A::Error> {
-                Selection::from_map(map)
-            }
-        }
-        deserializer.deserialize_map(Object)
+        let keys: SelectionKeys = shape::object(deserializer)?;
+        Selection::try_from(keys).map_err(serde::de::Error::custom)
     }
 }
 
@@ -92,6 +83,10 @@ struct BoxKeys {
     min: [f64; 3],
     #[serde(deserialize_with = "shape::array")]
     max: [f64; 3],
+}
+
+impl Expecting for SelectionKeys {
+    const EXPECTING: &'static str = SELECTION;
 }
 
 impl Expecting for SphereKeys {

@@ -93,6 +93,11 @@ impl<'de, T: Deserialize<'de> + Expecting> Deserialize<'de> for Object<T> {
     }
 }
 
+/// A struct field (`#[serde(deserialize_with = "shape::object")]`).
+pub(crate) fn object<'de, D: Deserializer<'de>, T: Deserialize<'de> + Expecting>(d: D) -> Result<T, D::Error> {
+    Object::deserialize(d).map(|o| o.0)
+}
+
 /// An `Option` of a struct (`#[serde(default, deserialize_with = "shape::option_object")]`).
 pub(crate) fn option_object<'de, D: Deserializer<'de>, T: Deserialize<'de> + Expecting>(
     d: D,
