@@ -685,7 +685,7 @@ fn split_step(
         a,
         b,
         x,
-        &held.keep,
+        held.vertex,
         segment,
         &deviations.unknowns,
         deviations.solver.as_ref(),

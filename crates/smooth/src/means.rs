@@ -60,16 +60,16 @@ impl SoftPart {
     }
 }
 
-/// `B` of `W` on the free unknowns (`free[i]`: vertex `i` moves), `segment[g]` the
+/// `B` of `W` on the free unknowns (`fixed[i]`: vertex `i` is held), `segment[g]` the
 /// first row of `g`'s stiff segment or [`NONE`]; `None` where `W` is not of the form
 /// split: a row that does not sum to zero, or a coupling of two vertices across frames.
-fn soft_part(op: &SpacetimeOperator, h: f64, c: f64, free: &[bool], segment: &[usize]) -> Option<SoftPart> {
+fn soft_part(op: &SpacetimeOperator, h: f64, c: f64, fixed: &[bool], segment: &[usize]) -> Option<SoftPart> {
     let (w, v, mass) = (op.stiffness(), op.n_vertices(), op.mass());
     let n = mass.len();
     let rows: Vec<Option<Row>> = (0..n)
         .into_par_iter()
         .map(|r| {
-            if !free[r % v] {
+            if fixed[r % v] {
                 return Some((0.0, Vec::new()));
             }
             let row = w.outer_view(r)?;
@@ -85,7 +85,7 @@ fn soft_part(op: &SpacetimeOperator, h: f64, c: f64, free: &[bool], segment: &[u
                     return None;
                 }
                 soft -= x;
-                if free[col % v] {
+                if !fixed[col % v] {
                     couplings.push((col, c * h * x));
                 }
             }
@@ -103,7 +103,7 @@ fn soft_part(op: &SpacetimeOperator, h: f64, c: f64, free: &[bool], segment: &[u
 
 /// Solves `A X = b` as stiff segments and deviations (the module's docs): `a` the
 /// assembled `A`, `b` its right-hand side at every global unknown, `x` the current
-/// positions (kept at fixed vertices), `keep` the free vertices, `segment` each row's
+/// positions (kept at fixed vertices), `fixed` the held vertices, `segment` each row's
 /// segment (its first row, or [`NONE`]), and `deviations` the solver of `A_U` over
 /// `unknowns` (`U`, in its order). `Ok(None)` where `W` does not split or the
 /// alternation does not settle.
@@ -115,22 +115,19 @@ pub(crate) fn solve(
     a: &CsMat<f64>,
     b: &[Vector3<f64>],
     x: &[Vector3<f64>],
-    keep: &[usize],
+    fixed: &[bool],
     segment: &[usize],
     unknowns: &[usize],
     deviations: &dyn Solver,
 ) -> Result<Option<Solved>, SmoothError> {
     let v = op.n_vertices();
-    let mut free = vec![false; v];
-    for &i in keep {
-        free[i] = true;
-    }
-    let Some(part) = soft_part(op, h, c, &free, segment) else { return Ok(None) };
+    let free = |g: usize| !fixed[g % v];
+    let Some(part) = soft_part(op, h, c, fixed, segment) else { return Ok(None) };
     // The coarse unknowns `z`: one per stiff segment, one per other free unknown (a
     // segment's first row comes before its others).
     let mut coarse = vec![usize::MAX; x.len()];
     let mut count = 0;
-    for g in (0..x.len()).filter(|&g| free[g % v]) {
+    for g in (0..x.len()).filter(|&g| free(g)) {
         coarse[g] = match segment[g] {
             s if s == NONE || s == g => {
                 count += 1;
@@ -142,7 +139,7 @@ pub(crate) fn solve(
     // P^T A P: a segment row's diagonal and couplings are B's (its segment's own links
     // left out).
     let mut sums: HashMap<(usize, usize), f64> = HashMap::new();
-    for g in (0..x.len()).filter(|&g| free[g % v]) {
+    for g in (0..x.len()).filter(|&g| free(g)) {
         let row = coarse[g];
         if segment[g] != NONE {
             *sums.entry((row, row)).or_insert(0.0) += part.diagonal[g];
@@ -150,7 +147,7 @@ pub(crate) fn solve(
                 *sums.entry((row, coarse[col])).or_insert(0.0) += w;
             }
         } else if let Some(entries) = a.outer_view(g) {
-            for (col, &w) in entries.iter().filter(|&(col, _)| free[col % v]) {
+            for (col, &w) in entries.iter().filter(|&(col, _)| free(col)) {
                 *sums.entry((row, coarse[col])).or_insert(0.0) += w;
             }
         }
@@ -165,7 +162,7 @@ pub(crate) fn solve(
     let mut iterations = 0;
     for _ in 0..MAX_ALTERNATIONS {
         let mut rhs = Mat::<f64>::zeros(count, 3);
-        for g in (0..x.len()).filter(|&g| free[g % v]) {
+        for g in (0..x.len()).filter(|&g| free(g)) {
             let r = b[g] - part.apply(g, |q| y[q]);
             for axis in 0..3 {
                 rhs[(coarse[g], axis)] += r[axis];
@@ -174,7 +171,7 @@ pub(crate) fn solve(
         let (out, _) = coarse_solver.solve_new(rhs.as_ref())?;
         let next_z: Vec<Vector3<f64>> =
             (0..count).map(|j| Vector3::new(out[(j, 0)], out[(j, 1)], out[(j, 2)])).collect();
-        let at_z = |q: usize| if free[q % v] { next_z[coarse[q]] } else { Vector3::zeros() };
+        let at_z = |q: usize| if free(q) { next_z[coarse[q]] } else { Vector3::zeros() };
         let rhs = Mat::<f64>::from_fn(unknowns.len(), 3, |j, axis| {
             let g = unknowns[j];
             b[g][axis] - part.apply(g, at_z)[axis]
@@ -193,7 +190,7 @@ pub(crate) fn solve(
         }
         if change <= 4.0 * f64::EPSILON * size {
             let mut next = x.to_vec();
-            for g in (0..x.len()).filter(|&g| free[g % v]) {
+            for g in (0..x.len()).filter(|&g| free(g)) {
                 next[g] = z[coarse[g]] + y[g];
             }
             return Ok(Some((next, iterations)));
