@@ -2,14 +2,14 @@
 //! alpha sweep (paper Fig. 3) and the bending bar edited with the 3D+t weights beside
 //! the comparison weightings (paper Fig. 4): frames, filmstrips and a report.
 
-use crate::commands::render::strip;
+use crate::commands::render::{stage_png, strip};
 use crate::input::create_output_dir;
 use anyhow::Result;
 use serde_json::json;
 use spacetime_arap::{run_edit, EditFile, EditReport, ResolvedEdit};
 use spacetime_geometry::{fixtures, Sequence};
 use spacetime_io::{FrameWriteOptions, Outputs};
-use spacetime_viz::{image, line_plot, png_bytes, Series, YScale};
+use spacetime_viz::{line_plot, Series, YScale};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -34,12 +34,6 @@ fn edit(seq: &Sequence, file: serde_json::Value) -> Result<(Sequence, EditReport
 fn save(outputs: &mut Outputs, dir: &Path, name: &str, seq: &Sequence) -> Result<()> {
     let names: Vec<String> = (0..seq.n_frames()).map(|k| format!("{k:04}.obj")).collect();
     outputs.add_frames_by_name(&dir.join(name), &names, seq, &FrameWriteOptions::default())?;
-    Ok(())
-}
-
-/// Stages `img` as the PNG file `path`.
-fn save_png(outputs: &mut Outputs, path: &Path, img: &image::RgbImage) -> Result<()> {
-    outputs.add(path, &png_bytes(img)?)?;
     Ok(())
 }
 
@@ -80,8 +74,8 @@ fn smoothing_part(outputs: &mut Outputs, out: &Path, size: (u32, u32)) -> Result
     summary.push(json!({"experiment": "smoothing (wobbling sphere, 2,562 vertices, noise 0.003)", "method": "noisy",
         "best_rms_error": rms_error(&noisy, &clean)}));
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
-    save_png(outputs, &out.join("smoothing.png"), &strip(&refs, &[0, 3, 6, 9, 11], 150))?;
-    save_png(
+    stage_png(outputs, &out.join("smoothing.png"), &strip(&refs, &[0, 3, 6, 9, 11], 150))?;
+    stage_png(
         outputs,
         &out.join("plots/smoothing-error.png"),
         &line_plot(
@@ -136,20 +130,20 @@ pub fn run(args: Args) -> Result<()> {
         rows.push((format!("alpha {alpha}"), s));
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
-    save_png(outputs, &out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
+    stage_png(outputs, &out.join("fig3-alpha-sweep.png"), &strip(&refs, &[0, 1, 2, 3, 4], 150))?;
     create_output_dir(outputs, &out.join("plots"), "the plots")?;
     let size = (640, 400);
-    save_png(
+    stage_png(
         outputs,
         &out.join("plots/energy.png"),
         &line_plot("ARAP energy per iteration", "iteration", "energy (log)", &energy, YScale::Log, size)?,
     )?;
-    save_png(
+    stage_png(
         outputs,
         &out.join("plots/max-displacement.png"),
         &line_plot("largest displacement per iteration", "iteration", "max |p' - p| (log)", &moves, YScale::Log, size)?,
     )?;
-    save_png(
+    stage_png(
         outputs,
         &out.join("plots/propagation.png"),
         &line_plot(
@@ -179,7 +173,7 @@ pub fn run(args: Args) -> Result<()> {
         rows.push((label.to_string(), s));
     }
     let refs: Vec<(String, &Sequence)> = rows.iter().map(|(l, s)| (l.clone(), s)).collect();
-    save_png(outputs, &out.join("fig4-weightings.png"), &strip(&refs, &[0, 2, 4, 6, 8], 150))?;
+    stage_png(outputs, &out.join("fig4-weightings.png"), &strip(&refs, &[0, 2, 4, 6, 8], 150))?;
     // The browser viewer of the 3D+t edit of Fig. 4 beside its input.
     let page = crate::commands::view::view_page(
         (&bending, Path::new("bending-bar/input")),

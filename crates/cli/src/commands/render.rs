@@ -53,6 +53,12 @@ pub fn write_png(path: &std::path::Path, img: &image::RgbImage) -> Result<()> {
     Ok(())
 }
 
+/// Stages `img` as the PNG file `path` among `outputs`, written with them.
+pub fn stage_png(outputs: &mut spacetime_io::Outputs, path: &std::path::Path, img: &image::RgbImage) -> Result<()> {
+    outputs.add(path, &spacetime_viz::png_bytes(img)?)?;
+    Ok(())
+}
+
 /// A sequence one camera can frame: a bounding box of positive, finite size.
 fn check_drawable(seq: &Sequence, path: &std::path::Path) -> Result<()> {
     let (lo, hi) = seq.bounding_box();

@@ -1,7 +1,7 @@
 //! `spacetime spectrum`: the lowest eigenpairs of `W phi = lambda M phi`, as JSON, NumPy
 //! arrays and pictures, and the heat kernel signature.
 
-use crate::commands::render::spaced;
+use crate::commands::render::{spaced, stage_png};
 use crate::input::{add_inputs, create_output_dir, number, whole, MetricArgs, SequenceArgs, WeightArgs};
 use anyhow::{bail, Context, Result};
 use npyz::WriterBuilder;
@@ -111,17 +111,14 @@ pub fn run(args: Args) -> Result<()> {
         YScale::Linear,
         (640, 400),
     )?;
-    outputs.add(&out.join("spectrum.png"), &spacetime_viz::png_bytes(&plot)?)?;
+    stage_png(&mut outputs, &out.join("spectrum.png"), &plot)?;
     let rows: Vec<(String, Vec<f64>)> = shown
         .iter()
         .map(|&i| (format!("phi_{i} ({})", short(s.values[i])), (0..n).map(|a| s.vectors[(a, i)]).collect()))
         .collect();
     let frames = spaced(k, 6);
     if written.contains(&"eigenfunctions.png") {
-        outputs.add(
-            &out.join("eigenfunctions.png"),
-            &spacetime_viz::png_bytes(&scalar_strip(seq, &rows, &frames, 150))?,
-        )?;
+        stage_png(&mut outputs, &out.join("eigenfunctions.png"), &scalar_strip(seq, &rows, &frames, 150))?;
     }
     if let Some(h) = &hks {
         outputs.add(&out.join("hks.npy"), &npy(n, h.len(), |r, c| h[c][r])?)?;
@@ -134,7 +131,7 @@ pub fn run(args: Args) -> Result<()> {
                 (format!("HKS t={}", Compact(*t)), values.iter().map(|x| x - mean).collect())
             })
             .collect();
-        outputs.add(&out.join("hks.png"), &spacetime_viz::png_bytes(&scalar_strip(seq, &rows, &frames, 150))?)?;
+        stage_png(&mut outputs, &out.join("hks.png"), &scalar_strip(seq, &rows, &frames, 150))?;
     }
     outputs.commit()?;
     for stale in files.iter().filter(|f| !written.contains(f)).map(|f| out.join(f)).filter(|p| p.exists()) {
