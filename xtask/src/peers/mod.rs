@@ -102,13 +102,15 @@ pub(crate) fn peers(part: Part) -> ExitCode {
             .collect();
         let med = |f: &dyn Fn(&[f64; 3]) -> f64| solvers::median(per_round.iter().map(f)).unwrap_or(f64::NAN);
         let (igl, o1, o2) = (med(&|r| r[0]), med(&|r| r[1]), med(&|r| r[2]));
-        let (q1, q2) = (med(&|r| r[1] / r[0]), med(&|r| r[2] / r[0]));
         let ratios = |i: usize| per_round.iter().map(|r| r[i] / r[0]).collect::<Vec<_>>();
+        let (r1, r2) = (ratios(1), ratios(2));
+        let ratio_median = |r: &[f64]| solvers::median(r.iter().copied()).unwrap_or(f64::NAN);
+        let (q1, q2) = (ratio_median(&r1), ratio_median(&r2));
         let kv = format!("{} x {}", field(t, "frames").unwrap_or_default(), field(t, "vertices").unwrap_or_default());
         println!("| {case} | {kv} | {igl:.3} s | {o1:.3} s | {q1:.2}x | {o2:.3} s | {q2:.2}x |");
         json.push(serde_json::json!({"case": case, "igl_cotmatrix_K_calls_s": igl, "ours_1_thread_s": o1,
             "ours_2_threads_s": o2, "ratio_1_thread": q1, "ratio_2_threads": q2,
-            "ratio_1_thread_per_round": ratios(1), "ratio_2_threads_per_round": ratios(2)}));
+            "ratio_1_thread_per_round": r1, "ratio_2_threads_per_round": r2}));
     }
     write_json_array(&out.join("assembly.json"), &json);
     println!(
