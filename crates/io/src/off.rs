@@ -36,6 +36,11 @@ fn is_off_header(h: &str) -> bool {
     rest.is_empty()
 }
 
+/// `s` is a non-empty run of decimal digits.
+fn digits(s: &str) -> bool {
+    !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit())
+}
+
 /// Parses OFF text; `path` only names the file in errors.
 pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     let mut t = Tokens::new(text, 1, Some('#'));
@@ -50,11 +55,23 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     // The keyword is optional (Geomview: "recommended but optional, as many existing
     // files lack this keyword"): a file may start with its counts.
     let nv = match t.next_token() {
-        Some(h) if is_off_header(h) => count(&mut t, "vertex")?,
+        Some(h) if is_off_header(h) => {
+            if t.peek_on_line() == Some("BINARY") {
+                return Err(err(&t, format!("'{h} BINARY': binary OFF is not read; write the mesh as OFF text")));
+            }
+            count(&mut t, "vertex")?
+        }
+        // The keyword run into the vertex count, `OFF490 518 0`, as the OFF files of
+        // ModelNet have it: the digits after the keyword are no keyword of Geomview's
+        // (its dimension prefix, `4OFF`, stands before it), so they can only be the count.
+        Some(h) if h.find("OFF").is_some_and(|i| is_off_header(&h[..i + 3]) && digits(&h[i + 3..])) => {
+            let i = h.find("OFF").map_or(0, |i| i + 3);
+            parse_count(&t, &h[i..], "vertex")?
+        }
         Some(h) if h.ends_with("OFF") && (h.contains('4') || h.contains('n')) => {
             return Err(err(&t, format!("'{h}': only 3D OFF files are read (no 4OFF / nOFF)")))
         }
-        Some(h) if h.bytes().all(|b| b.is_ascii_digit()) => parse_count(&t, h, "vertex")?,
+        Some(h) if digits(h) => parse_count(&t, h, "vertex")?,
         _ => {
             let message = "the file must start with 'OFF' (or COFF, NOFF, STOFF, ...) or its counts".into();
             return Err(err(&t, message));
@@ -93,8 +110,8 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
         trailing(&mut t, &format!("vertex {v}"))?;
     }
     for f in 0..nf {
-        let n =
-            count(&mut t, "face-vertex").map_err(|_| err(&t, format!("face {f}: missing or invalid vertex count")))?;
+        let s = t.next_token().ok_or_else(|| err(&t, format!("file ends before face {f}: truncated")))?;
+        let n: usize = s.parse().map_err(|_| err(&t, format!("face {f}: '{s}' is not a vertex count")))?;
         let mut poly = Vec::with_capacity(n.min(16));
         for k in 0..n {
             let s = t.next_on_line().ok_or_else(|| {
@@ -144,6 +161,30 @@ mod tests {
         assert_eq!((without.positions, without.polygons), (with.positions, with.polygons));
         let e = parse_off("x 4 4 6\n", Path::new("t.off")).unwrap_err().to_string();
         assert!(e.ends_with("line 1: the file must start with 'OFF' (or COFF, NOFF, STOFF, ...) or its counts"), "{e}");
+    }
+
+    /// ModelNet's OFF files run the keyword into the vertex count (`OFF490 518 0`):
+    /// read as with the line break (it was "the file must start with 'OFF'"). Binary
+    /// OFF is named as such (it was "'BINARY' is not a vertex count").
+    #[test]
+    fn a_keyword_run_into_the_counts_is_read() {
+        let body = "0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n";
+        let with = parse_off(&format!("OFF\n4 2 0\n{body}"), Path::new("t.off")).unwrap();
+        for head in ["OFF4 2 0", "OFF4 2", "COFF4 2 0", "STCNOFF4 2 0"] {
+            let run = parse_off(&format!("{head}\n{body}"), Path::new("t.off")).unwrap();
+            assert_eq!((&run.positions, &run.polygons), (&with.positions, &with.polygons), "{head}");
+            assert_eq!(run.polygon_locations, [Location::Line(6), Location::Line(7)], "{head}");
+        }
+        for (head, why) in [
+            ("OFFx4 2 0", "line 1: the file must start with 'OFF' (or COFF, NOFF, STOFF, ...) or its counts"),
+            ("OFF4x 2 0", "line 1: the file must start with 'OFF' (or COFF, NOFF, STOFF, ...) or its counts"),
+            ("XOFF4 2 0", "line 1: the file must start with 'OFF' (or COFF, NOFF, STOFF, ...) or its counts"),
+            ("OFF BINARY", "line 1: 'OFF BINARY': binary OFF is not read; write the mesh as OFF text"),
+            ("OFF4 3 0", "line 7: file ends before face 2: truncated"),
+        ] {
+            let e = parse_off(&format!("{head}\n{body}"), Path::new("t.off")).unwrap_err().to_string();
+            assert_eq!(e, format!("t.off: {why}"), "{head}");
+        }
     }
 
     #[test]

@@ -183,6 +183,11 @@ impl<'a> Tokens<'a> {
         self.current.next()
     }
 
+    /// The next token of the current line, left to be read.
+    pub(crate) fn peek_on_line(&self) -> Option<&'a str> {
+        self.current.clone().next()
+    }
+
     /// The next token and its line.
     pub(crate) fn next_token(&mut self) -> Option<&'a str> {
         loop {
