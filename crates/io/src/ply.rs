@@ -398,16 +398,20 @@ fn with_lf_line_ends(bytes: &[u8]) -> Option<Vec<u8>> {
     Some(out)
 }
 
-/// `(end of header text, start of body)`: the body starts after `end_header` and its
-/// line break (`\n` or `\r\n`).
+/// `(end of header text, start of body)`: the body starts after `end_header`, any
+/// spaces or tabs after it, and its line break (`\n` or `\r\n`). Spaces or tabs may
+/// stand before it on its line too.
 fn find_end_header(bytes: &[u8]) -> Option<(usize, usize)> {
     let key = b"end_header";
     let mut from = 0;
     while let Some(p) = bytes[from..].windows(key.len()).position(|w| w == key) {
         let at = from + p;
         let after = at + key.len();
-        let line_start = at == 0 || bytes[at - 1] == b'\n';
+        let indent = bytes[..at].iter().rev().take_while(|&&b| b == b' ' || b == b'\t').count();
+        let line_start = at == indent || bytes[at - indent - 1] == b'\n';
         if line_start {
+            // Spaces or tabs may end the line, as on any header line.
+            let after = after + bytes[after..].iter().take_while(|&&b| b == b' ' || b == b'\t').count();
             match bytes.get(after..after + 2) {
                 Some([b'\r', b'\n']) => return Some((at, after + 2)),
                 _ if bytes.get(after) == Some(&b'\n') => return Some((at, after + 1)),
@@ -581,6 +585,26 @@ mod tests {
         assert!(e.starts_with("t.ply: line ") && e.contains("'end_header x': the header ends in a line"), "{e}");
         let e = parse_ply(b"ply\nformat ascii 1.0\n", Path::new("t.ply")).unwrap_err().to_string();
         assert_eq!(e, "t.ply: line 1: no 'end_header' line: not a PLY file, or a truncated header");
+    }
+
+    /// Spaces or tabs after `end_header` end its line, as after any header line's
+    /// words (it was "'end_header': the header ends in a line of 'end_header' alone"):
+    /// a binary body starts after the line break, not after the keyword. Before it they
+    /// indent it, as they may any header line (it was "no 'end_header' line").
+    #[test]
+    fn spaces_after_end_header_end_its_line() {
+        for encoding in [PlyEncoding::Ascii, PlyEncoding::BinaryLittleEndian, PlyEncoding::BinaryBigEndian] {
+            let b = ply_bytes(&TRI.0, &TRI.1, encoding);
+            let at = b.windows(10).position(|w| w == b"end_header").unwrap() + 10;
+            for (pad, eol) in [(&b" "[..], &b"\n"[..]), (b" \t ", b"\n"), (b"\t", b"\r\n")] {
+                let start = at - 10;
+                for spaced in [[&b[..at], pad, eol, &b[at + 1..]].concat(), [&b[..start], pad, &b[start..]].concat()] {
+                    let m = parse_ply(&spaced, Path::new("t.ply")).unwrap();
+                    let want = (TRI.0.to_vec(), vec![TRI.1[0].to_vec()]);
+                    assert_eq!((m.positions, m.polygons), want, "{encoding:?} {pad:?}");
+                }
+            }
+        }
     }
 
     #[test]
