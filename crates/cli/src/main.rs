@@ -9,7 +9,7 @@ use std::process::ExitCode;
 /// Process temporally coherent mesh sequences (K frames of one triangle mesh).
 #[derive(Parser)]
 #[command(name = "spacetime", version, about, long_about = None,
-    after_help = "Examples:\n  spacetime fixture bar --frames 5 --out bar/\n  spacetime info bar/ --json\n\nNo command ever replaces an input (checked through links, .. and hard links) or anything\nbut a regular file; a command's outputs are written whole or not at all; values out of range\n(coordinates beyond 1e100, time steps whose measures would overflow) are refused.\nErrors are one line, exit code 1. The guarantees and ranges: docs/file-formats.md.")]
+    after_help = "Examples:\n  spacetime fixture bar --frames 5 --out bar/\n  spacetime info bar/ --json\n\nNo command ever replaces an input (checked through links, .. and hard links) or anything\nbut a regular file; a command's outputs are written whole or not at all, Ctrl-C included; values out of range\n(coordinates beyond 1e100, time steps whose measures would overflow) are refused.\nErrors are one line, exit code 1. The guarantees and ranges: docs/file-formats.md.")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -69,6 +69,9 @@ fn main() -> ExitCode {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+    // Ctrl-C (or SIGTERM, SIGHUP) while outputs are written leaves all or none of them:
+    // the signal is held until the staged files are removed or all are in place.
+    spacetime_io::interrupt::install();
     // A bug must still end in one line, not a backtrace.
     std::panic::set_hook(Box::new(|info| {
         let msg = info
@@ -111,13 +114,21 @@ fn main() -> ExitCode {
         Command::ExportGltf(a) => commands::render::run_gltf(a),
         Command::View(a) => commands::view::run(a),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
+    let code = match result {
+        Ok(()) => {
+            if let Some(signal) = spacetime_io::interrupt::held_name() {
+                eprintln!("note: interrupted by {signal} while the outputs were put in place: they are all written");
+            }
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("error: {}", spacetime_io::error_line(e.as_ref()));
             ExitCode::FAILURE
         }
-    }
+    };
+    // A signal held through a write ends the process now, as it would have at once.
+    spacetime_io::interrupt::end_if_interrupted();
+    code
 }
 
 /// `--help` and `--version` print as clap writes them; every other argument error is one

@@ -368,3 +368,74 @@ fn a_long_sequence_is_written_under_a_small_open_file_limit() {
         assert_eq!(std::fs::read_dir(&out).unwrap().count(), 300);
     }
 }
+
+/// Every file of `dir`, hidden ones included, by name.
+fn files_of(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .map(|e| (e.file_name().into_string().unwrap(), std::fs::read(e.path()).unwrap()))
+        .collect()
+}
+
+/// A signal (Ctrl-C's SIGINT, SIGTERM, SIGHUP) while a sequence is written over an
+/// earlier one leaves all of the new frames or all of the old, and nothing else: killed
+/// while staging, a 3,000-frame write left 2,000 hidden temporary files; killed while
+/// renaming, 2,960 old frames beside 40 new ones and 40 backups. Signalled at several
+/// points of the run, each run must leave one whole set (the old one where the run says
+/// it was interrupted while staging, the new one where while renaming), and at least one
+/// SIGTERM must have come while files were staged.
+#[test]
+fn a_signal_while_writing_leaves_all_outputs_or_none() {
+    use std::os::unix::process::ExitStatusExt;
+    let d = tempfile::tempdir().unwrap();
+    let path = |name: &str| d.path().join(name).to_str().unwrap().to_string();
+    let (long, old, new, out) = (path("long"), path("old"), path("new"), path("out"));
+    let o = spacetime(&["fixture", "bar", "--frames", "1000", "--out", &long]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let noise =
+        |seed: &str, to: &str| ["noise", &long, "--sigma", "0.01", "--seed", seed, "--out", to].map(String::from);
+    assert!(spacetime(&noise("1", &old).each_ref().map(String::as_str)).status.success());
+    let started = std::time::Instant::now();
+    assert!(spacetime(&noise("2", &new).each_ref().map(String::as_str)).status.success());
+    let run_time = started.elapsed();
+    let (old_files, new_files) = (files_of(Path::new(&old)), files_of(Path::new(&new)));
+    assert_ne!(old_files, new_files);
+    let mut interrupted_while_staging = 0;
+    // SIGTERM in even rounds: a process started in the background, or under nohup,
+    // ignores SIGINT or SIGHUP, and so do its children.
+    let fractions = [0.15, 0.3, 0.45, 0.6, 0.75, 0.9, 1.0, 0.5, 0.35];
+    for (round, fraction) in fractions.into_iter().enumerate() {
+        let signal = [libc::SIGTERM, libc::SIGINT, libc::SIGTERM, libc::SIGHUP][round % 4];
+        let _ = std::fs::remove_dir_all(&out);
+        std::fs::create_dir(&out).unwrap();
+        for (name, bytes) in &old_files {
+            std::fs::write(Path::new(&out).join(name), bytes).unwrap();
+        }
+        let child = Command::new(env!("CARGO_BIN_EXE_spacetime"))
+            .args(noise("2", &out))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(run_time.mul_f64(fraction));
+        // SAFETY: a plain kill(2) of our own child, which is not yet waited for.
+        unsafe { libc::kill(child.id() as libc::pid_t, signal) };
+        let o = child.wait_with_output().unwrap();
+        let e = String::from_utf8_lossy(&o.stderr);
+        let left = files_of(Path::new(&out));
+        let what = format!("round {round} (signal {signal} at {fraction} of {run_time:?}): {:?}, {e}", o.status);
+        assert!(left == old_files || left == new_files, "{what}: {} files, neither set", left.len());
+        assert!(o.status.success() || o.status.signal() == Some(signal), "{what}");
+        if e.starts_with("note: interrupted by") {
+            assert!(left == new_files, "{what}: interrupted while renaming, the renames are finished");
+        }
+        if e.starts_with("error: interrupted by") {
+            assert_eq!(o.status.signal(), Some(signal), "{what}: ends by the signal");
+            assert!(left == old_files, "{what}: interrupted while staging, the old frames stay");
+            assert_eq!(e.lines().count(), 1, "{what}");
+            interrupted_while_staging += usize::from(signal == libc::SIGTERM);
+        }
+    }
+    assert!(interrupted_while_staging >= 1, "no SIGTERM came while frames were staged");
+}

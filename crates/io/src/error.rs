@@ -161,6 +161,13 @@ pub enum IoError {
         /// Which value, and the range that works.
         message: String,
     },
+    /// A signal (Ctrl-C, say) came while outputs were staged: the staged files are
+    /// removed, no output is put in place (docs/file-formats.md).
+    #[error("interrupted by {signal} before the outputs were in place: none was written, and every earlier file is as it was")]
+    Interrupted {
+        /// The signal's name (`SIGINT`).
+        signal: &'static str,
+    },
     /// A file could not be written (nothing was left behind).
     #[error("cannot write {path}: {}", os_reason(source))]
     Write {

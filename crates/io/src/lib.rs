@@ -14,6 +14,7 @@
 //! | OBJ, PLY (ascii, binary), OFF: parse and write | [`parse_obj`], [`parse_ply`], [`parse_off`], [`obj_string`], [`ply_bytes`], [`off_string`] |
 //! | frames written all or nothing | [`write_frames`] |
 //! | one file written atomically (whole or not at all) | [`write_atomic`], [`write_atomic_with`] |
+//! | files written together, all or none, Ctrl-C included | [`Outputs`], [`interrupt`] |
 //! | no output replaces an input (links, `..`, hard links) | [`Inputs`], [`check_replaceable`], [`check_frame_targets`] |
 //! | frame files in natural order (`1, 2, ..., 10`) | [`natural_cmp`], [`frame_files`] |
 //! | `spacetime info`: counts, topology, motion | [`SequenceInfo`] |
@@ -31,6 +32,7 @@ mod error;
 mod first_error;
 mod guard;
 mod info;
+pub mod interrupt;
 mod natural;
 mod obj;
 mod off;

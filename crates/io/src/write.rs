@@ -3,6 +3,7 @@
 use crate::error::IoError;
 use crate::first_error::FirstError;
 use crate::guard::{check_frame_targets, check_parent_exists, check_replaceable};
+use crate::interrupt::{self, Writing};
 use crate::obj::obj_string;
 use crate::off::off_string;
 use crate::ply::{ply_bytes, PlyEncoding};
@@ -39,6 +40,7 @@ pub fn write_atomic_with(
     path: &Path,
     write: impl FnOnce(&mut std::fs::File) -> std::io::Result<()>,
 ) -> Result<(), IoError> {
+    let _writing = Writing::start();
     let target = check_replaceable(path)?;
     let tmp = stage_with(&target, write)?;
     // Checked again at the last moment: the rename must never replace another kind of node.
@@ -61,6 +63,7 @@ fn stage_with(
 ) -> Result<tempfile::NamedTempFile, IoError> {
     let err = |source| IoError::Write { path: path.to_path_buf(), source };
     let dir = check_parent_exists(path)?;
+    interrupt::check()?;
     let mut tmp = tempfile::Builder::new().prefix(".spacetime-").suffix(".tmp").tempfile_in(dir).map_err(err)?;
     // tempfile creates 0600 files; outputs are ordinary files (0644 on Unix).
     #[cfg(unix)]
@@ -244,6 +247,9 @@ pub struct Outputs {
     targets: std::collections::HashSet<PathBuf>,
     /// Directories created for the outputs, parents first.
     created: Vec<PathBuf>,
+    /// Open from the first file or directory made until all are in place or removed: a
+    /// signal meanwhile is held ([`interrupt`]). Declared last, so dropped last.
+    writing: Option<Writing>,
 }
 
 impl Outputs {
@@ -255,6 +261,7 @@ impl Outputs {
     /// Stages `bytes` for `path` (a regular file or nothing there yet: see
     /// [`write_atomic`]); a path staged already is an error, naming it.
     pub fn add(&mut self, path: &Path, bytes: &[u8]) -> Result<(), IoError> {
+        self.writing.get_or_insert_with(Writing::start);
         let target = check_replaceable(path)?;
         if !self.targets.insert(target.clone()) {
             let message = "is written twice by one command".to_string();
@@ -286,14 +293,17 @@ impl Outputs {
             .take_while(|d| !d.as_os_str().is_empty() && std::fs::symlink_metadata(d).is_err())
             .map(Path::to_path_buf)
             .collect();
+        self.writing.get_or_insert_with(Writing::start);
         std::fs::create_dir_all(dir).map_err(|source| IoError::Write { path: dir.to_path_buf(), source })?;
         self.created.extend(missing.into_iter().rev());
         Ok(())
     }
 
     /// Puts every staged file in place, in the order added, all or none; the paths
-    /// written.
+    /// written. A signal held before the first rename ([`interrupt`]) stops it, with
+    /// none made; one that comes during the renames waits for their end.
     pub fn commit(mut self) -> Result<Vec<PathBuf>, IoError> {
+        interrupt::check()?;
         let written = commit(std::mem::take(&mut self.staged))?;
         self.created.clear();
         Ok(written)
