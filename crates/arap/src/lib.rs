@@ -35,6 +35,7 @@ mod rotation;
 mod runner;
 mod shape;
 mod spacetime;
+mod systems;
 mod timings;
 mod vector_unit;
 mod weights;
@@ -46,7 +47,8 @@ pub use keyframe::{
     cotangent_weights, Arap, KeyframeEditor, PreparedKeyframe, SrArap, StaticOptions, StaticProblem, StaticResult,
     Targets,
 };
+pub use rotation::StoredRotation;
 pub use rotation::{fit_rotation3, fit_rotation4, fit_rotations4};
 pub use runner::{run_edit, EditOutcome, EditReport, Editor};
-pub use spacetime::{SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason, StoredRotation};
+pub use spacetime::{SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason};
 pub use timings::Timings;

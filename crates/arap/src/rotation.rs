@@ -40,7 +40,7 @@
 //! written once, over a lane type: `f64` for one covariance, or four covariances side
 //! by side ([`fit_rotations4`]), each lane taking the steps it would take alone.
 
-use nalgebra::{Matrix3, Matrix4, SMatrix};
+use nalgebra::{Matrix3, Matrix4, SMatrix, Vector4};
 use simba::simd::{AutoF64x4, SimdBool, SimdRealField, SimdValue};
 
 /// The lanes of [`fit_rotations4`]: one covariance each.
@@ -583,6 +583,65 @@ impl<T: SimdRealField + Copy> Cofactors<T> for Square<T, 4> {
             ],
         ]);
         (cofactors, det)
+    }
+}
+
+/// A rotation as a buffer of them keeps it between the local and the global step:
+/// `Matrix4<f64>`, or `Matrix4<f32>` (half the memory; the fit rounded).
+pub trait StoredRotation: Copy + Send + Sync {
+    /// The precision of the run's other kept state (Anderson's differences).
+    type Scalar: crate::anderson::Difference;
+    /// Whether the local step's energy comes from the covariance pass (single precision:
+    /// see [`SpacetimeProblem::local_step_into`]) rather than from the spokes.
+    const ENERGY_FROM_COVARIANCE: bool;
+    /// The fitted rotation, stored.
+    fn from_fit(r: &Matrix4<f64>) -> Self;
+    /// The identity.
+    fn identity() -> Self;
+    /// `R v`, in double precision.
+    fn times(&self, v: &Vector4<f64>) -> Vector4<f64>;
+}
+
+impl StoredRotation for Matrix4<f64> {
+    type Scalar = f64;
+    const ENERGY_FROM_COVARIANCE: bool = false;
+
+    #[inline]
+    fn from_fit(r: &Matrix4<f64>) -> Self {
+        *r
+    }
+
+    fn identity() -> Self {
+        Matrix4::identity()
+    }
+
+    #[inline(always)]
+    fn times(&self, v: &Vector4<f64>) -> Vector4<f64> {
+        self * v
+    }
+}
+
+impl StoredRotation for Matrix4<f32> {
+    type Scalar = f32;
+    const ENERGY_FROM_COVARIANCE: bool = true;
+
+    #[inline]
+    fn from_fit(r: &Matrix4<f64>) -> Self {
+        Matrix4::from_fn(|i, j| r[(i, j)] as f32)
+    }
+
+    fn identity() -> Self {
+        Matrix4::identity()
+    }
+
+    /// Column by column, as nalgebra's product adds: `((r0 v0 + r1 v1) + r2 v2) + r3 v3`.
+    #[inline(always)]
+    fn times(&self, v: &Vector4<f64>) -> Vector4<f64> {
+        let column = |j: usize| {
+            let c = self.column(j);
+            Vector4::new(f64::from(c[0]), f64::from(c[1]), f64::from(c[2]), f64::from(c[3])) * v[j]
+        };
+        column(0) + column(1) + column(2) + column(3)
     }
 }
 
