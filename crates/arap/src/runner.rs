@@ -490,13 +490,13 @@ impl Editor {
             return Ok(EditOutcome { frames, report });
         };
         problem.set_key_positions(&key.positions);
-        progress(0, file.max_iterations);
+        let max = file.max_iterations;
+        let mut each = |i: usize| progress(i, max);
         let result = if self.keep_window {
-            problem.run_continued(warm.as_deref(), &mut self.window, options, &mut timings)?
+            problem.run_continued(warm.as_deref(), &mut self.window, options, &mut timings, &mut each)?
         } else {
-            problem.run_from(warm.as_deref(), options, &mut timings)?
+            problem.run_from(warm.as_deref(), options, &mut timings, &mut each)?
         };
-        progress(result.iterations, file.max_iterations);
         for (j, k) in (k0..=k1).enumerate() {
             frames[k] = if k == kf { key.positions.clone() } else { result.frames[j].clone() };
         }

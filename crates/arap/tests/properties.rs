@@ -987,3 +987,19 @@ fn a_rotation_takes_any_axis_length_and_refuses_a_centre_too_far_to_keep_digits(
         );
     }
 }
+
+/// `progress(i, max)` is called as each iteration of the 4D run starts, `i` the
+/// iterations done, and once more with the report's count: it was called only before
+/// and after the run, so the CLI's "iteration N" stood at 0 for a whole edit.
+#[test]
+fn progress_is_called_at_every_iteration() {
+    for acc in [Acceleration::None, Acceleration::Anderson] {
+        let (seq, edit) = bar_edit(1.0, acc, 60, 1e-4);
+        let mut calls = Vec::new();
+        let out = run_edit(&seq, &edit, &mut |i, max| calls.push((i, max))).unwrap();
+        let n = out.report.iterations;
+        assert!(n > 2, "{acc:?}: {n} iterations");
+        let want: Vec<(usize, usize)> = (0..n).chain([n]).map(|i| (i, 60)).collect();
+        assert_eq!(calls, want, "{acc:?}");
+    }
+}
