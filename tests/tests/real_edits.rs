@@ -1,7 +1,7 @@
 //! Edits of real captures converge: lifting a hoof of horse-gallop on one frame with a
 //! 9-frame window, and a foot of crane-40. Skipped where ../shared/data is absent.
 
-use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
+use spacetime_arap::{quiet, run_edit, EditFile, ResolvedEdit};
 use spacetime_io::{read_sequence, ReadOptions, SequenceSource};
 use std::path::PathBuf;
 
@@ -15,7 +15,7 @@ fn edit(name: &str, json: &str) {
     let file = EditFile::from_json(json).unwrap();
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec()).unwrap();
     let t = std::time::Instant::now();
-    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let out = run_edit(&seq, &edit, &mut quiet).unwrap();
     let r = &out.report;
     eprintln!(
         "{name}: {} iterations, converged {}, energy {:.4e} -> {:.4e}, {} handle vertices, {:.2?} ({:?})",

@@ -9,7 +9,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use nalgebra::{Matrix4, Vector4};
 use spacetime_arap::edit::{Acceleration, ConstraintMode, SolverChoice};
 use spacetime_arap::{
-    fit_rotation4, fit_rotations4, run_edit, EditFile, ResolvedEdit, SpacetimeOptions, SpacetimeProblem, Timings,
+    fit_rotation4, fit_rotations4, quiet, run_edit, EditFile, ResolvedEdit, SpacetimeOptions, SpacetimeProblem, Timings,
 };
 use spacetime_dec::Weighting;
 use spacetime_geometry::fixtures;
@@ -67,9 +67,7 @@ fn benches(c: &mut Criterion) {
         })
         .collect();
     c.bench_function("local_step_19x10242", |b| b.iter(|| problem.local_step(&p)));
-    c.bench_function("edit_ellipsoid_19x10242_pcg", |b| {
-        b.iter(|| run_edit(&seq, &edit, &mut |_, _| {}).expect("edit"))
-    });
+    c.bench_function("edit_ellipsoid_19x10242_pcg", |b| b.iter(|| run_edit(&seq, &edit, &mut quiet).expect("edit")));
 }
 
 criterion_group! {

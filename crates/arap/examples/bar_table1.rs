@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release -p spacetime-arap --example bar_table1`
 
-use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
+use spacetime_arap::{quiet, run_edit, EditFile, ResolvedEdit};
 use spacetime_geometry::{bounding_box, fixtures};
 use std::time::Instant;
 
@@ -29,7 +29,7 @@ fn main() {
             let edit =
                 ResolvedEdit::resolve(EditFile::from_json(&json).unwrap(), 5, |k| seq.frame(k).to_vec()).unwrap();
             let t = Instant::now();
-            let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+            let out = run_edit(&seq, &edit, &mut quiet).unwrap();
             let secs = t.elapsed().as_secs_f64();
             let first = out.report.max_displacement.iter().position(|&d| d < 1e-3).map_or(0, |p| p + 1);
             cells.push((out.report.iterations, out.report.converged, first, secs));

@@ -11,7 +11,7 @@
 //! conjugate-gradient steps.
 
 use spacetime_arap::edit::SolverChoice;
-use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
+use spacetime_arap::{quiet, run_edit, EditFile, ResolvedEdit};
 use spacetime_geometry::fixtures;
 use std::time::Instant;
 
@@ -32,7 +32,7 @@ fn main() {
         let mut runs: Vec<(f64, _)> = (0..RUNS)
             .map(|_| {
                 let t = Instant::now();
-                let out = run_edit(&seq, &edit, &mut |_, _| {}).expect("the edit runs");
+                let out = run_edit(&seq, &edit, &mut quiet).expect("the edit runs");
                 (t.elapsed().as_secs_f64(), out)
             })
             .collect();

@@ -19,7 +19,7 @@
 //! of their unknowns), and the median of those (the cases run seconds apart, so a
 //! round sees one phase of a noisy machine). The peak memory is then the process's.
 
-use spacetime_arap::{run_edit, EditFile, ResolvedEdit};
+use spacetime_arap::{quiet, run_edit, EditFile, ResolvedEdit};
 use spacetime_geometry::fixtures;
 use std::time::Instant;
 
@@ -54,7 +54,7 @@ fn run_case(subdivisions: usize, frames: usize) -> Result<(serde_json::Value, Ru
     file.keyframe = frames / 2;
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())?;
     let t = Instant::now();
-    let out = run_edit(&seq, &edit, &mut |_, _| {})?;
+    let out = run_edit(&seq, &edit, &mut quiet)?;
     let total = t.elapsed().as_secs_f64();
     let r = &out.report;
     let tm = r.timings;

@@ -72,6 +72,9 @@ pub enum ArapError {
     /// A linear solve failed.
     #[error("linear solve: {0}")]
     Solve(#[from] BlockTriError),
+    /// The progress callback asked the run to stop ([`crate::Progress`]).
+    #[error("the edit was stopped before it finished")]
+    Stopped,
 }
 
 impl ArapError {

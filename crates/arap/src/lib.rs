@@ -49,6 +49,6 @@ pub use keyframe::{
 };
 pub use rotation::StoredRotation;
 pub use rotation::{fit_rotation3, fit_rotation4, fit_rotations4};
-pub use runner::{run_edit, EditOutcome, EditReport, Editor};
+pub use runner::{quiet, run_edit, EditOutcome, EditReport, Editor, Progress};
 pub use spacetime::{SpacetimeOptions, SpacetimeProblem, SpacetimeResult, StopReason};
 pub use timings::Timings;

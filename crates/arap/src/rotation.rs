@@ -592,7 +592,7 @@ pub trait StoredRotation: Copy + Send + Sync {
     /// The precision of the run's other kept state (Anderson's differences).
     type Scalar: crate::anderson::Difference;
     /// Whether the local step's energy comes from the covariance pass (single precision:
-    /// see [`SpacetimeProblem::local_step_into`]) rather than from the spokes.
+    /// see [`crate::SpacetimeProblem::local_step_into`]) rather than from the spokes.
     const ENERGY_FROM_COVARIANCE: bool;
     /// The fitted rotation, stored.
     fn from_fit(r: &Matrix4<f64>) -> Self;

@@ -11,6 +11,7 @@ use serde::Serialize;
 use spacetime_blocktri::SolverMethod;
 use spacetime_geometry::{bounding_box, Metric, Sequence};
 use spacetime_topology::Renumbering;
+use std::ops::ControlFlow;
 use std::time::Instant;
 
 /// The report of an edit (the fields of docs/editing.md).
@@ -79,16 +80,23 @@ fn editor(method: KeyframeMethod) -> Box<dyn KeyframeEditor> {
     }
 }
 
-/// Runs `edit` on `seq`. `progress(iteration, max)` is called as the iterations go.
-/// One [`Editor::prepare`] and one [`Editor::solve_with_progress`] at the edit's targets.
+/// A run's progress callback: `progress(iteration, max)` as each iteration starts, and
+/// with the final count at the end. `ControlFlow::Break` stops the run there, which
+/// then returns [`ArapError::Stopped`] (the Python package stops on Ctrl-C this way).
+pub type Progress<'a> = dyn FnMut(usize, usize) -> ControlFlow<()> + 'a;
+
+/// No progress to report, and no stop: `run_edit(&seq, &edit, &mut quiet)`.
+pub fn quiet(_iteration: usize, _max: usize) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
+
+/// Runs `edit` on `seq`. `progress(iteration, max)` is called as the iterations go
+/// ([`Progress`]; [`quiet`] for none). One [`Editor::prepare`] and one
+/// [`Editor::solve_with_progress`] at the edit's targets.
 ///
 /// Every position and every number of the report is finite, or the edit is an error
 /// ([`ArapError::NonFinite`]).
-pub fn run_edit(
-    seq: &Sequence,
-    edit: &ResolvedEdit,
-    progress: &mut dyn FnMut(usize, usize),
-) -> Result<EditOutcome, ArapError> {
+pub fn run_edit(seq: &Sequence, edit: &ResolvedEdit, progress: &mut Progress<'_>) -> Result<EditOutcome, ArapError> {
     let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|h| h.1).collect();
     // The targets are known before the set-up: step 1 runs beside it.
     let mut editor = Editor::prepare_unexplained(seq, edit, true).map_err(|e| explain_solve(e, seq, edit))?;
@@ -372,14 +380,15 @@ impl Editor {
     /// of their vertex's input position; a refused solve changes nothing. A solve that
     /// fails on the way leaves no warm start behind: the next one starts cold.
     pub fn solve(&mut self, targets: &[Vector3<f64>]) -> Result<EditOutcome, ArapError> {
-        self.solve_with_progress(targets, &mut |_, _| {})
+        self.solve_with_progress(targets, &mut quiet)
     }
 
-    /// [`Editor::solve`], calling `progress(iteration, max)` as the iterations go.
+    /// [`Editor::solve`], calling `progress(iteration, max)` as the iterations go; where
+    /// it breaks, the solve stops there ([`ArapError::Stopped`], the next solve cold).
     pub fn solve_with_progress(
         &mut self,
         targets: &[Vector3<f64>],
-        progress: &mut dyn FnMut(usize, usize),
+        progress: &mut Progress<'_>,
     ) -> Result<EditOutcome, ArapError> {
         if targets.len() != self.edit.handles.len() {
             let message = format!("{} targets for {} handle vertices", targets.len(), self.edit.handles.len());
@@ -423,7 +432,7 @@ impl Editor {
         explain_solve(e, &self.seq, &self.edit)
     }
 
-    fn solve_scaled(&mut self, progress: &mut dyn FnMut(usize, usize)) -> Result<EditOutcome, ArapError> {
+    fn solve_scaled(&mut self, progress: &mut Progress<'_>) -> Result<EditOutcome, ArapError> {
         let (seq, edit) = (&self.seq, &self.edit);
         let file = &edit.file;
         let (k0, k1, kf) = (edit.k0, edit.k1, edit.keyframe);
@@ -459,7 +468,9 @@ impl Editor {
             let mut iterations = 0;
             let mut converged = key.iterations < file.max_iterations;
             for k in k0..=k1 {
-                progress(k - k0, k1 - k0 + 1);
+                if progress(k - k0, k1 - k0 + 1).is_break() {
+                    return Err(ArapError::Stopped);
+                }
                 if k == kf {
                     frames[k] = key.positions.clone();
                     continue;

@@ -16,7 +16,7 @@ use spacetime_blocktri::{CholeskySymbolic, Factorisation, Ordering, PcgOptions, 
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::Compact;
 use spacetime_geometry::{Metric, Sequence};
-use std::ops::Range;
+use std::ops::{ControlFlow, Range};
 use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -518,19 +518,20 @@ impl SpacetimeProblem {
     /// the fixed point moves by about `1e-7` relative, far inside the tolerance), else
     /// in double.
     pub fn run(&self, options: &SpacetimeOptions, timings: &mut Timings) -> Result<SpacetimeResult, ArapError> {
-        self.run_from(None, options, timings, &mut |_| {})
+        self.run_from(None, options, timings, &mut |_| ControlFlow::Continue(()))
     }
 
     /// [`Self::run`] from `start` (a previous solution, 4D, one point per window vertex:
     /// a warm start, the constrained vertices moved to their targets) in place of the
     /// initial guess; `None` is [`Self::run`]. `progress(i)` is called as iteration
-    /// `i + 1` starts, and with the final count at the end.
+    /// `i + 1` starts, and with the final count at the end; where it breaks, the run
+    /// stops with [`ArapError::Stopped`].
     pub fn run_from(
         &self,
         start: Option<&[Vector4<f64>]>,
         options: &SpacetimeOptions,
         timings: &mut Timings,
-        progress: &mut dyn FnMut(usize),
+        progress: &mut dyn FnMut(usize) -> ControlFlow<()>,
     ) -> Result<SpacetimeResult, ArapError> {
         self.iterate_kept(start, None, options, timings, progress)
     }
@@ -548,7 +549,7 @@ impl SpacetimeProblem {
         window: &mut Option<Window>,
         options: &SpacetimeOptions,
         timings: &mut Timings,
-        progress: &mut dyn FnMut(usize),
+        progress: &mut dyn FnMut(usize) -> ControlFlow<()>,
     ) -> Result<SpacetimeResult, ArapError> {
         self.iterate_kept(start, Some(window), options, timings, progress)
     }
@@ -561,7 +562,7 @@ impl SpacetimeProblem {
         kept: Option<&mut Option<Window>>,
         options: &SpacetimeOptions,
         timings: &mut Timings,
-        progress: &mut dyn FnMut(usize),
+        progress: &mut dyn FnMut(usize) -> ControlFlow<()>,
     ) -> Result<SpacetimeResult, ArapError> {
         if self.single_rotations {
             self.iterate::<Matrix4<f32>>(start, kept, options, timings, progress)
@@ -578,7 +579,7 @@ impl SpacetimeProblem {
         mut kept: Option<&mut Option<Window>>,
         options: &SpacetimeOptions,
         timings: &mut Timings,
-        progress: &mut dyn FnMut(usize),
+        progress: &mut dyn FnMut(usize) -> ControlFlow<()>,
     ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
         let fallbacks_before = self.direct_fallbacks.load(AtomicOrdering::Relaxed);
@@ -609,7 +610,9 @@ impl SpacetimeProblem {
         anderson.new_map();
         let mut iterations = 0;
         while iterations < options.max_iterations {
-            progress(iterations);
+            if progress(iterations).is_break() {
+                return Err(ArapError::Stopped);
+            }
             iterations += 1;
             // The candidate, in the spare buffer (which holds the previous iterate: the
             // swap below puts it there).
@@ -649,7 +652,8 @@ impl SpacetimeProblem {
             let li = timed(&mut global, || self.global_into(&r, &x, &mut g))?;
             log.linear_iterations.push(li);
         }
-        progress(iterations);
+        // The run is done: a break now stops nothing.
+        let _ = progress(iterations);
         timings.iterate += t0.elapsed().as_secs_f64();
         timings.local += local;
         timings.global += global;
@@ -1033,10 +1037,12 @@ mod tests {
         let options = hard_pcg_options(1e-4);
         let problem = SpacetimeProblem::new(&seq, 3, &key, &vec![true; v], &options, &mut Timings::default()).unwrap();
         assert!(problem.single_rotations);
-        let single =
-            problem.iterate::<Matrix4<f32>>(None, None, &options, &mut Timings::default(), &mut |_| {}).unwrap();
-        let double =
-            problem.iterate::<Matrix4<f64>>(None, None, &options, &mut Timings::default(), &mut |_| {}).unwrap();
+        let single = problem
+            .iterate::<Matrix4<f32>>(None, None, &options, &mut Timings::default(), &mut |_| ControlFlow::Continue(()))
+            .unwrap();
+        let double = problem
+            .iterate::<Matrix4<f64>>(None, None, &options, &mut Timings::default(), &mut |_| ControlFlow::Continue(()))
+            .unwrap();
         assert!(single.converged && double.converged);
         let (lo, hi) = spacetime_geometry::bounding_box(&key);
         let gap = single.solution.iter().zip(&double.solution).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
@@ -1057,13 +1063,19 @@ mod tests {
         let timings = &mut Timings::default();
         let mut problem = SpacetimeProblem::new(&seq, 3, &moved(1.0), &vec![true; v], &options, timings).unwrap();
         let mut window = None;
-        let first = problem.run_continued(None, &mut window, &options, timings, &mut |_| {}).unwrap();
+        let first =
+            problem.run_continued(None, &mut window, &options, timings, &mut |_| ControlFlow::Continue(())).unwrap();
         assert!(first.converged && window.is_some());
         for shift in [1.1, 1.3, 0.8] {
             problem.set_key_positions(&moved(shift));
-            let fresh = problem.run_from(Some(&first.solution), &options, timings, &mut |_| {}).unwrap();
+            let fresh =
+                problem.run_from(Some(&first.solution), &options, timings, &mut |_| ControlFlow::Continue(())).unwrap();
             let continued =
-                problem.run_continued(Some(&first.solution), &mut window, &options, timings, &mut |_| {}).unwrap();
+                problem
+                    .run_continued(Some(&first.solution), &mut window, &options, timings, &mut |_| {
+                        ControlFlow::Continue(())
+                    })
+                    .unwrap();
             assert!(fresh.converged && continued.converged, "shift {shift}");
             let gap = fresh.solution.iter().zip(&continued.solution).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
             assert!(gap < 10.0 * options.tolerance, "shift {shift}: results {gap:e} apart");

@@ -34,7 +34,7 @@ fn mean_displacement(seq: &Sequence, out: &EditOutcome, k: usize) -> f64 {
 fn energy_never_increases_plain_or_accelerated() {
     for acc in [Acceleration::None, Acceleration::Anderson] {
         let (seq, edit) = bar_edit(1.0, acc, 60, 1e-4);
-        let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+        let out = run_edit(&seq, &edit, &mut quiet).unwrap();
         let e = &out.report.energy;
         assert!(e.len() > 2);
         for w in e.windows(2) {
@@ -52,7 +52,7 @@ fn large_alpha_confines_the_change_small_alpha_spreads_it() {
     let mut profile = Vec::new();
     for alpha in [0.1, 10.0, 1000.0] {
         let (seq, edit) = bar_edit(alpha, Acceleration::Anderson, 3000, 1e-7);
-        let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+        let out = run_edit(&seq, &edit, &mut quiet).unwrap();
         let d: Vec<f64> = (0..5).map(|k| mean_displacement(&seq, &out, k)).collect();
         let energy = *out.report.energy.last().unwrap();
         eprintln!(
@@ -86,7 +86,7 @@ fn the_still_bar_at_alpha_1000_reaches_the_reference_energy_plain_and_accelerate
     // 1e-6 of the reference (7 printed digits); run to 1e-12 they reach 6.2649645.
     for (acceleration, max_iterations) in [(Acceleration::Anderson, 500), (Acceleration::None, 6000)] {
         let (seq, edit) = bar_edit(1000.0, acceleration, max_iterations, 1e-9);
-        let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+        let out = run_edit(&seq, &edit, &mut quiet).unwrap();
         let energy = *out.report.energy.last().unwrap();
         eprintln!("{acceleration:?}: {} iterations, energy {energy:.9}", out.report.iterations);
         assert!(out.report.converged, "{acceleration:?}");
@@ -106,7 +106,7 @@ fn global_solves_beyond_pcgs_reach_are_done_directly() {
         let mut file = edit.file.clone();
         file.solver = serde_json::from_str(&format!("{solver:?}")).unwrap();
         let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
-        run_edit(&seq, &edit, &mut |_, _| {}).unwrap()
+        run_edit(&seq, &edit, &mut quiet).unwrap()
     };
     let (pcg, direct) = (run(1.01e-14, "pcg"), run(1.01e-14, "direct"));
     assert!(pcg.report.converged && direct.report.converged);
@@ -125,7 +125,7 @@ fn an_identity_edit_returns_the_input() {
     )
     .unwrap();
     let edit = ResolvedEdit::resolve(file, 4, |k| seq.frame(k).to_vec()).unwrap();
-    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let out = run_edit(&seq, &edit, &mut quiet).unwrap();
     for k in 0..4 {
         for (a, b) in out.frames[k].iter().zip(seq.frame(k)) {
             assert!((a - b).norm() <= out.report.tolerance, "frame {k}");
@@ -141,12 +141,12 @@ fn with_rigid_motion(
     q: Rotation3<f64>,
     t: Vector3<f64>,
 ) -> (EditOutcome, EditOutcome) {
-    let out = run_edit(seq, edit, &mut |_, _| {}).unwrap();
+    let out = run_edit(seq, edit, &mut quiet).unwrap();
     let moved: Vec<Vec<Vector3<f64>>> = (0..5).map(|k| seq.frame(k).iter().map(|p| q * p + t).collect()).collect();
     let seq2 = Sequence::new(seq.surface().clone(), moved).unwrap();
     let mut edit2 = edit.clone();
     edit2.handles = edit.handles.iter().map(|&(i, p)| (i, q * p + t)).collect();
-    (out, run_edit(&seq2, &edit2, &mut |_, _| {}).unwrap())
+    (out, run_edit(&seq2, &edit2, &mut quiet).unwrap())
 }
 
 #[test]
@@ -185,7 +185,7 @@ fn the_4d_system_is_non_singular_with_only_the_key_frame_constrained() {
     )
     .unwrap();
     let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
-    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let out = run_edit(&seq, &edit, &mut quiet).unwrap();
     assert!(out.frames.iter().flatten().all(|p| p.iter().all(|c| c.is_finite())));
     assert!((out.frames[0][3] - seq.frame(0)[3]).norm() > 1e-4, "the unanchored end follows the edit");
     // With no constraint at all, a clear error.
@@ -238,7 +238,7 @@ fn frames_outside_the_window_are_returned_bit_for_bit() {
     )
     .unwrap();
     let edit = ResolvedEdit::resolve(file, 7, |k| seq.frame(k).to_vec()).unwrap();
-    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let out = run_edit(&seq, &edit, &mut quiet).unwrap();
     for k in [0, 1, 6] {
         assert_eq!(out.frames[k], seq.frame(k), "frame {k}");
     }
@@ -252,7 +252,7 @@ fn every_weighting_and_mode_runs_and_agrees_where_it_must() {
     let run = |extra: &str| {
         let file = EditFile::from_json(&format!("{{{base}{extra}}}")).unwrap();
         let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
-        run_edit(&seq, &edit, &mut |_, _| {}).unwrap()
+        run_edit(&seq, &edit, &mut quiet).unwrap()
     };
     let pcg = run(r#", "solver": "pcg", "acceleration": "none""#);
     let direct = run(r#", "solver": "direct", "acceleration": "none""#);
@@ -287,7 +287,7 @@ fn a_stiff_soft_penalty_is_solved_as_the_direct_solver_solves_it() {
     let run = |extra: &str| {
         let file = EditFile::from_json(&format!("{{{base}{extra}}}")).unwrap();
         let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
-        run_edit(&seq, &edit, &mut |_, _| {})
+        run_edit(&seq, &edit, &mut quiet)
     };
     // The default penalty is 100 times the mean diagonal.
     let mean_diag = run(r#", "solver": "direct""#).unwrap().report.lambda.unwrap() / 100.0;
@@ -519,7 +519,7 @@ fn the_same_edit_gives_the_same_bits_on_one_and_two_threads() {
         let edit = ResolvedEdit::resolve(f, 7, |k| seq.frame(k).to_vec()).unwrap();
         let run = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| run_edit(&seq, &edit, &mut |_, _| {}).unwrap())
+            pool.install(|| run_edit(&seq, &edit, &mut quiet).unwrap())
         };
         let (one, two) = (run(1), run(2));
         assert!(one.report.iterations > 1, "{solver}: a real iteration");
@@ -538,7 +538,7 @@ fn a_tolerance_below_the_linear_solver_floor_is_reached_by_real_steps() {
     // step below the tolerance (before, a fixed 1e-7 floor gave 0 CG iterations, a zero
     // step and a false "converged").
     let (seq, edit) = bar_edit(1.0, Acceleration::Anderson, 3000, 1e-12);
-    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let out = run_edit(&seq, &edit, &mut quiet).unwrap();
     let r = &out.report;
     assert!(r.converged && r.stop_reason == StopReason::Converged, "{:?}", r.stop_reason);
     let last = *r.max_displacement.last().unwrap();
@@ -595,7 +595,7 @@ fn a_vertex_of_no_face_keeps_its_place() {
     ))
     .unwrap();
     let edit = ResolvedEdit::resolve(file, 4, |k| seq.frame(k).to_vec()).unwrap();
-    let out = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let out = run_edit(&seq, &edit, &mut quiet).unwrap();
     assert!(out.report.converged);
     for k in 0..4 {
         assert_eq!(out.frames[k][v], seq.frame(k)[v]);
@@ -608,7 +608,7 @@ fn run_edit_solving_step_1_beside_the_set_up_gives_a_prepared_editors_bits() {
     // run_edit solves the key frame while the 4D systems are set up; a prepared
     // editor's first solve at the same targets solves it afterwards, from the same start.
     let (seq, edit) = bar_edit(1.0, Acceleration::Anderson, 3000, 1e-6);
-    let one = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
+    let one = run_edit(&seq, &edit, &mut quiet).unwrap();
     let targets: Vec<Vector3<f64>> = edit.handles.iter().map(|h| h.1).collect();
     let two = Editor::prepare(&seq, &edit).unwrap().solve(&targets).unwrap();
     assert_eq!(one.frames, two.frames);
@@ -677,7 +677,7 @@ fn a_prepared_drag_reaches_what_cold_edits_reach() {
         for (h, t) in cold_edit.handles.iter_mut().zip(&targets) {
             h.1 = *t;
         }
-        let cold = run_edit(&seq, &cold_edit, &mut |_, _| {}).unwrap();
+        let cold = run_edit(&seq, &cold_edit, &mut quiet).unwrap();
         assert!(warm.report.converged && cold.report.converged, "step {step}");
         let gap = warm
             .frames
@@ -757,8 +757,8 @@ fn an_edit_does_not_depend_on_how_the_input_numbers_its_vertices() {
     let local = seq.renumbered(&order).unwrap();
     assert_eq!(Renumbering::locality(local.surface()), None, "kept as it is");
     let (edit, edit_local) = (sphere_edit(&seq), sphere_edit(&local));
-    let a = run_edit(&seq, &edit, &mut |_, _| {}).unwrap();
-    let b = run_edit(&local, &edit_local, &mut |_, _| {}).unwrap();
+    let a = run_edit(&seq, &edit, &mut quiet).unwrap();
+    let b = run_edit(&local, &edit_local, &mut quiet).unwrap();
     assert_eq!(a.report.energy, b.report.energy);
     for k in 0..seq.n_frames() {
         for i in 0..seq.n_vertices() {
@@ -772,7 +772,7 @@ fn an_edit_does_not_depend_on_how_the_input_numbers_its_vertices() {
     assert!(a.report.converged && a.report.iterations > 3);
     for stride in [5, 37, 161] {
         let (other, relabel) = scrambled(&seq, stride);
-        let c = run_edit(&other, &sphere_edit(&other), &mut |_, _| {}).unwrap();
+        let c = run_edit(&other, &sphere_edit(&other), &mut quiet).unwrap();
         let (ea, ec) = (a.report.energy.last().unwrap(), c.report.energy.last().unwrap());
         assert!((ea - ec).abs() <= 1e-10 * ea, "stride {stride}: energy {ea} against {ec}");
         for k in 0..seq.n_frames() {
@@ -804,7 +804,7 @@ fn a_set_up_error_names_the_inputs_own_vertices_and_edges() {
     pairs.sort_unstable();
     let [a, b] = pairs[0];
     let edge = surface.edge_id(a, b).unwrap();
-    let err = run_edit(&bad, &sphere_edit(&bad), &mut |_, _| {}).unwrap_err().to_string();
+    let err = run_edit(&bad, &sphere_edit(&bad), &mut quiet).unwrap_err().to_string();
     assert!(err.contains(&format!("frame 2: edge {edge} (vertices {a}, {b}) has zero length")), "{err}");
 }
 
@@ -826,7 +826,7 @@ fn the_report_counts_the_vertex_frames_the_global_step_solves_for() {
         ))
         .unwrap();
         let edit = ResolvedEdit::resolve(file, 7, |k| seq.frame(k).to_vec()).unwrap();
-        run_edit(&seq, &edit, &mut |_, _| {}).unwrap().report.unknowns
+        run_edit(&seq, &edit, &mut quiet).unwrap().report.unknowns
     };
     // Window frames 1..=6; frames 1 and 6 anchored, 3 the key frame: 3 free frames, each
     // with the region of interest free.
@@ -861,7 +861,7 @@ fn an_edit_is_covariant_under_scaling_space_and_time_to_the_ends_of_the_range() 
             let times = (0..5).map(|k| k as f64 * dt * s).collect();
             let seq = Sequence::new(base.surface().clone(), frames).unwrap().with_times(times).unwrap();
             let edit = ResolvedEdit::resolve(file, 5, |k| seq.frame(k).to_vec()).unwrap();
-            run_edit(&seq, &edit, &mut |_, _| {}).unwrap_or_else(|err| panic!("alpha {alpha:e}, 2^{e}: {err}"))
+            run_edit(&seq, &edit, &mut quiet).unwrap_or_else(|err| panic!("alpha {alpha:e}, 2^{e}: {err}"))
         };
         let unit = run(0);
         assert!(unit.report.iterations > 1 && unit.report.energy.last().unwrap() > &0.0);
@@ -896,7 +896,7 @@ fn times_beyond_the_scaled_range_are_named_as_a_time_step() {
         ))
         .unwrap();
         let edit = ResolvedEdit::resolve(file, frames, |k| seq.frame(k).to_vec()).unwrap();
-        run_edit(&seq, &edit, &mut |_, _| {})
+        run_edit(&seq, &edit, &mut quiet)
     };
     let err = run(2, vec![1e300, 2e300]).unwrap_err().to_string();
     assert!(err.starts_with("slab 0 (t[0] to t[1]): time step 1e300 at alpha 1 gives sqrt(alpha) dt = 1e300"), "{err}");
@@ -996,7 +996,11 @@ fn progress_is_called_at_every_iteration() {
     for acc in [Acceleration::None, Acceleration::Anderson] {
         let (seq, edit) = bar_edit(1.0, acc, 60, 1e-4);
         let mut calls = Vec::new();
-        let out = run_edit(&seq, &edit, &mut |i, max| calls.push((i, max))).unwrap();
+        let mut record = |i, max| {
+            calls.push((i, max));
+            std::ops::ControlFlow::Continue(())
+        };
+        let out = run_edit(&seq, &edit, &mut record).unwrap();
         let n = out.report.iterations;
         assert!(n > 2, "{acc:?}: {n} iterations");
         let want: Vec<(usize, usize)> = (0..n).chain([n]).map(|i| (i, 60)).collect();

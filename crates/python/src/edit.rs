@@ -5,7 +5,8 @@ use crate::sequence::PySequence;
 use numpy::ndarray::Array3;
 use numpy::{IntoPyArray, PyArray3};
 use pyo3::prelude::*;
-use spacetime_arap::{run_edit, EditFile, Editor, ResolvedEdit};
+use spacetime_arap::{run_edit, ArapError, EditFile, Editor, Progress, ResolvedEdit};
+use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 /// `edit(seq, text, path, progress) -> (frames, report_json)`: the edit file's JSON
@@ -25,17 +26,45 @@ pub fn edit<'py>(
         let (resolved, context) = resolve(s, text, path)?;
         let started = Instant::now();
         let mut last = Instant::now();
-        let mut report_progress = |i: usize, max: usize| {
+        let report_progress = |i: usize, max: usize| {
             if progress && last.elapsed() > Duration::from_millis(500) {
                 eprintln!("spacetime.edit: iteration {i} (limit {max}), {:.1} s", started.elapsed().as_secs_f64());
                 last = Instant::now();
             }
         };
-        let outcome = run_edit(s, &resolved, &mut report_progress).map_err(|e| file_error(&e, context.as_deref()))?;
+        let outcome = until_a_signal(report_progress, |each| run_edit(s, &resolved, each))
+            .map_err(|e| e.unwrap_or_else(|e| file_error(&e, context.as_deref())))?;
         let report = serde_json::to_string(&outcome.report).map_err(|e| message(e.to_string()))?;
         Ok::<_, PyErr>((outcome.frames, report))
     })?;
     Ok((frames_array(py, &frames, s.n_vertices())?, report))
+}
+
+/// `run(progress)`, stopped by a signal that Python has a handler for (Ctrl-C's
+/// `KeyboardInterrupt`) at the next iteration: `progress` calls `report`, then checks
+/// for one, attached to the interpreter for that moment (the run itself is not). The
+/// signal's exception is the error then (`Err(Ok(..))`), else the run's (`Err(Err(..))`).
+/// Without this a Ctrl-C waited for the whole edit, minutes on a large one.
+fn until_a_signal<T>(
+    mut report: impl FnMut(usize, usize),
+    run: impl FnOnce(&mut Progress<'_>) -> Result<T, ArapError>,
+) -> Result<T, Result<PyErr, ArapError>> {
+    let mut raised = None;
+    let mut each = |i: usize, max: usize| {
+        report(i, max);
+        match Python::attach(|py| py.check_signals()) {
+            Ok(()) => ControlFlow::Continue(()),
+            Err(e) => {
+                raised = Some(e);
+                ControlFlow::Break(())
+            }
+        }
+    };
+    let outcome = run(&mut each);
+    match (outcome, raised) {
+        (Err(ArapError::Stopped), Some(e)) => Err(Ok(e)),
+        (outcome, _) => outcome.map_err(Err),
+    }
 }
 
 /// An edit's error, named with the edit file (`path`) where it is about the file's
@@ -112,7 +141,8 @@ impl PyEditor {
         let targets: Vec<nalgebra::Vector3<f64>> = targets.into_iter().map(nalgebra::Vector3::from).collect();
         let (editor, context) = (&mut self.editor, self.context.as_deref());
         let (frames, report) = py.detach(|| {
-            let outcome = editor.solve(&targets).map_err(|e| file_error(&e, context))?;
+            let outcome = until_a_signal(|_, _| {}, |each| editor.solve_with_progress(&targets, each))
+                .map_err(|e| e.unwrap_or_else(|e| file_error(&e, context)))?;
             let report = serde_json::to_string(&outcome.report).map_err(|e| message(e.to_string()))?;
             Ok::<_, PyErr>((outcome.frames, report))
         })?;

@@ -6,7 +6,7 @@ use crate::commands::render::{stage_png, strip};
 use crate::input::create_output_dir;
 use anyhow::Result;
 use serde_json::json;
-use spacetime_arap::{run_edit, EditFile, EditReport, ResolvedEdit};
+use spacetime_arap::{quiet, run_edit, EditFile, EditReport, ResolvedEdit};
 use spacetime_geometry::{fixtures, Sequence};
 use spacetime_io::{FrameWriteOptions, Outputs};
 use spacetime_viz::{line_plot, Series, YScale};
@@ -26,7 +26,7 @@ pub struct Args {
 fn edit(seq: &Sequence, file: serde_json::Value) -> Result<(Sequence, EditReport)> {
     let file: EditFile = serde_json::from_value(file)?;
     let e = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())?;
-    let out = run_edit(seq, &e, &mut |_, _| {})?;
+    let out = run_edit(seq, &e, &mut quiet)?;
     Ok((Sequence::new(seq.surface().clone(), out.frames)?.with_times(seq.times().to_vec())?, out.report))
 }
 

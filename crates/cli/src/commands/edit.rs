@@ -50,6 +50,7 @@ pub fn run(args: Args) -> Result<()> {
         if started.elapsed() > Duration::from_millis(500) {
             bar.set_position(i as u64);
         }
+        std::ops::ControlFlow::Continue(())
     };
     let outcome = run_edit(seq, &edit, &mut progress);
     bar.finish_and_clear();
