@@ -1,5 +1,9 @@
 """K calls of libigl's igl.cotmatrix on the frames of a sequence (the peer of the 3D+t
-assembly). Prints one JSON object per directory: the median of 7 timings of all K calls."""
+assembly). Prints one JSON object per directory: the median of 7 timings of all K calls.
+
+With --serve, as the assembly_timing example's --serve: one JSON object per directory
+(case, frames, vertices) and "ready", then one timing of all K calls for each line
+"CASE ..." read from standard input."""
 import json, os, re, sys, time
 
 import igl
@@ -19,6 +23,30 @@ def frames(d):
     return out
 
 
+def case(d):
+    return os.path.basename(d.rstrip("/"))
+
+
+def serve(dirs):
+    cases = {case(d): frames(d) for d in dirs}
+    for name, fr in cases.items():
+        print(json.dumps({"case": name, "frames": len(fr), "vertices": int(fr[0][0].shape[0])}))
+    print("ready", flush=True)
+    for line in sys.stdin:
+        words = line.split()
+        if not words:
+            continue
+        fr = cases[words[0]]
+        t = time.perf_counter()
+        for v, f in fr:
+            igl.cotmatrix(v, f)
+        print(f"{time.perf_counter() - t:.6f}", flush=True)
+
+
+if "--serve" in sys.argv:
+    serve([a for a in sys.argv[1:] if a != "--serve"])
+    sys.exit(0)
+
 for d in sys.argv[1:]:
     fr = frames(d)
     runs = []
@@ -28,5 +56,5 @@ for d in sys.argv[1:]:
             igl.cotmatrix(v, f)
         runs.append(time.perf_counter() - t)
     runs.sort()
-    print(json.dumps({"case": os.path.basename(d.rstrip("/")), "frames": len(fr), "vertices": int(fr[0][0].shape[0]),
+    print(json.dumps({"case": case(d), "frames": len(fr), "vertices": int(fr[0][0].shape[0]),
                       "igl_cotmatrix_K_calls_s": runs[len(runs) // 2]}))

@@ -1,10 +1,15 @@
 //! Times the 3D+t assembly (measures and stiffness) on 1 and 2 threads, release build:
-//! `cargo run --release -p spacetime-dec --example assembly_timing -- [SEQ_DIR...] [--write-ellipsoid DIR]`.
+//! `cargo run --release -p spacetime-dec --example assembly_timing -- [SEQ_DIR...] [--write-ellipsoid DIR] [--serve]`.
 //!
 //! Cases: each SEQ_DIR given, and `fixtures::breathing_ellipsoid(19)` (10,242 vertices),
 //! about the size of the paper's largest sequence. Prints one JSON object per case and thread count: the median of 7 runs of a
 //! full build (`SpacetimeOperator::new`: pattern, measures, values) and of a numeric
 //! refill (`update`, new alpha).
+//!
+//! With `--serve` it prints one JSON object per case (`case`, `frames`, `vertices`) and
+//! `ready`, then times one full build for each line `CASE THREADS` read from standard
+//! input and prints its seconds: `cargo xtask peers` alternates such runs with libigl's
+//! in one session, so that each pair of timings sees the same phase of the machine.
 
 use spacetime_dec::SpacetimeOperator;
 use spacetime_geometry::{fixtures, Metric, Sequence};
@@ -21,7 +26,13 @@ fn main() {
     let mut cases: Vec<(String, Sequence)> = Vec::new();
     let mut i = 0;
     let mut write_dir = None;
+    let mut serve_mode = false;
     while i < args.len() {
+        if args[i] == "--serve" {
+            serve_mode = true;
+            i += 1;
+            continue;
+        }
         if args[i] == "--write-ellipsoid" {
             write_dir = args.get(i + 1).cloned();
             i += 2;
@@ -40,6 +51,10 @@ fn main() {
             .expect("write ellipsoid");
     }
     cases.push(("ellipsoid-10242x19".into(), e));
+    if serve_mode {
+        serve(&cases);
+        return;
+    }
     for (name, seq) in &cases {
         for threads in [1, 2] {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
@@ -66,5 +81,37 @@ fn main() {
                 seq.n_vertices()
             );
         }
+    }
+}
+
+/// The `--serve` loop (module docs).
+fn serve(cases: &[(String, Sequence)]) {
+    use std::io::{BufRead, Write};
+    let pools: Vec<rayon::ThreadPool> =
+        [1, 2].iter().map(|&n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()).collect();
+    let mut out = std::io::stdout().lock();
+    for (name, seq) in cases {
+        let (k, v) = (seq.n_frames(), seq.n_vertices());
+        writeln!(out, "{{\"case\": \"{name}\", \"frames\": {k}, \"vertices\": {v}}}").unwrap();
+    }
+    writeln!(out, "ready").unwrap();
+    out.flush().unwrap();
+    let m = Metric::new(1.0).unwrap();
+    let mut last = None;
+    for line in std::io::stdin().lock().lines() {
+        let line = line.unwrap();
+        let mut words = line.split_whitespace();
+        let (Some(case), Some(threads)) = (words.next(), words.next()) else { continue };
+        let seq = &cases.iter().find(|(name, _)| name == case).unwrap_or_else(|| panic!("no case {case}")).1;
+        let pool = &pools[usize::from(threads == "2")];
+        // As in the runs above: the previous operator is dropped within the timing, once
+        // the new one is built (libigl's matrices are freed within its K calls too).
+        let seconds = pool.install(|| {
+            let t = Instant::now();
+            last = Some(SpacetimeOperator::new(seq, m).unwrap());
+            t.elapsed().as_secs_f64()
+        });
+        writeln!(out, "{seconds:.6}").unwrap();
+        out.flush().unwrap();
     }
 }

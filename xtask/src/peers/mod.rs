@@ -9,7 +9,7 @@ mod spectrum;
 pub(crate) use smoothing::smoothing_peer;
 pub(crate) use spectrum::spectrum_peer;
 
-use crate::{cargo, stdout_of, succeeds, write_json_array};
+use crate::{cargo, succeeds, write_json_array};
 use arap::{arap_peer, paper_size_edit};
 use solvers::solver_peer;
 use std::process::{Command, ExitCode};
@@ -27,16 +27,21 @@ pub(crate) enum Part {
     All,
 }
 
-/// Rounds of the assembly timings, ours then libigl's in each.
-const ASSEMBLY_ROUNDS: usize = 5;
+/// Timed triples per case: libigl's K calls, ours on 1 thread, ours on 2, one after
+/// the other in an order that rotates, each timed run after an untimed one of its own.
+const ASSEMBLY_PAIRS: usize = 15;
+
+/// Untimed runs of each side before the triples (the first build pays the page faults).
+const ASSEMBLY_WARM_UP: usize = 2;
 
 /// `cargo xtask peers`: in one run, the 3D+t assembly (release, 1 and 2 threads) and
 /// K calls of libigl's `igl.cotmatrix` (Python package `libigl`, installed by pip into
 /// `target/peers-venv`) on the same frames: horse-gallop (where `../shared/data` is
 /// present) and a generated 19-frame ellipsoid of 10,242 vertices. Writes
-/// `target/peers/assembly.json` and prints a table with the ratios, from
-/// [`ASSEMBLY_ROUNDS`] rounds of both sides one after the other (the median of the
-/// rounds' ratios). Then, where asked,
+/// `target/peers/assembly.json` and prints a table with the ratios. Both sides run as
+/// timing servers (`--serve`: their data loaded once, one timing per request), and
+/// each ratio is the median of [`ASSEMBLY_PAIRS`] timings taken back to back, so that
+/// both sides of a ratio see the same phase of a noisy machine. Then, where asked,
 /// the ARAP and solver peers (which use the ellipsoid written here).
 pub(crate) fn peers(part: Part) -> ExitCode {
     let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
@@ -63,59 +68,67 @@ pub(crate) fn peers(part: Part) -> ExitCode {
     } else {
         eprintln!("peers: {} absent, timing the ellipsoid only", horse.display());
     }
-    ours.arg("--write-ellipsoid").arg(&ell);
+    ours.arg("--write-ellipsoid").arg(&ell).arg("--serve");
     dirs.push(ell.clone());
+    // Ours first: it writes the ellipsoid that libigl reads.
+    let Some(mut ours) = TimingServer::start(&mut ours) else {
+        eprintln!("peers: the assembly_timing example did not start");
+        return ExitCode::FAILURE;
+    };
     let mut igl = Command::new(&py);
-    igl.arg(root.join("xtask/peers/cotmatrix.py")).args(&dirs).env("OMP_NUM_THREADS", "1");
-    // Rounds of ours then theirs, each side's figure the median of its 7 runs: a round
-    // sees one phase of a noisy machine, so its ratio is the figure to trust.
-    let rounds: Vec<(String, String)> =
-        (0..ASSEMBLY_ROUNDS).map(|_| (stdout_of(&mut ours), stdout_of(&mut igl))).collect();
-    let field = json_field;
+    igl.arg(root.join("xtask/peers/cotmatrix.py")).arg("--serve").args(&dirs).env("OMP_NUM_THREADS", "1");
+    let Some(mut igl) = TimingServer::start(&mut igl) else {
+        eprintln!("peers: xtask/peers/cotmatrix.py did not start");
+        return ExitCode::FAILURE;
+    };
     let mut json = Vec::new();
     println!("| case | K x V | igl.cotmatrix x K | ours, 1 thread | ratio | ours, 2 threads | ratio |");
     println!("|---|---|---|---|---|---|---|");
-    for t in rounds.first().map(|(_, theirs)| theirs.as_str()).unwrap_or_default().lines() {
-        let case = field(t, "case").unwrap_or_default();
-        // Per round: igl's time, and ours on 1 and 2 threads.
-        let per_round: Vec<[f64; 3]> = rounds
-            .iter()
-            .map(|(ours, theirs)| {
-                let igl = theirs
-                    .lines()
-                    .filter(|l| field(l, "case").as_deref() == Some(case.as_str()))
-                    .map(|l| json_number(l, "igl_cotmatrix_K_calls_s"))
-                    .next()
-                    .unwrap_or(f64::NAN);
-                let ours_for = |threads: &str| {
-                    ours.lines()
-                        .filter(|l| {
-                            field(l, "case").is_some_and(|c| c.starts_with(&case))
-                                && field(l, "threads").as_deref() == Some(threads)
-                        })
-                        .map(|l| json_number(l, "build_s"))
-                        .find(|x| !x.is_nan())
-                        .unwrap_or(f64::NAN)
-                };
-                [igl, ours_for("1"), ours_for("2")]
+    for header in ours.cases.clone() {
+        let case = json_field(&header, "case").unwrap_or_default();
+        let time = |side: usize, ours: &mut TimingServer, igl: &mut TimingServer| match side {
+            0 => igl.time(&case, 1),
+            1 => ours.time(&case, 1),
+            _ => ours.time(&case, 2),
+        };
+        for _ in 0..ASSEMBLY_WARM_UP {
+            for side in 0..3 {
+                time(side, &mut ours, &mut igl);
+            }
+        }
+        // Per triple: igl's time, and ours on 1 and 2 threads.
+        let triples: Vec<[f64; 3]> = (0..ASSEMBLY_PAIRS)
+            .map(|i| {
+                let mut t = [f64::NAN; 3];
+                for j in 0..3 {
+                    let side = (i + j) % 3;
+                    // Each timed run right after an untimed one of the same side: its
+                    // data in cache, as in a run of several (the other side's run
+                    // between would evict it, and cost libigl's 10 MB ellipsoid 1.7x).
+                    time(side, &mut ours, &mut igl);
+                    t[side] = time(side, &mut ours, &mut igl);
+                }
+                t
             })
             .collect();
-        let med = |f: &dyn Fn(&[f64; 3]) -> f64| solvers::median(per_round.iter().map(f)).unwrap_or(f64::NAN);
-        let (igl, o1, o2) = (med(&|r| r[0]), med(&|r| r[1]), med(&|r| r[2]));
-        let ratios = |i: usize| per_round.iter().map(|r| r[i] / r[0]).collect::<Vec<_>>();
+        let med = |i: usize| solvers::median(triples.iter().map(|t| t[i])).unwrap_or(f64::NAN);
+        let (igl_s, o1, o2) = (med(0), med(1), med(2));
+        let ratios = |i: usize| triples.iter().map(|t| t[i] / t[0]).collect::<Vec<_>>();
         let (r1, r2) = (ratios(1), ratios(2));
         let ratio_median = |r: &[f64]| solvers::median(r.iter().copied()).unwrap_or(f64::NAN);
         let (q1, q2) = (ratio_median(&r1), ratio_median(&r2));
-        let kv = format!("{} x {}", field(t, "frames").unwrap_or_default(), field(t, "vertices").unwrap_or_default());
-        println!("| {case} | {kv} | {igl:.3} s | {o1:.3} s | {q1:.2}x | {o2:.3} s | {q2:.2}x |");
-        json.push(serde_json::json!({"case": case, "igl_cotmatrix_K_calls_s": igl, "ours_1_thread_s": o1,
+        let (k, v) =
+            (json_field(&header, "frames").unwrap_or_default(), json_field(&header, "vertices").unwrap_or_default());
+        println!("| {case} | {k} x {v} | {igl_s:.3} s | {o1:.3} s | {q1:.2}x | {o2:.3} s | {q2:.2}x |");
+        json.push(serde_json::json!({"case": case, "igl_cotmatrix_K_calls_s": igl_s, "ours_1_thread_s": o1,
             "ours_2_threads_s": o2, "ratio_1_thread": q1, "ratio_2_threads": q2,
-            "ratio_1_thread_per_round": r1, "ratio_2_threads_per_round": r2}));
+            "ratio_1_thread_per_pair": r1, "ratio_2_threads_per_pair": r2}));
     }
+    drop((ours, igl));
     write_json_array(&out.join("assembly.json"), &json);
     println!(
-        "(medians of {ASSEMBLY_ROUNDS} rounds, each side's time in a round the median of 7 runs; a ratio is the median of \
-         the rounds' ratios; written to {})",
+        "(medians of {ASSEMBLY_PAIRS} timings of each, taken in turn in a rotating order, each after an untimed \
+         run of its own; a ratio is the median of the {ASSEMBLY_PAIRS} ratios; written to {})",
         out.join("assembly.json").display()
     );
     if matches!(part, Part::All | Part::Arap) {
@@ -194,6 +207,57 @@ pub(crate) fn mkl_library_path(py: &std::path::Path, out: &std::path::Path) -> S
 /// The JSON object on one line of a peer's output (`Null` where the line is not JSON).
 pub(crate) fn json_line(line: &str) -> serde_json::Value {
     serde_json::from_str(line.trim()).unwrap_or(serde_json::Value::Null)
+}
+
+/// A timing program in its `--serve` mode (the `assembly_timing` example,
+/// `xtask/peers/cotmatrix.py`): its cases' header lines, then one timing per request.
+struct TimingServer {
+    child: std::process::Child,
+    input: Option<std::process::ChildStdin>,
+    output: std::io::BufReader<std::process::ChildStdout>,
+    /// One JSON object per case (`case`, `frames`, `vertices`).
+    cases: Vec<String>,
+}
+
+impl TimingServer {
+    /// Starts `cmd` and reads its header up to `ready`; `None` if it did not get there.
+    fn start(cmd: &mut Command) -> Option<Self> {
+        use std::io::BufRead;
+        use std::process::Stdio;
+        let mut child = cmd.stdin(Stdio::piped()).stdout(Stdio::piped()).spawn().ok()?;
+        let (input, output) = (child.stdin.take(), child.stdout.take());
+        let mut server = Self { child, input, output: std::io::BufReader::new(output?), cases: Vec::new() };
+        loop {
+            let mut line = String::new();
+            if server.output.read_line(&mut line).ok()? == 0 {
+                return None;
+            }
+            match line.trim() {
+                "ready" => return Some(server),
+                header => server.cases.push(header.to_string()),
+            }
+        }
+    }
+
+    /// The seconds of one run of `case` on `threads` threads (NaN if it gave none).
+    fn time(&mut self, case: &str, threads: usize) -> f64 {
+        use std::io::{BufRead, Write};
+        let asked =
+            self.input.as_mut().is_some_and(|i| writeln!(i, "{case} {threads}").and_then(|_| i.flush()).is_ok());
+        let mut line = String::new();
+        if !asked || self.output.read_line(&mut line).is_err() {
+            return f64::NAN;
+        }
+        line.trim().parse().unwrap_or(f64::NAN)
+    }
+}
+
+impl Drop for TimingServer {
+    /// Its input closed, the server ends; waited for.
+    fn drop(&mut self) {
+        self.input = None;
+        let _ = self.child.wait();
+    }
 }
 
 /// The value of `key` in a peer's JSON line as text: a string as it is, any other value
