@@ -117,7 +117,7 @@ fn main() -> ExitCode {
     let code = match result {
         Ok(()) => {
             if let Some(signal) = spacetime_io::interrupt::held_name() {
-                eprintln!("note: interrupted by {signal} while the outputs were put in place: they are all written");
+                eprintln!("note: interrupted by {signal} while writing; every output was finished first");
             }
             ExitCode::SUCCESS
         }
