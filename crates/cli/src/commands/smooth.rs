@@ -61,7 +61,10 @@ pub fn run(args: Args) -> Result<()> {
         weighting: args.weights.weighting()?,
         solver: args.solver,
     };
-    let (out, report) = smooth(&loaded.sequence, &options).with_context(|| args.input.seq.display().to_string())?;
+    let spinner = super::Spinner::new(&format!("smoothing: {}", super::counted(options.steps, "implicit step")));
+    let smoothed = smooth(&loaded.sequence, &options);
+    drop(spinner);
+    let (out, report) = smoothed.with_context(|| args.input.seq.display().to_string())?;
     args.output.check(&inputs, &names, &loaded.sequence)?;
     args.output
         .write(&names, (&loaded.sequence, &args.input.seq), &out, || Ok(serde_json::to_string_pretty(&report)?))?;

@@ -75,8 +75,10 @@ pub fn run(args: Args) -> Result<()> {
     let metric = args.metric.metric(seq, &args.input.seq)?;
     let weighting = args.weights.weighting()?;
     let started = std::time::Instant::now();
-    let s =
-        spectrum(seq, metric, weighting, args.count as usize).with_context(|| args.input.seq.display().to_string())?;
+    let spinner = super::Spinner::new(&format!("the lowest {} eigenpairs", args.count));
+    let s = spectrum(seq, metric, weighting, args.count as usize);
+    drop(spinner);
+    let s = s.with_context(|| args.input.seq.display().to_string())?;
     let seconds = started.elapsed().as_secs_f64();
     let hks = if args.hks.is_empty() { None } else { Some(heat_kernel_signature(&s, &args.hks)?) };
     check()?;
