@@ -49,14 +49,6 @@ impl<'de> Deserialize<'de> for Selection {
     }
 }
 
-impl Selection {
-    /// A selection's object, its keys read by [`SelectionKeys`].
-    fn from_map<'de, A: serde::de::MapAccess<'de>>(map: A) -> Result<Self, A::Error> {
-        let keys = SelectionKeys::deserialize(serde::de::value::MapAccessDeserializer::new(map))?;
-        Selection::try_from(keys).map_err(serde::de::Error::custom)
-    }
-}
-
 /// A selection's object as read: each kind's key, at most once, no other.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -157,7 +149,7 @@ impl<'de> Deserialize<'de> for Roi {
                 }
             }
             fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<Roi, A::Error> {
-                Selection::from_map(map).map(Roi::Select)
+                Selection::deserialize(serde::de::value::MapAccessDeserializer::new(map)).map(Roi::Select)
             }
         }
         deserializer.deserialize_any(AllOrObject)
