@@ -2,7 +2,6 @@
 
 use crate::input::{add_inputs, FrameOutputArgs, SequenceArgs};
 use anyhow::{Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use spacetime_arap::{run_edit, EditFile, ResolvedEdit, StopReason};
 use spacetime_geometry::Sequence;
 use spacetime_io::{read_text, Inputs};
@@ -39,12 +38,7 @@ pub fn run(args: Args) -> Result<()> {
     let edit = ResolvedEdit::resolve(file, seq.n_frames(), |k| seq.frame(k).to_vec())
         .with_context(|| format!("{}", args.edit.display()))?;
     let load = t_load.elapsed().as_secs_f64();
-    let bar = ProgressBar::new(edit.file.max_iterations as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} editing [{elapsed}] iteration {pos} (limit {len})")
-            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-    );
-    bar.enable_steady_tick(Duration::from_millis(200));
+    let bar = super::Spinner::counting("editing", "iteration {pos} (limit {len})", edit.file.max_iterations as u64);
     let started = Instant::now();
     let mut progress = |i: usize, _max: usize| {
         if started.elapsed() > Duration::from_millis(500) {
@@ -53,7 +47,7 @@ pub fn run(args: Args) -> Result<()> {
         std::ops::ControlFlow::Continue(())
     };
     let outcome = run_edit(seq, &edit, &mut progress);
-    bar.finish_and_clear();
+    drop(bar);
     // A field found wrong only once the operator is built (lambda against its stiffness,
     // the solver against the weights) is named with the file, as the checks before are.
     let mut outcome = match outcome {

@@ -26,14 +26,28 @@ pub fn counted(n: usize, noun: &str) -> String {
 pub struct Spinner(indicatif::ProgressBar);
 
 impl Spinner {
-    /// Starts a spinner reading `what`.
+    /// Starts a spinner reading `what [elapsed]`.
     pub fn new(what: &str) -> Self {
-        let bar = indicatif::ProgressBar::new_spinner();
-        let style = indicatif::ProgressStyle::with_template(&format!("{{spinner}} {what} [{{elapsed}}]"))
+        Self::start(indicatif::ProgressBar::new_spinner(), &format!("{what} [{{elapsed}}]"))
+    }
+
+    /// Starts a spinner reading `what [elapsed] count`, where `count` may show the
+    /// position ([`Spinner::set_position`]) as `{pos}` and `len` as `{len}`.
+    pub fn counting(what: &str, count: &str, len: u64) -> Self {
+        Self::start(indicatif::ProgressBar::new(len), &format!("{what} [{{elapsed}}] {count}"))
+    }
+
+    fn start(bar: indicatif::ProgressBar, template: &str) -> Self {
+        let style = indicatif::ProgressStyle::with_template(&format!("{{spinner}} {template}"))
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner());
         bar.set_style(style);
         bar.enable_steady_tick(std::time::Duration::from_millis(200));
         Spinner(bar)
+    }
+
+    /// Moves the position [`Spinner::counting`] shows.
+    pub fn set_position(&self, pos: u64) {
+        self.0.set_position(pos);
     }
 }
 
