@@ -41,6 +41,14 @@ fn digits(s: &str) -> bool {
     !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit())
 }
 
+/// The vertex count run into the keyword, `490` of `OFF490` (ModelNet's OFF files lack
+/// that line break): digits after the keyword are no keyword of Geomview's (its
+/// dimension prefix, `4OFF`, stands before it), so they can only be the count.
+fn count_run_into_keyword(h: &str) -> Option<&str> {
+    let end = h.find("OFF")? + 3;
+    (is_off_header(&h[..end]) && digits(&h[end..])).then(|| &h[end..])
+}
+
 /// Parses OFF text; `path` only names the file in errors.
 pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     let mut t = Tokens::new(text, 1, Some('#'));
@@ -54,24 +62,19 @@ pub fn parse_off(text: &str, path: &Path) -> Result<RawMesh, IoError> {
     };
     // The keyword is optional (Geomview: "recommended but optional, as many existing
     // files lack this keyword"): a file may start with its counts.
-    let nv = match t.next_token() {
-        Some(h) if is_off_header(h) => {
+    let head = t.next_token();
+    let nv = match (head, head.and_then(count_run_into_keyword)) {
+        (Some(h), _) if is_off_header(h) => {
             if t.peek_on_line() == Some("BINARY") {
                 return Err(err(&t, format!("'{h} BINARY': binary OFF is not read; write the mesh as OFF text")));
             }
             count(&mut t, "vertex")?
         }
-        // The keyword run into the vertex count, `OFF490 518 0`, as the OFF files of
-        // ModelNet have it: the digits after the keyword are no keyword of Geomview's
-        // (its dimension prefix, `4OFF`, stands before it), so they can only be the count.
-        Some(h) if h.find("OFF").is_some_and(|i| is_off_header(&h[..i + 3]) && digits(&h[i + 3..])) => {
-            let i = h.find("OFF").map_or(0, |i| i + 3);
-            parse_count(&t, &h[i..], "vertex")?
-        }
-        Some(h) if h.ends_with("OFF") && (h.contains('4') || h.contains('n')) => {
+        (_, Some(n)) => parse_count(&t, n, "vertex")?,
+        (Some(h), _) if h.ends_with("OFF") && (h.contains('4') || h.contains('n')) => {
             return Err(err(&t, format!("'{h}': only 3D OFF files are read (no 4OFF / nOFF)")))
         }
-        Some(h) if digits(h) => parse_count(&t, h, "vertex")?,
+        (Some(h), _) if digits(h) => parse_count(&t, h, "vertex")?,
         _ => {
             let message = "the file must start with 'OFF' (or COFF, NOFF, STOFF, ...) or its counts".into();
             return Err(err(&t, message));
