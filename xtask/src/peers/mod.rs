@@ -29,7 +29,7 @@ pub(crate) enum Part {
 
 /// Timed triples per case: libigl's K calls, ours on 1 thread, ours on 2, one after
 /// the other in an order that rotates, each timed run after an untimed one of its own.
-const ASSEMBLY_PAIRS: usize = 15;
+const ASSEMBLY_TRIPLES: usize = 15;
 
 /// Untimed runs of each side before the triples (the first build pays the page faults).
 const ASSEMBLY_WARM_UP: usize = 2;
@@ -40,7 +40,7 @@ const ASSEMBLY_WARM_UP: usize = 2;
 /// present) and a generated 19-frame ellipsoid of 10,242 vertices. Writes
 /// `target/peers/assembly.json` and prints a table with the ratios. Both sides run as
 /// timing servers (`--serve`: their data loaded once, one timing per request), and
-/// each ratio is the median of [`ASSEMBLY_PAIRS`] timings taken back to back, so that
+/// each ratio is the median of [`ASSEMBLY_TRIPLES`] timings taken back to back, so that
 /// both sides of a ratio see the same phase of a noisy machine. Then, where asked,
 /// the ARAP and solver peers (which use the ellipsoid written here).
 pub(crate) fn peers(part: Part) -> ExitCode {
@@ -97,7 +97,7 @@ pub(crate) fn peers(part: Part) -> ExitCode {
             }
         }
         // Per triple: igl's time, and ours on 1 and 2 threads.
-        let triples: Vec<[f64; 3]> = (0..ASSEMBLY_PAIRS)
+        let triples: Vec<[f64; 3]> = (0..ASSEMBLY_TRIPLES)
             .map(|i| {
                 let mut t = [f64::NAN; 3];
                 for j in 0..3 {
@@ -127,8 +127,8 @@ pub(crate) fn peers(part: Part) -> ExitCode {
     drop((ours, igl));
     write_json_array(&out.join("assembly.json"), &json);
     println!(
-        "(medians of {ASSEMBLY_PAIRS} timings of each, taken in turn in a rotating order, each after an untimed \
-         run of its own; a ratio is the median of the {ASSEMBLY_PAIRS} ratios; written to {})",
+        "(medians of {ASSEMBLY_TRIPLES} timings of each, taken in turn in a rotating order, each after an untimed \
+         run of its own; a ratio is the median of the {ASSEMBLY_TRIPLES} ratios; written to {})",
         out.join("assembly.json").display()
     );
     if matches!(part, Part::All | Part::Arap) {
