@@ -1,7 +1,7 @@
 //! faer's sparse Cholesky with a chosen ordering and a symbolic/numeric split.
 
 use crate::matrix::same_pattern;
-use crate::{nested_dissection, BlockTriError, Ordering, ShapeError};
+use crate::{memory, nested_dissection, BlockTriError, Ordering, ShapeError};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::supernodal::SupernodalLltRef;
@@ -138,8 +138,21 @@ impl CholeskySymbolic {
         matches!(self.inner.raw(), SymbolicCholeskyRaw::Supernodal(_))
     }
 
-    /// Numeric factorisation of a matrix with the analysed pattern.
+    /// The bytes a numeric factorisation allocates: the factor's values and faer's
+    /// workspace (what [`Self::factorise`] checks with [`memory::ensure`]).
+    pub fn factorisation_bytes(&self) -> u64 {
+        let params = Default::default();
+        let scratch = self.inner.factorize_numeric_llt_scratch::<f64>(factorisation_parallelism(), params);
+        memory::times(self.factor_len(), size_of::<f64>()).saturating_add(scratch.size_bytes() as u64)
+    }
+
+    /// Numeric factorisation of a matrix with the analysed pattern; refused up front
+    /// ([`BlockTriError::OutOfMemory`]) where [`Self::factorisation_bytes`] is more than
+    /// the memory available.
     pub fn factorise(&self, a: SparseColMatRef<'_, usize, f64>) -> Result<CholeskyFactor, BlockTriError> {
+        memory::ensure(self.factorisation_bytes(), || {
+            format!("the sparse Cholesky factor of {} unknowns ({} entries)", self.dim(), self.factor_len())
+        })?;
         let mut factor = CholeskyFactor { symbolic: self.clone(), values: vec![0.0; self.factor_len()] };
         factor.refactorise(a)?;
         Ok(factor)

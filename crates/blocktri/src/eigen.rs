@@ -40,7 +40,7 @@
 
 use crate::matrix::without_slack;
 use crate::scaling::{exponent, largest_magnitude, power_of_four_below, scale_by_power_of_two, scaled_by_power_of_two};
-use crate::{BlockTriError, DirectSolver, Factorisation, Ordering, ShapeError};
+use crate::{memory, BlockTriError, CholeskySymbolic, DirectSolver, Factorisation, Ordering, ShapeError};
 use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
 use faer::{get_global_parallelism, Accum, Mat, MatRef, Side};
@@ -169,18 +169,37 @@ fn lowest_of_pencil(
 ) -> Result<EigenPairs, BlockTriError> {
     let n = w.nrows();
     let sigma = options.shift.unwrap_or(-1e-8 * pencil_scale(w, mass).max(f64::MIN_POSITIVE));
-    let factor = DirectSolver::new(&shifted(w, mass, sigma)?, &Ordering::NestedDissection, Factorisation::Supernodal)?;
     let locked = locked_constant(w, mass);
     let k = options.count - usize::from(!locked.is_empty());
-    if k == 0 {
-        // Only the constant pair was asked for (the count was 1 and it is locked).
-        return polish(w, mass, &factor, Mat::from_fn(n, 1, |i, _| locked[i]), options.count, sigma, 0, 0);
-    }
     let space = n - usize::from(!locked.is_empty());
     let m = options.krylov_dimension.unwrap_or((2 * k + 20).max(k + 60)).max(k + 2).min(space);
     // Every residual block must fit in the space left (m + p <= space); where it would
     // not (a small pencil), one vector at a time, the last residual then ~0 with m = space.
-    let p = if m + BLOCK.min(m - k) <= space { BLOCK.min(m - k) } else { 1 };
+    let p = if k == 0 {
+        1
+    } else if m + BLOCK.min(m - k) <= space {
+        BLOCK.min(m - k)
+    } else {
+        1
+    };
+    let a = shifted(w, mass, sigma)?;
+    let symbolic = CholeskySymbolic::analyse(a.symbolic(), &Ordering::NestedDissection, Factorisation::Supernodal)?;
+    // Checked for the factor and the basis together, before the factorisation's time.
+    let vectors = if k == 0 { 3 } else { krylov_vectors(k, m, p) };
+    let needed = symbolic.factorisation_bytes().saturating_add(memory::times(n, vectors * size_of::<f64>()));
+    memory::ensure(needed, || {
+        format!(
+            "shift-invert Lanczos on {n} unknowns (a sparse Cholesky factor of {} entries, and {vectors} vectors \
+             for the Krylov basis and its work)",
+            symbolic.factor_len()
+        )
+    })?;
+    let factor = DirectSolver::from(symbolic.factorise(a.as_ref())?);
+    drop(a);
+    if k == 0 {
+        // Only the constant pair was asked for (the count was 1 and it is locked).
+        return polish(w, mass, &factor, Mat::from_fn(n, 1, |i, _| locked[i]), options.count, sigma, 0, 0);
+    }
     let keep = ((k + m) / 2).min(m - p);
     let mut lanczos = Lanczos::new(&factor, mass, &locked, m, p);
     let mut restart = 0;
@@ -212,6 +231,16 @@ fn lowest_of_pencil(
         lanczos.thick_restart(&ritz, keep);
         restart += 1;
     }
+}
+
+/// The most vectors of length `n` that the eigensolver holds at once for `k` pairs, a
+/// basis of `m` and blocks of `p`: the basis and its residual block, with a Lanczos
+/// step's block and its Gram-Schmidt copies beside it, or the polish's span (at most
+/// `k + 16` wide, two blocks of it beside the basis it came from, three once it is
+/// dropped).
+fn krylov_vectors(k: usize, m: usize, p: usize) -> usize {
+    let wider = k + k.min(16) + 1;
+    (m + 4 * p).max(m + p + 2 * wider).max(3 * wider)
 }
 
 /// The pencil's scale, `max_j |W_jj| / M_jj` (for a positive semidefinite `W`, the

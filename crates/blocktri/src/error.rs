@@ -1,3 +1,4 @@
+use crate::memory::{Bytes, MemorySource};
 use thiserror::Error;
 
 /// Why a block-tridiagonal computation could not be carried out.
@@ -119,6 +120,24 @@ pub enum BlockTriError {
     /// The fill-reducing ordering failed.
     #[error("ordering failed: {0}")]
     Ordering(String),
+    /// A solve would need more memory than it may take ([`crate::memory`]).
+    #[error(
+        "{what} would take {} of memory, more than the {} available ({limited_by})",
+        Bytes(*needed), Bytes(*available)
+    )]
+    OutOfMemory {
+        /// What needs it, in words ("the sparse Cholesky factor of 1966176 unknowns").
+        what: String,
+        /// Its estimate, in bytes.
+        needed: u64,
+        /// The bytes available.
+        available: u64,
+        /// Where that figure came from.
+        limited_by: MemorySource,
+    },
+    /// [`crate::memory::LIMIT_VARIABLE`] is set to something that is not a size.
+    #[error("SPACETIME_MEMORY_LIMIT is '{0}', not a size: bytes, or a number with a unit (500M, 8G, 8GB)")]
+    MemoryLimit(String),
 }
 
 /// Sizes that do not fit together, in [`BlockTriError::Shape`].

@@ -3,8 +3,8 @@
 
 use crate::pcg::{apply_corrected_in_a_copy, finish_blocks, Correction, Finish};
 use crate::{
-    BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, InterleavedCholesky, Ordering,
-    Precision, Preconditioner, ShapeError,
+    memory, BlockTriError, BlockTridiagonal, CholeskyFactor, CholeskySymbolic, Factorisation, InterleavedCholesky,
+    Ordering, Precision, Preconditioner, ShapeError,
 };
 use faer::reborrow::{IntoConst, Reborrow, ReborrowMut};
 use faer::{ColRef, MatMut, MatRef};
@@ -86,8 +86,10 @@ impl FrameFactors {
         );
         let (nd, (amd, early)) = (nd?, amd?);
         if !amd.fills_less_than(&nd) {
+            drop(early);
             return Self::with_symbolic(a, &nd, &Ordering::LeastFill);
         }
+        ensure_room(a, &amd)?;
         let mut factors = early.into_iter().collect::<Result<Vec<_>, _>>()?;
         let rest = (factors.len()..a.num_blocks())
             .into_par_iter()
@@ -105,6 +107,7 @@ impl FrameFactors {
         symbolic: &CholeskySymbolic,
         ordering: &Ordering,
     ) -> Result<Self, BlockTriError> {
+        ensure_room(a, symbolic)?;
         let factors = (0..a.num_blocks())
             .into_par_iter()
             .map(|k| factor_frame(a, k, symbolic, ordering))
@@ -272,6 +275,20 @@ fn in_order(k_count: usize, results: impl IntoIterator<Item = (usize, Vec<f64>)>
         ordered[k] = result;
     }
     ordered
+}
+
+/// Refuses ([`BlockTriError::OutOfMemory`]) frame factors of `symbolic`'s size that
+/// would not fit in the memory available: every frame's kept copy (at most 8 bytes an
+/// entry, its single-precision value and its row index, and 16 a row) and one
+/// double-precision factorisation in flight per thread.
+fn ensure_room(a: &BlockTridiagonal, symbolic: &CholeskySymbolic) -> Result<(), BlockTriError> {
+    let (n, entries) = (symbolic.dim(), symbolic.factor_nnz());
+    let kept = memory::times(entries, 8).saturating_add(memory::times(n, 16));
+    let in_flight = symbolic.factorisation_bytes().saturating_mul(rayon::current_num_threads() as u64);
+    let needed = kept.saturating_mul(a.num_blocks() as u64).saturating_add(in_flight);
+    memory::ensure(needed, || {
+        format!("the factors of {} frames of {n} unknowns (about {entries} entries each)", a.num_blocks())
+    })
 }
 
 /// The factor of diagonal block `k`: with `symbolic` where the block has its pattern,

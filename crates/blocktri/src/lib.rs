@@ -47,6 +47,7 @@ mod fastdiag;
 mod frames;
 mod lanes;
 mod matrix;
+pub mod memory;
 mod meurant;
 pub mod model;
 mod ordering;

@@ -149,6 +149,13 @@ impl DirectSolver {
     }
 }
 
+impl From<CholeskyFactor> for DirectSolver {
+    /// The solver on a factor already made (its analysis checked first, for instance).
+    fn from(factor: CholeskyFactor) -> Self {
+        Self { factor }
+    }
+}
+
 impl Solver for DirectSolver {
     fn dim(&self) -> usize {
         self.factor.symbolic().dim()
@@ -206,14 +213,28 @@ impl<P: Preconditioner> Solver for PcgOrDirect<P> {
 
     fn solve(&self, b: MatRef<'_, f64>, mut x: MatMut<'_, f64>) -> Result<SolveInfo, BlockTriError> {
         match self.pcg.solve(b, x.rb_mut()) {
-            Err(BlockTriError::Breakdown { iteration: iterations, .. })
-            | Err(BlockTriError::NotConverged { iterations, .. }) => {
+            Err(
+                stopped @ (BlockTriError::Breakdown { iteration: iterations, .. }
+                | BlockTriError::NotConverged { iterations, .. }),
+            ) => {
                 let direct = self.direct.get_or_init(|| {
                     DirectSolver::new(
                         &self.pcg.matrix().to_sparse(),
                         &Ordering::NestedDissection,
                         Factorisation::Supernodal,
                     )
+                    .map_err(|e| match e {
+                        // Both causes: the direct solve was the way out of PCG's failure.
+                        BlockTriError::OutOfMemory { what, needed, available, limited_by } => {
+                            BlockTriError::OutOfMemory {
+                                what: format!("{stopped}; the direct solve instead, {what},"),
+                                needed,
+                                available,
+                                limited_by,
+                            }
+                        }
+                        other => other,
+                    })
                 });
                 let info = direct.as_ref().map_err(Clone::clone)?.solve(b, x)?;
                 Ok(SolveInfo { iterations, direct_fallback: true, ..info })

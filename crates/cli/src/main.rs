@@ -9,7 +9,7 @@ use std::process::ExitCode;
 /// Process temporally coherent mesh sequences (K frames of one triangle mesh).
 #[derive(Parser)]
 #[command(name = "spacetime", version, about, long_about = None,
-    after_help = "Examples:\n  spacetime fixture bar --frames 5 --out bar/\n  spacetime info bar/ --json\n\nNo command ever replaces an input (checked through links, .. and hard links) or anything\nbut a regular file; a command's outputs are written whole or not at all, Ctrl-C included;\nvalues out of range (coordinates beyond 1e100, time steps whose measures would overflow)\nare refused. Errors are one line, exit code 1. The guarantees and ranges:\ndocs/file-formats.md.")]
+    after_help = "Examples:\n  spacetime fixture bar --frames 5 --out bar/\n  spacetime info bar/ --json\n\nNo command ever replaces an input (checked through links, .. and hard links) or anything\nbut a regular file; a command's outputs are written whole or not at all, Ctrl-C included;\nvalues out of range (coordinates beyond 1e100, time steps whose measures would overflow)\nare refused, and so is a solve larger than the memory available (SPACETIME_MEMORY_LIMIT\nsets that figure). Errors are one line, exit code 1. The guarantees and ranges:\ndocs/file-formats.md.")]
 struct Cli {
     #[command(subcommand)]
     command: Command,

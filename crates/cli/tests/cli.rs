@@ -536,6 +536,53 @@ fn spectrum_writes_its_files_and_refuses_bad_counts() {
     assert!(!Path::new(o2).exists());
 }
 
+/// A solve larger than the memory it may take is refused before it allocates, in one
+/// line with both figures, and nothing is written: the spectrum's factor and Krylov
+/// basis, a direct smoothing's factor, an edit's frame factors (SPACETIME_MEMORY_LIMIT
+/// standing for a small machine). With room, the same runs succeed; a limit that is not
+/// a size is named.
+#[test]
+fn a_solve_larger_than_the_memory_available_is_refused_up_front() {
+    let d = tempfile::tempdir().unwrap();
+    let seq = fixture(d.path(), "twisting-cylinder", 12);
+    let edit = d.path().join("edit.json");
+    std::fs::write(&edit, r#"{"keyframe": 6, "handles": [{"select": {"vertices": [0]}, "translate": [0.1, 0, 0]}]}"#)
+        .unwrap();
+    let out = d.path().join("out");
+    let out = out.to_str().unwrap();
+    let runs: [(&[&str], &str); 3] = [
+        (
+            &["spectrum", &seq, "--alpha-relative", "1", "--count", "4", "--out", out],
+            "12 frames of 272 vertices are too large for the eigensolver: shift-invert Lanczos on 3264 unknowns",
+        ),
+        (
+            &["smooth", &seq, "--alpha-relative", "1", "--strength", "1", "--solver", "direct", "--out", out],
+            "the sparse Cholesky factor of 3264 unknowns",
+        ),
+        (&["edit", &seq, "--edit", edit.to_str().unwrap(), "--out", out], "the factors of 5 frames of 272 unknowns"),
+    ];
+    let run_with = |limit: &str, args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_spacetime")).args(args).env("SPACETIME_MEMORY_LIMIT", limit).output().unwrap()
+    };
+    for (args, what) in runs {
+        let o = run_with("200k", args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert_eq!(e.lines().count(), 1, "{e}");
+        assert!(
+            e.contains(what) && e.contains("more than the 204.8 kB available (as SPACETIME_MEMORY_LIMIT sets)"),
+            "{e}"
+        );
+        assert!(!Path::new(out).exists(), "{args:?} wrote {out}");
+        let o = run_with("2G", args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        std::fs::remove_dir_all(out).unwrap();
+    }
+    let o = run_with("lots", runs[1].0);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("SPACETIME_MEMORY_LIMIT is 'lots', not a size"), "{}", stderr(&o));
+}
+
 /// An output file's extension names its format: a PNG written as `film.jpg`, binary
 /// glTF as `a.gltf` (the text form) or Matrix Market text as `W.npy` misleads whatever
 /// opens it, so each is refused before any work, and nothing is written. A fitting

@@ -43,3 +43,19 @@ def test_eigs_refuses_a_spectrum_below_the_pencils_rounding(fixture_dir):
     assert "of the 6 lowest eigenvalues lie below" in str(e.value), str(e.value)
     values, _ = spacetime.eigs(spacetime.operator(seq, alpha_relative=1e-6), 6)
     assert values[1] > 0.01
+
+
+def test_eigs_refuses_a_pencil_beyond_the_memory_it_may_take(fixture_dir, monkeypatch):
+    """The factor and the Krylov basis are counted before they are allocated: beyond
+    SPACETIME_MEMORY_LIMIT (standing for a small machine) eigs raises with both figures,
+    instead of the process being killed; with room the same call runs."""
+    op = spacetime.operator(spacetime.read_sequence(fixture_dir("twisting-cylinder", 6)), alpha_relative=1.0)
+    monkeypatch.setenv("SPACETIME_MEMORY_LIMIT", "100k")
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        spacetime.eigs(op, 12)
+    message = str(e.value)
+    assert "shift-invert Lanczos on 1632 unknowns" in message, message
+    assert "more than the 102.4 kB available (as SPACETIME_MEMORY_LIMIT sets)" in message, message
+    monkeypatch.setenv("SPACETIME_MEMORY_LIMIT", "1G")
+    values, _ = spacetime.eigs(op, 12)
+    assert values.shape == (12,)

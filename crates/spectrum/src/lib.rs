@@ -90,6 +90,19 @@ pub enum SpectrumError {
         /// The alpha of `--alpha-relative 1`.
         natural: f64,
     },
+    /// The sequence is too large for the memory available ([`BlockTriError::OutOfMemory`]).
+    #[error(
+        "{frames} frames of {vertices} vertices are too large for the eigensolver: {error}; take fewer frames or \
+         a coarser mesh (its factor fills faster than the frames times the vertices, docs/spectrum.md)"
+    )]
+    TooLarge {
+        /// `K`.
+        frames: usize,
+        /// `V`.
+        vertices: usize,
+        /// The solver's figures.
+        error: BlockTriError,
+    },
     /// A count or time out of range.
     #[error("{option}: {message}")]
     Invalid {
@@ -174,6 +187,9 @@ pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<Eigen
 /// advice, fewer pairs or a larger Krylov basis, is not the cause (the bar at 1e-13
 /// times its natural alpha, 6 pairs).
 fn explain_not_converged(e: SpectrumError, seq: &Sequence, metric: Metric) -> SpectrumError {
+    if let SpectrumError::Solver(error @ BlockTriError::OutOfMemory { .. }) = e {
+        return SpectrumError::TooLarge { frames: seq.n_frames(), vertices: seq.n_vertices(), error };
+    }
     let SpectrumError::Solver(BlockTriError::EigenNotConverged { restarts, residual, tolerance }) = e else {
         return e;
     };
