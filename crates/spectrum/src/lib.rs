@@ -177,7 +177,12 @@ pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<Eigen
     let indptr = w.indptr();
     let symbolic = SymbolicSparseColMatRef::new_checked(n, n, indptr.raw_storage(), None, w.indices());
     let w = SparseColMatRef::new(symbolic, w.data());
-    let pairs = lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() })?;
+    let pairs = lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() }).map_err(|e| match e {
+        error @ BlockTriError::OutOfMemory { .. } => {
+            SpectrumError::TooLarge { frames: op.n_frames(), vertices: op.n_vertices(), error }
+        }
+        other => other.into(),
+    })?;
     check_resolved(&pairs, w, mass, op.alpha())?;
     Ok(pairs)
 }
@@ -187,9 +192,6 @@ pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<Eigen
 /// advice, fewer pairs or a larger Krylov basis, is not the cause (the bar at 1e-13
 /// times its natural alpha, 6 pairs).
 fn explain_not_converged(e: SpectrumError, seq: &Sequence, metric: Metric) -> SpectrumError {
-    if let SpectrumError::Solver(error @ BlockTriError::OutOfMemory { .. }) = e {
-        return SpectrumError::TooLarge { frames: seq.n_frames(), vertices: seq.n_vertices(), error };
-    }
     let SpectrumError::Solver(BlockTriError::EigenNotConverged { restarts, residual, tolerance }) = e else {
         return e;
     };
