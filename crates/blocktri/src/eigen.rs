@@ -83,10 +83,31 @@ pub struct EigenPairs {
     pub constant: Option<usize>,
     /// The shift used.
     pub shift: f64,
-    /// Thick restarts performed.
+    /// Which method computed them.
+    pub method: EigenMethod,
+    /// Thick restarts of shift-invert Lanczos, or steps of LOBPCG.
     pub restarts: usize,
     /// Applications of `T` (each two triangular solves).
     pub solves: usize,
+}
+
+/// The eigensolvers of this crate, by the names reports give.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EigenMethod {
+    /// [`lowest_eigenpairs`]: shift-invert block Lanczos on one sparse factor.
+    ShiftInvertLanczos,
+    /// [`crate::lowest_eigenpairs_preconditioned`]: LOBPCG with the frames' sweep.
+    Lobpcg,
+}
+
+impl EigenMethod {
+    /// `shift-invert-lanczos` or `lobpcg`.
+    pub fn name(self) -> &'static str {
+        match self {
+            EigenMethod::ShiftInvertLanczos => "shift-invert-lanczos",
+            EigenMethod::Lobpcg => "lobpcg",
+        }
+    }
 }
 
 /// Classical Gram-Schmidt of `x` against every vector of `basis` in the `M`-inner
@@ -326,13 +347,7 @@ impl<'a> Lanczos<'a> {
     /// against the locked vector.
     fn new(factor: &'a DirectSolver, mass: &'a [f64], locked: &'a [f64], m: usize, p: usize) -> Self {
         let n = mass.len();
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut random: Box<dyn FnMut() -> f64> = Box::new(move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        });
+        let mut random: Box<dyn FnMut() -> f64> = Box::new(xorshift());
         let mut basis = Mat::<f64>::zeros(n, m + p);
         let start = Mat::<f64>::from_fn(n, p, |_, _| random());
         let locked: Vec<&[f64]> = if locked.is_empty() { Vec::new() } else { vec![locked] };
@@ -434,7 +449,7 @@ fn apply_block(factor: &DirectSolver, mass: &[f64], x: MatRef<'_, f64>) -> Resul
 /// (`Q = W U D^-1/2`, `R = D^1/2 U^T`), all of it twice. A direction whose norm falls
 /// below `1e-14` of the block's largest is an invariant subspace: it is replaced by a
 /// fresh random one, its row of `R` zero.
-fn orthonormalise_block(
+pub(crate) fn orthonormalise_block(
     basis: MatRef<'_, f64>,
     locked: &[&[f64]],
     mass: &[f64],
@@ -605,7 +620,7 @@ fn polish(
     restarts: usize,
     solves: usize,
 ) -> Result<EigenPairs, BlockTriError> {
-    let (n, k) = x.shape();
+    let k = x.ncols();
     let mut y = apply_block(factor, mass, x.as_ref())?;
     drop(x);
     m_orthonormalise(&mut y, mass)?;
@@ -624,14 +639,36 @@ fn polish(
     // The lowest `count` (Rayleigh-Ritz gives them ascending).
     let x = x.subcols(0, count).to_owned();
     values.truncate(count);
-    let w_norm = one_norm(w);
     // One column's W x at a time.
-    let residuals: Vec<f64> = (0..count)
+    let (residuals, constant) = residuals_and_constant(&x, &values, mass, one_norm(w), |v| product(w, v));
+    // The polish applied T once to each of its `k` columns.
+    Ok(EigenPairs {
+        values,
+        vectors: x,
+        residuals,
+        constant,
+        shift: sigma,
+        method: EigenMethod::ShiftInvertLanczos,
+        restarts,
+        solves: solves + k,
+    })
+}
+
+/// Each pair's `|W phi - lambda M phi| / (|W|_1 |phi| + |lambda| |M phi|)`, `W phi` from
+/// `apply`, and the index of the pair whose vector is constant (if any).
+pub(crate) fn residuals_and_constant(
+    x: &Mat<f64>,
+    values: &[f64],
+    mass: &[f64],
+    w_norm: f64,
+    apply: impl Fn(&[f64]) -> Vec<f64>,
+) -> (Vec<f64>, Option<usize>) {
+    let residuals = (0..values.len())
         .map(|j| {
             let (v, lambda) = (x.col_as_slice(j), values[j]);
-            let wv = product(w, v);
+            let wv = apply(v);
             let (mut r2, mut x2, mut b2) = (0.0, 0.0, 0.0);
-            for i in 0..n {
+            for i in 0..v.len() {
                 let mv = mass[i] * v[i];
                 r2 += (wv[i] - lambda * mv).powi(2);
                 x2 += v[i] * v[i];
@@ -641,12 +678,22 @@ fn polish(
         })
         .collect();
     let total_mass: f64 = mass.iter().sum();
-    let constant = (0..count).position(|j| {
+    let constant = (0..values.len()).position(|j| {
         let along: f64 = x.col_as_slice(j).iter().zip(mass).map(|(a, m)| a * m).sum();
         (along.abs() / total_mass.sqrt() - 1.0).abs() < 1e-8
     });
-    // The polish applied T once to each of its `k` columns.
-    Ok(EigenPairs { values, vectors: x, residuals, constant, shift: sigma, restarts, solves: solves + k })
+    (residuals, constant)
+}
+
+/// The fixed pseudo-random stream of the start vectors (xorshift, uniform in `[-0.5, 0.5)`).
+pub(crate) fn xorshift() -> impl FnMut() -> f64 {
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
 }
 
 /// `W Y`, column by column (each product parallel over rows).

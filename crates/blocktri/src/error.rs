@@ -117,6 +117,16 @@ pub enum BlockTriError {
         /// The requested tolerance.
         tolerance: f64,
     },
+    /// LOBPCG stopped before every wanted pair converged.
+    #[error("LOBPCG did not reach the relative residual {tolerance:e} in {steps} steps (reached {residual:e})")]
+    LobpcgNotConverged {
+        /// Steps performed.
+        steps: usize,
+        /// The worst residual of a wanted pair, relative.
+        residual: f64,
+        /// The requested tolerance.
+        tolerance: f64,
+    },
     /// The fill-reducing ordering failed.
     #[error("ordering failed: {0}")]
     Ordering(String),
@@ -289,6 +299,18 @@ pub enum ShapeError {
         count: usize,
         /// The pencil's dimension.
         n: usize,
+    },
+    /// More eigenpairs than LOBPCG's search space (three blocks) leaves room for.
+    #[error(
+        "{count} eigenpairs of a {n} x {n} pencil: LOBPCG finds 1 to {most} (its search space is three blocks of them)"
+    )]
+    LobpcgPairCount {
+        /// Pairs asked for.
+        count: usize,
+        /// The pencil's dimension.
+        n: usize,
+        /// The most it finds.
+        most: usize,
     },
 }
 

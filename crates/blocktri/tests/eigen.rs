@@ -207,3 +207,64 @@ fn pencils_of_extreme_scale_are_solved_scaled() {
         }
     }
 }
+
+/// The Neumann grid Laplacian in time (`grid_in_time` without a shift): eigenvalues
+/// `4 sin^2(pi i / 2s) + 4 sin^2(pi j / 2s) + c (4 sin^2(pi l / 2K))`, the constant first.
+#[test]
+fn lobpcg_finds_the_grid_in_time_spectrum() {
+    use spacetime_blocktri::model::grid_in_time;
+    use spacetime_blocktri::{lowest_eigenpairs_preconditioned, LobpcgOptions};
+    let (side, frames, coupling) = (24, 10, 0.7);
+    let w = grid_in_time(side, frames, coupling, 0.0).unwrap();
+    let n = side * side * frames;
+    let s2 = |i: usize, m: usize| 4.0 * (std::f64::consts::PI * i as f64 / (2 * m) as f64).sin().powi(2);
+    let mut exact: Vec<f64> = (0..side)
+        .flat_map(|i| (0..side).flat_map(move |j| (0..frames).map(move |l| (i, j, l))))
+        .map(|(i, j, l)| s2(i, side) + s2(j, side) + coupling * s2(l, frames))
+        .collect();
+    exact.sort_by(f64::total_cmp);
+    let count = 10;
+    let p =
+        lowest_eigenpairs_preconditioned(&w, &vec![1.0; n], &LobpcgOptions { count, ..Default::default() }).unwrap();
+    assert_eq!(p.values.len(), count);
+    for (j, v) in p.values.iter().enumerate() {
+        assert!((v - exact[j]).abs() <= 1e-9 * exact[count - 1], "lambda_{j} {v} against {}", exact[j]);
+    }
+    assert_eq!(p.constant, Some(0));
+    assert!(p.residuals.iter().all(|r| *r <= 1e-10), "{:?}", p.residuals);
+    let gram = p.vectors.transpose() * &p.vectors;
+    for i in 0..count {
+        for j in 0..count {
+            assert!((gram[(i, j)] - f64::from(u8::from(i == j))).abs() < 1e-10, "{i} {j}: {}", gram[(i, j)]);
+        }
+    }
+    eprintln!("steps {} solves {}", p.restarts, p.solves);
+}
+
+/// A definite block-tridiagonal pencil with uneven masses (nothing locked): LOBPCG's
+/// pairs against a dense solve of `M^-1/2 W M^-1/2`, `M`-orthonormal.
+#[test]
+fn lobpcg_on_a_definite_pencil_with_masses_against_a_dense_solve() {
+    use spacetime_blocktri::model::grid_in_time;
+    use spacetime_blocktri::{lowest_eigenpairs_preconditioned, LobpcgOptions};
+    let w = grid_in_time(9, 7, 2.5, 0.3).unwrap();
+    let n = w.dim();
+    let mass: Vec<f64> = (0..n).map(|i| 0.5 + ((i * 7919) % 101) as f64 / 101.0).collect();
+    let count = 7;
+    let p = lowest_eigenpairs_preconditioned(&w, &mass, &LobpcgOptions { count, ..Default::default() }).unwrap();
+    let a = w.to_dense();
+    let dense = Mat::<f64>::from_fn(n, n, |i, j| a[(i, j)] / (mass[i] * mass[j]).sqrt());
+    let exact = dense.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
+    for j in 0..count {
+        assert!((p.values[j] - exact[j]).abs() <= 1e-9 * exact[count - 1], "{} against {}", p.values[j], exact[j]);
+    }
+    assert_eq!(p.constant, None);
+    for i in 0..count {
+        for j in 0..count {
+            let g: f64 = (0..n).map(|r| p.vectors[(r, i)] * mass[r] * p.vectors[(r, j)]).sum();
+            assert!((g - if i == j { 1.0 } else { 0.0 }).abs() <= 1e-10, "{i} {j}: {g}");
+        }
+    }
+    let e = lowest_eigenpairs_preconditioned(&w, &mass, &LobpcgOptions { count: n / 3 + 1, ..Default::default() });
+    assert_eq!(e.unwrap_err().to_string(), format!("dimension mismatch: {} eigenpairs of a 567 x 567 pencil: LOBPCG finds 1 to 189 (its search space is three blocks of them)", n / 3 + 1));
+}

@@ -553,7 +553,7 @@ fn a_solve_larger_than_the_memory_available_is_refused_up_front() {
     let runs: [(&[&str], &str); 3] = [
         (
             &["spectrum", &seq, "--alpha-relative", "1", "--count", "4", "--out", out],
-            "12 frames of 272 vertices are too large for the eigensolver: shift-invert Lanczos on 3264 unknowns",
+            "12 frames of 272 vertices are too large for the eigensolver: LOBPCG on 3264 unknowns",
         ),
         (
             &["smooth", &seq, "--alpha-relative", "1", "--strength", "1", "--solver", "direct", "--out", out],
@@ -578,6 +578,20 @@ fn a_solve_larger_than_the_memory_available_is_refused_up_front() {
         assert!(o.status.success(), "{args:?}: {}", stderr(&o));
         std::fs::remove_dir_all(out).unwrap();
     }
+    // Where one factor does not fit and LOBPCG does, the spectrum is LOBPCG's, with a note.
+    let o = run_with("4M", runs[0].0);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let note = stderr(&o);
+    assert!(
+        note.starts_with("note: computed by LOBPCG, since one factor was refused: shift-invert Lanczos on 3264")
+            && note.contains("more than the 4.2 MB available")
+            && note.lines().count() == 1,
+        "{note}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(Path::new(out).join("eigenvalues.json")).unwrap()).unwrap();
+    assert_eq!(report["solver"]["method"], "lobpcg", "{report}");
+    assert!(report["solver"]["factor_refused"].as_str().unwrap().contains("would take"), "{report}");
     let o = run_with("lots", runs[1].0);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("SPACETIME_MEMORY_LIMIT is 'lots', not a size"), "{}", stderr(&o));

@@ -54,7 +54,7 @@ def test_eigs_refuses_a_pencil_beyond_the_memory_it_may_take(fixture_dir, monkey
     with pytest.raises(spacetime.SpacetimeError) as e:
         spacetime.eigs(op, 12)
     message = str(e.value)
-    assert "6 frames of 272 vertices are too large for the eigensolver: shift-invert Lanczos on 1632" in message, message
+    assert "6 frames of 272 vertices are too large for the eigensolver: LOBPCG on 1632" in message, message
     assert "more than the 102.4 kB available (as SPACETIME_MEMORY_LIMIT sets)" in message, message
     monkeypatch.setenv("SPACETIME_MEMORY_LIMIT", "1G")
     values, _ = spacetime.eigs(op, 12)

@@ -5,6 +5,7 @@
 //! | item | what |
 //! |---|---|
 //! | [`spectrum`], [`Spectrum`] | the lowest `k` eigenpairs, `M`-orthonormal, the constant one flagged ([`spacetime_blocktri::lowest_eigenpairs`]: shift-invert Lanczos on one sparse Cholesky factor) |
+//! | [`spectrum_by`], [`EigenSolver`] | the same by a chosen eigensolver: one factor, or LOBPCG ([`spacetime_blocktri::lowest_eigenpairs_preconditioned`], memory linear in `K V`), or the first where it fits |
 //! | [`operator_eigenpairs`] | the same for an operator already built, its stiffness borrowed |
 //! | [`heat_kernel_signature`] | `HKS(x, t) = sum_i exp(-lambda_i t) phi_i(x)^2` per vertex and frame |
 //!
@@ -29,8 +30,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 use spacetime_blocktri::faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use spacetime_blocktri::faer::Mat;
-use spacetime_blocktri::{lowest_eigenpairs, pencil_scale, BlockTriError, EigenOptions, EigenPairs};
-use spacetime_dec::{DecError, SpacetimeOperator, Weighting};
+use spacetime_blocktri::{
+    lowest_eigenpairs, lowest_eigenpairs_preconditioned, pencil_scale, BlockTriError, BlockTridiagonal, EigenOptions,
+    EigenPairs, LobpcgOptions,
+};
+use spacetime_dec::{BlockView, DecError, SpacetimeOperator, Weighting};
 use spacetime_geometry::topology::disjoint::union;
 use spacetime_geometry::{Compact, Metric, Sequence};
 use thiserror::Error;
@@ -133,22 +137,55 @@ pub struct Spectrum {
 }
 
 /// What the eigensolver did.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SolverStats {
+    /// `shift-invert-lanczos` or `lobpcg` ([`spacetime_blocktri::EigenMethod::name`]).
+    pub method: &'static str,
     /// The shift.
     pub shift: f64,
-    /// Thick restarts.
+    /// Thick restarts (shift-invert Lanczos) or steps (LOBPCG).
     pub restarts: usize,
-    /// Operator applications (two triangular solves each).
+    /// Operator applications (two triangular solves each), or preconditioned columns.
     pub solves: usize,
+    /// Where [`EigenSolver::Auto`] took LOBPCG: why the one factor was refused.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub factor_refused: Option<String>,
+}
+
+/// Which eigensolver computes a spectrum.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum EigenSolver {
+    /// Shift-invert Lanczos on one sparse factor where the factor and its basis fit in
+    /// the memory available (the faster where it fits), else LOBPCG.
+    #[default]
+    Auto,
+    /// Shift-invert Lanczos on one sparse factor ([`spacetime_blocktri::lowest_eigenpairs`]),
+    /// refused where it does not fit.
+    ShiftInvert,
+    /// LOBPCG preconditioned by the frames' sweep
+    /// ([`spacetime_blocktri::lowest_eigenpairs_preconditioned`]): memory linear in `K V`.
+    Lobpcg,
 }
 
 /// The lowest `count` eigenpairs of `W phi = lambda M phi` for `seq` under `metric`.
 pub fn spectrum(seq: &Sequence, metric: Metric, weighting: Weighting, count: usize) -> Result<Spectrum, SpectrumError> {
     let n = seq.n_frames() * seq.n_vertices();
     check_count(count, n)?;
+    spectrum_by(seq, metric, weighting, count, EigenSolver::Auto)
+}
+
+/// [`spectrum`] by the eigensolver `solver`.
+pub fn spectrum_by(
+    seq: &Sequence,
+    metric: Metric,
+    weighting: Weighting,
+    count: usize,
+    solver: EigenSolver,
+) -> Result<Spectrum, SpectrumError> {
+    let n = seq.n_frames() * seq.n_vertices();
+    check_count(count, n)?;
     let op = SpacetimeOperator::with_weighting(seq, metric, weighting)?;
-    let pairs = operator_eigenpairs(&op, count).map_err(|e| explain_not_converged(e, seq, metric))?;
+    let (pairs, factor_refused) = solve(&op, count, solver).map_err(|e| explain_not_converged(e, seq, metric))?;
     Ok(Spectrum {
         values: pairs.values,
         vectors: pairs.vectors,
@@ -156,7 +193,13 @@ pub fn spectrum(seq: &Sequence, metric: Metric, weighting: Weighting, count: usi
         constant: pairs.constant,
         alpha: metric.alpha(),
         dims: (seq.n_frames(), seq.n_vertices()),
-        stats: SolverStats { shift: pairs.shift, restarts: pairs.restarts, solves: pairs.solves },
+        stats: SolverStats {
+            method: pairs.method.name(),
+            shift: pairs.shift,
+            restarts: pairs.restarts,
+            solves: pairs.solves,
+            factor_refused: factor_refused.map(|e| e.to_string()),
+        },
     })
 }
 
@@ -164,6 +207,24 @@ pub fn spectrum(seq: &Sequence, metric: Metric, weighting: Weighting, count: usi
 /// ([`spectrum`] builds one). `W` is borrowed, not copied: it is symmetric, so its CSR
 /// arrays are its CSC arrays. A vertex of no face (zero mass) is an error naming it.
 pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<EigenPairs, SpectrumError> {
+    operator_eigenpairs_by(op, count, EigenSolver::Auto)
+}
+
+/// [`operator_eigenpairs`] by the eigensolver `solver`.
+pub fn operator_eigenpairs_by(
+    op: &SpacetimeOperator,
+    count: usize,
+    solver: EigenSolver,
+) -> Result<EigenPairs, SpectrumError> {
+    solve(op, count, solver).map(|(pairs, _)| pairs)
+}
+
+/// The pairs, and where [`EigenSolver::Auto`] fell back on LOBPCG, the refusal of the factor.
+fn solve(
+    op: &SpacetimeOperator,
+    count: usize,
+    solver: EigenSolver,
+) -> Result<(EigenPairs, Option<BlockTriError>), SpectrumError> {
     let w = op.stiffness();
     let (n, v) = (w.rows(), op.n_vertices().max(1));
     check_count(count, n)?;
@@ -177,14 +238,34 @@ pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<Eigen
     let indptr = w.indptr();
     let symbolic = SymbolicSparseColMatRef::new_checked(n, n, indptr.raw_storage(), None, w.indices());
     let w = SparseColMatRef::new(symbolic, w.data());
-    let pairs = lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() }).map_err(|e| match e {
+    let too_large = |e: BlockTriError| match e {
         error @ BlockTriError::OutOfMemory { .. } => {
             SpectrumError::TooLarge { frames: op.n_frames(), vertices: op.n_vertices(), error }
         }
         other => other.into(),
-    })?;
+    };
+    let lobpcg = || -> Result<EigenPairs, SpectrumError> {
+        let view = BlockView::new(op.stiffness(), op.pattern()).ok_or(SpectrumError::Invalid {
+            option: "eigensolver",
+            message: "LOBPCG needs a block-tridiagonal W".into(),
+        })?;
+        let (diagonal, off) = view.to_blocks();
+        let blocks = BlockTridiagonal::from_symmetric_blocks(diagonal, off)?;
+        lowest_eigenpairs_preconditioned(&blocks, mass, &LobpcgOptions { count, ..Default::default() })
+            .map_err(too_large)
+    };
+    let (pairs, refused) = match solver {
+        EigenSolver::Lobpcg => (lobpcg()?, None),
+        EigenSolver::ShiftInvert => {
+            (lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() }).map_err(too_large)?, None)
+        }
+        EigenSolver::Auto => match lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() }) {
+            Err(refused @ BlockTriError::OutOfMemory { .. }) => (lobpcg()?, Some(refused)),
+            other => (other.map_err(too_large)?, None),
+        },
+    };
     check_resolved(&pairs, w, mass, op.alpha())?;
-    Ok(pairs)
+    Ok((pairs, refused))
 }
 
 /// A solver that did not converge at an alpha far from the natural one

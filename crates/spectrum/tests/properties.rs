@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, Vector3};
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::{fixtures, Metric, Sequence};
-use spacetime_spectrum::{heat_kernel_signature, spectrum, SpectrumError};
+use spacetime_spectrum::{heat_kernel_signature, spectrum, spectrum_by, EigenSolver, SpectrumError};
 
 /// A jittered icosphere (no symmetry, so no repeated eigenvalues), moving or still.
 fn sphere(frames: usize, moving: bool) -> Sequence {
@@ -107,6 +107,35 @@ fn pairs_are_accurate_and_m_orthonormal() {
         assert!((got - want).abs() <= 1e-10 * dense[29], "{got} against {want}");
     }
     assert!(s.values[0].abs() <= 1e-12 * s.values[29] && s.constant == Some(0));
+}
+
+/// LOBPCG gives a moving sequence's pairs as a dense solve does, `M`-orthonormal, the
+/// constant first, for a sequence of two frames and of six: the method a spectrum too
+/// large for one factor takes.
+#[test]
+fn lobpcg_agrees_with_a_dense_solve() {
+    for frames in [2, 6] {
+        let seq = sphere(frames, true);
+        let metric = Metric::new(2.0).unwrap();
+        let count = 12;
+        let s = spectrum_by(&seq, metric, Weighting::Dec, count, EigenSolver::Lobpcg).unwrap();
+        assert_eq!(s.stats.method, "lobpcg");
+        let op = SpacetimeOperator::new(&seq, metric).unwrap();
+        let mass = op.mass();
+        let w = op.stiffness().to_dense();
+        let dense = pencil_values(&DMatrix::from_fn(w.nrows(), w.ncols(), |i, j| w[[i, j]]), mass);
+        for (got, want) in s.values.iter().zip(&dense) {
+            assert!((got - want).abs() <= 1e-9 * dense[count - 1], "{frames} frames: {got} against {want}");
+        }
+        assert!(s.residuals.iter().all(|r| *r <= 1e-10), "{:?}", s.residuals);
+        for i in 0..count {
+            for j in 0..count {
+                let g: f64 = (0..mass.len()).map(|a| s.vectors[(a, i)] * mass[a] * s.vectors[(a, j)]).sum();
+                assert!((g - f64::from(u8::from(i == j))).abs() <= 1e-10, "<phi_{i}, phi_{j}>_M = {g}");
+            }
+        }
+        assert_eq!(s.constant, Some(0));
+    }
 }
 
 /// The spectrum is covariant under scaling: the sequence scaled by `2^e` with the

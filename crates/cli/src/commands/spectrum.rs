@@ -8,14 +8,14 @@ use npyz::WriterBuilder;
 use serde_json::json;
 use spacetime_geometry::Compact;
 use spacetime_io::{Inputs, Outputs};
-use spacetime_spectrum::{heat_kernel_signature, spectrum};
+use spacetime_spectrum::{heat_kernel_signature, spectrum_by, EigenSolver};
 use spacetime_viz::{line_plot, scalar_strip, Series, YScale};
 use std::path::PathBuf;
 
 /// Arguments of `spacetime spectrum`.
 #[derive(clap::Args)]
 #[command(
-    after_help = "Example:\n  spacetime spectrum ../shared/data/sequences/pcow-60 --alpha-relative 1 --count 20 --hks 0.1,1,10 --out spectrum/\n\nWrites eigenvalues.json (ascending), eigenvectors.npy (float64, (K*V, count), frame-major\nrows, M-orthonormal), spectrum.png, eigenfunctions.png and, with --hks, hks.npy\n((K*V, times)) and hks.png (docs/spectrum.md)."
+    after_help = "Example:\n  spacetime spectrum ../shared/data/sequences/pcow-60 --alpha-relative 1 --count 20 --hks 0.1,1,10 --out spectrum/\n\nWrites eigenvalues.json (ascending), eigenvectors.npy (float64, (K*V, count), frame-major\nrows, M-orthonormal), spectrum.png, eigenfunctions.png and, with --hks, hks.npy\n((K*V, times)) and hks.png (docs/spectrum.md). Where one sparse factor of the whole\nsequence would not fit in memory, LOBPCG computes the pairs instead (a note says so)."
 )]
 pub struct Args {
     #[command(flatten)]
@@ -30,9 +30,33 @@ pub struct Args {
     /// Heat kernel signature times, comma separated (positive, each once, at most 64).
     #[arg(long, value_delimiter = ',', value_parser = number, allow_hyphen_values = true)]
     hks: Vec<f64>,
+    /// Eigensolver: one sparse factor where it fits in memory, else LOBPCG (auto).
+    #[arg(long, value_enum, default_value = "auto")]
+    eigensolver: Eigensolver,
     /// Output directory (created if needed).
     #[arg(long)]
     out: PathBuf,
+}
+
+/// `--eigensolver` (docs/spectrum.md).
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum Eigensolver {
+    /// Shift-invert Lanczos on one sparse factor where the factor fits in the memory available, else LOBPCG.
+    Auto,
+    /// Shift-invert Lanczos on one sparse factor (the faster where it fits; refused where it does not).
+    ShiftInvert,
+    /// LOBPCG preconditioned by the frames' block Gauss-Seidel sweep: memory linear in frames x vertices.
+    Lobpcg,
+}
+
+impl From<Eigensolver> for EigenSolver {
+    fn from(e: Eigensolver) -> Self {
+        match e {
+            Eigensolver::Auto => EigenSolver::Auto,
+            Eigensolver::ShiftInvert => EigenSolver::ShiftInvert,
+            Eigensolver::Lobpcg => EigenSolver::Lobpcg,
+        }
+    }
 }
 
 /// The `.npy` bytes of a `rows x cols` float64 array given by `at(row, col)`, C order.
@@ -76,9 +100,13 @@ pub fn run(args: Args) -> Result<()> {
     let weighting = args.weights.weighting()?;
     let started = std::time::Instant::now();
     let spinner = super::Spinner::new(&format!("the lowest {} eigenpairs", args.count));
-    let s = spectrum(seq, metric, weighting, args.count as usize);
+    let s = spectrum_by(seq, metric, weighting, args.count as usize, args.eigensolver.into());
     drop(spinner);
     let s = s.with_context(|| args.input.seq.display().to_string())?;
+    if let Some(refused) = &s.stats.factor_refused {
+        let line = format!("note: computed by LOBPCG, since one factor was refused: {refused}");
+        eprintln!("{}", spacetime_io::plain_line(&line));
+    }
     let seconds = started.elapsed().as_secs_f64();
     let hks = if args.hks.is_empty() { None } else { Some(heat_kernel_signature(&s, &args.hks)?) };
     check()?;

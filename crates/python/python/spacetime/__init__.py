@@ -436,8 +436,10 @@ def operator(
 def eigs(op: Operator, k: int) -> Tuple[np.ndarray, np.ndarray]:
     """The lowest ``k`` eigenpairs of ``W phi = lambda M phi`` (``op.stiffness``,
     ``op.mass``): shift-invert Lanczos with thick restarts on one sparse Cholesky factor,
-    fully reorthogonalised in the ``M``-inner product; the constant vector (eigenvalue 0)
-    is found exactly. Returns the values ``(k,)`` ascending and the ``M``-orthonormal
+    fully reorthogonalised in the ``M``-inner product, or, where that factor would not fit
+    in the memory available, LOBPCG preconditioned by the frames' block Gauss-Seidel
+    sweep (memory linear in ``K V``); the constant vector (eigenvalue 0) is found
+    exactly. Returns the values ``(k,)`` ascending and the ``M``-orthonormal
     vectors ``(K V, k)``, frame-major rows (docs/spectrum.md). Raises
     :class:`SpacetimeError` where more of them than the pencil has null vectors lie
     below its rounding (``1024 eps`` times its largest ``W_ii / M_ii``: an alpha far from
