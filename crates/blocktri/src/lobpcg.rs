@@ -31,7 +31,7 @@
 //! assert!((pairs.values[1] - temporal).abs() < 1e-9);
 //! ```
 
-use crate::eigen::{orthonormalise_block, residuals_and_constant, xorshift, EigenMethod, EigenOptions, EigenPairs};
+use crate::eigen::{orthonormalise_block, residuals_and_constant, xorshift, EigenMethod, EigenPairs};
 use crate::{
     memory, BlockGaussSeidel, BlockTriError, BlockTridiagonal, Preconditioner, ShapeError, SweepOrder, TwoLevel,
 };
@@ -50,7 +50,7 @@ pub struct LobpcgOptions {
     /// Steps before giving up.
     pub max_iterations: usize,
     /// The shift of the preconditioned matrix `A = W - sigma M`; default `-1e-8` times
-    /// `max_i W_ii / M_ii`, as [`EigenOptions::shift`].
+    /// `max_i W_ii / M_ii`, as [`crate::EigenOptions::shift`].
     pub shift: Option<f64>,
 }
 
@@ -60,18 +60,14 @@ impl Default for LobpcgOptions {
     }
 }
 
-impl From<&EigenOptions> for LobpcgOptions {
-    fn from(o: &EigenOptions) -> Self {
-        Self { count: o.count, shift: o.shift, ..Default::default() }
-    }
-}
-
 /// The lowest `options.count` eigenpairs of `W phi = lambda M phi`, `w` symmetric
 /// positive semidefinite block tridiagonal, `mass` the positive diagonal of `M`, by
 /// preconditioned LOBPCG (module docs). The residuals are those of
 /// [`crate::lowest_eigenpairs`], to `options.tolerance`; the start block is a fixed
 /// pseudo-random one. The pairs' `solves` count the preconditioned columns, and
-/// `restarts` the steps.
+/// `restarts` the steps. The pencil is solved as it is, not scaled into range as
+/// [`crate::lowest_eigenpairs`] scales it: sequences scaled by `2^±300` give the same
+/// pairs, scaled (tested in `spacetime-spectrum`).
 pub fn lowest_eigenpairs_preconditioned(
     w: &BlockTridiagonal,
     mass: &[f64],

@@ -138,6 +138,36 @@ fn lobpcg_agrees_with_a_dense_solve() {
     }
 }
 
+/// LOBPCG too at the ends of the range: the sequence scaled by `2^±300` with its times
+/// has the eigenvalues times `2^-2e` and the vectors times `2^(-3e/2)`, to `1e-12`
+/// (LOBPCG solves the pencil as it is, unscaled: no threshold of it may be absolute).
+#[test]
+fn lobpcg_is_covariant_under_scaling_to_the_ends_of_the_range() {
+    let seq = sphere(4, true);
+    let scaled = |e: i32| {
+        let times = seq.times().iter().map(|t| t * 2f64.powi(e)).collect();
+        seq.scaled_by_power_of_two(e).with_times(times).unwrap()
+    };
+    let metric = Metric::new(1.5).unwrap();
+    let by = |s: &Sequence| spectrum_by(s, metric, Weighting::Dec, 6, EigenSolver::Lobpcg);
+    let reference = by(&seq).unwrap();
+    for e in [-300, 300] {
+        let s = by(&scaled(e)).unwrap_or_else(|err| panic!("2^{e}: {err}"));
+        assert_eq!(s.constant, reference.constant);
+        for j in (0..6).filter(|&j| Some(j) != s.constant) {
+            let want = reference.values[j] * 2f64.powi(-2 * e);
+            assert!((s.values[j] - want).abs() <= 1e-12 * want, "2^{e}: lambda_{j} {} against {want}", s.values[j]);
+            let dot: f64 = (0..s.vectors.nrows()).map(|a| s.vectors[(a, j)] * reference.vectors[(a, j)]).sum();
+            let norms: f64 = (0..s.vectors.nrows()).map(|a| reference.vectors[(a, j)].powi(2)).sum();
+            // The same vector up to sign, scaled.
+            assert!(
+                (dot.abs() / norms - 2f64.powi(-3 * e / 2)).abs() <= 1e-9 * 2f64.powi(-3 * e / 2),
+                "2^{e}: phi_{j}"
+            );
+        }
+    }
+}
+
 /// The spectrum is covariant under scaling: the sequence scaled by `2^e` with the
 /// times, its metric the same, has the eigenvalues times `2^-2e` and the eigenvectors
 /// times `2^(-3e/2)` (the vertex volumes grow as the cube), bit for bit, to coordinates
