@@ -592,6 +592,16 @@ fn a_solve_larger_than_the_memory_available_is_refused_up_front() {
         serde_json::from_str(&std::fs::read_to_string(Path::new(out).join("eigenvalues.json")).unwrap()).unwrap();
     assert_eq!(report["solver"]["method"], "lobpcg", "{report}");
     assert!(report["solver"]["factor_refused"].as_str().unwrap().contains("would take"), "{report}");
+    // --eigensolver shift-invert refuses instead.
+    let mut forced = runs[0].0.to_vec();
+    forced.extend(["--eigensolver", "shift-invert"]);
+    let o = run_with("4M", &forced);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("too large for the eigensolver: shift-invert Lanczos on 3264 unknowns"),
+        "{}",
+        stderr(&o)
+    );
     let o = run_with("lots", runs[1].0);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("SPACETIME_MEMORY_LIMIT is 'lots', not a size"), "{}", stderr(&o));
