@@ -45,6 +45,7 @@ use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
 use faer::{get_global_parallelism, Accum, Mat, MatRef, Side};
 use rayon::prelude::*;
+use std::ops::ControlFlow;
 
 /// What [`lowest_eigenpairs`] computes, and how.
 #[derive(Debug, Clone, PartialEq)]
@@ -110,6 +111,48 @@ impl EigenMethod {
     }
 }
 
+/// Where an eigensolver stands, as its monitor ([`EigenMonitor`]) sees it: after each
+/// block of solves of shift-invert Lanczos, after each step of LOBPCG.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EigenProgress {
+    /// The method running.
+    pub method: EigenMethod,
+    /// Thick restarts (shift-invert Lanczos) or steps (LOBPCG) completed.
+    pub step: usize,
+    /// Solves so far: applications of `T`, or preconditioned columns.
+    pub solves: usize,
+    /// Wanted pairs accepted at the last check (none before the first); the locked
+    /// constant is not counted.
+    pub converged: usize,
+    /// Wanted pairs, the locked constant not counted.
+    pub wanted: usize,
+}
+
+impl std::fmt::Display for EigenProgress {
+    /// `lobpcg step 57: 3 of 8 pairs converged` (`restart` for shift-invert Lanczos).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let step = match self.method {
+            EigenMethod::ShiftInvertLanczos => "restart",
+            EigenMethod::Lobpcg => "step",
+        };
+        let (name, at, converged, wanted) = (self.method.name(), self.step, self.converged, self.wanted);
+        write!(f, "{name} {step} {at}: {converged} of {wanted} pairs converged")
+    }
+}
+
+/// Called by the eigensolvers as they go ([`EigenProgress`]): `Continue` goes on,
+/// `Break` stops with [`BlockTriError::Stopped`] (a progress display, Python's Ctrl-C).
+/// A monitor that always continues changes nothing in the results.
+pub type EigenMonitor<'a> = dyn FnMut(&EigenProgress) -> ControlFlow<()> + 'a;
+
+/// Asks `monitor` whether to go on from `progress`.
+pub(crate) fn heed(monitor: &mut EigenMonitor<'_>, progress: &EigenProgress) -> Result<(), BlockTriError> {
+    match monitor(progress) {
+        ControlFlow::Continue(()) => Ok(()),
+        ControlFlow::Break(()) => Err(BlockTriError::Stopped { method: progress.method, step: progress.step }),
+    }
+}
+
 /// Classical Gram-Schmidt of `x` against every vector of `basis` in the `M`-inner
 /// product: the coefficients `c_i = <v_i, x>_M`, and `x <- x - sum_i c_i v_i`. Both
 /// sweeps go chunk by chunk of the rows, so each chunk of `x` is read once per sweep
@@ -153,6 +196,18 @@ pub fn lowest_eigenpairs(
     mass: &[f64],
     options: &EigenOptions,
 ) -> Result<EigenPairs, BlockTriError> {
+    lowest_eigenpairs_monitored(w, mass, options, &mut |_| ControlFlow::Continue(()))
+}
+
+/// [`lowest_eigenpairs`], telling `monitor` after each block of solves where it stands
+/// and stopping where it says so ([`BlockTriError::Stopped`]). The analysis and the
+/// factorisation come before its first call.
+pub fn lowest_eigenpairs_monitored(
+    w: SparseColMatRef<'_, usize, f64>,
+    mass: &[f64],
+    options: &EigenOptions,
+    monitor: &mut EigenMonitor<'_>,
+) -> Result<EigenPairs, BlockTriError> {
     // Every pass below reads column `j` as `col_ptr[j]..col_ptr[j + 1]`.
     let compact = w.symbolic().col_nnz().map(|_| without_slack(w));
     let w = compact.as_ref().map_or(w, |c| c.as_ref());
@@ -160,7 +215,7 @@ pub fn lowest_eigenpairs(
     let (largest_w, largest_m) = (largest_magnitude(w.val()), largest_magnitude(mass));
     let safe = |v: f64| v == 0.0 || exponent(v).abs() <= SAFE_EXPONENT;
     if safe(largest_w) && safe(largest_m) {
-        return lowest_of_pencil(w, mass, options);
+        return lowest_of_pencil(w, mass, options, monitor);
     }
     // W' = c_w W, M' = c_m M: lambda' = (c_w / c_m) lambda, phi' = phi / sqrt(c_m).
     let (e_w, e_m) = (exponent(power_of_four_below(largest_w)), exponent(power_of_four_below(largest_m)));
@@ -169,7 +224,8 @@ pub fn lowest_eigenpairs(
     let mut m_scaled = mass.to_vec();
     scale_by_power_of_two(&mut m_scaled, e_m);
     let shift = options.shift.map(|s| scaled_by_power_of_two(s, e_w - e_m));
-    let mut pairs = lowest_of_pencil(w_scaled.as_ref(), &m_scaled, &EigenOptions { shift, ..options.clone() })?;
+    let mut pairs =
+        lowest_of_pencil(w_scaled.as_ref(), &m_scaled, &EigenOptions { shift, ..options.clone() }, monitor)?;
     scale_by_power_of_two(&mut pairs.values, e_m - e_w);
     pairs.shift = scaled_by_power_of_two(pairs.shift, e_m - e_w);
     for j in 0..pairs.vectors.ncols() {
@@ -187,6 +243,7 @@ fn lowest_of_pencil(
     w: SparseColMatRef<'_, usize, f64>,
     mass: &[f64],
     options: &EigenOptions,
+    monitor: &mut EigenMonitor<'_>,
 ) -> Result<EigenPairs, BlockTriError> {
     let n = w.nrows();
     let sigma = options.shift.unwrap_or(-1e-8 * pencil_scale(w, mass).max(f64::MIN_POSITIVE));
@@ -224,15 +281,21 @@ fn lowest_of_pencil(
     let keep = ((k + m) / 2).min(m - p);
     let mut lanczos = Lanczos::new(&factor, mass, &locked, m, p);
     let mut restart = 0;
+    let mut progress =
+        EigenProgress { method: EigenMethod::ShiftInvertLanczos, step: 0, solves: 0, converged: 0, wanted: k };
     loop {
-        let residual_coupling = lanczos.fill()?;
+        let residual_coupling = lanczos.fill(&mut |solves| {
+            progress.solves = solves;
+            heed(monitor, &progress)
+        })?;
         let ritz = lanczos.rayleigh_ritz(&residual_coupling)?;
         // The residuals in T cannot go below round-off of its norm, theta_max (the
         // null vector's theta is 1 / -sigma): accepted there too, the eigenvalues
         // then refined by Rayleigh quotients in the pencil itself.
         let floor = 4.0 * f64::EPSILON * ritz.theta.iter().map(|t| t.abs()).fold(0.0, f64::max);
         let accepted = |c: usize| ritz.residual(c) <= (options.tolerance * ritz.theta[c].abs()).max(floor);
-        let converged = ritz.order[..k].iter().all(|&c| accepted(c));
+        progress.converged = ritz.order[..k].iter().filter(|&&c| accepted(c)).count();
+        let converged = progress.converged == k;
         if !converged && restart == options.max_restarts {
             let worst = ritz.order[..k].iter().map(|&c| ritz.residual(c) / ritz.theta[c].abs()).fold(0.0, f64::max);
             return Err(BlockTriError::EigenNotConverged {
@@ -251,6 +314,7 @@ fn lowest_of_pencil(
         }
         lanczos.thick_restart(&ritz, keep);
         restart += 1;
+        progress.step = restart;
     }
 }
 
@@ -358,13 +422,18 @@ impl<'a> Lanczos<'a> {
 
     /// Block Lanczos steps until the basis is full: `T V_j = V C + Q R`, the last Q
     /// (M-orthogonal to the whole basis) the residual block of `T V = V H + Q R E^T`.
-    /// Returns that last `R`.
-    fn fill(&mut self) -> Result<Mat<f64>, BlockTriError> {
+    /// Returns that last `R`. `after_block` hears the solves so far after each block and
+    /// may stop the process.
+    fn fill(
+        &mut self,
+        after_block: &mut dyn FnMut(usize) -> Result<(), BlockTriError>,
+    ) -> Result<Mat<f64>, BlockTriError> {
         let p = self.p;
         loop {
             let block = self.len - p;
             let tv = apply_block(self.factor, self.mass, self.basis.subcols(block, p))?;
             self.solves += p;
+            after_block(self.solves)?;
             let (c, r, q) =
                 orthonormalise_block(self.basis.subcols(0, self.len), &self.locked, self.mass, tv, &mut self.random);
             self.h.submatrix_mut(0, block, self.len, p).copy_from(&c);

@@ -127,6 +127,14 @@ pub enum BlockTriError {
         /// The requested tolerance.
         tolerance: f64,
     },
+    /// The caller's monitor ([`crate::EigenMonitor`]) stopped the eigensolver.
+    #[error("{} was stopped by its caller after {step} of its steps", method.name())]
+    Stopped {
+        /// The method stopped.
+        method: crate::EigenMethod,
+        /// Its restarts (shift-invert Lanczos) or steps (LOBPCG) completed.
+        step: usize,
+    },
     /// The fill-reducing ordering failed.
     #[error("ordering failed: {0}")]
     Ordering(String),

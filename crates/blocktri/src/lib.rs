@@ -60,7 +60,10 @@ mod sums;
 
 pub use cholesky::{CholeskyFactor, CholeskySymbolic, Factorisation};
 pub use coarse::{BlockConstants, TwoLevel};
-pub use eigen::{lowest_eigenpairs, pencil_scale, EigenMethod, EigenOptions, EigenPairs};
+pub use eigen::{
+    lowest_eigenpairs, lowest_eigenpairs_monitored, pencil_scale, EigenMethod, EigenMonitor, EigenOptions, EigenPairs,
+    EigenProgress,
+};
 pub use error::{BlockTriError, BreakdownCause, ShapeError};
 pub use fastdiag::{separable_matrix, FastDiagonalisation};
 pub use frames::{BlockGaussSeidel, BlockJacobi, FrameFactors, SweepOrder};

@@ -20,18 +20,27 @@
 //!
 //! ```
 //! use spacetime_blocktri::model::grid_in_time;
-//! use spacetime_blocktri::{lowest_eigenpairs_preconditioned, LobpcgOptions};
+//! use spacetime_blocktri::{lowest_eigenpairs_preconditioned, EigenProgress, LobpcgOptions};
+//! use std::ops::ControlFlow;
 //! // 8 frames of a 6 x 6 grid's Laplacian, joined in time: the constant first, then
 //! // the lowest temporal mode, 0.5 (2 - 2 cos(pi / 8)).
 //! let w = grid_in_time(6, 8, 0.5, 0.0).unwrap();
 //! let options = LobpcgOptions { count: 2, ..Default::default() };
-//! let pairs = lowest_eigenpairs_preconditioned(&w, &vec![1.0; w.dim()], &options).unwrap();
+//! let mut steps = 0;
+//! let mut count_steps = |_: &EigenProgress| {
+//!     steps += 1;
+//!     ControlFlow::Continue(())
+//! };
+//! let pairs = lowest_eigenpairs_preconditioned(&w, &vec![1.0; w.dim()], &options, &mut count_steps).unwrap();
+//! assert_eq!(steps, pairs.restarts);
 //! assert_eq!(pairs.constant, Some(0));
 //! let temporal = 0.5 * (2.0 - 2.0 * (std::f64::consts::PI / 8.0).cos());
 //! assert!((pairs.values[1] - temporal).abs() < 1e-9);
 //! ```
 
-use crate::eigen::{orthonormalise_block, residuals_and_constant, xorshift, EigenMethod, EigenPairs};
+use crate::eigen::{
+    heed, orthonormalise_block, residuals_and_constant, xorshift, EigenMethod, EigenMonitor, EigenPairs, EigenProgress,
+};
 use crate::{
     memory, BlockGaussSeidel, BlockTriError, BlockTridiagonal, Preconditioner, ShapeError, SweepOrder, TwoLevel,
 };
@@ -67,11 +76,14 @@ impl Default for LobpcgOptions {
 /// pseudo-random one. The pairs' `solves` count the preconditioned columns, and
 /// `restarts` the steps. The pencil is solved as it is, not scaled into range as
 /// [`crate::lowest_eigenpairs`] scales it: sequences scaled by `2^±300` give the same
-/// pairs, scaled (tested in `spacetime-spectrum`).
+/// pairs, scaled (tested in `spacetime-spectrum`). `monitor` hears each step that does
+/// not finish (minutes at the sizes this is for) and may stop the run
+/// ([`BlockTriError::Stopped`]); `&mut |_| ControlFlow::Continue(())` runs it to the end.
 pub fn lowest_eigenpairs_preconditioned(
     w: &BlockTridiagonal,
     mass: &[f64],
     options: &LobpcgOptions,
+    monitor: &mut EigenMonitor<'_>,
 ) -> Result<EigenPairs, BlockTriError> {
     let n = w.dim();
     if mass.len() != n {
@@ -131,6 +143,8 @@ pub fn lowest_eigenpairs_preconditioned(
         if worst <= options.tolerance {
             return finish(w, mass, &x, k, constant.then_some(ones.as_ref()), w_norm, sigma, step, solves);
         }
+        let converged = residuals[..k].iter().filter(|&&r| r <= options.tolerance).count();
+        heed(monitor, &EigenProgress { method: EigenMethod::Lobpcg, step, solves, converged, wanted: k })?;
         if step == options.max_iterations {
             break;
         }

@@ -4,6 +4,12 @@
 use faer::sparse::{SparseColMat, Triplet};
 use faer::Mat;
 use spacetime_blocktri::{lowest_eigenpairs, EigenOptions};
+use std::ops::ControlFlow;
+
+/// A monitor that lets the eigensolver run to the end.
+fn to_the_end(_: &spacetime_blocktri::EigenProgress) -> ControlFlow<()> {
+    ControlFlow::Continue(())
+}
 
 /// The path graph of `n` vertices, each edge weighted `w`, plus `shift` on the diagonal.
 fn path(n: usize, shift: f64) -> SparseColMat<usize, f64> {
@@ -224,8 +230,13 @@ fn lobpcg_finds_the_grid_in_time_spectrum() {
         .collect();
     exact.sort_by(f64::total_cmp);
     let count = 10;
-    let p =
-        lowest_eigenpairs_preconditioned(&w, &vec![1.0; n], &LobpcgOptions { count, ..Default::default() }).unwrap();
+    let p = lowest_eigenpairs_preconditioned(
+        &w,
+        &vec![1.0; n],
+        &LobpcgOptions { count, ..Default::default() },
+        &mut to_the_end,
+    )
+    .unwrap();
     assert_eq!(p.values.len(), count);
     for (j, v) in p.values.iter().enumerate() {
         assert!((v - exact[j]).abs() <= 1e-9 * exact[count - 1], "lambda_{j} {v} against {}", exact[j]);
@@ -251,7 +262,9 @@ fn lobpcg_on_a_definite_pencil_with_masses_against_a_dense_solve() {
     let n = w.dim();
     let mass: Vec<f64> = (0..n).map(|i| 0.5 + ((i * 7919) % 101) as f64 / 101.0).collect();
     let count = 7;
-    let p = lowest_eigenpairs_preconditioned(&w, &mass, &LobpcgOptions { count, ..Default::default() }).unwrap();
+    let p =
+        lowest_eigenpairs_preconditioned(&w, &mass, &LobpcgOptions { count, ..Default::default() }, &mut to_the_end)
+            .unwrap();
     let a = w.to_dense();
     let dense = Mat::<f64>::from_fn(n, n, |i, j| a[(i, j)] / (mass[i] * mass[j]).sqrt());
     let exact = dense.self_adjoint_eigenvalues(faer::Side::Lower).unwrap();
@@ -265,6 +278,74 @@ fn lobpcg_on_a_definite_pencil_with_masses_against_a_dense_solve() {
             assert!((g - if i == j { 1.0 } else { 0.0 }).abs() <= 1e-10, "{i} {j}: {g}");
         }
     }
-    let e = lowest_eigenpairs_preconditioned(&w, &mass, &LobpcgOptions { count: n / 3 + 1, ..Default::default() });
+    let too_many = LobpcgOptions { count: n / 3 + 1, ..Default::default() };
+    let e = lowest_eigenpairs_preconditioned(&w, &mass, &too_many, &mut to_the_end);
     assert_eq!(e.unwrap_err().to_string(), format!("dimension mismatch: {} eigenpairs of a 567 x 567 pencil: LOBPCG finds 1 to 189 (its search space is three blocks of them)", n / 3 + 1));
+}
+
+/// The monitor hears both solvers as they go: solves growing, steps in order, no more
+/// pairs converged than wanted, the last it heard one step short of the pairs'; a
+/// monitor that breaks stops the run there, with the step it stopped at.
+#[test]
+fn the_monitor_follows_both_solvers_and_stops_them() {
+    use spacetime_blocktri::model::grid_in_time;
+    use spacetime_blocktri::{
+        lowest_eigenpairs_monitored, lowest_eigenpairs_preconditioned, BlockTriError, EigenMethod, EigenProgress,
+        LobpcgOptions,
+    };
+    let w = grid_in_time(12, 6, 0.7, 0.0).unwrap();
+    let n = w.dim();
+    let mass = vec![1.0; n];
+    let sparse = w.to_sparse();
+    let check = |heard: &[EigenProgress], method: EigenMethod, wanted: usize| {
+        assert!(!heard.is_empty());
+        for pair in heard.windows(2) {
+            assert!(pair[1].solves > pair[0].solves && pair[1].step >= pair[0].step, "{pair:?}");
+        }
+        assert!(heard.iter().all(|p| p.method == method && p.wanted == wanted && p.converged <= wanted), "{heard:?}");
+    };
+    // Shift-invert Lanczos through restarts (a basis of 20 for 12 pairs).
+    let options = EigenOptions { count: 12, krylov_dimension: Some(20), ..Default::default() };
+    let mut heard = Vec::new();
+    let pairs = lowest_eigenpairs_monitored(sparse.as_ref(), &mass, &options, &mut |p| {
+        heard.push(*p);
+        ControlFlow::Continue(())
+    })
+    .unwrap();
+    check(&heard, EigenMethod::ShiftInvertLanczos, 11);
+    assert!(pairs.restarts >= 2, "{}", pairs.restarts);
+    assert_eq!(heard.last().unwrap().step, pairs.restarts);
+    assert!(heard.last().unwrap().solves <= pairs.solves);
+    let mut calls = 0;
+    let stopped = lowest_eigenpairs_monitored(sparse.as_ref(), &mass, &options, &mut |p| {
+        calls += 1;
+        if p.step == 1 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    });
+    assert_eq!(stopped.unwrap_err(), BlockTriError::Stopped { method: EigenMethod::ShiftInvertLanczos, step: 1 });
+    assert!(calls > 1);
+    // LOBPCG, one call per step that does not finish.
+    let options = LobpcgOptions { count: 5, ..Default::default() };
+    let mut heard = Vec::new();
+    let pairs = lowest_eigenpairs_preconditioned(&w, &mass, &options, &mut |p| {
+        heard.push(*p);
+        ControlFlow::Continue(())
+    })
+    .unwrap();
+    check(&heard, EigenMethod::Lobpcg, 4);
+    assert_eq!(heard.len(), pairs.restarts);
+    assert!(heard.iter().enumerate().all(|(i, p)| p.step == i));
+    let stopped = lowest_eigenpairs_preconditioned(&w, &mass, &options, &mut |p| {
+        if p.step == 3 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    });
+    let e = stopped.unwrap_err();
+    assert_eq!(e, BlockTriError::Stopped { method: EigenMethod::Lobpcg, step: 3 });
+    assert_eq!(e.to_string(), "lobpcg was stopped by its caller after 3 of its steps");
 }

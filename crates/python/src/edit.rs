@@ -2,11 +2,11 @@
 
 use crate::error::{message, to_py};
 use crate::sequence::PySequence;
+use crate::signals::Signals;
 use numpy::ndarray::Array3;
 use numpy::{IntoPyArray, PyArray3};
 use pyo3::prelude::*;
 use spacetime_arap::{run_edit, ArapError, EditFile, Editor, Progress, ResolvedEdit};
-use std::ops::ControlFlow;
 use std::time::{Duration, Instant};
 
 /// `edit(seq, text, path, progress) -> (frames, report_json)`: the edit file's JSON
@@ -40,31 +40,19 @@ pub fn edit<'py>(
     Ok((frames_array(py, &frames, s.n_vertices())?, report))
 }
 
-/// `run(progress)`, stopped by a signal that Python has a handler for (Ctrl-C's
-/// `KeyboardInterrupt`) at the next iteration: `progress` calls `report`, then checks
-/// for one, attached to the interpreter for that moment (the run itself is not). The
-/// signal's exception is the error then (`Err(Ok(..))`), else the run's (`Err(Err(..))`).
-/// Without this a Ctrl-C waited for the whole edit, minutes on a large one.
+/// `run(progress)`, stopped by a signal that Python has a handler for at the next
+/// iteration ([`Signals`]): `progress` calls `report`, then checks for one. The signal's
+/// exception is the error then (`Err(Ok(..))`), else the run's (`Err(Err(..))`).
 fn until_a_signal<T>(
     mut report: impl FnMut(usize, usize),
     run: impl FnOnce(&mut Progress<'_>) -> Result<T, ArapError>,
 ) -> Result<T, Result<PyErr, ArapError>> {
-    let mut raised = None;
-    let mut each = |i: usize, max: usize| {
+    let mut signals = Signals::default();
+    let outcome = run(&mut |i, max| {
         report(i, max);
-        match Python::attach(|py| py.check_signals()) {
-            Ok(()) => ControlFlow::Continue(()),
-            Err(e) => {
-                raised = Some(e);
-                ControlFlow::Break(())
-            }
-        }
-    };
-    let outcome = run(&mut each);
-    match (outcome, raised) {
-        (Err(ArapError::Stopped), Some(e)) => Err(Ok(e)),
-        (outcome, _) => outcome.map_err(Err),
-    }
+        signals.check()
+    });
+    signals.outcome(outcome, |e| matches!(e, ArapError::Stopped))
 }
 
 /// An edit's error, named with the edit file (`path`) where it is about the file's

@@ -19,6 +19,7 @@ mod error;
 mod files;
 mod operator;
 mod sequence;
+mod signals;
 mod smooth;
 
 pub use error::SpacetimeError;

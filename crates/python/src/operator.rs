@@ -3,11 +3,15 @@
 
 use crate::error::{message, to_py};
 use crate::sequence::PySequence;
+use crate::signals::Signals;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
+use spacetime_blocktri::BlockTriError;
 use spacetime_dec::{SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Metric, Sequence};
+use spacetime_spectrum::{operator_eigenpairs_by, EigenProgress, EigenSolver, SpectrumError};
 use sprs::CsMat;
+use std::time::{Duration, Instant};
 
 /// CSR parts `(data, indices, indptr)`: int32 indices where they fit (so that scipy
 /// keeps the arrays as given), int64 otherwise.
@@ -142,17 +146,39 @@ impl PyOperator {
         csr_parts(py, &CsMat::new((v, v), indptr, indices, data))
     }
 
-    /// `eigs(count) -> (values, vectors)`: the lowest `count` eigenpairs of
-    /// `W phi = lambda M phi` (shift-invert Lanczos on one sparse Cholesky factor),
-    /// values ascending, vectors `(K V, count)`, `M`-orthonormal.
-    fn eigs<'py>(&self, py: Python<'py>, count: usize) -> PyResult<Eigs<'py>> {
+    /// `eigs(count, solver, progress) -> (values, vectors, constant)`: the lowest `count`
+    /// eigenpairs of `W phi = lambda M phi` by `solver` (`auto`, `shift-invert` or
+    /// `lobpcg`, as `spacetime spectrum --eigensolver`), values ascending, vectors
+    /// `(K V, count)`, `M`-orthonormal; `progress` prints where the solver stands to
+    /// standard error every half second. A signal Python has a handler for (Ctrl-C)
+    /// stops it at its next block of solves or step.
+    #[pyo3(signature = (count, solver="auto", progress=false))]
+    fn eigs<'py>(&self, py: Python<'py>, count: usize, solver: &str, progress: bool) -> PyResult<Eigs<'py>> {
         let n = self.op.stiffness().rows();
         if count == 0 || count >= n {
             return Err(message(format!("k must be 1 to {}, got {count}", n.saturating_sub(1))));
         }
+        let solver = match solver {
+            "auto" => EigenSolver::Auto,
+            "shift-invert" => EigenSolver::ShiftInvert,
+            "lobpcg" => EigenSolver::Lobpcg,
+            other => return Err(message(format!("solver must be 'auto', 'shift-invert' or 'lobpcg', got '{other}'"))),
+        };
         let pairs = py
-            .detach(|| spacetime_spectrum::operator_eigenpairs(&self.op, count))
-            .map_err(|e| to_py(&e, self.context.as_deref()))?;
+            .detach(|| {
+                let mut signals = Signals::default();
+                let (started, mut last) = (Instant::now(), Instant::now());
+                let mut monitor = |p: &EigenProgress| {
+                    if progress && last.elapsed() > Duration::from_millis(500) {
+                        eprintln!("spacetime.eigs: {p}, {:.1} s", started.elapsed().as_secs_f64());
+                        last = Instant::now();
+                    }
+                    signals.check()
+                };
+                let outcome = operator_eigenpairs_by(&self.op, count, solver, &mut monitor);
+                signals.outcome(outcome, |e| matches!(e, SpectrumError::Solver(BlockTriError::Stopped { .. })))
+            })
+            .map_err(|e| e.unwrap_or_else(|e| to_py(&e, self.context.as_deref())))?;
         let k = pairs.values.len();
         let (values, columns, constant) = (pairs.values, pairs.vectors, pairs.constant);
         let flat: Vec<f64> = (0..n).flat_map(|i| (0..k).map(move |j| (i, j))).map(|(i, j)| columns[(i, j)]).collect();

@@ -48,3 +48,39 @@ def fixture_dir(tmp_path, cli):
         return out
 
     return make
+
+
+class _Interrupted(Exception):
+    """Raised by the tests' SIGINT handler, in place of KeyboardInterrupt."""
+
+
+@pytest.fixture
+def interrupted_after():
+    """`interrupted_after(seconds, call)`: runs `call()` with a SIGINT sent to this
+    process after `seconds` (from a timer thread); returns (whether the signal's
+    exception ended it, the seconds it took). The handler raises its own exception, so
+    a late signal fails the test, not the session."""
+    import signal
+    import threading
+    import time
+
+    def run(seconds, call):
+        def handler(signum, frame):
+            raise _Interrupted()
+
+        old = signal.signal(signal.SIGINT, handler)
+        timer = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
+        started = time.perf_counter()
+        try:
+            timer.start()
+            try:
+                call()
+                stopped = False
+            except _Interrupted:
+                stopped = True
+            return stopped, time.perf_counter() - started
+        finally:
+            timer.cancel()
+            signal.signal(signal.SIGINT, old)
+
+    return run

@@ -81,38 +81,7 @@ def test_a_refused_solve_leaves_the_editor_usable(fixture_dir):
     assert ra["converged"] and np.array_equal(a, b) and ra["energy"] == rb["energy"]
 
 
-class _Interrupted(Exception):
-    """Raised by the test's SIGINT handler, in place of KeyboardInterrupt."""
-
-
-def _interrupted_after(seconds, call):
-    """Runs `call()` with a SIGINT sent to this process after `seconds` (from a timer
-    thread); returns (its result or the exception it raised, the seconds it took). The
-    handler raises `_Interrupted`, so a late signal fails this test, not the session."""
-    import os
-    import signal
-    import threading
-    import time
-
-    def handler(signum, frame):
-        raise _Interrupted()
-
-    old = signal.signal(signal.SIGINT, handler)
-    timer = threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
-    started = time.perf_counter()
-    try:
-        timer.start()
-        try:
-            out = call()
-        except _Interrupted as e:
-            out = e
-        return out, time.perf_counter() - started
-    finally:
-        timer.cancel()
-        signal.signal(signal.SIGINT, old)
-
-
-def test_ctrl_c_stops_an_edit_at_the_next_iteration(cli, tmp_path):
+def test_ctrl_c_stops_an_edit_at_the_next_iteration(cli, tmp_path, interrupted_after):
     """A signal Python has a handler for (Ctrl-C's KeyboardInterrupt) stops `edit` and
     `Editor.solve` at the next iteration, its exception raised: the run used to finish
     first (the whole edit, minutes on a large one). The stopped solve leaves nothing
@@ -136,12 +105,12 @@ def test_ctrl_c_stops_an_edit_at_the_next_iteration(cli, tmp_path):
     whole = time.perf_counter() - started
     assert report["converged"] and report["iterations"] > 50, report["iterations"]
 
-    stopped, took = _interrupted_after(0.2, lambda: spacetime.edit(seq, edit))
-    assert isinstance(stopped, _Interrupted), "the edit ran to its end"
+    stopped, took = interrupted_after(0.2, lambda: spacetime.edit(seq, edit))
+    assert stopped, "the edit ran to its end"
     assert took < 0.2 + whole / 3, f"stopped after {took:.2f} s; the whole edit takes {whole:.2f} s"
 
-    stopped, took = _interrupted_after(0.2, lambda: editor.solve(target + [0.1, 0.0, 0.0]))
-    assert isinstance(stopped, _Interrupted), "the solve ran to its end"
+    stopped, took = interrupted_after(0.2, lambda: editor.solve(target + [0.1, 0.0, 0.0]))
+    assert stopped, "the solve ran to its end"
     assert took < 0.2 + whole / 3, f"stopped after {took:.2f} s; a whole solve takes {whole:.2f} s"
     again, _ = editor.solve(target)
     assert np.array_equal(again, first)

@@ -59,3 +59,39 @@ def test_eigs_refuses_a_pencil_beyond_the_memory_it_may_take(fixture_dir, monkey
     monkeypatch.setenv("SPACETIME_MEMORY_LIMIT", "1G")
     values, _ = spacetime.eigs(op, 12)
     assert values.shape == (12,)
+
+
+def test_eigs_by_lobpcg_agrees_and_a_wrong_solver_is_named(fixture_dir):
+    """solver="lobpcg" gives the pairs of the factor (to LOBPCG's tolerance, 1e-10
+    relative residual); a solver's name it does not know is named."""
+    op = spacetime.operator(spacetime.read_sequence(fixture_dir("twisting-cylinder", 6)), alpha_relative=1.0)
+    by_factor, _ = spacetime.eigs(op, 8, solver="shift-invert")
+    by_lobpcg, vectors = spacetime.eigs(op, 8, solver="lobpcg")
+    assert np.allclose(by_lobpcg, by_factor, rtol=0, atol=1e-8 * by_factor[-1])
+    assert np.abs(vectors.T @ (op.mass @ vectors) - np.eye(8)).max() <= 1e-10
+    with pytest.raises(spacetime.SpacetimeError, match="solver must be 'auto', 'shift-invert' or 'lobpcg', got 'arpack'"):
+        spacetime.eigs(op, 8, solver="arpack")
+    with pytest.raises(TypeError, match="solver must be 'auto', 'shift-invert' or 'lobpcg', got NoneType"):
+        spacetime.eigs(op, 8, solver=None)
+
+
+def test_ctrl_c_stops_eigs_at_its_next_step(cli, tmp_path, capfd, interrupted_after):
+    """A signal Python has a handler for (Ctrl-C's KeyboardInterrupt) stops eigs at the
+    next step of LOBPCG or block of solves of Lanczos, its exception raised: eigs used
+    to finish first (minutes for LOBPCG on a large sequence). `progress` says where the
+    solver stands every half second."""
+    import time
+
+    out = tmp_path / "sphere"
+    cli("fixture", "wobbling-sphere", "--subdivisions", "4", "--frames", "12", "--out", out)
+    op = spacetime.operator(spacetime.read_sequence(out), alpha_relative=1.0)
+    for solver, count in [("lobpcg", 8), ("shift-invert", 40)]:
+        started = time.perf_counter()
+        values, _ = spacetime.eigs(op, count, solver=solver, progress=True)
+        whole = time.perf_counter() - started
+        assert values.shape == (count,)
+        stopped, took = interrupted_after(whole / 2, lambda: spacetime.eigs(op, count, solver=solver))
+        assert stopped, f"{solver} ran to its end"
+        assert took < whole / 2 + whole / 4, f"{solver} stopped after {took:.2f} s; the whole takes {whole:.2f} s"
+    err = capfd.readouterr().err
+    assert "spacetime.eigs: lobpcg step " in err and " of 7 pairs converged, " in err, err

@@ -5,7 +5,7 @@
 //! | item | what |
 //! |---|---|
 //! | [`spectrum`], [`Spectrum`] | the lowest `k` eigenpairs, `M`-orthonormal, the constant one flagged ([`spacetime_blocktri::lowest_eigenpairs`]: shift-invert Lanczos on one sparse Cholesky factor) |
-//! | [`spectrum_by`], [`EigenSolver`] | the same by a chosen eigensolver: one factor, or LOBPCG ([`spacetime_blocktri::lowest_eigenpairs_preconditioned`], memory linear in `K V`), or the first where it fits |
+//! | [`spectrum_by`], [`EigenSolver`] | the same by a chosen eigensolver: one factor, or LOBPCG ([`spacetime_blocktri::lowest_eigenpairs_preconditioned`], memory linear in `K V`), or the first where it fits; an [`EigenMonitor`] hears it go and may stop it |
 //! | [`operator_eigenpairs`] | the same for an operator already built, its stiffness borrowed |
 //! | [`heat_kernel_signature`] | `HKS(x, t) = sum_i exp(-lambda_i t) phi_i(x)^2` per vertex and frame |
 //!
@@ -31,12 +31,14 @@ use serde::Serialize;
 use spacetime_blocktri::faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use spacetime_blocktri::faer::Mat;
 use spacetime_blocktri::{
-    lowest_eigenpairs, lowest_eigenpairs_preconditioned, pencil_scale, BlockTriError, BlockTridiagonal, EigenOptions,
-    EigenPairs, LobpcgOptions,
+    lowest_eigenpairs_monitored, lowest_eigenpairs_preconditioned, pencil_scale, BlockTriError, BlockTridiagonal,
+    EigenOptions, EigenPairs, LobpcgOptions,
 };
+pub use spacetime_blocktri::{EigenMonitor, EigenProgress};
 use spacetime_dec::{BlockView, DecError, SpacetimeOperator, Weighting};
 use spacetime_geometry::topology::disjoint::union;
 use spacetime_geometry::{Compact, Metric, Sequence};
+use std::ops::ControlFlow;
 use thiserror::Error;
 
 /// Why a spectrum could not be computed.
@@ -171,21 +173,25 @@ pub enum EigenSolver {
 pub fn spectrum(seq: &Sequence, metric: Metric, weighting: Weighting, count: usize) -> Result<Spectrum, SpectrumError> {
     let n = seq.n_frames() * seq.n_vertices();
     check_count(count, n)?;
-    spectrum_by(seq, metric, weighting, count, EigenSolver::Auto)
+    spectrum_by(seq, metric, weighting, count, EigenSolver::Auto, &mut |_| ControlFlow::Continue(()))
 }
 
-/// [`spectrum`] by the eigensolver `solver`.
+/// [`spectrum`] by the eigensolver `solver`, `monitor` told where it stands as it goes
+/// ([`EigenProgress`]: after each block of solves, or each step) and stopping it where
+/// it breaks ([`BlockTriError::Stopped`]).
 pub fn spectrum_by(
     seq: &Sequence,
     metric: Metric,
     weighting: Weighting,
     count: usize,
     solver: EigenSolver,
+    monitor: &mut EigenMonitor<'_>,
 ) -> Result<Spectrum, SpectrumError> {
     let n = seq.n_frames() * seq.n_vertices();
     check_count(count, n)?;
     let op = SpacetimeOperator::with_weighting(seq, metric, weighting)?;
-    let (pairs, factor_refused) = solve(&op, count, solver).map_err(|e| explain_not_converged(e, seq, metric))?;
+    let (pairs, factor_refused) =
+        solve(&op, count, solver, monitor).map_err(|e| explain_not_converged(e, seq, metric))?;
     Ok(Spectrum {
         values: pairs.values,
         vectors: pairs.vectors,
@@ -207,16 +213,18 @@ pub fn spectrum_by(
 /// ([`spectrum`] builds one). `W` is borrowed, not copied: it is symmetric, so its CSR
 /// arrays are its CSC arrays. A vertex of no face (zero mass) is an error naming it.
 pub fn operator_eigenpairs(op: &SpacetimeOperator, count: usize) -> Result<EigenPairs, SpectrumError> {
-    operator_eigenpairs_by(op, count, EigenSolver::Auto)
+    operator_eigenpairs_by(op, count, EigenSolver::Auto, &mut |_| ControlFlow::Continue(()))
 }
 
-/// [`operator_eigenpairs`] by the eigensolver `solver`.
+/// [`operator_eigenpairs`] by the eigensolver `solver`, heard by `monitor` as
+/// [`spectrum_by`] has it.
 pub fn operator_eigenpairs_by(
     op: &SpacetimeOperator,
     count: usize,
     solver: EigenSolver,
+    monitor: &mut EigenMonitor<'_>,
 ) -> Result<EigenPairs, SpectrumError> {
-    solve(op, count, solver).map(|(pairs, _)| pairs)
+    solve(op, count, solver, monitor).map(|(pairs, _)| pairs)
 }
 
 /// The pairs, and where [`EigenSolver::Auto`] fell back on LOBPCG, the refusal of the factor.
@@ -224,6 +232,7 @@ fn solve(
     op: &SpacetimeOperator,
     count: usize,
     solver: EigenSolver,
+    monitor: &mut EigenMonitor<'_>,
 ) -> Result<(EigenPairs, Option<BlockTriError>), SpectrumError> {
     let w = op.stiffness();
     let (n, v) = (w.rows(), op.n_vertices().max(1));
@@ -244,23 +253,22 @@ fn solve(
         }
         other => other.into(),
     };
-    let lobpcg = || -> Result<EigenPairs, SpectrumError> {
+    let lobpcg = |monitor: &mut EigenMonitor<'_>| -> Result<EigenPairs, SpectrumError> {
         let view = BlockView::new(op.stiffness(), op.pattern()).ok_or(SpectrumError::Invalid {
             option: "eigensolver",
             message: "LOBPCG needs a block-tridiagonal W".into(),
         })?;
         let (diagonal, off) = view.to_blocks();
         let blocks = BlockTridiagonal::from_symmetric_blocks(diagonal, off)?;
-        lowest_eigenpairs_preconditioned(&blocks, mass, &LobpcgOptions { count, ..Default::default() })
+        lowest_eigenpairs_preconditioned(&blocks, mass, &LobpcgOptions { count, ..Default::default() }, monitor)
             .map_err(too_large)
     };
+    let options = EigenOptions { count, ..Default::default() };
     let (pairs, refused) = match solver {
-        EigenSolver::Lobpcg => (lobpcg()?, None),
-        EigenSolver::ShiftInvert => {
-            (lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() }).map_err(too_large)?, None)
-        }
-        EigenSolver::Auto => match lowest_eigenpairs(w, mass, &EigenOptions { count, ..Default::default() }) {
-            Err(refused @ BlockTriError::OutOfMemory { .. }) => (lobpcg()?, Some(refused)),
+        EigenSolver::Lobpcg => (lobpcg(monitor)?, None),
+        EigenSolver::ShiftInvert => (lowest_eigenpairs_monitored(w, mass, &options, monitor).map_err(too_large)?, None),
+        EigenSolver::Auto => match lowest_eigenpairs_monitored(w, mass, &options, monitor) {
+            Err(refused @ BlockTriError::OutOfMemory { .. }) => (lobpcg(monitor)?, Some(refused)),
             other => (other.map_err(too_large)?, None),
         },
     };

@@ -6,6 +6,7 @@ use nalgebra::{DMatrix, Vector3};
 use spacetime_dec::{SpacetimeOperator, Weighting};
 use spacetime_geometry::{fixtures, Metric, Sequence};
 use spacetime_spectrum::{heat_kernel_signature, spectrum, spectrum_by, EigenSolver, SpectrumError};
+use std::ops::ControlFlow;
 
 /// A jittered icosphere (no symmetry, so no repeated eigenvalues), moving or still.
 fn sphere(frames: usize, moving: bool) -> Sequence {
@@ -118,7 +119,9 @@ fn lobpcg_agrees_with_a_dense_solve() {
         let seq = sphere(frames, true);
         let metric = Metric::new(2.0).unwrap();
         let count = 12;
-        let s = spectrum_by(&seq, metric, Weighting::Dec, count, EigenSolver::Lobpcg).unwrap();
+        let s =
+            spectrum_by(&seq, metric, Weighting::Dec, count, EigenSolver::Lobpcg, &mut |_| ControlFlow::Continue(()))
+                .unwrap();
         assert_eq!(s.stats.method, "lobpcg");
         let op = SpacetimeOperator::new(&seq, metric).unwrap();
         let mass = op.mass();
@@ -149,7 +152,9 @@ fn lobpcg_is_covariant_under_scaling_to_the_ends_of_the_range() {
         seq.scaled_by_power_of_two(e).with_times(times).unwrap()
     };
     let metric = Metric::new(1.5).unwrap();
-    let by = |s: &Sequence| spectrum_by(s, metric, Weighting::Dec, 6, EigenSolver::Lobpcg);
+    let by = |s: &Sequence| {
+        spectrum_by(s, metric, Weighting::Dec, 6, EigenSolver::Lobpcg, &mut |_| ControlFlow::Continue(()))
+    };
     let reference = by(&seq).unwrap();
     for e in [-300, 300] {
         let s = by(&scaled(e)).unwrap_or_else(|err| panic!("2^{e}: {err}"));

@@ -26,9 +26,10 @@ pub fn counted(n: usize, noun: &str) -> String {
 pub struct Spinner(indicatif::ProgressBar);
 
 impl Spinner {
-    /// Starts a spinner reading `what [elapsed]`.
+    /// Starts a spinner reading `what [elapsed]`, then its message
+    /// ([`Spinner::set_message`]).
     pub fn new(what: &str) -> Self {
-        Self::start(indicatif::ProgressBar::new_spinner(), &format!("{what} [{{elapsed}}]"))
+        Self::start(indicatif::ProgressBar::new_spinner(), &format!("{what} [{{elapsed}}] {{msg}}"))
     }
 
     /// Starts a spinner reading `what [elapsed] count`, where `count` may show the
@@ -43,6 +44,11 @@ impl Spinner {
         bar.set_style(style);
         bar.enable_steady_tick(std::time::Duration::from_millis(200));
         Spinner(bar)
+    }
+
+    /// The message [`Spinner::new`] shows after the time.
+    pub fn set_message(&self, message: String) {
+        self.0.set_message(message);
     }
 
     /// Moves the position [`Spinner::counting`] shows.

@@ -8,8 +8,9 @@ use npyz::WriterBuilder;
 use serde_json::json;
 use spacetime_geometry::Compact;
 use spacetime_io::{Inputs, Outputs};
-use spacetime_spectrum::{heat_kernel_signature, spectrum_by, EigenSolver};
+use spacetime_spectrum::{heat_kernel_signature, spectrum_by, EigenProgress, EigenSolver};
 use spacetime_viz::{line_plot, scalar_strip, Series, YScale};
+use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 /// Arguments of `spacetime spectrum`.
@@ -100,7 +101,11 @@ pub fn run(args: Args) -> Result<()> {
     let weighting = args.weights.weighting()?;
     let started = std::time::Instant::now();
     let spinner = super::Spinner::new(&format!("the lowest {} eigenpairs", args.count));
-    let s = spectrum_by(seq, metric, weighting, args.count as usize, args.eigensolver.into());
+    let mut show = |p: &EigenProgress| {
+        spinner.set_message(p.to_string());
+        ControlFlow::Continue(())
+    };
+    let s = spectrum_by(seq, metric, weighting, args.count as usize, args.eigensolver.into(), &mut show);
     drop(spinner);
     let s = s.with_context(|| args.input.seq.display().to_string())?;
     if let Some(refused) = &s.stats.factor_refused {

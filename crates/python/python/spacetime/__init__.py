@@ -433,21 +433,29 @@ def operator(
     return Operator(inner)
 
 
-def eigs(op: Operator, k: int) -> Tuple[np.ndarray, np.ndarray]:
+def eigs(
+    op: Operator, k: int, *, solver: str = "auto", progress: bool = False
+) -> Tuple[np.ndarray, np.ndarray]:
     """The lowest ``k`` eigenpairs of ``W phi = lambda M phi`` (``op.stiffness``,
-    ``op.mass``): shift-invert Lanczos with thick restarts on one sparse Cholesky factor,
-    fully reorthogonalised in the ``M``-inner product, or, where that factor would not fit
-    in the memory available, LOBPCG preconditioned by the frames' block Gauss-Seidel
-    sweep (memory linear in ``K V``); the constant vector (eigenvalue 0) is found
-    exactly. Returns the values ``(k,)`` ascending and the ``M``-orthonormal
-    vectors ``(K V, k)``, frame-major rows (docs/spectrum.md). Raises
-    :class:`SpacetimeError` where more of them than the pencil has null vectors lie
-    below its rounding (``1024 eps`` times its largest ``W_ii / M_ii``: an alpha far from
-    the natural one), since they would be that rounding, not eigenvalues.
+    ``op.mass``). ``solver`` is ``"shift-invert"`` (Lanczos with thick restarts on one
+    sparse Cholesky factor, fully reorthogonalised in the ``M``-inner product, the faster
+    where that factor fits), ``"lobpcg"`` (preconditioned by the frames' block
+    Gauss-Seidel sweep, memory linear in ``K V``) or ``"auto"``, the first where its
+    factor fits in the memory available, else the second, as ``spacetime spectrum
+    --eigensolver``. The constant vector (eigenvalue 0) is found exactly. Returns the
+    values ``(k,)`` ascending and the ``M``-orthonormal vectors ``(K V, k)``, frame-major
+    rows (docs/spectrum.md). Raises :class:`SpacetimeError` where more of them than the
+    pencil has null vectors lie below its rounding (``1024 eps`` times its largest
+    ``W_ii / M_ii``: an alpha far from the natural one), since they would be that
+    rounding, not eigenvalues. ``progress`` prints where the solver stands to standard
+    error every half second; Ctrl-C stops it at its next block of solves or step.
 
     >>> values, vectors = spacetime.eigs(spacetime.operator(seq, alpha_relative=1.0), 20)  # doctest: +SKIP
     """
-    values, vectors, _ = _inner(op, Operator, "op").eigs(_whole(k, "k"))
+    if not isinstance(solver, str):
+        raise TypeError(f"solver must be 'auto', 'shift-invert' or 'lobpcg', got {type(solver).__name__}")
+    inner = _inner(op, Operator, "op")
+    values, vectors, _ = inner.eigs(_whole(k, "k"), solver, _flag(progress, "progress"))
     return values, vectors
 
 
