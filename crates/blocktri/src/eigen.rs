@@ -43,7 +43,7 @@ use crate::scaling::{exponent, largest_magnitude, power_of_four_below, scale_by_
 use crate::{memory, BlockTriError, CholeskySymbolic, DirectSolver, Factorisation, Ordering, ShapeError};
 use faer::linalg::matmul::matmul;
 use faer::sparse::{SparseColMat, SparseColMatRef, Triplet};
-use faer::{get_global_parallelism, Accum, Mat, MatRef, Side};
+use faer::{get_global_parallelism, Accum, Mat, MatMut, MatRef, Side};
 use rayon::prelude::*;
 use std::ops::ControlFlow;
 
@@ -525,10 +525,38 @@ pub(crate) fn orthonormalise_block(
     mut w: Mat<f64>,
     random: &mut impl FnMut() -> f64,
 ) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
-    let (n, p) = w.shape();
+    let mut scratch = Mat::<f64>::zeros(w.nrows(), w.ncols());
+    let (c, r) = orthonormalise_in_place(basis, locked, mass, w.as_mut(), scratch.as_mut(), random);
+    (c, r, w)
+}
+
+/// Column `j` of `m`, whose rows are contiguous (every block here is a range of the
+/// columns of an owned matrix).
+fn column_mut<'a>(m: &'a mut MatMut<'_, f64>, j: usize) -> &'a mut [f64] {
+    m.as_mut().col_mut(j).try_as_col_major_mut().expect("a block with contiguous rows").as_slice_mut()
+}
+
+/// [`orthonormalise_block`] with `w` turned into `Q` in place, `scratch` (of `w`'s
+/// shape) its work space: `M W`, then `W U` (a block of LOBPCG's on 2 M rows is 250 MB,
+/// mapped and faulted anew at each allocation); returns `(C, R)`.
+pub(crate) fn orthonormalise_in_place(
+    basis: MatRef<'_, f64>,
+    locked: &[&[f64]],
+    mass: &[f64],
+    mut w: MatMut<'_, f64>,
+    mut scratch: MatMut<'_, f64>,
+    random: &mut impl FnMut() -> f64,
+) -> (Mat<f64>, Mat<f64>) {
+    let p = w.ncols();
     let len = basis.ncols();
     let mut c = Mat::<f64>::zeros(len, p);
     let mut r = Mat::<f64>::identity(p, p);
+    let weigh = |scratch: &mut MatMut<'_, f64>, w: MatRef<'_, f64>| {
+        for j in 0..p {
+            let (out, col) = (column_mut(scratch, j), w.col(j));
+            out.iter_mut().zip(col.iter()).zip(mass).for_each(|((o, x), m)| *o = m * x);
+        }
+    };
     let mut redo = false;
     for round in 0..2 {
         // Twice is enough against V; the second round's sweep only where the block was
@@ -536,42 +564,46 @@ pub(crate) fn orthonormalise_block(
         let passes = if round == 0 { 2 } else { usize::from(redo) };
         for _pass in 0..passes {
             for j in 0..p {
-                project_out(locked, mass, w.col_as_slice_mut(j));
+                project_out(locked, mass, column_mut(&mut w, j));
             }
             if len > 0 {
-                let mw = Mat::<f64>::from_fn(n, p, |i, j| mass[i] * w[(i, j)]);
-                let d = basis.transpose() * &mw;
+                weigh(&mut scratch, w.as_ref());
+                let d = basis.transpose() * scratch.as_ref();
                 matmul(w.as_mut(), Accum::Add, basis, &d, -1.0, get_global_parallelism());
                 c = &c + &d * &r;
             }
         }
-        let mw = Mat::<f64>::from_fn(n, p, |i, j| mass[i] * w[(i, j)]);
-        let g = w.transpose() * &mw;
+        weigh(&mut scratch, w.as_ref());
+        let g = w.as_ref().transpose() * scratch.as_ref();
         let g = Mat::<f64>::from_fn(p, p, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
         let Ok(evd) = g.self_adjoint_eigen(Side::Lower) else {
             // Not finite: no direction is kept.
-            return (c, Mat::zeros(p, p), Mat::from_fn(n, p, |_, _| random()));
+            for j in 0..p {
+                column_mut(&mut w, j).iter_mut().for_each(|q| *q = random());
+            }
+            return (c, Mat::zeros(p, p));
         };
         let (d, u) = (evd.S().column_vector(), evd.U());
         let largest = (0..p).map(|i| d[i]).fold(0.0, f64::max).sqrt();
         let smallest = (0..p).map(|i| d[i]).fold(f64::INFINITY, f64::min).max(0.0).sqrt();
         redo = smallest < 1e-3 * largest;
-        let wu = &w * u;
+        matmul(scratch.as_mut(), Accum::Replace, w.as_ref(), u, 1.0, get_global_parallelism());
         let mut s = Mat::<f64>::zeros(p, p);
         for i in 0..p {
             let norm = d[i].max(0.0).sqrt();
             if norm > 1e-14 * largest {
-                w.col_as_slice_mut(i).iter_mut().zip(wu.col_as_slice(i)).for_each(|(q, x)| *q = x / norm);
+                let wu = scratch.as_ref().col(i);
+                column_mut(&mut w, i).iter_mut().zip(wu.iter()).for_each(|(q, x)| *q = x / norm);
                 for j in 0..p {
                     s[(i, j)] = norm * u[(j, i)];
                 }
             } else {
-                w.col_as_slice_mut(i).iter_mut().for_each(|q| *q = random());
+                column_mut(&mut w, i).iter_mut().for_each(|q| *q = random());
             }
         }
         r = &s * &r;
     }
-    (c, r, w)
+    (c, r)
 }
 
 /// `A = W - sigma M`: `W`'s pattern with every diagonal entry present.

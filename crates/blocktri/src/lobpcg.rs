@@ -12,9 +12,9 @@
 //! `P = [Z, P] C` (the part of the new `X` outside the old one, the orthogonal basis of
 //! Hetmaniuk and Lehoucq 2006). Columns a tenth below the tolerance add no more
 //! directions (soft locking). Every vector is kept `M`-orthogonal to the locked
-//! constant, where `W 1 = 0`. Memory is about `12 b` vectors of the pencil's size and
-//! the frames' factors: linear in `K V`, where a factor of the whole pencil fills
-//! faster (docs/spectrum.md). A step costs one preconditioner sweep and three products
+//! constant, where `W 1 = 0`. Memory is about `10 b` vectors of the pencil's size,
+//! allocated once (a step allocates no block of `n` rows), and the frames' factors:
+//! linear in `K V`, where a factor of the whole pencil fills faster (docs/spectrum.md). A step costs one preconditioner sweep and three products
 //! with `A` of at most `b` columns each, and dense products of `n x 3b` blocks; the
 //! number of steps follows the preconditioner's condition and the gaps, not the size.
 //!
@@ -39,14 +39,15 @@
 //! ```
 
 use crate::eigen::{
-    heed, orthonormalise_block, residuals_and_constant, xorshift, EigenMethod, EigenMonitor, EigenPairs, EigenProgress,
+    heed, orthonormalise_block, orthonormalise_in_place, residuals_and_constant, xorshift, EigenMethod, EigenMonitor,
+    EigenPairs, EigenProgress,
 };
 use crate::{
     memory, BlockGaussSeidel, BlockTriError, BlockTridiagonal, Preconditioner, ShapeError, SweepOrder, TwoLevel,
 };
 use faer::linalg::matmul::matmul;
 use faer::sparse::SparseColMat;
-use faer::{get_global_parallelism, Accum, Mat, MatRef, Side};
+use faer::{get_global_parallelism, Accum, Mat, MatMut, MatRef, Side};
 
 /// What [`lowest_eigenpairs_preconditioned`] computes.
 #[derive(Debug, Clone, PartialEq)]
@@ -123,25 +124,38 @@ pub fn lowest_eigenpairs_preconditioned(
     let mut random = xorshift();
     let start = Mat::<f64>::from_fn(n, b, |_, _| random());
     let (_, _, x) = orthonormalise_block(Mat::<f64>::zeros(n, 0).as_ref(), &locked, mass, start, &mut random);
+    // The space S = [X, Z, P] and its product A S, each in one buffer of 3 b columns,
+    // and the residuals, the directions, the next X and the Gram-Schmidt scratch in
+    // their own: a step allocates no block of n rows (on ws6 x 8, 327,696 rows, fresh
+    // blocks each step were mapped and faulted anew: docs/spectrum.md).
+    let mut space = Mat::<f64>::zeros(n, 3 * b);
+    let mut products = Mat::<f64>::zeros(n, 3 * b);
+    let (mut r, mut p, mut next) = (Mat::<f64>::zeros(n, b), Mat::<f64>::zeros(n, b), Mat::<f64>::zeros(n, b));
+    let mut scratch = Mat::<f64>::zeros(n, b);
+    space.subcols_mut(0, b).copy_from(&x);
+    drop(x);
     // A X by the sparse product, cheaper than combining the products of S (a few
     // nonzeros a row of A against 3 b a row of S).
-    let times_a = |x: &Mat<f64>| {
-        let mut ax = Mat::<f64>::zeros(n, x.ncols());
-        a.apply(x.as_ref(), ax.as_mut());
-        ax
-    };
-    let RitzBlock { mut x, mut mu, .. } = rayleigh_ritz(&[&x], &[&times_a(&x)], b)?;
-    let mut ax = times_a(&x);
-    let mut p: Option<Mat<f64>> = None;
+    a.apply(space.subcols(0, b), products.subcols_mut(0, b));
+    let mut mu = rayleigh_ritz(space.subcols(0, b), products.subcols(0, b), &[b], next.as_mut())?.0;
+    space.subcols_mut(0, b).copy_from(&next);
+    a.apply(space.subcols(0, b), products.subcols_mut(0, b));
+    let mut directions = false;
     let mut solves = 0;
     let mut worst = f64::INFINITY;
     for step in 0..=options.max_iterations {
         // R = A X - M X diag(mu), and each column's residual in the pencil W.
-        let r = Mat::<f64>::from_fn(n, b, |i, j| ax[(i, j)] - mass[i] * x[(i, j)] * mu[j]);
-        let residuals: Vec<f64> = (0..b).map(|j| relative_residual(&r, &x, mass, j, mu[j] + sigma, w_norm)).collect();
+        let (x, ax) = (space.subcols(0, b), products.subcols(0, b));
+        for j in 0..b {
+            let (rj, xj, axj) = (r.col_as_slice_mut(j), x.col(j), ax.col(j));
+            for (i, ri) in rj.iter_mut().enumerate() {
+                *ri = axj[i] - mass[i] * xj[i] * mu[j];
+            }
+        }
+        let residuals: Vec<f64> = (0..b).map(|j| relative_residual(&r, x, mass, j, mu[j] + sigma, w_norm)).collect();
         worst = residuals[..k].iter().copied().fold(0.0, f64::max);
         if worst <= options.tolerance {
-            return finish(w, mass, &x, k, constant.then_some(ones.as_ref()), w_norm, sigma, step, solves);
+            return finish(w, mass, x, k, constant.then_some(ones.as_ref()), w_norm, sigma, step, solves);
         }
         let converged = residuals[..k].iter().filter(|&&r| r <= options.tolerance).count();
         heed(monitor, &EigenProgress { method: EigenMethod::Lobpcg, step, solves, converged, wanted: k })?;
@@ -151,35 +165,50 @@ pub fn lowest_eigenpairs_preconditioned(
         // Soft locking: the search goes on along the columns not yet a tenth below the
         // tolerance (a locked column still turns a little in the Rayleigh-Ritz steps).
         let active: Vec<usize> = (0..b).filter(|&j| residuals[j] > 0.1 * options.tolerance).collect();
-        let columns = |m: &Mat<f64>| Mat::<f64>::from_fn(n, active.len(), |i, c| m[(i, active[c])]);
-        let mut z = Mat::<f64>::zeros(n, active.len());
-        pre.apply(columns(&r).as_ref(), z.as_mut());
-        drop(r);
-        solves += active.len();
-        let (_, _, z) = orthonormalise_block(x.as_ref(), &locked, mass, z, &mut random);
-        let az = times_a(&z);
         let a_len = active.len();
-        let (next_x, next_mu, next_p) = match p.take() {
-            None => {
-                let RitzBlock { x: nx, mu: nmu, c } = rayleigh_ritz(&[&x, &z], &[&ax, &az], b)?;
-                (nx, nmu, &z * c.subrows(b, a_len))
-            }
-            Some(old) => {
-                let mut xz = Mat::<f64>::zeros(n, b + a_len);
-                xz.subcols_mut(0, b).copy_from(&x);
-                xz.subcols_mut(b, a_len).copy_from(&z);
-                let (_, _, q) = orthonormalise_block(xz.as_ref(), &locked, mass, columns(&old), &mut random);
-                drop((xz, old));
-                let aq = times_a(&q);
-                let RitzBlock { x: nx, mu: nmu, c } = rayleigh_ritz(&[&x, &z, &q], &[&ax, &az, &aq], b)?;
-                (nx, nmu, &z * c.subrows(b, a_len) + &q * c.subrows(b + a_len, a_len))
+        // The active columns of `m` into `target`.
+        let gather = |m: &Mat<f64>, mut target: MatMut<'_, f64>| {
+            for (c, &j) in active.iter().enumerate() {
+                target.as_mut().col_mut(c).copy_from(m.col(j));
             }
         };
-        drop(az);
-        x = next_x;
-        ax = times_a(&x);
+        // Z = T R (the active columns, gathered into `next`, free until the
+        // Rayleigh-Ritz step), made M-orthonormal against X in its place in S.
+        let rhs = if a_len == b {
+            r.as_ref()
+        } else {
+            gather(&r, next.subcols_mut(0, a_len));
+            next.subcols(0, a_len)
+        };
+        // Zeroed first: `Preconditioner::apply` promises only `z = T r` from zeros.
+        space.subcols_mut(b, a_len).fill(0.0);
+        pre.apply(rhs, space.subcols_mut(b, a_len));
+        solves += a_len;
+        // Columns `at..at + a_len` of S made M-orthonormal against those before them,
+        // and their products with A.
+        let mut extend = |space: &mut Mat<f64>, products: &mut Mat<f64>, at: usize| {
+            let (done, rest) = space.as_mut().split_at_col_mut(at);
+            let (block, work) = (rest.subcols_mut(0, a_len), scratch.subcols_mut(0, a_len));
+            orthonormalise_in_place(done.as_ref(), &locked, mass, block, work, &mut random);
+            a.apply(space.subcols(at, a_len), products.subcols_mut(at, a_len));
+        };
+        extend(&mut space, &mut products, b);
+        let widths = if directions {
+            // Q: the active directions, M-orthonormal against [X, Z].
+            gather(&p, space.subcols_mut(b + a_len, a_len));
+            extend(&mut space, &mut products, b + a_len);
+            vec![b, a_len, a_len]
+        } else {
+            vec![b, a_len]
+        };
+        let m: usize = widths.iter().sum();
+        let (next_mu, c) = rayleigh_ritz(space.subcols(0, m), products.subcols(0, m), &widths, next.as_mut())?;
+        // P = [Z, Q] C: the part of the new X outside the old one.
+        matmul(p.as_mut(), Accum::Replace, space.subcols(b, m - b), c.subrows(b, m - b), 1.0, get_global_parallelism());
+        directions = true;
+        space.subcols_mut(0, b).copy_from(&next);
+        a.apply(space.subcols(0, b), products.subcols_mut(0, b));
         mu = next_mu;
-        p = Some(next_p);
     }
     Err(BlockTriError::LobpcgNotConverged {
         tolerance: options.tolerance,
@@ -224,20 +253,27 @@ fn shifted_blocks(w: &BlockTridiagonal, mass: &[f64], sigma: f64) -> Result<Bloc
     BlockTridiagonal::new(diagonal, off)
 }
 
-/// The lowest `b` Ritz pairs of `A` on the `M`-orthonormal span `S` of `blocks`, from
-/// their products with `A`: the vectors `S C`, the values, and `C` (the blocks' widths
-/// summed, by `b`).
-fn rayleigh_ritz(blocks: &[&Mat<f64>], products: &[&Mat<f64>], b: usize) -> Result<RitzBlock, BlockTriError> {
-    let widths: Vec<usize> = blocks.iter().map(|m| m.ncols()).collect();
+/// The lowest Ritz pairs of `A` on the `M`-orthonormal span of `s`'s columns, from
+/// their products `a_s` with `A`, as many as `out` has columns: the vectors `S C` in
+/// `out`; the values, and `C` (`s`'s columns by `out`'s). `widths` are the blocks of
+/// `S` (`[X, Z, P]`): the Gram matrix's off-diagonal blocks are taken from above the
+/// diagonal, each computed once, the diagonal ones symmetrised.
+fn rayleigh_ritz(
+    s: MatRef<'_, f64>,
+    a_s: MatRef<'_, f64>,
+    widths: &[usize],
+    out: MatMut<'_, f64>,
+) -> Result<(Vec<f64>, Mat<f64>), BlockTriError> {
     let starts: Vec<usize> = widths.iter().scan(0, |at, w| Some(std::mem::replace(at, *at + w))).collect();
     let m: usize = widths.iter().sum();
-    let n = blocks[0].nrows();
+    let b = out.ncols();
     // G = S^T A S by blocks, those on and above the diagonal (G is symmetric).
     let mut g = Mat::<f64>::zeros(m, m);
-    for (bi, s) in blocks.iter().enumerate() {
-        for (bj, ap) in products.iter().enumerate().skip(bi) {
-            let target = g.as_mut().submatrix_mut(starts[bi], starts[bj], widths[bi], widths[bj]);
-            matmul(target, Accum::Replace, s.transpose(), ap.as_ref(), 1.0, get_global_parallelism());
+    for (bi, (&si, &wi)) in starts.iter().zip(widths).enumerate() {
+        for (&sj, &wj) in starts.iter().zip(widths).skip(bi) {
+            let target = g.as_mut().submatrix_mut(si, sj, wi, wj);
+            let (left, right) = (s.subcols(si, wi), a_s.subcols(sj, wj));
+            matmul(target, Accum::Replace, left.transpose(), right, 1.0, get_global_parallelism());
         }
     }
     let block_of = |i: usize| starts.partition_point(|&s| s <= i) - 1;
@@ -252,24 +288,14 @@ fn rayleigh_ritz(blocks: &[&Mat<f64>], products: &[&Mat<f64>], b: usize) -> Resu
     })?;
     let mu: Vec<f64> = (0..b).map(|j| evd.S().column_vector()[j]).collect();
     let c = evd.U().subcols(0, b).to_owned();
-    let mut x = Mat::<f64>::zeros(n, b);
-    for ((s, ws), start) in blocks.iter().zip(&widths).zip(&starts) {
-        matmul(x.as_mut(), Accum::Add, s.as_ref(), c.subrows(*start, *ws), 1.0, get_global_parallelism());
-    }
-    Ok(RitzBlock { x, mu, c })
-}
-
-/// What [`rayleigh_ritz`] returns: the Ritz vectors `x = S c`, their values `mu`.
-struct RitzBlock {
-    x: Mat<f64>,
-    mu: Vec<f64>,
-    c: Mat<f64>,
+    matmul(out, Accum::Replace, s, c.as_ref(), 1.0, get_global_parallelism());
+    Ok((mu, c))
 }
 
 /// Column `j`'s `|r_j| / (|W|_1 |x_j| + |lambda| |M x_j|)`.
-fn relative_residual(r: &Mat<f64>, x: &Mat<f64>, mass: &[f64], j: usize, lambda: f64, w_norm: f64) -> f64 {
+fn relative_residual(r: &Mat<f64>, x: MatRef<'_, f64>, mass: &[f64], j: usize, lambda: f64, w_norm: f64) -> f64 {
     let (mut r2, mut x2, mut b2) = (0.0, 0.0, 0.0);
-    for ((ri, xi), m) in r.col_as_slice(j).iter().zip(x.col_as_slice(j)).zip(mass) {
+    for ((ri, xi), m) in r.col_as_slice(j).iter().zip(x.col(j).iter()).zip(mass) {
         r2 += ri * ri;
         x2 += xi * xi;
         b2 += (m * xi).powi(2);
@@ -283,7 +309,7 @@ fn relative_residual(r: &Mat<f64>, x: &Mat<f64>, mass: &[f64], j: usize, lambda:
 fn finish(
     w: &BlockTridiagonal,
     mass: &[f64],
-    x: &Mat<f64>,
+    x: MatRef<'_, f64>,
     k: usize,
     constant: Option<MatRef<'_, f64>>,
     w_norm: f64,
@@ -300,7 +326,8 @@ fn finish(
     v.subcols_mut(extra, k).copy_from(x.subcols(0, k));
     let mut wv = Mat::<f64>::zeros(n, k + extra);
     w.apply(v.as_ref(), wv.as_mut());
-    let RitzBlock { x: vectors, mu: values, .. } = rayleigh_ritz(&[&v], &[&wv], k + extra)?;
+    let mut vectors = Mat::<f64>::zeros(n, k + extra);
+    let (values, _) = rayleigh_ritz(v.as_ref(), wv.as_ref(), &[k + extra], vectors.as_mut())?;
     let (residuals, constant) = residuals_and_constant(&vectors, &values, mass, w_norm, |col| {
         let mut out = Mat::<f64>::zeros(n, 1);
         w.apply(MatRef::from_column_major_slice(col, n, 1), out.as_mut());
