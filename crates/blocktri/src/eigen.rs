@@ -253,13 +253,7 @@ fn lowest_of_pencil(
     let m = options.krylov_dimension.unwrap_or((2 * k + 20).max(k + 60)).max(k + 2).min(space);
     // Every residual block must fit in the space left (m + p <= space); where it would
     // not (a small pencil), one vector at a time, the last residual then ~0 with m = space.
-    let p = if k == 0 {
-        1
-    } else if m + BLOCK.min(m - k) <= space {
-        BLOCK.min(m - k)
-    } else {
-        1
-    };
+    let p = if m + BLOCK.min(m - k) <= space { BLOCK.min(m - k) } else { 1 };
     let a = shifted(w, mass, sigma)?;
     let symbolic = CholeskySymbolic::analyse(a.symbolic(), &Ordering::NestedDissection, Factorisation::Supernodal)?;
     // Checked for the factor and the basis together, before the factorisation's time.
@@ -767,15 +761,8 @@ pub(crate) fn residuals_and_constant(
     let residuals = (0..values.len())
         .map(|j| {
             let (v, lambda) = (x.col_as_slice(j), values[j]);
-            let wv = apply(v);
-            let (mut r2, mut x2, mut b2) = (0.0, 0.0, 0.0);
-            for i in 0..v.len() {
-                let mv = mass[i] * v[i];
-                r2 += (wv[i] - lambda * mv).powi(2);
-                x2 += v[i] * v[i];
-                b2 += mv * mv;
-            }
-            r2.sqrt() / (w_norm * x2.sqrt() + lambda.abs() * b2.sqrt()).max(f64::MIN_POSITIVE)
+            let r = apply(v).into_iter().zip(v).zip(mass).map(|((wv, x), m)| wv - lambda * (m * x));
+            relative_residual(r, v, mass, lambda, w_norm)
         })
         .collect();
     let total_mass: f64 = mass.iter().sum();
@@ -784,6 +771,26 @@ pub(crate) fn residuals_and_constant(
         (along.abs() / total_mass.sqrt() - 1.0).abs() < 1e-8
     });
     (residuals, constant)
+}
+
+/// `|r| / (|W|_1 |x| + |lambda| |M x|)` (Euclidean norms): the residual
+/// `r = W x - lambda M x` of a pair relative to the sizes of its terms, as both
+/// eigensolvers report it and LOBPCG's tolerance bounds it.
+pub(crate) fn relative_residual(
+    r: impl IntoIterator<Item = f64>,
+    x: &[f64],
+    mass: &[f64],
+    lambda: f64,
+    w_norm: f64,
+) -> f64 {
+    let (mut r2, mut x2, mut b2) = (0.0, 0.0, 0.0);
+    for ((ri, xi), m) in r.into_iter().zip(x).zip(mass) {
+        let mx = m * xi;
+        r2 += ri * ri;
+        x2 += xi * xi;
+        b2 += mx * mx;
+    }
+    r2.sqrt() / (w_norm * x2.sqrt() + lambda.abs() * b2.sqrt()).max(f64::MIN_POSITIVE)
 }
 
 /// The fixed pseudo-random stream of the start vectors (xorshift, uniform in `[-0.5, 0.5)`).

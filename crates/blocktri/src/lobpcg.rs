@@ -39,8 +39,8 @@
 //! ```
 
 use crate::eigen::{
-    heed, orthonormalise_block, orthonormalise_in_place, residuals_and_constant, xorshift, EigenMethod, EigenMonitor,
-    EigenPairs, EigenProgress,
+    heed, orthonormalise_block, orthonormalise_in_place, relative_residual, residuals_and_constant, xorshift,
+    EigenMethod, EigenMonitor, EigenPairs, EigenProgress,
 };
 use crate::{
     memory, BlockGaussSeidel, BlockTriError, BlockTridiagonal, Preconditioner, ShapeError, SweepOrder, TwoLevel,
@@ -152,7 +152,11 @@ pub fn lowest_eigenpairs_preconditioned(
                 *ri = axj[i] - mass[i] * xj[i] * mu[j];
             }
         }
-        let residuals: Vec<f64> = (0..b).map(|j| relative_residual(&r, x, mass, j, mu[j] + sigma, w_norm)).collect();
+        // (`A x - mu M x = W x - (mu + sigma) M x`.)
+        let residual = |j: usize| {
+            relative_residual(r.col_as_slice(j).iter().copied(), space.col_as_slice(j), mass, mu[j] + sigma, w_norm)
+        };
+        let residuals: Vec<f64> = (0..b).map(residual).collect();
         worst = residuals[..k].iter().copied().fold(0.0, f64::max);
         if worst <= options.tolerance {
             return finish(w, mass, x, k, constant.then_some(ones.as_ref()), w_norm, sigma, step, solves);
@@ -290,17 +294,6 @@ fn rayleigh_ritz(
     let c = evd.U().subcols(0, b).to_owned();
     matmul(out, Accum::Replace, s, c.as_ref(), 1.0, get_global_parallelism());
     Ok((mu, c))
-}
-
-/// Column `j`'s `|r_j| / (|W|_1 |x_j| + |lambda| |M x_j|)`.
-fn relative_residual(r: &Mat<f64>, x: MatRef<'_, f64>, mass: &[f64], j: usize, lambda: f64, w_norm: f64) -> f64 {
-    let (mut r2, mut x2, mut b2) = (0.0, 0.0, 0.0);
-    for ((ri, xi), m) in r.col_as_slice(j).iter().zip(x.col(j).iter()).zip(mass) {
-        r2 += ri * ri;
-        x2 += xi * xi;
-        b2 += (m * xi).powi(2);
-    }
-    r2.sqrt() / (w_norm * x2.sqrt() + lambda.abs() * b2.sqrt()).max(f64::MIN_POSITIVE)
 }
 
 /// The wanted pairs and the locked constant where there is one: Rayleigh-Ritz with `W`

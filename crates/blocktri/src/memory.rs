@@ -74,12 +74,10 @@ pub fn available() -> Result<Option<(u64, MemorySource)>, BlockTriError> {
 /// Refuses a request of `needed` bytes that is more than [`available`]; `what` names it
 /// in the error (called only then).
 pub fn ensure(needed: u64, what: impl FnOnce() -> String) -> Result<(), BlockTriError> {
-    let found = match limit_from_variable()? {
-        Some(limit) => Some((limit, MemorySource::Variable)),
-        None if needed < QUIET_BELOW => None,
-        None => from_system(),
-    };
-    within(needed, found, what)
+    if needed < QUIET_BELOW && limit_from_variable()?.is_none() {
+        return Ok(());
+    }
+    within(needed, available()?, what)
 }
 
 /// [`ensure`] against the figure found (`None`: none, so anything goes).

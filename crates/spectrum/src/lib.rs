@@ -171,8 +171,6 @@ pub enum EigenSolver {
 
 /// The lowest `count` eigenpairs of `W phi = lambda M phi` for `seq` under `metric`.
 pub fn spectrum(seq: &Sequence, metric: Metric, weighting: Weighting, count: usize) -> Result<Spectrum, SpectrumError> {
-    let n = seq.n_frames() * seq.n_vertices();
-    check_count(count, n)?;
     spectrum_by(seq, metric, weighting, count, EigenSolver::Auto, &mut |_| ControlFlow::Continue(()))
 }
 

@@ -141,16 +141,19 @@ fn lobpcg_agrees_with_a_dense_solve() {
     }
 }
 
+/// `seq` scaled by `2^e` in space and in time.
+fn scaled_with_its_times(seq: &Sequence, e: i32) -> Sequence {
+    let times = seq.times().iter().map(|t| t * 2f64.powi(e)).collect();
+    seq.scaled_by_power_of_two(e).with_times(times).unwrap()
+}
+
 /// LOBPCG too at the ends of the range: the sequence scaled by `2^±300` with its times
 /// has the eigenvalues times `2^-2e` and the vectors times `2^(-3e/2)`, to `1e-12`
 /// (LOBPCG solves the pencil as it is, unscaled: no threshold of it may be absolute).
 #[test]
 fn lobpcg_is_covariant_under_scaling_to_the_ends_of_the_range() {
     let seq = sphere(4, true);
-    let scaled = |e: i32| {
-        let times = seq.times().iter().map(|t| t * 2f64.powi(e)).collect();
-        seq.scaled_by_power_of_two(e).with_times(times).unwrap()
-    };
+    let scaled = |e: i32| scaled_with_its_times(&seq, e);
     let metric = Metric::new(1.5).unwrap();
     let by = |s: &Sequence| {
         spectrum_by(s, metric, Weighting::Dec, 6, EigenSolver::Lobpcg, &mut |_| ControlFlow::Continue(()))
@@ -181,10 +184,7 @@ fn lobpcg_is_covariant_under_scaling_to_the_ends_of_the_range() {
 #[test]
 fn the_spectrum_is_covariant_under_scaling_to_the_ends_of_the_range() {
     let seq = sphere(4, true);
-    let scaled = |e: i32| {
-        let times = seq.times().iter().map(|t| t * 2f64.powi(e)).collect();
-        seq.scaled_by_power_of_two(e).with_times(times).unwrap()
-    };
+    let scaled = |e: i32| scaled_with_its_times(&seq, e);
     let metric = Metric::new(1.5).unwrap();
     let reference = spectrum(&seq, metric, Weighting::Dec, 6).unwrap();
     for e in [-300, 300] {
