@@ -29,6 +29,7 @@
 mod anderson;
 pub mod edit;
 mod error;
+mod footprint;
 mod held;
 mod keyframe;
 mod rotation;

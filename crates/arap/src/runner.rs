@@ -8,7 +8,7 @@ use crate::ArapError;
 use crate::Timings;
 use nalgebra::Vector3;
 use serde::Serialize;
-use spacetime_blocktri::SolverMethod;
+use spacetime_blocktri::{BlockTriError, SolverMethod};
 use spacetime_geometry::{bounding_box, Metric, Sequence};
 use spacetime_topology::Renumbering;
 use std::ops::ControlFlow;
@@ -250,11 +250,14 @@ impl Editor {
     /// A 4D edit runs in the vertex order of [`Renumbering::locality`] where that is
     /// closer than the input's. If the set-up fails in that order, it is run again in the
     /// input's, whose error (naming the input's vertices, edges and faces) is the one
-    /// reported.
+    /// reported; a refusal for want of memory is reported at once.
     fn prepare_unexplained(input: &Sequence, edit: &ResolvedEdit, solve_key: bool) -> Result<Self, ArapError> {
         match edit.spacetime_weighting().and_then(|_| Renumbering::locality(input.surface())) {
-            Some(order) => Self::prepare_in(input, edit, solve_key, Some(order))
-                .or_else(|_| Self::prepare_in(input, edit, solve_key, None)),
+            Some(order) => Self::prepare_in(input, edit, solve_key, Some(order)).or_else(|e| match e {
+                // Names no vertex, and would be the same in any order.
+                ArapError::Solve(BlockTriError::OutOfMemory { .. }) => Err(e),
+                _ => Self::prepare_in(input, edit, solve_key, None),
+            }),
             None => Self::prepare_in(input, edit, solve_key, None),
         }
     }

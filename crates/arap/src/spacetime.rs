@@ -3,9 +3,12 @@
 
 use crate::anderson::{Anderson, Difference, Window};
 use crate::edit::{Acceleration, ConstraintMode};
+use crate::footprint::{self, RunBuffers};
 use crate::held::HeldVertices;
 use crate::rotation::{fit_rotations4, StoredRotation};
-use crate::systems::{frame_pattern, hard_systems, soft_system, soft_tolerance, System, SystemPolicy, INNER_FLOOR};
+use crate::systems::{
+    coupled_ranges, frame_pattern, hard_systems, soft_system, soft_tolerance, System, SystemPolicy, INNER_FLOOR,
+};
 use crate::vector_unit::{vector_unit, Kernel};
 use crate::weights::SpokeWeights;
 use crate::{ArapError, Timings};
@@ -269,6 +272,14 @@ impl SpacetimeProblem {
         let held = HeldVertices::new(kw, v, key, in_roi, options.anchor_ends);
         let precision = iteration_precision(options.tolerance, key_positions);
         let policy = SystemPolicy { tridiagonal, pcg: precision.pcg };
+        // The hard systems' frame factors, together (soft constraints make one system,
+        // whose factors check themselves).
+        if let Some(symbolic) =
+            shared.as_ref().filter(|_| options.constraints == ConstraintMode::Hard && blocks.is_some())
+        {
+            let frames = coupled_ranges(&held, kw, v, tridiagonal).iter().map(|r| r.len()).sum();
+            footprint::ensure_room_for_factors((kw, v), symbolic, frames)?;
+        }
         let mut inner_floor_binds = precision.floor_binds;
         let (systems, penalty) = match options.constraints {
             ConstraintMode::Soft => {
@@ -582,6 +593,29 @@ impl SpacetimeProblem {
         progress: &mut dyn FnMut(usize) -> ControlFlow<()>,
     ) -> Result<SpacetimeResult, ArapError> {
         let t0 = Instant::now();
+        // Anderson's window as the previous run left it, where it has this run's size and
+        // precision: that of the rotations kept (single at loose tolerances).
+        let n = 4 * self.rest.len();
+        let continued = kept
+            .as_mut()
+            .and_then(|w| w.take())
+            .and_then(R::Scalar::unwrap)
+            .filter(|a| a.window_size() == options.anderson_window && a.vector_len().map_or(true, |len| len == n));
+        // What this run allocates is refused up front where it would not fit: the global
+        // step's vectors are made by the first run and kept.
+        let first_run = self.buffers.try_lock().is_ok_and(|b| b.is_empty());
+        let buffers = RunBuffers {
+            vertex_frames: self.rest.len(),
+            rotation: size_of::<R>(),
+            difference: size_of::<R::Scalar>(),
+            anderson_window: match options.acceleration {
+                Acceleration::Anderson if continued.is_none() => options.anderson_window,
+                _ => 0,
+            },
+            unknowns: if first_run { self.systems.iter().map(|s| s.unknowns.len()).sum() } else { 0 },
+            pcg: self.is_iterative(),
+        };
+        buffers.ensure_room((self.n_frames, self.v))?;
         let fallbacks_before = self.direct_fallbacks.load(AtomicOrdering::Relaxed);
         let (mut local, mut global) = (0.0, 0.0);
         // One buffer of rotations, overwritten by every local step (on the 2 M
@@ -599,13 +633,6 @@ impl SpacetimeProblem {
         log.linear_iterations.push(li);
         let iterative = self.is_iterative();
         let mut stop_reason = StopReason::MaxIterations;
-        // Differences as precise as the rotations kept (single at loose tolerances).
-        let n = 4 * self.rest.len();
-        let continued = kept
-            .as_mut()
-            .and_then(|w| w.take())
-            .and_then(R::Scalar::unwrap)
-            .filter(|a| a.window_size() == options.anderson_window && a.vector_len().map_or(true, |len| len == n));
         let mut anderson = continued.unwrap_or_else(|| Anderson::<R::Scalar>::new(options.anderson_window));
         anderson.new_map();
         let mut iterations = 0;

@@ -88,7 +88,7 @@ pub(crate) type Blocks = (Vec<CsMat<f64>>, Vec<Vec<f64>>);
 
 /// The frame ranges whose unknowns couple: with tridiagonal weights, runs of frames
 /// between fully constrained frames; otherwise all frames at once (if any is free).
-fn coupled_ranges(held: &HeldVertices, kw: usize, v: usize, tridiagonal: bool) -> Vec<Range<usize>> {
+pub(crate) fn coupled_ranges(held: &HeldVertices, kw: usize, v: usize, tridiagonal: bool) -> Vec<Range<usize>> {
     let frame_free = |k: usize| (0..v).any(|i| !held.is_held(k * v + i));
     if !tridiagonal {
         return if (0..kw).any(frame_free) { std::iter::once(0..kw).collect() } else { Vec::new() };

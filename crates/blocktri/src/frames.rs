@@ -115,6 +115,18 @@ impl FrameFactors {
         Ok(Self::from_parts(a, factors))
     }
 
+    /// The bytes that the factors of `frames` blocks analysed as `symbolic` take: every
+    /// frame's kept copy (at most 8 bytes an entry, its single-precision value and its
+    /// row index, and 16 a row) and one double-precision factorisation in flight per
+    /// thread. [`Self::with_symbolic`] refuses factors whose figure is more than the
+    /// memory available ([`memory::ensure`]); a caller that builds several sets of them
+    /// at once can check their sum first.
+    pub fn bytes_needed(symbolic: &CholeskySymbolic, frames: usize) -> u64 {
+        let kept = memory::times(symbolic.factor_nnz(), 8).saturating_add(memory::times(symbolic.dim(), 16));
+        let in_flight = symbolic.factorisation_bytes().saturating_mul(rayon::current_num_threads() as u64);
+        kept.saturating_mul(frames as u64).saturating_add(in_flight)
+    }
+
     /// The factors, each interleaved one sharing the structure of the one before it
     /// where the two are equal ([`InterleavedCholesky::share_structure`]).
     fn from_parts(a: &BlockTridiagonal, mut factors: Vec<FrameFactor>) -> Self {
@@ -277,16 +289,12 @@ fn in_order(k_count: usize, results: impl IntoIterator<Item = (usize, Vec<f64>)>
     ordered
 }
 
-/// Refuses ([`BlockTriError::OutOfMemory`]) frame factors of `symbolic`'s size that
-/// would not fit in the memory available: every frame's kept copy (at most 8 bytes an
-/// entry, its single-precision value and its row index, and 16 a row) and one
-/// double-precision factorisation in flight per thread.
+/// Refuses ([`BlockTriError::OutOfMemory`]) frame factors of `symbolic`'s size for
+/// every block of `a` that would not fit in the memory available
+/// ([`FrameFactors::bytes_needed`]).
 fn ensure_room(a: &BlockTridiagonal, symbolic: &CholeskySymbolic) -> Result<(), BlockTriError> {
     let (n, entries) = (symbolic.dim(), symbolic.factor_nnz());
-    let kept = memory::times(entries, 8).saturating_add(memory::times(n, 16));
-    let in_flight = symbolic.factorisation_bytes().saturating_mul(rayon::current_num_threads() as u64);
-    let needed = kept.saturating_mul(a.num_blocks() as u64).saturating_add(in_flight);
-    memory::ensure(needed, || {
+    memory::ensure(FrameFactors::bytes_needed(symbolic, a.num_blocks()), || {
         format!("the factors of {} frames of {n} unknowns (about {entries} entries each)", a.num_blocks())
     })
 }

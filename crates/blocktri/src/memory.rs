@@ -91,7 +91,7 @@ fn within(needed: u64, found: Option<(u64, MemorySource)>, what: impl FnOnce() -
 }
 
 /// `n` values of `bytes` each, saturating (an estimate that overflows is too large anyway).
-pub(crate) fn times(n: usize, bytes: usize) -> u64 {
+pub fn times(n: usize, bytes: usize) -> u64 {
     (n as u64).saturating_mul(bytes as u64)
 }
 

@@ -538,7 +538,7 @@ fn spectrum_writes_its_files_and_refuses_bad_counts() {
 
 /// A solve larger than the memory it may take is refused before it allocates, in one
 /// line with both figures, and nothing is written: the spectrum's factor and Krylov
-/// basis, a direct smoothing's factor, an edit's frame factors (SPACETIME_MEMORY_LIMIT
+/// basis, a direct smoothing's factor, an edit's frame factors and iterations (SPACETIME_MEMORY_LIMIT
 /// standing for a small machine). With room, the same runs succeed; a limit that is not
 /// a size is named.
 #[test]
@@ -559,7 +559,10 @@ fn a_solve_larger_than_the_memory_available_is_refused_up_front() {
             &["smooth", &seq, "--alpha-relative", "1", "--strength", "1", "--solver", "direct", "--out", out],
             "the sparse Cholesky factor of 3264 unknowns",
         ),
-        (&["edit", &seq, "--edit", edit.to_str().unwrap(), "--out", out], "the factors of 5 frames of 272 unknowns"),
+        (
+            &["edit", &seq, "--edit", edit.to_str().unwrap(), "--out", out],
+            "a 4D edit of 12 frames of 272 vertices: the factors of 9 frames of 272 unknowns",
+        ),
     ];
     let run_with = |limit: &str, args: &[&str]| {
         Command::new(env!("CARGO_BIN_EXE_spacetime")).args(args).env("SPACETIME_MEMORY_LIMIT", limit).output().unwrap()

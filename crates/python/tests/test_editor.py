@@ -81,6 +81,29 @@ def test_a_refused_solve_leaves_the_editor_usable(fixture_dir):
     assert ra["converged"] and np.array_equal(a, b) and ra["energy"] == rb["energy"]
 
 
+def test_an_edit_beyond_the_memory_it_may_take_is_refused_before_it_allocates(fixture_dir, monkeypatch):
+    """Below SPACETIME_MEMORY_LIMIT (standing for a small machine) the frame factors of
+    both systems together are refused as the editor is prepared, and the iterations'
+    buffers as it solves, each with its figure; the refused solve leaves the editor as
+    it was, so with room its solve is a fresh editor's."""
+    seq = spacetime.read_sequence(fixture_dir("bar", 5))
+    key = np.asarray(seq.frames)[4]
+    monkeypatch.setenv("SPACETIME_MEMORY_LIMIT", "50k")
+    with pytest.raises(spacetime.SpacetimeError) as e:
+        spacetime.Editor(seq, EDIT)
+    message = str(e.value)
+    assert "a 4D edit of 5 frames of 172 vertices: the factors of 3 frames of 160 unknowns" in message, message
+    assert "more than the 51.2 kB available (as SPACETIME_MEMORY_LIMIT sets)" in message, message
+    monkeypatch.setenv("SPACETIME_MEMORY_LIMIT", "100k")
+    editor = spacetime.Editor(seq, EDIT)
+    targets = key[editor.handles] + [0.3, 0.0, 0.0]
+    with pytest.raises(spacetime.SpacetimeError, match="a 4D edit of 5 frames of 172 vertices: the buffers of its iter"):
+        editor.solve(targets)
+    monkeypatch.setenv("SPACETIME_MEMORY_LIMIT", "1G")
+    (a, ra), (b, rb) = editor.solve(targets), spacetime.Editor(seq, EDIT).solve(targets)
+    assert ra["converged"] and np.array_equal(a, b) and ra["energy"] == rb["energy"]
+
+
 def test_ctrl_c_stops_an_edit_at_the_next_iteration(cli, tmp_path, interrupted_after):
     """A signal Python has a handler for (Ctrl-C's KeyboardInterrupt) stops `edit` and
     `Editor.solve` at the next iteration, its exception raised: the run used to finish
