@@ -620,9 +620,16 @@ fn scale_back(o: &mut EditOutcome, exponent: i32) {
 }
 
 /// A solve failure with the edit's alpha far ([`Metric::is_out_of_scale`]) from the
-/// sequence's natural alpha becomes [`ArapError::AlphaOutOfScale`].
+/// sequence's natural alpha becomes [`ArapError::AlphaOutOfScale`]; a refusal for want
+/// of memory, a memory limit that is not a size and a stop are not the alpha's doing.
 fn explain_solve(e: ArapError, seq: &Sequence, edit: &ResolvedEdit) -> ArapError {
-    let ArapError::Solve(source) = e else { return e };
+    let source = match e {
+        ArapError::Solve(
+            BlockTriError::OutOfMemory { .. } | BlockTriError::MemoryLimit(_) | BlockTriError::Stopped { .. },
+        ) => return e,
+        ArapError::Solve(source) => source,
+        _ => return e,
+    };
     let natural = match window(seq, edit).and_then(|w| Metric::relative(1.0, &w)) {
         Ok(m) if edit.k1 > edit.k0 => m.alpha(),
         _ => return ArapError::Solve(source),

@@ -605,6 +605,19 @@ fn a_solve_larger_than_the_memory_available_is_refused_up_front() {
         "{}",
         stderr(&o)
     );
+    // An edit's alpha far from the sequence's own scale is not named as the cause of a
+    // refusal for want of memory (it was, as it is of a failed factorisation).
+    std::fs::write(
+        &edit,
+        r#"{"keyframe": 6, "alpha": 1e20, "handles": [{"select": {"vertices": [0]}, "translate": [0.1, 0, 0]}]}"#,
+    )
+    .unwrap();
+    let o = run_with("200k", runs[2].0);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("a 4D edit of 12 frames of 272 vertices") && !e.contains("alpha"), "{e}");
+    let o = run_with("2G", runs[2].0);
+    assert!(stderr(&o).contains("times this sequence's natural alpha"), "{}", stderr(&o));
     let o = run_with("lots", runs[1].0);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("SPACETIME_MEMORY_LIMIT is 'lots', not a size"), "{}", stderr(&o));
