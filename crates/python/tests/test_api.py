@@ -263,6 +263,9 @@ def test_documented_operation_errors(tmp_path, fixture_dir):
         (lambda: spacetime.edit(seq, {"keyframe": 9, "handles": []}), "edit file: keyframe"),
         (lambda: spacetime.edit(seq, {"keyframe": 0, "tolerance": float("nan")}), "not an edit file's JSON"),
         (lambda: spacetime.edit(seq, 42), "edit must be a dict or a path"),
+        # JSON text for a path: it was "cannot read {...}: no such file or directory".
+        (lambda: spacetime.edit(seq, ' {"keyframe": 0}'), "this one is JSON text: give it as a dict (json.loads(text))"),
+        (lambda: spacetime.Editor(seq, '{"keyframe": 0}'), "this one is JSON text"),
     ]:
         with pytest.raises(spacetime.SpacetimeError) as e:
             call()

@@ -256,7 +256,14 @@ def _edit_source(edit: Any) -> Tuple[Optional[str], Optional[str]]:
         except (TypeError, ValueError) as e:
             raise SpacetimeError(f"edit: not an edit file's JSON ({e})") from None
     if isinstance(edit, (str, os.PathLike)):
-        return None, _path(edit, "edit")
+        path = _path(edit, "edit")
+        # JSON text given for a path read as "cannot read {...}: no such file".
+        if path.lstrip().startswith("{") and not os.path.exists(path):
+            raise SpacetimeError(
+                "edit: a str is the path of an edit file, and this one is JSON text: give it as a dict "
+                "(json.loads(text)) or write it to a file"
+            )
+        return None, path
     raise SpacetimeError(f"edit must be a dict or a path, got {type(edit).__name__}")
 
 
