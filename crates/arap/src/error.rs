@@ -83,6 +83,12 @@ impl ArapError {
     pub fn is_about_the_edit_file(&self) -> bool {
         matches!(self, ArapError::Parse { .. } | ArapError::Invalid { .. })
     }
+
+    /// Whether the error is a refusal for want of memory, or a memory limit that is not
+    /// a size (`SPACETIME_MEMORY_LIMIT`): about the machine, not the edit's content.
+    pub fn is_about_memory(&self) -> bool {
+        matches!(self, ArapError::Solve(BlockTriError::OutOfMemory { .. } | BlockTriError::MemoryLimit(_)))
+    }
 }
 
 impl ArapError {

@@ -250,13 +250,17 @@ impl Editor {
     /// A 4D edit runs in the vertex order of [`Renumbering::locality`] where that is
     /// closer than the input's. If the set-up fails in that order, it is run again in the
     /// input's, whose error (naming the input's vertices, edges and faces) is the one
-    /// reported; a refusal for want of memory is reported at once.
+    /// reported; a refusal for want of memory ([`ArapError::is_about_memory`]) is
+    /// reported at once.
     fn prepare_unexplained(input: &Sequence, edit: &ResolvedEdit, solve_key: bool) -> Result<Self, ArapError> {
         match edit.spacetime_weighting().and_then(|_| Renumbering::locality(input.surface())) {
-            Some(order) => Self::prepare_in(input, edit, solve_key, Some(order)).or_else(|e| match e {
-                // Names no vertex, and would be the same in any order.
-                ArapError::Solve(BlockTriError::OutOfMemory { .. }) => Err(e),
-                _ => Self::prepare_in(input, edit, solve_key, None),
+            // A refusal for want of memory names no vertex, and would come in any order.
+            Some(order) => Self::prepare_in(input, edit, solve_key, Some(order)).or_else(|e| {
+                if e.is_about_memory() {
+                    Err(e)
+                } else {
+                    Self::prepare_in(input, edit, solve_key, None)
+                }
             }),
             None => Self::prepare_in(input, edit, solve_key, None),
         }
@@ -624,9 +628,8 @@ fn scale_back(o: &mut EditOutcome, exponent: i32) {
 /// of memory, a memory limit that is not a size and a stop are not the alpha's doing.
 fn explain_solve(e: ArapError, seq: &Sequence, edit: &ResolvedEdit) -> ArapError {
     let source = match e {
-        ArapError::Solve(
-            BlockTriError::OutOfMemory { .. } | BlockTriError::MemoryLimit(_) | BlockTriError::Stopped { .. },
-        ) => return e,
+        e if e.is_about_memory() => return e,
+        ArapError::Solve(BlockTriError::Stopped { .. }) => return e,
         ArapError::Solve(source) => source,
         _ => return e,
     };
