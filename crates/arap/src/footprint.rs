@@ -10,24 +10,25 @@
 //! before and still holds, so near the limit an edit may be refused that would just fit.
 
 use crate::ArapError;
-use spacetime_blocktri::{memory, CholeskySymbolic, FrameFactors};
+use spacetime_blocktri::{memory, BlockTriError, CholeskySymbolic, FrameFactors};
 use std::mem::size_of;
 
-/// Refuses ([`BlockTriError::OutOfMemory`](spacetime_blocktri::BlockTriError)) the
-/// factors of `frames` frames analysed as `symbolic`, the hard systems of an edit of
-/// `kw` frames of `v` vertices together, where they would not fit in the memory
-/// available ([`FrameFactors::bytes_needed`]).
+/// [`FrameFactors::ensure_room`] for the factors of `frames` frames analysed as
+/// `symbolic`, the hard systems of an edit of `kw` frames of `v` vertices together, its
+/// refusal naming the edit.
 pub(crate) fn ensure_room_for_factors(
     (kw, v): (usize, usize),
     symbolic: &CholeskySymbolic,
     frames: usize,
 ) -> Result<(), ArapError> {
-    memory::ensure(FrameFactors::bytes_needed(symbolic, frames), || {
-        let (n, entries) = (symbolic.dim(), symbolic.factor_nnz());
-        format!(
-            "a 4D edit of {kw} frames of {v} vertices: the factors of {frames} frames of {n} unknowns (about \
-             {entries} entries each)"
-        )
+    FrameFactors::ensure_room(symbolic, frames).map_err(|e| match e {
+        BlockTriError::OutOfMemory { what, needed, available, limited_by } => BlockTriError::OutOfMemory {
+            what: format!("a 4D edit of {kw} frames of {v} vertices: {what}"),
+            needed,
+            available,
+            limited_by,
+        },
+        other => other,
     })?;
     Ok(())
 }

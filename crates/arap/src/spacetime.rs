@@ -3,12 +3,10 @@
 
 use crate::anderson::{Anderson, Difference, Window};
 use crate::edit::{Acceleration, ConstraintMode};
-use crate::footprint::{self, RunBuffers};
+use crate::footprint::RunBuffers;
 use crate::held::HeldVertices;
 use crate::rotation::{fit_rotations4, StoredRotation};
-use crate::systems::{
-    coupled_ranges, frame_pattern, hard_systems, soft_system, soft_tolerance, System, SystemPolicy, INNER_FLOOR,
-};
+use crate::systems::{frame_pattern, hard_systems, soft_system, soft_tolerance, System, SystemPolicy, INNER_FLOOR};
 use crate::vector_unit::{vector_unit, Kernel};
 use crate::weights::SpokeWeights;
 use crate::{ArapError, Timings};
@@ -272,14 +270,6 @@ impl SpacetimeProblem {
         let held = HeldVertices::new(kw, v, key, in_roi, options.anchor_ends);
         let precision = iteration_precision(options.tolerance, key_positions);
         let policy = SystemPolicy { tridiagonal, pcg: precision.pcg };
-        // The hard systems' frame factors, together (soft constraints make one system,
-        // whose factors check themselves).
-        if let Some(symbolic) =
-            shared.as_ref().filter(|_| options.constraints == ConstraintMode::Hard && blocks.is_some())
-        {
-            let frames = coupled_ranges(&held, kw, v, tridiagonal).iter().map(|r| r.len()).sum();
-            footprint::ensure_room_for_factors((kw, v), symbolic, frames)?;
-        }
         let mut inner_floor_binds = precision.floor_binds;
         let (systems, penalty) = match options.constraints {
             ConstraintMode::Soft => {

@@ -4,6 +4,7 @@
 //! solved: PCG with the two-level block Gauss-Seidel preconditioner on the frame blocks,
 //! or sparse Cholesky (docs/solvers.md).
 
+use crate::footprint;
 use crate::held::HeldVertices;
 use crate::ArapError;
 use rayon::prelude::*;
@@ -88,7 +89,7 @@ pub(crate) type Blocks = (Vec<CsMat<f64>>, Vec<Vec<f64>>);
 
 /// The frame ranges whose unknowns couple: with tridiagonal weights, runs of frames
 /// between fully constrained frames; otherwise all frames at once (if any is free).
-pub(crate) fn coupled_ranges(held: &HeldVertices, kw: usize, v: usize, tridiagonal: bool) -> Vec<Range<usize>> {
+fn coupled_ranges(held: &HeldVertices, kw: usize, v: usize, tridiagonal: bool) -> Vec<Range<usize>> {
     let frame_free = |k: usize| (0..v).any(|i| !held.is_held(k * v + i));
     if !tridiagonal {
         return if (0..kw).any(frame_free) { std::iter::once(0..kw).collect() } else { Vec::new() };
@@ -147,6 +148,12 @@ pub(crate) fn hard_systems(
         }
         _ => None,
     };
+    // Every system's frame factors together, before the first is made: each system
+    // checks only its own, and they are made in parallel (soft constraints make one
+    // system, whose factors check themselves).
+    if let Some(symbolic) = &shared {
+        footprint::ensure_room_for_factors((kw, v), symbolic, ranges.iter().map(Range::len).sum())?;
+    }
     let built: Vec<Result<System, ArapError>> = ranges
         .into_par_iter()
         .zip(matrices)

@@ -89,7 +89,7 @@ impl FrameFactors {
             drop(early);
             return Self::with_symbolic(a, &nd, &Ordering::LeastFill);
         }
-        ensure_room(a, &amd)?;
+        Self::ensure_room(&amd, a.num_blocks())?;
         let mut factors = early.into_iter().collect::<Result<Vec<_>, _>>()?;
         let rest = (factors.len()..a.num_blocks())
             .into_par_iter()
@@ -107,7 +107,7 @@ impl FrameFactors {
         symbolic: &CholeskySymbolic,
         ordering: &Ordering,
     ) -> Result<Self, BlockTriError> {
-        ensure_room(a, symbolic)?;
+        Self::ensure_room(symbolic, a.num_blocks())?;
         let factors = (0..a.num_blocks())
             .into_par_iter()
             .map(|k| factor_frame(a, k, symbolic, ordering))
@@ -115,16 +115,19 @@ impl FrameFactors {
         Ok(Self::from_parts(a, factors))
     }
 
-    /// The bytes that the factors of `frames` blocks analysed as `symbolic` take: every
-    /// frame's kept copy (at most 8 bytes an entry, its single-precision value and its
-    /// row index, and 16 a row) and one double-precision factorisation in flight per
-    /// thread. [`Self::with_symbolic`] refuses factors whose figure is more than the
-    /// memory available ([`memory::ensure`]); a caller that builds several sets of them
-    /// at once can check their sum first.
-    pub fn bytes_needed(symbolic: &CholeskySymbolic, frames: usize) -> u64 {
-        let kept = memory::times(symbolic.factor_nnz(), 8).saturating_add(memory::times(symbolic.dim(), 16));
+    /// Refuses ([`BlockTriError::OutOfMemory`]) the factors of `frames` blocks analysed
+    /// as `symbolic` where they would not fit in the memory available: every frame's
+    /// kept copy (at most 8 bytes an entry, its single-precision value and its row
+    /// index, and 16 a row) and one double-precision factorisation in flight per thread.
+    /// [`Self::with_symbolic`] checks its own blocks; a caller that builds several sets
+    /// of factors at once can check all their frames together first.
+    pub fn ensure_room(symbolic: &CholeskySymbolic, frames: usize) -> Result<(), BlockTriError> {
+        let (n, entries) = (symbolic.dim(), symbolic.factor_nnz());
+        let kept = memory::times(entries, 8).saturating_add(memory::times(n, 16));
         let in_flight = symbolic.factorisation_bytes().saturating_mul(rayon::current_num_threads() as u64);
-        kept.saturating_mul(frames as u64).saturating_add(in_flight)
+        memory::ensure(kept.saturating_mul(frames as u64).saturating_add(in_flight), || {
+            format!("the factors of {frames} frames of {n} unknowns (about {entries} entries each)")
+        })
     }
 
     /// The factors, each interleaved one sharing the structure of the one before it
@@ -287,16 +290,6 @@ fn in_order(k_count: usize, results: impl IntoIterator<Item = (usize, Vec<f64>)>
         ordered[k] = result;
     }
     ordered
-}
-
-/// Refuses ([`BlockTriError::OutOfMemory`]) frame factors of `symbolic`'s size for
-/// every block of `a` that would not fit in the memory available
-/// ([`FrameFactors::bytes_needed`]).
-fn ensure_room(a: &BlockTridiagonal, symbolic: &CholeskySymbolic) -> Result<(), BlockTriError> {
-    let (n, entries) = (symbolic.dim(), symbolic.factor_nnz());
-    memory::ensure(FrameFactors::bytes_needed(symbolic, a.num_blocks()), || {
-        format!("the factors of {} frames of {n} unknowns (about {entries} entries each)", a.num_blocks())
-    })
 }
 
 /// The factor of diagonal block `k`: with `symbolic` where the block has its pattern,
