@@ -106,8 +106,7 @@ pub fn lowest_eigenpairs_preconditioned(
     let constant = w_ones.col_as_slice(0).iter().all(|x| x.abs() <= 1e-12 * w_norm);
     let unit = 1.0 / mass.iter().sum::<f64>().sqrt();
     ones.col_as_slice_mut(0).iter_mut().for_each(|v| *v = unit);
-    let locked_vector: Vec<f64> = if constant { ones.col_as_slice(0).to_vec() } else { Vec::new() };
-    let locked: Vec<&[f64]> = if constant { vec![&locked_vector] } else { Vec::new() };
+    let locked: Vec<&[f64]> = if constant { vec![ones.col_as_slice(0)] } else { Vec::new() };
     let k = options.count - usize::from(constant);
     let space = n - usize::from(constant);
     // The Rayleigh-Ritz space [X, Z, P] must fit in the space left.
