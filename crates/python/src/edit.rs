@@ -1,13 +1,13 @@
 //! Spacetime ARAP editing from an edit file's JSON, as `spacetime edit` runs it.
 
 use crate::error::{message, to_py};
+use crate::progress::ProgressLine;
 use crate::sequence::PySequence;
 use crate::signals::Signals;
 use numpy::ndarray::Array3;
 use numpy::{IntoPyArray, PyArray3};
 use pyo3::prelude::*;
 use spacetime_arap::{run_edit, ArapError, EditFile, Editor, Progress, ResolvedEdit};
-use std::time::{Duration, Instant};
 
 /// `edit(seq, text, path, progress) -> (frames, report_json)`: the edit file's JSON
 /// `text` (or the file at `path`, read as the CLI reads it); `progress` prints the
@@ -24,14 +24,8 @@ pub fn edit<'py>(
     let s = &seq.seq;
     let (frames, report) = py.detach(|| {
         let (resolved, context) = resolve(s, text, path)?;
-        let started = Instant::now();
-        let mut last = Instant::now();
-        let report_progress = |i: usize, max: usize| {
-            if progress && last.elapsed() > Duration::from_millis(500) {
-                eprintln!("spacetime.edit: iteration {i} (limit {max}), {:.1} s", started.elapsed().as_secs_f64());
-                last = Instant::now();
-            }
-        };
+        let mut line = ProgressLine::new("edit", progress);
+        let report_progress = |i: usize, max: usize| line.show(|| format!("iteration {i} (limit {max})"));
         let outcome = until_a_signal(report_progress, |each| run_edit(s, &resolved, each))
             .map_err(|e| e.unwrap_or_else(|e| file_error(&e, context.as_deref())))?;
         let report = serde_json::to_string(&outcome.report).map_err(|e| message(e.to_string()))?;

@@ -18,6 +18,7 @@ mod edit;
 mod error;
 mod files;
 mod operator;
+mod progress;
 mod sequence;
 mod signals;
 mod smooth;

@@ -2,6 +2,7 @@
 //! parts without a further copy.
 
 use crate::error::{message, to_py};
+use crate::progress::ProgressLine;
 use crate::sequence::PySequence;
 use crate::signals::Signals;
 use numpy::{IntoPyArray, PyArray1};
@@ -11,7 +12,6 @@ use spacetime_dec::{SpacetimeOperator, Weighting, WeightingKind};
 use spacetime_geometry::{Metric, Sequence};
 use spacetime_spectrum::{operator_eigenpairs_by, EigenProgress, EigenSolver, SpectrumError};
 use sprs::CsMat;
-use std::time::{Duration, Instant};
 
 /// CSR parts `(data, indices, indptr)`: int32 indices where they fit (so that scipy
 /// keeps the arrays as given), int64 otherwise.
@@ -167,12 +167,9 @@ impl PyOperator {
         let pairs = py
             .detach(|| {
                 let mut signals = Signals::default();
-                let (started, mut last) = (Instant::now(), Instant::now());
+                let mut line = ProgressLine::new("eigs", progress);
                 let mut monitor = |p: &EigenProgress| {
-                    if progress && last.elapsed() > Duration::from_millis(500) {
-                        eprintln!("spacetime.eigs: {p}, {:.1} s", started.elapsed().as_secs_f64());
-                        last = Instant::now();
-                    }
+                    line.show(|| p.to_string());
                     signals.check()
                 };
                 let outcome = operator_eigenpairs_by(&self.op, count, solver, &mut monitor);
